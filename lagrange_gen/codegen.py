@@ -434,6 +434,12 @@ def _matrix_kind(mat: sp.Matrix, P: frozenset) -> str:
     return ("diag_" if diag else "") + ("const" if const else "state") if diag or const else "general"
 
 
+def _lti_block(nx: int) -> int:
+    """Steps per block of the compiled modal recursion: in cache, and small enough (block x nx x nx
+    below 2.5e5) that OpenBLAS runs its products single-threaded (threads only cost at this size)."""
+    return max(16, min(256, 250_000 // max(1, nx * nx)))
+
+
 def _render(name: str, ctx: dict) -> str:
     import jinja2
 
@@ -745,6 +751,7 @@ def generate(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprint: 
         np1=max(1, len(params)), nw1=max(1, len(ws)), nf1=max(1, nf), nh1=max(1, nh),
         nk1=max(1, len(kdefs)), ny1=max(1, len(out_names) + len(el_names)),
         fidx=fidx, hidx=hidx,
+        lti_block=_lti_block(nx),
         coord_names=[c.func.__name__ for c in eom.q],
         half_names=[c.func.__name__ for c in eom.half_dof],
         param_names=[p.name for p in params],
@@ -766,10 +773,13 @@ def generate(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprint: 
         rhs_f=[f"xd[{n + i}] = {cp(e)}" for i, e in enumerate(red["f"])],
         rhs_m=diag_or_full(mass_kind, "M", "Mm", nf),
     )
-    need_out = needed(red["out"])
+    # rhs then outputs in one function: the output temporaries not already computed by the rhs,
+    # in CSE order (after the mass solve: they may use the accelerations)
+    rhs_set = set(need_rhs)
+    rp_tmp = [s for s in needed(red["out"]) if s not in rhs_set]
     ctx.update(
-        out_decl=_decl([names[s] for s in need_out]),
-        out_tmp=assigns(need_out),
+        rp_decl=_decl([names[s] for s in need_rhs + rp_tmp]),
+        rp_tmp=assigns(rp_tmp),
         out_lines=[f"y[{i}] = {cp(e)}" for i, e in enumerate(red["out"])],
     )
     if jacobian:

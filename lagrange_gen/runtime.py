@@ -152,13 +152,22 @@ def _input_samples(system: System, t: np.ndarray, inputs: Mapping[str, Any] | No
     return Y
 
 
-def spline_coefficients(t: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def spline_coefficients(t: np.ndarray, Y: np.ndarray, module=None) -> tuple[np.ndarray, np.ndarray]:
     """Breaks and coefficients ``(nseg, nw, 4)`` (flattened) of not-a-knot cubic splines of ``Y`` on ``t``.
 
-    On segment ``k``, ``w(s) = c0 dt^3 + c1 dt^2 + c2 dt + c3`` with ``dt = s - t[k]``.
+    On segment ``k``, ``w(s) = c0 dt^3 + c1 dt^2 + c2 dt + c3`` with ``dt = s - t[k]``: scipy's
+    ``CubicSpline`` (natural for two knots).  With a compiled ``module`` of as many inputs as
+    ``Y`` has columns and at least four knots, the same splines are fitted in compiled code
+    (``module.spline_fit``: one tridiagonal sweep over all inputs), else by scipy.
     """
-    if Y.shape[1] == 0:
+    nw = Y.shape[1]
+    if nw == 0:
         return np.ascontiguousarray(t), np.zeros(0)
+    fit = getattr(module, "spline_fit", None)
+    if fit is not None and t.size >= 4 and getattr(module, "NW", None) == nw:
+        cf = np.empty((t.size - 1) * nw * 4)
+        fit(t, np.ascontiguousarray(Y, dtype=float), cf)
+        return np.ascontiguousarray(t, dtype=float), cf
     from scipy.interpolate import CubicSpline
 
     if t.size == 2:
@@ -175,7 +184,7 @@ def _splines(system: System, t: np.ndarray, inputs, Y: np.ndarray | None = None)
     cache = system._cache.get("splines")
     if cache is not None and cache[0].shape == t.shape and np.array_equal(cache[0], t) and np.array_equal(cache[1], Y):
         return cache[2], cache[3]
-    tb, cf = spline_coefficients(t, Y)
+    tb, cf = spline_coefficients(t, Y, system.module)
     system._cache["splines"] = (t.copy(), Y, tb, cf)
     return tb, cf
 
@@ -322,22 +331,43 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     x0 = _initial_state(system, y0)
     lim = _blowup_bound(system, blowup, x0, Yin)
     mod = system.module
-    X = _scratch(system, "X", (tt.size, system.nx))
     if dt is not None and not dt > 0:
         raise SimulationError(f"dt must be positive, got {dt}")
+    buf = np.empty((_rows(system), tt.size))  # the Result's arrays are row blocks (views) of this one buffer
+    xT = buf[:system.nx]
     if METHODS[key] == 3:
-        status, t_fail, i_fail, v_fail, nsteps, nfev, njev = _exact(system, tt, p, cf, x0, lim, X)
+        status, t_fail, i_fail, v_fail, nsteps, nfev, njev = _exact(system, tt, p, cf, x0, lim, xT)
         nrej = 0
     else:
+        X = _scratch(system, "X", (tt.size, system.nx))
         status, t_fail, i_fail, v_fail, nsteps, nfev, njev, nrej = mod.integrate_guarded(
             METHODS[key], tt, x0, p, tb, cf, float(rtol), float(atol), float(first_step or 0.0),
             float(max_step or 0.0), float(dt or 0.0), int(max_steps), lim, X)
+        if not status:
+            np.copyto(xT, X.T)
+        system._cache["scratch_X"] = X  # reused by the next run (fresh pages are slow to fault in)
     if status:
         raise SimulationError(_fail_message(system, key, status, t_fail, i_fail, v_fail, lim, max_steps))
-    res = _result(system, tt, X, p, tb, cf, {"nsteps": nsteps, "nfev": nfev, "njev": njev, "nrejected": nrej,
-                                             "method": key})
-    system._cache["scratch_X"] = X  # X is copied into the Result: reuse it (fresh pages are slow to fault in)
-    return res
+    return _result(system, tt, buf, p, tb, cf, {"nsteps": nsteps, "nfev": nfev, "njev": njev, "nrejected": nrej,
+                                                "method": key})
+
+
+def _lazy(system: System) -> bool:
+    """Whether nothing but the states is needed at the output times (no outputs, forces or half DOF)."""
+    return not system.outputs and not system.elements and list(system.full_index) == list(range(system.n))
+
+
+def _rows(system: System) -> int:
+    """Rows of a Result buffer: the states, then (unless lazy) their rates (only the accelerations
+    without half DOF: the rates are states), the outputs and forces."""
+    if _lazy(system):
+        return system.nx
+    return system.nx + _nxd(system) + len(system.outputs) + len(system.elements)
+
+
+def _nxd(system: System) -> int:
+    """Rows of x' kept at the output times: all (half DOF: their rates are solved), else q''_f only."""
+    return system.nx - (system.n if list(system.full_index) == list(range(system.n)) else 0)
 
 
 def _scratch(system: System, name: str, shape: tuple) -> np.ndarray:
@@ -348,39 +378,43 @@ def _scratch(system: System, name: str, shape: tuple) -> np.ndarray:
     return a
 
 
-def _result(system: System, tt: np.ndarray, X: np.ndarray, p: np.ndarray, tb, cf, stats: dict) -> Result:
-    """Rates, accelerations, outputs and element forces at the output times (compiled), checked."""
+def _result(system: System, tt: np.ndarray, buf: np.ndarray, p: np.ndarray, tb, cf, stats: dict) -> Result:
+    """The Result of a run whose states (column-major) fill ``buf[:nx]``: rates, accelerations,
+    outputs and element forces at the output times evaluated in compiled code into the rest of
+    ``buf`` (see :func:`_rows`), checked."""
     mod = system.module
-    nt, n = tt.size, system.n
-    ny = len(system.outputs) + len(system.elements)
-    nx = system.nx
+    nt, n, nx = tt.size, system.n, system.nx
     full = list(system.full_index)
+    xT = buf[:nx]
 
-    def post() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        buf = np.empty((2 * nx + ny, nt))  # one allocation; the Result's arrays are row blocks (views) of it
-        xT, XDT, YT = buf[:nx], buf[nx:2 * nx], buf[2 * nx:]
-        st, jf = mod.post_t(tt, np.ascontiguousarray(X), p, tb, cf, xT, XDT, YT)  # column-major results
+    def post(XDT: np.ndarray, YT: np.ndarray) -> None:
+        st, jf = mod.post_t(tt, xT, p, tb, cf, XDT, YT)
         if st:
             raise SimulationError(f"evaluating the outputs of {system.name!r} failed at t = {tt[jf]:.9g} s: {mod.STATUS.get(st, st)}")
-        return xT, XDT, YT
+
+    nxd = _nxd(system)
 
     def accelerations(XDT: np.ndarray) -> np.ndarray:
-        if full == list(range(n)):
-            return XDT[n:]  # no half DOF: a view
+        if nxd < nx:
+            return XDT  # no half DOF: q''_f only (a view)
         qdd = np.zeros((n, nt))
         qdd[full] = XDT[n:]
         return qdd
 
-    if ny == 0 and full == list(range(n)):
+    if _lazy(system):
         # nothing to evaluate at the output times: the rates are states; accelerations on demand
-        xT = np.array(X.T)
-        res = Result(t=tt, q=xT[:n], qd=xT[n:], x=xT, outputs={}, forces={}, stats=stats,
-                     coordinates=system.coordinates, _make_qdd=lambda: accelerations(post()[1]))
-        return res
-    xT, XDT, YT = post()
+        def make_qdd() -> np.ndarray:
+            XDT = np.empty((nxd, nt))
+            post(XDT, np.empty((0, nt)))
+            return accelerations(XDT)
+
+        return Result(t=tt, q=xT[:n], qd=xT[n:], x=xT, outputs={}, forces={}, stats=stats,
+                      coordinates=system.coordinates, _make_qdd=make_qdd)
+    XDT, YT = buf[nx:nx + nxd], buf[nx + nxd:]
+    post(XDT, YT)
     no = len(system.outputs)
     res = Result(
-        t=tt, q=xT[:n], qd=XDT[:n], x=xT, _qdd=accelerations(XDT),
+        t=tt, q=xT[:n], qd=xT[n:] if nxd < nx else XDT[:n], x=xT, _qdd=accelerations(XDT),
         outputs={k: YT[i] for i, k in enumerate(system.outputs)},
         forces={k: YT[no + i] for i, k in enumerate(system.elements)},
         stats=stats, coordinates=system.coordinates,
@@ -512,6 +546,9 @@ def _lti_step_matrices(L: dict, h: float) -> tuple[np.ndarray, np.ndarray]:
 def _step_groups(tt: np.ndarray) -> tuple[list, np.ndarray]:
     """Distinct output spacings (equal to relative 1e-10: rounding of t) and each step's group."""
     hs = np.diff(tt)
+    lo, hi = hs.min(), hs.max()
+    if hi - lo <= 1e-10 * lo:  # uniform t (the usual case): one group
+        return [float(np.mean(hs))], np.zeros(hs.size)
     idx = np.empty(hs.size)
     order = np.argsort(hs, kind="stable")
     srt = hs[order]
@@ -567,21 +604,17 @@ def _modal_basis(A: np.ndarray):
     pos = np.flatnonzero(lam.imag > 0.0)
     if real.size + 2 * pos.size != nx:
         return None
+    nr = real.size
     W = np.empty((nx, nx))
+    W[:, :nr] = Vb[:, real].real
+    W[:, nr::2] = Vb[:, pos].real
+    W[:, nr + 1::2] = Vb[:, pos].imag
     lm = np.empty(nx, dtype=complex)
-    pj = np.empty(nx)
-    c = 0
-    for j in real:
-        W[:, c] = Vb[:, j].real
-        lm[c] = lam[j].real
-        pj[c] = c
-        c += 1
-    for j in pos:
-        W[:, c] = Vb[:, j].real
-        W[:, c + 1] = Vb[:, j].imag
-        lm[c] = lm[c + 1] = lam[j]
-        pj[c], pj[c + 1] = c + 1, c
-        c += 2
+    lm[:nr] = lam[real].real
+    lm[nr::2] = lm[nr + 1::2] = lam[pos]
+    pj = np.arange(nx, dtype=float)
+    pj[nr::2] += 1.0
+    pj[nr + 1::2] -= 1.0
     cm = np.max(np.abs(W), axis=0)
     j = pj.astype(int)
     W /= np.maximum(cm, cm[j])  # the same factor on both columns of a pair keeps its rotation block
@@ -626,17 +659,37 @@ def _modal_agrees(modal, mu: np.ndarray, Phi: np.ndarray) -> bool:
     return bool(np.isfinite(err) and err <= MODAL_PHI_TOL * max(np.max(np.abs(Phi)), 1e-300))
 
 
+def _input_maps(G: np.ndarray, nw: int, left: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The input map ``Gam`` of one step rearranged to act on the spline coefficients directly.
+
+    With ``c = [c0, c1, c2, c3]`` per input (``cf`` of segment k, :func:`spline_coefficients`) the
+    step's input vector is ``v = [c3, c2, 2 c1, 6 c0, ...]`` and ``d_k = Gam v = Gc c + g``:
+    returns ``(Gc^T, g)`` (``g`` None when zero), both premultiplied by ``left`` if given.
+    """
+    Gm = G if left is None else left @ G
+    Gc = np.empty((Gm.shape[0], 4 * nw))
+    for i in range(nw):
+        Gc[:, 4 * i] = 6.0 * Gm[:, 4 * i + 3]
+        Gc[:, 4 * i + 1] = 2.0 * Gm[:, 4 * i + 2]
+        Gc[:, 4 * i + 2] = Gm[:, 4 * i + 1]
+        Gc[:, 4 * i + 3] = Gm[:, 4 * i]
+    g = Gm[:, -1].copy()
+    return np.ascontiguousarray(Gc.T), (g if np.any(g) else None)
+
+
 def _exact(system: System, tt: np.ndarray, p: np.ndarray, cf: np.ndarray, x0: np.ndarray, lim: np.ndarray,
-           X: np.ndarray):
-    """``method="exact"``: fills X (nt, nx); returns the status tuple of the compiled loops.
+           xT: np.ndarray):
+    """``method="exact"``: fills xT (nx, nt), the states column-major; returns the status tuple.
 
     Modal recursion when ``A`` is diagonalisable with a well-conditioned basis (:func:`_modal_basis`):
-    ``z_{k+1} = e^{Blk h} z_k + W^-1 Gam v_k`` (2 x 2 blocks: O(nx) per step), then ``X = Z W^T`` in
-    one matrix product and the divergence guard on X; otherwise the dense recursion
-    ``x_{k+1} = Phi x_k + Gam v_k`` (O(nx^2) per step, guarded as it goes).
+    ``z_{k+1} = e^{Blk h} z_k + W^-1 d_k`` (2 x 2 blocks: O(nx) per step), then ``x^T = W Z^T`` in
+    one matrix product and the divergence guard on it; otherwise the dense recursion
+    ``x_{k+1} = Phi x_k + d_k`` (O(nx^2) per step, guarded as it goes).  The input terms
+    ``d_k`` of all steps come from one matrix product with the spline coefficients.
     """
     check_lti(system)
     nw = len(system.inputs)
+    nx = system.nx
     groups, idx = _step_groups(tt)
     cache = system._cache.setdefault("lti", {})
     pkey = p.tobytes()
@@ -658,41 +711,48 @@ def _exact(system: System, tt: np.ndarray, p: np.ndarray, cf: np.ndarray, x0: np
                     modal = cache["modal"] = None
             cache[h] = (Phi, G, mu)
         mats.append(cache[h])
-    if modal is not None:
-        gm = cache.setdefault("modal_G", {})
-        mats = [(Phi, gm[h] if h in gm else gm.setdefault(h, np.ascontiguousarray(modal[1] @ G)), mu)
-                for h, (Phi, G, mu) in zip(groups, mats)]
-    # input vector of every step: v_k = [c3, c2, 2 c1, 6 c0 (per input), 1] of spline segment k
+    key = "maps_modal" if modal is not None else "maps"
+    maps = cache.setdefault(key, {})
+    for h, (_, G, _) in zip(groups, mats):
+        if h not in maps:
+            maps[h] = _input_maps(G, nw, modal[1] if modal is not None else None)
     nseg = tt.size - 1
-    V = _scratch(system, "V", (nseg, 4 * nw + 1))
-    if nw:
-        C = cf.reshape(nseg, nw, 4)
-        Vw = V[:, :4 * nw].reshape(nseg, nw, 4)
-        Vw[:, :, 0] = C[:, :, 3]
-        Vw[:, :, 1] = C[:, :, 2]
-        Vw[:, :, 2] = 2.0 * C[:, :, 1]
-        Vw[:, :, 3] = 6.0 * C[:, :, 0]
-    V[:, -1] = 1.0
-    Z = _scratch(system, "Z", X.shape) if modal is not None else X
-    Z[0] = modal[1] @ x0 if modal is not None else x0
-    if len(mats) == 1:
-        np.matmul(V, mats[0][1].T, out=Z[1:])
-    else:
-        for g, (_, G, _) in enumerate(mats):
-            sel = idx == g
-            Z[1:][sel] = V[sel] @ G.T
-    system._cache["scratch_V"] = V
     mod = system.module
+    Cf = cf.reshape(nseg, 4 * nw)
+    if modal is not None and len(groups) == 1:
+        # uniform t: one compiled pass, in blocks kept in cache (input terms, recursion, x = W z, guard)
+        GcT, gc = maps[groups[0]]
+        xT[:, 0] = x0
+        st, kf, i_fail, v_fail = mod.lti_modal_run(GcT, np.zeros(nx) if gc is None else gc, Cf if nw else np.zeros(0),
+                                                   mats[0][2], modal[3], modal[0], modal[1] @ x0, lim, xT)
+        t_fail = float(tt[kf]) if st else float(tt[0])
+        return st, t_fail, i_fail, v_fail, nseg, L["nfev"], L["njev"]
+    Z = _scratch(system, "Z", (tt.size, nx))  # modal states z, or the states x (dense)
+    Z[0] = modal[1] @ x0 if modal is not None else x0
+    for g, h in enumerate(groups):
+        GcT, gc = maps[h]
+        if len(groups) == 1:
+            rows = Z[1:]
+            np.matmul(Cf, GcT, out=rows) if nw else rows.fill(0.0)
+        else:
+            sel = np.flatnonzero(idx == g) + 1
+            rows = Cf[sel - 1] @ GcT if nw else np.zeros((sel.size, nx))
+        if gc is not None:
+            rows += gc
+        if len(groups) > 1:
+            Z[sel] = rows
     if modal is not None:
         mu = np.ascontiguousarray(np.concatenate([m for _, _, m in mats]))
         mod.lti_modal(mu, modal[3], idx, Z)
-        np.matmul(Z, modal[0].T, out=X)
-        system._cache["scratch_Z"] = Z
-        X[0] = x0
-        st, kf, i_fail, v_fail = mod.lti_guard(X, lim)
+        np.matmul(modal[0], Z.T, out=xT)
+        xT[:, 0] = x0
+        st, kf, i_fail, v_fail = mod.lti_guard_t(xT, lim)
     else:
         phit = np.ascontiguousarray(np.stack([Phi.T for Phi, _, _ in mats]).reshape(-1))
-        st, kf, i_fail, v_fail = mod.lti_recur(phit, idx, X, lim)
+        st, kf, i_fail, v_fail = mod.lti_recur(phit, idx, Z, lim)
+        if not st:
+            np.copyto(xT, Z.T)
+    system._cache["scratch_Z"] = Z
     t_fail = float(tt[kf]) if st else float(tt[0])
     return st, t_fail, i_fail, v_fail, nseg, L["nfev"], L["njev"]
 

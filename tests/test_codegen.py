@@ -112,7 +112,7 @@ def test_generated_header_and_parameter_table(eoms):
     assert 'PARAM_INDEX = {' in g.source and '"ks": 2,' in g.source
     assert "0: mb = 300.0" in g.source
     assert g.module_name == f"lg_quarter_car_{g.hash[:12]}"
-    rhs_src = g.source.split("cdef int _rhs(")[1].split("cdef int _post(")[0]
+    rhs_src = g.source.split("cdef int _rhs(")[1].split("cdef int _rhs_post(")[0]
     assert "pow(" not in rhs_src
 
 
@@ -150,5 +150,5 @@ def test_structure_is_exploited(systems):
     hd = systems("half_dof")
     assert hd.info["half_kind"] == "diag_state" and hd.nh == 1 and hd.nx == 3
     # a constant, diagonal mass matrix is divided through: no LU in the right-hand side
-    rhs_src = hd.source_path.read_text().split("cdef int _rhs(")[1].split("cdef int _post(")[0]
+    rhs_src = hd.source_path.read_text().split("cdef int _rhs(")[1].split("cdef int _rhs_post(")[0]
     assert "_lu(" not in rhs_src and "c.minv[" in rhs_src

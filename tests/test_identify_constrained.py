@@ -50,7 +50,10 @@ def test_fit_on_constrained_model_with_half_dof(tmp_path):
     data = write_record(tmp_path / "d.csv", cols)
     o = identify(str(mp), [str(data)], log=lambda s: None)
     rep = json.loads((write_report(o, tmp_path / "out") / "report.json").read_text())
+    # a constant load on x or on the half-DOF node y gives the same outputs (the Maxwell branch passes
+    # no static force): the first declared site is taken and the other is named in the evidence
     assert [(e["kind"], e["site"]) for e in rep["effects"]] == [("constant_force", "x")]
+    assert "cannot tell it from constant_force at y" in rep["effects"][0]["evidence"]
     assert abs(rep["effects"][0]["params"]["force"] - 20.0) < 1.0
     assert abs(rep["after"]["params"]["c2"] - 80.0) < 2.0
     assert rep["after"]["nrmse_total"] < 0.02 < rep["before"]["nrmse_total"]

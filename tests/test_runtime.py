@@ -301,3 +301,66 @@ def test_accelerations_on_demand_for_a_model_without_outputs():
                        for j, tj in enumerate(tt)])
     np.testing.assert_allclose(r.qdd[0], expect, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(r.qd[0], r.x[1])
+
+
+# ------------------------------------------------------------------ compiled spline fit, two inputs
+def _two_bases_model() -> lg.Model:
+    """Two masses under gravity, each on a spring-damper to its own base input, coupled by a spring (LTI, b0 != 0)."""
+    m = lg.Model("lg_two_bases")
+    t = m.t
+    m1, m2, k1, k2, kc, c1, c2, g = m.parameters(m1=3.0, m2=5.0, k1=4000.0, k2=9000.0, kc=1500.0, c1=8.0, c2=15.0,
+                                                 g=9.81)
+    z1, z2 = m.coordinates("z1 z2")
+    w1, w2 = m.inputs("w1 w2")
+    m.kinetic_energy = (m1 * z1.diff(t) ** 2 + m2 * z2.diff(t) ** 2) / 2
+    m.potential_energy = (m1 * z1 + m2 * z2) * g
+    m.element("base1", z1 - w1, stiffness=k1, damping=c1)
+    m.element("base2", z2 - w2, stiffness=k2, damping=c2)
+    m.element("link", z1 - z2, stiffness=kc)
+    m.output("acc1", z1.diff(t, 2))
+    return m
+
+
+@pytest.fixture(scope="module")
+def two_bases():
+    return lg.build(lg.derive(_two_bases_model()))
+
+
+@pytest.mark.parametrize("spacing", ["uniform", "irregular"])
+def test_compiled_spline_fit_equals_scipy_not_a_knot(spacing, two_bases):
+    from scipy.interpolate import CubicSpline
+
+    from lagrange_gen.runtime import spline_coefficients
+
+    rng = np.random.default_rng(4)
+    if spacing == "uniform":
+        t = np.linspace(0.0, 2.0, 2001)
+    else:  # steps from 1e-3 to 2e-2: ratios of 20 between neighbours
+        t = np.concatenate([[0.0], np.cumsum(rng.uniform(1e-3, 2e-2, 400))])
+    Y = np.column_stack([np.sin(7.0 * t) + 0.01 * rng.normal(size=t.size), rng.normal(size=t.size)])
+    tb, cf = spline_coefficients(t, Y, two_bases.module)  # compiled
+    cs = CubicSpline(t, Y, axis=0)
+    expect = np.transpose(cs.c, (1, 2, 0))
+    got = cf.reshape(t.size - 1, 2, 4)
+    for j in range(4):  # each coefficient order against its own scale
+        scale = np.max(np.abs(expect[:, :, j]))
+        assert np.max(np.abs(got[:, :, j] - expect[:, :, j])) <= 1e-10 * scale, j
+    assert np.array_equal(tb, t)
+    # the scipy path (no module) is the same function
+    _, cf2 = spline_coefficients(t, Y)
+    assert np.allclose(cf2, expect.reshape(-1), rtol=0, atol=1e-12 * np.max(np.abs(expect)))
+    # fewer than four knots: scipy (natural for two)
+    tb3, cf3 = spline_coefficients(t[:3], Y[:3], two_bases.module)
+    assert cf3.size == 2 * 2 * 4
+
+
+def test_exact_two_inputs_gravity_two_spacings_against_dopri5(two_bases):
+    s = two_bases
+    t = np.concatenate([np.linspace(0.0, 1.0, 501), np.linspace(1.0, 2.5, 1001)[1:]])
+    w = {"w1": 0.01 * np.sin(2 * np.pi * 3.0 * t), "w2": 0.004 * np.sin(2 * np.pi * 11.0 * t + 0.4)}
+    ref = lg.simulate(s, t, inputs=w, y0=[0.0, 0.01, 0.0, 0.0], rtol=1e-13, atol=1e-15)
+    ex = lg.simulate(s, t, inputs=w, y0=[0.0, 0.01, 0.0, 0.0], method="exact")
+    assert np.any(lg.runtime.lti_matrices(s)["b0"] != 0.0)  # gravity: a constant forcing term
+    assert np.max(np.abs(ex.x - ref.x)) <= 1e-9 * np.max(np.abs(ref.x))
+    assert np.max(np.abs(ex.outputs["acc1"] - ref.outputs["acc1"])) <= 1e-8 * np.max(np.abs(ref.outputs["acc1"]))
+    np.testing.assert_allclose(ex.forces["link"], ref.forces["link"], rtol=0, atol=1e-8 * np.max(np.abs(ref.forces["link"])))

@@ -61,6 +61,23 @@ class Outcome:
     notes: list = field(default_factory=list)
 
 
+#: BIC difference below which two refits count as equally consistent with the data (Kass & Raftery:
+#: differences under 2 are "not worth more than a bare mention")
+TIE_BIC = 2.0
+
+
+def _site_rank(model):
+    """Declaration order of the sites of a model (elements, then coordinates) for breaking exact ties."""
+    names = list(getattr(model, "elements", {}) or {}) + [getattr(c, "name", str(c)) for c in model.q]
+    pos = {n: i for i, n in enumerate(names)}
+
+    def rank(site: str) -> tuple:
+        parts = [p.strip() for p in str(site).split(",")]
+        return tuple(pos.get(p, len(pos)) for p in parts), str(site)
+
+    return rank
+
+
 def _physical(cand, vals: dict, init: dict) -> bool:
     for s in cand.spec.params:
         if s.sign == "+" and s.key in vals:
@@ -307,7 +324,24 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
             log("no refit is physical, significant, material and plausible: nothing more added")
             break
         trials.sort(key=lambda x: x[0])
+        b0 = trials[0][0]
+        # refits the data cannot tell apart: equal BIC up to rounding (e.g. a constant load on either
+        # node of a spring in series with a damper, seen through the same outputs) -> the site
+        # declared first; within TIE_BIC -> named in the evidence as equally consistent
+        same = [x for x in trials if x[0] - b0 <= 1e-9 * abs(b0) + 1e-6]
+        if len(same) > 1:
+            rank = _site_rank(cur_setup.model)
+            first = min(same, key=lambda x: rank(x[1].cand.site))
+            trials.remove(first)
+            trials.insert(0, first)
         bic, s, res2, st2, vals = trials[0]
+        alike = [x for x in trials[1:] if x[0] - bic < TIE_BIC]
+        if alike:
+            s.evidence += ("; the measured channels cannot tell it from " +
+                           ", ".join(f"{x[1].cand.kind} at {x[1].cand.site} (BIC difference {x[0] - bic:.2g})"
+                                     for x in alike) +
+                           f": their refits fit equally well (BIC within {TIE_BIC:g}); a record of another output "
+                           f"may separate them")
         if bic >= current.bic():
             log("the best refit does not lower the BIC: nothing more added")
             break
