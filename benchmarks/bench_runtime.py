@@ -295,10 +295,10 @@ def _bench_exact(s, t, inputs, y0, ref, scale) -> dict:
         t1 = time.perf_counter()
         lg.simulate(s, t, inputs=inputs, y0=y0, method="exact")
         warm.append(time.perf_counter() - t1)
-    L = lg.runtime.lti_matrices(s)
+    L = lg.lti.lti_matrices(s)
     s._cache.clear()
     t1 = time.perf_counter()
-    lg.runtime._lti_step_matrices(L, float(t[1] - t[0]))
+    lg.lti._lti_step_matrices(L, float(t[1] - t[0]))
     out["lg_exact_expm_s"] = time.perf_counter() - t1
     out["lg_exact_s"] = min(cold)
     out["lg_exact_warm_s"] = min(warm)

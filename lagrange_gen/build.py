@@ -8,7 +8,7 @@ flags, the Python, Cython, NumPy, sympy and symengine versions and the lagrange_
 is computed without generating code, so a cache hit costs a hash and an import; the code is
 generated only on a miss.  Next to each module a small ``<module>.json`` keeps what generation
 reported (operation counts, structure), for the :class:`System` of a cache hit.  Builds go to ``$LAGRANGE_GEN_BUILD_DIR`` if set, else to
-the repository's ``generated/`` folder (if writable), else ``./generated``.  Two processes
+the repository's ``generated/`` folder (a source checkout, if writable), else ``./generated``.  Two processes
 building the same module serialise on an ``fcntl`` lock and the compiled file is moved into
 place by an atomic rename, so a reader never sees a half-written module.
 
@@ -64,13 +64,15 @@ def build_dir(out: str | os.PathLike | None = None) -> Path:
     env = os.environ.get("LAGRANGE_GEN_BUILD_DIR")
     if env:
         return Path(env)
-    top = Path(__file__).resolve().parent.parent / "generated"
-    try:
-        top.mkdir(parents=True, exist_ok=True)
-        if os.access(top, os.W_OK):
-            return top
-    except OSError:
-        pass
+    repo = Path(__file__).resolve().parent.parent
+    top = repo / "generated"
+    if (repo / "pyproject.toml").is_file():  # a source checkout (editable install), not site-packages
+        try:
+            top.mkdir(parents=True, exist_ok=True)
+            if os.access(top, os.W_OK):
+                return top
+        except OSError:
+            pass
     return Path.cwd() / "generated"
 
 

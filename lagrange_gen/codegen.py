@@ -38,13 +38,12 @@ from pathlib import Path
 from typing import Iterable
 
 import sympy as sp
-from sympy.printing.c import C99CodePrinter
-from sympy.printing.precedence import precedence
 
 from . import __version__
 from .backend import HAVE_SYMENGINE, to_fast, to_sympy
 from .eom import EOM
 from .errors import BuildError
+from .printer import MAX_PRODUCT_POWER, CythonPrinter  # noqa: F401  (re-exported)
 from .symbolic import T
 
 __all__ = ["Generated", "generate", "content_key", "generator_fingerprint", "CythonPrinter", "TEMPLATE_DIR", "source_hash"]
@@ -55,107 +54,6 @@ if HAVE_SYMENGINE:
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 if not TEMPLATE_DIR.is_dir():  # installed package: templates shipped inside it
     TEMPLATE_DIR = Path(__file__).resolve().parent / "templates"
-
-#: Integer powers up to this magnitude are written as products.
-MAX_PRODUCT_POWER = 32
-
-
-class CythonPrinter(C99CodePrinter):
-    """C99 printer emitting Cython-compatible expressions.
-
-    Integer powers are products (``x*x*x``, ``1.0/(x*x)``), ``Piecewise`` becomes a
-    conditional expression ``(a if c else b)``, logical operators are ``and``/``or``/``not``,
-    and every symbol is printed through ``names`` (a plain-symbol -> C lvalue map).
-    """
-
-    def __init__(self, names: dict, settings: dict | None = None) -> None:
-        super().__init__(settings or {})
-        self._names = names
-
-    def _print_Symbol(self, expr):  # noqa: D102
-        try:
-            return self._names[expr]
-        except KeyError:
-            raise BuildError(f"code generation: symbol {expr} is not a coordinate, rate, input, parameter or time") from None
-
-    _print_Dummy = _print_Symbol
-
-    def _print_Pow(self, expr):  # noqa: D102
-        b, e = expr.base, expr.exp
-        if e.is_Integer and 0 < abs(int(e)) <= MAX_PRODUCT_POWER:
-            k = abs(int(e))
-            base = self.parenthesize(b, precedence(sp.Mul(2, sp.Symbol("z"), evaluate=False)) + 1)
-            prod = "*".join([base] * k)
-            return prod if e > 0 else f"1.0/({prod})"
-        if e == sp.S.Half:
-            return f"sqrt({self._print(b)})"
-        if e == -sp.S.Half:
-            return f"1.0/sqrt({self._print(b)})"
-        if e == sp.Rational(1, 3):
-            return f"cbrt({self._print(b)})"
-        return f"pow({self._print(b)}, {self._print(sp.Float(e) if e.is_Rational else e)})"
-
-    def _print_Rational(self, expr):  # noqa: D102
-        return f"({int(expr.p)}.0/{int(expr.q)}.0)"
-
-    def _print_Integer(self, expr):  # noqa: D102
-        return f"{int(expr)}.0" if abs(int(expr)) < 2**52 else repr(float(expr))
-
-    def _print_Float(self, expr):  # noqa: D102
-        return repr(float(expr))
-
-    def _print_Piecewise(self, expr):  # noqa: D102
-        args = list(expr.args)
-        if args[-1].cond != sp.true:
-            out = "NAN"
-        else:
-            out = self._print(args.pop().expr)
-        for e, c in reversed(args):
-            out = f"(({self._print(e)}) if ({self._print(c)}) else ({out}))"
-        return out
-
-    def _print_And(self, expr):  # noqa: D102
-        return "(" + " and ".join(self._print(a) for a in expr.args) + ")"
-
-    def _print_Or(self, expr):  # noqa: D102
-        return "(" + " or ".join(self._print(a) for a in expr.args) + ")"
-
-    def _print_Not(self, expr):  # noqa: D102
-        return f"(not {self._print(expr.args[0])})"
-
-    def _print_BooleanTrue(self, expr):  # noqa: D102
-        return "True"
-
-    def _print_BooleanFalse(self, expr):  # noqa: D102
-        return "False"
-
-    def _print_sign(self, expr):  # noqa: D102
-        a = self._print(expr.args[0])
-        return f"(1.0 if ({a}) > 0 else (-1.0 if ({a}) < 0 else 0.0))"
-
-    def _print_Heaviside(self, expr):  # noqa: D102
-        a = self._print(expr.args[0])
-        h0 = self._print(expr.args[1]) if len(expr.args) > 1 else "0.5"
-        return f"(1.0 if ({a}) > 0 else ({h0} if ({a}) == 0 else 0.0))"
-
-    def _print_DiracDelta(self, expr):  # noqa: D102
-        return "0.0"
-
-    def _print_Max(self, expr):  # noqa: D102
-        out = self._print(expr.args[0])
-        for a in expr.args[1:]:
-            out = f"fmax({out}, {self._print(a)})"
-        return out
-
-    def _print_Min(self, expr):  # noqa: D102
-        out = self._print(expr.args[0])
-        for a in expr.args[1:]:
-            out = f"fmin({out}, {self._print(a)})"
-        return out
-
-    def _print_Abs(self, expr):  # noqa: D102
-        return f"fabs({self._print(expr.args[0])})"
-
 
 # ------------------------------------------------------------------ backends
 class _NoFast(Exception):
@@ -456,7 +354,7 @@ def _render(name: str, ctx: dict) -> str:
 def generator_fingerprint() -> str:
     """What the emitted text depends on besides the equations: this generator and its templates.
 
-    The SHA-256 of ``codegen.py``, ``backend.py`` and every template file (read on each call, so
+    The SHA-256 of ``codegen.py``, ``printer.py``, ``backend.py`` and every template file (read on each call, so
     an edited template is noticed), and the versions of lagrange_gen, sympy, symengine and
     Jinja2 (printing and elimination depend on them).
     """
@@ -464,7 +362,7 @@ def generator_fingerprint() -> str:
 
     h = hashlib.sha256()
     here = Path(__file__).resolve().parent
-    files = [here / "codegen.py", here / "backend.py"] + sorted(p for p in TEMPLATE_DIR.iterdir() if p.is_file())
+    files = [here / "codegen.py", here / "backend.py", here / "printer.py"] + sorted(p for p in TEMPLATE_DIR.iterdir() if p.is_file())
     for p in files:
         h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
     se_version = _se.__version__ if HAVE_SYMENGINE else "none"

@@ -234,7 +234,7 @@ def test_exact_half_dof_with_input_rates_and_two_spacings(maxwell):
     assert np.max(np.abs(ex.x - ref.x)) <= 1e-9 * np.max(np.abs(ref.x))
     assert np.max(np.abs(ex.qd - ref.qd)) <= 1e-9 * np.max(np.abs(ref.qd))  # half-DOF rate too
     assert np.max(np.abs(ex.outputs["acc"] - ref.outputs["acc"])) <= 1e-8 * np.max(np.abs(ref.outputs["acc"]))
-    L = lg.runtime.lti_matrices(s)
+    L = lg.lti.lti_matrices(s)
     assert np.any(L["B1"] != 0.0)  # the orifice damper to the base: w' enters
     with pytest.raises(lg.SimulationError, match="distinct steps.*method='dopri5'"):
         tr = np.cumsum(np.random.default_rng(0).uniform(1e-3, 2e-3, 300))
@@ -246,7 +246,7 @@ def test_exact_refuses_models_that_are_not_lti(systems, eoms):
     t = np.linspace(0.0, 1.0, 11)
     with pytest.raises(lg.SimulationError, match=r"needs a linear time-invariant model.*not linear.*method='dopri5'"):
         lg.simulate(s, t, inputs={"w": np.zeros_like(t)}, method="exact")
-    from lagrange_gen.runtime import _lti_reason
+    from lagrange_gen.lti import _lti_reason
 
     eom = eoms("chain")
     k1 = next(p for p in eom.params if p.name == "k1")
@@ -255,7 +255,7 @@ def test_exact_refuses_models_that_are_not_lti(systems, eoms):
 
 
 def test_exact_modal_recursion_agrees_with_dense_and_falls_back(systems, eoms, monkeypatch):
-    from lagrange_gen import runtime as rt
+    from lagrange_gen import lti as rt
 
     s = systems("oscillator")
     t = np.linspace(0.0, 3.0, 1501)
@@ -360,7 +360,7 @@ def test_exact_two_inputs_gravity_two_spacings_against_dopri5(two_bases):
     w = {"w1": 0.01 * np.sin(2 * np.pi * 3.0 * t), "w2": 0.004 * np.sin(2 * np.pi * 11.0 * t + 0.4)}
     ref = lg.simulate(s, t, inputs=w, y0=[0.0, 0.01, 0.0, 0.0], rtol=1e-13, atol=1e-15)
     ex = lg.simulate(s, t, inputs=w, y0=[0.0, 0.01, 0.0, 0.0], method="exact")
-    assert np.any(lg.runtime.lti_matrices(s)["b0"] != 0.0)  # gravity: a constant forcing term
+    assert np.any(lg.lti.lti_matrices(s)["b0"] != 0.0)  # gravity: a constant forcing term
     assert np.max(np.abs(ex.x - ref.x)) <= 1e-9 * np.max(np.abs(ref.x))
     assert np.max(np.abs(ex.outputs["acc1"] - ref.outputs["acc1"])) <= 1e-8 * np.max(np.abs(ref.outputs["acc1"]))
     np.testing.assert_allclose(ex.forces["link"], ref.forces["link"], rtol=0, atol=1e-8 * np.max(np.abs(ref.forces["link"])))
