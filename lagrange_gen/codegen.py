@@ -333,9 +333,9 @@ def _matrix_kind(mat: sp.Matrix, P: frozenset) -> str:
 
 
 def _lti_block(nx: int) -> int:
-    """Steps per block of the compiled modal recursion: in cache, and small enough (block x nx x nx
-    below 2.5e5) that OpenBLAS runs its products single-threaded (threads only cost at this size)."""
-    return max(16, min(256, 250_000 // max(1, nx * nx)))
+    """Steps per block of the compiled modal recursion: up to 256, and a block's states (block x nx)
+    within about 100 kB, so that the block stays in cache between its two products."""
+    return max(16, min(256, 12_800 // max(1, nx)))
 
 
 def _render(name: str, ctx: dict) -> str:
