@@ -285,11 +285,12 @@ def _exact(system: System, tt: np.ndarray, p: np.ndarray, cf: np.ndarray, x0: np
            xT: np.ndarray):
     """``method="exact"``: fills xT (nx, nt), the states column-major; returns the status tuple.
 
-    Modal recursion when ``A`` is diagonalisable with a well-conditioned basis (:func:`_modal_basis`):
-    ``z_{k+1} = e^{Blk h} z_k + W^-1 d_k`` (2 x 2 blocks: O(nx) per step), then ``x^T = W Z^T`` in
-    one matrix product and the divergence guard on it; otherwise the dense recursion
-    ``x_{k+1} = Phi x_k + d_k`` (O(nx^2) per step, guarded as it goes).  The input terms
-    ``d_k`` of all steps come from one matrix product with the spline coefficients.
+    Uniform ``t`` and ``A`` diagonalisable with a well-conditioned basis (:func:`_modal_basis`):
+    the modal recursion ``z_{k+1} = e^{Blk h} z_k + W^-1 d_k`` (2 x 2 blocks: O(nx) per step) and
+    ``x^T = W z^T``, in one compiled pass over cache-sized blocks (``lti_modal_run``, guarded).
+    Otherwise (several step sizes, defective or ill-conditioned ``A``) the dense recursion
+    ``x_{k+1} = Phi_g x_k + d_k`` (O(nx^2) per step, guarded as it goes), its input terms from
+    one matrix product per step size with the spline coefficients.
     """
     check_lti(system)
     nw = len(system.inputs)
@@ -301,42 +302,41 @@ def _exact(system: System, tt: np.ndarray, p: np.ndarray, cf: np.ndarray, x0: np
         cache.clear()
         cache["p"] = pkey
         cache["L"] = lti_matrices(system, p)
-        cache["modal"] = _modal_basis(cache["L"]["A"]) if getattr(system.module, "lti_modal", None) else None
     L = cache["L"]
-    modal = cache["modal"]
-    mats = []
     for h in groups:
         if h not in cache:
-            Phi, G = _lti_step_matrices(L, h)
-            mu = None
-            if modal is not None:
-                mu = _modal_step(modal[2], modal[3], h)
-                if not _modal_agrees(modal, mu, Phi):
-                    modal = cache["modal"] = None
-            cache[h] = (Phi, G, mu)
-        mats.append(cache[h])
-    key = "maps_modal" if modal is not None else "maps"
-    maps = cache.setdefault(key, {})
-    for h, (_, G, _) in zip(groups, mats):
-        if h not in maps:
-            maps[h] = _input_maps(G, nw, modal[1] if modal is not None else None)
+            cache[h] = _lti_step_matrices(L, h)
     nseg = tt.size - 1
     mod = system.module
     Cf = cf.reshape(nseg, 4 * nw)
-    if modal is not None and len(groups) == 1:
-        # uniform t: one compiled pass, in blocks kept in cache (input terms, recursion, x = W z, guard)
-        GcT, gc = maps[groups[0]]
-        xT[:, 0] = x0
-        st, kf, i_fail, v_fail = mod.lti_modal_run(GcT, np.zeros(nx) if gc is None else gc, Cf if nw else np.zeros(0),
-                                                   mats[0][2], modal[3], modal[0], modal[1] @ x0, lim, xT)
-        t_fail = float(tt[kf]) if st else float(tt[0])
-        return st, t_fail, i_fail, v_fail, nseg, L["nfev"], L["njev"]
-    Z = _scratch(system, "Z", (tt.size, nx))  # modal states z, or the states x (dense)
-    Z[0] = modal[1] @ x0 if modal is not None else x0
+    if len(groups) == 1 and getattr(mod, "lti_modal_run", None) is not None:
+        if "modal" not in cache:
+            cache["modal"] = _modal_basis(L["A"])
+        modal, h = cache["modal"], groups[0]
+        if modal is not None and ("modal", h) not in cache:
+            Phi, G = cache[h]
+            mu = _modal_step(modal[2], modal[3], h)
+            if _modal_agrees(modal, mu, Phi):
+                cache[("modal", h)] = (mu, *_input_maps(G, nw, modal[1]))
+            else:
+                modal = cache["modal"] = None
+        if modal is not None:
+            mu, GcT, gc = cache[("modal", h)]
+            xT[:, 0] = x0
+            st, kf, i_fail, v_fail = mod.lti_modal_run(GcT, np.zeros(nx) if gc is None else gc,
+                                                       Cf if nw else np.zeros(0), mu, modal[3], modal[0],
+                                                       modal[1] @ x0, lim, xT)
+            t_fail = float(tt[kf]) if st else float(tt[0])
+            return st, t_fail, i_fail, v_fail, nseg, L["nfev"], L["njev"]
+    # dense recursion
+    X = _scratch(system, "Z", (tt.size, nx))
+    X[0] = x0
     for g, h in enumerate(groups):
-        GcT, gc = maps[h]
+        if ("dense", h) not in cache:
+            cache[("dense", h)] = _input_maps(cache[h][1], nw)
+        GcT, gc = cache[("dense", h)]
         if len(groups) == 1:
-            rows = Z[1:]
+            rows = X[1:]
             np.matmul(Cf, GcT, out=rows) if nw else rows.fill(0.0)
         else:
             sel = np.flatnonzero(idx == g) + 1
@@ -344,18 +344,11 @@ def _exact(system: System, tt: np.ndarray, p: np.ndarray, cf: np.ndarray, x0: np
         if gc is not None:
             rows += gc
         if len(groups) > 1:
-            Z[sel] = rows
-    if modal is not None:
-        mu = np.ascontiguousarray(np.concatenate([m for _, _, m in mats]))
-        mod.lti_modal(mu, modal[3], idx, Z)
-        np.matmul(modal[0], Z.T, out=xT)
-        xT[:, 0] = x0
-        st, kf, i_fail, v_fail = mod.lti_guard_t(xT, lim)
-    else:
-        phit = np.ascontiguousarray(np.stack([Phi.T for Phi, _, _ in mats]).reshape(-1))
-        st, kf, i_fail, v_fail = mod.lti_recur(phit, idx, Z, lim)
-        if not st:
-            np.copyto(xT, Z.T)
-    system._cache["scratch_Z"] = Z
+            X[sel] = rows
+    phit = np.ascontiguousarray(np.stack([cache[h][0].T for h in groups]).reshape(-1))
+    st, kf, i_fail, v_fail = mod.lti_recur(phit, idx, X, lim)
+    if not st:
+        np.copyto(xT, X.T)
+    system._cache["scratch_Z"] = X
     t_fail = float(tt[kf]) if st else float(tt[0])
     return st, t_fail, i_fail, v_fail, nseg, L["nfev"], L["njev"]

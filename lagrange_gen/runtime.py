@@ -16,13 +16,12 @@ and the whole integration loop runs in C, without a Python call per step:
     L-stable Rosenbrock 2(3) pair (Shampine-Reichelt) with the compiled Jacobian, for stiff
     models (contact).
 ``"exact"`` (alias ``"lti"``)
-    Exact discretisation of a linear time-invariant model (see :func:`lti_matrices`): with
+    Exact discretisation of a linear time-invariant model (:mod:`lagrange_gen.lti`): with
     cubic-spline inputs the forcing is a cubic polynomial on each output interval, so
     ``x_{k+1} = Phi x_k + d_k`` is the exact solution at the output times, whatever the
-    stiffness.  One matrix exponential per (parameter set, step), the input terms of all steps
-    in one matrix product, the recursion in compiled code: modal (O(nx) per step, on the real
-    block-diagonal form of A, states back by one matrix product) when A is diagonalisable with a
-    well-conditioned basis, else dense (O(nx^2) per step).
+    stiffness.  One matrix exponential per (parameter set, step), the recursion in compiled code:
+    modal for uniform t when A is diagonalisable with a well-conditioned basis (O(nx) per step
+    and BLAS products, in cache-sized blocks), else dense (O(nx^2) per step).
 
 Divergence guard: every accepted step (every output time for ``"exact"``) is checked; a run
 stops with :class:`SimulationError` naming the time and the coordinate when a state component
