@@ -12,9 +12,10 @@ and the whole integration loop runs in C, without a Python call per step:
     classical Runge-Kutta 4, fixed step (the spacing of ``t`` or ``dt=``).
 ``"dopri5"``
     Dormand-Prince 5(4) with error control and dense output at the output times.
-``"rosenbrock"``
-    L-stable Rosenbrock 2(3) pair (Shampine-Reichelt) with the compiled Jacobian, for stiff
-    models (contact).
+``"rosenbrock"`` (alias ``"rodas4"``)
+    RODAS4 (Hairer & Wanner): stiffly accurate, L-stable Rosenbrock method of order 4 with an
+    embedded order-3 error estimate, the compiled Jacobian and one LU per step, for stiff models
+    (contact).
 ``"exact"`` (alias ``"lti"``)
     Exact discretisation of a linear time-invariant model (:mod:`lagrange_gen.lti`): with
     cubic-spline inputs the forcing is a cubic polynomial on each output interval, so
@@ -42,7 +43,7 @@ from .lti import _exact, _scratch, check_lti, lti_matrices  # noqa: F401  (re-ex
 __all__ = ["Result", "simulate", "simulate_many", "static_equilibrium", "spline_coefficients", "lti_matrices",
            "check_lti", "METHODS", "BLOWUP_FACTOR"]
 
-METHODS = {"rk4": 0, "dopri5": 1, "rk45": 1, "rosenbrock": 2, "ros23": 2, "stiff": 2, "exact": 3, "lti": 3}
+METHODS = {"rk4": 0, "dopri5": 1, "rk45": 1, "rosenbrock": 2, "rodas4": 2, "stiff": 2, "exact": 3, "lti": 3}
 
 #: Default divergence bound: this factor times max(1, max|y0|, max|input samples|).
 BLOWUP_FACTOR = 1e8
@@ -253,7 +254,7 @@ def _fail_message(system: System, method: str, status: int, t_fail: float, i_fai
         8: f"the model blew up: {where} reached {v_fail:.6g}, beyond the divergence bound {bound:.3g} "
            f"(set blowup= to change it)",
     }.get(status, system.module.STATUS.get(status, f"status {status}"))
-    if status == 4 and method not in ("rosenbrock", "ros23", "stiff"):
+    if status == 4 and method not in ("rosenbrock", "rodas4", "stiff"):
         reason += "; try method='rosenbrock' for a stiff model"
     return f"simulation of {system.name!r} failed at t = {t_fail:.9g} s: {reason}"
 

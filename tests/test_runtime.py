@@ -35,7 +35,7 @@ def test_double_pendulum_keeps_energy_over_100_periods(systems):
 @pytest.mark.parametrize("method,kw,tol", [
     ("dopri5", dict(rtol=1e-10, atol=1e-12), 1e-8),
     ("rk4", dict(dt=1e-3), 1e-7),
-    ("rosenbrock", dict(rtol=1e-9, atol=1e-11), 1e-5),
+    ("rosenbrock", dict(rtol=1e-9, atol=1e-11), 1e-8),
     ("exact", {}, 1e-12),
 ])
 def test_damped_linear_model_matches_matrix_exponential(method, kw, tol, systems, eoms):
@@ -81,6 +81,24 @@ def test_quarter_car_with_callable_input_and_rk4(systems, eoms):
         assert np.max(np.abs(r.q - q)) <= tol * np.max(np.abs(q))
         assert np.max(np.abs(r.outputs["acc_body"] - outs["acc_body"])) <= 1e3 * tol * np.max(np.abs(outs["acc_body"]))
     assert rk.stats["nsteps"] == 10000
+
+
+def test_rosenbrock_is_fourth_order(systems, eoms):
+    """RODAS4: steps grow like tol^(-1/4) (order 4 with an order-3 estimate) and the error follows rtol."""
+    s, eom = systems("chain"), eoms("chain")
+    M, C, K = (numeric_matrix(eom, X) for X in (eom.M, eom.C, eom.K))
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Mi @ K, -Mi @ C]])
+    x0 = np.array([0.1, -0.05, 0.2, 0.0, 0.3, 0.0])
+    t = np.linspace(0.0, 10.0, 201)
+    exact = np.array([sl.expm(A * tt) @ x0 for tt in t]).T
+    steps, errs = [], []
+    for rtol in (1e-6, 1e-10):
+        r = lg.simulate(s, t, y0=x0, method="rodas4", rtol=rtol, atol=rtol * 1e-2)
+        steps.append(r.stats["nsteps"])
+        errs.append(np.max(np.abs(r.x - exact)) / np.max(np.abs(exact)))
+    assert 7 < steps[1] / steps[0] < 14  # 10^(4/4) = 10; a 2(3) pair needs 10^(4/3) = 21.5
+    assert errs[0] < 1e-5 and errs[1] < 1e-9
 
 
 def test_stiff_contact_rosenbrock(systems):
