@@ -94,9 +94,13 @@ def chain_model() -> lg.Model:
     return m
 
 
-def half_dof_model() -> lg.Model:
-    """Mass on a spring, in parallel with a spring in series with a damper (massless node: half DOF)."""
-    m = lg.Model("lg_half_dof")
+def half_dof_model(nonlinear: bool = True) -> lg.Model:
+    """Mass on a spring, in parallel with a spring in series with a damper (massless node: half DOF).
+
+    ``nonlinear=False``: the linear variant (a plain viscous orifice, no force output), an LTI
+    model whose forcing depends on the base rate w' through the damper.
+    """
+    m = lg.Model("lg_half_dof" if nonlinear else "lg_maxwell_lti")
     t = m.t
     mass, k, kr, cr, c0 = m.parameters(mass=5.0, k=2000.0, kr=1500.0, cr=60.0, c0=2.0)
     z, zh = m.coordinates("z z_h")
@@ -104,6 +108,10 @@ def half_dof_model() -> lg.Model:
     m.kinetic_energy = mass * z.diff(t) ** 2 / 2
     m.element("main", deflection=z - w, stiffness=k, damping=c0)
     m.element("relax", deflection=z - zh, stiffness=kr)
+    if not nonlinear:
+        m.element("orifice", deflection=zh - w, damping=cr)
+        m.output("acc", z.diff(t, 2))
+        return m
     m.element("orifice", deflection=zh - w, damping=cr, force=lambda d, v: 3.0e4 * d ** 3 + 100.0 * d ** 2 * v)
     m.output("acc", z.diff(t, 2))
     m.output("f_orifice", m.force_of("orifice"))

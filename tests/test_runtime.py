@@ -9,6 +9,7 @@ import lagrange_gen as lg
 from lagrange_gen.reduce import numeric_matrix
 from lagrange_gen.reference import ReferenceSystem
 from lagrange_gen.runtime import simulate_many, static_equilibrium
+from conftest import half_dof_model
 
 
 def _pendulum_energy(s, r):
@@ -209,27 +210,9 @@ def test_default_bound_scales_with_y0_and_inputs(systems):
 
 
 # ------------------------------------------------------------------ exact discretisation
-def _maxwell_model() -> lg.Model:
-    """Linear mass on a spring and a Maxwell element (spring in series with a damper: half DOF) over a base w.
-
-    The damper to the base makes the forcing depend on w' as well as w.
-    """
-    m = lg.Model("lg_maxwell_lti")
-    t = m.t
-    mass, k, kr, cr, c0 = m.parameters(mass=5.0, k=2000.0, kr=1500.0, cr=60.0, c0=2.0)
-    z, zh = m.coordinates("z z_h")
-    w = m.input("w")
-    m.kinetic_energy = mass * z.diff(t) ** 2 / 2
-    m.element("main", deflection=z - w, stiffness=k, damping=c0)
-    m.element("relax", deflection=z - zh, stiffness=kr)
-    m.element("orifice", deflection=zh - w, damping=cr)
-    m.output("acc", z.diff(t, 2))
-    return m
-
-
 @pytest.fixture(scope="module")
 def maxwell():
-    return lg.build(lg.derive(_maxwell_model()))
+    return lg.build(lg.derive(half_dof_model(nonlinear=False)))
 
 
 def test_exact_forced_oscillator_against_dopri5(systems):
