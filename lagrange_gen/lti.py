@@ -335,16 +335,11 @@ def _exact(system: System, tt: np.ndarray, p: np.ndarray, cf: np.ndarray, x0: np
         if ("dense", h) not in cache:
             cache[("dense", h)] = _input_maps(cache[h][1], nw)
         GcT, gc = cache[("dense", h)]
-        if len(groups) == 1:
-            rows = X[1:]
-            np.matmul(Cf, GcT, out=rows) if nw else rows.fill(0.0)
-        else:
-            sel = np.flatnonzero(idx == g) + 1
-            rows = Cf[sel - 1] @ GcT if nw else np.zeros((sel.size, nx))
+        uniform = len(groups) == 1
+        sel = slice(1, None) if uniform else np.flatnonzero(idx == g) + 1  # rows k + 1 of the steps k
+        X[sel] = ((Cf if uniform else Cf[sel - 1]) @ GcT) if nw else 0.0
         if gc is not None:
-            rows += gc
-        if len(groups) > 1:
-            X[sel] = rows
+            X[sel] += gc
     phit = np.ascontiguousarray(np.stack([cache[h][0].T for h in groups]).reshape(-1))
     st, kf, i_fail, v_fail = mod.lti_recur(phit, idx, X, lim)
     if not st:
