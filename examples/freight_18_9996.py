@@ -22,6 +22,7 @@
 import sympy as sp
 
 from lagrange_gen import Model
+from lagrange_gen.components import FlangeContact
 from lagrange_gen.bodies import Body
 
 model = Model("freight_18_9996", "Gondola car on 18-9996 bogies, spatial, Malik et al. 2026")
@@ -87,6 +88,19 @@ s_g = model.parameter("s_g", 0.2, unit="mm")                 # gap smoothing wid
 K_0 = model.parameter("K_0", 0.0, unit="kN/m")               # elastic roller bearer (2000 kN/m)
 mu_C = model.parameter("mu_C", 0.3)                          # its friction wedge coefficient
 dz_0 = model.parameter("dz_0", 15.0, unit="mm")              # its initial spring compression
+# bevelled-wedge yaw characteristic of the body-bogie connection (paper, Figure 20): the
+# angular stiffness is K_cpsi + K_cpsi1 for a positive deflection, K_cpsi + K_cpsi2 for a negative
+# one (single bevel: K_cpsi2 = 0; double bevel: K_cpsi1 = K_cpsi2), plus the friction moment F_cpsi.
+# Default 0 / 0 keeps the plain linear K_cpsi of the earlier model; the paper's bevelled wedge is
+# K_cpsi1 = 500 kN*m/rad (examples/freight_studies.py, PAPER).
+K_cpsi1 = model.parameter("K_cpsi1", 0.0, unit="kN*m/rad")  # extra stiffness for deflection > 0
+K_cpsi2 = model.parameter("K_cpsi2", 0.0, unit="kN*m/rad")  # extra stiffness for deflection < 0
+s_psi = model.parameter("s_psi", 0.1, unit="mrad")           # corner smoothing of the bevel
+# flange contact (paper: "track clearance" 7 or 9 mm): each wheel's flange meets its rail once the
+# wheel has moved delta_fl towards that rail; K_fl is the flange-rail contact stiffness in series
+# with the rail's lateral stiffness D_1y. Default K_fl = 0: no flange (the earlier model).
+K_fl = model.parameter("K_fl", 0.0, unit="MN/m")             # flange contact stiffness (50 MN/m)
+delta_fl = model.parameter("delta_fl", 7.0, unit="mm")       # track (flangeway) clearance
 
 # ------------------------------------------------------------------ coordinates
 # q1..q30 as the paper numbers them (the independent ones after the constraints)
@@ -171,8 +185,10 @@ for i in I:
 M_cp = P_K * R_cp / 2                                      # rocking moment of one centre plate
 F_sb = 2 * mu_C * K_0 * dz_0 * b_s                         # yaw friction of two elastic bearers
 for i in I:
-    model.element(f"cpsi_{i}", psi_K - psi[i], stiffness=K_cpsi,
-                  force=lambda dd, v: (F_cpsi + F_sb) * sp.tanh(v / w_f))
+    model.element(f"cpsi_{i}", psi_K - psi[i], stiffness=K_cpsi,   # bevelled wedge + friction
+                  force=lambda dd, v: (K_cpsi1 * (ramp(dd, s_psi) - s_psi / 2)
+                                       - K_cpsi2 * (ramp(-dd, s_psi) - s_psi / 2)
+                                       + (F_cpsi + F_sb) * sp.tanh(v / w_f)))
     model.element(f"cp_{i}", theta_K - theta[i], force=lambda dd, v: M_cp * sp.tanh(K_cp * dd / M_cp))
     for j in J:
         gap = sgn(j) * b_s * (theta_K - theta[i])          # closing of side bearer ij
@@ -196,6 +212,10 @@ for imj in IMJ:
     eps_y = lat.diff(t) / V - psi_W[im]
     model.load(f"X_{n}", along=u_x, force=-F_0 * eps_x)   # u_x = -(-1)^j b_0 psi_K: spin cancels x
     model.load(f"Y_{n}", along=lat, force=-F_0 * eps_y)
+    # flange of wheel imj against its rail: the right wheel (j = 2) when Delta_p > delta_fl, the
+    # left wheel (j = 1) when Delta_p < -delta_fl; exact Max corners (components.FlangeContact)
+    model.element(f"fl_{n}", sgn(j) * Delta_p,
+                  force=FlangeContact(k=K_fl, clearance=delta_fl, two_sided=False))
 
 # ------------------------------------------------------------------ outputs
 for out, el in (("S_cz11", "cz_11"), ("S_cz21", "cz_21"), ("S_cy11", "cy_11")):
@@ -206,6 +226,9 @@ model.output("Delta_psi1", psi_K - psi_b[1])
 model.output("theta_K", theta_K)
 model.output("psi_K", psi_K)
 model.output("S_Bz111", model.force_of("tz_111"))
+for n in ("111", "112"):                                    # flange forces, leading wheelset
+    model.output(f"S_fl{n}", model.force_of(f"fl_{n}"))
+model.output("d_fl111", model.elements["fl_111"].deflection)  # wheel 111 towards its rail (m)
 car.acceleration_output("acc_z_body", None, "z")
 car.acceleration_output("acc_y_body", None, "y")
 car.acceleration_output("acc_z_body_1", plate[1], "z")      # above bogie 1 (centre plate)
