@@ -1,0 +1,381 @@
+"""Freight car fidelity studies of issue 14 (seed 001, Malik et al.): flange contact, bevelled wedge.
+
+The model (examples/freight_18_9996.py) carries, switched off by default so that the earlier
+results stay as they were:
+
+* **flange contact** ``fl_imj``: each wheel's flange meets its rail once the wheel has moved the
+  track clearance ``delta_fl`` (7 or 9 mm) towards it; stiffness ``K_fl`` (in series with the
+  rail's lateral stiffness ``D_1y``), exact ``max`` corners (:class:`lagrange_gen.components.FlangeContact`);
+* the **bevelled-wedge yaw characteristic** of the body-bogie connection ``cpsi_i``: moment
+  ``K_cpsi d + K_cpsi1 max(d, 0) + K_cpsi2 min(d, 0) + F_cpsi tanh(d'/w_f)`` (corners smoothed
+  over ``s_psi`` = 0.1 mrad), so the angular stiffness is ``K_cpsi + K_cpsi1`` for ``d > 0``
+  and ``K_cpsi + K_cpsi2`` for ``d < 0`` (single bevel: ``K_cpsi2 = 0``; double: equal).
+
+:data:`PAPER` is the parameter set of these studies: the paper's single bevelled wedge
+(``K_cpsi1`` = 500 kN·m/rad, ``K_cpsi2`` = 0, ``F_cpsi`` = 20 kN·m), flange contact at 7 mm with
+``K_fl`` = 50 MN/m, and the conicity 0.05 that reproduces the paper's hunting wavelength
+(docs/freight_results.md, section 4). Every study is an :func:`lagrange_gen.sweep` (a local Dask
+cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running cluster):
+
+    python examples/freight_studies.py clearance   # 7 vs 9 mm, 5 mm dips, 60-150 km/h, 3 seeds
+    python examples/freight_studies.py gamma150    # gamma = 0.05 at 150 km/h with / without flange
+    python examples/freight_studies.py yaw         # bevelled-wedge variants at 100/120/140 km/h
+    python examples/freight_studies.py table3      # Table 3 frequencies, 5 seeds x 60 s
+    python examples/freight_studies.py all
+
+Each writes its table (Parquet) to ``--out-dir`` (default ``freight_studies_out``), prints the
+Markdown tables recorded in docs/freight_results.md (section 9) and a figure
+``docs/figures/freight_<study>.png``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+if str(HERE) not in sys.path:
+    sys.path.insert(0, str(HERE))
+import freight_run as fr  # noqa: E402
+
+MODEL_FILE = HERE / "freight_18_9996.py"
+FIG_DIR = HERE.parent / "docs" / "figures"
+
+#: the parameter set of the issue-14 studies (SI)
+PAPER = {"gamma": 0.05, "K_fl": 50e6, "delta_fl": 7e-3, "K_cpsi1": 500e3, "K_cpsi2": 0.0, "F_cpsi": 20e3}
+#: outputs whose peaks (max |x| after the settling time) and RMS (about the mean) are reported
+OUTPUTS = ("S_cz11", "S_cz21", "S_cy11", "Delta_cz11", "Delta_theta1", "Delta_psi1", "theta_K", "psi_K")
+#: a wheelset lateral excursion (m) beyond which a run counts as diverged (no flange: 0.2 m and more)
+DIVERGED = 0.05
+KMH = 3.6
+
+
+# ----------------------------------------------------------------------------- one case
+@dataclass
+class TrackRun:
+    r"""``run(system, params, seed)`` of the sweeps: one compiled run over the paper's track.
+
+    Input: the eq. (11) joint dips of depth ``depth`` on both rails plus the paper's random
+    vertical and horizontal irregularities at ``sigma`` (seed ``seed``), built by
+    :func:`freight_run.track_inputs`. ``planar=True`` restricts the car to its pitch plane: the
+    two rails' vertical inputs are replaced by their mean and the lateral ones by zero, so by
+    symmetry roll, yaw and lateral motion stay zero (checked: ``max|theta_K|`` is returned).
+
+    Metrics: ``peak_<out>`` = max |out| after ``settle`` and ``rms_<out>`` (about the mean) for
+    :data:`OUTPUTS`; ``Q_g = max(|S_cz11| + |S_cz21|)`` (the paper's criterion);
+    ``sb_close`` = b_s max|Delta_theta1| - Delta_0 (m, > 0: the side-bearer gap closed);
+    ``fl_max`` (N), the largest flange force of the leading wheelset; ``y_max`` (m), the largest
+    wheel-to-rail excursion; ``diverged`` (1 if ``y_max`` > :data:`DIVERGED`); with ``freqs``
+    the three dominant frequencies ``f1_<out>..f3_<out>`` (Hz, NaN if fewer) of the Table 3
+    processes (Welch, 20 s segments, :func:`freight_run.dominant_frequencies`).
+
+    Parameters in ``params`` override :attr:`base`; ``V`` (m/s) is the speed, else ``speed_kmh``;
+    the key ``planar`` (0/1) in ``params`` overrides :attr:`planar`.
+    """
+
+    duration: float = 30.0
+    settle: float = 5.0
+    dt: float = 5e-3
+    depth: float = 5e-3
+    sigma: float | None = 1e-3
+    spectrum: str = "paper"
+    base: Mapping[str, float] = field(default_factory=dict)
+    planar: bool = False
+    freqs: bool = False
+    speed_kmh: float = 100.0
+    method: str = "dopri5"
+
+    def params_of(self, params: Mapping[str, Any]) -> tuple[dict[str, float], bool]:
+        """Model parameters (SI) of a case and whether it runs planar."""
+        p = {**self.base, **{k: float(v) for k, v in params.items()}}
+        planar = bool(p.pop("planar", self.planar))
+        p.setdefault("V", self.speed_kmh / KMH)
+        return p, planar
+
+    def inputs(self, system: Any, p: Mapping[str, float], planar: bool, seed: int | None,
+               t: np.ndarray) -> dict[str, np.ndarray]:
+        """The 16 track inputs of the case (restricted to the pitch plane if ``planar``)."""
+        inp = fr.track_inputs(t, p["V"] * KMH, depth=self.depth, sigma=self.sigma, spectrum=self.spectrum,
+                              seed=seed, eom=system.eom, params=p)
+        if planar:
+            for i, m in fr.IM:
+                mean = 0.5 * (inp[f"eta_z{i}{m}1"] + inp[f"eta_z{i}{m}2"])
+                for j in (1, 2):
+                    inp[f"eta_z{i}{m}{j}"] = mean
+                    inp[f"eta_y{i}{m}{j}"] = np.zeros_like(mean)
+        return inp
+
+    def __call__(self, system: Any, params: Mapping[str, Any], seed: int | None) -> dict[str, float]:
+        import lagrange_gen as lg
+
+        p, planar = self.params_of(params)
+        t = np.arange(0.0, self.duration + 0.5 * self.dt, self.dt)
+        res = lg.simulate(system, t, inputs=self.inputs(system, p, planar, seed, t), params=p,
+                          method=self.method, rtol=1e-5, atol=1e-7)
+        return metrics(res, t >= self.settle, fr.param_values(system.eom, p), self.dt, self.freqs)
+
+
+def metrics(res: Any, keep: np.ndarray, pv: Mapping[str, float], dt: float, freqs: bool) -> dict[str, float]:
+    """The metrics of :class:`TrackRun` from a result ``res`` (samples ``keep`` after settling)."""
+    o = {k: np.asarray(v)[keep] for k, v in res.outputs.items()}
+    out: dict[str, float] = {}
+    for name in OUTPUTS:
+        y = o[name]
+        out[f"peak_{name}"] = float(np.abs(y).max())
+        out[f"rms_{name}"] = float(np.sqrt(np.mean((y - y.mean()) ** 2)))
+    out["Q_g"] = float(np.max(np.abs(o["S_cz11"]) + np.abs(o["S_cz21"])))
+    out["sb_close"] = float(pv["b_s"] * out["peak_Delta_theta1"] - pv["Delta_0"])
+    out["fl_max"] = float(max(np.abs(o["S_fl111"]).max(), np.abs(o["S_fl112"]).max()))
+    out["y_max"] = float(np.abs(o["d_fl111"]).max())
+    out["diverged"] = float(not np.all(np.isfinite(o["d_fl111"])) or out["y_max"] > DIVERGED)
+    if freqs:
+        for name in fr.TABLE3:
+            fl = fr.dominant_frequencies(o[name], dt) if np.all(np.isfinite(o[name])) else []
+            for k in range(3):
+                out[f"f{k + 1}_{name}"] = float(fl[k]) if k < len(fl) else math.nan
+    return out
+
+
+# ----------------------------------------------------------------------------- sweeps
+def run_sweep(run: TrackRun, *, grid: Mapping[str, Sequence] | None = None,
+              cases: Sequence[Mapping] | None = None, seeds: Sequence[int] = (1, 2, 3),
+              out: Path | None = None, client: Any = None, workers: int = 2) -> Any:
+    """:func:`lagrange_gen.sweep` of ``run`` over the freight model file (local Dask cluster)."""
+    import cloudpickle
+
+    import lagrange_gen as lg
+
+    cloudpickle.register_pickle_by_value(fr)       # the workers need not import examples/
+    t0 = time.perf_counter()
+    df = lg.sweep(str(MODEL_FILE), grid=grid, cases=cases, run=run, seeds=list(seeds), client=client,
+                  workers=workers, out=out, progress=False)
+    bad = df[df["status"] != "ok"]
+    print(f"  {len(df)} cases in {time.perf_counter() - t0:.0f} s wall, {len(bad)} failed", flush=True)
+    for _, r in bad.iterrows():
+        print(f"  FAILED case {r['case']}: {r['error']}")
+    df.attrs["wall"] = time.perf_counter() - t0
+    return df
+
+
+def seed_stats(df: Any, keys: Sequence[str], cols: Sequence[str]) -> Any:
+    """Mean and standard deviation over the seeds of ``cols``, per value of ``keys``."""
+    ok = df[df["status"] == "ok"]
+    g = ok.groupby(list(keys))[list(cols)]
+    return g.mean().join(g.std(ddof=1).add_suffix("_sd"))
+
+
+def _fmt(m: float, s: float, fac: float = 1.0, nd: str = ".3g") -> str:
+    if not np.isfinite(m):
+        return "-"
+    return f"{m * fac:{nd}} ± {s * fac:.2g}" if np.isfinite(s) else f"{m * fac:{nd}}"
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+# ----------------------------------------------------------------------------- studies
+CLEARANCE_COLS = ("peak_S_cz11", "peak_S_cy11", "peak_Delta_cz11", "peak_Delta_theta1", "peak_theta_K",
+                  "peak_Delta_psi1", "peak_psi_K", "sb_close", "fl_max", "y_max")
+
+
+def study_clearance(a: argparse.Namespace) -> Any:
+    """7 vs 9 mm track clearance over 5 mm dips (+ 1 mm random), 60-150 km/h (paper Figs. 16-17)."""
+    speeds = [60.0, 80.0, 100.0, 120.0, 140.0, 150.0]
+    run = TrackRun(duration=a.duration, depth=5e-3, sigma=1e-3, base=PAPER)
+    df = run_sweep(run, grid={"V": [s / KMH for s in speeds], "delta_fl": [7e-3, 9e-3]}, seeds=a.seeds,
+                   out=a.out_dir / "freight_clearance.parquet", client=a.scheduler, workers=a.workers)
+    df["kmh"] = (df["V"] * KMH).round()
+    df["closed"] = (df["sb_close"] > 0).astype(float)
+    st = seed_stats(df, ["kmh", "delta_fl"], [*CLEARANCE_COLS, "closed"])
+    print("\n| km/h | clearance (mm) | S_cz11 peak (kN) | S_cy11 peak (kN) | Δθ1 peak (mrad) | θ_K peak (mrad) "
+          "| Δψ1 peak (mrad) | side-bearer closing b_s·Δθ1 − Δ0 (mm) | seeds closed | flange force (kN) |")
+    print("|---" * 10 + "|")
+    for (kmh, dfl), r in st.iterrows():
+        print(f"| {kmh:.0f} | {dfl * 1e3:.0f} | {_fmt(r.peak_S_cz11, r.peak_S_cz11_sd, 1e-3)} | "
+              f"{_fmt(r.peak_S_cy11, r.peak_S_cy11_sd, 1e-3)} | {_fmt(r.peak_Delta_theta1, r.peak_Delta_theta1_sd, 1e3)} | "
+              f"{_fmt(r.peak_theta_K, r.peak_theta_K_sd, 1e3)} | {_fmt(r.peak_Delta_psi1, r.peak_Delta_psi1_sd, 1e3)} | "
+              f"{_fmt(r.sb_close, r.sb_close_sd, 1e3, '+.2f')} | {r.closed * len(a.seeds):.0f}/{len(a.seeds)} | "
+              f"{_fmt(r.fl_max, r.fl_max_sd, 1e-3)} |")
+    print("\n9 mm against 7 mm (ratio of the seed means):")
+    print("| km/h | S_cz11 | S_cy11 | Δθ1 | θ_K | Δψ1 |\n|---|---|---|---|---|---|")
+    for kmh in speeds:
+        r7, r9 = st.loc[(kmh, 7e-3)], st.loc[(kmh, 9e-3)]
+        cells = [f"{r9[c] / r7[c]:.2f}" for c in ("peak_S_cz11", "peak_S_cy11", "peak_Delta_theta1",
+                                                    "peak_theta_K", "peak_Delta_psi1")]
+        print(f"| {kmh:.0f} | " + " | ".join(cells) + " |")
+    plot_lines(st, "delta_fl", {7e-3: "7 mm", 9e-3: "9 mm"}, FIG_DIR / "freight_clearance.png",
+               "Track clearance, 5 mm dips + 1 mm random (PAPER set)")
+    return df
+
+
+def plot_lines(st: Any, key: str, labels: Mapping[Any, str], path: Path, title: str) -> None:
+    """Peaks against speed for each value of ``key``, with the seed spread (±1 sd)."""
+    plt = _plt()
+    cols = (("peak_S_cz11", 1e-3, "S_cz11 (kN)"), ("peak_S_cy11", 1e-3, "S_cy11 (kN)"),
+            ("peak_Delta_theta1", 1e3, "Δθ1 (mrad)"), ("peak_Delta_psi1", 1e3, "Δψ1 (mrad)"))
+    fig, axs = plt.subplots(1, 4, figsize=(14, 3.6))
+    for val, lab in labels.items():
+        sub = st.xs(val, level=key)
+        x = np.asarray(sub.index, float)
+        for ax, (c, fac, unit) in zip(axs, cols):
+            ax.errorbar(x, sub[c] * fac, yerr=np.nan_to_num(sub[c + "_sd"]) * fac, marker="o", capsize=3, label=lab)
+            ax.set_title(unit)
+            ax.set_xlabel("km/h")
+    axs[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    print(f"figure: {path}")
+
+
+def study_gamma150(a: argparse.Namespace) -> Any:
+    """gamma = 0.05 at 150 km/h, 10 mm dips + 1 mm random: with the flange (7 mm) and without."""
+    run = TrackRun(duration=60.0, depth=10e-3, sigma=1e-3, base={**PAPER, "V": 150.0 / KMH})
+    df = run_sweep(run, grid={"K_fl": [0.0, PAPER["K_fl"]], "K_cpsi1": [0.0, PAPER["K_cpsi1"]]}, seeds=a.seeds,
+                   out=a.out_dir / "freight_gamma150.parquet", client=a.scheduler, workers=a.workers)
+    print("\n| flange | K_cpsi1 (kN·m/rad) | seed | status | wheel-rail excursion max (mm) | flange force max (kN) | S_cy11 peak (kN) "
+          "| S_cz11 peak (kN) | Δψ1 peak (mrad) | diverged |\n|---|---|---|---|---|---|---|---|---|---|")
+    for _, r in df.iterrows():
+        lab = "none" if r["K_fl"] == 0 else "50 MN/m, 7 mm"
+        if r["status"] != "ok":
+            print(f"| {lab} | {r['K_cpsi1'] * 1e-3:.0f} | {r['seed']} | error: {str(r['error'])[-95:]} | | | | | | |")
+            continue
+        print(f"| {lab} | {r['K_cpsi1'] * 1e-3:.0f} | {r['seed']} | ok | {r['y_max'] * 1e3:.3g} | {r['fl_max'] * 1e-3:.3g} | "
+              f"{r['peak_S_cy11'] * 1e-3:.3g} | {r['peak_S_cz11'] * 1e-3:.3g} | {r['peak_Delta_psi1'] * 1e3:.3g} | "
+              f"{'yes' if r['diverged'] else 'no'} |")
+    return df
+
+
+#: the yaw-characteristic variants of the paper's Figure 20 (SI)
+YAW_CASES = {
+    "single bevel K1=500, K2=0, F=20": {"K_cpsi1": 500e3, "K_cpsi2": 0.0, "F_cpsi": 20e3},
+    "double bevel K1=K2=500, F=20": {"K_cpsi1": 500e3, "K_cpsi2": 500e3, "F_cpsi": 20e3},
+    "K1=K2=0, F=0": {"K_cpsi1": 0.0, "K_cpsi2": 0.0, "F_cpsi": 0.0},
+    "K_cpsi=0, K1=K2=0, F=20": {"K_cpsi": 0.0, "K_cpsi1": 0.0, "K_cpsi2": 0.0, "F_cpsi": 20e3},
+}
+
+
+def study_yaw(a: argparse.Namespace) -> Any:
+    """The bevelled-wedge variants (paper Fig. 20) at 100/120/140 km/h, 5 mm dips + 1 mm random."""
+    speeds = (100.0, 120.0, 140.0)
+    names = list(YAW_CASES)
+    cases = [{"variant": float(k), "V": s / KMH, **YAW_CASES[n]} for s in speeds for k, n in enumerate(names)]
+    run = TrackRun(duration=a.duration, depth=5e-3, sigma=1e-3, base=PAPER)
+    run_v = _VariantRun(run)
+    df = run_sweep(run_v, cases=cases, seeds=a.seeds, out=a.out_dir / "freight_yaw.parquet",
+                   client=a.scheduler, workers=a.workers)
+    df["kmh"] = (df["V"] * KMH).round()
+    cols = ("peak_S_cz11", "peak_S_cy11", "rms_S_cz11", "rms_S_cy11", "peak_Delta_psi1")
+    st = seed_stats(df, ["kmh", "variant"], cols)
+    print("\n| km/h | variant | S_cz11 peak (kN) | S_cy11 peak (kN) | S_cz11 RMS (kN) | S_cy11 RMS (kN) | Δψ1 peak (mrad) "
+          "| peak ratio to single bevel z / y |\n|---|---|---|---|---|---|---|---|")
+    for (kmh, k), r in st.iterrows():
+        ref = st.loc[(kmh, 0.0)]
+        print(f"| {kmh:.0f} | {names[int(k)]} | {_fmt(r.peak_S_cz11, r.peak_S_cz11_sd, 1e-3)} | "
+              f"{_fmt(r.peak_S_cy11, r.peak_S_cy11_sd, 1e-3)} | {_fmt(r.rms_S_cz11, r.rms_S_cz11_sd, 1e-3)} | "
+              f"{_fmt(r.rms_S_cy11, r.rms_S_cy11_sd, 1e-3)} | {_fmt(r.peak_Delta_psi1, r.peak_Delta_psi1_sd, 1e3)} | "
+              f"{r.peak_S_cz11 / ref.peak_S_cz11:.2f} / {r.peak_S_cy11 / ref.peak_S_cy11:.2f} |")
+    plot_lines(st.rename(columns=lambda c: c), "variant", dict(enumerate(names)), FIG_DIR / "freight_yaw.png",
+               "Yaw characteristic of the bevelled wedge, 5 mm dips + 1 mm random")
+    return df
+
+
+@dataclass
+class _VariantRun:
+    """A :class:`TrackRun` whose cases carry a ``variant`` label (dropped before the run)."""
+
+    run: TrackRun
+
+    def __call__(self, system: Any, params: Mapping[str, Any], seed: int | None) -> dict[str, float]:
+        return self.run(system, {k: v for k, v in params.items() if k != "variant"}, seed)
+
+
+def study_table3(a: argparse.Namespace) -> Any:
+    """Table 3: dominant frequencies at 100/120/140/150 km/h, spread over 5 seeds of 60 s."""
+    speeds = (100.0, 120.0, 140.0, 150.0)
+    seeds = a.seeds if len(a.seeds) >= 5 else list(range(1, 6))
+    run = TrackRun(duration=60.0, settle=5.0, depth=5e-3, sigma=1e-3, base=PAPER, freqs=True)
+    df = run_sweep(run, grid={"V": [s / KMH for s in speeds]}, seeds=seeds,
+                   out=a.out_dir / "freight_table3.parquet", client=a.scheduler, workers=a.workers)
+    df["kmh"] = (df["V"] * KMH).round()
+    ok = df[df["status"] == "ok"]
+    print("\n| km/h | process | f1 mean ± sd over seeds (Hz) | per seed: f1 (f2, f3) | paper sim / exp |")
+    print("|---|---|---|---|---|")
+    for s in speeds:
+        sub = ok[ok["kmh"] == s]
+        for name in fr.TABLE3:
+            f1 = sub[f"f1_{name}"].to_numpy()
+            per = "; ".join(
+                f"{r[f'f1_{name}']:.2f}" + (f" ({', '.join(f'{r[c]:.2f}' for c in (f'f2_{name}', f'f3_{name}') if np.isfinite(r[c]))})"
+                                            if np.isfinite(r[f"f2_{name}"]) else "")
+                for _, r in sub.iterrows())
+            sim, exp = fr.TABLE3[name][int(s)]
+            print(f"| {s:.0f} | {name} | {np.nanmean(f1):.2f} ± {np.nanstd(f1, ddof=1):.2f} | {per} | "
+                  f"{', '.join(map(str, sim))} / {', '.join(map(str, exp))} |")
+    plot_table3(ok, speeds, FIG_DIR / "freight_table3_seeds.png")
+    return df
+
+
+def plot_table3(ok: Any, speeds: Sequence[float], path: Path) -> None:
+    """The seeds' dominant frequencies against Table 3 (simulation and experiment)."""
+    plt = _plt()
+    fig, axs = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
+    for ax, name in zip(axs, fr.TABLE3):
+        for s in speeds:
+            sub = ok[ok["kmh"] == s]
+            f1 = sub[f"f1_{name}"].to_numpy()
+            ax.plot([s] * len(f1), f1, "bo", ms=5)
+            for c in (f"f2_{name}", f"f3_{name}"):
+                ax.plot([s + 1.5] * len(sub), sub[c], "b.", ms=3)
+            sim, exp = fr.TABLE3[name][int(s)]
+            ax.plot([s - 1.5] * len(sim), sim, "gs", mfc="none")
+            ax.plot([s - 3.0] * len(exp), exp, "r^")
+        ax.set_title(name)
+        ax.set_xlabel("km/h")
+    axs[0].set_ylabel("dominant frequency (Hz)")
+    axs[0].plot([], [], "bo", label="model f1, each seed (dots: f2, f3)")
+    axs[0].plot([], [], "gs", mfc="none", label="paper, simulation")
+    axs[0].plot([], [], "r^", label="paper, experiment")
+    axs[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    print(f"figure: {path}")
+
+
+STUDIES = {"clearance": study_clearance, "gamma150": study_gamma150, "yaw": study_yaw, "table3": study_table3}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line: one study or ``all`` (see the module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=(*STUDIES, "all"))
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--duration", type=float, default=30.0, help="simulated s per run (clearance, yaw)")
+    ap.add_argument("--workers", type=int, default=2, help="local Dask workers")
+    ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
+    ap.add_argument("--out-dir", type=Path, default=Path("freight_studies_out"))
+    a = ap.parse_args(argv)
+    a.out_dir.mkdir(parents=True, exist_ok=True)
+    FIG_DIR.mkdir(parents=True, exist_ok=True)
+    for name in (STUDIES if a.what == "all" else (a.what,)):
+        print(f"== {name}", flush=True)
+        STUDIES[name](a)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
