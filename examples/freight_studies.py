@@ -18,6 +18,7 @@ results stay as they were:
 cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running cluster):
 
     python examples/freight_studies.py clearance   # 7 vs 9 mm, 5 mm dips, 60-150 km/h, 3 seeds
+    python examples/freight_studies.py gap120      # 120 km/h: side-bearer closing vs clearance 7-15 mm
     python examples/freight_studies.py gamma150    # gamma = 0.05 at 150 km/h with / without flange
     python examples/freight_studies.py yaw         # bevelled-wedge variants at 100/120/140 km/h
     python examples/freight_studies.py table3      # Table 3 frequencies, 5 seeds x 60 s
@@ -54,6 +55,7 @@ OUTPUTS = ("S_cz11", "S_cz21", "S_cy11", "Delta_cz11", "Delta_theta1", "Delta_ps
 #: a wheelset lateral excursion (m) beyond which a run counts as diverged (no flange: 0.2 m and more)
 DIVERGED = 0.05
 KMH = 3.6
+RESUME = [False]        #: set by --resume: each sweep reads its table and runs only the missing cases
 
 
 # ----------------------------------------------------------------------------- one case
@@ -145,16 +147,17 @@ def metrics(res: Any, keep: np.ndarray, pv: Mapping[str, float], dt: float, freq
 # ----------------------------------------------------------------------------- sweeps
 def run_sweep(run: TrackRun, *, grid: Mapping[str, Sequence] | None = None,
               cases: Sequence[Mapping] | None = None, seeds: Sequence[int] = (1, 2, 3),
-              out: Path | None = None, client: Any = None, workers: int = 2) -> Any:
+              out: Path | None = None, client: Any = None, workers: int = 2, resume: bool = False) -> Any:
     """:func:`lagrange_gen.sweep` of ``run`` over the freight model file (local Dask cluster)."""
     import cloudpickle
 
     import lagrange_gen as lg
 
     cloudpickle.register_pickle_by_value(fr)       # the workers need not import examples/
+    resume = resume or RESUME[0]
     t0 = time.perf_counter()
     df = lg.sweep(str(MODEL_FILE), grid=grid, cases=cases, run=run, seeds=list(seeds), client=client,
-                  workers=workers, out=out, progress=False)
+                  workers=workers, out=out, progress=False, resume=resume and out is not None and out.exists())
     bad = df[df["status"] != "ok"]
     print(f"  {len(df)} cases in {time.perf_counter() - t0:.0f} s wall, {len(bad)} failed", flush=True)
     for _, r in bad.iterrows():
@@ -220,6 +223,27 @@ def study_clearance(a: argparse.Namespace) -> Any:
     return df
 
 
+def study_gap120(a: argparse.Namespace) -> Any:
+    """At 120 km/h (5 mm dips + 1 mm random): the side-bearer closing against the track clearance,
+    up to a clearance the flange never reaches (1 m, the car without flange contact)."""
+    clear = [7e-3, 9e-3, 11e-3, 13e-3, 15e-3, 1.0]
+    run = TrackRun(duration=a.duration, depth=5e-3, sigma=1e-3, base={**PAPER, "V": 120.0 / KMH})
+    df = run_sweep(run, grid={"delta_fl": clear}, seeds=a.seeds, out=a.out_dir / "freight_gap120.parquet",
+                   client=a.scheduler, workers=a.workers)
+    df["closed"] = (df["sb_close"] > 0).astype(float)
+    st = seed_stats(df, ["delta_fl"], ["peak_Delta_theta1", "peak_theta_K", "sb_close", "closed", "y_max",
+                                        "peak_S_cz11", "peak_S_cy11"])
+    print("\n| clearance (mm) | Δθ1 peak (mrad) | θ_K peak (mrad) | closing b_s·Δθ1 − Δ0 (mm) | seeds closed "
+          "| wheel-rail excursion (mm) | S_cz11 peak (kN) | S_cy11 peak (kN) |\n|---|---|---|---|---|---|---|---|")
+    for dfl, r in st.iterrows():
+        lab = "none (1 m)" if dfl > 0.5 else f"{dfl * 1e3:.0f}"
+        print(f"| {lab} | {_fmt(r.peak_Delta_theta1, r.peak_Delta_theta1_sd, 1e3)} | "
+              f"{_fmt(r.peak_theta_K, r.peak_theta_K_sd, 1e3)} | {_fmt(r.sb_close, r.sb_close_sd, 1e3, '+.2f')} | "
+              f"{r.closed * len(a.seeds):.0f}/{len(a.seeds)} | {_fmt(r.y_max, r.y_max_sd, 1e3)} | "
+              f"{_fmt(r.peak_S_cz11, r.peak_S_cz11_sd, 1e-3)} | {_fmt(r.peak_S_cy11, r.peak_S_cy11_sd, 1e-3)} |")
+    return df
+
+
 def plot_lines(st: Any, key: str, labels: Mapping[Any, str], path: Path, title: str) -> None:
     """Peaks against speed for each value of ``key``, with the seed spread (±1 sd)."""
     plt = _plt()
@@ -278,7 +302,7 @@ def study_yaw(a: argparse.Namespace) -> Any:
     df = run_sweep(run_v, cases=cases, seeds=a.seeds, out=a.out_dir / "freight_yaw.parquet",
                    client=a.scheduler, workers=a.workers)
     df["kmh"] = (df["V"] * KMH).round()
-    cols = ("peak_S_cz11", "peak_S_cy11", "rms_S_cz11", "rms_S_cy11", "peak_Delta_psi1")
+    cols = ("peak_S_cz11", "peak_S_cy11", "rms_S_cz11", "rms_S_cy11", "peak_Delta_psi1", "peak_Delta_theta1")
     st = seed_stats(df, ["kmh", "variant"], cols)
     print("\n| km/h | variant | S_cz11 peak (kN) | S_cy11 peak (kN) | S_cz11 RMS (kN) | S_cy11 RMS (kN) | Δψ1 peak (mrad) "
           "| peak ratio to single bevel z / y |\n|---|---|---|---|---|---|---|---|")
@@ -288,7 +312,7 @@ def study_yaw(a: argparse.Namespace) -> Any:
               f"{_fmt(r.peak_S_cy11, r.peak_S_cy11_sd, 1e-3)} | {_fmt(r.rms_S_cz11, r.rms_S_cz11_sd, 1e-3)} | "
               f"{_fmt(r.rms_S_cy11, r.rms_S_cy11_sd, 1e-3)} | {_fmt(r.peak_Delta_psi1, r.peak_Delta_psi1_sd, 1e3)} | "
               f"{r.peak_S_cz11 / ref.peak_S_cz11:.2f} / {r.peak_S_cy11 / ref.peak_S_cy11:.2f} |")
-    plot_lines(st.rename(columns=lambda c: c), "variant", dict(enumerate(names)), FIG_DIR / "freight_yaw.png",
+    plot_lines(st, "variant", dict(enumerate(names)), FIG_DIR / "freight_yaw.png",
                "Yaw characteristic of the bevelled wedge, 5 mm dips + 1 mm random")
     return df
 
@@ -356,7 +380,8 @@ def plot_table3(ok: Any, speeds: Sequence[float], path: Path) -> None:
     print(f"figure: {path}")
 
 
-STUDIES = {"clearance": study_clearance, "gamma150": study_gamma150, "yaw": study_yaw, "table3": study_table3}
+STUDIES = {"clearance": study_clearance, "gap120": study_gap120, "gamma150": study_gamma150, "yaw": study_yaw,
+           "table3": study_table3}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -368,7 +393,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="local Dask workers")
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
     ap.add_argument("--out-dir", type=Path, default=Path("freight_studies_out"))
+    ap.add_argument("--resume", action="store_true", help="run only the cases missing from --out-dir's tables")
     a = ap.parse_args(argv)
+    RESUME[0] = a.resume
     a.out_dir.mkdir(parents=True, exist_ok=True)
     FIG_DIR.mkdir(parents=True, exist_ok=True)
     for name in (STUDIES if a.what == "all" else (a.what,)):
