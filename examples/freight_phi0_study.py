@@ -21,7 +21,7 @@ Both see the same seeds (common random numbers). The sweep runs on a local Dask 
 
 Writes ``<out-dir>/freight_phi0.parquet`` and ``.nc`` (dims phi_0, K_cz, planar, seed), the figure
 ``docs/figures/freight_phi0_qg.png`` (Q_g contours, the optimum phi_0 per stiffness) and prints
-the tables recorded in docs/freight_results.md (section 10).
+the tables recorded in docs/freight_results.md (section 9).
 """
 from __future__ import annotations
 

@@ -25,7 +25,7 @@ cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running clust
     python examples/freight_studies.py all
 
 Each writes its table (Parquet) to ``--out-dir`` (default ``freight_studies_out``), prints the
-Markdown tables recorded in docs/freight_results.md (section 9) and a figure
+Markdown tables recorded in docs/freight_results.md (section 8) and a figure
 ``docs/figures/freight_<study>.png``.
 """
 from __future__ import annotations
