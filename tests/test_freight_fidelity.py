@@ -8,6 +8,7 @@ which diverges without flange contact (docs/freight_results.md, section 8.2), is
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +22,11 @@ MODEL = ROOT / "examples" / "freight_18_9996.py"
 
 
 def _load(name: str):
+    if name in sys.modules:
+        return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod                    # dataclasses look their module up there
     spec.loader.exec_module(mod)
     return mod
 
