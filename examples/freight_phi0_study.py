@@ -18,6 +18,7 @@ Both see the same seeds (common random numbers). The sweep runs on a local Dask 
 
     python examples/freight_phi0_study.py                     # 5 x 5 grid x 2 models x 2 seeds
     python examples/freight_phi0_study.py --seeds 1 --duration 8   # quicker
+    python examples/freight_phi0_study.py --resume            # only the cases missing from the table
 
 Writes ``<out-dir>/freight_phi0.parquet`` and ``.nc`` (dims phi_0, K_cz, planar, seed), the figure
 ``docs/figures/freight_phi0_qg.png`` (Q_g contours, the optimum phi_0 per stiffness) and prints
@@ -44,7 +45,8 @@ SPEED_KMH = 100.0
 REFERENCE = (0.12, 8000.0)
 
 
-def study(seeds: Sequence[int], duration: float, workers: int, scheduler: str | None, out_dir: Path) -> Any:
+def study(seeds: Sequence[int], duration: float, workers: int, scheduler: str | None, out_dir: Path,
+          resume: bool = False) -> Any:
     """Run the sweep and return its table (one row per phi_0, K_cz, planar, seed)."""
     import cloudpickle
 
@@ -53,7 +55,7 @@ def study(seeds: Sequence[int], duration: float, workers: int, scheduler: str | 
                       base={**fs.PAPER, "V": SPEED_KMH / fs.KMH})
     grid = {"phi_0": list(PHI0), "K_cz": [k * 1e3 / 2 for k in K2], "planar": [0.0, 1.0]}
     out = out_dir / "freight_phi0.parquet"
-    df = fs.run_sweep(run, grid=grid, seeds=seeds, out=out, client=scheduler, workers=workers)
+    df = fs.run_sweep(run, grid=grid, seeds=seeds, out=out, client=scheduler, workers=workers, resume=resume)
     try:
         from lagrange_gen.sweep import to_xarray
 
@@ -109,8 +111,10 @@ def plot(surf: dict[str, np.ndarray], path: Path) -> None:
     P = np.array(PHI0) * 100
     for ax, name in zip(axs, ("planar", "spatial")):
         q = surf[name] * 1e-3
-        cs = ax.contourf(P, K2, q, levels=12, cmap="viridis")
-        ax.contour(P, K2, q, levels=12, colors="k", linewidths=0.4)
+        top = min(np.nanmax(q), 2.5 * np.nanmin(q[np.isfinite(q)]))   # the resonant corner saturates
+        lev = np.linspace(np.nanmin(q), top, 13)
+        cs = ax.contourf(P, K2, q, levels=lev, cmap="viridis", extend="max")
+        ax.contour(P, K2, q, levels=lev, colors="k", linewidths=0.4)
         fig.colorbar(cs, ax=ax, label="Q_g (kN)")
         best = [P[int(np.nanargmin(r))] for r in q]
         ax.plot(best, K2, "w*-", ms=10, label="φ_opt per 2K_cz")
@@ -135,9 +139,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
     ap.add_argument("--out-dir", type=Path, default=Path("freight_studies_out"))
     ap.add_argument("--figure", type=Path, default=fs.FIG_DIR / "freight_phi0_qg.png")
+    ap.add_argument("--resume", action="store_true", help="run only the cases missing from the saved table")
     a = ap.parse_args(argv)
     a.out_dir.mkdir(parents=True, exist_ok=True)
-    df = study(a.seeds, a.duration, a.workers, a.scheduler, a.out_dir)
+    df = study(a.seeds, a.duration, a.workers, a.scheduler, a.out_dir, a.resume)
     surf = report(df)
     a.figure.parent.mkdir(parents=True, exist_ok=True)
     plot(surf, a.figure)
