@@ -1,0 +1,259 @@
+"""Checks of the full seed-000 model (``examples/dmu_trailer.py``): preload, air-spring dynamic stiffness, modes, APU line, 10 s runs.
+
+Run ``python examples/dmu_trailer_run.py`` (add ``--quick`` to skip the integrator comparison)
+to print the check figures of ``docs/dmu_trailer.md``; ``--json`` prints them as JSON.
+``--quick`` runs only dopri5 (rosenbrock takes ~100 times longer on this 116-state model: its
+Jacobian costs more than the explicit steps it saves).
+
+Functions (used by ``tests/test_seed_dmu_full.py`` and ``benchmarks/bench_vehicles.py``):
+
+* :func:`build` -- the compiled system (cached by the project's build cache);
+* :func:`equilibrium` -- the static equilibrium and the air-spring forces in it;
+* :func:`air_spring_dynamic_stiffness` -- ``|F_1|/A`` and the loss angle of one Berg air spring
+  on a displacement rig at +-1 mm (Figs. 14-15);
+* :func:`body_modes` -- the oscillatory modes about the static equilibrium (``lg.modes``);
+* :func:`track_inputs` -- random vertical and alignment irregularities under the eight wheels
+  with their per-axle delays (:func:`lagrange_gen.track.vehicle_inputs`);
+* :func:`run_10s` -- a 10 s nonlinear run: build time, wall time, real-time factor, APU line.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from scipy import signal
+
+import lagrange_gen as lg
+from lagrange_gen import components
+from lagrange_gen.evaluators.compiled import CompiledEvaluator
+from lagrange_gen.linear import static_equilibrium
+from lagrange_gen.loader import load_model
+from lagrange_gen.track import vehicle_inputs
+
+HERE = Path(__file__).resolve().parent
+MODEL_FILE = HERE / "dmu_trailer.py"
+WHEEL_POSITIONS = (0.0, 2.5, 19.0, 21.5)   # behind wheelset 1 (m): 2 lw, 2 lc, 2 lc + 2 lw
+BODY_COORDS = ("x_c", "y_c", "z_c", "phi_c", "th_c", "psi_c")
+M_C = 33142.0                              # car-body mass (kg), Table 1
+
+
+@lru_cache(maxsize=None)
+def _eom():
+    return lg.derive(load_model(MODEL_FILE))
+
+
+_BUILD_SECONDS: dict = {}
+
+
+@lru_cache(maxsize=None)
+def build() -> lg.System:
+    """Derive and compile ``examples/dmu_trailer.py`` (once per process; the build cache is reused)."""
+    t0 = time.perf_counter()
+    system = lg.build(_eom())
+    _BUILD_SECONDS["build"] = time.perf_counter() - t0
+    return system
+
+
+def equilibrium(system: lg.System | None = None, params=None) -> dict:
+    """Static equilibrium (Newton on the compiled right-hand side) and the air-spring forces there.
+
+    Returns ``q`` (array), ``coords`` (names), ``air_spring_force`` (N, each of the four: the
+    force ``(p0 - pa) Ae + Kez z + Kvz (z - ws) + k_h (z - x2)`` at the equilibrium),
+    ``quarter_weight`` (``mc g / 4``, N) and ``preload`` (N).
+    """
+    system = system or build()
+    ev = CompiledEvaluator(system)
+    p = ev.param_vector(params)
+    q = static_equilibrium(ev, p)
+    x = np.zeros(system.nx)
+    x[:system.n] = q
+    w = np.zeros(len(system.inputs))
+    y = np.asarray(ev.output_values(0.0, x, p, w, w, w), dtype=float)
+    names = list(system.coordinates)
+    forces = {nm: float(y[list(system.outputs).index(f"f_{nm}")]) for nm in ("as1L", "as1R", "as2L", "as2R")}
+    a = components.BergAirSpring.seed000()
+    pv = dict(zip(system.params, p))
+    return {"q": q, "coords": names, "air_spring_force": forces,
+            "quarter_weight": pv["mc"] * pv["g"] / 4.0, "preload": a.preload}
+
+
+def _berg_rig():
+    m = lg.Model("dmu_berg_rig")
+    amp, om = m.parameters(Amp=1e-3, om=2 * np.pi)
+    spring = components.BergAirSpring.seed000()
+    m.output("F", spring.attach(m, "as", deflection=amp * sp.sin(om * m.t)))
+    return lg.build(lg.derive(m)), spring
+
+
+def air_spring_dynamic_stiffness(freqs=(0.5, 3.0, 5.0, 6.0, 6.7, 7.0, 7.25, 7.5, 8.0, 9.0, 10.0, 15.0),
+                                 amplitude: float = 1e-3, periods: int = 14) -> dict:
+    """Dynamic stiffness ``|F_1| / A`` (N/m) and loss angle (deg) of one air spring at ``amplitude``.
+
+    A displacement rig ``z = A sin(2 pi f t)`` drives ``BergAirSpring.seed000()`` (compiled);
+    the first harmonic of ``F - F0`` over the last 4 of ``periods`` periods gives
+    ``K = |F_1| / A`` and the loss angle ``atan2(F_cos, F_sin)`` (Figs. 14-15 of the paper).
+    """
+    system, spring = _berg_rig()
+    K, loss = [], []
+    for f in freqs:
+        w = 2 * np.pi * f
+        t = np.linspace(0.0, periods / f, periods * 200 + 1)
+        r = lg.simulate(system, t, params={"om": w, "Amp": amplitude}, rtol=1e-9, atol=1e-12)
+        sel = t >= (periods - 4) / f
+        tt, F = t[sel], r.outputs["F"][sel] - spring.preload
+        span = tt[-1] - tt[0]
+        fc = 2 / span * np.trapezoid(F * np.cos(w * tt), tt)
+        fs = 2 / span * np.trapezoid(F * np.sin(w * tt), tt)
+        K.append(float(np.hypot(fc, fs) / amplitude))
+        loss.append(float(np.degrees(np.arctan2(fc, fs))))
+    k = np.array(K)
+    return {"f_hz": list(freqs), "K_N_per_m": K, "loss_deg": loss, "f_peak_hz": float(freqs[int(np.argmax(k))]),
+            "K_peak_N_per_m": float(k.max()), "air_mass_resonance_hz": spring.resonance_hz()}
+
+
+def body_modes(system: lg.System | None = None, params=None, f_max: float = 12.0) -> list[dict]:
+    """Oscillatory modes (0 < damping ratio < 1) below ``f_max`` about the static equilibrium.
+
+    Each: ``f_hz`` (natural frequency), ``f_damped_hz``, ``zeta`` and ``main`` (the three
+    coordinates with the largest shares of the modal kinetic energy).
+    """
+    system = system or build()
+    ms = lg.modes(_eom(), params=params, evaluator=CompiledEvaluator(system))
+    out = []
+    for m in ms:
+        if 0.0 < m.damping_ratio < 0.999 and m.natural_frequency <= f_max:
+            top = sorted(m.energy.items(), key=lambda kv: -kv[1])[:3]
+            out.append({"f_hz": m.natural_frequency, "f_damped_hz": m.frequency, "zeta": m.damping_ratio,
+                        "main": [(k, round(float(v), 3)) for k, v in top]})
+    return out
+
+
+def track_inputs(t: np.ndarray, speed_ms: float, seed: int = 1, spectrum: str = "german-low") -> dict:
+    """Random rail-top elevation and alignment under the 8 wheels (delays ``xi_j / V``), model input names."""
+    return vehicle_inputs(t, speed_ms, WHEEL_POSITIONS, "eta_{d}_{wheel1}_{s}", positive_down=False,
+                          vertical_psd=f"{spectrum}:vertical", alignment_psd=f"{spectrum}:alignment", seed=seed)
+
+
+def line_psd(t: np.ndarray, a: np.ndarray, f0: float = 50.0, nperseg: int = 2048) -> dict:
+    """Welch PSD of ``a``: the ratio of its value at ``f0`` to the median over ``2 < |f - f0| < 10`` Hz,
+    and the amplitude of the line, ``sqrt(2 P)`` with ``P`` the power within ``f0 +- 2`` Hz above that floor."""
+    fs = 1.0 / float(np.median(np.diff(t)))
+    f, S = signal.welch(a - a.mean(), fs=fs, nperseg=min(nperseg, a.size))
+    k = int(np.argmin(abs(f - f0)))
+    near = (abs(f - f0) < 10.0) & (abs(f - f0) > 2.0)
+    band = abs(f - f0) <= 2.0
+    power = float(np.trapezoid(S[band], f[band]) - np.median(S[near]) * (f[band][-1] - f[band][0]))
+    return {"f": f, "S": S, "f_line_hz": float(f[k]), "S_line": float(S[k]),
+            "line_to_floor": float(S[k] / np.median(S[near])), "line_amplitude": math.sqrt(max(power, 0.0) * 2.0)}
+
+
+def apu_force(params=None) -> float:
+    """APU force amplitude ``F0 = m e (2 pi f)^2`` (N) at the model's defaults and ``params``."""
+    d = {"me_apu": 0.02, "f_apu": 50.0, **dict(params or {})}
+    return d["me_apu"] * (2 * math.pi * d["f_apu"]) ** 2
+
+
+def run_10s(speed_kmh: float = 100.0, method: str = "dopri5", duration: float = 10.0, seed: int = 1,
+            dt_out: float = 1e-3, rtol: float = 1e-5, atol: float = 1e-8, params=None) -> dict:
+    """A nonlinear run over a random track (German low-disturbance spectra), started at the static equilibrium.
+
+    Returns ``build_s`` (derive + compile, or the load from the build cache, the first time
+    :func:`build` ran in this process), ``wall_s``,
+    ``real_time_factor`` (wall / simulated time), ``method``, ``stats``, the RMS car-body
+    accelerations and the APU line (``apu_line_to_floor``: PSD of the car-body vertical
+    acceleration at 50 Hz over its median within 40-60 Hz), ``apu_line_amplitude`` (the 50 Hz
+    amplitude of that acceleration, m/s^2) against ``apu_force_over_mc`` (``F0 / mc``: the car
+    body, far above its suspension modes, responds as a free mass) and ``result`` (the Result).
+    """
+    system = build()
+    build_s = _BUILD_SECONDS["build"]
+    p = dict(params or {})
+    p["V"] = speed_kmh / 3.6
+    eq = equilibrium(system, p)
+    y0 = np.zeros(system.nx)
+    y0[:system.n] = eq["q"]
+    t = np.arange(0.0, duration + dt_out / 2, dt_out)
+    inputs = track_inputs(t, speed_kmh / 3.6, seed=seed)
+    t1 = time.perf_counter()
+    r = lg.simulate(system, t, inputs=inputs, params=p, y0=y0, method=method, rtol=rtol, atol=atol)
+    wall = time.perf_counter() - t1
+    skip = t >= min(1.0, duration / 5)
+    az, ay = r.outputs["acc_c_z"][skip], r.outputs["acc_c_y"][skip]
+    line = line_psd(t[skip], az)
+    return {"model": "dmu_trailer", "speed_kmh": speed_kmh, "method": method, "duration_s": duration,
+            "build_s": build_s, "wall_s": wall, "real_time_factor": wall / duration,
+            "n_states": system.nx, "stats": {k: v for k, v in r.stats.items()},
+            "rms_acc_c_z": float(np.std(az)), "rms_acc_c_y": float(np.std(ay)),
+            "rms_acc_b1_z": float(np.std(r.outputs["acc_b1_z"][skip])),
+            "max_buffer_force_N": float(np.max(np.abs(np.r_[r.outputs["f_buf1"], r.outputs["f_buf2"]]))),
+            "apu_line_hz": line["f_line_hz"], "apu_line_to_floor": line["line_to_floor"],
+            "apu_line_amplitude": line["line_amplitude"], "apu_force_over_mc": apu_force(p) / M_C, "result": r}
+
+
+def report(compare: bool = True) -> dict:
+    """All check figures (see ``docs/dmu_trailer.md``)."""
+    system = build()
+    out: dict = {"build_s": _BUILD_SECONDS.get("build"), "n_coordinates": system.n, "n_half_dof": system.nh,
+                 "n_states": system.nx}
+    eq = equilibrium(system)
+    f = eq["air_spring_force"]
+    out["preload"] = {"quarter_body_weight_N": eq["quarter_weight"], "preload_N": eq["preload"],
+                      "air_spring_force_N": f, "preload_rel_diff": (eq["quarter_weight"] - eq["preload"])
+                      / eq["quarter_weight"]}
+    out["air_spring"] = air_spring_dynamic_stiffness()
+    out["modes"] = body_modes(system)
+    runs = []
+    for method in (("dopri5", "rosenbrock") if compare else ("dopri5",)):
+        r = run_10s(method=method)
+        r.pop("result")
+        runs.append(r)
+    out["runs"] = runs
+    return out
+
+
+def _print(rep: dict) -> None:
+    p = rep["preload"]
+    print(f"model dmu_trailer: {rep['n_coordinates']} coordinates ({rep['n_half_dof']} half DOF), "
+          f"{rep['n_states']} states; build {rep['build_s']:.1f} s")
+    print(f"static air-spring force {min(p['air_spring_force_N'].values()) / 1e3:.3f} kN = mc g/4 "
+          f"{p['quarter_body_weight_N'] / 1e3:.3f} kN; preload (p0-pa)Ae {p['preload_N'] / 1e3:.3f} kN "
+          f"({100 * p['preload_rel_diff']:.3f} % less)")
+    a = rep["air_spring"]
+    print(f"air spring at +-1 mm: peak {a['K_peak_N_per_m'] / 1e3:.0f} kN/m at {a['f_peak_hz']} Hz "
+          f"(air-mass resonance {a['air_mass_resonance_hz']:.2f} Hz)")
+    print("  f (Hz)    " + " ".join(f"{f:6.2f}" for f in a["f_hz"]))
+    print("  K (kN/m)  " + " ".join(f"{k / 1e3:6.0f}" for k in a["K_N_per_m"]))
+    print("  loss (deg)" + " ".join(f"{x:6.1f}" for x in a["loss_deg"]))
+    print("modes about the static equilibrium (0 < zeta < 1, f < 12 Hz):")
+    for m in rep["modes"]:
+        print(f"  {m['f_hz']:7.3f} Hz  zeta {m['zeta']:.3f}  {m['main']}")
+    for r in rep["runs"]:
+        print(f"10 s at {r['speed_kmh']:.0f} km/h, {r['method']}: wall {r['wall_s']:.1f} s, real-time factor "
+              f"{r['real_time_factor']:.2f}, steps {r['stats'].get('nsteps')}; rms car body z "
+              f"{r['rms_acc_c_z']:.3f} y {r['rms_acc_c_y']:.3f} m/s^2; APU line at {r['apu_line_hz']:.1f} Hz, "
+              f"{r['apu_line_to_floor']:.3g} x the floor, amplitude {r['apu_line_amplitude']:.4f} m/s^2 "
+              f"(F0/mc = {r['apu_force_over_mc']:.4f})")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="one integrator only (dopri5)")
+    ap.add_argument("--json", action="store_true", help="print JSON")
+    args = ap.parse_args(argv)
+    rep = report(compare=not args.quick)
+    if args.json:
+        print(json.dumps(rep, indent=1, default=float))
+    else:
+        _print(rep)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
