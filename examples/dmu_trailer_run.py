@@ -7,6 +7,7 @@ Jacobian costs more than the explicit steps it saves).
 
 Functions (used by ``tests/test_seed_dmu_full.py`` and ``benchmarks/bench_vehicles.py``):
 
+* :func:`namespace`, :func:`eom` -- the model file's namespace and its equations (once per process);
 * :func:`build` -- the compiled system (cached by the project's build cache);
 * :func:`equilibrium` -- the static equilibrium and the air-spring forces in it;
 * :func:`air_spring_dynamic_stiffness` -- ``|F_1|/A`` and the loss angle of one Berg air spring
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import runpy
 import sys
 import time
 from functools import lru_cache
@@ -34,7 +36,6 @@ import lagrange_gen as lg
 from lagrange_gen import components
 from lagrange_gen.evaluators.compiled import CompiledEvaluator
 from lagrange_gen.linear import static_equilibrium
-from lagrange_gen.loader import load_model
 from lagrange_gen.track import vehicle_inputs
 
 HERE = Path(__file__).resolve().parent
@@ -45,8 +46,15 @@ M_C = 33142.0                              # car-body mass (kg), Table 1
 
 
 @lru_cache(maxsize=None)
-def _eom():
-    return lg.derive(load_model(MODEL_FILE))
+def namespace() -> dict:
+    """The module namespace of ``examples/dmu_trailer.py`` (run once per process)."""
+    return runpy.run_path(str(MODEL_FILE))
+
+
+@lru_cache(maxsize=None)
+def eom():
+    """The derived equations of the model (once per process)."""
+    return lg.derive(namespace()["model"])
 
 
 _BUILD_SECONDS: dict = {}
@@ -56,7 +64,7 @@ _BUILD_SECONDS: dict = {}
 def build() -> lg.System:
     """Derive and compile ``examples/dmu_trailer.py`` (once per process; the build cache is reused)."""
     t0 = time.perf_counter()
-    system = lg.build(_eom())
+    system = lg.build(eom())
     _BUILD_SECONDS["build"] = time.perf_counter() - t0
     return system
 
@@ -125,7 +133,7 @@ def body_modes(system: lg.System | None = None, params=None, f_max: float = 12.0
     coordinates with the largest shares of the modal kinetic energy).
     """
     system = system or build()
-    ms = lg.modes(_eom(), params=params, evaluator=CompiledEvaluator(system))
+    ms = lg.modes(eom(), params=params, evaluator=CompiledEvaluator(system))
     out = []
     for m in ms:
         if 0.0 < m.damping_ratio < 0.999 and m.natural_frequency <= f_max:
