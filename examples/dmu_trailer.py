@@ -148,8 +148,8 @@ for j, (ws, bogie) in enumerate(zip(wheelsets, (bogies[0], bogies[0], bogies[1],
         box, frame = at(ws, X, sy * Y_P, r0), at(bogie, X, sy * Y_P, r0)
         for d, k in (("x", kpx), ("y", kpy)):
             model.element(f"p{d}{j}{s}", between=(box, frame), direction=d, stiffness=k)
-        model.element(f"pz{j}{s}", between=(box, frame), direction="z", stiffness=kpz,
-                      force=lambda dd, v: Fbox + primary(dd, v))
+        model.element(f"pz{j}{s}", between=(box, frame), direction="z", stiffness=kpz, force=lambda dd, v: Fbox)
+        model.element(f"pd{j}{s}", between=(box, frame), direction="z", force=primary)
     zr = {s: model.input(f"eta_z_{j}_{s}") for s in "lr"}
     yr = {s: model.input(f"eta_y_{j}_{s}") for s in "lr"}
     eta[j] = (zr, yr)

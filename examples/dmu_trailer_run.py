@@ -92,12 +92,36 @@ def equilibrium(system: lg.System | None = None, params=None) -> dict:
             "quarter_weight": pv["mc"] * pv["g"] / 4.0, "preload": a.preload}
 
 
-def _berg_rig():
-    m = lg.Model("dmu_berg_rig")
+def _rig(kind: str):
+    """A displacement rig ``w = Amp sin(om t)`` on one air spring (vertical or shear), compiled."""
+    m = lg.Model(f"dmu_{kind}_rig")
     amp, om = m.parameters(Amp=1e-3, om=2 * np.pi)
-    spring = components.BergAirSpring.seed000()
+    spring = components.BergAirSpring.seed000() if kind == "berg" else components.BergShearAirSpring.seed000()
     m.output("F", spring.attach(m, "as", deflection=amp * sp.sin(om * m.t)))
     return lg.build(lg.derive(m)), spring
+
+
+def _first_harmonic(system, f: float, amplitude: float, periods: int, offset: float) -> tuple[float, float, float]:
+    """``(|F_1| / A, loss angle in deg, energy dissipated per cycle in J)`` over the last 4 periods."""
+    w = 2 * np.pi * f
+    t = np.linspace(0.0, periods / f, periods * 200 + 1)
+    r = lg.simulate(system, t, params={"om": w, "Amp": amplitude}, rtol=1e-9, atol=1e-12)
+    sel = t >= (periods - 4) / f
+    tt, F = t[sel], r.outputs["F"][sel] - offset
+    span = tt[-1] - tt[0]
+    fc = 2 / span * np.trapezoid(F * np.cos(w * tt), tt)
+    fs = 2 / span * np.trapezoid(F * np.sin(w * tt), tt)
+    return float(np.hypot(fc, fs) / amplitude), float(np.degrees(np.arctan2(fc, fs))), float(np.pi * fc * amplitude)
+
+
+def lateral_loop(amplitudes=(0.002, 0.005, 0.01, 0.02), f: float = 1.0, periods: int = 8) -> dict:
+    """The lateral air spring (eqs. 4-5, Fig. 16 values) on a rig at ``f`` Hz: ``K = |F_1|/A``,
+    loss angle and energy per cycle at each amplitude (Fig. 16 shows its hysteresis loop)."""
+    system, spring = _rig("shear")
+    rows = [_first_harmonic(system, f, a, periods, 0.0) for a in amplitudes]
+    return {"f_hz": f, "amplitude_m": list(amplitudes), "K_N_per_m": [r[0] for r in rows],
+            "loss_deg": [r[1] for r in rows], "energy_J": [r[2] for r in rows],
+            "K_static": float(spring.Kew + spring.k_h), "K_locked": float(spring.Kew + spring.Kvw + spring.k_h)}
 
 
 def air_spring_dynamic_stiffness(freqs=(0.5, 3.0, 5.0, 6.0, 6.7, 7.0, 7.25, 7.5, 8.0, 9.0, 10.0, 15.0),
@@ -108,19 +132,12 @@ def air_spring_dynamic_stiffness(freqs=(0.5, 3.0, 5.0, 6.0, 6.7, 7.0, 7.25, 7.5,
     the first harmonic of ``F - F0`` over the last 4 of ``periods`` periods gives
     ``K = |F_1| / A`` and the loss angle ``atan2(F_cos, F_sin)`` (Figs. 14-15 of the paper).
     """
-    system, spring = _berg_rig()
+    system, spring = _rig("berg")
     K, loss = [], []
     for f in freqs:
-        w = 2 * np.pi * f
-        t = np.linspace(0.0, periods / f, periods * 200 + 1)
-        r = lg.simulate(system, t, params={"om": w, "Amp": amplitude}, rtol=1e-9, atol=1e-12)
-        sel = t >= (periods - 4) / f
-        tt, F = t[sel], r.outputs["F"][sel] - spring.preload
-        span = tt[-1] - tt[0]
-        fc = 2 / span * np.trapezoid(F * np.cos(w * tt), tt)
-        fs = 2 / span * np.trapezoid(F * np.sin(w * tt), tt)
-        K.append(float(np.hypot(fc, fs) / amplitude))
-        loss.append(float(np.degrees(np.arctan2(fc, fs))))
+        k, d, _ = _first_harmonic(system, f, amplitude, periods, float(spring.preload))
+        K.append(k)
+        loss.append(d)
     k = np.array(K)
     return {"f_hz": list(freqs), "K_N_per_m": K, "loss_deg": loss, "f_peak_hz": float(freqs[int(np.argmax(k))]),
             "K_peak_N_per_m": float(k.max()), "air_mass_resonance_hz": spring.resonance_hz()}
@@ -143,10 +160,23 @@ def body_modes(system: lg.System | None = None, params=None, f_max: float = 12.0
     return out
 
 
-def track_inputs(t: np.ndarray, speed_ms: float, seed: int = 1, spectrum: str = "german-low") -> dict:
-    """Random rail-top elevation and alignment under the 8 wheels (delays ``xi_j / V``), model input names."""
-    return vehicle_inputs(t, speed_ms, WHEEL_POSITIONS, "eta_{d}_{wheel1}_{s}", positive_down=False,
-                          vertical_psd=f"{spectrum}:vertical", alignment_psd=f"{spectrum}:alignment", seed=seed)
+def track_inputs(t: np.ndarray, speed_ms: float, seed: int = 1, spectrum: str = "german-low",
+                 ramp_length: float = 20.0) -> dict:
+    """Random rail-top elevation and alignment under the 8 wheels (delays ``xi_j / V``), model input names.
+
+    The profiles of :func:`lagrange_gen.track.vehicle_inputs` are faded in over the first
+    ``ramp_length`` metres of track, ``(1 - cos(pi s / L)) / 2`` at track position ``s = V t - xi_j``
+    of wheelset j (0 before it), so that a run started at the static equilibrium with zero
+    inputs does not begin with a step of a few millimetres under every wheel.
+    """
+    raw = vehicle_inputs(t, speed_ms, WHEEL_POSITIONS, "eta_{d}_{wheel1}_{s}", positive_down=False,
+                         vertical_psd=f"{spectrum}:vertical", alignment_psd=f"{spectrum}:alignment", seed=seed)
+    out = {}
+    for name, v in raw.items():
+        s_pos = speed_ms * np.asarray(t) - WHEEL_POSITIONS[int(name.split("_")[2]) - 1]
+        ramp = 0.5 * (1.0 - np.cos(np.pi * np.clip(s_pos / ramp_length, 0.0, 1.0))) if ramp_length > 0 else 1.0
+        out[name] = v * ramp
+    return out
 
 
 def line_psd(t: np.ndarray, a: np.ndarray, f0: float = 50.0, nperseg: int = 2048) -> dict:
@@ -162,6 +192,12 @@ def line_psd(t: np.ndarray, a: np.ndarray, f0: float = 50.0, nperseg: int = 2048
             "line_to_floor": float(S[k] / np.median(S[near])), "line_amplitude": math.sqrt(max(power, 0.0) * 2.0)}
 
 
+def _max_force(r, prefixes) -> float:
+    """Largest |element force| among the elements ``<prefix><digit>...`` (e.g. ``sd1L``)."""
+    vals = [np.max(np.abs(v)) for k, v in r.forces.items() if k.startswith(prefixes) and k[2:3].isdigit()]
+    return float(max(vals)) if vals else float("nan")
+
+
 def apu_force(params=None) -> float:
     """APU force amplitude ``F0 = m e (2 pi f)^2`` (N) at the model's defaults and ``params``."""
     d = {"me_apu": 0.02, "f_apu": 50.0, **dict(params or {})}
@@ -169,14 +205,16 @@ def apu_force(params=None) -> float:
 
 
 def run_10s(speed_kmh: float = 100.0, method: str = "dopri5", duration: float = 10.0, seed: int = 1,
-            dt_out: float = 1e-3, rtol: float = 1e-5, atol: float = 1e-8, params=None) -> dict:
-    """A nonlinear run over a random track (German low-disturbance spectra), started at the static equilibrium.
+            dt_out: float = 1e-3, rtol: float = 1e-5, atol: float = 1e-8, params=None,
+            spectrum: str = "german-low") -> dict:
+    """A nonlinear run over a random track (``spectrum``: German low-disturbance by default), from the static equilibrium.
 
     Returns ``build_s`` (derive + compile, or the load from the build cache, the first time
     :func:`build` ran in this process), ``wall_s``,
     ``real_time_factor`` (wall / simulated time), ``method``, ``stats``, the RMS car-body
     accelerations and the APU line (``apu_line_to_floor``: PSD of the car-body vertical
-    acceleration at 50 Hz over its median within 40-60 Hz), ``apu_line_amplitude`` (the 50 Hz
+    acceleration at 50 Hz over its median within 40-60 Hz; statistics after the first 2 s, or
+    the first half of shorter runs, when the track is faded in), ``apu_line_amplitude`` (the 50 Hz
     amplitude of that acceleration, m/s^2) against ``apu_force_over_mc`` (``F0 / mc``: the car
     body, far above its suspension modes, responds as a free mass) and ``result`` (the Result).
     """
@@ -188,19 +226,22 @@ def run_10s(speed_kmh: float = 100.0, method: str = "dopri5", duration: float = 
     y0 = np.zeros(system.nx)
     y0[:system.n] = eq["q"]
     t = np.arange(0.0, duration + dt_out / 2, dt_out)
-    inputs = track_inputs(t, speed_kmh / 3.6, seed=seed)
+    inputs = track_inputs(t, speed_kmh / 3.6, seed=seed, spectrum=spectrum)
     t1 = time.perf_counter()
     r = lg.simulate(system, t, inputs=inputs, params=p, y0=y0, method=method, rtol=rtol, atol=atol)
     wall = time.perf_counter() - t1
-    skip = t >= min(1.0, duration / 5)
+    skip = t >= min(2.0, duration / 2)
     az, ay = r.outputs["acc_c_z"][skip], r.outputs["acc_c_y"][skip]
     line = line_psd(t[skip], az)
     return {"model": "dmu_trailer", "speed_kmh": speed_kmh, "method": method, "duration_s": duration,
+            "spectrum": spectrum,
             "build_s": build_s, "wall_s": wall, "real_time_factor": wall / duration,
             "n_states": system.nx, "stats": {k: v for k, v in r.stats.items()},
             "rms_acc_c_z": float(np.std(az)), "rms_acc_c_y": float(np.std(ay)),
             "rms_acc_b1_z": float(np.std(r.outputs["acc_b1_z"][skip])),
             "max_buffer_force_N": float(np.max(np.abs(np.r_[r.outputs["f_buf1"], r.outputs["f_buf2"]]))),
+            "max_secondary_damper_force_N": _max_force(r, ("sd", "ld")),
+            "max_primary_damper_force_N": _max_force(r, ("pd",)),
             "apu_line_hz": line["f_line_hz"], "apu_line_to_floor": line["line_to_floor"],
             "apu_line_amplitude": line["line_amplitude"], "apu_force_over_mc": apu_force(p) / M_C, "result": r}
 
@@ -216,10 +257,15 @@ def report(compare: bool = True) -> dict:
                       "air_spring_force_N": f, "preload_rel_diff": (eq["quarter_weight"] - eq["preload"])
                       / eq["quarter_weight"]}
     out["air_spring"] = air_spring_dynamic_stiffness()
+    out["lateral_air_spring"] = lateral_loop()
     out["modes"] = body_modes(system)
     runs = []
-    for method in (("dopri5", "rosenbrock") if compare else ("dopri5",)):
-        r = run_10s(method=method)
+    cases = [dict(method="dopri5"), dict(method="dopri5", speed_kmh=160.0),
+             dict(method="dopri5", speed_kmh=160.0, spectrum="german-high")]
+    if compare:
+        cases.insert(1, dict(method="rosenbrock"))
+    for case in cases:
+        r = run_10s(**case)
         r.pop("result")
         runs.append(r)
     out["runs"] = runs
@@ -239,15 +285,24 @@ def _print(rep: dict) -> None:
     print("  f (Hz)    " + " ".join(f"{f:6.2f}" for f in a["f_hz"]))
     print("  K (kN/m)  " + " ".join(f"{k / 1e3:6.0f}" for k in a["K_N_per_m"]))
     print("  loss (deg)" + " ".join(f"{x:6.1f}" for x in a["loss_deg"]))
+    b = rep["lateral_air_spring"]
+    print(f"lateral air spring at {b['f_hz']} Hz (static Kew + k_h = {b['K_static'] / 1e3:.0f} kN/m, "
+          f"locked {b['K_locked'] / 1e3:.0f} kN/m):")
+    print("  A (mm)    " + " ".join(f"{a * 1e3:6.1f}" for a in b["amplitude_m"]))
+    print("  K (kN/m)  " + " ".join(f"{k / 1e3:6.0f}" for k in b["K_N_per_m"]))
+    print("  loss (deg)" + " ".join(f"{x:6.1f}" for x in b["loss_deg"]))
+    print("  E (J)     " + " ".join(f"{x:6.2f}" for x in b["energy_J"]))
     print("modes about the static equilibrium (0 < zeta < 1, f < 12 Hz):")
     for m in rep["modes"]:
         print(f"  {m['f_hz']:7.3f} Hz  zeta {m['zeta']:.3f}  {m['main']}")
     for r in rep["runs"]:
-        print(f"10 s at {r['speed_kmh']:.0f} km/h, {r['method']}: wall {r['wall_s']:.1f} s, real-time factor "
+        print(f"10 s at {r['speed_kmh']:.0f} km/h, {r['spectrum']}, {r['method']}: wall {r['wall_s']:.1f} s, real-time factor "
               f"{r['real_time_factor']:.2f}, steps {r['stats'].get('nsteps')}; rms car body z "
               f"{r['rms_acc_c_z']:.3f} y {r['rms_acc_c_y']:.3f} m/s^2; APU line at {r['apu_line_hz']:.1f} Hz, "
               f"{r['apu_line_to_floor']:.3g} x the floor, amplitude {r['apu_line_amplitude']:.4f} m/s^2 "
-              f"(F0/mc = {r['apu_force_over_mc']:.4f})")
+              f"(F0/mc = {r['apu_force_over_mc']:.4f}); largest damper forces: secondary "
+              f"{r['max_secondary_damper_force_N']:.0f} N, primary {r['max_primary_damper_force_N']:.0f} N "
+              f"(knees 3069 N, 4080 N); buffers {r['max_buffer_force_N']:.0f} N")
 
 
 def main(argv=None) -> int:

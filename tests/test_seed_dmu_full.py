@@ -153,10 +153,10 @@ def test_body_bounce_mode_and_stability(run_module, system):
 
 
 def test_nonlinear_run_shows_the_apu_line(run_module, system):
-    """3 s over a random track (German low spectra, per-axle delays) with dopri5: the car-body
+    """4 s over a random track (German low spectra, per-axle delays) with dopri5: the car-body
     vertical acceleration has its 50 Hz line, of amplitude F0 / mc (the body is mass-like far
     above its suspension modes: 1974 N / 33 142 kg = 0.0596 m/s^2)."""
-    r = run_module.run_10s(speed_kmh=100.0, method="dopri5", duration=3.0)
+    r = run_module.run_10s(speed_kmh=100.0, method="dopri5", duration=4.0)
     assert r["apu_line_hz"] == pytest.approx(50.0, abs=0.5)
     assert r["apu_line_to_floor"] > 1e3
     assert r["apu_line_amplitude"] == pytest.approx(r["apu_force_over_mc"], rel=0.03)
