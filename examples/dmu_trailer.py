@@ -23,7 +23,8 @@ primary vertical per axle box); eq. (8) lateral buffers with the 17 mm gap (one 
 element per bogie = its 2 buffers); connection links with Table 4 bushes
 (``HauptSedlanBush.seed000_link``); primary coil + leaf springs of Table 5 (2 + 2 per axle box,
 the leaf's vertical value from eq. (10) as corrected, see ``leaf_spring_stiffness``); the APU
-(50 Hz unbalance force on the car body); wheel-rail contact by equivalent conicity ``lam``
+(50 Hz unbalance force on the car body); a steady lateral load ``mc ay_c`` on the car body
+(``ay_c`` = 0 by default; for the buffer check); wheel-rail contact by equivalent conicity ``lam``
 with Polach creep (``polach_force``; longitudinal and lateral, no spin), a viscoelastic track
 bed under each wheel (preloaded with the static wheel load), and a flange clearance.
 
@@ -90,6 +91,7 @@ Fbox = P("Fbox", F_BOX, unit="N")                                 # spring prelo
 me_apu = P("me_apu", 0.02, unit="kg*m")                           # ASSUMED APU unbalance (as the vertical file)
 f_apu = P("f_apu", 50.0, unit="Hz")                               # paper: 50 Hz
 x_apu = P("x_apu", -3.0, unit="m")                                # ASSUMED APU position on the car body
+ay_c = P("ay_c", 0.0, unit="m/s**2")                             # steady lateral load on the car body / mc
 
 # ASSUMED heights above the rail top (m) and lateral semi-spacings (m)
 H_C, H_B, H_AS, H_LINK, H_BUF = 1.80, 0.65, 0.90, 0.75, 0.85
@@ -173,6 +175,9 @@ for j, (ws, bogie) in enumerate(zip(wheelsets, (bogies[0], bogies[0], bogies[1],
 # ---- APU: vertical unbalance force on the car body
 apu = at(car, x_apu, 0, H_C)
 model.load("apu", along=apu.displacement[2], force=me_apu * (2 * sp.pi * f_apu) ** 2 * sp.sin(2 * sp.pi * f_apu * t))
+
+# ---- a steady lateral load on the car body (wind, cant deficiency): mc ay_c at its centre of mass
+model.load("lateral_load", along=car.centre.displacement[1], force=mc * ay_c)
 
 # ---- outputs (accelerometers: car-body floor over the centre and the bogies, frames, axles 2 and 3)
 H_FLOOR = 1.1

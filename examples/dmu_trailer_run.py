@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 from scipy import signal
+from scipy.optimize import brentq
 
 import lagrange_gen as lg
 from lagrange_gen import components
@@ -90,6 +91,37 @@ def equilibrium(system: lg.System | None = None, params=None) -> dict:
     pv = dict(zip(system.params, p))
     return {"q": q, "coords": names, "air_spring_force": forces,
             "quarter_weight": pv["mc"] * pv["g"] / 4.0, "preload": a.preload}
+
+
+def lateral_load_equilibrium(ay: float = 1.0, system: lg.System | None = None) -> dict:
+    """Static equilibrium under the steady lateral load ``mc ay`` on the car body (parameter ``ay_c``).
+
+    Returns per bogie the buffer deflection ``d_buf`` (m) and force (N), the lateral air-spring
+    forces (N, both springs), their shear ``w`` (m), and ``load_per_bogie`` = ``mc ay / 2``.  At rest
+    the Berg volume branch and the Haupt-Sedlan node are relaxed, so each spring carries ``Kew w``;
+    the buffer engages beyond its 17 mm gap.
+    """
+    system = system or build()
+    ev = CompiledEvaluator(system)
+    p = ev.param_vector({"ay_c": ay})
+    q = static_equilibrium(ev, p)
+    x = np.zeros(system.nx)
+    x[:system.n] = q
+    w = np.zeros(len(system.inputs))
+    fe = dict(zip(system.elements, np.asarray(ev.element_forces(0.0, x, p, w, w, w), dtype=float)))
+    coords = dict(zip(system.coordinates, q))
+    out = {"ay": ay, "load_per_bogie": M_C * ay / 2, "y_c": coords["y_c"], "bogies": {}}
+    buffer = components.PolynomialBuffer(**components.polynomial_buffer.EQ8_LATERAL_BUFFER, two_sided=True,
+                                         stop=40.0, stop_stiffness=5.0)
+    for i in (1, 2):
+        f_buf = fe[f"buf{i}"]
+        shear = {s: sum(fe[f"asy{i}{s}_{part}"] for part in ("Kew", "Kvw", "hs_spring")) for s in "LR"}
+        w_s = {s: fe[f"asy{i}{s}_Kew"] / float(components.BergShearAirSpring.seed000().Kew) for s in "LR"}
+        # invert the buffer law for its deflection (monotone beyond the gap)
+        d = brentq(lambda y: float(buffer.evaluate(y, 0.0)) - f_buf, 0.017, 0.0399) if f_buf > 100.0 else None
+        out["bogies"][i] = {"buffer_force": f_buf, "d_buf": d, "air_spring_shear_force": shear, "w": w_s,
+                            "secondary_lateral_sum": f_buf + sum(shear.values()) + fe[f"ld{i}L"] + fe[f"ld{i}R"]}
+    return out
 
 
 def _rig(kind: str):
@@ -259,6 +291,7 @@ def report(compare: bool = True) -> dict:
     out["air_spring"] = air_spring_dynamic_stiffness()
     out["lateral_air_spring"] = lateral_loop()
     out["modes"] = body_modes(system)
+    out["lateral_load"] = lateral_load_equilibrium(1.0, system)
     runs = []
     cases = [dict(method="dopri5"), dict(method="dopri5", speed_kmh=160.0),
              dict(method="dopri5", speed_kmh=160.0, spectrum="german-high")]
@@ -270,6 +303,53 @@ def report(compare: bool = True) -> dict:
         runs.append(r)
     out["runs"] = runs
     return out
+
+
+def figures(outdir: Path | str = HERE.parent / "docs" / "figures") -> list[Path]:
+    """Write ``dmu_air_spring.png`` (Figs. 14-15: K and loss angle at +-1 mm against f) and
+    ``dmu_psd.png`` (car-body floor acceleration PSDs over the random track at 100 km/h, with the
+    50 Hz APU line) to ``outdir``; return the paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    a = air_spring_dynamic_stiffness(freqs=tuple(np.round(np.arange(0.5, 16.01, 0.5), 2)))
+    fig, ax = plt.subplots(2, 1, figsize=(5.5, 4.8), sharex=True)
+    ax[0].plot(a["f_hz"], np.array(a["K_N_per_m"]) / 1e3, "o-", ms=3)
+    ax[0].axvline(a["air_mass_resonance_hz"], ls=":", c="k", lw=0.8)
+    ax[0].set_ylabel("K (kN/m)")
+    ax[0].set_title("Berg air spring, +-1 mm (seed 000 Figs. 14-15 values)", fontsize=9)
+    ax[1].plot(a["f_hz"], a["loss_deg"], "o-", ms=3)
+    ax[1].set_ylabel("loss angle (deg)")
+    ax[1].set_xlabel("f (Hz)")
+    for x in ax:
+        x.grid(alpha=0.3)
+    fig.tight_layout()
+    paths = [outdir / "dmu_air_spring.png"]
+    fig.savefig(paths[0], dpi=90)
+    plt.close(fig)
+    r = run_10s()
+    res = r["result"]
+    skip = res.t >= 2.0
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    for name, label in (("acc_c_z", "car body vertical"), ("acc_c_y", "car body lateral"),
+                        ("acc_b1_z", "bogie 1 vertical")):
+        lp = line_psd(res.t[skip], res.outputs[name][skip])
+        ax.semilogy(lp["f"], lp["S"], lw=0.9, label=label)
+    ax.set_xlim(0, 80)
+    ax.set_ylim(1e-9, None)
+    ax.set_xlabel("f (Hz)")
+    ax.set_ylabel("PSD ((m/s^2)^2/Hz)")
+    ax.set_title("10 s at 100 km/h, German low spectra; 50 Hz: the APU", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(outdir / "dmu_psd.png")
+    fig.savefig(paths[1], dpi=90)
+    plt.close(fig)
+    return paths
 
 
 def _print(rep: dict) -> None:
@@ -292,6 +372,11 @@ def _print(rep: dict) -> None:
     print("  K (kN/m)  " + " ".join(f"{k / 1e3:6.0f}" for k in b["K_N_per_m"]))
     print("  loss (deg)" + " ".join(f"{x:6.1f}" for x in b["loss_deg"]))
     print("  E (J)     " + " ".join(f"{x:6.2f}" for x in b["energy_J"]))
+    ll = rep["lateral_load"]
+    b1 = ll["bogies"][1]
+    print(f"steady lateral load mc*{ll['ay']} m/s^2 on the car body ({ll['load_per_bogie'] / 1e3:.2f} kN per bogie): "
+          f"buffer 1 {b1['buffer_force'] / 1e3:.2f} kN at {1e3 * (b1['d_buf'] or 0):.2f} mm, air springs "
+          f"{sum(b1['air_spring_shear_force'].values()) / 1e3:.2f} kN (shear {1e3 * b1['w']['L']:.2f} mm)")
     print("modes about the static equilibrium (0 < zeta < 1, f < 12 Hz):")
     for m in rep["modes"]:
         print(f"  {m['f_hz']:7.3f} Hz  zeta {m['zeta']:.3f}  {m['main']}")
@@ -309,7 +394,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one integrator only (dopri5)")
     ap.add_argument("--json", action="store_true", help="print JSON")
+    ap.add_argument("--figures", action="store_true", help="write docs/figures/dmu_*.png and stop")
     args = ap.parse_args(argv)
+    if args.figures:
+        for path in figures():
+            print(path)
+        return 0
     rep = report(compare=not args.quick)
     if args.json:
         print(json.dumps(rep, indent=1, default=float))

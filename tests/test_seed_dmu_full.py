@@ -17,6 +17,9 @@ import sympy as sp
 import lagrange_gen as lg
 from lagrange_gen import components as comp
 
+# the model hangs on its preloads: q = 0 is 0.025 mm off its rest state (expected, see the preload test)
+pytestmark = pytest.mark.filterwarnings("ignore:q = q' = 0 is not an equilibrium")
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 G = 9.81
 MC, MB, MW = 33142.0, 2841.3, 1747.0
@@ -163,3 +166,22 @@ def test_nonlinear_run_shows_the_apu_line(run_module, system):
     assert r["apu_force_over_mc"] == pytest.approx(0.02 * (2 * math.pi * 50) ** 2 / MC)
     assert 0.005 < r["rms_acc_c_z"] < 1.0 and 0.005 < r["rms_acc_c_y"] < 1.0
     assert np.all(np.isfinite(r["result"].x))
+
+
+def test_lateral_load_engages_the_buffers(run_module, system):
+    """A steady lateral load mc * 1 m/s^2 on the car body (16.57 kN per bogie): the air springs alone
+    (2 Kew = 308 kN/m static, their Berg and Haupt-Sedlan branches relaxed) would shear 54 mm, so
+    the eq. (8) buffers engage beyond their 17 mm gap.  Closed form without roll:
+    2 Kew y + F_buf(y) = mc ay / 2 at y = 24.58 mm, F_buf = 9.00 kN; the model's car body also rolls,
+    which moves the buffer (0.05 m below the springs) 0.8 mm less than the springs."""
+    r = run_module.lateral_load_equilibrium(1.0, system)
+    total = 0.0
+    for b in r["bogies"].values():
+        assert b["d_buf"] is not None and 0.017 < b["d_buf"] < 0.040
+        assert b["d_buf"] == pytest.approx(0.02458, rel=0.02)
+        assert b["buffer_force"] == pytest.approx(9.00e3, rel=0.05)
+        a = comp.BergShearAirSpring.seed000()
+        for s in "LR":   # at rest only Kew carries: u = x2 = w
+            assert b["air_spring_shear_force"][s] == pytest.approx(a.Kew * b["w"][s], rel=1e-6)
+        total += b["secondary_lateral_sum"]
+    assert total == pytest.approx(MC * 1.0, rel=1e-6)
