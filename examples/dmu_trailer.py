@@ -143,7 +143,6 @@ for i, (bogie, xb) in enumerate(zip(bogies, (lc, -lc)), start=1):
     model.output(f"f_buf{i}", model.force_of(f"buf{i}"))
 
 # ---- primary suspension, wheel-rail contact, track
-eta = {}
 for j, (ws, bogie) in enumerate(zip(wheelsets, (bogies[0], bogies[0], bogies[1], bogies[1])), start=1):
     X = ws.centre.rest[0]
     for s, sy in (("L", 1), ("R", -1)):
@@ -154,7 +153,6 @@ for j, (ws, bogie) in enumerate(zip(wheelsets, (bogies[0], bogies[0], bogies[1],
         model.element(f"pd{j}{s}", between=(box, frame), direction="z", force=primary)
     zr = {s: model.input(f"eta_z_{j}_{s}") for s in "lr"}
     yr = {s: model.input(f"eta_y_{j}_{s}") for s in "lr"}
-    eta[j] = (zr, yr)
     y_rel = ws.centre.displacement[1] - (yr["l"] + yr["r"]) / 2     # lateral, against the track centre line
     psi = ws.angle("yaw")
     for s, sy in (("l", 1), ("r", -1)):

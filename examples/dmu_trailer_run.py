@@ -42,7 +42,6 @@ from lagrange_gen.track import vehicle_inputs
 HERE = Path(__file__).resolve().parent
 MODEL_FILE = HERE / "dmu_trailer.py"
 WHEEL_POSITIONS = (0.0, 2.5, 19.0, 21.5)   # behind wheelset 1 (m): 2 lw, 2 lc, 2 lc + 2 lw
-BODY_COORDS = ("x_c", "y_c", "z_c", "phi_c", "th_c", "psi_c")
 M_C = 33142.0                              # car-body mass (kg), Table 1
 
 
