@@ -210,6 +210,23 @@ def track_inputs(t: np.ndarray, speed_ms: float, seed: int = 1, spectrum: str = 
     return out
 
 
+def linear_response(speed_kmh: float = 100.0, outputs=("acc_c_z", "acc_c_y", "acc_b1_z"),
+                    spectrum: str = "german-low", system: lg.System | None = None) -> dict:
+    """RMS of ``outputs`` from the linearisation about the static equilibrium under the track
+    spectra (:func:`lagrange_gen.analysis.response_psd`, the same profiles and wheel delays as
+    :func:`track_inputs`; 800 frequencies 0.05-30 Hz: the spectra end at 28 Hz), to set beside
+    the nonlinear runs (:func:`run_10s` with ``me_apu = 0``).  Under a loaded machine set
+    ``OPENBLAS_NUM_THREADS=1``: the batched solves are otherwise many times slower."""
+    from lagrange_gen.analysis import response_psd, vehicle_excitations
+
+    system = system or build()
+    exc = vehicle_excitations(WHEEL_POSITIONS, "eta_{d}_{wheel1}_{s}", vertical_psd=f"{spectrum}:vertical",
+                              alignment_psd=f"{spectrum}:alignment", inputs=system.inputs)
+    res = response_psd(eom(), list(outputs), exc, speed_kmh / 3.6, f=np.geomspace(0.05, 30.0, 800),
+                       params={"V": speed_kmh / 3.6}, evaluator=CompiledEvaluator(system))
+    return {"speed_kmh": speed_kmh, "rms": {k: float(v) for k, v in res.rms().items()}, "psd": res}
+
+
 def line_psd(t: np.ndarray, a: np.ndarray, f0: float = 50.0, nperseg: int = 2048) -> dict:
     """Welch PSD of ``a``: the ratio of its value at ``f0`` to the median over ``2 < |f - f0| < 10`` Hz,
     and the amplitude of the line, ``sqrt(2 P)`` with ``P`` the power within ``f0 +- 2`` Hz above that floor."""
@@ -301,6 +318,13 @@ def report(compare: bool = True) -> dict:
         r.pop("result")
         runs.append(r)
     out["runs"] = runs
+    lin = linear_response(100.0, system=system)
+    lin.pop("psd")
+    nonlin = []
+    for seed in (1, 2, 3):
+        r = run_10s(params={"me_apu": 0.0}, seed=seed)
+        nonlin.append({k: r[k] for k in ("rms_acc_c_z", "rms_acc_c_y", "rms_acc_b1_z")})
+    out["linear_vs_nonlinear"] = {"linear": lin["rms"], "nonlinear_seeds_1_3": nonlin}
     return out
 
 
@@ -389,6 +413,14 @@ def _print(rep: dict) -> None:
               f"(knees 3069 N, 4080 N); buffers {r['max_buffer_force_N']:.0f} N")
 
 
+def _print_linear(rep: dict) -> None:
+    lv = rep["linear_vs_nonlinear"]
+    print("RMS under German low spectra at 100 km/h, APU off: linear (response_psd) "
+          + ", ".join(f"{k} {v:.3f}" for k, v in lv["linear"].items()))
+    for i, r in enumerate(lv["nonlinear_seeds_1_3"], start=1):
+        print(f"  nonlinear 10 s, seed {i}: " + ", ".join(f"{k[4:]} {v:.3f}" for k, v in r.items()))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one integrator only (dopri5)")
@@ -404,6 +436,7 @@ def main(argv=None) -> int:
         print(json.dumps(rep, indent=1, default=float))
     else:
         _print(rep)
+        _print_linear(rep)
     return 0
 
 
