@@ -13,6 +13,9 @@ Functions (used by ``tests/test_seed_dmu_full.py`` and ``benchmarks/bench_vehicl
 * :func:`air_spring_dynamic_stiffness` -- ``|F_1|/A`` and the loss angle of one Berg air spring
   on a displacement rig at +-1 mm (Figs. 14-15);
 * :func:`body_modes` -- the oscillatory modes about the static equilibrium (``lg.modes``);
+* :func:`critical_speed` -- the linear critical speed (``lg.critical_speed``);
+* :func:`lateral_load_equilibrium` -- the equilibrium under a steady lateral load (buffers);
+* :func:`linear_response` -- RMS accelerations from ``response_psd`` of the linearisation;
 * :func:`track_inputs` -- random vertical and alignment irregularities under the eight wheels
   with their per-axle delays (:func:`lagrange_gen.track.vehicle_inputs`);
 * :func:`run_10s` -- a 10 s nonlinear run: build time, wall time, real-time factor, APU line.
@@ -191,6 +194,19 @@ def body_modes(system: lg.System | None = None, params=None, f_max: float = 12.0
     return out
 
 
+def critical_speed(bounds_kmh=(36.0, 540.0), system: lg.System | None = None) -> dict:
+    """The linear critical speed (``lg.critical_speed`` on ``V`` about the static equilibrium)."""
+    system = system or build()
+    info: dict = {}
+    cs = lg.critical_speed(eom(), "V", (bounds_kmh[0] / 3.6, bounds_kmh[1] / 3.6), n_grid=15,
+                           evaluator=CompiledEvaluator(system), info=info)
+    if cs is None:
+        return {"speed_kmh": None, "reason": info.get("reason")}
+    top = sorted(cs.mode.energy.items(), key=lambda kv: -kv[1])[:4]
+    return {"speed_kmh": cs.speed * 3.6, "frequency_hz": cs.frequency,
+            "main": [(k, round(float(v), 3)) for k, v in top]}
+
+
 def track_inputs(t: np.ndarray, speed_ms: float, seed: int = 1, spectrum: str = "german-low",
                  ramp_length: float = 20.0) -> dict:
     """Random rail-top elevation and alignment under the 8 wheels (delays ``xi_j / V``), model input names.
@@ -308,6 +324,7 @@ def report(compare: bool = True) -> dict:
     out["lateral_air_spring"] = lateral_loop()
     out["modes"] = body_modes(system)
     out["lateral_load"] = lateral_load_equilibrium(1.0, system)
+    out["critical_speed"] = critical_speed(system=system)
     runs = []
     cases = [dict(method="dopri5"), dict(method="dopri5", speed_kmh=160.0),
              dict(method="dopri5", speed_kmh=160.0, spectrum="german-high")]
@@ -400,6 +417,9 @@ def _print(rep: dict) -> None:
     print(f"steady lateral load mc*{ll['ay']} m/s^2 on the car body ({ll['load_per_bogie'] / 1e3:.2f} kN per bogie): "
           f"buffer 1 {b1['buffer_force'] / 1e3:.2f} kN at {1e3 * (b1['d_buf'] or 0):.2f} mm, air springs "
           f"{sum(b1['air_spring_shear_force'].values()) / 1e3:.2f} kN (shear {1e3 * b1['w']['L']:.2f} mm)")
+    cs = rep["critical_speed"]
+    if cs["speed_kmh"] is not None:
+        print(f"linear critical speed {cs['speed_kmh']:.0f} km/h at {cs['frequency_hz']:.2f} Hz: {cs['main']}")
     print("modes about the static equilibrium (0 < zeta < 1, f < 12 Hz):")
     for m in rep["modes"]:
         print(f"  {m['f_hz']:7.3f} Hz  zeta {m['zeta']:.3f}  {m['main']}")
