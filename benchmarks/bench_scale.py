@@ -1,4 +1,5 @@
-"""Scale benchmark: cost of each stage against model size, with growth exponents and peak memory.
+"""Scale benchmark (issue 16, targets 4 and 5): cost of each stage against model size, growth
+exponents and peak memory.
 
 Families:
 
@@ -7,21 +8,34 @@ Families:
   (nnz(K) = nnz(C) = 3n - 2), linear.
 - ``pendulum``: the n-link planar pendulum of ``bench_runtime.py`` (full state-dependent M,
   nonlinear).
+- ``track`` (hook): the modal track models of ``benchmarks/bench_track.py`` when that file
+  provides ``scale_model(n) -> lagrange_gen.Model`` (n: degrees of freedom); every input of
+  the model gets the chain's base signal.  Skipped (with a note) while it does not exist.
 
 For each (family, n) a fresh Python process (so that its peak resident memory is that model's)
 measures: derivation (``lg.derive``), generation and compile (``lg.build(force=True)``, cold),
 microseconds per right-hand-side call from Python, and a 10 s DOPRI5 run at rtol 1e-6,
-atol 1e-8 (chain: base input a 1 mm, 2 Hz sine; pendulum: all links at 0.1 rad, at rest).
+atol 1e-8 (inputs: a 1 mm, 2 Hz sine; pendulum: all links at 0.1 rad, at rest).
 Memory: the process's peak RSS after derivation and after generation (``getrusage(RUSAGE_SELF)``;
 Cython runs in-process, so the generation figure includes it) and the peak RSS of the compiler
 (``getrusage(RUSAGE_CHILDREN)``: the largest gcc process).  The growth exponent of a stage is
-the slope of log(cost) against log(n) by least squares over the sizes measured; for the chain
-also the slope of the rhs cost against nnz(K) + nnz(C).
+the slope of log(cost) against log(n) by least squares over the sizes measured; for the linear
+families also the slope of the rhs cost against nnz(K) + nnz(C).
 
-Run: ``python benchmarks/bench_scale.py [--chain 10 30 100 300] [--pendulum 10 20 30]
-[--plot docs/figures] [--timeout 1800] [--freight]``; ``--freight`` adds the freight car's
-CLI cold build and cache hit (wall and CPU seconds of the whole process); prints one JSON document (``docs/benchmarks.json``
-keeps the last one under ``"scale"``).
+Targets checked (``"targets"`` in the JSON): the 300-DOF chain builds (derive + generate +
+compile) in under 60 s cold; its rhs cost grows at most linearly in nnz(K) + nnz(C); no stage
+of any model needs more than 4 GB.  The figures depend on the machine's load: ``load_avg`` is
+recorded per model.
+
+Run (the whole study, as in ``docs/benchmarks.md``)::
+
+    python benchmarks/bench_scale.py --plot docs/figures/bench_scale.png > scale.json
+
+Options: ``--chain 10 30 100 300 --pendulum 10 20 30 [--track 10 30 100 300] --timeout 1800
+[--freight]``; ``--freight`` adds the freight car's CLI cold build and cache hit (wall and CPU
+seconds of the whole process); ``--markdown`` prints the table of ``docs/benchmarks.md``
+instead of the JSON.  Prints one JSON document (``docs/benchmarks.json`` keeps one under
+``"scale"``).
 """
 from __future__ import annotations
 
@@ -29,6 +43,7 @@ import argparse
 import json
 import os
 import resource
+import signal
 import subprocess
 import sys
 import tempfile
@@ -40,6 +55,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 T_END, RTOL, ATOL = 10.0, 1e-6, 1e-8
+FAMILIES = ("chain", "pendulum", "track")
+BUILD_TARGET_S, MEMORY_TARGET_MB = 60.0, 4096.0
 
 
 def chain(n: int):
@@ -71,6 +88,10 @@ def measure_one(family: str, n: int) -> dict:
     out: dict = {"family": family, "n": n}
     if family == "chain":
         model = chain(n)
+    elif family == "track":
+        from bench_track import scale_model
+
+        model = scale_model(n)
     else:
         from bench_runtime import pendulum
 
@@ -100,12 +121,12 @@ def measure_one(family: str, n: int) -> dict:
     number = 2000
     out["rhs_us"] = min(timeit.repeat(lambda: f(*args), number=number, repeat=5)) / number * 1e6
     t = np.linspace(0.0, T_END, int(T_END * 1000) + 1)
-    if family == "chain":
-        inputs = {"w": 1e-3 * np.sin(2 * np.pi * 2.0 * t)}
-        y0 = np.zeros(s.nx)
-    else:
+    if family == "pendulum":
         inputs = {}
         y0 = np.r_[np.full(s.n, 0.1), np.zeros(s.nf)]
+    else:
+        inputs = {k: 1e-3 * np.sin(2 * np.pi * 2.0 * t) for k in s.inputs}
+        y0 = np.zeros(s.nx)
     lg.simulate(s, t[:11], inputs={k: v[:11] for k, v in inputs.items()}, y0=y0, rtol=RTOL, atol=ATOL)  # warm imports
     t1 = time.perf_counter()
     r = lg.simulate(s, t, inputs=inputs, y0=y0, rtol=RTOL, atol=ATOL)
@@ -136,40 +157,84 @@ def exponents(rows: list[dict]) -> dict:
     return out
 
 
-def plot(results: dict, folder: Path) -> list[str]:
+def plot(results: dict, path: Path) -> str:
+    """One PNG: per family (a row), the stage times (left) and the rhs cost and peak memory
+    (right) against n on log-log axes, the fitted exponents in the legend."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    folder.mkdir(parents=True, exist_ok=True)
-    files = []
-    for fam, rows in results.items():
-        rows = [r for r in rows if "error" not in r]
-        if not rows:
-            continue
-        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    fams = [f for f, rows in results.items() if any("error" not in r for r in rows)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(max(len(fams), 1), 2, figsize=(11, 3.6 * max(len(fams), 1)), squeeze=False)
+    for ax, fam in zip(axes, fams):
+        rows = [r for r in results[fam] if "error" not in r]
         ns = [r["n"] for r in rows]
+        ex = exponents(rows)
         for k, lab in (("derive_s", "derive"), ("generate_s", "generate"), ("compile_s", "compile"),
-                       ("run_10s_s", "10 s run")):
-            ax[0].loglog(ns, [r[k] for r in rows], "o-", label=lab)
+                       ("build_s", "cold build"), ("run_10s_s", "10 s run")):
+            e = ex.get(k)
+            ax[0].loglog(ns, [r[k] for r in rows], "o-", label=f"{lab} (n^{e:.2f})" if e is not None else lab)
+        if fam == "chain":
+            ax[0].axhline(BUILD_TARGET_S, color="k", ls=":", lw=1, label="target: build < 60 s at n = 300")
         ax[0].set_xlabel("n (degrees of freedom)")
-        ax[0].set_ylabel("seconds")
-        ax[0].legend()
+        ax[0].set_ylabel("wall seconds")
+        ax[0].set_title(f"{fam}: stage times")
+        ax[0].legend(fontsize=7)
         ax[0].grid(True, which="both", alpha=0.3)
-        ax[1].loglog(ns, [r["rhs_us"] for r in rows], "o-", label="rhs call (us)")
-        ax[1].loglog(ns, [r["rss_generate_compile_mb"] for r in rows], "s--", label="peak RSS, lagrange_gen (MB)")
-        ax[1].loglog(ns, [r["rss_compiler_mb"] for r in rows], "^--", label="peak RSS, gcc (MB)")
+        e = ex.get("rhs_us")
+        ax[1].loglog(ns, [r["rhs_us"] for r in rows], "o-", label=f"rhs call, us (n^{e:.2f})" if e is not None else "rhs call, us")
+        ax[1].loglog(ns, [r["rss_generate_compile_mb"] for r in rows], "s--", label="peak RSS lagrange_gen, MB")
+        ax[1].loglog(ns, [r["rss_compiler_mb"] for r in rows], "^--", label="peak RSS gcc, MB")
         ax[1].set_xlabel("n (degrees of freedom)")
-        ax[1].legend()
+        ax[1].set_title(f"{fam}: rhs cost and memory")
+        ax[1].legend(fontsize=7)
         ax[1].grid(True, which="both", alpha=0.3)
-        fig.suptitle(f"lagrange_gen scale: {fam}")
-        fig.tight_layout()
-        p = folder / f"scale_{fam}.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        files.append(str(p))
-    return files
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return str(path)
+
+
+def targets(results: dict) -> dict:
+    """The issue-16 targets 4 and 5 against the measured rows."""
+    chain300 = [r for r in results.get("chain", []) if r.get("n") == 300 and "error" not in r]
+    ok = [r for rows in results.values() for r in rows if "error" not in r]
+    peak = max((max(r["rss_generate_compile_mb"], r["rss_compiler_mb"]) for r in ok), default=None)
+    ex = exponents([r for r in results.get("chain", []) if "error" not in r])
+    out = {"build_300_dof_s": chain300[0]["build_s"] if chain300 else None,
+           "build_300_dof_target_s": BUILD_TARGET_S,
+           "rhs_vs_nnz_KC_exponent": ex.get("rhs_us_vs_nnz_KC"),
+           "peak_memory_mb": peak, "memory_target_mb": MEMORY_TARGET_MB,
+           "unfinished": [f"{r['family']} n={r['n']}: {r['error'][-200:]}" for rows in results.values() for r in rows
+                          if "error" in r]}
+    out["build_met"] = None if out["build_300_dof_s"] is None else out["build_300_dof_s"] < BUILD_TARGET_S
+    out["rhs_linear_met"] = None if out["rhs_vs_nnz_KC_exponent"] is None else out["rhs_vs_nnz_KC_exponent"] <= 1.1
+    out["memory_met"] = None if peak is None else peak < MEMORY_TARGET_MB and not out["unfinished"]
+    return out
+
+
+def markdown(doc: dict) -> str:
+    """The table of ``docs/benchmarks.md`` (one row per model) and the exponents."""
+    lines = ["| model | load | derive (s) | generate (s) | compile (s) | cold build (s) | rhs (us) | 10 s run (s), steps "
+             "| ops after CSE | peak RSS derive / build / gcc (MB) |", "|" + "---|" * 10]
+    for fam, rows in doc["results"].items():
+        for r in rows:
+            if "error" in r:
+                lines.append(f"| {fam} n={r['n']} | | did not finish: {r['error'][-120:]} |" + " |" * 7)
+                continue
+            lines.append(f"| {fam} n={r['n']} | {r['load_avg']:.1f} | {r['derive_s']:.2f} | {r['generate_s']:.2f} | "
+                         f"{r['compile_s']:.1f} | {r['build_s']:.1f} | {r['rhs_us']:.2f} | {r['run_10s_s']:.3f}, "
+                         f"{r['run_steps']} | {r['ops_after']} | {r['rss_derive_mb']:.0f} / "
+                         f"{r['rss_generate_compile_mb']:.0f} / {r['rss_compiler_mb']:.0f} |")
+    lines += ["", "| growth exponent (cost ~ n^p) | " + " | ".join(k for k in STAGES) + " | rhs vs nnz(K)+nnz(C) |",
+              "|" + "---|" * (len(STAGES) + 2)]
+    for fam, ex in doc["exponents"].items():
+        if any(v is not None for v in ex.values()):
+            vals = [ex.get(k) for k in STAGES] + [ex.get("rhs_us_vs_nnz_KC")]
+            lines.append(f"| {fam} | " + " | ".join("" if v is None else f"{v:.2f}" for v in vals) + " |")
+    return "\n".join(lines)
 
 
 def freight_cli(runs: int = 5) -> dict:
@@ -195,13 +260,32 @@ def freight_cli(runs: int = 5) -> dict:
             "load_avg": os.getloadavg()[0]}
 
 
+def _run_one(fam: str, n: int, env: dict, timeout: float) -> dict:
+    """``measure_one`` in a fresh process (its own process group: on a timeout the compiler it
+    started is stopped with it)."""
+    proc = subprocess.Popen([sys.executable, __file__, "--one", fam, str(n)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        return {"family": fam, "n": n, "error": f"timeout after {timeout:.0f} s", "load_avg": os.getloadavg()[0]}
+    if proc.returncode != 0 or not out.strip():
+        return {"family": fam, "n": n, "error": err.strip()[-2000:]}
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--chain", type=int, nargs="*", default=[10, 30, 100, 300])
     ap.add_argument("--pendulum", type=int, nargs="*", default=[10, 20, 30])
-    ap.add_argument("--plot", metavar="DIR", help="write scale_<family>.png there")
+    ap.add_argument("--track", type=int, nargs="*", default=[10, 30, 100, 300],
+                    help="sizes of the modal track family (needs benchmarks/bench_track.py: scale_model(n))")
+    ap.add_argument("--plot", metavar="PNG", help="write the figure there (e.g. docs/figures/bench_scale.png)")
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per model")
     ap.add_argument("--freight", action="store_true", help="also the freight car's CLI cold build and cache hit")
+    ap.add_argument("--markdown", action="store_true", help="print the docs table instead of the JSON")
     ap.add_argument("--one", nargs=2, metavar=("FAMILY", "N"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
@@ -210,24 +294,22 @@ def main(argv=None) -> int:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.setdefault("LAGRANGE_GEN_BUILD_DIR", tempfile.mkdtemp(prefix="lg_scale_"))
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    results: dict = {"chain": [], "pendulum": []}
-    for fam, sizes in (("chain", args.chain), ("pendulum", args.pendulum)):
-        for n in sizes:
-            try:
-                r = subprocess.run([sys.executable, __file__, "--one", fam, str(n)], capture_output=True, text=True,
-                                   env=env, timeout=args.timeout)
-                row = json.loads(r.stdout.strip().splitlines()[-1]) if r.returncode == 0 else {
-                    "family": fam, "n": n, "error": r.stderr.strip()[-2000:]}
-            except subprocess.TimeoutExpired:
-                row = {"family": fam, "n": n, "error": f"timeout after {args.timeout} s"}
+    has_track = (ROOT / "benchmarks" / "bench_track.py").exists()
+    results: dict = {f: [] for f in FAMILIES}
+    sizes = {"chain": args.chain, "pendulum": args.pendulum, "track": args.track if has_track else []}
+    for fam in FAMILIES:
+        for n in sizes[fam]:
+            row = _run_one(fam, n, env, args.timeout)
             results[fam].append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
     doc = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}, "results": results,
+           "track_family": "measured" if has_track else "skipped: benchmarks/bench_track.py (scale_model) not present",
            "freight_cli": freight_cli() if args.freight else None,
-           "exponents": {f: exponents([r for r in rows if "error" not in r]) for f, rows in results.items()}}
+           "exponents": {f: exponents([r for r in rows if "error" not in r]) for f, rows in results.items()},
+           "targets": targets(results)}
     if args.plot:
-        doc["figures"] = plot(results, Path(args.plot))
-    print(json.dumps(doc, indent=1))
+        doc["figure"] = plot(results, Path(args.plot))
+    print(markdown(doc) if args.markdown else json.dumps(doc, indent=1))
     return 0
 
 
