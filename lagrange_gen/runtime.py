@@ -16,6 +16,17 @@ and the whole integration loop runs in C, without a Python call per step:
     RODAS4 (Hairer & Wanner): stiffly accurate, L-stable Rosenbrock method of order 4 with an
     embedded order-3 error estimate, the compiled Jacobian and one LU per step, for stiff models
     (contact).
+``"rosw"`` (alias ``"ros34pw2"``)
+    ROS34PW2 (Rang & Angermann 2005): a Rosenbrock-W method of order 3 with an embedded
+    order-2 estimate, stiffly accurate and L-stable, whose order holds for any matrix in place of
+    the Jacobian.  The compiled Jacobian is kept across steps and the LU of
+    ``W = I/(gamma h) - J`` is reused while the step is unchanged; ``J`` is re-evaluated when it
+    no longer predicts the change of ``F`` over an accepted step
+    (``|F(y1) - F(y) - h F_t - J (y1 - y)| > jac_tol |F(y1) - F(y) - h F_t|``), after a rejected
+    step taken with an old ``J``, and every ``jac_every`` steps.  For stiff models whose
+    Jacobian changes slowly (linear or mildly nonlinear stiff springs): one Jacobian serves many
+    steps.  Where the Jacobian changes from step to step (smoothed friction sticking and
+    slipping) it is re-evaluated about as often as ``"rosenbrock"`` does.
 ``"exact"`` (alias ``"lti"``)
     Exact discretisation of a linear time-invariant model (:mod:`lagrange_gen.lti`): with
     cubic-spline inputs the forcing is a cubic polynomial on each output interval, so
@@ -54,9 +65,17 @@ from .system import PerSystem, System
 
 __all__ = ["Result", "simulate", "simulate_many", "static_equilibrium", "spline_coefficients", "input_coefficients",
            "run_modes", "lti_matrices",
-           "check_lti", "METHODS", "BLOWUP_FACTOR", "RTOL_MIN", "RunCache", "run_cache"]
+           "check_lti", "METHODS", "STIFF_METHODS", "BLOWUP_FACTOR", "RTOL_MIN", "RunCache", "run_cache"]
 
-METHODS = {"rk4": 0, "dopri5": 1, "rk45": 1, "rosenbrock": 2, "rodas4": 2, "stiff": 2, "exact": 3, "lti": 3}
+METHODS = {"rk4": 0, "dopri5": 1, "rk45": 1, "rosenbrock": 2, "rodas4": 2, "stiff": 2, "exact": 3, "lti": 3,
+           "rosw": 4, "ros34pw2": 4}
+
+#: The methods that use the compiled Jacobian (for messages: "too stiff for ...").
+STIFF_METHODS = ("rosenbrock", "rodas4", "stiff", "rosw", "ros34pw2")
+
+#: Defaults of the Jacobian reuse of ``"rosw"``: re-evaluated at least every JAC_EVERY steps, and
+#: when it mispredicts the change of F over a step by more than JAC_TOL (relative).
+JAC_EVERY, JAC_TOL = 1000, 0.25
 
 #: Default divergence bound: this factor times max(1, max|y0|, max|input samples|).
 BLOWUP_FACTOR = 1e8
@@ -342,15 +361,16 @@ def _fail_message(system: System, method: str, status: int, t_fail: float, i_fai
         8: f"the model blew up: {where} reached {v_fail:.6g}, beyond the divergence bound {bound:.3g} "
            f"(set blowup= to change it)",
     }.get(status, system.module.STATUS.get(status, f"status {status}"))
-    if status == 4 and method not in ("rosenbrock", "rodas4", "stiff"):
-        reason += "; try method='rosenbrock' for a stiff model"
+    if status == 4 and method not in STIFF_METHODS:
+        reason += "; try method='rosenbrock' (or 'rosw') for a stiff model"
     return f"simulation of {system.name!r} failed at t = {t_fail:.9g} s: {reason}"
 
 
 def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params: Mapping | np.ndarray | None = None,
              y0=None, rtol: float = 1e-6, atol: float = 1e-8, method: str = "dopri5", max_step: float | None = None,
              dt: float | None = None, first_step: float | None = None, max_steps: int = 50_000_000,
-             blowup=None, intersample: str | Mapping[str, str] | None = None) -> Result:
+             blowup=None, intersample: str | Mapping[str, str] | None = None, jac_every: int | None = None,
+             jac_tol: float | None = None) -> Result:
     """Integrate ``system`` over the output times ``t`` in compiled code.
 
     Parameters
@@ -371,7 +391,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     rtol, atol : float
         Error tolerances of the adaptive methods (unused by ``"exact"``): positive and finite,
         ``RTOL_MIN <= rtol < 1``.
-    method : {"dopri5", "rk4", "rosenbrock", "exact"}
+    method : {"dopri5", "rk4", "rosenbrock", "rosw", "exact"}
         Integrator (see the module docstring).  ``"exact"`` (alias ``"lti"``) needs a linear
         time-invariant model (:func:`check_lti`) and output times with at most 16 distinct
         spacings (uniform ``t`` is the intended use).
@@ -396,6 +416,12 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         ``[t_k, t_k+1)`` (rates 0), ``"foh"`` joins the samples by straight lines; with either,
         the integrators end their steps at the sample times and ``"exact"`` is the textbook
         zero-/first-order-hold discretisation (``x_k+1 = Phi x_k + Gamma w_k``).
+    jac_every : int, optional
+        ``"rosw"`` only: re-evaluate the Jacobian at least every ``jac_every`` accepted steps
+        (positive; default :data:`JAC_EVERY`; 1: every step, i.e. a plain Rosenbrock method).
+    jac_tol : float, optional
+        ``"rosw"`` only: re-evaluate the Jacobian when it mispredicts the change of ``F`` over an
+        accepted step by more than this fraction (positive; default :data:`JAC_TOL`).
 
     Returns
     -------
@@ -422,6 +448,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     steps = {name: _step_option(name, v) for name, v in (("max_step", max_step), ("first_step", first_step),
                                                           ("dt", dt))}
     max_steps = _step_count(max_steps)
+    jac_every, jac_tol = _jacobian_reuse(key, jac_every, jac_tol)
     tt = _times(t)
     p = system.param_vector(params)
     Yin = _input_samples(system, tt, inputs)
@@ -443,7 +470,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         X = pool.take("X", (tt.size, system.nx))
         status, t_fail, i_fail, v_fail, nsteps, nfev, njev, nrej = mod.integrate(
             METHODS[key], ts, x0, p, tb, cf, rtol, atol, steps["first_step"], steps["max_step"], steps["dt"],
-            max_steps, lim, X, held)
+            max_steps, lim, X, held, jac_every, jac_tol)
         if not status:
             np.copyto(xT, X.T)
         else:
@@ -494,6 +521,28 @@ def _step_option(name: str, value) -> float:
     if not (np.isfinite(v) and v > 0):
         raise SimulationError(f"{name} must be a positive finite number of seconds, got {value!r}")
     return v
+
+
+def _jacobian_reuse(method: str, jac_every, jac_tol) -> tuple[int, float]:
+    """``jac_every`` and ``jac_tol`` of ``"rosw"`` (defaults filled in), refused for other methods or
+    unless positive."""
+    if METHODS[method] != 4:
+        given = [n for n, v in (("jac_every", jac_every), ("jac_tol", jac_tol)) if v is not None]
+        if given:
+            raise SimulationError(f"{' and '.join(given)} set the Jacobian reuse of method='rosw'; "
+                                  f"method={method!r} does not reuse a Jacobian")
+        return JAC_EVERY, JAC_TOL
+    every = JAC_EVERY if jac_every is None else jac_every
+    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+        raise SimulationError(f"jac_every must be a positive integer (steps between Jacobians), got {jac_every!r}")
+    tol = JAC_TOL if jac_tol is None else jac_tol
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError):
+        raise SimulationError(f"jac_tol must be a positive number, got {jac_tol!r}") from None
+    if not (np.isfinite(tol) and tol > 0):
+        raise SimulationError(f"jac_tol must be a positive finite number (a relative misprediction), got {jac_tol!r}")
+    return int(min(every, 2**62)), tol
 
 
 def _step_count(max_steps) -> int:
