@@ -34,7 +34,8 @@ Run (the whole study, as in ``docs/benchmarks.md``)::
 Options: ``--chain 10 30 100 300 --pendulum 10 20 30 [--track 10 30 100 300] --timeout 1800
 [--freight]``; ``--freight`` adds the freight car's CLI cold build and cache hit (wall and CPU
 seconds of the whole process); ``--markdown`` prints the table of ``docs/benchmarks.md``
-instead of the JSON.  Prints one JSON document (``docs/benchmarks.json`` keeps one under
+instead of the JSON; ``--from FILE`` re-renders a saved JSON document (table, figure, targets).
+Prints one JSON document (``docs/benchmarks.json`` keeps one under
 ``"scale"``).
 """
 from __future__ import annotations
@@ -286,8 +287,17 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per model")
     ap.add_argument("--freight", action="store_true", help="also the freight car's CLI cold build and cache hit")
     ap.add_argument("--markdown", action="store_true", help="print the docs table instead of the JSON")
+    ap.add_argument("--from", dest="source", metavar="JSON", help="re-render (table, figure) a saved run")
     ap.add_argument("--one", nargs=2, metavar=("FAMILY", "N"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.source:
+        doc = json.loads(Path(args.source).read_text())
+        doc["exponents"] = {f: exponents([r for r in rows if "error" not in r]) for f, rows in doc["results"].items()}
+        doc["targets"] = targets(doc["results"])
+        if args.plot:
+            doc["figure"] = plot(doc["results"], Path(args.plot))
+        print(markdown(doc) if args.markdown else json.dumps(doc, indent=1))
+        return 0
     if args.one:
         print(json.dumps(measure_one(args.one[0], int(args.one[1]))))
         return 0
