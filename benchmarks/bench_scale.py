@@ -9,12 +9,14 @@ Families:
 - ``pendulum``: the n-link planar pendulum of ``bench_runtime.py`` (full state-dependent M,
   nonlinear).
 - ``track`` (hook): the modal track models of ``benchmarks/bench_track.py`` when that file
-  provides ``scale_model(n) -> lagrange_gen.Model`` (n: degrees of freedom); every input of
-  the model gets the chain's base signal.  Skipped (with a note) while it does not exist.
+  exists: its ``scale_model(n) -> lagrange_gen.Model`` if defined, else
+  ``vehicle_track(n, "pads")`` (n degrees of freedom); every input of the model gets the
+  chain's base signal, and the run is 1 s (``run_simulated_s``: the contacts must stay on the
+  rail).  Skipped (with a note) while the file does not exist.
 
 For each (family, n) a fresh Python process (so that its peak resident memory is that model's)
 measures: derivation (``lg.derive``), generation and compile (``lg.build(force=True)``, cold),
-microseconds per right-hand-side call from Python, and a 10 s DOPRI5 run at rtol 1e-6,
+microseconds per right-hand-side call from Python, and a 10 s DOPRI5 run (track: 1 s) at rtol 1e-6,
 atol 1e-8 (inputs: a 1 mm, 2 Hz sine; pendulum: all links at 0.1 rad, at rest).
 Memory: the process's peak RSS after derivation and after generation (``getrusage(RUSAGE_SELF)``;
 Cython runs in-process, so the generation figure includes it) and the peak RSS of the compiler
@@ -57,6 +59,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 T_END, RTOL, ATOL = 10.0, 1e-6, 1e-8
 FAMILIES = ("chain", "pendulum", "track")
+TRACK_T_END = 1.0  #: the track family's run (s): at 300 km/h the contacts cover 83 m of the 90 m rail
 BUILD_TARGET_S, MEMORY_TARGET_MB = 60.0, 4096.0
 
 
@@ -76,6 +79,17 @@ def chain(n: int):
     return m
 
 
+def track_model(n: int):
+    """The modal track model of ``benchmarks/bench_track.py`` with n coordinates: its
+    ``scale_model(n)`` if it has one, else ``vehicle_track(n, "pads")`` (a bogie on a modal rail
+    on 150 discrete pads, two moving Hertz contacts; n = 4 + rail modes)."""
+    import bench_track
+
+    if hasattr(bench_track, "scale_model"):
+        return bench_track.scale_model(n)
+    return bench_track.vehicle_track(n, "pads")[0]
+
+
 def _maxrss_mb(who: int) -> float:
     return resource.getrusage(who).ru_maxrss / 1024.0  # Linux: kB
 
@@ -90,9 +104,7 @@ def measure_one(family: str, n: int) -> dict:
     if family == "chain":
         model = chain(n)
     elif family == "track":
-        from bench_track import scale_model
-
-        model = scale_model(n)
+        model = track_model(n)
     else:
         from bench_runtime import pendulum
 
@@ -121,7 +133,9 @@ def measure_one(family: str, n: int) -> dict:
     f(*args)
     number = 2000
     out["rhs_us"] = min(timeit.repeat(lambda: f(*args), number=number, repeat=5)) / number * 1e6
-    t = np.linspace(0.0, T_END, int(T_END * 1000) + 1)
+    t_end = TRACK_T_END if family == "track" else T_END  # the contacts stay on the 90 m rail
+    out["run_simulated_s"] = t_end
+    t = np.linspace(0.0, t_end, int(t_end * 1000) + 1)
     if family == "pendulum":
         inputs = {}
         y0 = np.r_[np.full(s.n, 0.1), np.zeros(s.nf)]
