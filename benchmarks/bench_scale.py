@@ -224,8 +224,17 @@ def targets(results: dict) -> dict:
            "peak_memory_mb": peak, "memory_target_mb": MEMORY_TARGET_MB,
            "unfinished": [f"{r['family']} n={r['n']}: {r['error'][-200:]}" for rows in results.values() for r in rows
                           if "error" in r]}
+    lin = [r for r in results.get("chain", []) if "error" not in r and "nnz_K" in r]
+    if len(lin) >= 3:
+        nnz = np.array([r["nnz_K"] + r["nnz_C"] for r in lin], float)
+        us = np.array([r["rhs_us"] for r in lin])
+        b, a = np.polyfit(nnz, us, 1)  # rhs = a (the Python call) + b nnz
+        out["rhs_fit_vs_nnz_KC"] = {"call_us": float(a), "ns_per_nonzero": float(b * 1e3),
+                                    "max_rel_residual": float(np.max(np.abs(a + b * nnz - us) / us))}
     out["build_met"] = None if out["build_300_dof_s"] is None else out["build_300_dof_s"] < BUILD_TARGET_S
     out["rhs_linear_met"] = None if out["rhs_vs_nnz_KC_exponent"] is None else out["rhs_vs_nnz_KC_exponent"] <= 1.1
+    # (the log-log slope is below 1 because the fixed cost of the Python call dominates the small
+    # models; rhs_fit_vs_nnz_KC is the straight-line fit rhs = call + per-non-zero cost x nnz)
     out["memory_met"] = None if peak is None else peak < MEMORY_TARGET_MB and not out["unfinished"]
     return out
 
