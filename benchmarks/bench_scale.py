@@ -118,7 +118,10 @@ def measure_one(family: str, n: int) -> dict:
 
         out["nnz_K"] = int(np.count_nonzero(numeric_matrix(eom, eom.K)))
         out["nnz_C"] = int(np.count_nonzero(numeric_matrix(eom, eom.C)))
+    print(json.dumps(out), file=sys.stderr, flush=True)  # partial row: kept if the compile times out
+    t1 = time.perf_counter()
     s = lg.build(eom, force=True)
+    out["build_call_s"] = time.perf_counter() - t1
     out["rss_generate_compile_mb"] = _maxrss_mb(resource.RUSAGE_SELF)
     out["rss_compiler_mb"] = _maxrss_mb(resource.RUSAGE_CHILDREN)
     out.update(generate_s=s.timings["generate"], compile_s=s.timings["compile"], ops_after=s.ops_after,
@@ -216,7 +219,9 @@ def targets(results: dict) -> dict:
     """The issue-16 targets 4 and 5 against the measured rows."""
     chain300 = [r for r in results.get("chain", []) if r.get("n") == 300 and "error" not in r]
     ok = [r for rows in results.values() for r in rows if "error" not in r]
-    peak = max((max(r["rss_generate_compile_mb"], r["rss_compiler_mb"]) for r in ok), default=None)
+    peaks = [max(r["rss_generate_compile_mb"], r["rss_compiler_mb"]) for r in ok]
+    peaks += [r["peak_rss_seen_mb"] for rows in results.values() for r in rows if r.get("peak_rss_seen_mb")]
+    peak = max(peaks, default=None)
     ex = exponents([r for r in results.get("chain", []) if "error" not in r])
     out = {"build_300_dof_s": chain300[0]["build_s"] if chain300 else None,
            "build_300_dof_target_s": BUILD_TARGET_S,
@@ -246,7 +251,10 @@ def markdown(doc: dict) -> str:
     for fam, rows in doc["results"].items():
         for r in rows:
             if "error" in r:
-                lines.append(f"| {fam} n={r['n']} | | did not finish: {r['error'][-120:]} |" + " |" * 7)
+                der = f"{r['derive_s']:.2f}" if "derive_s" in r else ""
+                mem = f"peak RSS seen {r['peak_rss_seen_mb']:.0f} MB" if r.get("peak_rss_seen_mb") else ""
+                lines.append(f"| {fam} n={r['n']} | {r.get('load_avg', 0):.1f} | {der} | did not finish: "
+                             f"{r['error'][-120:]} | | | | | | {mem} |")
                 continue
             lines.append(f"| {fam} n={r['n']} | {r['load_avg']:.1f} | {r['derive_s']:.2f} | {r['generate_s']:.2f} | "
                          f"{r['compile_s']:.1f} | {r['build_s']:.1f} | {r['rhs_us']:.2f} | {r['run_10s_s']:.3f}, "
@@ -289,15 +297,52 @@ def _run_one(fam: str, n: int, env: dict, timeout: float) -> dict:
     started is stopped with it)."""
     proc = subprocess.Popen([sys.executable, __file__, "--one", fam, str(n)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
-    try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-        return {"family": fam, "n": n, "error": f"timeout after {timeout:.0f} s", "load_avg": os.getloadavg()[0]}
+    peak = {"mb": 0.0}
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            out, err = proc.communicate(timeout=min(5.0, max(deadline - time.monotonic(), 0.01)))
+            break
+        except subprocess.TimeoutExpired:
+            peak["mb"] = max(peak["mb"], _group_peak_mb(proc.pid))
+            if time.monotonic() < deadline:
+                continue
+            os.killpg(proc.pid, signal.SIGKILL)
+            _, err = proc.communicate()
+            return _timed_out(fam, n, err, timeout, peak["mb"])
     if proc.returncode != 0 or not out.strip():
         return {"family": fam, "n": n, "error": err.strip()[-2000:]}
     return json.loads(out.strip().splitlines()[-1])
+
+
+def _group_peak_mb(pgid: int) -> float:
+    """Largest peak resident size (VmHWM, MB) of the live processes of process group pgid (Linux)."""
+    best = 0.0
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if int((d / "stat").read_text().rsplit(")", 1)[1].split()[2]) != pgid:
+                continue
+            for line in (d / "status").read_text().splitlines():
+                if line.startswith("VmHWM:"):
+                    best = max(best, int(line.split()[1]) / 1024.0)
+        except (OSError, ValueError, IndexError):
+            continue
+    return best
+
+
+def _timed_out(fam: str, n: int, err: str, timeout: float, peak_mb: float) -> dict:
+    """The row of a model stopped at the timeout: the stages that finished, and the peak memory
+    of its processes seen while it ran."""
+    row = {"family": fam, "n": n}
+    for line in reversed(err.strip().splitlines()):  # the stages that finished (derivation)
+        if line.startswith("{"):
+            row.update(json.loads(line))
+            break
+    row.update(error=f"timeout after {timeout:.0f} s (in generation or compile)", load_avg=os.getloadavg()[0],
+               peak_rss_seen_mb=peak_mb)
+    return row
 
 
 def main(argv=None) -> int:
@@ -336,7 +381,7 @@ def main(argv=None) -> int:
             results[fam].append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
     doc = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}, "results": results,
-           "track_family": "measured" if has_track else "skipped: benchmarks/bench_track.py (scale_model) not present",
+           "track_family": "measured" if has_track else "skipped: benchmarks/bench_track.py not present",
            "freight_cli": freight_cli() if args.freight else None,
            "exponents": {f: exponents([r for r in rows if "error" not in r]) for f, rows in results.items()},
            "targets": targets(results)}
