@@ -183,7 +183,7 @@ def plot(results: dict, path: Path) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fams = [f for f, rows in results.items() if any("error" not in r for r in rows)]
+    fams = [f for f, rows in results.items() if any("error" not in r for r in rows)]  # rows: the finished
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(max(len(fams), 1), 2, figsize=(11, 3.6 * max(len(fams), 1)), squeeze=False)
     for ax, fam in zip(axes, fams):
@@ -205,6 +205,11 @@ def plot(results: dict, path: Path) -> str:
         ax[1].loglog(ns, [r["rhs_us"] for r in rows], "o-", label=f"rhs call, us (n^{e:.2f})" if e is not None else "rhs call, us")
         ax[1].loglog(ns, [r["rss_generate_compile_mb"] for r in rows], "s--", label="peak RSS lagrange_gen, MB")
         ax[1].loglog(ns, [r["rss_compiler_mb"] for r in rows], "^--", label="peak RSS gcc, MB")
+        stopped = [r for r in results[fam] if r.get("peak_rss_seen_mb")]
+        if stopped:
+            ax[1].loglog([r["n"] for r in stopped], [r["peak_rss_seen_mb"] for r in stopped], "rx", ms=9,
+                         label="peak RSS seen, stopped at timeout, MB")
+        ax[1].axhline(MEMORY_TARGET_MB, color="k", ls=":", lw=1, label="4 GB limit")
         ax[1].set_xlabel("n (degrees of freedom)")
         ax[1].set_title(f"{fam}: rhs cost and memory")
         ax[1].legend(fontsize=7)
