@@ -16,7 +16,9 @@ Prints one JSON document:
   run whose error is at most that of DOPRI5 at the benchmark's tolerances (rtol 1e-5).
 
 Run: ``python benchmarks/bench_freight.py [--repeat 3] [--runs dopri5:1e-5 rosw:1e-3 rk4:5e-4 ...]``
-(``method:rtol``, atol = rtol / 100; for rk4 the number is the fixed step in s).  Timings depend
+(``method:rtol``, atol = rtol / 100; for rk4 the number is the fixed step in s; ``rosw:rtol:N``
+sets ``jac_every=N``: ``rosw:1e-3:1``, a fresh Jacobian every step, is the step count a method
+with a free Jacobian would need).  Timings depend
 on the machine's load (``load_avg`` is recorded).
 """
 from __future__ import annotations
@@ -39,7 +41,8 @@ ROOT = Path(__file__).resolve().parent.parent
 MODEL = ROOT / "examples" / "freight_18_9996.py"
 RUN = ROOT / "examples" / "freight_run.py"
 #: default runs: method:rtol (atol = rtol / 100); rk4: method:fixed step (s)
-RUNS = ("dopri5:1e-5", "dopri5:1e-3", "rosenbrock:1e-5", "rosenbrock:1e-3", "rosw:1e-5", "rosw:1e-3", "rk4:5e-4")
+RUNS = ("dopri5:1e-5", "dopri5:1e-3", "rosenbrock:1e-5", "rosenbrock:1e-3", "rosw:1e-5", "rosw:1e-3", "rosw:1e-3:1",
+        "rk4:5e-4")
 TARGET_REALTIME = 300.0
 
 
@@ -103,9 +106,11 @@ def main() -> int:
                             "nsteps": ref.stats["nsteps"]}
         runs = {}
         for spec in a.runs:
-            method, _, num = spec.partition(":")
+            method, num, every = (spec.split(":") + ["", ""])[:3]
             val = float(num) if num else 1e-5
             kw = {"dt": val} if method == "rk4" else {"rtol": val, "atol": val * 1e-2}
+            if every:
+                kw["jac_every"] = int(every)
             best, res = float("inf"), None
             for _ in range(a.repeat):
                 t7 = time.perf_counter()
