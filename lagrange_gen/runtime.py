@@ -75,7 +75,7 @@ STIFF_METHODS = ("rosenbrock", "rodas4", "stiff", "rosw", "ros34pw2")
 
 #: Defaults of the Jacobian reuse of ``"rosw"``: re-evaluated at least every JAC_EVERY steps, and
 #: when it mispredicts the change of F over a step by more than JAC_TOL (relative).
-JAC_EVERY, JAC_TOL = 1000, 0.25
+JAC_EVERY, JAC_TOL = 1000, 0.1
 
 #: Default divergence bound: this factor times max(1, max|y0|, max|input samples|).
 BLOWUP_FACTOR = 1e8
