@@ -36,7 +36,10 @@ a PDF and its formulas are garbled) and all assumptions are documented in
 :mod:`.spectra` (layer 1), :mod:`.profiles` and :mod:`.synthesis` (layer 2),
 :mod:`.vehicle` (layer 3); this package re-exports their public API.
 
-Only numpy, scipy and the standard library are imported.
+A fourth layer models the flexible track itself (vehicle–track interaction,
+``docs/vehicle_track.md``): modal rails (:mod:`.rail`), discrete sleeper supports
+(:mod:`.supports`), moving Hertz contacts (:mod:`.contact`) and wheel/rail defects as contact
+inputs (:mod:`.defects`).  These build :class:`lagrange_gen.Model` parts and import sympy.
 """
 from __future__ import annotations
 
@@ -68,6 +71,10 @@ from .spectra import (
     wavelength_band,
 )
 from .synthesis import random_irregularity, random_profile
+from .rail import GRAVITY, EulerBernoulliRail, ModalRail, TimoshenkoRail
+from .supports import DiscreteSupports, uniform_positions
+from .contact import MovingContact, OneSidedLinear, linearised_hertz_stiffness
+from .defects import axle_delays, bump, dipped_joint, flat_depth, wheel_flat
 from .vehicle import (
     DEFAULT_NAME_TEMPLATE,
     DIRECTIONS,
@@ -114,4 +121,19 @@ __all__ = [
     "vehicle_profiles",
     "wheel_inputs",
     "vehicle_inputs",
+    # flexible track (vehicle-track interaction, docs/vehicle_track.md)
+    "ModalRail",
+    "EulerBernoulliRail",
+    "TimoshenkoRail",
+    "GRAVITY",
+    "DiscreteSupports",
+    "uniform_positions",
+    "MovingContact",
+    "OneSidedLinear",
+    "linearised_hertz_stiffness",
+    "flat_depth",
+    "wheel_flat",
+    "dipped_joint",
+    "bump",
+    "axle_delays",
 ]

@@ -1,0 +1,199 @@
+r"""Discrete rail supports: rail pads, sleepers, ballast and subgrade (the 3-layer track).
+
+Each support ``j`` at a fixed point ``x_j`` of a modal rail (:mod:`.rail`) is a chain of
+spring–damper elements, every displacement positive **down**:
+
+* ``pad_<p><j>``: the rail pad, deflection ``w(x_j, t) - z_s,j`` (stiffness ``k_pad``, damping
+  ``c_pad``);
+* ``bal_<p><j>``: the ballast under the sleeper, deflection ``z_s,j - z_b,j``;
+* ``sub_<p><j>``: the subgrade under the ballast block, deflection ``z_b,j``;
+* optionally ``shr_<p><j>``: the shear spring–damper between neighbouring ballast blocks,
+  deflection ``z_b,j+1 - z_b,j`` (Zhai's ballast shear coupling).
+
+The number of layers follows from the masses given: without ``sleeper_mass`` the pad ties the
+rail to the ground (deflection ``w(x_j)``, one layer); with ``sleeper_mass`` only, the ballast
+spring ties the sleeper (coordinate ``zs_<p><j>``) to the ground (two layers); with
+``ballast_mass`` too, the ballast block (``zb_<p><j>``) rests on the subgrade (three layers, seed
+003).  Each element gives the generalised forces ``Q_i = -F dd/dq_i``; the pad couples every
+rail mode ``k`` through the constant ``phi_k(x_j) = sin(k pi x_j / L)``.
+
+The property values are shared by all supports and become model parameters ``<p>_kp``,
+``<p>_cp``, ``<p>_ms``, ``<p>_kb``, ``<p>_cb``, ``<p>_mb``, ``<p>_kf``, ``<p>_cf``, ``<p>_kw``,
+``<p>_cw`` (prefix ``p``, default ``"s"``), so they can be changed at run time.
+
+For the closed-form checks, the pads of a one-layer support at spacing ``a`` smear into a
+Winkler foundation of modulus ``k = k_pad / a`` (:meth:`DiscreteSupports.foundation_modulus`).
+"""
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+import sympy as sp
+
+from ..errors import ModelError
+from ._validation import TrackError
+from .rail import GRAVITY, ModalRail, _param, _value
+
+__all__ = ["DiscreteSupports", "uniform_positions"]
+
+
+def uniform_positions(length: float, spacing: float, first: float | None = None) -> np.ndarray:
+    """Support positions ``first, first + a, ...`` inside ``(0, L)``; default ``first = a/2``.
+
+    Raises
+    ------
+    TrackError
+        For a non-positive spacing or length, or a first position outside the rail.
+    """
+    L = float(_value("rail length L (m)", length))
+    a = float(_value("support spacing (m)", spacing))
+    x0 = a / 2 if first is None else float(_value("first support position (m)", first, allow_zero=True))
+    if x0 > L:
+        raise TrackError(f"first support position {x0:g} m lies beyond the rail end L = {L:g} m")
+    xs = np.arange(x0, L + 1e-12 * L, a)
+    return xs[(xs > 0) & (xs < L)] if xs.size else xs
+
+
+class DiscreteSupports:
+    """Sleeper supports of a modal rail (see the module docstring for the layers).
+
+    Parameters
+    ----------
+    positions : sequence of float
+        Support points ``x_j`` (m), strictly inside the rail, strictly increasing.
+    k_pad, c_pad : float
+        Rail-pad stiffness (N/m, > 0) and damping (N s/m, >= 0).
+    sleeper_mass : float, optional
+        Sleeper mass per support and rail (kg); gives the sleeper coordinates ``zs_<p><j>``.
+    k_ballast, c_ballast : float, optional
+        Ballast stiffness and damping under a sleeper (needed with ``sleeper_mass``).
+    ballast_mass : float, optional
+        Vibrating ballast mass per support (kg); gives ``zb_<p><j>`` (needs ``sleeper_mass``).
+    k_subgrade, c_subgrade : float, optional
+        Subgrade stiffness and damping under a ballast block (needed with ``ballast_mass``).
+    k_shear, c_shear : float, optional
+        Shear coupling between neighbouring ballast blocks (three layers only).
+    gravity : bool
+        Add the weights of sleepers and ballast blocks (positive down).
+    prefix : str
+        Name prefix (default ``"s"``).
+    """
+
+    def __init__(self, positions: Sequence[float], k_pad: Any, c_pad: Any = 0.0, sleeper_mass: Any = None,
+                 k_ballast: Any = None, c_ballast: Any = 0.0, ballast_mass: Any = None, k_subgrade: Any = None,
+                 c_subgrade: Any = 0.0, k_shear: Any = None, c_shear: Any = 0.0, gravity: bool = False,
+                 prefix: str = "s") -> None:
+        try:
+            xs = np.asarray(positions, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise TrackError(f"support positions must be numbers (m), got {positions!r}") from None
+        if xs.size == 0:
+            raise TrackError("support positions: at least one support is needed")
+        if not np.all(np.isfinite(xs)):
+            raise TrackError(f"support positions must be finite, got {xs.tolist()}")
+        if xs.size > 1 and np.any(np.diff(xs) <= 0):
+            i = int(np.argmax(np.diff(xs) <= 0))
+            raise TrackError(f"support positions must increase strictly: x[{i}] = {xs[i]:g} m, x[{i + 1}] = {xs[i + 1]:g} m")
+        self.positions = xs
+        self.k_pad = _value("rail-pad stiffness k_pad (N/m)", k_pad)
+        self.c_pad = _value("rail-pad damping c_pad (N s/m)", c_pad, allow_zero=True)
+        self.sleeper_mass = None if sleeper_mass is None else _value("sleeper mass (kg)", sleeper_mass)
+        self.ballast_mass = None if ballast_mass is None else _value("ballast mass (kg)", ballast_mass)
+        if self.ballast_mass is not None and self.sleeper_mass is None:
+            raise TrackError("supports: ballast_mass needs sleeper_mass (the ballast block carries a sleeper)")
+        if self.sleeper_mass is not None and k_ballast is None:
+            raise TrackError("supports: sleeper_mass needs k_ballast (the spring under the sleeper)")
+        if self.ballast_mass is not None and k_subgrade is None:
+            raise TrackError("supports: ballast_mass needs k_subgrade (the spring under the ballast block)")
+        self.k_ballast = None if k_ballast is None else _value("ballast stiffness k_ballast (N/m)", k_ballast)
+        self.c_ballast = _value("ballast damping c_ballast (N s/m)", c_ballast, allow_zero=True)
+        self.k_subgrade = None if k_subgrade is None else _value("subgrade stiffness k_subgrade (N/m)", k_subgrade)
+        self.c_subgrade = _value("subgrade damping c_subgrade (N s/m)", c_subgrade, allow_zero=True)
+        if k_shear is not None and self.ballast_mass is None:
+            raise TrackError("supports: k_shear couples ballast blocks; it needs ballast_mass")
+        self.k_shear = None if k_shear is None else _value("ballast shear stiffness k_shear (N/m)", k_shear)
+        self.c_shear = _value("ballast shear damping c_shear (N s/m)", c_shear, allow_zero=True)
+        self.gravity = bool(gravity)
+        if not isinstance(prefix, str) or not prefix.isidentifier():
+            raise TrackError(f"supports prefix must be an identifier, got {prefix!r}")
+        self.prefix = prefix
+        self.sleepers: list = []
+        self.ballast: list = []
+        self.rail: ModalRail | None = None
+
+    @property
+    def layers(self) -> int:
+        """1 (pads only), 2 (pads, sleepers, ballast springs) or 3 (with ballast masses)."""
+        return 1 if self.sleeper_mass is None else (2 if self.ballast_mass is None else 3)
+
+    @property
+    def spacing(self) -> float:
+        """Mean support spacing (m); the rail length for a single support."""
+        xs = self.positions
+        return float(np.mean(np.diff(xs))) if xs.size > 1 else float("nan")
+
+    def foundation_modulus(self) -> float:
+        """Smeared Winkler modulus ``k_pad / spacing`` (N/m^2) of a one-layer support (numbers only)."""
+        return float(self.k_pad) / self.spacing
+
+    def n_coordinates(self) -> int:
+        """How many coordinates the supports add (sleepers and ballast blocks)."""
+        return self.positions.size * (self.layers - 1)
+
+    def add_to(self, model, rail: ModalRail) -> "DiscreteSupports":
+        """Declare the support coordinates, parameters and elements on ``rail``; returns ``self``."""
+        if self.rail is not None:
+            raise TrackError(f"supports {self.prefix!r} are already in a model")
+        if not isinstance(rail, ModalRail) or not rail.coordinates:
+            raise TrackError("supports.add_to(model, rail): rail must be a modal rail already added to the model (rail.add_to(model))")
+        for j, x in enumerate(self.positions):
+            if not 0.0 < x < rail.length:
+                raise TrackError(f"support {j} at x = {x:g} m lies outside rail {rail.prefix!r} (0 < x < L = {rail.length:g} m; "
+                                 f"a support at an end would act on a node of every mode)")
+        p, t, n = self.prefix, model.t, self.positions.size
+        kp = _param(model, f"{p}_kp", self.k_pad, "rail-pad stiffness (N/m)")
+        cp = _param(model, f"{p}_cp", self.c_pad, "rail-pad damping (N s/m)")
+        try:
+            if self.layers >= 2:
+                ms = _param(model, f"{p}_ms", self.sleeper_mass, "sleeper mass (kg)")
+                kb = _param(model, f"{p}_kb", self.k_ballast, "ballast stiffness (N/m)")
+                cb = _param(model, f"{p}_cb", self.c_ballast, "ballast damping (N s/m)")
+                self.sleepers = list(model.coordinates([f"zs_{p}{j + 1}" for j in range(n)]))
+            if self.layers == 3:
+                mb = _param(model, f"{p}_mb", self.ballast_mass, "ballast mass (kg)")
+                kf = _param(model, f"{p}_kf", self.k_subgrade, "subgrade stiffness (N/m)")
+                cf = _param(model, f"{p}_cf", self.c_subgrade, "subgrade damping (N s/m)")
+                self.ballast = list(model.coordinates([f"zb_{p}{j + 1}" for j in range(n)]))
+            kin, pot = sp.S.Zero, sp.S.Zero
+            g = sp.Float(GRAVITY)
+            for j, x in enumerate(self.positions):
+                w = rail.deflection(float(x))
+                below = self.sleepers[j] if self.sleepers else sp.S.Zero
+                model.element(f"pad_{p}{j + 1}", deflection=w - below, stiffness=kp, damping=cp)
+                if self.sleepers:
+                    zs = self.sleepers[j]
+                    kin += ms / 2 * zs.diff(t) ** 2
+                    zb = self.ballast[j] if self.ballast else sp.S.Zero
+                    model.element(f"bal_{p}{j + 1}", deflection=zs - zb, stiffness=kb, damping=cb)
+                    if self.gravity:
+                        pot -= ms * g * zs
+                if self.ballast:
+                    zb = self.ballast[j]
+                    kin += mb / 2 * zb.diff(t) ** 2
+                    model.element(f"sub_{p}{j + 1}", deflection=zb, stiffness=kf, damping=cf)
+                    if self.gravity:
+                        pot -= mb * g * zb
+            if self.k_shear is not None:
+                kw = _param(model, f"{p}_kw", self.k_shear, "ballast shear stiffness (N/m)")
+                cw = _param(model, f"{p}_cw", self.c_shear, "ballast shear damping (N s/m)")
+                for j in range(n - 1):
+                    model.element(f"shr_{p}{j + 1}", deflection=self.ballast[j + 1] - self.ballast[j], stiffness=kw, damping=cw)
+        except ModelError as exc:
+            raise TrackError(f"supports {p!r}: {exc}") from None
+        if kin != 0:
+            model.kinetic_energy = model.kinetic_energy + kin
+        if pot != 0:
+            model.potential_energy = model.potential_energy + pot
+        self.rail = rail
+        return self
