@@ -159,7 +159,8 @@ class ModalRail:
         sympy expression (e.g. ``x0 + V t``) gives ``sin(k pi x / L)`` expressions.
         """
         if isinstance(x, sp.Basic) and x.free_symbols:
-            return [sp.sin(k * sp.pi * x / sp.Float(self.length)) for k in range(1, self.n_modes + 1)]
+            # a Float wavenumber: sympy's sin() then skips its search for multiples of pi
+            return [sp.sin(sp.Float(b) * x) for b in self.wavenumbers()]
         xv = self.check_point(x)
         vals = np.sin(self.wavenumbers() * xv)
         vals[np.abs(vals) < 1e-13] = 0.0

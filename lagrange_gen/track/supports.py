@@ -78,12 +78,17 @@ class DiscreteSupports:
         Add the weights of sleepers and ballast blocks (positive down).
     prefix : str
         Name prefix (default ``"s"``).
+    pad_elements : bool
+        Declare each pad as a named element ``pad_<p><j>`` (its force in ``result.forces``).
+        Default False: the pads enter as the expanded quadratic forms of :meth:`_pad_forms`
+        (potential and Rayleigh dissipation), which keeps large models small; use
+        :meth:`output_pad_force` for the force of a chosen pad.
     """
 
     def __init__(self, positions: Sequence[float], k_pad: Any, c_pad: Any = 0.0, sleeper_mass: Any = None,
                  k_ballast: Any = None, c_ballast: Any = 0.0, ballast_mass: Any = None, k_subgrade: Any = None,
                  c_subgrade: Any = 0.0, k_shear: Any = None, c_shear: Any = 0.0, gravity: bool = False,
-                 prefix: str = "s") -> None:
+                 prefix: str = "s", pad_elements: bool = False) -> None:
         try:
             xs = np.asarray(positions, dtype=float).reshape(-1)
         except (TypeError, ValueError):
@@ -118,6 +123,9 @@ class DiscreteSupports:
         if not isinstance(prefix, str) or not prefix.isidentifier():
             raise TrackError(f"supports prefix must be an identifier, got {prefix!r}")
         self.prefix = prefix
+        self.pad_elements = bool(pad_elements)
+        self.symbols: dict[str, sp.Expr] = {}
+        self._pad_dissipation = None
         self.sleepers: list = []
         self.ballast: list = []
         self.rail: ModalRail | None = None
@@ -141,6 +149,59 @@ class DiscreteSupports:
         """How many coordinates the supports add (sleepers and ballast blocks)."""
         return self.positions.size * (self.layers - 1)
 
+    def coupling_matrices(self, rail: ModalRail) -> tuple[np.ndarray, np.ndarray]:
+        """``Phi`` (n_supports, N) with ``Phi_jk = sin(k pi x_j / L)`` and ``G = Phi^T Phi`` (N, N)."""
+        Phi = rail.mode_values(self.positions)
+        Phi[np.abs(Phi) < 1e-13] = 0.0
+        G = Phi.T @ Phi
+        G[np.abs(G) < 1e-12 * max(1.0, float(np.abs(G).max()))] = 0.0
+        return Phi, G
+
+    def _pad_forms(self, rail: ModalRail, t) -> tuple[sp.Expr, sp.Expr]:
+        """``sum_j (w_j - z_s,j)^2 / 2`` expanded with numeric coefficients, and the same in the rates.
+
+        Expanded, the pad potential ``k_pad/2 [q^T G q - 2 q^T Phi^T z_s + z_s^T z_s]`` gives each
+        modal equation ``N + n_supports`` terms instead of ``n_supports`` copies of the ``N``-term
+        deflection: the generated code stays of size ``O(N (N + n_supports))``.
+        """
+        Phi, G = self.coupling_matrices(rail)
+        N = rail.n_modes
+
+        def form(qs, zs):
+            terms = []
+            for k in range(N):
+                if G[k, k] != 0.0:
+                    terms.append(sp.Float(G[k, k] / 2) * qs[k] ** 2)
+                for m in range(k + 1, N):
+                    if G[k, m] != 0.0:
+                        terms.append(sp.Float(G[k, m]) * qs[k] * qs[m])
+            for j, z in enumerate(zs):
+                terms.append(z ** 2 / 2)
+                for k in range(N):
+                    if Phi[j, k] != 0.0:
+                        terms.append(-sp.Float(Phi[j, k]) * qs[k] * z)
+            return sp.Add(*terms)
+
+        qs = rail.coordinates
+        zs = self.sleepers
+        return form(qs, zs), form([c.diff(t) for c in qs], [z.diff(t) for z in zs])
+
+    def pad_deflection(self, j: int) -> sp.Expr:
+        """Deflection of pad ``j`` (0-based): ``w(x_j, t) - z_s,j`` (positive when compressed)."""
+        if self.rail is None:
+            raise TrackError(f"supports {self.prefix!r} are not in a model yet: call add_to(model, rail) first")
+        if not (isinstance(j, (int, np.integer)) and 0 <= j < self.positions.size):
+            raise TrackError(f"pad index {j!r} is not one of the {self.positions.size} supports (0..{self.positions.size - 1})")
+        below = self.sleepers[j] if self.sleepers else sp.S.Zero
+        return self.rail.deflection(float(self.positions[j])) - below
+
+    def output_pad_force(self, model, name: str, j: int) -> sp.Expr:
+        """Declare the output ``name`` = force of pad ``j``, ``k_pad d + c_pad d'`` (N, compression positive)."""
+        d = self.pad_deflection(j)
+        expr = self.symbols["kp"] * d + self.symbols["cp"] * d.diff(model.t)
+        model.output(name, expr)
+        return expr
+
     def add_to(self, model, rail: ModalRail) -> "DiscreteSupports":
         """Declare the support coordinates, parameters and elements on ``rail``; returns ``self``."""
         if self.rail is not None:
@@ -154,6 +215,7 @@ class DiscreteSupports:
         p, t, n = self.prefix, model.t, self.positions.size
         kp = _param(model, f"{p}_kp", self.k_pad, "rail-pad stiffness (N/m)")
         cp = _param(model, f"{p}_cp", self.c_pad, "rail-pad damping (N s/m)")
+        self.symbols = {"kp": kp, "cp": cp}
         try:
             if self.layers >= 2:
                 ms = _param(model, f"{p}_ms", self.sleeper_mass, "sleeper mass (kg)")
@@ -167,10 +229,15 @@ class DiscreteSupports:
                 self.ballast = list(model.coordinates([f"zb_{p}{j + 1}" for j in range(n)]))
             kin, pot = sp.S.Zero, sp.S.Zero
             g = sp.Float(GRAVITY)
+            if self.pad_elements:
+                for j, x in enumerate(self.positions):
+                    below = self.sleepers[j] if self.sleepers else sp.S.Zero
+                    model.element(f"pad_{p}{j + 1}", deflection=rail.deflection(float(x)) - below, stiffness=kp, damping=cp)
+            else:
+                vq, dq = self._pad_forms(rail, t)
+                pot += kp * vq
+                self._pad_dissipation = cp * dq
             for j, x in enumerate(self.positions):
-                w = rail.deflection(float(x))
-                below = self.sleepers[j] if self.sleepers else sp.S.Zero
-                model.element(f"pad_{p}{j + 1}", deflection=w - below, stiffness=kp, damping=cp)
                 if self.sleepers:
                     zs = self.sleepers[j]
                     kin += ms / 2 * zs.diff(t) ** 2
@@ -191,6 +258,8 @@ class DiscreteSupports:
                     model.element(f"shr_{p}{j + 1}", deflection=self.ballast[j + 1] - self.ballast[j], stiffness=kw, damping=cw)
         except ModelError as exc:
             raise TrackError(f"supports {p!r}: {exc}") from None
+        if getattr(self, "_pad_dissipation", None) is not None:
+            model.dissipation = model.dissipation + self._pad_dissipation
         if kin != 0:
             model.kinetic_energy = model.kinetic_energy + kin
         if pot != 0:
