@@ -1,0 +1,232 @@
+"""Flexible track (lagrange_gen.track rail/supports/contact/defects) against closed forms.
+
+- static deflection under one load vs the beam on elastic foundation w0 = P beta / (2 k),
+  beta = (k / 4EI)^(1/4), discrete supports smeared as k = k_pad / spacing, converging as the
+  number of modes and supports grows;
+- the sleeper-passing frequency V / spacing in the contact-force spectrum;
+- modal convergence of the contact force against the number of modes N;
+- explicit-time shape functions: the derived rhs against a hand-written one (penetration rate
+  with the partial time derivative, generalised forces F sin(k pi x_c / L));
+- Timoshenko modal frequencies; the defect shapes; bad inputs.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import lagrange_gen as lg
+from lagrange_gen import components
+from lagrange_gen.evaluators.numpy_eval import NumpyEvaluator
+from lagrange_gen.linear import linear_matrices
+from lagrange_gen.runtime import static_equilibrium
+from lagrange_gen.track import (DiscreteSupports, EulerBernoulliRail, MovingContact, OneSidedLinear, TimoshenkoRail,
+                                TrackError, bump, flat_depth, linearised_hertz_stiffness, uniform_positions, wheel_flat,
+                                dipped_joint, axle_delays)
+
+EI, MR = 6.625e6, 60.64  # UIC60 rail: bending stiffness (N m^2), mass per length (kg/m)
+
+
+def _static_point_load(n_modes: int, spacing: float, k_found: float, L: float = 24.0, P: float = 1.0e5) -> float:
+    """Rail deflection under a static load P at L/2 (between two supports), through derive."""
+    m = lg.Model(f"boef_{n_modes}")
+    rail = EulerBernoulliRail(length=L, n_modes=n_modes, EI=EI, mass=MR).add_to(m)
+    DiscreteSupports(uniform_positions(L, spacing), k_pad=k_found * spacing).add_to(m, rail)
+    m.load("P", along=rail.deflection(L / 2), force=P)
+    eom = lg.derive(m)
+    Mm, _, K = linear_matrices(eom)
+    ev = NumpyEvaluator(eom)
+    x0 = np.zeros(ev.nx)
+    a0 = ev.rhs(0.0, x0, ev.param_vector(), np.zeros(0), np.zeros(0), np.zeros(0))[ev.n:]
+    q = np.linalg.solve(K, Mm @ a0)  # f = f0 - K q (linear): K q = f0 = M a0
+    return float(rail.static_deflection_from(q, L / 2)[0])
+
+
+def test_static_deflection_converges_to_beam_on_elastic_foundation():
+    k, P = 1.0e8, 1.0e5  # foundation modulus (N/m^2), load (N)
+    beta = (k / (4 * EI)) ** 0.25
+    w0 = P * beta / (2 * k)
+    errs = []
+    for n_modes, spacing in ((20, 1.2), (40, 0.6), (80, 0.3)):
+        w = _static_point_load(n_modes, spacing, k, P=P)
+        errs.append(abs(w / w0 - 1))
+    # discrete supports are softer between sleepers, and coarse truncation misses the peak: both vanish
+    assert errs[0] > errs[1] > errs[2], errs
+    assert errs[2] < 0.01, errs
+
+
+def test_timoshenko_modes_and_euler_bernoulli_limit():
+    L, N = 10.0, 4
+    kGA, rI = 2.5e8, 0.24  # UIC60-like shear stiffness (N) and rotary inertia (kg m)
+    from scipy.linalg import eigh
+
+    for shear, rot, tol in ((kGA, rI, 1e-9), (kGA * 1e4, rI * 1e-4, None)):
+        m = lg.Model("timo")
+        rail = TimoshenkoRail(length=L, n_modes=N, EI=EI, mass=MR, kappa_GA=shear, rotary_inertia=rot).add_to(m)
+        Mm, _, K = linear_matrices(lg.derive(m))
+        w = np.sqrt(eigh(K, Mm, eigvals_only=True))
+        if tol is not None:
+            bend = np.sort(rail.modal_frequencies())
+            np.testing.assert_allclose(w[:N], bend, rtol=1e-8)
+            eb = (np.arange(1, N + 1) * math.pi / L) ** 2 * math.sqrt(EI / MR)
+            assert np.all(bend < eb)  # shear and rotary inertia soften the rail
+        else:
+            eb = (np.arange(1, N + 1) * math.pi / L) ** 2 * math.sqrt(EI / MR)
+            np.testing.assert_allclose(w[:N], eb, rtol=1e-3)
+
+
+def test_moving_contact_rhs_with_explicit_time():
+    """The penetration rate carries d/dt sin(k pi (x0 + V t)/L); the rail mode gets F sin(...)."""
+    L, N, x0, V, kc, cc, mw = 5.0, 3, 1.0, 7.0, 2.0e7, 3.0e3, 500.0
+    m = lg.Model("explicit_t")
+    rail = EulerBernoulliRail(length=L, n_modes=N, EI=EI, mass=MR).add_to(m)
+    zw = m.coordinate("z_w")
+    m.kinetic_energy += mw / 2 * zw.diff(m.t) ** 2
+    r = m.input("r")
+    MovingContact("c", rail, wheel=zw, x0=x0, speed=V, law=lambda d, v: kc * d + cc * v, irregularity=r).add_to(m)
+    eom = lg.derive(m)
+    ev = NumpyEvaluator(eom)
+    rng = np.random.default_rng(3)
+    q, qd = rng.normal(scale=1e-3, size=N + 1), rng.normal(scale=1e-2, size=N + 1)
+    t, w, wd = 0.123, np.array([2e-4]), np.array([-3e-3])
+    acc = ev.rhs(t, np.concatenate([q, qd]), ev.param_vector(), w, wd, np.zeros(1))[N + 1:]
+    b = np.arange(1, N + 1) * math.pi / L
+    xc = x0 + V * t
+    s, c = np.sin(b * xc), np.cos(b * xc)
+    delta = q[N] - s @ q[:N] - w[0]
+    ddelta = qd[N] - s @ qd[:N] - (b * V * c) @ q[:N] - wd[0]
+    F = kc * delta + cc * ddelta
+    mm = MR * L / 2
+    expect_rail = (-EI * b ** 4 * L / 2 * q[:N] + F * s) / mm
+    np.testing.assert_allclose(acc[:N], expect_rail, rtol=1e-10)
+    np.testing.assert_allclose(acc[N], -F / mw, rtol=1e-10)
+    out = ev.output_values(t, np.concatenate([q, qd]), ev.param_vector(), w, wd, np.zeros(1))
+    names = list(ev.outputs)
+    assert out[names.index("w_c")] == pytest.approx(s @ q[:N], rel=1e-12)
+    assert out[names.index("F_c")] == pytest.approx(F, rel=1e-10)
+
+
+# ------------------------------------------------------------------ compiled wheel on track
+SPACING, LENGTH, X0, SPEED, LOAD, C_H = 0.6, 18.0, 2.5, 50.0, 8.0e4, 8.7e10
+
+
+def _wheel_on_track(n_modes: int):
+    """A 900 kg wheel under a static load on a discretely supported rail; speed is a parameter."""
+    m = lg.Model(f"wheel_track_n{n_modes}")
+    rail = EulerBernoulliRail(length=LENGTH, n_modes=n_modes, EI=EI, mass=MR).add_to(m)
+    DiscreteSupports(uniform_positions(LENGTH, SPACING), k_pad=6.0e7, c_pad=4.0e4).add_to(m, rail)
+    zw = m.coordinate("z_w")
+    m.kinetic_energy += 900.0 / 2 * zw.diff(m.t) ** 2
+    contact = MovingContact("c1", rail, wheel=zw, x0=X0, speed=m.parameter("V", SPEED), law=components.Hertz(C_H=C_H))
+    contact.add_to(m)
+    m.load("W", along=zw, force=LOAD)
+    return m, rail, contact
+
+
+def _run(n_modes: int):
+    m, rail, contact = _wheel_on_track(n_modes)
+    system = lg.build(lg.derive(m), jacobian=False)
+    t = np.arange(0.0, 0.24, 2.5e-4)
+    contact.check_run(t[-1])
+    guess = np.zeros(system.n)
+    guess[list(system.coordinates).index("z_w")] = 1e-3  # in contact: the Hertz law has a tangent
+    q0 = static_equilibrium(system, q0=guess)
+    res = lg.simulate(system, t, y0=np.concatenate([q0, np.zeros_like(q0)]), rtol=1e-7, atol=1e-10)
+    return res, rail, contact
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {n: _run(n) for n in (10, 20, 40)}
+
+
+def _force_spectrum(res):
+    keep = res.t >= 0.04
+    F = res.outputs["F_c1"][keep]
+    F = (F - F.mean()) * np.hanning(F.size)
+    nfft = 8 * F.size
+    freq = np.fft.rfftfreq(nfft, res.t[1] - res.t[0])
+    return freq, np.abs(np.fft.rfft(F, nfft))
+
+
+def test_sleeper_passing_frequency_in_contact_force(runs):
+    res, rail, contact = runs[40]
+    F = res.outputs["F_c1"]
+    assert np.all(F > 0)  # stays in contact
+    assert F.mean() == pytest.approx(LOAD, rel=0.02)
+    freq, amp = _force_spectrum(res)
+    band = (freq > 20) & (freq < 400)
+    f_peak = freq[band][np.argmax(amp[band])]
+    assert f_peak == pytest.approx(SPEED / SPACING, abs=3.0)  # 83.3 Hz
+    # the rail deflection output under the wheel matches the modal sum recomputed after the run
+    np.testing.assert_allclose(res.outputs["w_c1"], contact.rail_deflection_from(res), atol=1e-12)
+
+
+def test_contact_force_converges_with_modes(runs):
+    ref = runs[40][0].outputs["F_c1"]
+    keep = runs[40][0].t >= 0.04
+    amp_ref = np.std(ref[keep])
+    errs = [np.sqrt(np.mean((runs[n][0].outputs["F_c1"][keep] - ref[keep]) ** 2)) / amp_ref for n in (10, 20)]
+    assert errs[0] > errs[1], errs
+    assert errs[1] < 0.5 * errs[0], errs
+
+
+# ------------------------------------------------------------------ defects and bad inputs
+def test_defects_closed_forms():
+    R, Lf, V = 0.46, 0.05, 20.0
+    d = flat_depth(Lf, R)
+    assert d == pytest.approx(Lf ** 2 / (16 * R))
+    t = np.linspace(0, 0.2, 200001)
+    r = wheel_flat(t, V, R, Lf, t_first=0.01)
+    assert r.max() == pytest.approx(d, rel=1e-6)
+    period = 2 * math.pi * R / V
+    hits = t[1:][(r[1:] > 0) & (r[:-1] == 0)]
+    assert np.diff(hits) == pytest.approx(np.full(hits.size - 1, period), abs=2e-6)
+    sharp = wheel_flat(t, V, R, Lf, shape="sharp", repeat=False)
+    assert sharp.max() == pytest.approx(d, rel=1e-6)
+    assert abs(np.count_nonzero(sharp) - Lf / V / 1e-6) <= 2  # once, over L_f / V
+    H, Lb, tau = 0.01, 0.5, 0.02
+    y = bump(t, V, H, Lb, delay=tau, positive_down=False)
+    assert y.max() == pytest.approx(H, rel=1e-6)
+    assert t[np.argmax(y)] == pytest.approx(tau + Lb / (2 * V), abs=2e-6)
+    assert np.all(y[(t < tau) | (t > tau + Lb / V)] == 0)
+    np.testing.assert_array_equal(bump(t, V, H, Lb, delay=tau), -y)
+    np.testing.assert_allclose(axle_delays([0.0, 2.5], V), [0.0, 2.5 / V])
+    j = dipped_joint(t, V, x_joint=1.0, depth=2e-3, length=0.4)
+    assert j.max() == pytest.approx(2e-3, rel=1e-6) and t[np.argmax(j)] == pytest.approx(1.0 / V, abs=2e-6)
+    assert linearised_hertz_stiffness(8.7e10, 8e4) == pytest.approx(1.5 * 8.7e10 ** (2 / 3) * 8e4 ** (1 / 3))
+
+
+def test_bad_inputs_raise_track_error():
+    with pytest.raises(TrackError, match="n_modes"):
+        EulerBernoulliRail(length=10, n_modes=0, EI=EI, mass=MR)
+    with pytest.raises(TrackError, match="length"):
+        EulerBernoulliRail(length=-1, n_modes=3, EI=EI, mass=MR)
+    m = lg.Model("bad")
+    rail = EulerBernoulliRail(length=10.0, n_modes=3, EI=EI, mass=MR)
+    with pytest.raises(TrackError, match="add_to"):
+        rail.deflection(1.0)
+    rail.add_to(m)
+    with pytest.raises(TrackError, match="outside rail"):
+        rail.deflection(12.0)
+    with pytest.raises(TrackError, match="outside rail"):
+        DiscreteSupports([1.0, 10.5], k_pad=1e8).add_to(m, rail)
+    with pytest.raises(TrackError, match="increase"):
+        DiscreteSupports([2.0, 1.0], k_pad=1e8)
+    with pytest.raises(TrackError, match="k_ballast"):
+        DiscreteSupports([2.0], k_pad=1e8, sleeper_mass=100.0)
+    zw = m.coordinate("z_w")
+    with pytest.raises(TrackError, match="speed"):
+        MovingContact("c", rail, wheel=zw, x0=1.0, speed=-3.0, law=OneSidedLinear(1e9))
+    with pytest.raises(TrackError, match="outside rail"):
+        MovingContact("c", rail, wheel=zw, x0=11.0, speed=3.0, law=OneSidedLinear(1e9))
+    c = MovingContact("c", rail, wheel=zw, x0=1.0, speed=3.0, law=OneSidedLinear(1e9)).add_to(m)
+    with pytest.raises(TrackError, match="leaves rail"):
+        c.check_run(5.0)
+    c.check_run(2.0)
+    with pytest.raises(TrackError, match="radius"):
+        wheel_flat([0.0], 10.0, -0.4, 0.05)
+    with pytest.raises(TrackError, match="shorter than the wheel diameter"):
+        flat_depth(1.0, 0.4)
