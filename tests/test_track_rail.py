@@ -139,7 +139,7 @@ def _run(n_modes: int):
 
 @pytest.fixture(scope="module")
 def runs():
-    return {n: _run(n) for n in (10, 20, 40)}
+    return {n: _run(n) for n in (30, 60, 90)}  # 30 sleeper bays on the rail
 
 
 def _force_spectrum(res):
@@ -151,8 +151,15 @@ def _force_spectrum(res):
     return freq, np.abs(np.fft.rfft(F, nfft))
 
 
+def _passing_amplitude(res) -> float:
+    """Amplitude (N) of the contact force's component at the sleeper-passing frequency V / a."""
+    keep = res.t >= 0.04
+    F = res.outputs["F_c1"][keep]
+    return float(2 * abs(np.mean((F - F.mean()) * np.exp(-2j * np.pi * SPEED / SPACING * res.t[keep]))))
+
+
 def test_sleeper_passing_frequency_in_contact_force(runs):
-    res, rail, contact = runs[40]
+    res, rail, contact = runs[90]
     F = res.outputs["F_c1"]
     assert np.all(F > 0)  # stays in contact
     assert F.mean() == pytest.approx(LOAD, rel=0.02)
@@ -165,12 +172,19 @@ def test_sleeper_passing_frequency_in_contact_force(runs):
 
 
 def test_contact_force_converges_with_modes(runs):
-    ref = runs[40][0].outputs["F_c1"]
-    keep = runs[40][0].t >= 0.04
-    amp_ref = np.std(ref[keep])
-    errs = [np.sqrt(np.mean((runs[n][0].outputs["F_c1"][keep] - ref[keep]) ** 2)) / amp_ref for n in (10, 20)]
-    assert errs[0] > errs[1], errs
-    assert errs[1] < 0.5 * errs[0], errs
+    """The force history converges as N grows; the sleeper-passing part needs N > 2 L / a."""
+    keep = runs[90][0].t >= 0.04
+    ref = runs[90][0].outputs["F_c1"][keep]
+    errs = {n: float(np.sqrt(np.mean((runs[n][0].outputs["F_c1"][keep] - ref) ** 2))) for n in (30, 60)}
+    assert errs[60] < 0.35 * errs[30], errs
+    amps = {n: _passing_amplitude(runs[n][0]) for n in (30, 60, 90)}
+    # N = 30 (one mode per sleeper bay) cannot bend the rail between the sleepers: the passing
+    # component is several times too small; N = 60 (2 L / a) is within 30 % of N = 90
+    assert amps[90] > 5 * amps[30], amps
+    assert abs(amps[60] / amps[90] - 1) < 0.3, amps
+    # the quasi-static deflection under the wheel converges fast (modal series ~ N^-3)
+    w = {n: float(np.mean(runs[n][0].outputs["w_c1"][keep])) for n in (30, 60, 90)}
+    assert abs(w[60] - w[90]) < 0.5 * abs(w[30] - w[90]), w
 
 
 # ------------------------------------------------------------------ defects and bad inputs
