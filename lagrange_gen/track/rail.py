@@ -37,6 +37,7 @@ derivation (Lagrange's equations with explicit time) handles the time-varying sh
     import numpy as np
     import lagrange_gen as lg
     from lagrange_gen import components
+    from lagrange_gen.runtime import static_equilibrium
     from lagrange_gen.track import EulerBernoulliRail, DiscreteSupports, MovingContact
 
     model = lg.Model("wheel_on_track")
@@ -51,9 +52,17 @@ derivation (Lagrange's equations with explicit time) handles the time-varying sh
     model.load("W", along=zw, force=60e3)              # static axle load share
     rail.output_deflection(model, "w_mid", 7.2)       # rail deflection at a fixed point
     # outputs: F_c1 (contact force), w_c1 (rail under the wheel), delta_c1 (penetration)
-    system = lg.build(lg.derive(model))
-    res = lg.simulate(system, np.linspace(0, 0.5, 2001))
+    system = lg.build(lg.derive(model), jacobian=False)  # explicit DOPRI5 runs need no Jacobian
+    contact.check_run(0.5)                             # TrackError if the wheel would leave the rail
+    guess = np.zeros(system.n)
+    guess[list(system.coordinates).index("z_w")] = 1e-3   # start Newton in contact (Hertz has a tangent)
+    q0 = static_equilibrium(system, q0=guess)          # from lagrange_gen.runtime
+    res = lg.simulate(system, np.linspace(0, 0.5, 2001), y0=np.concatenate([q0, 0 * q0]))
     w = rail.deflection_from(res, [3.0, 7.2])          # (2, nt), any points after the run
+
+Large models: keep ``DiscreteSupports(pad_elements=False)`` (the default, expanded pad energy),
+build with ``jacobian=False``, and take ``N >= 3 L / a`` modes when the sleeper-passing
+excitation matters (``docs/vehicle_track.md``).
 """
 from __future__ import annotations
 
