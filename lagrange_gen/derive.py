@@ -26,6 +26,12 @@ from .backend import to_fast, to_sympy
 
 __all__ = ["derive"]
 
+_SHARED_FORCE_ROWS = 16
+"""An element whose deflection involves more coordinates than this enters the equations as one
+shared sympy force object times its lever in each row: converting every row back from the fast
+backend would rebuild (and re-ask sympy's assumptions about) a copy of the force per row,
+``O(rows x size)`` sympy work, the cost of moving contacts on modal rails (issue 13)."""
+
 
 def _fmt(c) -> str:
     return c.func.__name__
@@ -160,6 +166,8 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
     qf = F.qs
     elements: dict[str, ElementTerms] = {}
     Q = [0] * len(qf)
+    shared: list[list] = [[] for _ in qf]
+    shared_forces: list = []
     for name, el in model.elements.items():
         d = conv(el.deflection, f"element {name!r} deflection")
         dfast = F(d)
@@ -176,11 +184,20 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
             law = conv(el.law, f"element {name!r} force law").xreplace({el.law_args[0]: d, el.law_args[1]: v})
             force += law
         elements[name] = ElementTerms(name, d, v, force, el.stiffness, el.damping, law)
-        Ff = F(force)
         dsyms = dfast.free_symbols
-        for i, s in enumerate(qf):
-            if s in dsyms:
-                Q[i] = Q[i] - Ff * dfast.diff(s)
+        rows = [i for i, s in enumerate(qf) if s in dsyms]
+        if len(rows) > _SHARED_FORCE_ROWS:
+            # a force acting on many coordinates (a moving contact on a modal rail: N rows, each
+            # with the N-term deflection inside the force): each row gets the one sympy force
+            # object times its (small) lever, instead of N conversions of the force back from
+            # the fast backend, each rebuilding it and re-asking sympy's assumptions
+            for i in rows:
+                shared[i].append(to_sympy(-dfast.diff(qf[i])))
+            shared_forces.append((to_sympy(F(force)), rows))  # as the rows would hold it (Max -> Piecewise)
+            continue
+        Ff = F(force)
+        for i in rows:
+            Q[i] = Q[i] - Ff * dfast.diff(qf[i])
     loads: dict[str, LoadTerms] = {}
     for name, ld in model.loads.items():
         r = conv(ld.along, f"load {name!r} displacement")
@@ -191,14 +208,18 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
         for i, s in enumerate(qf):
             if s in rs:
                 Q[i] = Q[i] + Flf * rf.diff(s)
-    return elements, loads, Q
+    return elements, loads, (Q, shared, shared_forces)
 
 
-def _lagrange(F: _Fast, Tf, Vf, Df, Q: list, indep: tuple, table: SymbolTable) -> tuple[sp.Matrix, sp.Matrix]:
+def _lagrange(F: _Fast, Tf, Vf, Df, Q: tuple, indep: tuple, table: SymbolTable) -> tuple[sp.Matrix, sp.Matrix]:
     """Lagrange's equations in the form ``M(q) q'' = f(q, q', u, t)``.
+
+    ``Q = (fast, levers, forces)``: the generalised forces in the fast backend, and the element
+    forces kept apart (:data:`_SHARED_FORCE_ROWS`) with their levers ``-dd/dq_i`` per row.
 
     ``M_ij = d2T/dq'_i dq'_j`` and ``f_i = Q_i - [d/dt(dT/dq'_i)]_(q''=0) + dT/dq_i - dV/dq_i - dD/dq'_i``.
     """
+    Q, shared, shared_forces = Q
     qf, uf = F.qs, F.us
     n = len(qf)
     p = [Tf.diff(s) for s in uf]
@@ -231,6 +252,13 @@ def _lagrange(F: _Fast, Tf, Vf, Df, Q: list, indep: tuple, table: SymbolTable) -
         if uf[i] in Dq:
             lhs = lhs + Df.diff(uf[i])
         f[i] = to_sympy(Q[i] - lhs)
+    # the shared forces: F_e placed as one object, Q_i += F_e * (-dd_e/dq_i)
+    fsym = [sp.Dummy(f"F{k}") for k in range(len(shared_forces))]
+    for k, (force, rows) in enumerate(shared_forces):
+        for i in rows:
+            f[i] = f[i] + fsym[k] * shared[i].pop(0)
+    if shared_forces:
+        f = f.xreplace({s: force for s, (force, _) in zip(fsym, shared_forces)})
     return M, f
 
 

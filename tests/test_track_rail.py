@@ -244,3 +244,24 @@ def test_bad_inputs_raise_track_error():
         wheel_flat([0.0], 10.0, -0.4, 0.05)
     with pytest.raises(TrackError, match="shorter than the wheel diameter"):
         flat_depth(1.0, 0.4)
+
+
+def test_shared_contact_force_rows_equal_plain_derivation(monkeypatch):
+    """derive's shared-force path (a force acting on > 16 coordinates) gives the same equations."""
+    import importlib
+
+    derive_mod = importlib.import_module("lagrange_gen.derive")  # the module, not lg.derive
+
+    def build(threshold):
+        monkeypatch.setattr(derive_mod, "_SHARED_FORCE_ROWS", threshold)
+        m = lg.Model("shared_rows")
+        rail = EulerBernoulliRail(length=6.0, n_modes=20, EI=EI, mass=MR).add_to(m)
+        DiscreteSupports(uniform_positions(6.0, 0.6), k_pad=6e7, c_pad=4e4).add_to(m, rail)
+        zw = m.coordinate("z_w")
+        m.kinetic_energy += 900.0 / 2 * zw.diff(m.t) ** 2
+        MovingContact("c", rail, wheel=zw, x0=1.0, speed=m.parameter("V", 30.0),
+                      law=lambda d, v: C_H * sp.Max(0, d) ** sp.Rational(3, 2) + 1e3 * v).add_to(m)
+        return lg.derive(m).forcing
+
+    shared, plain = build(16), build(10 ** 9)
+    assert list(shared) == list(plain)
