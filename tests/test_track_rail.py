@@ -265,3 +265,28 @@ def test_shared_contact_force_rows_equal_plain_derivation(monkeypatch):
 
     shared, plain = build(16), build(10 ** 9)
     assert list(shared) == list(plain)
+
+
+def test_three_layer_support_static_springs_in_series():
+    """One support under a one-mode rail: the load sees k_modal + (1/k_p + 1/k_b + 1/k_f)^-1."""
+    L, P, kp, kb, kf, ms, mb, g = 4.0, 5.0e4, 1.2e8, 1.8e8, 6.5e7, 125.0, 400.0, 9.81
+    k_modal = EI * (math.pi / L) ** 4 * L / 2
+    k_series = 1 / (1 / kp + 1 / kb + 1 / kf)
+    for gravity in (False, True):
+        m = lg.Model(f"three_layer_{int(gravity)}")
+        rail = EulerBernoulliRail(length=L, n_modes=1, EI=EI, mass=MR).add_to(m)
+        sup = DiscreteSupports([L / 2], k_pad=kp, c_pad=5e4, sleeper_mass=ms, k_ballast=kb, c_ballast=6e4,
+                               ballast_mass=mb, k_subgrade=kf, c_subgrade=3e4, gravity=gravity).add_to(m, rail)
+        assert sup.layers == 3 and sup.n_coordinates() == 2
+        m.load("P", along=rail.deflection(L / 2), force=P)
+        eom = lg.derive(m)
+        Mm, _, K = linear_matrices(eom)
+        ev = NumpyEvaluator(eom)
+        f0 = Mm @ ev.rhs(0.0, np.zeros(ev.nx), ev.param_vector(), np.zeros(0), np.zeros(0), np.zeros(0))[ev.n:]
+        q = np.linalg.solve(K, f0)
+        w_rail, zs, zb = rail.static_deflection_from(q[:1], L / 2)[0], q[1], q[2]
+        if not gravity:
+            assert w_rail == pytest.approx(P / (k_modal + k_series), rel=1e-9)
+        else:  # the sleeper and ballast weights load the springs below them
+            assert kb * (zs - zb) == pytest.approx(kp * (w_rail - zs) + ms * g, rel=1e-9)
+            assert kf * zb == pytest.approx(kp * (w_rail - zs) + (ms + mb) * g, rel=1e-9)
