@@ -290,3 +290,16 @@ def test_three_layer_support_static_springs_in_series():
         else:  # the sleeper and ballast weights load the springs below them
             assert kb * (zs - zb) == pytest.approx(kp * (w_rail - zs) + ms * g, rel=1e-9)
             assert kf * zb == pytest.approx(kp * (w_rail - zs) + (ms + mb) * g, rel=1e-9)
+
+
+def test_pad_elements_and_expanded_pad_energy_agree():
+    """pad_elements=True (one element per pad) and the expanded quadratic forms give the same M, C, K."""
+    mats = []
+    for elements in (True, False):
+        m = lg.Model(f"pads_{int(elements)}")
+        rail = EulerBernoulliRail(length=3.0, n_modes=6, EI=EI, mass=MR).add_to(m)
+        DiscreteSupports(uniform_positions(3.0, 0.6), k_pad=1.2e8, c_pad=5e4, sleeper_mass=125.0, k_ballast=1.8e8,
+                         c_ballast=6e4, pad_elements=elements).add_to(m, rail)
+        mats.append(linear_matrices(lg.derive(m)))
+    for a, b in zip(*mats):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-6 * np.abs(b).max())

@@ -3,8 +3,9 @@ r"""Discrete rail supports: rail pads, sleepers, ballast and subgrade (the 3-lay
 Each support ``j`` at a fixed point ``x_j`` of a modal rail (:mod:`.rail`) is a chain of
 spring–damper elements, every displacement positive **down**:
 
-* ``pad_<p><j>``: the rail pad, deflection ``w(x_j, t) - z_s,j`` (stiffness ``k_pad``, damping
-  ``c_pad``);
+* the rail pad, deflection ``w(x_j, t) - z_s,j`` (stiffness ``k_pad``, damping ``c_pad``):
+  by default in the expanded energy and dissipation (see :meth:`DiscreteSupports._pad_forms`),
+  with ``pad_elements=True`` as the element ``pad_<p><j>``;
 * ``bal_<p><j>``: the ballast under the sleeper, deflection ``z_s,j - z_b,j``;
 * ``sub_<p><j>``: the subgrade under the ballast block, deflection ``z_b,j``;
 * optionally ``shr_<p><j>``: the shear spring–damper between neighbouring ballast blocks,
@@ -143,6 +144,10 @@ class DiscreteSupports:
 
     def foundation_modulus(self) -> float:
         """Smeared Winkler modulus ``k_pad / spacing`` (N/m^2) of a one-layer support (numbers only)."""
+        if self.positions.size < 2:
+            raise TrackError("foundation_modulus: a single support has no spacing to smear its pad over")
+        if isinstance(self.k_pad, sp.Basic):
+            raise TrackError("foundation_modulus: k_pad is a symbolic expression; give a number")
         return float(self.k_pad) / self.spacing
 
     def n_coordinates(self) -> int:
