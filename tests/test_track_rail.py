@@ -303,3 +303,18 @@ def test_pad_elements_and_expanded_pad_energy_agree():
         mats.append(linear_matrices(lg.derive(m)))
     for a, b in zip(*mats):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-6 * np.abs(b).max())
+
+
+def test_ballast_shear_couples_neighbouring_blocks():
+    m = lg.Model("shear")
+    rail = EulerBernoulliRail(length=2.4, n_modes=3, EI=EI, mass=MR).add_to(m)
+    kw, kf = 7.8e7, 6.5e7
+    DiscreteSupports(uniform_positions(2.4, 0.6), k_pad=1.2e8, sleeper_mass=125.0, k_ballast=1.8e8, ballast_mass=400.0,
+                     k_subgrade=kf, k_shear=kw).add_to(m, rail)
+    eom = lg.derive(m)
+    K = linear_matrices(eom)[2]
+    names = [c.func.__name__ for c in eom.q]
+    b1, b2, b4 = names.index("zb_s1"), names.index("zb_s2"), names.index("zb_s4")
+    assert K[b1, b2] == pytest.approx(-kw) and K[b1, b4] == 0.0
+    assert K[b1, b1] == pytest.approx(1.8e8 + kf + kw)  # end block: one neighbour
+    assert K[b2, b2] == pytest.approx(1.8e8 + kf + 2 * kw)
