@@ -1,142 +1,321 @@
-"""Four-axle coach, coupled lateral-vertical 35-DOF model: 23 vehicle DOF plus a 3-layer (rail, sleeper, ballast) track column under each wheelset."""
+"""Four-axle coach, coupled lateral-vertical: 23 vehicle DOF on a 3-layer (rail, sleeper, ballast) track, lumped (35 DOF) or modal rails on discrete sleepers."""
 # Seed paper: "Lateral dynamic analysis of rail road vehicle through bond graph modeling"
 # (typical Indian broad-gauge coach, bond graph in Symbols Shakti). Lagrange form of the same
-# physical model; the bond graph itself is not reproduced.
+# physical model; the bond graph itself is not reproduced.  Run script: examples/lateral_35dof.py
+# is also runnable: `python examples/lateral_35dof.py [--speeds 15 30 45 60] [--bump left|opposite]`.
 #
-# DOF count (35, all full DOF, no half DOF), reconstructed: the paper lists car body and bogie
-# bounce, pitch, roll, yaw and wheelset bounce and roll, studies lateral dynamics (lateral
-# springs/dampers, lateral car-body acceleration) and states 35 DOF with a 3-layer track
-# (rail, sleeper, ballast masses):
+# DOF (reconstructed): the paper lists car body and bogie bounce, pitch, roll, yaw and wheelset
+# bounce and roll, studies lateral dynamics and states 35 DOF with a 3-layer track:
 #   car body   y_c z_c phi_c theta_c psi_c        5
 #   bogies     y_b z_b phi_b theta_b psi_b (x2)  10
 #   wheelsets  z_w phi_w (x4)                     8
-#   track      z_rail z_slp z_bal (x4 wheelsets) 12   -> 35
+#   track="lumped": z_rail z_slp z_bal (x4 wheelsets) 12   -> the paper's 35
+#   track="modal" (default): per bogie and rail, a modal Euler-Bernoulli rail segment on
+#     discrete sleepers, each a rail pad, a sleeper mass, ballast spring, ballast mass, subgrade
+#     spring (lagrange_gen.track, three layers): 23 + 4 x (n_modes + 2 n_sleepers) coordinates.
 # Wheelset lateral motion is not a DOF: it is the input yt_i (lateral track alignment /
-# prescribed wheelset lateral displacement), the "input lateral forces" of the paper enter
-# through it. No creep forces (none in the paper's parameter list).
+# prescribed wheelset lateral displacement). No creep forces (none in the paper's parameters).
 #
-# Kinematics: x forward, y left, z up; roll phi about x, pitch theta about y, yaw psi about z.
-# A point (x, y, z) of a body relative to its centre of mass moves laterally by Y + x*psi - z*phi
-# and vertically by Z + y*phi - x*theta. Bogie 1 at x = +c, bogie 2 at x = -c; wheelsets at +-b
-# on their bogie; primary springs at y = +-f, secondary springs at y = +-d, wheel-rail contacts
-# at y = +-e.
+# Kinematics: x forward, y left, z UP for the vehicle; roll phi about x, pitch theta about y,
+# yaw psi about z.  A point (x, y, z) of a body relative to its centre of mass moves laterally
+# by Y + x psi - z phi and vertically by Z + y phi - x theta.  Bogie 1 at x = +c, bogie 2 at
+# x = -c; wheelsets at +-b on their bogie; primary springs at y = +-f, secondary at y = +-d,
+# wheel-rail contacts at y = +-e.  The track (lagrange_gen.track) counts rail, sleeper and
+# ballast displacements positive DOWN; the contacts convert.
 #
-# Parameter table of the paper, with its garbled rows reconstructed (labels and symbols are
-# shifted against the values; values assigned by magnitude and by the text's naming):
+# Parameter table of the paper, garbled rows reconstructed (labels and symbols shifted against
+# the values; values assigned by magnitude and by the text's naming):
 #   Kp  = 2.984e6 N/m  primary vertical, per axle box;     Cp = 0 N s/m (as printed)
 #   Ks  = 8.788e6 N/m  secondary vertical, per side;       Cs = 0 N s/m (as printed)
 #   Kpy = 4.5e6   N/m  primary lateral, per axle box;      Cpy = 0 N s/m
 #   Ksy = 8.465e5 N/m  secondary lateral, per side;        Csy = 3.0e4 N s/m
-#   b = 1.448 m (semi wheelbase), c = 7.315 m (semi bogie centres), d = 0.794 m (semi secondary
-#   lateral spacing), e = 0.864 m (semi contact distance), f = 1.127 m (semi primary spacing).
-#   Table 1: car body 48 200 kg, Ixx (roll) 8.167e5, Iyy (pitch) 2.99e6, Izz (yaw) 4.5e6 kg m^2;
-#   bogie 3086 kg, Ixx 2.312e3, Iyy "4.73e6" read as 4.73e3 (typo: equals Izz, a bogie frame
-#   cannot have a car-body-size pitch inertia), Izz 4.73e3 kg m^2; wheelset 1675 kg, Ixx 900 kg m^2.
-#   Track: rail 60 kg/m, sleeper 349 kg, ballast 466 kg; Kpv = 7.8e7 N/m and Cpv = 5e4 N s/m
-#   (rail pad), Kbv = 2.947e7 N/m and Cbv = 5e4 N s/m (sleeper on ballast), ballast on subgrade
-#   printed as "Kfj = 7e5 N/m": read as 7e7 N/m (ASSUMED typo: 7e5 would give a static
-#   deflection of several cm); its damping printed under the same symbol, 5e4 N s/m.
-# ASSUMED (not in the paper): track springs are per rail seat, the sleeper and ballast masses per
-# sleeper (both rails); each wheelset's load is shared by n_eff = 3 sleepers at a = 0.6 m spacing
-# (rail mass 2 rails x 60 kg/m x n_eff*a); heights: car-body CG 0.9 m above the secondary
-# springs, secondary springs 0.1 m above the bogie CG, primary lateral springs (axle height)
-# 0.1425 m below it, car-body floor 0.8 m below the car-body CG; linearised Hertz contact
-# kH = 1.5 P0**(1/3)/G, G = 4.57e-8 R**-0.149 (Zhai), wheel radius 0.4575 m, P0 the static
-# wheel load. Linearised about the static equilibrium: gravity is left out (its roll term
-# m g h is ~2 % of the roll stiffness).
+#   b = 1.448 m (semi wheelbase), c = 7.315 m (semi bogie centres), d = 0.794 m, e = 0.864 m
+#   (semi contact distance), f = 1.127 m (semi primary spacing).
+#   Table 1: car body 48 200 kg, Ixx 8.167e5, Iyy 2.99e6, Izz 4.5e6 kg m^2; bogie 3086 kg,
+#   Ixx 2.312e3, Iyy "4.73e6" read as 4.73e3 (typo: equals Izz), Izz 4.73e3 kg m^2; wheelset
+#   1675 kg, Ixx 900 kg m^2.  Track: rail 60 kg/m, sleeper 349 kg, ballast 466 kg; Kpv = 7.8e7
+#   N/m, Cpv = 5e4 N s/m (rail pad), Kbv = 2.947e7 N/m, Cbv = 5e4 N s/m (ballast under the
+#   sleeper), subgrade printed "Kfj = 7e5 N/m", read 7e7 N/m (ASSUMED typo: 7e5 would sag
+#   several cm), damping 5e4 N s/m.
+# ASSUMED (not in the paper): track springs per rail seat; sleeper and ballast masses per
+# sleeper (both rails: half of each per rail in the modal track, whose two rails do not share a
+# sleeper body); sleeper spacing 0.6 m; UIC60-type rail EI = 6.4e6 N m^2 (60 kg/m); lumped
+# variant: n_eff = 3 sleepers per wheelset; modal variant: a rail segment of 2b + 2 x 1.8 m per
+# bogie (the rail coupling across the 11.7 m between bogies is neglected), 10 sleepers and
+# n_modes = 10 per segment, the wheels fixed on it while the bump passes at the vehicle speed
+# (as the paper's time-delayed axle inputs do: no sleeper-passing excitation); heights: car-body
+# CG 0.9 m above the secondary springs, these 0.1 m above the bogie CG, primary lateral springs
+# 0.1425 m below it, floor 0.8 m below the car-body CG; Hertz contact C_H = G^-1.5,
+# G = 4.57e-8 R^-0.149 (Zhai), R = 0.4575 m.  Gravity acts on every mass: the runs start from
+# the static equilibrium (lagrange_gen.runtime.static_equilibrium).
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
 from lagrange_gen import Model
+from lagrange_gen.components import Hertz
+from lagrange_gen.track import DiscreteSupports, EulerBernoulliRail, MovingContact
 
 G_ACC = 9.81
-_MASS_TOTAL = 48200.0 + 2 * 3086.0 + 4 * 1675.0
-P0 = G_ACC * _MASS_TOTAL / 8.0                    # static wheel load, N (74.9 kN)
-K_HERTZ = 1.5 * P0 ** (1.0 / 3.0) / (4.57e-8 * 0.4575 ** -0.149)   # ~1.23e9 N/m
-
-model = Model("lateral_35dof")
-t = model.t
-
-Mc, Jcx, Jcy, Jcz = model.parameters(Mc=(48200.0, "kg"), Jcx=(8.167e5, "kg*m**2"),
-                                     Jcy=(2.99e6, "kg*m**2"), Jcz=(4.5e6, "kg*m**2"))
-Mb, Jbx, Jby, Jbz = model.parameters(Mb=(3086.0, "kg"), Jbx=(2.312e3, "kg*m**2"),
-                                     Jby=(4.73e3, "kg*m**2"), Jbz=(4.73e3, "kg*m**2"))
-Mw, Jwx = model.parameters(Mw=(1675.0, "kg"), Jwx=(900.0, "kg*m**2"))
-Kp, Cp, Ks, Cs = model.parameters(Kp=(2.984e6, "N/m"), Cp=(0.0, "N*s/m"),
-                                  Ks=(8.788e6, "N/m"), Cs=(0.0, "N*s/m"))
-Kpy, Cpy, Ksy, Csy = model.parameters(Kpy=(4.5e6, "N/m"), Cpy=(0.0, "N*s/m"),
-                                      Ksy=(8.465e5, "N/m"), Csy=(3.0e4, "N*s/m"))
-b, c, dd, e, f = model.parameters(b=(1.448, "m"), c=(7.315, "m"), d=(0.794, "m"),
-                                  e=(0.864, "m"), f=(1.127, "m"))
-h_cs, h_bs, h_bp, h_cf = model.parameters(h_cs=(0.9, "m"), h_bs=(0.1, "m"),
-                                          h_bp=(0.1425, "m"), h_cf=(0.8, "m"))
-mr, ms, mbal = model.parameters(mr=(60.0, "kg/m"), ms=(349.0, "kg"), mbal=(466.0, "kg"))
-Kpv, Cpv, Kbv, Cbv, Kfj, Cfj = model.parameters(
-    Kpv=(7.8e7, "N/m"), Cpv=(5.0e4, "N*s/m"), Kbv=(2.947e7, "N/m"), Cbv=(5.0e4, "N*s/m"),
-    Kfj=(7.0e7, "N/m"), Cfj=(5.0e4, "N*s/m"))
-n_eff, a_sl = model.parameters(n_eff=3.0, a_sl=(0.6, "m"))
-kH = model.parameter("kH", K_HERTZ, unit="N/m")
-
-# ---- coordinates
-yc, zc, phic, thc, psic = model.coordinates("y_c z_c phi_c theta_c psi_c")
-bog = [model.coordinates(f"y_b{j} z_b{j} phi_b{j} theta_b{j} psi_b{j}") for j in (1, 2)]
-ws = [model.coordinates(f"z_w{i} phi_w{i}") for i in (1, 2, 3, 4)]
-trk = [model.coordinates(f"z_rail{i} z_slp{i} z_bal{i}") for i in (1, 2, 3, 4)]
-
-# ---- inputs: vertical irregularity of left/right rail and lateral track displacement at wheelset i
-wL = model.inputs("wL1 wL2 wL3 wL4")
-wR = model.inputs("wR1 wR2 wR3 wR4")
-yt = model.inputs("yt1 yt2 yt3 yt4")
-
-D = lambda q: q.diff(t)
-T = (Mc*(D(yc)**2 + D(zc)**2) + Jcx*D(phic)**2 + Jcy*D(thc)**2 + Jcz*D(psic)**2) / 2
-for (yb, zb, phib, thb, psib) in bog:
-    T += (Mb*(D(yb)**2 + D(zb)**2) + Jbx*D(phib)**2 + Jby*D(thb)**2 + Jbz*D(psib)**2) / 2
-for (zw, phiw) in ws:
-    T += (Mw*D(zw)**2 + Jwx*D(phiw)**2) / 2
-m_rail_col = 2 * mr * n_eff * a_sl
-for (zr, zs, zbl) in trk:
-    T += (m_rail_col*D(zr)**2 + n_eff*ms*D(zs)**2 + n_eff*mbal*D(zbl)**2) / 2
-model.kinetic_energy = T
+MASSES = dict(Mc=48200.0, Mb=3086.0, Mw=1675.0)
+MASS_TOTAL = MASSES["Mc"] + 2 * MASSES["Mb"] + 4 * MASSES["Mw"]
+P0 = G_ACC * MASS_TOTAL / 8.0                     # static wheel load, N (74.9 kN)
+R_WHEEL = 0.4575
+C_HERTZ = (4.57e-8 * R_WHEEL ** -0.149) ** -1.5   # N/m^(3/2)
+K_HERTZ = 1.5 * C_HERTZ ** (2 / 3) * P0 ** (1 / 3)  # linearised at P0 (lumped variant)
+GEOMETRY = dict(b=1.448, c=7.315, d=0.794, e=0.864, f=1.127)
+SPACING, MARGIN = 0.6, 1.8                        # sleeper spacing; rail beyond the outer wheelsets (m)
+TRACK = dict(EI=6.4e6, mr=60.0, ms=349.0, mbal=466.0, Kpv=7.8e7, Cpv=5.0e4, Kbv=2.947e7, Cbv=5.0e4,
+             Kfj=7.0e7, Cfj=5.0e4)
 
 
-def body_lat(x, z):
-    return yc + x*psic - z*phic
+def segment_length() -> float:
+    """Rail segment under one bogie: 2 b + 2 MARGIN (m)."""
+    return 2 * GEOMETRY["b"] + 2 * MARGIN
 
 
-def body_vert(x, y):
-    return zc + y*phic - x*thc
+def axle_offsets() -> list[float]:
+    """Distance of each wheelset behind the leading one (m): 0, 2b, 2c, 2c + 2b."""
+    b, c = GEOMETRY["b"], GEOMETRY["c"]
+    return [0.0, 2 * b, 2 * c, 2 * c + 2 * b]
 
 
-sides = (("L", 1), ("R", -1))
-for j, (yb, zb, phib, thb, psib) in enumerate(bog, start=1):
-    xj = c if j == 1 else -c
-    # secondary vertical, one per side (compression positive)
-    for s, sg in sides:
-        model.element(f"sec_v{j}{s}", deflection=(zb + sg*dd*phib) - body_vert(xj, sg*dd),
-                      stiffness=Ks, damping=Cs)
-    # secondary lateral, both sides together
-    model.element(f"sec_y{j}", deflection=(yb - h_bs*phib) - body_lat(xj, -h_cs),
-                  stiffness=2*Ksy, damping=2*Csy)
-    for k, xw in ((2*j - 1, b), (2*j, -b)):
-        zw, phiw = ws[k - 1]
-        zr, zs, zbl = trk[k - 1]
-        # primary vertical, one per axle box
-        for s, sg in sides:
-            model.element(f"prim_v{k}{s}", deflection=(zw + sg*f*phiw) - (zb + sg*f*phib - xw*thb),
-                          stiffness=Kp, damping=Cp)
-        # primary lateral, both axle boxes together (wheelset lateral = track input yt)
-        model.element(f"prim_y{k}", deflection=yt[k - 1] - (yb + xw*psib + h_bp*phib),
-                      stiffness=2*Kpy, damping=2*Cpy)
-        # wheel-rail contact, left and right
-        model.element(f"contact{k}L", deflection=(zr + wL[k - 1]) - (zw + e*phiw), stiffness=kH)
-        model.element(f"contact{k}R", deflection=(zr + wR[k - 1]) - (zw - e*phiw), stiffness=kH)
-        # track column: rail pads (2 rails x n_eff seats), sleeper on ballast, ballast on subgrade
-        model.element(f"pad{k}", deflection=zs - zr, stiffness=2*n_eff*Kpv, damping=2*n_eff*Cpv)
-        model.element(f"slp_bal{k}", deflection=zbl - zs, stiffness=2*n_eff*Kbv, damping=2*n_eff*Cbv)
-        model.element(f"subgrade{k}", deflection=-zbl, stiffness=2*n_eff*Kfj, damping=2*n_eff*Cfj)
+def _vehicle(model: Model):
+    """Parameters, 23 coordinates, energies and suspension elements of the coach (z up)."""
+    t = model.t
+    Mc, Jcx, Jcy, Jcz = model.parameters(Mc=(MASSES["Mc"], "kg"), Jcx=(8.167e5, "kg*m**2"),
+                                         Jcy=(2.99e6, "kg*m**2"), Jcz=(4.5e6, "kg*m**2"))
+    Mb, Jbx, Jby, Jbz = model.parameters(Mb=(MASSES["Mb"], "kg"), Jbx=(2.312e3, "kg*m**2"),
+                                         Jby=(4.73e3, "kg*m**2"), Jbz=(4.73e3, "kg*m**2"))
+    Mw, Jwx = model.parameters(Mw=(MASSES["Mw"], "kg"), Jwx=(900.0, "kg*m**2"))
+    Kp, Cp, Ks, Cs = model.parameters(Kp=(2.984e6, "N/m"), Cp=(0.0, "N*s/m"), Ks=(8.788e6, "N/m"), Cs=(0.0, "N*s/m"))
+    Kpy, Cpy, Ksy, Csy = model.parameters(Kpy=(4.5e6, "N/m"), Cpy=(0.0, "N*s/m"),
+                                          Ksy=(8.465e5, "N/m"), Csy=(3.0e4, "N*s/m"))
+    b, c, dd, e, f = model.parameters(**{k: (v, "m") for k, v in GEOMETRY.items()})
+    h_cs, h_bs, h_bp, h_cf = model.parameters(h_cs=(0.9, "m"), h_bs=(0.1, "m"), h_bp=(0.1425, "m"), h_cf=(0.8, "m"))
+    g = model.parameter("g", G_ACC, unit="m/s**2")
+    yc, zc, phic, thc, psic = model.coordinates("y_c z_c phi_c theta_c psi_c")
+    bog = [model.coordinates(f"y_b{j} z_b{j} phi_b{j} theta_b{j} psi_b{j}") for j in (1, 2)]
+    ws = [model.coordinates(f"z_w{i} phi_w{i}") for i in (1, 2, 3, 4)]
+    yt = model.inputs("yt1 yt2 yt3 yt4")
+    D = lambda q: q.diff(t)
+    T = (Mc * (D(yc)**2 + D(zc)**2) + Jcx * D(phic)**2 + Jcy * D(thc)**2 + Jcz * D(psic)**2) / 2
+    Vg = g * (Mc * zc + Mw * sum(z for z, _ in ws))
+    for (yb, zb, phib, thb, psib) in bog:
+        T += (Mb * (D(yb)**2 + D(zb)**2) + Jbx * D(phib)**2 + Jby * D(thb)**2 + Jbz * D(psib)**2) / 2
+        Vg += g * Mb * zb
+    for (zw, phiw) in ws:
+        T += (Mw * D(zw)**2 + Jwx * D(phiw)**2) / 2
+    model.kinetic_energy = model.kinetic_energy + T
+    model.potential_energy = model.potential_energy + Vg
 
-# ---- outputs (the paper's monitored quantities)
-model.output("acc_body_vert", zc.diff(t, 2))                       # floor, at the CG
-model.output("acc_body_lat", body_lat(0, -h_cf).diff(t, 2))       # floor, below the CG
-model.output("acc_body_pitch", thc.diff(t, 2))
-model.output("acc_body_roll", phic.diff(t, 2))
-model.output("rail_defl1", trk[0][0])                              # rail under wheelset 1
-model.output("f_contact1L", model.force_of("contact1L"))
+    def body_lat(x, z):
+        return yc + x * psic - z * phic
+
+    def body_vert(x, y):
+        return zc + y * phic - x * thc
+
+    wheels = []        # (wheelset index k, side sign, vertical displacement UP of the contact point)
+    for j, (yb, zb, phib, thb, psib) in enumerate(bog, start=1):
+        xj = c if j == 1 else -c
+        for s, sg in (("L", 1), ("R", -1)):
+            model.element(f"sec_v{j}{s}", deflection=(zb + sg * dd * phib) - body_vert(xj, sg * dd), stiffness=Ks, damping=Cs)
+        model.element(f"sec_y{j}", deflection=(yb - h_bs * phib) - body_lat(xj, -h_cs), stiffness=2 * Ksy, damping=2 * Csy)
+        for k, xw in ((2 * j - 1, b), (2 * j, -b)):
+            zw, phiw = ws[k - 1]
+            for s, sg in (("L", 1), ("R", -1)):
+                model.element(f"prim_v{k}{s}", deflection=(zw + sg * f * phiw) - (zb + sg * f * phib - xw * thb),
+                              stiffness=Kp, damping=Cp)
+                wheels.append((k, s, zw + sg * e * phiw))
+            model.element(f"prim_y{k}", deflection=yt[k - 1] - (yb + xw * psib + h_bp * phib), stiffness=2 * Kpy, damping=2 * Cpy)
+    model.output("acc_body_vert", zc.diff(t, 2))                       # floor, at the CG
+    model.output("acc_body_lat", body_lat(0, -h_cf).diff(t, 2))       # floor, below the CG
+    model.output("acc_body_pitch", thc.diff(t, 2))
+    model.output("acc_body_roll", phic.diff(t, 2))
+    return wheels
+
+
+def _lumped_track(model: Model, wheels, r) -> None:
+    """A rail/sleeper/ballast column under each wheelset (n_eff = 3 sleepers), linearised Hertz (35 DOF)."""
+    t = model.t
+    tr = TRACK
+    mr, ms, mbal = model.parameters(mr=(tr["mr"], "kg/m"), ms=(tr["ms"], "kg"), mbal=(tr["mbal"], "kg"))
+    Kpv, Cpv, Kbv, Cbv, Kfj, Cfj = model.parameters(
+        Kpv=(tr["Kpv"], "N/m"), Cpv=(tr["Cpv"], "N*s/m"), Kbv=(tr["Kbv"], "N/m"), Cbv=(tr["Cbv"], "N*s/m"),
+        Kfj=(tr["Kfj"], "N/m"), Cfj=(tr["Cfj"], "N*s/m"))
+    n_eff, a_sl = model.parameters(n_eff=3.0, a_sl=(SPACING, "m"))
+    kH = model.parameter("kH", K_HERTZ, unit="N/m")
+    g = [p for p in model.params if p.name == "g"][0]
+    cols = [model.coordinates(f"z_rail{i} z_slp{i} z_bal{i}") for i in (1, 2, 3, 4)]    # z up
+    m_rail = 2 * mr * n_eff * a_sl
+    model.kinetic_energy = model.kinetic_energy + sum(
+        (m_rail * zr.diff(t)**2 + n_eff * ms * zs.diff(t)**2 + n_eff * mbal * zb.diff(t)**2) / 2 for zr, zs, zb in cols)
+    model.potential_energy = model.potential_energy + g * sum(m_rail * zr + n_eff * (ms * zs + mbal * zb) for zr, zs, zb in cols)
+    for k, s, zup in wheels:
+        zr = cols[k - 1][0]
+        # penetration: wheel down relative to the rail top (rail up by -r, r positive down)
+        model.element(f"contact{k}{s}", deflection=(zr - r[(k, s)]) - zup, stiffness=kH)
+    for k, (zr, zs, zb) in enumerate(cols, start=1):
+        model.element(f"pad{k}", deflection=zs - zr, stiffness=2 * n_eff * Kpv, damping=2 * n_eff * Cpv)
+        model.element(f"slp_bal{k}", deflection=zb - zs, stiffness=2 * n_eff * Kbv, damping=2 * n_eff * Cbv)
+        model.element(f"subgrade{k}", deflection=-zb, stiffness=2 * n_eff * Kfj, damping=2 * n_eff * Cfj)
+    model.output("rail_defl1", -cols[0][0])                                 # positive down
+
+
+def _modal_track(model: Model, wheels, r, n_modes: int) -> dict:
+    """Per bogie and rail side, a modal rail segment on 3-layer discrete supports; Hertz contacts."""
+    tr = TRACK
+    shared = dict(EI=model.parameter("EI", tr["EI"], unit="N*m**2"), mass=model.parameter("mr", tr["mr"], unit="kg/m"))
+    sup = dict(k_pad=model.parameter("Kpv", tr["Kpv"], unit="N/m"), c_pad=model.parameter("Cpv", tr["Cpv"], unit="N*s/m"),
+               sleeper_mass=model.parameter("ms_half", tr["ms"] / 2, unit="kg"),
+               k_ballast=model.parameter("Kbv", tr["Kbv"], unit="N/m"), c_ballast=model.parameter("Cbv", tr["Cbv"], unit="N*s/m"),
+               ballast_mass=model.parameter("mbal_half", tr["mbal"] / 2, unit="kg"),
+               k_subgrade=model.parameter("Kfj", tr["Kfj"], unit="N/m"), c_subgrade=model.parameter("Cfj", tr["Cfj"], unit="N*s/m"))
+    law = Hertz(C_H=model.parameter("C_H", C_HERTZ, unit="N/m**1.5"))
+    L = segment_length()
+    xs = np.arange(L / 2 - 4.5 * SPACING, L / 2 + 4.6 * SPACING, SPACING)        # 10 sleepers, centred
+    rails, contacts = {}, {}
+    for j in (1, 2):
+        for s in ("L", "R"):
+            rail = EulerBernoulliRail(L, n_modes, gravity=True, prefix=f"r{s}{j}", **shared).add_to(model)
+            DiscreteSupports(xs, gravity=True, prefix=f"s{s}{j}", **sup).add_to(model, rail)
+            rails[(j, s)] = rail
+    b = GEOMETRY["b"]
+    for k, s, zup in wheels:
+        j = 1 if k <= 2 else 2
+        x0 = L / 2 + (b if k % 2 == 1 else -b)           # leading wheelset of the bogie ahead
+        contacts[(k, s)] = MovingContact(f"c{k}{s}", rails[(j, s)], wheel=-zup, x0=x0, speed=sp.S.Zero,
+                                         law=law, irregularity=r[(k, s)]).add_to(model)
+    model.output("rail_defl1", contacts[(1, "L")].deflection)              # positive down
+    return {"rails": rails, "contacts": contacts}
+
+
+def build_model(track: str = "modal", n_modes: int = 10, name: str | None = None) -> Model:
+    """The coach on its track.
+
+    Parameters
+    ----------
+    track : {"modal", "lumped"}
+        Modal rail segments on discrete 3-layer supports (Hertz contacts), or one lumped
+        rail/sleeper/ballast column per wheelset (linearised Hertz): the paper's 35 DOF.
+    n_modes : int
+        Rail modes per segment (modal track).
+
+    Returns
+    -------
+    Model
+        Inputs: ``rL1..rL4``, ``rR1..rR4`` (vertical irregularity under the left/right wheel of
+        wheelset i, positive down: a bump is negative) and ``yt1..yt4`` (lateral).  Attribute
+        ``model.track`` holds the lagrange_gen.track objects (modal).
+    """
+    if track not in ("modal", "lumped"):
+        raise ValueError(f"track must be 'modal' or 'lumped', got {track!r}")
+    model = Model(name or ("lateral_35dof" if track == "lumped" else f"lateral_coach_modal{n_modes}"))
+    wheels = _vehicle(model)
+    r = {}
+    for s in ("L", "R"):
+        for k, inp in enumerate(model.inputs(f"r{s}1 r{s}2 r{s}3 r{s}4"), start=1):
+            r[(k, s)] = inp
+    if track == "lumped":
+        _lumped_track(model, wheels, r)
+        model.track = None
+    else:
+        model.track = _modal_track(model, wheels, r, n_modes)
+    return model
+
+
+model = build_model("lumped")    # the paper's 35 DOF; the study (below) builds the modal track
+
+
+# --------------------------------------------------------------------------- study
+def bump_inputs(t: np.ndarray, speed: float, height: float = 0.005, length: float = 1.0, t_start: float = 0.1,
+                reading: str = "left") -> dict:
+    """The paper's bump y = H sin(pi v (t - tau) / L_b) under every wheel, delayed by tau = A_i / v.
+
+    ``reading="left"``: the bump on the left rail only (the paper's assumption list and
+    conclusion); ``"opposite"``: +bump on the left, -bump on the right (Section 4's "opposite
+    on left and right rail").  Values positive down (a bump is negative).
+    """
+    from lagrange_gen.track import bump
+
+    out = {}
+    for k, tau in enumerate(axle_offsets(), start=1):
+        y = bump(t, speed, height, length, delay=t_start + tau / speed)
+        out[f"rL{k}"] = y
+        out[f"rR{k}"] = -y if reading == "opposite" else np.zeros_like(t)
+        out[f"yt{k}"] = np.zeros_like(t)
+    return out
+
+
+def run_speeds(speeds=(15.0, 30.0, 45.0, 60.0), reading: str = "left", track: str = "modal", height: float = 0.005,
+               length: float = 1.0) -> dict:
+    """Rail deflection under the leading left wheel against speed: static, maximum, dynamic part."""
+    import lagrange_gen as lg
+    from lagrange_gen.runtime import static_equilibrium
+
+    m = build_model(track)
+    system = lg.build(lg.derive(m))
+    q0 = np.array([-1e-3 if n.startswith(("z_w", "z_b", "z_c", "z_rail", "z_slp", "z_bal")) else
+                   (1e-3 if n.startswith(("zs_", "zb_")) else 0.0) for n in system.coordinates])
+    qe = static_equilibrium(system, q0=q0)
+    y0 = np.concatenate([qe, np.zeros_like(qe)])
+    out = {"n_coordinates": system.n, "track": track, "bump_reading": reading, "bump_H_mm": 1e3 * height,
+           "bump_L_m": length, "by_speed": {}}
+    for v in speeds:
+        t_end = 0.1 + (axle_offsets()[-1] + length) / v + 0.4
+        t = np.linspace(0.0, t_end, int(t_end * 5000) + 1)
+        res = lg.simulate(system, t, inputs=bump_inputs(t, v, height, length, reading=reading), y0=y0, max_step=1e-4)
+        w = res.outputs["rail_defl1"]
+        out["by_speed"][f"{v:g}"] = {"rail_defl_static_mm": 1e3 * float(w[0]), "rail_defl_max_mm": 1e3 * float(w.max()),
+                                     "rail_defl_dynamic_mm": 1e3 * float(w.max() - w[0]),
+                                     "acc_body_vert_max": float(np.abs(res.outputs["acc_body_vert"]).max()),
+                                     "acc_body_lat_max": float(np.abs(res.outputs["acc_body_lat"]).max()),
+                                     "acc_body_roll_max": float(np.abs(res.outputs["acc_body_roll"]).max()),
+                                     "_t": t, "_w": w}
+    return out
+
+
+def _main(argv=None) -> int:
+    import argparse
+    import json
+    from pathlib import Path
+
+    ap = argparse.ArgumentParser(description="Seed 003: rail deflection against speed over the bump")
+    ap.add_argument("--speeds", type=float, nargs="+", default=[15.0, 30.0, 45.0, 60.0])
+    ap.add_argument("--bump", choices=["left", "opposite"], default="left")
+    ap.add_argument("--track", choices=["modal", "lumped"], default="modal")
+    ap.add_argument("--figures", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
+    a = ap.parse_args(argv)
+    out = run_speeds(a.speeds, a.bump, a.track)
+    if a.figures:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(7.5, 3.0))
+        for v, row in out["by_speed"].items():
+            ax1.plot(row["_t"], 1e3 * row["_w"], lw=0.8, label=f"{v} m/s")
+        ax1.set_xlabel("t (s)")
+        ax1.set_ylabel("rail deflection, wheel 1 left (mm)")
+        ax1.legend(fontsize=7)
+        vs = [float(v) for v in out["by_speed"]]
+        ax2.plot(vs, [r["rail_defl_max_mm"] for r in out["by_speed"].values()], "o-", label="this model, max")
+        ax2.plot([15.0], [1.5], "k*", ms=10, label="paper: max ~1.5 mm at 15 m/s")
+        ax2.set_xlabel("speed (m/s)")
+        ax2.set_ylabel("max rail deflection (mm)")
+        ax2.legend(fontsize=7)
+        for ax in (ax1, ax2):
+            ax.grid(alpha=0.3)
+        fig.suptitle(f"Seed 003: bump ({a.bump} rail), {out['track']} track", fontsize=9)
+        fig.tight_layout()
+        path = Path(a.figures) / "vt_rail_deflection_speed.png"
+        fig.savefig(path, dpi=90)
+        out["figure"] = str(path)
+    for row in out["by_speed"].values():
+        row.pop("_t"), row.pop("_w")
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

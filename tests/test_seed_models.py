@@ -13,7 +13,6 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 EXPECTED = {
     "dmu_trailer_vertical.py": (6, 0),
     "dmu_trailer_vertical_apu.py": (6, 0),
-    "vehicle_track_talebitooti.py": (18, 0),
     "lateral_35dof.py": (35, 0),
     "air_spring_bayraktar.py": (19, 3),
 }
@@ -142,28 +141,8 @@ def test_dmu_apu_variant():
     assert float(th0.subs(apu.t, 1 / 200)) == pytest.approx(F0 * d["x_apu"])
 
 
-def test_talebitooti_track_reduction():
-    """Lumped track keeps the beam-on-foundation point stiffness 2 k_f / beta; P2 mode near the paper's."""
-    model, eom = load("vehicle_track_talebitooti.py")
-    M, C, K = numeric(eom, model)
-    d = {s.name: v for s, v in model.defaults.items()}
-    ks = 1 / (1 / d["kpd"] + 1 / d["kbl"])
-    kf = ks / d["a_sl"]
-    beta = (kf / (4 * 6.625e6)) ** 0.25
-    n = names(eom)
-    idx = [i for i, s in enumerate(n) if s.startswith(("Z_r1", "Z_s1"))]
-    Kt = K[np.ix_(idx, idx)].copy()
-    i_r = idx.index(n.index("Z_r1"))
-    Kt[i_r, i_r] -= d["kH"]                              # remove the contact spring
-    flex = np.linalg.inv(Kt)[i_r, i_r]
-    assert 1 / flex == pytest.approx(2 * kf / beta, rel=1e-9)
-    # wheel-on-track (P2) resonance. Paper: contact-force period ~10 ms (~100 Hz) after a wheel
-    # flat, for another vehicle/track data set; generic data here give ~47 Hz.
-    w, V = np.linalg.eig(np.linalg.solve(M, K))
-    f = np.sqrt(w.real) / (2 * np.pi)
-    iw = n.index("Z_w1")
-    p2 = f[np.argmax(abs(V[iw, :]) * (f > 20))]
-    assert 40 <= p2 <= 120, p2
+# seed 002 (vehicle_track_talebitooti.py, a 90-coordinate modal track) is tested in
+# tests/test_seeds_vehicle_track.py on a small variant of the same builder.
 
 
 def test_lateral_35dof_static_rail_deflection():

@@ -1,0 +1,154 @@
+"""Seeds 002 and 003 rebuilt on the flexible track (examples/vehicle_track_talebitooti.py, examples/lateral_35dof.py).
+
+- seed 003, lumped 3-layer track (the paper's 35 DOF): the static equilibrium under gravity
+  carries each wheel's share of the vehicle weight, and the rail column sags by the closed form
+  of three springs in series; the modal variant has 23 + 4 (N + 2 n_sleepers) coordinates;
+- seed 002 on a short modal rail (12 sleepers, 8 modes; one compiled module): the static wheel
+  load is the share of the half vehicle's weight; over a wheel flat the one-sided Hertz force is
+  exactly zero for a while (separation), then peaks above twice the static load on impact;
+- the PID's integral state is a half DOF and equals the time integral of the error.
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lagrange_gen as lg
+from lagrange_gen.evaluators.numpy_eval import NumpyEvaluator
+from lagrange_gen.linear import static_equilibrium as eq_numpy
+from lagrange_gen.runtime import static_equilibrium
+from lagrange_gen.track import wheel_flat
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def _example(name: str):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def coach():
+    return _example("lateral_35dof")
+
+
+@pytest.fixture(scope="module")
+def vt():
+    return _example("vehicle_track_talebitooti")
+
+
+def test_seed003_lumped_static_equilibrium(coach):
+    """35 DOF; every wheel carries g M_total / 8; the rail column sags by the series-spring closed form."""
+    model = coach.build_model("lumped")
+    eom = lg.derive(model)
+    assert eom.n == 35 and not eom.half_dof
+    ev = NumpyEvaluator(eom)
+    q = eq_numpy(ev, ev.defaults)
+    d = {s.name: v for s, v in model.defaults.items()}
+    names = list(ev.coordinates)
+    # contact force k_H * penetration of every wheel = the share of the weight
+    P0 = d["g"] * (d["Mc"] + 2 * d["Mb"] + 4 * d["Mw"]) / 8
+    assert P0 == pytest.approx(coach.P0, rel=1e-12)
+    for k in (1, 2, 3, 4):
+        zr, zw, phw = (q[names.index(n)] for n in (f"z_rail{k}", f"z_w{k}", f"phi_w{k}"))
+        for sg in (1, -1):
+            F = d["kH"] * (zr - (zw + sg * d["e"] * phw))
+            assert F == pytest.approx(P0, rel=1e-6), (k, sg)
+    # rail column: 2 P0 + rail weight through the pads, + sleeper weight through the ballast, ...
+    n, g = d["n_eff"], d["g"]
+    m_r, m_s, m_b = 2 * d["mr"] * n * d["a_sl"], n * d["ms"], n * d["mbal"]
+    W1 = 2 * P0 + m_r * g
+    sag = W1 / (2 * n * d["Kpv"]) + (W1 + m_s * g) / (2 * n * d["Kbv"]) + (W1 + m_s * g + m_b * g) / (2 * n * d["Kfj"])
+    assert -q[names.index("z_rail1")] == pytest.approx(sag, rel=1e-6)
+    # paper: rail deflection up to ~1.5 mm at 15 m/s; the static sag alone is of that size
+    assert 1.0e-3 < sag < 2.0e-3
+
+
+def test_seed003_modal_track_size(coach):
+    """The rebuilt coach: 23 vehicle coordinates plus four rail segments of N modes on 3-layer sleepers."""
+    m = coach.build_model("modal", n_modes=3, name="coach_size_check")
+    n_sl = 10
+    assert len(m.q) == 23 + 4 * (3 + 2 * n_sl)
+    rails = m.track["rails"]
+    assert sorted(rails) == [(1, "L"), (1, "R"), (2, "L"), (2, "R")]
+    inputs = coach.bump_inputs(np.linspace(0, 2, 2001), 15.0, reading="left")
+    assert not np.any(inputs["rR1"]) and inputs["rL1"].min() == pytest.approx(-0.005, rel=1e-3)
+    opp = coach.bump_inputs(np.linspace(0, 2, 2001), 15.0, reading="opposite")
+    np.testing.assert_array_equal(opp["rR3"], -opp["rL3"])
+
+
+@pytest.fixture(scope="module")
+def small_002(vt):
+    """12 sleepers, 8 modes, Hertz contact, PID actuators (gains 0 by default): one build."""
+    n = 12
+    model = vt.build_model(n_sleepers=n, n_modes=8, contact="hertz", active=True,
+                           x_centre=vt.rail_length(n) / 2, name="vt002_test_small")
+    eom = lg.derive(model)
+    system = lg.build(eom)
+    q0 = np.array([1e-3 if s.startswith(("Z_", "zs_")) else 0.0 for s in system.coordinates])
+    qe = static_equilibrium(system, q0=q0, params={"pid_on": 0.0})     # integrators frozen
+    return model, eom, system, qe
+
+
+def test_seed002_static_wheel_load(vt, small_002):
+    model, eom, system, qe = small_002
+    assert {q.func.__name__ for q in eom.half_dof} == {"s_1", "s_2"}
+    assert eom.n == 10 + 8 + 12 + 2
+    t = np.linspace(0.0, 1e-3, 3)
+    zero = np.zeros_like(t)
+    res = lg.simulate(system, t, inputs={f"r{i}": zero for i in range(1, 5)}, y0=np.concatenate([qe, 0 * qe]))
+    total = sum(res.outputs[f"F_c{i}"][0] for i in range(1, 5))
+    P0 = vt.static_wheel_load()
+    # total contact force = half-vehicle weight exactly; each wheel its share (geometry is symmetric)
+    assert total == pytest.approx(4 * P0, rel=1e-8)
+    for i in range(1, 5):
+        assert res.outputs[f"F_c{i}"][0] == pytest.approx(P0, rel=0.02)
+
+
+def test_seed002_flat_separation_then_impact(vt, small_002):
+    model, eom, system, qe = small_002
+    V, fs, t_first = 20.0, 50_000.0, 0.005
+    t = np.arange(0.0, 0.03 + 0.5 / fs, 1 / fs)
+    for c in model.contacts:
+        c.check_run(t[-1], {"V": V})
+    r1 = wheel_flat(t, V, vt.R_WHEEL, 0.05, t_first=t_first, repeat=False)
+    zero = np.zeros_like(t)
+    res = lg.simulate(system, t, inputs={"r1": r1, "r2": zero, "r3": zero, "r4": zero}, params={"V": V},
+                      y0=np.concatenate([qe, 0 * qe]), max_step=2e-5, intersample="foh")
+    F = res.outputs["F_c1"]
+    P0 = F[0]
+    sep = np.flatnonzero(F == 0.0)
+    assert sep.size >= 20                                  # >= 0.4 ms of exactly zero force
+    assert t[sep[0]] > t_first                             # after the flat arrives
+    assert np.all(np.diff(sep) == 1)                       # one separation interval
+    after = F[sep[-1] + 1:]
+    assert after.max() > 2.0 * P0                          # the impact
+    assert np.all(F[t < t_first] == pytest.approx(P0, rel=1e-3))
+
+
+def test_pid_integral_state_is_integral_of_error(small_002):
+    """s_1' = e_1: the half DOF integrates the error output; the actuator force is Kp e + Ki s + Kd e'."""
+    model, eom, system, qe = small_002
+    names = list(system.coordinates)
+    ic, it = names.index("Z_c"), names.index("theta_c")
+    l1 = model.defaults[[p for p in model.params if p.name == "l1"][0]]
+    zref = {"zref1": qe[ic] - l1 * qe[it], "zref2": qe[ic] + l1 * qe[it]}
+    t = np.linspace(0.0, 0.4, 2001)
+    step = np.where(t > 0.05, 2e-3, 0.0) * np.minimum(1.0, (t - 0.05).clip(0) / 0.02)     # a 2 mm ramp-step
+    inputs = {f"r{i}": step for i in range(1, 5)}
+    gains = {"Kp": 3e4, "Ki": 5e4, "Kd": 2e4}
+    res = lg.simulate(system, t, inputs=inputs, params={**zref, **gains, "V": 0.0},
+                      y0=np.concatenate([qe, 0 * qe]), max_step=2e-5)
+    e, s = res.outputs["e1"], res["s_1"]
+    integral = np.concatenate([[0.0], np.cumsum(0.5 * (e[1:] + e[:-1]) * np.diff(t))])
+    assert np.abs(e).max() > 1e-4                          # the body moved
+    np.testing.assert_allclose(s, integral, atol=1e-3 * np.abs(integral).max())
+    u = res.outputs["u1"]
+    edot = np.gradient(e, t)
+    np.testing.assert_allclose(u, gains["Kp"] * e + gains["Ki"] * s + gains["Kd"] * edot,
+                               atol=2e-2 * np.abs(u).max())
