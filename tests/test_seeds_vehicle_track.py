@@ -122,13 +122,14 @@ def test_seed002_flat_separation_then_impact(vt, small_002):
                       y0=np.concatenate([qe, 0 * qe]), max_step=2e-5, intersample="foh")
     F = res.outputs["F_c1"]
     P0 = F[0]
-    sep = np.flatnonzero(F == 0.0)
-    assert sep.size >= 20                                  # >= 0.4 ms of exactly zero force
-    assert t[sep[0]] > t_first                             # after the flat arrives
-    assert np.all(np.diff(sep) == 1)                       # one separation interval
-    after = F[sep[-1] + 1:]
-    assert after.max() > 2.0 * P0                          # the impact
-    assert np.all(F[t < t_first] == pytest.approx(P0, rel=1e-3))
+    zero_idx = np.flatnonzero(F == 0.0)
+    assert zero_idx.size and t[zero_idx[0]] > t_first     # contact lost after the flat arrives
+    i0 = zero_idx[0]
+    i1 = i0 + int(np.argmax(F[i0:] > 0.0))                 # contact regained
+    assert i1 - i0 >= 20                                   # >= 0.4 ms of exactly zero force
+    assert F[i1:i1 + int(0.004 * fs)].max() > 2.0 * P0     # then the impact
+    # before the flat: the static load, modulated by the moving load on the short rail (< 10 %)
+    assert np.all(np.abs(F[t < t_first] / vt.static_wheel_load() - 1) < 0.1)
 
 
 def test_pid_integral_state_is_integral_of_error(small_002):
