@@ -4,7 +4,7 @@ Run::
 
     python examples/vehicle_track_run.py flat       [--speed 20] [--figures docs/figures]
     python examples/vehicle_track_run.py sleepers   [--counts 20 30 40]
-    python examples/vehicle_track_run.py active     [--speeds 10 15 20 30 40] [--maxiter 6]
+    python examples/vehicle_track_run.py active     [--speeds 10 15 20 30 40] [--maxiter 4] [--popsize 4]
     python examples/vehicle_track_run.py all
 
 Each prints one JSON document with its figures and writes small PNGs ``vt_*.png``.
@@ -21,7 +21,8 @@ Each prints one JSON document with its figures and writes small PNGs ``vt_*.png`
   differential_evolution on the RMS car-body acceleration over an FRA class-4 random
   irregularity at the lowest speed; then the reduction 1 - rms(active)/rms(passive) at every
   speed.  The model is the moving-irregularity variant (contacts fixed on the rail, bilateral
-  linearised Hertz, so linear time-invariant: ``method="exact"``), which keeps the track's
+  linearised Hertz, so linear time-invariant: the state-space matrices of the compiled model
+  and ``scipy.signal.lsim``), which keeps the track's
   flexibility but not sleeper passing; a run of several seconds then fits on the 40-sleeper
   rail.
 """
@@ -37,6 +38,8 @@ from pathlib import Path
 import numpy as np
 
 import lagrange_gen as lg
+from lagrange_gen.evaluators.compiled import CompiledEvaluator
+from lagrange_gen.linear import state_space
 from lagrange_gen.runtime import static_equilibrium
 from lagrange_gen.track import flat_depth, fra_psd, random_profile, wavelength_band, wheel_flat
 
@@ -179,7 +182,7 @@ def irregularity_inputs(t: np.ndarray, speed: float, seed: int = 1, ramp: float 
 class ActiveStudy:
     """The moving-irregularity model with the PID actuators, its equilibrium and its runs."""
 
-    def __init__(self, t_end: float = 5.0, dt: float = 2e-3, t_settle: float = 1.0) -> None:
+    def __init__(self, t_end: float = 3.0, dt: float = 4e-3, t_settle: float = 1.0) -> None:
         self.model, self.system = system_for(**ACTIVE_KW)
         self.t = np.arange(0.0, t_end + 0.5 * dt, dt)
         self.mask = self.t >= t_settle
@@ -188,18 +191,46 @@ class ActiveStudy:
         ic, it = names.index("Z_c"), names.index("theta_c")
         l1 = VT.VEHICLE["l1"]
         self.zref = {"zref1": qe[ic] - l1 * qe[it], "zref2": qe[ic] + l1 * qe[it]}
-        self.y0 = np.concatenate([qe, np.zeros_like(qe)])
+        self.names = names
+        self.ev = CompiledEvaluator(self.system)
+        self.xe = np.concatenate([qe, np.zeros(self.system.nx - self.system.n)])
         self._inputs: dict = {}
 
-    def run(self, speed: float, gains=(0.0, 0.0, 0.0)):
+    def run(self, speed: float, gains=(0.0, 0.0, 0.0)) -> dict:
+        """One run about the static equilibrium: ``{output: samples}`` for the body accelerations and ``u1``.
+
+        The model is linear time-invariant: ``dx' = A dx + B0 w + B1 w'`` about the equilibrium,
+        with ``A``, ``B0``, ``B1`` from the compiled model (:func:`lagrange_gen.linear.state_space`)
+        and the response by ``scipy.signal.lsim`` (exact for inputs linear between samples, as
+        ``lg.simulate(..., method="exact", intersample="foh")``, without its per-run setup).
+        """
+        from scipy.signal import lsim
+
         if speed not in self._inputs:
-            self._inputs[speed] = irregularity_inputs(self.t, speed)
-        p = dict(self.zref, Kp=gains[0], Ki=gains[1], Kd=gains[2])
-        return lg.simulate(self.system, self.t, inputs=self._inputs[speed], params=p, y0=self.y0,
-                           method="exact", intersample="foh")
+            w = irregularity_inputs(self.t, speed)
+            W = np.column_stack([w[n] for n in self.ev.inputs])
+            self._inputs[speed] = np.hstack([W, np.gradient(W, self.t, axis=0)])
+        p = self.system.param_vector(dict(self.zref, Kp=gains[0], Ki=gains[1], Kd=gains[2]))
+        ss = state_space(self.ev, p, x=self.xe)
+        A, B = ss["A"], np.hstack([ss["B0"], ss["B1"]])
+        n = self.system.n
+        iv = {name: n + self.ev.full_index.index(self.names.index(name)) for name in ("Z_c", "theta_c")}
+        iq = {name: self.names.index(name) for name in ("Z_c", "theta_c", "Z_b1", "s_1")}
+        l1 = VT.VEHICLE["l1"]
+        # outputs: accelerations are rows of x' = A x + B u; u1 from the states
+        C = np.vstack([A[iv["Z_c"]], A[iv["theta_c"]], np.zeros(A.shape[0])])
+        e_row = np.zeros(A.shape[0]); e_row[iq["Z_c"]], e_row[iq["theta_c"]] = 1.0, -l1
+        ed_row = np.zeros(A.shape[0]); ed_row[iv["Z_c"]], ed_row[iv["theta_c"]] = 1.0, -l1
+        C[2] = gains[0] * e_row + gains[2] * ed_row
+        C[2, iq["s_1"]] += gains[1]
+        D = np.vstack([B[iv["Z_c"]], B[iv["theta_c"]], np.zeros(B.shape[1])])
+        _, y, _ = lsim((A, B, C, D), self._inputs[speed], self.t, interp=True)
+        if not np.all(np.isfinite(y)) or np.abs(y).max() > 1e6:
+            raise lg.LagrangeGenError("active run diverged")
+        return {"acc_body": y[:, 0], "acc_body_pitch": y[:, 1], "u1": y[:, 2]}
 
     def rms(self, res, name: str = "acc_body") -> float:
-        return float(np.sqrt(np.mean(res.outputs[name][self.mask] ** 2)))
+        return float(np.sqrt(np.mean(res[name][self.mask] ** 2)))
 
     def cost(self, gains, speed: float, passive: float) -> float:
         """RMS body acceleration relative to the passive vehicle (unstable or failed runs: 10)."""
@@ -214,11 +245,11 @@ class ActiveStudy:
 def cmd_active(args) -> dict:
     from scipy.optimize import differential_evolution
 
-    st = ActiveStudy()
+    st = ActiveStudy(t_end=args.t_end, dt=args.dt)
     v0 = args.speeds[0]
     passive0 = st.rms(st.run(v0))
     t0 = time.perf_counter()
-    opt = differential_evolution(st.cost, GAIN_BOUNDS, args=(v0, passive0), maxiter=args.maxiter, popsize=5,
+    opt = differential_evolution(st.cost, GAIN_BOUNDS, args=(v0, passive0), maxiter=args.maxiter, popsize=args.popsize,
                                  seed=0, tol=1e-3, polish=False)
     tune_s = time.perf_counter() - t0
     gains = [float(g) for g in opt.x]
@@ -230,8 +261,7 @@ def cmd_active(args) -> dict:
                           "rms_pitch_acc_passive": st.rms(rp, "acc_body_pitch"),
                           "rms_pitch_acc_active": st.rms(ra, "acc_body_pitch"),
                           "rms_u1_kN": st.rms(ra, "u1") / 1e3}
-    out = {"n_coordinates": st.system.n, "half_dof": list(st.system.eom.half_dof and
-                                                           [q.func.__name__ for q in st.system.eom.half_dof]),
+    out = {"n_coordinates": st.system.n, "half_dof": list(st.system.half_dof),
            "tuned_at_m_s": v0, "gains": {"Kp": gains[0], "Ki": gains[1], "Kd": gains[2]},
            "cost": float(opt.fun), "evaluations": int(opt.nfev), "tuning_wall_s": tune_s, "by_speed": rows}
     if args.figures:
@@ -262,7 +292,10 @@ def main(argv=None) -> int:
     ap.add_argument("--speeds", type=float, nargs="+", default=None)
     ap.add_argument("--speed", type=float, default=20.0, help="speed of the sleeper study (m/s)")
     ap.add_argument("--counts", type=int, nargs="+", default=[20, 30, 40])
-    ap.add_argument("--maxiter", type=int, default=6, help="differential_evolution generations")
+    ap.add_argument("--maxiter", type=int, default=4, help="differential_evolution generations")
+    ap.add_argument("--popsize", type=int, default=4, help="differential_evolution population per gain")
+    ap.add_argument("--t-end", type=float, default=3.0, help="length of each active-suspension run (s)")
+    ap.add_argument("--dt", type=float, default=4e-3, help="output step of the active-suspension runs (s)")
     ap.add_argument("--figures", default=str(FIG), help="folder of the PNGs ('' for none)")
     a = ap.parse_args(argv)
     out = {}
