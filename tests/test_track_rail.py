@@ -244,3 +244,77 @@ def test_bad_inputs_raise_track_error():
         wheel_flat([0.0], 10.0, -0.4, 0.05)
     with pytest.raises(TrackError, match="shorter than the wheel diameter"):
         flat_depth(1.0, 0.4)
+
+
+def test_shared_contact_force_rows_equal_plain_derivation(monkeypatch):
+    """derive's shared-force path (a force acting on > 16 coordinates) gives the same equations."""
+    import importlib
+
+    derive_mod = importlib.import_module("lagrange_gen.derive")  # the module, not lg.derive
+
+    def build(threshold):
+        monkeypatch.setattr(derive_mod, "_SHARED_FORCE_ROWS", threshold)
+        m = lg.Model("shared_rows")
+        rail = EulerBernoulliRail(length=6.0, n_modes=20, EI=EI, mass=MR).add_to(m)
+        DiscreteSupports(uniform_positions(6.0, 0.6), k_pad=6e7, c_pad=4e4).add_to(m, rail)
+        zw = m.coordinate("z_w")
+        m.kinetic_energy += 900.0 / 2 * zw.diff(m.t) ** 2
+        MovingContact("c", rail, wheel=zw, x0=1.0, speed=m.parameter("V", 30.0),
+                      law=lambda d, v: C_H * sp.Max(0, d) ** sp.Rational(3, 2) + 1e3 * v).add_to(m)
+        return lg.derive(m).forcing
+
+    shared, plain = build(16), build(10 ** 9)
+    assert list(shared) == list(plain)
+
+
+def test_three_layer_support_static_springs_in_series():
+    """One support under a one-mode rail: the load sees k_modal + (1/k_p + 1/k_b + 1/k_f)^-1."""
+    L, P, kp, kb, kf, ms, mb, g = 4.0, 5.0e4, 1.2e8, 1.8e8, 6.5e7, 125.0, 400.0, 9.81
+    k_modal = EI * (math.pi / L) ** 4 * L / 2
+    k_series = 1 / (1 / kp + 1 / kb + 1 / kf)
+    for gravity in (False, True):
+        m = lg.Model(f"three_layer_{int(gravity)}")
+        rail = EulerBernoulliRail(length=L, n_modes=1, EI=EI, mass=MR).add_to(m)
+        sup = DiscreteSupports([L / 2], k_pad=kp, c_pad=5e4, sleeper_mass=ms, k_ballast=kb, c_ballast=6e4,
+                               ballast_mass=mb, k_subgrade=kf, c_subgrade=3e4, gravity=gravity).add_to(m, rail)
+        assert sup.layers == 3 and sup.n_coordinates() == 2
+        m.load("P", along=rail.deflection(L / 2), force=P)
+        eom = lg.derive(m)
+        Mm, _, K = linear_matrices(eom)
+        ev = NumpyEvaluator(eom)
+        f0 = Mm @ ev.rhs(0.0, np.zeros(ev.nx), ev.param_vector(), np.zeros(0), np.zeros(0), np.zeros(0))[ev.n:]
+        q = np.linalg.solve(K, f0)
+        w_rail, zs, zb = rail.static_deflection_from(q[:1], L / 2)[0], q[1], q[2]
+        if not gravity:
+            assert w_rail == pytest.approx(P / (k_modal + k_series), rel=1e-9)
+        else:  # the sleeper and ballast weights load the springs below them
+            assert kb * (zs - zb) == pytest.approx(kp * (w_rail - zs) + ms * g, rel=1e-9)
+            assert kf * zb == pytest.approx(kp * (w_rail - zs) + (ms + mb) * g, rel=1e-9)
+
+
+def test_pad_elements_and_expanded_pad_energy_agree():
+    """pad_elements=True (one element per pad) and the expanded quadratic forms give the same M, C, K."""
+    mats = []
+    for elements in (True, False):
+        m = lg.Model(f"pads_{int(elements)}")
+        rail = EulerBernoulliRail(length=3.0, n_modes=6, EI=EI, mass=MR).add_to(m)
+        DiscreteSupports(uniform_positions(3.0, 0.6), k_pad=1.2e8, c_pad=5e4, sleeper_mass=125.0, k_ballast=1.8e8,
+                         c_ballast=6e4, pad_elements=elements).add_to(m, rail)
+        mats.append(linear_matrices(lg.derive(m)))
+    for a, b in zip(*mats):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-6 * np.abs(b).max())
+
+
+def test_ballast_shear_couples_neighbouring_blocks():
+    m = lg.Model("shear")
+    rail = EulerBernoulliRail(length=2.4, n_modes=3, EI=EI, mass=MR).add_to(m)
+    kw, kf = 7.8e7, 6.5e7
+    DiscreteSupports(uniform_positions(2.4, 0.6), k_pad=1.2e8, sleeper_mass=125.0, k_ballast=1.8e8, ballast_mass=400.0,
+                     k_subgrade=kf, k_shear=kw).add_to(m, rail)
+    eom = lg.derive(m)
+    K = linear_matrices(eom)[2]
+    names = [c.func.__name__ for c in eom.q]
+    b1, b2, b4 = names.index("zb_s1"), names.index("zb_s2"), names.index("zb_s4")
+    assert K[b1, b2] == pytest.approx(-kw) and K[b1, b4] == 0.0
+    assert K[b1, b1] == pytest.approx(1.8e8 + kf + kw)  # end block: one neighbour
+    assert K[b2, b2] == pytest.approx(1.8e8 + kf + 2 * kw)
