@@ -28,10 +28,12 @@
 # and on the rail; the runs start from the static equilibrium.
 #
 # ACTIVE SUSPENSION (active=True): a force u_j in parallel with secondary suspension j (pushing
-# the body up, the bogie down), u_j = Kp e_j + Ki s_j + Kd e_j' with the error e_j = zref_j - z_j
-# of the body point above bogie j and the integral s_j' = e_j a first-order state: s_j is a
-# massless coordinate with a unit "damper" tau_s s_j' balanced by the load tau_s e_j, i.e. a half
-# DOF of the project (eom.half_dof).  zref_j is the static position (set by the run script).
+# the body up, the bogie down), u_j = Kp e_j + Ki s_j + Kd e_j' with the error e_j = z_j - zref_j
+# (downward displacement of the body point above bogie j from its reference) and the integral
+# s_j' = e_j a first-order state: s_j is a massless coordinate with a "damper" tau_s s_j'
+# balanced by the load pid_on tau_s e_j, i.e. a half DOF of the project (eom.half_dof).  zref_j
+# is the static position (set by the run script); pid_on = 0 freezes the integrators for the
+# static equilibrium.
 #
 # ASSUMED VALUES (the paper's table is lost; a road-rail vehicle is short, so a 6.2 m wheel span
 # fits on the paper's 40-sleeper rail): half vehicle Mc 8000 kg, Ic 4.0e4 kg m^2, Mb 600 kg,
@@ -194,4 +196,4 @@ def _add_pid(model: Model, Zc, thc, Zb1, Zb2, l1) -> None:
         model.output(f"e{j + 1}", e)
 
 
-model = build_model()
+model = build_model()      # the paper's N = 40 sleepers: 90 coordinates
