@@ -23,7 +23,9 @@ from lagrange_gen.analysis import mode_table
 
 HERE = Path(__file__).resolve().parent
 SEEDS = ("freight_18_9996", "dmu_trailer_vertical", "dmu_trailer_vertical_apu", "air_spring_bayraktar",
-         "lateral_35dof", "vehicle_track_talebitooti")
+         "lateral_35dof")
+# vehicle_track_talebitooti (seed 002) is left out: its one-sided Hertz contacts are open at q = 0, and its
+# 90 coordinates are mostly rail modes; docs/vehicle_track.md reports that model.
 FMAX = 40.0        #: Hz: higher modes (wheel/track) are summarised by their count
 #: the freight friction linearisations: F tanh(v / v_f) -> F / v_f; the describing function of
 #: Coulomb friction at velocity amplitude U is 4 F / (pi U), i.e. v_f = pi U / 4
