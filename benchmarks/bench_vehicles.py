@@ -147,36 +147,40 @@ def bench_one(name: str, duration: float, dt: float, repeat: int) -> dict:
 
 
 def bench_full_dmu(duration: float, repeat: int) -> dict:
-    """The full seed-000 model through ``examples/dmu_trailer_run.py`` (``run_10s``), if present."""
+    """The full seed-000 model through ``examples/dmu_trailer_run.py`` (``build``, ``run_10s``), if present.
+
+    ``run_10s`` runs at 100 km/h over the German low-disturbance track from the static equilibrium;
+    its ``wall_s`` times the integration only.  (Its own ``real_time_factor`` is wall / simulated;
+    the one reported here is simulated / wall, as for the other vehicles.)
+    """
     path = EX / "dmu_trailer_run.py"
     if not (path.is_file() and (EX / "dmu_trailer.py").is_file()):
         return {"skipped": "examples/dmu_trailer.py / dmu_trailer_run.py not present"}
     run = _module(path)
-    model = lg.load_model(EX / "dmu_trailer.py")
     t0 = time.perf_counter()
-    eom = lg.derive(model)
+    eom = run.eom()
     t1 = time.perf_counter()
     with _fresh_build_dir():
-        system = lg.build(eom)
+        system = run.build()
     t2 = time.perf_counter()
-    out = {"model": model.name, "derive_s": round(t1 - t0, 2), "cold_build_s": round(t2 - t1, 2),
+    out = {"model": "dmu_trailer", "derive_s": round(t1 - t0, 2), "cold_build_s": round(t2 - t1, 2),
+           "generate_s": round(system.timings.get("generate", float("nan")), 2),
+           "compile_s": round(system.timings.get("compile", float("nan")), 2),
            "full_dof": len(eom.full_dof), "half_dof": len(eom.half_dof), "state": int(system.nx),
-           "simulated_s": duration, "runs": {}}
+           "simulated_s": duration, "speed_kmh": 100.0, "track": "german-low", "runs": {}}
     for method in METHODS:
+        best, res = float("inf"), None
         try:
-            best = float("inf")
             for _ in range(repeat):
-                t3 = time.perf_counter()
-                res = run.run_10s(system=system, method=method)
-                best = min(best, time.perf_counter() - t3)
-            sim_s = float(res.t[-1] - res.t[0])
-            out["runs"][method] = {"wall_s": round(best, 4), "realtime_factor": round(sim_s / best, 1),
-                                   "finite": bool(np.all(np.isfinite(res.x))),
-                                   **{k: v for k, v in res.stats.items() if k != "method"}}
-        except TypeError as exc:           # run_10s without these keywords
-            out["runs"][method] = {"error": f"run_10s signature: {exc}"}
+                res = run.run_10s(method=method, duration=duration)
+                best = min(best, res["wall_s"])
         except lg.LagrangeGenError as exc:
             out["runs"][method] = {"error": f"{type(exc).__name__}: {exc}"[:300]}
+            continue
+        r = res["result"]
+        out["runs"][method] = {"wall_s": round(best, 4), "realtime_factor": round(duration / best, 2),
+                               "rtol": 1e-5, "atol": 1e-8, "finite": bool(np.all(np.isfinite(r.x))),
+                               **{k: v for k, v in res["stats"].items() if k != "method"}}
     ok = {m: r for m, r in out["runs"].items() if "wall_s" in r}
     out["best"] = min(ok, key=lambda m: ok[m]["wall_s"]) if ok else None
     return out
