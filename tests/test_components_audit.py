@@ -10,6 +10,8 @@ Here, without compiling anything (numpy evaluator on the derived equations):
 * the Nishimura air spring holds the per-bogie values the paper prints (ks, ksr, kt, Bsr), its
   half DOF obeys ``B_sr h' = k_sr (z - h)`` and its complex stiffness has the closed form at the
   orifice corner ``w = k_sr / B_sr``;
+* the shear Berg spring (eqs. 4-5) holds the Fig. 16 caption values, and its two half DOF obey
+  ``C_w u' = K_vw (w - u)`` and the Haupt-Sedlan rate;
 * the lateral buffer of eq. (8) (17 mm gap, 100 N preload) is odd when two-sided and refuses a
   stop in front of its gap; the Table 3 dampers are monotone and odd at the knees.
 """
@@ -124,3 +126,20 @@ def test_table3_dampers_are_odd_at_the_knees_and_monotone():
     v = sp.Symbol("v", real=True)
     sec = comp.PiecewiseLinearDamper(**TABLE3_SECONDARY)
     assert sp.diff(sec(sp.Symbol("d"), v), v).subs(v, 0.3) == pytest.approx(18221.0)
+
+
+def test_berg_shear_holds_the_fig16_caption_values():
+    """Seed 000 Fig. 16 (lateral air spring, eqs. 4-5): K_ey 154 kN/m, K_vy 82.26 kN/m, C_y 1.109 kN s/m,
+    k_h 96 kN/m, c_h 1.52 kN, zeta 0.00063 m/s; the volume branch relaxes at K_vy / C_y = 74.2 1/s."""
+    a = comp.BergShearAirSpring.seed000()
+    assert (a.Kew, a.Kvw, a.Cw, a.k_h, a.c_h, a.zeta) == pytest.approx((154e3, 82.26e3, 1109.0, 96e3, 1520.0, 6.3e-4))
+    eom, ev = _rig(a, "asy")
+    assert sorted(str(q.func) for q in eom.half_dof) == ["asy_u", "asy_x2"]
+    w, wd, u, x2 = 3e-3, 0.05, 1e-3, 2e-3
+    names = [str(q.func) for q in eom.q]
+    x = np.array([u if n == "asy_u" else x2 for n in names])
+    rates = dict(zip(names, ev.rhs(0.0, x, ev.param_vector(None), np.array([w]), np.array([wd]), np.array([0.0]))))
+    assert rates["asy_u"] == pytest.approx(a.Kvw * (w - u) / a.Cw, rel=1e-12)
+    ve = a.v_eps
+    assert rates["asy_x2"] == pytest.approx(a.k_h * (w - x2) * (np.sqrt(wd ** 2 + ve ** 2) - ve + a.zeta) / a.c_h,
+                                            rel=1e-12)
