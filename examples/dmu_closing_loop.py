@@ -148,7 +148,7 @@ def damper_rates(r) -> dict:
 
 
 def summary(report: dict) -> dict:
-    """NRMSE before/after, the effects added, the five best candidates (from report.json)."""
+    """NRMSE before/after, the effects added, the eight best candidates (from report.json)."""
     return {"nrmse_before": report["before"]["nrmse_total"], "nrmse_after": report["after"]["nrmse_total"],
             "nrmse_before_by_channel": report["before"]["nrmse"], "nrmse_after_by_channel": report["after"]["nrmse"],
             "fitted_before": report["before"]["params"],
@@ -157,6 +157,7 @@ def summary(report: dict) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Make the record, run ``python -m lagrange_gen fit`` on it, print the summary; fit's exit status."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--truth", choices=["nonlinear", "full"], default="nonlinear")
     p.add_argument("--seconds", type=float, default=16.0)
