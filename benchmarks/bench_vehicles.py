@@ -6,7 +6,7 @@ Per vehicle, one JSON entry with
   (``LAGRANGE_GEN_BUILD_DIR`` set to a temporary folder: code generation + C compile; also split
   into ``generate_s`` and ``compile_s``), after ``derive_s`` (load + derive);
 * ``state``: the size of the integrated state ``[q, q'_f]``, with the full and half DOF;
-* ``runs``: per integrator (``dopri5`` and ``rosenbrock``, rtol 1e-6, atol 1e-8, outputs every
+* ``runs``: per integrator (``dopri5``, ``rosenbrock``, ``rosw``; rtol 1e-6, atol 1e-8, outputs every
   ``dt``), the best warm wall time of ``--repeat`` runs of ``--duration`` simulated seconds, the
   real-time factor (simulated / wall) and the step statistics; ``best`` names the faster one.
 
@@ -47,7 +47,7 @@ import lagrange_gen as lg
 
 ROOT = Path(__file__).resolve().parent.parent
 EX = ROOT / "examples"
-METHODS = ("dopri5", "rosenbrock")
+METHODS = ("dopri5", "rosenbrock", "rosw")
 
 
 def _module(path: Path):

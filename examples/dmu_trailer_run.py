@@ -13,6 +13,9 @@ Functions (used by ``tests/test_seed_dmu_full.py`` and ``benchmarks/bench_vehicl
 * :func:`air_spring_dynamic_stiffness` -- ``|F_1|/A`` and the loss angle of one Berg air spring
   on a displacement rig at +-1 mm (Figs. 14-15);
 * :func:`body_modes` -- the oscillatory modes about the static equilibrium (``lg.modes``);
+* :func:`critical_speed` -- the linear critical speed (``lg.critical_speed``);
+* :func:`lateral_load_equilibrium` -- the equilibrium under a steady lateral load (buffers);
+* :func:`linear_response` -- RMS accelerations from ``response_psd`` of the linearisation;
 * :func:`track_inputs` -- random vertical and alignment irregularities under the eight wheels
   with their per-axle delays (:func:`lagrange_gen.track.vehicle_inputs`);
 * :func:`run_10s` -- a 10 s nonlinear run: build time, wall time, real-time factor, APU line.
@@ -31,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 from scipy import signal
+from scipy.optimize import brentq
 
 import lagrange_gen as lg
 from lagrange_gen import components
@@ -41,7 +45,6 @@ from lagrange_gen.track import vehicle_inputs
 HERE = Path(__file__).resolve().parent
 MODEL_FILE = HERE / "dmu_trailer.py"
 WHEEL_POSITIONS = (0.0, 2.5, 19.0, 21.5)   # behind wheelset 1 (m): 2 lw, 2 lc, 2 lc + 2 lw
-BODY_COORDS = ("x_c", "y_c", "z_c", "phi_c", "th_c", "psi_c")
 M_C = 33142.0                              # car-body mass (kg), Table 1
 
 
@@ -90,6 +93,37 @@ def equilibrium(system: lg.System | None = None, params=None) -> dict:
     pv = dict(zip(system.params, p))
     return {"q": q, "coords": names, "air_spring_force": forces,
             "quarter_weight": pv["mc"] * pv["g"] / 4.0, "preload": a.preload}
+
+
+def lateral_load_equilibrium(ay: float = 1.0, system: lg.System | None = None) -> dict:
+    """Static equilibrium under the steady lateral load ``mc ay`` on the car body (parameter ``ay_c``).
+
+    Returns per bogie the buffer deflection ``d_buf`` (m) and force (N), the lateral air-spring
+    forces (N, both springs), their shear ``w`` (m), and ``load_per_bogie`` = ``mc ay / 2``.  At rest
+    the Berg volume branch and the Haupt-Sedlan node are relaxed, so each spring carries ``Kew w``;
+    the buffer engages beyond its 17 mm gap.
+    """
+    system = system or build()
+    ev = CompiledEvaluator(system)
+    p = ev.param_vector({"ay_c": ay})
+    q = static_equilibrium(ev, p)
+    x = np.zeros(system.nx)
+    x[:system.n] = q
+    w = np.zeros(len(system.inputs))
+    fe = dict(zip(system.elements, np.asarray(ev.element_forces(0.0, x, p, w, w, w), dtype=float)))
+    coords = dict(zip(system.coordinates, q))
+    out = {"ay": ay, "load_per_bogie": M_C * ay / 2, "y_c": coords["y_c"], "bogies": {}}
+    buffer = components.PolynomialBuffer(**components.polynomial_buffer.EQ8_LATERAL_BUFFER, two_sided=True,
+                                         stop=40.0, stop_stiffness=5.0)
+    for i in (1, 2):
+        f_buf = fe[f"buf{i}"]
+        shear = {s: sum(fe[f"asy{i}{s}_{part}"] for part in ("Kew", "Kvw", "hs_spring")) for s in "LR"}
+        w_s = {s: fe[f"asy{i}{s}_Kew"] / float(components.BergShearAirSpring.seed000().Kew) for s in "LR"}
+        # invert the buffer law for its deflection (monotone beyond the gap)
+        d = brentq(lambda y: float(buffer.evaluate(y, 0.0)) - f_buf, 0.017, 0.0399) if f_buf > 100.0 else None
+        out["bogies"][i] = {"buffer_force": f_buf, "d_buf": d, "air_spring_shear_force": shear, "w": w_s,
+                            "secondary_lateral_sum": f_buf + sum(shear.values()) + fe[f"ld{i}L"] + fe[f"ld{i}R"]}
+    return out
 
 
 def _rig(kind: str):
@@ -160,6 +194,19 @@ def body_modes(system: lg.System | None = None, params=None, f_max: float = 12.0
     return out
 
 
+def critical_speed(bounds_kmh=(36.0, 540.0), system: lg.System | None = None) -> dict:
+    """The linear critical speed (``lg.critical_speed`` on ``V`` about the static equilibrium)."""
+    system = system or build()
+    info: dict = {}
+    cs = lg.critical_speed(eom(), "V", (bounds_kmh[0] / 3.6, bounds_kmh[1] / 3.6), n_grid=15,
+                           evaluator=CompiledEvaluator(system), info=info)
+    if cs is None:
+        return {"speed_kmh": None, "reason": info.get("reason")}
+    top = sorted(cs.mode.energy.items(), key=lambda kv: -kv[1])[:4]
+    return {"speed_kmh": cs.speed * 3.6, "frequency_hz": cs.frequency,
+            "main": [(k, round(float(v), 3)) for k, v in top]}
+
+
 def track_inputs(t: np.ndarray, speed_ms: float, seed: int = 1, spectrum: str = "german-low",
                  ramp_length: float = 20.0) -> dict:
     """Random rail-top elevation and alignment under the 8 wheels (delays ``xi_j / V``), model input names.
@@ -177,6 +224,23 @@ def track_inputs(t: np.ndarray, speed_ms: float, seed: int = 1, spectrum: str = 
         ramp = 0.5 * (1.0 - np.cos(np.pi * np.clip(s_pos / ramp_length, 0.0, 1.0))) if ramp_length > 0 else 1.0
         out[name] = v * ramp
     return out
+
+
+def linear_response(speed_kmh: float = 100.0, outputs=("acc_c_z", "acc_c_y", "acc_b1_z"),
+                    spectrum: str = "german-low", system: lg.System | None = None) -> dict:
+    """RMS of ``outputs`` from the linearisation about the static equilibrium under the track
+    spectra (:func:`lagrange_gen.analysis.response_psd`, the same profiles and wheel delays as
+    :func:`track_inputs`; 800 frequencies 0.05-30 Hz: the spectra end at 28 Hz), to set beside
+    the nonlinear runs (:func:`run_10s` with ``me_apu = 0``).  Under a loaded machine set
+    ``OPENBLAS_NUM_THREADS=1``: the batched solves are otherwise many times slower."""
+    from lagrange_gen.analysis import response_psd, vehicle_excitations
+
+    system = system or build()
+    exc = vehicle_excitations(WHEEL_POSITIONS, "eta_{d}_{wheel1}_{s}", vertical_psd=f"{spectrum}:vertical",
+                              alignment_psd=f"{spectrum}:alignment", inputs=system.inputs)
+    res = response_psd(eom(), list(outputs), exc, speed_kmh / 3.6, f=np.geomspace(0.05, 30.0, 800),
+                       params={"V": speed_kmh / 3.6}, evaluator=CompiledEvaluator(system))
+    return {"speed_kmh": speed_kmh, "rms": {k: float(v) for k, v in res.rms().items()}, "psd": res}
 
 
 def line_psd(t: np.ndarray, a: np.ndarray, f0: float = 50.0, nperseg: int = 2048) -> dict:
@@ -259,6 +323,8 @@ def report(compare: bool = True) -> dict:
     out["air_spring"] = air_spring_dynamic_stiffness()
     out["lateral_air_spring"] = lateral_loop()
     out["modes"] = body_modes(system)
+    out["lateral_load"] = lateral_load_equilibrium(1.0, system)
+    out["critical_speed"] = critical_speed(system=system)
     runs = []
     cases = [dict(method="dopri5"), dict(method="dopri5", speed_kmh=160.0),
              dict(method="dopri5", speed_kmh=160.0, spectrum="german-high")]
@@ -269,7 +335,61 @@ def report(compare: bool = True) -> dict:
         r.pop("result")
         runs.append(r)
     out["runs"] = runs
+    lin = linear_response(100.0, system=system)
+    lin.pop("psd")
+    nonlin = []
+    for seed in (1, 2, 3):
+        r = run_10s(params={"me_apu": 0.0}, seed=seed)
+        nonlin.append({k: r[k] for k in ("rms_acc_c_z", "rms_acc_c_y", "rms_acc_b1_z")})
+    out["linear_vs_nonlinear"] = {"linear": lin["rms"], "nonlinear_seeds_1_3": nonlin}
     return out
+
+
+def figures(outdir: Path | str = HERE.parent / "docs" / "figures") -> list[Path]:
+    """Write ``dmu_air_spring.png`` (Figs. 14-15: K and loss angle at +-1 mm against f) and
+    ``dmu_psd.png`` (car-body floor acceleration PSDs over the random track at 100 km/h, with the
+    50 Hz APU line) to ``outdir``; return the paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    a = air_spring_dynamic_stiffness(freqs=tuple(np.round(np.arange(0.5, 16.01, 0.5), 2)))
+    fig, ax = plt.subplots(2, 1, figsize=(5.5, 4.8), sharex=True)
+    ax[0].plot(a["f_hz"], np.array(a["K_N_per_m"]) / 1e3, "o-", ms=3)
+    ax[0].axvline(a["air_mass_resonance_hz"], ls=":", c="k", lw=0.8)
+    ax[0].set_ylabel("K (kN/m)")
+    ax[0].set_title("Berg air spring, +-1 mm (seed 000 Figs. 14-15 values)", fontsize=9)
+    ax[1].plot(a["f_hz"], a["loss_deg"], "o-", ms=3)
+    ax[1].set_ylabel("loss angle (deg)")
+    ax[1].set_xlabel("f (Hz)")
+    for x in ax:
+        x.grid(alpha=0.3)
+    fig.tight_layout()
+    paths = [outdir / "dmu_air_spring.png"]
+    fig.savefig(paths[0], dpi=90)
+    plt.close(fig)
+    r = run_10s()
+    res = r["result"]
+    skip = res.t >= 2.0
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    for name, label in (("acc_c_z", "car body vertical"), ("acc_c_y", "car body lateral"),
+                        ("acc_b1_z", "bogie 1 vertical")):
+        lp = line_psd(res.t[skip], res.outputs[name][skip])
+        ax.semilogy(lp["f"], lp["S"], lw=0.9, label=label)
+    ax.set_xlim(0, 80)
+    ax.set_ylim(1e-9, None)
+    ax.set_xlabel("f (Hz)")
+    ax.set_ylabel("PSD ((m/s^2)^2/Hz)")
+    ax.set_title("10 s at 100 km/h, German low spectra; 50 Hz: the APU", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(outdir / "dmu_psd.png")
+    fig.savefig(paths[1], dpi=90)
+    plt.close(fig)
+    return paths
 
 
 def _print(rep: dict) -> None:
@@ -292,6 +412,14 @@ def _print(rep: dict) -> None:
     print("  K (kN/m)  " + " ".join(f"{k / 1e3:6.0f}" for k in b["K_N_per_m"]))
     print("  loss (deg)" + " ".join(f"{x:6.1f}" for x in b["loss_deg"]))
     print("  E (J)     " + " ".join(f"{x:6.2f}" for x in b["energy_J"]))
+    ll = rep["lateral_load"]
+    b1 = ll["bogies"][1]
+    print(f"steady lateral load mc*{ll['ay']} m/s^2 on the car body ({ll['load_per_bogie'] / 1e3:.2f} kN per bogie): "
+          f"buffer 1 {b1['buffer_force'] / 1e3:.2f} kN at {1e3 * (b1['d_buf'] or 0):.2f} mm, air springs "
+          f"{sum(b1['air_spring_shear_force'].values()) / 1e3:.2f} kN (shear {1e3 * b1['w']['L']:.2f} mm)")
+    cs = rep["critical_speed"]
+    if cs["speed_kmh"] is not None:
+        print(f"linear critical speed {cs['speed_kmh']:.0f} km/h at {cs['frequency_hz']:.2f} Hz: {cs['main']}")
     print("modes about the static equilibrium (0 < zeta < 1, f < 12 Hz):")
     for m in rep["modes"]:
         print(f"  {m['f_hz']:7.3f} Hz  zeta {m['zeta']:.3f}  {m['main']}")
@@ -305,16 +433,30 @@ def _print(rep: dict) -> None:
               f"(knees 3069 N, 4080 N); buffers {r['max_buffer_force_N']:.0f} N")
 
 
+def _print_linear(rep: dict) -> None:
+    lv = rep["linear_vs_nonlinear"]
+    print("RMS under German low spectra at 100 km/h, APU off: linear (response_psd) "
+          + ", ".join(f"{k} {v:.3f}" for k, v in lv["linear"].items()))
+    for i, r in enumerate(lv["nonlinear_seeds_1_3"], start=1):
+        print(f"  nonlinear 10 s, seed {i}: " + ", ".join(f"{k[4:]} {v:.3f}" for k, v in r.items()))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one integrator only (dopri5)")
     ap.add_argument("--json", action="store_true", help="print JSON")
+    ap.add_argument("--figures", action="store_true", help="write docs/figures/dmu_*.png and stop")
     args = ap.parse_args(argv)
+    if args.figures:
+        for path in figures():
+            print(path)
+        return 0
     rep = report(compare=not args.quick)
     if args.json:
         print(json.dumps(rep, indent=1, default=float))
     else:
         _print(rep)
+        _print_linear(rep)
     return 0
 
 
