@@ -133,6 +133,9 @@ class Setup:
                     raise ModelError(f"model {declared.name!r} does not derive: {type(exc2).__name__}: {exc2}") from None
             raise ModelError(f"model {model.name!r} does not derive: {type(exc).__name__}: {exc}") from None
         sim = Simulator(eom, backend=backend)
+        if superset is not None:
+            sim.delays = {n: sim.param_names.index(pn) for n, pn in superset.delay_params().items()
+                          if pn in sim.param_names and n in sim.input_names}
         chans = records[0].channels
         for r in records[1:]:
             if r.channels != chans:

@@ -25,7 +25,7 @@ HOLD_BIC = 10.0
 
 
 def _with_modes(setup: Setup, modes: dict) -> Setup:
-    trials = [TrialInputs(tr.t, tr.inputs, dict(modes)) for tr in setup.trials]
+    trials = [TrialInputs(tr.t, tr.raw, dict(modes)) for tr in setup.trials]  # raw: multi-rate gaps refilled
     return dataclasses.replace(setup, trials=trials)
 
 

@@ -149,7 +149,8 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
     rate_linear = {n for n, e in model.elements.items() if sp.sympify(e.deflection).atoms(sp.Function) & half}
     # loads act on the independent coordinates
     sup = Superset({n: e.stiffness is not None for n, e in model.elements.items()},
-                   [c.func.__name__ for c in eom.q], set(model.names), rate_linear, list(model.outputs))
+                   [c.func.__name__ for c in eom.q], set(model.names), rate_linear, list(model.outputs),
+                   [f.func.__name__ for f in model.u])
     smodel = build_model(model_path, sup.lines())
     setup = Setup.create(smodel, records, free, backend=backend, superset=sup, declared=model, intersample=modes)
     return model, free, records, setup

@@ -35,22 +35,104 @@ from ..linear import first_order_matrix, linear_matrices, static_equilibrium
 __all__ = ["Simulator", "TrialInputs"]
 
 
+def resample(t: np.ndarray, y: np.ndarray, mode: str, s: np.ndarray) -> np.ndarray:
+    """The input sampled as ``y`` on ``t`` (NaN: no sample there), reconstructed as ``mode``, at times ``s``.
+
+    From the input's own samples ``(t_i, y_i)`` (the finite ones): ``zoh`` the last sample at or
+    before ``s``, ``foh`` straight lines between the samples, ``spline`` the not-a-knot cubic spline
+    through them (straight lines for two samples).  Before the first own sample the input holds
+    its first value, after the last one its last value.
+    """
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(y)
+    tt, yy = np.asarray(t, dtype=float)[ok], y[ok]
+    s = np.asarray(s, dtype=float)
+    if mode == "zoh":
+        return yy[np.clip(np.searchsorted(tt, s, side="right") - 1, 0, None)]
+    if mode == "foh" or tt.size < 3:
+        return np.interp(s, tt, yy)
+    return CubicSpline(tt, yy)(np.clip(s, tt[0], tt[-1]))
+
+
+#: a delayed input's shifted sample times closer than this fraction of the smallest sample interval to
+#: a sample time are merged with it (no sliver intervals)
+MERGE_TOL = 1e-6
+#: delayed copies of a trial kept (the fit's Jacobian uses two: the delay and the delay + its step)
+DELAY_CACHE = 6
+
+
 @dataclass
 class TrialInputs:
     """Sampled inputs of one record, interpolated for the integrator.
+
+    Multi-rate inputs: an input with NaN samples (no sample at that time) is reconstructed from
+    its own samples, as its mode says (:func:`resample`), on every time of ``t``: exactly for
+    ``zoh`` and ``foh`` (a hold of the own samples is a hold on the finer grid), and for
+    ``spline`` the spline through the own samples evaluated on ``t`` (then joined by the spline
+    through those values: the difference is the second spline's interpolation error).
+    :attr:`raw` keeps the samples as given.
 
     Attributes
     ----------
     t : ndarray
         Sample times.
     inputs : dict
-        ``{input name: samples on t}``.
+        ``{input name: samples on t}`` (complete: the gaps of a multi-rate input filled).
+    intersample : dict
+        ``{input name: "zoh" | "foh" | "spline"}`` (default ``spline``).
     """
 
     t: np.ndarray
     inputs: dict
     intersample: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict, repr=False)
+    raw: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.t = np.asarray(self.t, dtype=float)
+        self.raw = {n: np.asarray(v, dtype=float) for n, v in self.inputs.items()}
+        self.inputs = {n: (v if np.all(np.isfinite(v)) else resample(self.t, v, self.mode(n), self.t))
+                       for n, v in self.raw.items()}
+
+    def delayed(self, taus: dict) -> tuple["TrialInputs", np.ndarray]:
+        """This trial with input ``n`` delayed by ``taus[n]`` seconds: ``w_n(t - tau_n)``, and where ``t`` sits in it.
+
+        The delayed trial's times are ``t`` and every ``t + tau_n`` inside ``[t_0, t_N-1]`` (a shifted
+        sample time within :data:`MERGE_TOL` of a sample interval of a sample time is merged with
+        it), so that a held input's jumps and kinks fall on its knots; each input is its
+        reconstruction (:func:`resample` of :attr:`raw`) at the shifted times: a ``zoh`` input takes
+        its value at the middle of each interval, so that rounding cannot pick the neighbouring
+        sample.  Returns ``(trial, idx)`` with ``trial.t[idx] == t``.
+        """
+        key = ("delay",) + tuple(sorted((n, float(v)) for n, v in taus.items()))
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        t = self.t
+        tol = MERGE_TOL * float(np.min(np.diff(t)))
+        shifted = np.concatenate([t + float(v) for v in taus.values() if v != 0.0] or [np.zeros(0)])
+        shifted = shifted[(shifted > t[0]) & (shifted < t[-1])]
+        j = np.clip(np.searchsorted(t, shifted), 1, t.size - 1)
+        near = np.minimum(np.abs(shifted - t[j - 1]), np.abs(t[j] - shifted))
+        s = np.unique(np.concatenate([t, shifted[near >= tol]]))
+        s = s[np.concatenate([[True], np.diff(s) >= tol])]
+        idx = np.searchsorted(s, t)
+        mid = np.append(0.5 * (s[:-1] + s[1:]), s[-1])
+        vals = {}
+        for n, y in self.raw.items():
+            tau = float(taus.get(n, 0.0))
+            m = self.mode(n)
+            if m == "zoh":
+                v = resample(t, y, m, mid - tau)
+            else:
+                v = resample(t, y, m, s - tau)
+            vals[n] = v
+        out = (TrialInputs(s, vals, dict(self.intersample)), idx)
+        dk = [k for k in self._cache if isinstance(k, tuple) and k and k[0] == "delay"]
+        if len(dk) >= DELAY_CACHE:
+            del self._cache[dk[0]]
+        self._cache[key] = out
+        return out
 
     def mode(self, name: str) -> str:
         """The inter-sample behaviour of input ``name`` (``zoh``, ``foh``; default ``spline``)."""
@@ -169,6 +251,9 @@ class Simulator:
         self.f_idx, self.h_idx = list(ev.f_idx), list(ev.h_idx)
         self.n, self.nx = ev.n, ev.nx
         self.const_mass = ev.const_mass
+        #: ``{input: index in the parameter vector}`` of the inputs' delays (input effect kinds); set by
+        #: :meth:`~lagrange_gen.identify.fit.Setup.create` from the superset
+        self.delays: dict[str, int] = {}
         self.system = None
         self.backend = "numpy"
         if backend in ("auto", "compiled"):
@@ -290,21 +375,63 @@ class Simulator:
             ``outputs`` (n_out, B, N), ``q``, ``qd``, ``qdd`` (n, B', N), element ``d``, ``v``,
             ``force`` (n_el, B', N), with ``B' = B`` on the numpy back end and ``B' = 1`` (the
             first run only) on the compiled one. Runs that blew up hold NaN.
+
+        A run whose delay parameters (:attr:`delays`) are not all zero is driven by the delayed
+        inputs (:meth:`TrialInputs.delayed`: its grid holds the shifted sample times too) and its
+        signals are returned at the record's times.
         """
         P = np.asarray(P, dtype=float)
         X0 = np.asarray(X0, dtype=float)
         if sub is None:
             sub = min(self.substeps(trial, P[:, 0]), 64)
+        h = float(np.min(np.diff(trial.t))) / sub  # the compiled RK4 step: from the record's own grid
+        names = list(self.delays)
+        taus = P[[self.delays[n] for n in names]] if names else None
+        if taus is None or not np.any(taus):
+            return self._run(trial, P, X0, sub, h)
+        # runs with the same delays share one delayed trial (a Jacobian has two groups: with and
+        # without the delay's step)
+        groups: dict = {}
+        for b in range(P.shape[1]):
+            groups.setdefault(taus[:, b].tobytes(), []).append(b)
+        parts = []
+        for cols in groups.values():
+            tv = taus[:, cols[0]]
+            if np.any(tv):
+                tr, idx = trial.delayed({n: float(v) for n, v in zip(names, tv) if v != 0.0})
+                o = self._run(tr, P[:, cols], X0[:, cols], sub, h)
+                o = {k: v[..., idx] for k, v in o.items()}
+            else:
+                o = self._run(trial, P[:, cols], X0[:, cols], sub, h)
+            parts.append((cols, o))
+        return self._merge(parts, P.shape[1])
+
+    def _run(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int, h: float) -> dict:
         if self.backend == "compiled":
-            return self._simulate_compiled(trial, P, X0, sub)
+            return self._simulate_compiled(trial, P, X0, sub, h)
         X = self._simulate_numpy(trial, P, X0, sub)
         return self._post(trial, P, X)
 
-    def _simulate_compiled(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int) -> dict:
+    def _merge(self, parts: list, B: int) -> dict:
+        """The outputs of runs done in column groups ``[(columns, out)]``, in column order (the first
+        group holds column 0: the compiled back end's full signals of the first run come from it)."""
+        out = {}
+        for key, first in parts[0][1].items():
+            if self.backend == "compiled" and key != "outputs":
+                out[key] = first
+                continue
+            a = np.full((first.shape[0], B) + first.shape[2:], np.nan)
+            for cols, o in parts:
+                a[:, cols] = o[key]
+            out[key] = a
+        return out
+
+    def _simulate_compiled(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int,
+                           h: float | None = None) -> dict:
         from .. import simulate
 
         # fixed-step RK4 on the sample grid: deterministic, so finite differences are clean
-        dt = float(np.min(np.diff(trial.t))) / sub
+        dt = float(np.min(np.diff(trial.t))) / sub if h is None else h
 
         B, N, n = P.shape[1], trial.t.size, self.n
         X = np.full((self.nx, 1, N), np.nan)

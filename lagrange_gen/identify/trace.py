@@ -127,7 +127,7 @@ def analyse(setup: Setup, res: FitResult) -> dict:
         ac = np.fft.irfft(F * np.conj(F))[:51] / max(ee @ ee, 1e-300)
         white[c] = float(np.mean(np.abs(ac[1:]) > band))
         xc[c] = {}
-        for name, u in rec.inputs.items():
+        for name, u in setup.trials[0].inputs.items():  # the inputs as reconstructed (multi-rate: filled)
             uu = u - u.mean()
             den = np.sqrt(max(ee @ ee, 1e-300) * max(uu @ uu, 1e-300))
             full = signal.correlate(ee, uu, "full", method="fft") / den
@@ -171,7 +171,8 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
     ratio = float(P[i] / np.median(P[lo:hi]))
     coh = 0.0
     nper = min(N, 1024)
-    for u in rec.inputs.values():
+    trial = setup.trials[k]  # the inputs as reconstructed (multi-rate: filled)
+    for u in trial.inputs.values():
         if np.std(u) == 0:
             continue
         for b in blk:
@@ -181,7 +182,7 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
     # an input with a line spectrum explains the residual at its lines and at their multiples
     # (a periodic input drives the missing physics, whatever it is, at the harmonics of its period)
     T = float(rec.t[-1] - rec.t[0])
-    lines = input_lines(rec, fs)
+    lines = input_lines(trial, fs)
     tol = 0.5 / T
     hit = None
     for name, (fl, f0) in lines.items():
@@ -201,6 +202,8 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
 
 def input_lines(rec, fs: float, ratio: float = 100.0) -> dict:
     """Spectral lines of each input and, when they form a harmonic series, its fundamental.
+
+    ``rec`` has ``t`` and complete ``inputs`` (a :class:`~lagrange_gen.identify.sim.TrialInputs`).
 
     A line is a local maximum of the (Hann-windowed, 8x zero-padded) periodogram more than
     ``ratio`` times the median of the periodogram within 2 Hz (at least 50 resolution
@@ -330,6 +333,9 @@ def _site_stats(setup: Setup, res: FitResult, M: np.ndarray, peak: dict | None) 
     for ch in sup.outputs:
         if ch in setup.channels:
             out[("output", ch)] = SiteStats(ch, channel_std=float(setup.scales[ch]) or 1.0)
+    dt = float(np.median(np.concatenate([np.diff(r.t) for r in setup.records])))
+    for name in getattr(sup, "inputs", ()):
+        out[("input", name)] = SiteStats(name, dt=dt)
     return out
 
 

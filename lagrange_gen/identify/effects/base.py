@@ -22,8 +22,9 @@ __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "regist
 #: lines that every block of appended effect source relies on
 PREAMBLE = ["import sympy as _lg_sp", "_lg_q = {_c.func.__name__: _c for _c in model.q}"]
 
-#: where a kind can act: an element's deflection, a load on a coordinate, an output channel
-ACTS = ("element", "coordinate", "output")
+#: where a kind can act: an element's deflection, a load on a coordinate, an output channel, an input
+#: channel (its timing: the simulator reads the kind's parameter, see :attr:`EffectKind.acts`)
+ACTS = ("element", "coordinate", "output", "input")
 
 #: every registered kind by name, in registration order (see :func:`register`)
 KINDS: dict[str, "EffectKind"] = {}
@@ -77,6 +78,8 @@ class SiteStats:
         The first free slot of the kind (kinds with several slots per site).
     mass : float
         The coordinate's diagonal entry of the mass matrix (coordinates).
+    dt : float
+        The median sample interval of the records (inputs).
     """
 
     site: str
@@ -87,6 +90,7 @@ class SiteStats:
     peak: dict | None = None
     slot: int = 0
     mass: float = 1.0
+    dt: float = 0.0
 
 
 class EffectKind:
@@ -99,6 +103,9 @@ class EffectKind:
     ``p`` mapping parameter keys to variable names.  Element laws may also use ``_lg_el``, the
     declared element they act on (its ``stiffness`` and ``damping`` expressions), and output
     laws ``y``, the channel's declared expression (a term proportional to it is a gain error).
+    Input kinds (``acts = "input"``) act on an input channel's timing: they have one parameter,
+    which the simulator reads as the channel's delay (:class:`~lagrange_gen.identify.sim.Simulator`
+    ``delays``); ``law`` returns that parameter's variable.
     """
 
     #: vocabulary name (``report.json`` ``kind``)
@@ -312,6 +319,10 @@ def source_lines(c: Candidate, values: dict[str, float], free: bool, fixed: tupl
         return lines
     if kind.acts == "output":
         return lines + [output_line(c.sites[0], kind.law(var, c.aux))]
+    if kind.acts == "input":
+        return lines + [f"model.input_delays = {{**getattr(model, 'input_delays', {{}}), {c.sites[0]!r}: "
+                        f"{kind.law(var, c.aux)}}}  # the model sees {c.sites[0]}(t - delay): shift that input "
+                        f"column by the delay to simulate it"]
     along = f"_lg_q[{c.sites[0]!r}]"
     for k in c.aux.get("arms", {}):
         along += f" + {var['arm_' + k]}*_lg_q[{k!r}]"

@@ -19,7 +19,8 @@ class Superset:
     several coordinates scaled by lever arms.  A coordinate kind with extra coordinates
     (``kind.states``, e.g. a flexible mode's mass) gets its own per site, and all its
     parameters per site (settings included): at zero amplitude they move but load nothing
-    of the declared model.
+    of the declared model.  Input kinds (a delay) get one parameter per input, read by the
+    simulator (:meth:`delay_params`); they add nothing to the equations.
 
     Parameters
     ----------
@@ -34,10 +35,13 @@ class Superset:
         whose equation must be linear in the rates): no rate-nonlinear kinds there.
     outputs : list of str, optional
         The declared outputs (sites of the output kinds).
+    inputs : list of str, optional
+        The declared inputs (sites of the input kinds).
     """
 
     def __init__(self, elements: dict, coords: list[str], taken: set, rate_linear: set | None = None,
-                 outputs: list[str] | None = None) -> None:
+                 outputs: list[str] | None = None, inputs: list[str] | None = None) -> None:
+        self.inputs = list(inputs or ())
         self.elements = dict(elements)
         self.rate_linear = set(rate_linear or ())
         self.coords = list(coords)
@@ -51,6 +55,8 @@ class Superset:
             return list(self.coords)
         if k.acts == "output":
             return list(self.outputs)
+        if k.acts == "input":
+            return list(self.inputs)
         return [e for e, stiff in self.elements.items() if (stiff or not k.needs_stiffness)
                 and not (k.nonlinear_in_rate and e in self.rate_linear)]
 
@@ -101,6 +107,17 @@ class Superset:
             ts = terms("output", ch)
             if ts:
                 out.append(output_line(ch, " + ".join(ts)))
+        for name in self.delay_params().values():  # read by the simulator, not by the equations
+            par(name, True)
+        return out
+
+    def delay_params(self) -> dict[str, str]:
+        """``{input: superset parameter}`` of the delay of every input (the input kind's parameter)."""
+        out = {}
+        for kind, k in KINDS.items():
+            if k.acts == "input":
+                for site in self.inputs:
+                    out[site] = self.pname(kind, k.params[0].key, site)
         return out
 
     def expand(self, c: Candidate, keyvals: dict) -> dict:
