@@ -147,15 +147,19 @@ def test_simulate_cli_intersample(msd, tmp_path):
 
 
 def test_empty_input_cell_is_refused(tmp_path):
-    """Multi-rate mode is for outputs only: an input must be complete (fit and simulate --inputs)."""
+    """simulate --inputs needs complete inputs; fit reads an empty input cell as multi-rate (no sample
+    there) and refuses an input with fewer than 2 samples."""
     mf = model_file(tmp_path)
     p = tmp_path / "gap.csv"
     rows = ["t,u,pos"] + [f"{k * H},{'' if k == 5 else 1.0},{0.001 * k}" for k in range(20)]
     p.write_text("\n".join(rows) + "\n")
     from lagrange_gen.identify.data import check_against
 
-    with pytest.raises(DataError, match=r"line 7, column 'u': empty cell"):
-        check_against(p, ["u"], ["pos", "vel"])
+    assert np.isnan(check_against(p, ["u"], ["pos", "vel"]).inputs["u"]).sum() == 1
+    one = tmp_path / "one.csv"
+    one.write_text("\n".join(["t,u,pos"] + [f"{k * H},{'' if k else 1.0},{0.001 * k}" for k in range(20)]) + "\n")
+    with pytest.raises(DataError, match=r"input column\(s\) 'u' \(1\) have fewer than 2 samples"):
+        check_against(one, ["u"], ["pos", "vel"])
     from lagrange_gen.csvio import read_table
 
     with pytest.raises(DataError, match="empty cell"):
@@ -172,7 +176,7 @@ def test_null_case_zoh_inputs_nothing_added(msd, tmp_path):
     assert d["effects"] == []
     assert d["after"] == d["before"]
     iv = [c for c in d["candidates"] if c["kind"] == "intersample"]
-    assert [c["site"] for c in iv] == ["u"]
+    assert sorted((c["site"], c["mode"]) for c in iv) == [("u", "foh"), ("u", "spline")]
     assert o.hold["accepted"] is False and o.hold["bic_change"] > 0
     for n, v in TRUE.items():
         assert d["after"]["params"][n] == pytest.approx(v, rel=0.01)

@@ -2,7 +2,8 @@
 
 A record is a CSV file with a header row: ``t`` (seconds, strictly increasing),
 one column per model input (all of them) and one column per measured output
-(a non-empty subset of the model's outputs).  Other columns are ignored and
+(a non-empty subset of the model's outputs).  Channels sampled at different rates leave empty
+cells where a channel has no sample (multi-rate: inputs and outputs alike).  Other columns are ignored and
 reported (:attr:`Record.ignored`, and a log line), except one that looks like a misspelled input or
 output name, which is refused unless asked to be ignored.  The file is read by the one CSV reader,
 :func:`lagrange_gen.csvio.read_table`.  Every problem raises :class:`~lagrange_gen.errors.DataError` with a
@@ -73,6 +74,10 @@ def check_against(path: str | os.PathLike, input_names: list[str], output_names:
                   min_samples: int = 10, *, ignore_unknown: bool = False, log=None) -> Record:
     """Load ``path`` (with :func:`lagrange_gen.csvio.read_table`) and validate it for a model.
 
+    Multi-rate records: any input or output column may have empty cells (NaN in the record: no
+    sample at that time).  An output is compared at its own samples only; an input is
+    reconstructed from its own samples (:class:`~lagrange_gen.identify.sim.TrialInputs`).
+
     Parameters
     ----------
     path : str or path-like
@@ -95,9 +100,9 @@ def check_against(path: str | os.PathLike, input_names: list[str], output_names:
         time, too few samples, a constant channel.
     """
     path = str(path)
-    # multi-rate records: an output channel may have empty cells (no sample at that time); the inputs
-    # must be complete (they drive the model at every time)
-    tab = read_table(path, time="t", min_rows=1, missing=set(output_names))
+    # multi-rate records: a channel (input or output) may have empty cells (no sample at that time); an
+    # input is reconstructed from its own samples, as its intersample mode says (identify.sim.TrialInputs)
+    tab = read_table(path, time="t", min_rows=1, missing=set(output_names) | set(input_names))
     header = tab.header
     require_inputs(tab, input_names)
     ignored = _unknown_columns(path, header, input_names, output_names, ignore_unknown)
@@ -110,6 +115,10 @@ def check_against(path: str | os.PathLike, input_names: list[str], output_names:
     if tab.rows < min_samples:
         raise DataError(f"CSV file {path!r} has {tab.rows} samples; at least {min_samples} are needed")
     inputs = {n: tab.column(n) for n in input_names}
+    few = [f"{n!r} ({int(np.isfinite(y).sum())})" for n, y in inputs.items() if np.isfinite(y).sum() < 2]
+    if few:
+        raise DataError(f"CSV file {path!r}: input column(s) {', '.join(few)} have fewer than 2 samples; an input "
+                        f"sampled slower than t (empty cells between) needs at least 2 to be reconstructed")
     measured = {n: tab.column(n) for n in outs}
     flat = [n for n, y in measured.items() if not np.nanstd(y) > 0]
     if flat:

@@ -341,12 +341,13 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
     cache: dict = {}
     h = 1e-6
 
-    def run(z, with_jac):
-        key = (z.tobytes(), with_jac)
-        if key in cache:
-            return cache[key]
-        if (z.tobytes(), True) in cache:
-            return cache[(z.tobytes(), True)]
+    def run(z, with_jac, full=False):
+        # full: the runs' states and signals too (the optimiser's calls need the residual only)
+        zb = z.tobytes()
+        for key in ((zb, with_jac, full), (zb, True, full), (zb, with_jac, True), (zb, True, True)):
+            if key in cache:
+                return cache[key]
+        key = (zb, with_jac, full)
         _, p, x0s = unpack(z)
         res, jac, sims = [], [], []
         for k, trial in enumerate(setup.trials):
@@ -361,7 +362,7 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
                 _, pp, xx = unpack(zz)
                 P[:, b] = pp
                 X[:, b] = xx[k]
-            o = sim.simulate_batch(trial, P, X)
+            o = sim.simulate_batch(trial, P, X, signals=full)
             R = setup.residual(k, o, slice(None))
             res.append(R[0])
             sims.append({key2: val[:, 0] for key2, val in o.items()})
@@ -392,7 +393,7 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
         sol = least_squares(fun, z0, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
                             max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10)
     z = sol.x
-    r, J, sims = run(z, True)
+    r, J, sims = run(z, True, True)
     vals, p, x0s = unpack(z)
     dead = np.flatnonzero(np.linalg.norm(J, axis=0) == 0)
     if dead.size:

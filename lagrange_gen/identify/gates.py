@@ -172,7 +172,7 @@ def contribution(setup0: Setup, res2: FitResult, sig: dict) -> tuple[float, floa
     off = 0
     for k, trial in enumerate(setup0.trials):
         N = trial.t.size
-        o = setup0.sim.simulate_batch(trial, P[:, None], np.asarray(res2.x0[k])[:, None])
+        o = setup0.sim.simulate_batch(trial, P[:, None], np.asarray(res2.x0[k])[:, None], signals=False)
         r_off = setup0.residual(k, o, 0).reshape(nch, N)
         r_on = res2.residual[off: off + nch * N].reshape(nch, N)
         off += nch * N

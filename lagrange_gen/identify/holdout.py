@@ -1,8 +1,8 @@
 """The inputs' other reconstruction as a candidate, and validation on records the fit did not see.
 
-* :func:`intersample_candidate`: the declared model refitted with every input reconstructed the
-  other way (``zoh`` when the run uses splines, ``spline`` when it holds the inputs); the switch is
-  taken when it lowers the BIC by more than :data:`HOLD_BIC` and the NRMSE.
+* :func:`intersample_candidate`: the declared model refitted with the inputs reconstructed each
+  other way (``zoh``, ``foh``, ``spline``: those not declared); the best switch is taken when it
+  lowers the BIC by more than :data:`HOLD_BIC` and the NRMSE.
 * :func:`validation`: the NRMSE on validation records of the declared model fitted on the training
   records (``before``), of the final model (``after``) and of each accepted effect in turn, with
   the parameters held and only the initial state of each validation record estimated.
@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 
 from ..errors import DataError
+from ..inputs import INTERSAMPLE
 from .data import check_against
 from .fit import FitResult, Setup, fit
 from .sim import TrialInputs
@@ -30,30 +31,47 @@ def _with_modes(setup: Setup, modes: dict) -> Setup:
 
 
 def intersample_candidate(st, log) -> dict | None:
-    """Refit ``st.current`` with the other reconstruction of the inputs; switch ``st`` to it when it
-    explains the records better (BIC lower by more than :data:`HOLD_BIC`, NRMSE lower).
+    """Refit ``st.current`` with every other reconstruction of the inputs; switch ``st`` to the best
+    one when it explains the records better (BIC lower by more than :data:`HOLD_BIC`, NRMSE lower).
 
-    Returns ``{"modes", "declared", "accepted", "score", "nrmse_total", "bic_change", "evidence"}``
-    or None for a model without inputs.
+    The alternatives are every mode of :data:`~lagrange_gen.inputs.INTERSAMPLE` (``zoh``, ``foh``,
+    ``spline``) for all inputs at once, except the declared reconstruction itself.  Returns the
+    best alternative as ``{"modes", "declared", "accepted", "score", "nrmse_total", "bic_change",
+    "evidence", "result", "alternatives"}`` (``alternatives``: the same keys, but ``result``, of
+    every alternative scored, best first), or None for a model without inputs.
     """
     cur = dict(st.setup.trials[0].intersample)
     if not cur:
         return None
-    other = "zoh" if all(m == "spline" for m in cur.values()) else "spline"
-    modes = {n: other for n in cur}
-    setup2 = _with_modes(st.setup, modes)
-    res2 = fit(setup2, start=dict(st.current.values), max_nfev=60)
-    dbic = res2.bic() - st.current.bic()
-    ok = bool(np.isfinite(dbic) and dbic < -HOLD_BIC and res2.nrmse_total < st.current.nrmse_total)
-    ev = (f"inputs as {other} instead of {'/'.join(sorted(set(cur.values())))}: NRMSE total "
-          f"{st.current.nrmse_total:.4g} -> {res2.nrmse_total:.4g}, BIC change {dbic:+.1f} "
-          f"({'taken' if ok else 'not taken'}: needs below -{HOLD_BIC:g} and a lower NRMSE)")
-    log(f"intersample candidate: {ev}")
-    if ok:
-        st.current, st.setup = res2, setup2
-    share = 1.0 - res2.rss / st.current.rss if not ok else 1.0 - res2.rss / max(st.before.rss, 1e-300)
-    return {"modes": modes, "declared": cur, "accepted": ok, "score": float(max(share, 0.0)) if np.isfinite(share) else 0.0,
-            "nrmse_total": res2.nrmse_total, "bic_change": dbic, "evidence": ev, "result": res2}
+    base = st.current
+    alts = []
+    for other in INTERSAMPLE:
+        modes = {n: other for n in cur}
+        if modes == cur:
+            continue
+        setup2 = _with_modes(st.setup, modes)
+        res2 = fit(setup2, start=dict(base.values), max_nfev=60)
+        dbic = res2.bic() - base.bic()
+        ok = bool(np.isfinite(dbic) and dbic < -HOLD_BIC and res2.nrmse_total < base.nrmse_total)
+        share = 1.0 - res2.rss / max(base.rss, 1e-300)
+        ev = (f"inputs as {other} instead of {'/'.join(sorted(set(cur.values())))}: NRMSE total "
+              f"{base.nrmse_total:.4g} -> {res2.nrmse_total:.4g}, BIC change {dbic:+.1f} "
+              f"({'explains the residual better' if ok else 'not better'}: needs below -{HOLD_BIC:g} and a lower "
+              f"NRMSE)")
+        log(f"intersample candidate: {ev}")
+        alts.append({"modes": modes, "declared": cur, "accepted": ok, "nrmse_total": res2.nrmse_total,
+                     "bic_change": dbic, "evidence": ev, "result": res2, "setup": setup2,
+                     "score": float(max(share, 0.0)) if np.isfinite(share) else 0.0})
+    alts.sort(key=lambda a: (not a["accepted"], a["bic_change"] if np.isfinite(a["bic_change"]) else np.inf))
+    best = alts[0]
+    if best["accepted"]:
+        best["evidence"] += "; taken"
+        for a in alts[1:]:
+            a["accepted"] = False  # one reconstruction is taken: the best
+        st.current, st.setup = best["result"], best["setup"]
+    out = {k: v for k, v in best.items() if k != "setup"}
+    out["alternatives"] = [{k: v for k, v in a.items() if k not in ("setup", "result")} for a in alts]
+    return out
 
 
 def _eval(setup: Setup, res: FitResult, records: list, modes: dict) -> dict:
@@ -62,7 +80,7 @@ def _eval(setup: Setup, res: FitResult, records: list, modes: dict) -> dict:
     allm = {c: np.concatenate([r.measured[c] for r in records]) for c in chans}
     sv = dataclasses.replace(setup, records=records, channels=chans, free=[],
                              trials=[TrialInputs(r.t, r.inputs, dict(modes)) for r in records],
-                             scales={c: float(np.std(allm[c])) for c in chans})
+                             scales={c: float(np.nanstd(allm[c])) for c in chans})
     rv = fit(sv, start=dict(res.values), max_nfev=40)
     return {"nrmse": dict(rv.nrmse), "nrmse_total": float(rv.nrmse_total)}
 

@@ -45,12 +45,14 @@ def report_dict(o: Outcome) -> dict:
     hold = getattr(o, "hold", None) or {}
     cands = [{"kind": s.cand.kind, "site": s.cand.site, "score": s.score} for s in o.ranking]
     if hold:
-        for n, mode in hold["modes"].items():
-            entry = {"kind": "intersample", "site": n, "params": {"mode": mode}, "evidence": hold["evidence"]}
-            if hold["accepted"]:
-                effects.insert(0, entry)
-            (cands.insert(0, {"kind": "intersample", "site": n, "score": hold["score"]}) if hold["accepted"]
-             else cands.append({"kind": "intersample", "site": n, "score": hold["score"]}))
+        if hold["accepted"]:
+            for n, mode in hold["modes"].items():
+                effects.insert(0, {"kind": "intersample", "site": n, "params": {"mode": mode},
+                                   "evidence": hold["evidence"]})
+        for a in hold.get("alternatives", [hold]):  # every other reconstruction scored (zoh, foh, spline)
+            for n, mode in a["modes"].items():
+                entry = {"kind": "intersample", "site": n, "mode": mode, "score": a["score"]}
+                cands.insert(0, entry) if a["accepted"] else cands.append(entry)
     after = _final(o)
     extra = {"validation": o.validation} if getattr(o, "validation", None) else {}
     return _clean({
@@ -181,8 +183,8 @@ def _hold_lines(o: Outcome) -> list[str]:
     if not h:
         return []
     L = ["## Inputs between their samples", "",
-         "Declared: " + ", ".join(f"`{n}` {m}" for n, m in h["declared"].items()) + ". "
-         f"Scored as a candidate: {h['evidence']}.", ""]
+         "Declared: " + ", ".join(f"`{n}` {m}" for n, m in h["declared"].items()) + ". Scored as candidates:", ""]
+    L += [f"- {a['evidence']}" for a in h.get("alternatives", [h])] + [""]
     if h["accepted"]:
         L += ["The search below runs on the inputs as " + ", ".join(f"`{n}` {m}" for n, m in h["modes"].items())
               + " (listed in `effects` as `intersample`).", ""]

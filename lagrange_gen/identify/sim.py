@@ -355,7 +355,8 @@ class Simulator:
         dt = float(np.max(np.diff(trial.t)))
         return int(max(1, np.ceil(lam * dt / 0.8)))
 
-    def simulate_batch(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int | None = None) -> dict:
+    def simulate_batch(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int | None = None,
+                       signals: bool = True) -> dict:
         """Simulate ``B`` parameter sets / initial states on one trial.
 
         Parameters
@@ -368,6 +369,10 @@ class Simulator:
             Initial states ``[q, q'_f]``.
         sub : int, optional
             RK4 sub-steps per sample (numpy back end); by default from the fastest mode.
+        signals : bool
+            Also the first run's states, rates and element signals (the compiled back end then
+            evaluates them in numpy, which on a long record costs more than the runs); False:
+            ``outputs`` only (what a residual needs).
 
         Returns
         -------
@@ -388,7 +393,7 @@ class Simulator:
         names = list(self.delays)
         taus = P[[self.delays[n] for n in names]] if names else None
         if taus is None or not np.any(taus):
-            return self._run(trial, P, X0, sub, h)
+            return self._run(trial, P, X0, sub, h, signals)
         # runs with the same delays share one delayed trial (a Jacobian has two groups: with and
         # without the delay's step)
         groups: dict = {}
@@ -399,16 +404,17 @@ class Simulator:
             tv = taus[:, cols[0]]
             if np.any(tv):
                 tr, idx = trial.delayed({n: float(v) for n, v in zip(names, tv) if v != 0.0})
-                o = self._run(tr, P[:, cols], X0[:, cols], sub, h)
+                o = self._run(tr, P[:, cols], X0[:, cols], sub, h, signals)
                 o = {k: v[..., idx] for k, v in o.items()}
             else:
-                o = self._run(trial, P[:, cols], X0[:, cols], sub, h)
+                o = self._run(trial, P[:, cols], X0[:, cols], sub, h, signals)
             parts.append((cols, o))
         return self._merge(parts, P.shape[1])
 
-    def _run(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int, h: float) -> dict:
+    def _run(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int, h: float,
+             signals: bool = True) -> dict:
         if self.backend == "compiled":
-            return self._simulate_compiled(trial, P, X0, sub, h)
+            return self._simulate_compiled(trial, P, X0, sub, h, signals)
         X = self._simulate_numpy(trial, P, X0, sub)
         return self._post(trial, P, X)
 
@@ -427,7 +433,7 @@ class Simulator:
         return out
 
     def _simulate_compiled(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int,
-                           h: float | None = None) -> dict:
+                           h: float | None = None, signals: bool = True) -> dict:
         from .. import simulate
 
         # fixed-step RK4 on the sample grid: deterministic, so finite differences are clean
@@ -448,6 +454,8 @@ class Simulator:
             if b == 0:
                 X[:n, 0] = r.q
                 X[n:, 0] = np.asarray(r.qd)[self.f_idx]
+        if not signals:
+            return {"outputs": Y}
         # the compiled module's outputs for every run; the full signals (rates, element deflections)
         # of the first run only, which is all the callers use of them
         out = self._post(trial, P[:, :1], X)

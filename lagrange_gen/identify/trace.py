@@ -376,7 +376,7 @@ def _sensitivities(setup: Setup, res: FitResult, base: list, log) -> tuple[np.nd
             for name, val in sup.expand(c, kv).items():
                 P[pidx[name], b] = val
         X = np.repeat(res.x0[k][:, None], P.shape[1], axis=1)
-        R = setup.residual(k, sim.simulate_batch(trial, P, X), slice(None))
+        R = setup.residual(k, sim.simulate_batch(trial, P, X, signals=False), slice(None))
         r_base.append(R[0])
         cols.append((R[1:] - R[0][None, :]) / np.array([e for _, _, e in amp_cols])[:, None])
     S = np.hstack(cols).T  # (n_obs, n_amp)

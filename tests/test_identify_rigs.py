@@ -1,0 +1,69 @@
+"""Rig records (issue 15 items 1 and 4): the other input reconstructions as candidates, multi-rate inputs.
+
+A record made with first-order-hold inputs (the triangle hold of the textbook c2d) and fitted with
+``zoh`` declared: of the alternatives scored (``foh``, ``spline``) the ``foh`` one explains the
+residual to the noise floor and is taken.  An input sampled at half the rate of the output (empty
+cells between) is held from its own samples: the fit recovers the truth as on a complete record.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import lagrange_gen as lg
+from lagrange_gen.identify import identify, write_report
+from lagrange_gen.identify.sim import TrialInputs
+
+from _holds import TRUE, model_file, record, system
+
+
+@pytest.fixture(scope="module")
+def msd(tmp_path_factory):
+    return system(tmp_path_factory.mktemp("msd_rigs"))
+
+
+def test_foh_record_fitted_under_zoh_takes_the_foh_candidate(msd, tmp_path):
+    rec = record(msd, tmp_path / "foh.csv", 0.01, 3.0, 51, mode="foh")
+    o = identify(str(model_file(tmp_path, "zoh")), [str(rec)], log=lambda m: None, max_effects=0)
+    d = json.loads((write_report(o, tmp_path / "out") / "report.json").read_text())
+    assert d["effects"][0] == {"kind": "intersample", "site": "u", "params": {"mode": "foh"},
+                               "evidence": d["effects"][0]["evidence"]}
+    assert d["intersample"] == {"u": "foh"}
+    iv = {c["mode"]: c["score"] for c in d["candidates"] if c["kind"] == "intersample"}
+    assert set(iv) == {"foh", "spline"} and iv["foh"] > iv["spline"]
+    assert d["candidates"][0]["mode"] == "foh"
+    assert d["after"]["nrmse_total"] < 0.013 < 0.5 * d["before"]["nrmse_total"]
+    for n, v in TRUE.items():
+        assert d["after"]["params"][n] == pytest.approx(v, rel=0.01)
+
+
+def test_multi_rate_input_is_held_from_its_own_samples():
+    t = np.arange(5) * 0.1
+    u = np.array([1.0, np.nan, 3.0, np.nan, 5.0])
+    assert TrialInputs(t, {"u": u}, {"u": "zoh"}).inputs["u"].tolist() == [1.0, 1.0, 3.0, 3.0, 5.0]
+    assert np.allclose(TrialInputs(t, {"u": u}, {"u": "foh"}).inputs["u"], [1.0, 2.0, 3.0, 4.0, 5.0])
+    v = np.array([np.nan, 2.0, np.nan, 4.0, np.nan])  # before the first own sample: its value
+    assert TrialInputs(t, {"u": v}, {"u": "zoh"}).inputs["u"].tolist() == [2.0, 2.0, 2.0, 4.0, 4.0]
+    tr = TrialInputs(t, {"u": u}, {"u": "zoh"})
+    assert np.isnan(tr.raw["u"]).sum() == 2
+
+
+def test_multi_rate_input_record_is_fitted(msd, tmp_path):
+    """pos at 200 Hz, the force u at 100 Hz (held: empty cells at every other row)."""
+    rng = np.random.default_rng(61)
+    n, h = 600, 0.005
+    t = np.arange(n) * h
+    own = 10.0 * rng.normal(size=n // 2)
+    u = np.repeat(own, 2)  # the force as applied: held over two output samples
+    y = np.asarray(lg.simulate(msd, t, {"u": u}, params=TRUE, method="exact", intersample="zoh").outputs["pos"])
+    y = y + 0.01 * np.std(y) * rng.normal(size=n)
+    rows = ["t,u,pos"] + [f"{float(t[i])!r},{repr(float(u[i])) if i % 2 == 0 else ''},{float(y[i])!r}" for i in range(n)]
+    p = tmp_path / "mr.csv"
+    p.write_text("\n".join(rows) + "\n")
+    o = identify(str(model_file(tmp_path, "zoh")), [str(p)], log=lambda m: None, max_effects=0)
+    assert o.hold["accepted"] is False
+    for k, v in TRUE.items():
+        assert o.before.values[k] == pytest.approx(v, rel=0.01)
+    assert o.before.nrmse["pos"] == pytest.approx(0.01, rel=0.3)
