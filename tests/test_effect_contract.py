@@ -44,8 +44,8 @@ VOCAB = {"coulomb_friction": {"force"}, "cubic_stiffness": {"k3"}, "quadratic_da
          "constant_force": {"force"}, "sensor_offset": {"offset"}, "sensor_gain": {"gain"},
          "asymmetric_damping": {"c_compression", "c_rebound"},
          "stribeck_friction": {"force", "static_force", "stribeck_velocity"}, "backlash": {"gap"},
-         "flexible_mode": {"mass", "frequency", "damping_ratio"}}
-SITE = {"element": "susp", "coordinate": "x1", "output": "defl"}
+         "flexible_mode": {"mass", "frequency", "damping_ratio"}, "input_delay": {"delay", "samples"}}
+SITE = {"element": "susp", "coordinate": "x1", "output": "defl", "input": "w"}
 N, DT, NOISE = 2500, 0.002, 0.01
 
 
@@ -72,6 +72,8 @@ def _truth(kind: str, st: dict) -> tuple[dict, dict, float | dict]:
         "flexible_mode": ({"frequency": 10.0, "damping_ratio": 0.03},
                           {"mass": 10.0, "frequency": 10.0, "damping_ratio": 0.03},
                           {"mass": 0.2, "frequency": 0.03, "damping_ratio": 0.5}),
+        # 2.5 samples of latency on the (spline) base input: within 5 %
+        "input_delay": ({"dt": DT}, {"tau": 2.5 * DT}, 0.05),
     }[kind]
 
 
@@ -84,7 +86,8 @@ def superset(tmp_path_factory):
     model = lg.load_model(mp)
     eom = lg.derive(model)
     sup = Superset({n: e.stiffness is not None for n, e in model.elements.items()},
-                   [c.func.__name__ for c in eom.q], set(model._names), outputs=list(model.outputs))
+                   [c.func.__name__ for c in eom.q], set(model._names), outputs=list(model.outputs),
+                   inputs=[f.func.__name__ for f in model.u])
     smodel = build_model(str(mp), sup.lines())
     t = np.arange(N) * DT
     rng = np.random.default_rng(11)

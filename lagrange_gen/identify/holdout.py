@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import DataError
 from ..inputs import INTERSAMPLE
 from .data import check_against
+from .effects import KINDS, Candidate, unique_label
 from .fit import FitResult, Setup, fit
 from .sim import TrialInputs
 
@@ -65,13 +66,41 @@ def intersample_candidate(st, log) -> dict | None:
     alts.sort(key=lambda a: (not a["accepted"], a["bic_change"] if np.isfinite(a["bic_change"]) else np.inf))
     best = alts[0]
     if best["accepted"]:
+        _delay_instead(st, best, log)  # a delay beating the best alternative beats them all (lowest BIC)
+    for a in alts[1:]:
+        a["accepted"] = False  # at most one reconstruction is taken: the best
+    if best["accepted"]:
         best["evidence"] += "; taken"
-        for a in alts[1:]:
-            a["accepted"] = False  # one reconstruction is taken: the best
         st.current, st.setup = best["result"], best["setup"]
     out = {k: v for k, v in best.items() if k != "setup"}
     out["alternatives"] = [{k: v for k, v in a.items() if k not in ("setup", "result")} for a in alts]
     return out
+
+
+def _delay_instead(st, best: dict, log) -> None:
+    """Refuse the switch ``best`` when a delay of every input, with the declared reconstruction, explains
+    the records better (lower BIC): a zero-order hold is the spline of its samples delayed by about
+    half a sample, so a delayed smooth input also looks like a hold, and the rounds find the delay."""
+    kinds = [k for k in KINDS.values() if k.acts == "input"]
+    sup = st.setup.superset
+    if not kinds or sup is None or not sup.inputs:
+        return
+    dt = float(np.median(np.concatenate([np.diff(r.t) for r in st.setup.records])))
+    setup_d, start, taken = st.setup, dict(st.current.values), set(st.taken)
+    for name in sup.inputs:
+        c = Candidate(kinds[0].name, (name,), {"dt": dt}, label=unique_label(f"{name}_{kinds[0].short}", taken))
+        c.init = {p.key: 0.5 * dt for p in kinds[0].params}
+        names = c.param_names()
+        setup_d = setup_d.with_effect(c, {names[k]: b for k, b in kinds[0].refit_bounds(c, 1e300).items()})
+        start.update({names[k]: v for k, v in c.init.items()})
+    res_d = fit(setup_d, start=start, max_nfev=60, x0_start=[np.asarray(x) for x in st.current.x0])
+    dbic = res_d.bic() - best["result"].bic()
+    if np.isfinite(dbic) and dbic < 0:
+        best["accepted"] = False
+        best["evidence"] += (f"; not taken: a delay of the declared reconstruction explains the records better "
+                             f"(NRMSE total {res_d.nrmse_total:.4g}, BIC {dbic:+.1f} against the switch)")
+        log(f"intersample candidate: {best['modes']} not taken, an input delay explains the records better "
+            f"(BIC {dbic:+.1f})")
 
 
 def _eval(setup: Setup, res: FitResult, records: list, modes: dict) -> dict:
