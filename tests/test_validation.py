@@ -86,3 +86,51 @@ def test_multi_rate_refusals(tmp_path):
     allempty.write_text("\n".join(["t,u,pos,vel"] + [f"{k * 0.01},1.0,{0.001 * k}," for k in range(20)]) + "\n")
     with pytest.raises(DataError, match="'vel' have no sample at all"):
         check_against(allempty, ["u"], ["pos", "vel"])
+
+
+def _friction_records(d, n_records: int, seeds, n: int = 400, h: float = 0.01):
+    """Records of the truth with a Coulomb friction of 30 % of the spring force's std in the spring
+    (smoothing 10 % of the RMS rate), simulated by the fit's own simulator, 1 % noise on pos."""
+    from lagrange_gen.identify.effects import Candidate
+    from lagrange_gen.identify.search import prepare
+    from lagrange_gen.identify.sim import TrialInputs
+
+    from _records import write_record
+
+    mf = model_file(d, "zoh")
+    rng = np.random.default_rng(seeds[0])
+    tiny = write_record(d / "tiny.csv", {"t": np.arange(20) * h, "u": rng.normal(size=20), "pos": rng.normal(size=20)})
+    _, _, _, setup = prepare(str(mf), [str(tiny)], None, "auto")
+    sim, pidx = setup.sim, {nm: k for k, nm in enumerate(setup.sim.param_names)}
+    out, truth = [], None
+    for k, seed in enumerate(seeds):
+        rng = np.random.default_rng(seed)
+        t = np.arange(n) * h
+        u = 10.0 * rng.normal(size=n)
+        trial = TrialInputs(t, {"u": u}, {"u": "zoh"})
+        p = setup.vector(TRUE)
+        if truth is None:  # the friction sized once, from the first record's frictionless response
+            o = sim.simulate_batch(trial, p[:, None], np.zeros((sim.nx, 1)))
+            i = sim.element_names.index("spring")
+            truth = {"force": 0.3 * float(np.std(o["force"][i, 0])),
+                     "v0": 0.1 * float(np.sqrt(np.mean(o["v"][i, 0] ** 2)))}
+        for nm, val in setup.superset.expand(Candidate("coulomb_friction", ("spring",), {}), truth).items():
+            p[pidx[nm]] = val
+        y = sim.simulate_batch(trial, p[:, None], np.zeros((sim.nx, 1)))["outputs"][sim.output_names.index("pos"), 0]
+        y = y + 0.01 * np.std(y) * rng.normal(size=n)
+        out.append(write_record(d / f"fr{k}.csv", {"t": t, "u": u, "pos": y}))
+    return mf, out, truth
+
+
+def test_friction_found_on_training_generalises_to_validation(tmp_path):
+    """Training record with a friction effect; the validation record (another input) shows that the
+    friction found generalises: it lowers the validation NRMSE to the noise floor."""
+    mf, (train, valid), truth = _friction_records(tmp_path, 2, (71, 72))
+    o = identify(str(mf), [str(train)], validate=[str(valid)], log=lambda m: None, max_effects=1)
+    d = json.loads((write_report(o, tmp_path / "out") / "report.json").read_text())
+    assert [(e["kind"], e["site"]) for e in d["effects"]] == [("coulomb_friction", "spring")], d["effects"]
+    assert d["effects"][0]["params"]["force"] == pytest.approx(truth["force"], rel=0.15)
+    val = d["validation"]
+    assert [(e["kind"], e["site"], e["generalises"]) for e in val["effects"]] == [("coulomb_friction", "spring", True)]
+    assert val["after"]["nrmse_total"] < 0.015 < 0.5 * val["before"]["nrmse_total"]
+    assert val["notes"] == []
