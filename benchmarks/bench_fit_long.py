@@ -7,7 +7,13 @@ Coulomb friction of 20 % of the spring force's standard deviation in the spring 
 the other input reconstructions scored as candidates, every effect kind at every site scored,
 the best refitted, the report dictionary made).  Prints JSON with the wall time of every stage,
 the effect found and its fitted force against the truth.  Target: ``total_s`` < 300 s on this
-machine (2 cores).
+machine (2 cores).  ``cpu_s`` is the process's CPU time over the fit and ``load_average_1min`` the
+machine's load when it ended: on a loaded machine the wall time is the CPU time stretched by the load.
+
+A record longer than ``lagrange_gen.identify.search.SEARCH_SAMPLES`` (100,000) is searched on a
+window (the first part of every record) and the declared and final models are then refitted on
+the whole record; ``--search-samples`` above ``--samples`` searches the whole record instead,
+to compare the answers.
 
 Usage: python benchmarks/bench_fit_long.py [--samples N] [--dt S] [--keep DIR]
 """
@@ -73,28 +79,37 @@ def main() -> int:
     ap.add_argument("--samples", type=int, default=1_000_000)
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--keep", default=None, help="folder for the model, record and report (default: temporary)")
+    ap.add_argument("--search-samples", type=int, default=None,
+                    help="window of the candidate search (default: lagrange_gen.identify.search.SEARCH_SAMPLES); "
+                         "a number above --samples searches the whole record, to compare the answers")
     a = ap.parse_args()
     d = Path(a.keep or tempfile.mkdtemp(prefix="bench_fit_long_"))
     d.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("LAGRANGE_GEN_BUILD_DIR", str(d / "build"))
     from lagrange_gen.identify import identify, report_dict
+    from lagrange_gen.identify import search
 
+    if a.search_samples is not None:
+        search.SEARCH_SAMPLES = a.search_samples
     t0 = time.perf_counter()
     mf, rec, f_true = make_record(d, a.samples, a.dt)
     gen_s = time.perf_counter() - t0
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     o = identify(str(mf), [str(rec)], log=lambda m: print(f"[{time.perf_counter() - t1:7.1f} s] {m}",
                                                               file=sys.stderr))
     fit_s = time.perf_counter() - t1
     t2 = time.perf_counter()
     rep = report_dict(o)
     report_s = time.perf_counter() - t2
-    stages = {k: round(v, 2) if isinstance(v, float) else v for k, v in o.timings.items()}
+    cpu_s = time.process_time() - c1
+    stages = {k: round(v, 2) if isinstance(v, float) else [round(x, 2) for x in v] for k, v in o.timings.items()}
     eff = [{"kind": e["kind"], "site": e["site"], "params": e["params"]} for e in rep["effects"]]
     found = next((e for e in eff if e["kind"] == "coulomb_friction"), None)
     total = fit_s + report_s
     out = {"benchmark": "bench_fit_long", "samples": a.samples, "dt": a.dt, "generate_s": round(gen_s, 2),
            "stages_s": stages, "report_dict_s": round(report_s, 3), "total_s": round(total, 2),
+           "cpu_s": round(cpu_s, 2), "load_average_1min": round(os.getloadavg()[0], 2),
+           "search_samples": search.SEARCH_SAMPLES, "notes": rep.get("notes", []),
            "target_s": TARGET_S, "within_target": bool(total < TARGET_S), "effects": eff,
            "friction_true": f_true, "friction_found": found["params"]["force"] if found else None,
            "nrmse_before": rep["before"]["nrmse_total"], "nrmse_after": rep["after"]["nrmse_total"],

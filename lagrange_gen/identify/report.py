@@ -55,6 +55,8 @@ def report_dict(o: Outcome) -> dict:
                 cands.insert(0, entry) if a["accepted"] else cands.append(entry)
     after = _final(o)
     extra = {"validation": o.validation} if getattr(o, "validation", None) else {}
+    if getattr(o, "notes", None):
+        extra["notes"] = list(o.notes)
     return _clean({
         "model": o.model_name,
         "samples": o.samples,
@@ -218,6 +220,7 @@ def _markdown(o: Outcome, figs: list[str]) -> str:
           "site switched off (zero amplitude); candidates are switched on through their parameters.", ""]
     L += ["Initial state: estimated for every record together with the parameters (started from the static "
           "equilibrium under the first input samples), so no start-up window is left out of the error (0 s excluded).", ""]
+    L += [f"Note: {n}." for n in getattr(o, "notes", []) or []] + ([""] if getattr(o, "notes", None) else [])
     warns = list(getattr(o, "warnings", []))
     if warns:
         L += ["## Warnings", ""] + [f"- {w}" for w in warns] + [""]

@@ -10,6 +10,7 @@ BIC of the current model (:func:`select`), and repeat while another effect pays 
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -20,10 +21,11 @@ from ..derive import derive
 from ..errors import DataError, LagrangeGenError, ModelError
 from ..inputs import intersample_modes
 from ..model import Model
-from .data import check_against
+from .data import Record, check_against
 from .diagnostics import fit_warnings, record_warnings
 from .effects import Superset, source_lines
 from .fit import FitResult, Setup, build_model, fit
+from .sim import TrialInputs
 from .gates import RefitContext, contribution, evaluate
 from .trace import Scored, analyse, noise_rss, refit_test, score_candidates
 
@@ -312,6 +314,50 @@ def search_round(st: SearchState, rnd: int, refit_top: int, log) -> bool:
     return True
 
 
+#: a search on more samples than this (all records) runs on a window of them: the first
+#: ``SEARCH_SAMPLES / total`` of every record (see :func:`window`)
+SEARCH_SAMPLES = 100_000
+#: the window keeps at least this many samples of every record
+MIN_WINDOW = 2_000
+
+
+def window(setup: Setup, n_max: int | None = None) -> Setup | None:
+    """``setup`` on the first part of every record (``n_max`` samples in all), or None when it is short.
+
+    The candidate search of a long record runs on this window: a window from the start of each
+    record keeps the meaning of its initial state (estimated at ``t_0``, so the fit on the window
+    starts the fit on the whole record), and the channels keep the scales of the whole records (the
+    weighted residuals compare).  Every record is cut at the same fraction of its length.
+    """
+    n_max = SEARCH_SAMPLES if n_max is None else int(n_max)
+    total = setup.n_samples
+    if total <= n_max:
+        return None
+    frac = n_max / total
+    recs, trials = [], []
+    for r, tr in zip(setup.records, setup.trials):
+        m = min(r.t.size, max(MIN_WINDOW, int(np.ceil(frac * r.t.size))))
+        recs.append(Record(r.path, r.t[:m], {n: v[:m] for n, v in r.inputs.items()},
+                           {c: y[:m] for c, y in r.measured.items()}, list(r.ignored)))
+        trials.append(TrialInputs(r.t[:m], {n: v[:m] for n, v in tr.raw.items()}, dict(tr.intersample)))
+    return dataclasses.replace(setup, records=recs, trials=trials)
+
+
+def on_records(setup: Setup, full: Setup) -> Setup:
+    """``setup`` (a search state on a window: its effects and input modes) on the records of ``full``."""
+    modes = dict(setup.trials[0].intersample)
+    trials = [TrialInputs(tr.t, dict(tr.raw), modes) for tr in full.trials]
+    return dataclasses.replace(setup, records=list(full.records), trials=trials)
+
+
+def _whole(setup_w: Setup, full: Setup, res_w: FitResult, log, what: str) -> tuple[Setup, FitResult]:
+    """Refit ``res_w`` (fitted on the window) on the whole records, starting from its estimates."""
+    setup = on_records(setup_w, full)
+    res = fit(setup, dict(res_w.values), max_nfev=POLISH_NFEV, x0_start=[np.asarray(x) for x in res_w.x0])
+    log(f"{what} refitted on the whole records: NRMSE total {res.nrmse_total:.4f} ({res.nfev} evaluations)")
+    return setup, res
+
+
 def _warnings(setup: Setup, records: list, before: FitResult, after: FitResult, p_declared, added: bool) -> list[str]:
     out = [f"record {r.path!r}: column(s) {', '.join(map(repr, r.ignored))} are neither t, an input nor an output "
            f"of the model: ignored" for r in records if r.ignored]
@@ -358,17 +404,36 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
         f"{len(records)} record(s), {setup.n_samples} samples, channels {', '.join(setup.channels)}; "
         f"built with every candidate effect switched off ({time.perf_counter() - t_start:.1f} s)")
     t0 = time.perf_counter()
-    before = fit(setup)
+    notes = []
+    win = window(setup)
+    search_setup = win or setup
+    if win is not None:
+        notes.append(f"long record: the declared fit and the candidate search ran on the first {win.n_samples} of "
+                     f"the {setup.n_samples} samples (the first {100 * win.n_samples / setup.n_samples:.1f} % of every "
+                     f"record); the declared and the final model were then refitted on the whole records")
+        log(notes[-1])
+    before = fit(search_setup)
     timings = {"build_s": t0 - t_start, "fit_declared_s": time.perf_counter() - t0}
     log(f"declared model fitted: NRMSE total {before.nrmse_total:.4f} ({before.nfev} evaluations)")
     declared = {n: float(setup.model.parameter_info[n].value) for n in free}
-    st = SearchState(setup, before, before, free, declared, set(model.names),
-                     min(float(r.t[-1] - r.t[0]) for r in records))
+    st = SearchState(search_setup, before, before, free, declared, set(model.names),
+                     min(float(r.t[-1] - r.t[0]) for r in search_setup.records))
     t_search = time.perf_counter()
-    hold = intersample_candidate(st, log)  # the other reconstruction of the inputs, before any effect
+    hold = intersample_candidate(st, log)  # the other reconstructions of the inputs, before any effect
+    timings["intersample_s"] = time.perf_counter() - t_search
+    timings["rounds_s"] = []
     for rnd in range(1, max_effects + 1):
-        if not search_round(st, rnd, refit_top, log):
+        t_r = time.perf_counter()
+        more = search_round(st, rnd, refit_top, log)
+        timings["rounds_s"].append(time.perf_counter() - t_r)
+        if not more:
             break
+    if win is not None:  # the answer of the window, refitted on the whole records
+        t_w = time.perf_counter()
+        _, st.before = _whole(win, setup, st.before, log, "declared model")
+        st.setup, st.current = (_whole(st.setup, setup, st.current, log, "final model")
+                                if (st.steps or (hold or {}).get("accepted")) else (setup, st.before))
+        timings["whole_records_s"] = time.perf_counter() - t_w
     for step in st.steps:
         c = step.scored.cand
         step.values = {k: st.current.values.get(n, c.init.get(k)) for k, n in c.param_names().items()}
@@ -384,7 +449,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
         log(f"warning: {w}")
     o = Outcome(model.name, model_path, list(data_paths), setup.channels, setup.n_samples, free, st.before,
                 st.current, setup, st.setup, st.steps, ranking, analyse(setup, st.before),
-                analyse(st.setup, st.current), lines, st.peak0, timings, warnings=warns,
+                analyse(st.setup, st.current), lines, st.peak0, timings, notes=notes, warnings=warns,
                 intersample=dict(st.setup.trials[0].intersample), hold=hold)
     if validate:
         o.validation = validation(o, list(validate), ignore_unknown=ignore_unknown, log=log)
