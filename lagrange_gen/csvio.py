@@ -212,6 +212,12 @@ def read_table(path: str | os.PathLike, *, time: str | None = "t", min_rows: int
         raise DataError(f"{where} is empty: it needs a header row and rows of numbers")
     first = next(line for line in text.splitlines() if line.strip())
     delim = _delimiter(first)
+    fast = _fast_rows(text, delim)
+    if fast is not None:  # every row complete and numeric: read in numpy's parser
+        (hline, hfields), data, lines = fast
+        header = _header(hfields, f"{where}, line {hline}")
+        gap = np.zeros(data.shape, dtype=bool)
+        return _finish(path, where, header, data, lines, gap, delim, time, min_rows)
     rows = _drop_trailing_empty_column(_rows(text, delim))
     header = _header(rows[0][1], f"{where}, line {rows[0][0]}")
     if len(rows) == 1:
@@ -237,6 +243,43 @@ def read_table(path: str | os.PathLike, *, time: str | None = "t", min_rows: int
     empty = [h for j, h in enumerate(header) if may[j] and gap[:, j].all()]
     if empty:
         raise DataError(f"{where}: column(s) {_names(empty)} have no sample at all (every cell is empty)")
+    return _finish(path, where, header, data, lines, gap, delim, time, min_rows)
+
+
+#: files with fewer data rows than this are read by the careful path only (its messages are the reference)
+FAST_ROWS = 2000
+
+
+def _fast_rows(text: str, delim: str):
+    """``((header line, header fields), data, lines)`` when every data row is complete and numeric, else None.
+
+    The fast path of :func:`read_table` for long files: ``numpy.loadtxt`` (its C parser) on the
+    data lines.  Anything it does not read exactly as the careful path would (a blank line, an
+    empty cell, a quoted or otherwise non-numeric cell, a ragged row, a trailing separator) makes it
+    give up, and the careful path reads the file and says what is wrong where.
+    """
+    all_lines = text.splitlines()
+    if len(all_lines) < FAST_ROWS:
+        return None
+    k0 = next(i for i, line in enumerate(all_lines) if line.strip())
+    body = all_lines[k0 + 1:]
+    while body and not body[-1].strip():
+        body.pop()
+    if not body or any(not line.strip() for line in body):
+        return None
+    head = all_lines[k0].split() if delim == " " else next(csv.reader([all_lines[k0]], delimiter=delim))
+    try:
+        data = np.loadtxt(body, delimiter=None if delim == " " else delim, ndmin=2, dtype=float, comments=None)
+    except (ValueError, TypeError):
+        return None
+    if data.shape != (len(body), len(head)):
+        return None
+    return (k0 + 1, head), data, np.arange(k0 + 2, k0 + 2 + len(body))
+
+
+def _finish(path: str, where: str, header: list, data: np.ndarray, lines: np.ndarray, gap: np.ndarray, delim: str,
+            time: str | None, min_rows: int) -> Table:
+    """The checks common to both paths of :func:`read_table`: finite values, the time column, the row count."""
     bad = ~np.isfinite(data) & ~gap
     if bad.any():
         r, c = np.argwhere(bad)[0]

@@ -61,7 +61,8 @@ def _same(fit_msg: str, sim_msg: str) -> None:
     ("ragged", _text().replace("\n0.03,0.003,", "\n0.03,0.003,1.0,", 1), r"line 5: 4 fields, but the header has 3"),
     ("short_row", _text().replace("\n0.05,0.0,", "\n0.05,", 1), r"line 7: 2 fields, but the header has 3"),
     ("nan", _text().replace("\n0.04,0.004,", "\n0.04,nan,", 1), r"line 6, column 'w': NaN or infinite"),
-    ("empty_cell", _text().replace("\n0.04,0.004,", "\n0.04,,", 1), r"line 6, column 'w': empty cell"),
+    # an empty input cell is a multi-rate input in fit (tests/test_identify_rigs.py); an empty time cell is not
+    ("empty_cell", _text().replace("\n0.04,0.004,", "\n,0.004,", 1), r"line 6, column 't': empty cell"),
     ("not_a_number", _text().replace("\n0.04,0.004,", "\n0.04,abc,", 1), r"line 6, column 'w': 'abc' is not a number"),
     ("duplicate", _text(header=("t", "w", "w")), r"'w' appear more than once"),
     ("decreasing", _text().replace("\n0.06,", "\n0.01,", 1), r"line 8: time is decreasing"),
@@ -162,3 +163,29 @@ def test_missing_input_column_suggests_the_close_name(tmp_path, capsys, lg_build
     msg = _fit_error(p)
     assert "'w' (is 'W' it?)" in msg
     _same(msg, _simulate_error(tmp_path, p, capsys))  # simulate says it in the same words (after the build)
+
+
+def test_long_files_take_the_fast_path_with_the_same_answers(tmp_path, monkeypatch):  # issue 15 item 4
+    """A long complete file is read by numpy's parser: the same table as the careful path; a long
+    file with a bad cell falls back and gets the careful path's message (its line and column)."""
+    import lagrange_gen.csvio as csvio
+
+    n = csvio.FAST_ROWS + 10
+    rng = np.random.default_rng(0)
+    rows = ["t;u;pos"] + [f"{k * 0.01!r};{rng.normal()!r};{rng.normal()!r}" for k in range(n)]
+    p = tmp_path / "long.csv"
+    p.write_text("\ufeff" + "\n".join(rows) + "\n\n")
+    fast = csvio.read_table(p)
+    monkeypatch.setattr(csvio, "FAST_ROWS", 10 ** 9)
+    slow = csvio.read_table(p)
+    assert fast.header == slow.header == ["t", "u", "pos"] and fast.delimiter == slow.delimiter == ";"
+    assert np.array_equal(fast.data, slow.data) and np.array_equal(fast.lines, slow.lines)
+    monkeypatch.undo()
+    rows[500] = rows[500].replace(";", ";x", 1)
+    p.write_text("\n".join(rows) + "\n")
+    with pytest.raises(DataError, match=r"line 501, column 'u': 'x.*' is not a number"):
+        csvio.read_table(p)
+    rows[500] = f"{499 * 0.01 + 0.005!r};nan;1.0"
+    p.write_text("\n".join(rows) + "\n")
+    with pytest.raises(DataError, match=r"line 501, column 'u': NaN or infinite value"):
+        csvio.read_table(p)
