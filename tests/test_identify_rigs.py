@@ -67,3 +67,23 @@ def test_multi_rate_input_record_is_fitted(msd, tmp_path):
     for k, v in TRUE.items():
         assert o.before.values[k] == pytest.approx(v, rel=0.01)
     assert o.before.nrmse["pos"] == pytest.approx(0.01, rel=0.3)
+
+
+def test_long_record_search_window(msd, tmp_path, monkeypatch):
+    """A record above SEARCH_SAMPLES is searched on a window (the first part of every record, at the
+    whole records' channel scales) and refitted on the whole record: the same truth, and a note."""
+    from lagrange_gen.identify import search
+
+    a = record(msd, tmp_path / "a.csv", 0.01, 6.0, 81)
+    b = record(msd, tmp_path / "b.csv", 0.005, 2.0, 82)
+    monkeypatch.setattr(search, "SEARCH_SAMPLES", 300)
+    monkeypatch.setattr(search, "MIN_WINDOW", 50)
+    o = identify(str(model_file(tmp_path, "zoh")), [str(a), str(b)], log=lambda m: None, max_effects=1)
+    assert o.notes and "first 300 of the 1000 samples" in o.notes[0]
+    assert [r.t.size for r in o.before_setup.records] == [600, 400] == [tr.t.size for tr in o.after_setup.trials]
+    assert o.before.residual.size == 1000 and o.steps == []
+    for k, v in TRUE.items():
+        assert o.before.values[k] == pytest.approx(v, rel=0.01)
+    w = search.window(o.before_setup, 300)
+    assert [r.t.size for r in w.records] == [180, 120] and w.scales == o.before_setup.scales
+    assert np.array_equal(w.trials[1].t, o.before_setup.trials[1].t[:120])
