@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="leave out data columns that look like misspelled output names instead of refusing")
     parser.add_argument("--intersample", choices=["zoh", "foh", "spline"], default=None,
                         help="how every input is reconstructed between its samples (default: the model file's "
-                             "model.inputs(..., intersample=...), else spline); the other one is scored as a candidate")
+                             "model.inputs(..., intersample=...), else spline); the other two are scored as candidates")
     parser.add_argument("--validate", metavar="TEST.csv", nargs="+", default=None,
                         help="record(s) the fit does not see: NRMSE before and after on them (report.json 'validation')")
     parser.add_argument("--quiet", action="store_true", help="no progress messages")

@@ -1,4 +1,4 @@
-"""The inputs' other reconstruction as a candidate, and validation on records the fit did not see.
+"""The inputs' other reconstructions as candidates, and validation on records the fit did not see.
 
 * :func:`intersample_candidate`: the declared model refitted with the inputs reconstructed each
   other way (``zoh``, ``foh``, ``spline``: those not declared); the best switch is taken when it

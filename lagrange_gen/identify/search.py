@@ -391,7 +391,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
         Progress messages; warnings are logged as ``warning: ...`` too.
     intersample : {"zoh", "foh", "spline"}, optional
         Reconstruction of every input between its samples (default: the model file's, else spline);
-        the other reconstruction is scored as a candidate (:func:`~lagrange_gen.identify.holdout.intersample_candidate`).
+        the other reconstructions are scored as candidates (:func:`~lagrange_gen.identify.holdout.intersample_candidate`).
     validate : list of str, optional
         Records the fit does not see: NRMSE before and after on them (:func:`~lagrange_gen.identify.holdout.validation`).
     """
