@@ -72,8 +72,9 @@ def test_smooth_friction_in_a_quarter_car(tmp_path, v0):
     for c, e in rep["after"]["nrmse"].items():
         assert e < 1.1 * NOISE, (c, e)                                 # at the noise floor
     assert rep["before"]["nrmse_total"] > 10 * rep["after"]["nrmse_total"]
-    # candidates: one entry per (kind, site)
-    keys = [(c["kind"], c["site"]) for c in rep["candidates"]]
+    # candidates: one entry per (kind, site), and per mode for the input reconstructions (zoh, foh)
+    keys = [(c["kind"], c["site"], c.get("mode")) for c in rep["candidates"]]
+    assert sorted(k[2] for k in keys if k[0] == "intersample") == ["foh", "zoh"]
     assert len(keys) == len(set(keys))
     # the augmented model has a name of its own
     aug = lg.load_model(out / "model_augmented.py")
