@@ -354,8 +354,8 @@ def expectation(tab: Table, inputs: list, outputs: list | None, min_rows: int):
 
     ``outputs=None`` is the ``simulate --inputs`` view (only ``t`` and the inputs matter; trouble in
     another column may be refused or ignored, so those columns are left out of the answer).  With
-    ``outputs`` a list, the ``fit`` view: ``t``, every input and at least one output, all finite and
-    the measured channels not constant; the answer then also carries ``"__ignored__"``, the other
+    ``outputs`` a list, the ``fit`` view: ``t``, every input (an empty cell is no sample there; at
+    least 2 samples) and at least one output, all finite and the measured channels not constant; the answer then also carries ``"__ignored__"``, the other
     columns.
     """
     if tab.raw is not None:
@@ -376,11 +376,13 @@ def expectation(tab: Table, inputs: list, outputs: list | None, min_rows: int):
     for name in keep:
         j = header.index(name)
         vals = [_number(r[j]) for r in rows]
-        if name not in need:  # fit view, multi-rate: an empty output cell is "no sample" (NaN)
+        if outputs is not None and name != "t":  # fit view, multi-rate: an empty cell is "no sample" (NaN)
             vals = [np.nan if v is None and not r[j].strip() else v for v, r in zip(vals, rows)]
         if any(v is None for v in vals):
             return ERROR
         cols[name] = np.array(vals, dtype=float)
+        if name in inputs and outputs is not None and np.isfinite(cols[name]).sum() < 2:
+            return ERROR  # an input needs 2 samples of its own to be reconstructed
     if np.any(np.diff(cols["t"]) <= 0):
         return ERROR
     if outputs is not None:

@@ -315,7 +315,7 @@ def _check_fit_loader(record, kind: str, tab: Table) -> None:
         pytest.fail(f"fit loader, {kind}: raw {type(exc).__name__}: {exc}")
     assert want is not ERROR, f"fit loader, {kind}: accepted a record that must be refused (read {rec})"
     assert np.array_equal(rec.t, want["t"]), f"fit loader, {kind}: t read wrongly"
-    assert set(rec.inputs) == set(INPUTS) and all(np.array_equal(rec.inputs[n], want[n]) for n in INPUTS)
+    assert set(rec.inputs) == set(INPUTS) and all(np.array_equal(rec.inputs[n], want[n], equal_nan=True) for n in INPUTS)
     expected_channels = [n for n in want if n in OUTPUTS]
     assert sorted(rec.measured) == sorted(expected_channels), (kind, rec.measured.keys(), expected_channels)
     for n in expected_channels:
