@@ -9,6 +9,10 @@ from templates) -> :mod:`~lagrange_gen.build` (compile, cache) ->
 """
 from __future__ import annotations
 
+import importlib as _importlib
+import sys as _sys
+import types as _types
+
 from ._version import __version__
 
 from .errors import (  # noqa: E402
@@ -19,15 +23,50 @@ from .errors import (  # noqa: E402
     ModelError,
     SimulationError,
 )
-from .model import Model  # noqa: E402
-from .loader import load_model  # noqa: E402
-from .derive import derive  # noqa: E402
-from .reduce import decouple  # noqa: E402
+
+# The package imports lazily (PEP 562): ``Model``, ``load_model``, ``derive`` and ``decouple``
+# (sympy) are imported on first use, so that ``import lagrange_gen`` and a cache hit of the
+# command line (``python -m lagrange_gen MODEL.py``) import neither sympy nor Cython nor Jinja2.
+_LAZY = {"Model": ".model", "load_model": ".loader", "derive": ".derive", "decouple": ".reduce"}
+
+#: Public functions named like a submodule of the package.  Importing the submodule makes the
+#: import system bind it as an attribute of the package; :class:`_Package` keeps the function.
+_FUNCTIONS_OVER_MODULES = frozenset({"build", "derive", "sweep"})
 
 
-# ``lagrange_gen.build`` is the function: this import binds it over the submodule's name (as
-# ``derive`` above).  Nothing in the package reaches the module as an attribute; it is imported
-# by name (``from lagrange_gen.build import build_dir``).
+class _Package(_types.ModuleType):
+    """The package module: setting a name of :data:`_FUNCTIONS_OVER_MODULES` to its submodule is ignored."""
+
+    def __setattr__(self, name, value):
+        if name in _FUNCTIONS_OVER_MODULES and isinstance(value, _types.ModuleType):
+            return  # the function stays; the submodule is reached by ``from lagrange_gen.<name> import ...``
+        super().__setattr__(name, value)
+
+
+_sys.modules[__name__].__class__ = _Package
+
+
+def __getattr__(name: str):
+    """The lazily imported public names, and submodules on first attribute access (``lg.lti``)."""
+    if name in _LAZY:
+        value = getattr(_importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    if not name.startswith("__"):
+        try:
+            return _importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
+
+# ``lagrange_gen.build`` is the function (build.py imports sympy, Cython and Jinja2 only when it
+# generates); the submodule is reached by name (``from lagrange_gen.build import build_dir``).
 from .build import build  # noqa: E402
 
 

@@ -50,15 +50,17 @@ import sysconfig
 import time
 from pathlib import Path
 from types import ModuleType
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from ._version import __version__
-from .codegen import Generated, StateLayout, content_key, generate
-from .eom import EOM
 from .errors import BuildError
-from .system import System
+
+if TYPE_CHECKING:  # imported on use: a cache hit of the command line needs neither sympy nor Cython nor Jinja2
+    from .codegen import Generated
+    from .eom import EOM
+    from .system import System
 
 __all__ = ["System", "build", "build_dir", "fingerprint", "compiler_version", "module_key", "reap_stale", "EXTRA_COMPILE_ARGS",
            "source_key", "lookup_source", "record_source"]
@@ -70,6 +72,14 @@ EXTRA_COMPILE_ARGS = ["-O2", "-fno-math-errno", "-fno-trapping-math", "-Wno-unus
                       "-Wno-unused-but-set-variable", "-Wno-unused-function", "-Wno-maybe-uninitialized"]
 
 _loaded: dict[str, ModuleType] = {}
+
+
+def __getattr__(name: str):
+    if name == "System":  # re-exported, imported on first use (it imports sympy)
+        from .system import System
+
+        return System
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def build_dir(out: str | os.PathLike | None = None) -> Path:
@@ -502,6 +512,8 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
             if meta is not None:  # built meanwhile by another process
                 return meta, True, 0.0, 0.0
             reap_stale(outdir)
+            from .codegen import generate
+
             tg0 = time.perf_counter()
             gen = generate(eom, cse=cse, jacobian=jacobian, key=key)
             tg = time.perf_counter() - tg0
@@ -561,6 +573,10 @@ def build(eom: EOM, *, out: str | os.PathLike | None = None, cse: bool = True, j
         the file paths), if there is no C compiler and the module is not cached, or if the
         build folder cannot be written.
     """
+    from .codegen import StateLayout, content_key
+    from .eom import EOM
+    from .system import System
+
     if not isinstance(eom, EOM):
         raise BuildError(f"build() takes the EOM from lagrange_gen.derive, got {type(eom).__name__}")
     t0 = time.perf_counter()
@@ -609,9 +625,10 @@ _INDEX_MAX = 512  # entries kept per table (the oldest are dropped)
 @functools.lru_cache(maxsize=1)
 def _package_digest() -> str:
     """SHA-256 of every source file of lagrange_gen and every template (derivation and generation)."""
-    from .codegen.key import TEMPLATE_DIR
-
     pkg = Path(__file__).resolve().parent
+    TEMPLATE_DIR = pkg.parent / "templates"  # as lagrange_gen.codegen.key.TEMPLATE_DIR, without importing sympy
+    if not TEMPLATE_DIR.is_dir():
+        TEMPLATE_DIR = pkg / "templates"
     h = hashlib.sha256()
     files = sorted(pkg.rglob("*.py")) + sorted(TEMPLATE_DIR.rglob("*.j2"))
     for f in files:

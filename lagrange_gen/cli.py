@@ -98,9 +98,7 @@ def make_parser(active: str | None = None) -> argparse.ArgumentParser:
 
 
 def _cmd_build(args) -> int:
-    from . import derive, load_model
-    from .build import build as _build
-    from .build import cached_summary, lookup_source, record_source
+    from .build import cached_summary, lookup_source, record_source  # light: no sympy, Cython or Jinja2
 
     t0 = time.perf_counter()
     settings = {"cse": not args.no_cse, "jacobian": not args.no_jacobian, "check_mass": not args.no_check_mass}
@@ -110,6 +108,9 @@ def _cmd_build(args) -> int:
         print(f"  wall time {time.perf_counter() - t0:.2f} s")
         print(f"  import it: sys.path.insert(0, {str(Path(meta['module_path']).parent)!r}); import {meta['module_name']}")
         return 0
+    from . import derive, load_model
+    from .build import build as _build
+
     model = load_model(args.model)
     eom = derive(model, check_mass=False if args.no_check_mass else None)
     td = time.perf_counter() - t0
