@@ -185,39 +185,6 @@ def _atomic_write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-class _FdLog:
-    def __init__(self, f) -> None:
-        self.f = f
-
-    def read_now(self) -> str:
-        self.f.flush()
-        self.f.seek(0)
-        return self.f.read().decode(errors="replace").strip()
-
-
-@contextlib.contextmanager
-def _fd_capture():
-    """Capture what subprocesses write to file descriptors 1 and 2 (the compiler's own messages)."""
-    import tempfile
-
-    with tempfile.TemporaryFile() as f:
-        saved = [os.dup(1), os.dup(2)]
-        try:
-            sys.stdout.flush()
-            sys.stderr.flush()
-        except (AttributeError, ValueError):
-            pass
-        os.dup2(f.fileno(), 1)
-        os.dup2(f.fileno(), 2)
-        try:
-            yield _FdLog(f)
-        finally:
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            os.close(saved[0])
-            os.close(saved[1])
-
-
 #: A C function of the Cython output longer than this many lines is compiled at ``-O1`` (its
 #: straight-line expression body costs gcc's ``-O2`` passes superlinear time);
 #: the rest of the module keeps :data:`EXTRA_COMPILE_ARGS`' level.
@@ -296,72 +263,180 @@ def _compile(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> None:
     shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> None:
-    """Cythonize and compile ``gen`` in the private directory ``tmp``; move the results into place."""
-    from Cython.Build import cythonize
-    from Cython.Compiler.Errors import CompileError as CyCompileError
-    from setuptools import Distribution, Extension
-    from setuptools.command.build_ext import build_ext
+#: A translation unit of the expression bodies longer than this many lines (statements) is
+#: compiled at ``-O1`` (gcc's ``-O2`` passes cost superlinear time on long straight-line code),
+#: except :data:`HOT_PARTS`.
+O1_BODY_LINES = 2000
 
+#: The expression bodies kept at the module's level whatever their size: the right-hand side
+#: (``lg_rhs``, and ``lg_rhs_post`` which repeats it for the outputs); ``lg_setup`` runs once per
+#: parameter set and ``lg_jac`` serves the stiff method only.
+HOT_PARTS = ("rhs", "post")
+
+
+def build_jobs() -> int:
+    """Compiler processes run at once: ``$LAGRANGE_GEN_BUILD_JOBS`` if set, else the number of CPUs (at most 8)."""
+    env = os.environ.get("LAGRANGE_GEN_BUILD_JOBS", "")
+    if env.strip().isdigit() and int(env) > 0:
+        return int(env)
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    return max(1, min(8, n))
+
+
+def _compile_command() -> tuple[list[str], list[str]]:
+    """The compiler and linker commands of an extension module, as setuptools would run them."""
+    import shlex
+
+    cfg = sysconfig.get_config_var
+    cc = _compiler()
+    cflags = shlex.split(cfg("CFLAGS") or "") + shlex.split(os.environ.get("CFLAGS", ""))
+    cflags += shlex.split(os.environ.get("CPPFLAGS", ""))
+    cflags = [f for f in cflags if f != "-g"]
+    paths = sysconfig.get_paths()
+    inc = [f"-I{d}" for d in dict.fromkeys([paths["include"], paths["platinclude"]])]
+    comp = cc + cflags + shlex.split(cfg("CCSHARED") or "") + inc + list(EXTRA_COMPILE_ARGS)
+    ld = os.environ.get("LDSHARED")
+    if ld:
+        link = shlex.split(ld)
+    else:
+        link = shlex.split(cfg("LDSHARED") or "cc -shared")
+        default_cc = shlex.split(cfg("CC") or "cc")
+        if os.environ.get("CC") and link[:len(default_cc)] == default_cc:
+            link = cc + link[len(default_cc):]
+    link = [f for f in link if f != "-g"] + shlex.split(os.environ.get("LDFLAGS", ""))
+    return comp, link
+
+
+class _Jobs:
+    """Compiler processes run side by side (at most ``limit``), the largest source first."""
+
+    def __init__(self, limit: int, tmp: Path) -> None:
+        self.limit, self.tmp = limit, tmp
+        self.pending: list[tuple[int, str, list[str]]] = []
+        self.running: list[tuple[str, list[str], subprocess.Popen, object]] = []
+        self.failed: list[str] = []
+        self.messages: list[str] = []
+
+    def submit(self, cost: int, name: str, cmd: list[str]) -> None:
+        self.pending.append((cost, name, cmd))
+        self.pending.sort(key=lambda j: -j[0])
+
+    def start(self, limit: int | None = None) -> None:
+        """Start pending jobs while fewer than ``limit`` (default: the pool's limit) run."""
+        limit = self.limit if limit is None else limit
+        while self.pending and len(self.running) < limit:
+            _, name, cmd = self.pending.pop(0)
+            log = open(self.tmp / f".{name}.log", "w+b")
+            try:
+                proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+            except OSError as exc:
+                log.close()
+                self.failed.append(f"{name}: cannot run {cmd[0]!r}: {exc}")
+                continue
+            self.running.append((name, cmd, proc, log))
+
+    def wait(self) -> None:
+        """Run every job to its end (stops at the first failure)."""
+        while self.running or (self.pending and not self.failed):
+            self.start()
+            for job in list(self.running):
+                name, cmd, proc, log = job
+                if proc.poll() is None:
+                    continue
+                self.running.remove(job)
+                log.seek(0)
+                text = log.read().decode(errors="replace").strip()
+                log.close()
+                if text:
+                    self.messages.append(text)
+                if proc.returncode != 0:
+                    self.failed.append(f"{name}: command {cmd[0]!r} failed with exit code {proc.returncode}:\n{text}")
+            if self.failed:
+                self.kill()
+                return
+            if self.running:
+                time.sleep(0.005)
+
+    def kill(self) -> None:
+        """Stop the jobs still running (an interrupted or failed build)."""
+        for name, cmd, proc, log in self.running:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            log.close()
+        self.running.clear()
+        self.pending.clear()
+
+
+def _cythonize(src: Path, cfile: Path) -> None:
+    """Translate the Cython module ``src`` into ``cfile`` (in this process)."""
+    from Cython.Compiler.Main import CompilationOptions, compile_single, default_options
+
+    opts = CompilationOptions(default_options, language_level=3, output_file=str(cfile))
+    res = compile_single(str(src), opts, full_module_name=src.stem)
+    if res is None or getattr(res, "num_errors", 0):
+        raise RuntimeError("Cython reported errors")
+
+
+def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> None:
+    """Compile ``gen`` in the private directory ``tmp``; move the results into place.
+
+    The expression bodies (plain C, :attr:`Generated.c_sources`) are compiled by separate compiler
+    processes, started before Cython translates the module, and the module's C joins them; at
+    most :func:`build_jobs` processes run at once, the largest first.  A body longer than
+    :data:`O1_BODY_LINES` lines is compiled at ``-O1`` (except :data:`HOT_PARTS`).
+    """
     modname = gen.module_name
     src = tmp / f"{modname}.pyx"
     src.write_text(gen.source)
     cfile = tmp / f"{modname}.c"
-    log = io.StringIO()
+    for fname, text in gen.c_sources.items():
+        (tmp / fname).write_text(text)
+    comp, link = _compile_command()
+    comp = comp + [f"-I{tmp}"]
+    jobs = _Jobs(build_jobs(), tmp)
+    built = tmp / so_path.name
+    objs = []
+    for fname, text in gen.c_sources.items():
+        if not fname.endswith(".c"):
+            continue
+        part = fname[3:-2]
+        level = ["-O1"] if part not in HOT_PARTS and text.count("\n") > O1_BODY_LINES else []
+        obj = tmp / f"{fname[:-2]}.o"
+        objs.append(obj)
+        jobs.submit(len(text), fname, comp + level + ["-c", str(tmp / fname), "-o", str(obj)])
+    files = f"files: {src} (Cython source), {cfile} (C source), {', '.join(gen.c_sources)} (C of the expression bodies); kept in {tmp}"
     try:
-        with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
-            exts = cythonize([Extension(modname, [str(src)], extra_compile_args=list(EXTRA_COMPILE_ARGS))],
-                             quiet=True, language_level=3, force=True)
-    except (CyCompileError, Exception) as exc:  # Cython reports errors on stderr, then raises
-        raise BuildError(
-            f"Cython failed on {src} (model {gen.module_name}):\n{log.getvalue().strip() or exc}\n"
-            f"(source kept in {tmp})") from None
-    try:
-        ctext, _ = size_optimise(cfile.read_text())
-        cfile.write_text(ctext)
-    except OSError as exc:
-        raise BuildError(f"cannot rewrite the C source {cfile}: {exc}") from None
-    messages: list[str] = []
-
-    class _Quiet(build_ext):
-        def build_extensions(self) -> None:  # noqa: D102
-            comp = self.compiler
-            comp.compiler_so = [a for a in comp.compiler_so if a not in ("-g",)]
-
-            def spawn(cmd, **kw):
-                r = subprocess.run(cmd, capture_output=True, text=True)
-                if r.stdout.strip() or r.stderr.strip():
-                    messages.append((r.stdout + r.stderr).strip())
-                if r.returncode != 0:
-                    from distutils.errors import DistutilsExecError
-
-                    raise DistutilsExecError(f"command {cmd[0]!r} failed with exit code {r.returncode}:\n{(r.stderr or r.stdout).strip()}")
-
-            comp.spawn = spawn
-            super().build_extensions()
-
-    dist = Distribution({"name": modname, "ext_modules": exts})
-    cmd = _Quiet(dist)
-    cmd.build_lib = str(tmp)
-    cmd.build_temp = str(tmp / "obj")
-    cmd.inplace = False
-    try:
-        with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log), _fd_capture() as fdlog:
-            try:
-                cmd.ensure_finalized()
-                cmd.run()
-            finally:
-                messages.extend(m for m in [fdlog.read_now()] if m)
-        built = Path(cmd.get_ext_fullpath(modname))
-        if not built.is_file():
-            raise BuildError(f"the compiler produced no module for {src}")
-    except BuildError:
+        jobs.start(max(1, jobs.limit - 1))  # one CPU for Cython meanwhile
+        log = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
+                _cythonize(src, cfile)
+            ctext, _ = size_optimise(cfile.read_text())
+            cfile.write_text(ctext)
+        except Exception as exc:  # Cython reports errors on stderr, then raises
+            jobs.kill()
+            raise BuildError(f"Cython failed on {src} (model {modname}):\n{log.getvalue().strip() or exc}\n"
+                             f"(source kept in {tmp})") from None
+        obj = tmp / f"{modname}.o"
+        jobs.submit(len(ctext), cfile.name, comp + ["-c", str(cfile), "-o", str(obj)])
+        jobs.wait()
+        if not jobs.failed:
+            jobs.submit(0, "link", link + [str(obj)] + [str(o) for o in objs] + ["-o", str(built)])
+            jobs.wait()
+    except BaseException:
+        jobs.kill()
         raise
-    except Exception as exc:
-        detail = "\n".join(messages).strip() or str(exc)
-        raise BuildError(
-            f"compiling model {gen.module_name} failed ({type(exc).__name__}: {exc}).\n"
-            f"compiler output:\n{detail}\nfiles: {src} (Cython source), {cfile} (C source); kept in {tmp}") from None
+    if jobs.failed or not built.is_file():
+        detail = "\n".join(jobs.failed).strip() or "the compiler produced no module"
+        raise BuildError(f"compiling model {modname} failed.\ncompiler output:\n{detail}\n{files}")
+    body = pyx_path.with_name(f"{modname}_body.c")
+    with open(tmp / body.name, "w") as f:
+        f.write(gen.body_source)
+    os.replace(tmp / body.name, body)
     os.replace(built, so_path)
     os.replace(src, pyx_path)
 

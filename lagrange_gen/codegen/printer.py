@@ -7,7 +7,7 @@ from sympy.printing.precedence import precedence
 
 from ..errors import BuildError
 
-__all__ = ["CythonPrinter", "MAX_PRODUCT_POWER"]
+__all__ = ["CythonPrinter", "CPrinter", "MAX_PRODUCT_POWER"]
 
 #: Integer powers up to this magnitude are written as products.
 MAX_PRODUCT_POWER = 32
@@ -108,3 +108,45 @@ class CythonPrinter(C99CodePrinter):
 
     def _print_Abs(self, expr):  # noqa: D102
         return f"fabs({self._print(expr.args[0])})"
+
+
+class CPrinter(CythonPrinter):
+    """:class:`CythonPrinter` for plain C: the expression bodies (``templates/body.c.j2``).
+
+    The same products for integer powers and the same names; conditionals are ``c ? a : b``,
+    logical operators ``&&``/``||``/``!`` and the Boolean constants ``1``/``0``.
+    """
+
+    def _print_Piecewise(self, expr):  # noqa: D102
+        args = list(expr.args)
+        if args[-1].cond != sp.true:
+            out = "NAN"
+        else:
+            out = self._print(args.pop().expr)
+        for e, c in reversed(args):
+            out = f"(({self._print(c)}) ? ({self._print(e)}) : ({out}))"
+        return out
+
+    def _print_And(self, expr):  # noqa: D102
+        return "(" + " && ".join(self._print(a) for a in expr.args) + ")"
+
+    def _print_Or(self, expr):  # noqa: D102
+        return "(" + " || ".join(self._print(a) for a in expr.args) + ")"
+
+    def _print_Not(self, expr):  # noqa: D102
+        return f"(!({self._print(expr.args[0])}))"
+
+    def _print_BooleanTrue(self, expr):  # noqa: D102
+        return "1"
+
+    def _print_BooleanFalse(self, expr):  # noqa: D102
+        return "0"
+
+    def _print_sign(self, expr):  # noqa: D102
+        a = self._print(expr.args[0])
+        return f"((({a}) > 0) ? 1.0 : ((({a}) < 0) ? -1.0 : 0.0))"
+
+    def _print_Heaviside(self, expr):  # noqa: D102
+        a = self._print(expr.args[0])
+        h0 = self._print(expr.args[1]) if len(expr.args) > 1 else "0.5"
+        return f"((({a}) > 0) ? 1.0 : ((({a}) == 0) ? {h0} : 0.0))"

@@ -151,7 +151,9 @@ class ModuleSpec:
     name, version, hash : str
         Model name, lagrange_gen version and content hash.
     header : tuple of str
-        The comment lines opening the file.
+        The comment lines opening the ``.pyx`` file.
+    cheader : tuple of str
+        The same, as C comments: the lines opening each C file of the expression bodies.
     layout : StateLayout
         The state ``x = [q, q'_f]``.
     names : NamesSpec
@@ -172,6 +174,7 @@ class ModuleSpec:
     version: str
     hash: str
     header: tuple
+    cheader: tuple
     layout: StateLayout
     names: NamesSpec
     np: int
