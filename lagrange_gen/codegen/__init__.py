@@ -1,4 +1,4 @@
-"""Code generation: Cython source for an :class:`~lagrange_gen.eom.EOM`, from Jinja2 templates.
+"""Code generation: a Cython module and the plain C of its expression bodies for an :class:`~lagrange_gen.eom.EOM`, from Jinja2 templates.
 
 The emitted module evaluates the first-order system of
 
@@ -34,7 +34,7 @@ The package:
 
 - :mod:`.layout`: :class:`StateLayout`, the state ``x = [q, q'_f]`` (shared with the evaluators);
 - :mod:`.cse`: differentiation, hoisting and elimination (:func:`~.cse.eliminate`);
-- :mod:`.printer`: :class:`CythonPrinter`, sympy to C;
+- :mod:`.printer`: :class:`CPrinter` (the expression bodies, plain C) and :class:`CythonPrinter`, sympy to C;
 - :mod:`.spec` and :mod:`.sections`: the :class:`ModuleSpec` and how it is built from an EOM;
 - :mod:`.key`: :func:`content_key` and :func:`generator_fingerprint` (over this whole package and
   every template);
@@ -45,9 +45,9 @@ from __future__ import annotations
 from .emit import Generated, generate, render
 from .key import TEMPLATE_DIR, content_key, generator_fingerprint
 from .layout import StateLayout
-from .printer import MAX_PRODUCT_POWER, CythonPrinter
+from .printer import MAX_PRODUCT_POWER, CPrinter, CythonPrinter
 from .sections import module_spec
 from .spec import MATRIX_KINDS, ModuleSpec
 
-__all__ = ["Generated", "generate", "render", "content_key", "generator_fingerprint", "CythonPrinter",
+__all__ = ["Generated", "generate", "render", "content_key", "generator_fingerprint", "CythonPrinter", "CPrinter",
            "MAX_PRODUCT_POWER", "TEMPLATE_DIR", "StateLayout", "ModuleSpec", "MATRIX_KINDS", "module_spec"]
