@@ -242,7 +242,7 @@ def size_optimise(ctext: str, max_lines: int = O1_FUNCTION_LINES) -> tuple[str, 
     return "".join(out), names
 
 
-def _compile(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> None:
+def _compile(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> dict:
     """Cythonize and compile into a private directory ``.build_<module>_<pid>``, then rename into ``out``.
 
     The private directory is removed when done, and when the build is interrupted (Ctrl-C or
@@ -254,13 +254,14 @@ def _compile(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> None:
         shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     try:
-        _compile_in(gen, tmp, so_path, pyx_path)
+        stats = _compile_in(gen, tmp, so_path, pyx_path)
     except BuildError:
         raise
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     shutil.rmtree(tmp, ignore_errors=True)
+    return stats
 
 
 #: A translation unit of the expression bodies longer than this many lines (statements) is
@@ -307,6 +308,8 @@ def _compile_command() -> tuple[list[str], list[str]]:
         if os.environ.get("CC") and link[:len(default_cc)] == default_cc:
             link = cc + link[len(default_cc):]
     link = [f for f in link if f != "-g"] + shlex.split(os.environ.get("LDFLAGS", ""))
+    if sys.platform.startswith("linux"):
+        link.append("-Wl,-Bsymbolic")  # PyInit_lg_wrapper of each module binds to its own definition
     return comp, link
 
 
@@ -319,6 +322,7 @@ class _Jobs:
         self.running: list[tuple[str, list[str], subprocess.Popen, object]] = []
         self.failed: list[str] = []
         self.messages: list[str] = []
+        self.cpu: dict[str, float] = {}  # CPU seconds of each finished job
 
     def submit(self, cost: int, name: str, cmd: list[str]) -> None:
         self.pending.append((cost, name, cmd))
@@ -344,8 +348,16 @@ class _Jobs:
             self.start()
             for job in list(self.running):
                 name, cmd, proc, log = job
-                if proc.poll() is None:
+                try:
+                    pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+                except ChildProcessError:
+                    pid, status, usage = proc.pid, 0, None
+                    proc.poll()
+                if pid == 0:
                     continue
+                if usage is not None:
+                    proc.returncode = os.waitstatus_to_exitcode(status)
+                    self.cpu[name] = usage.ru_utime + usage.ru_stime
                 self.running.remove(job)
                 log.seek(0)
                 text = log.read().decode(errors="replace").strip()
@@ -381,7 +393,81 @@ def _cythonize(src: Path, cfile: Path) -> None:
         raise RuntimeError("Cython reported errors")
 
 
-def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> None:
+#: Translations kept in the translation cache (the oldest are removed beyond this).
+TRANSLATION_CACHE_MAX = 64
+
+
+def translation_cache_dir() -> Path | None:
+    """Where Cython's translations of module texts are kept, shared by every build folder.
+
+    ``$LAGRANGE_GEN_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/lagrange_gen`` (``~/.cache/lagrange_gen``);
+    None if it cannot be created or written (then Cython runs on every build).
+    """
+    env = os.environ.get("LAGRANGE_GEN_CACHE_DIR")
+    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "lagrange_gen"
+    d = base / "cython"
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return d if os.access(d, os.W_OK) else None
+
+
+def translation_key(pyx_text: str, header_lines: int) -> str:
+    """The key of Cython's translation of a module text: the text after its ``header_lines`` comment lines
+    (the model's name and hash, which the translation does not contain), the Cython and SciPy versions
+    (the module cimports SciPy's BLAS declarations) and this lagrange_gen version."""
+    import Cython
+
+    try:
+        from importlib.metadata import version
+
+        scipy_version = version("scipy")
+    except Exception:  # noqa: BLE001 - no SciPy metadata: the key just does not carry it
+        scipy_version = "?"
+    body = pyx_text.split("\n", header_lines)[-1]
+    head = (f"cython={Cython.__version__};scipy={scipy_version};lagrange_gen={__version__};"
+            f"o1={O1_FUNCTION_LINES}:{','.join(HOT_FUNCTIONS)};build={hashlib.sha256(Path(__file__).read_bytes()).hexdigest()}\n")
+    return hashlib.sha256((head + body).encode()).hexdigest()
+
+
+def _cached_translation(cache: Path | None, key: str) -> str | None:
+    """The cached C text of ``key``, if present and intact (its SHA-256 is in its record)."""
+    if cache is None:
+        return None
+    try:
+        rec = json.loads((cache / f"{key}.json").read_text())
+        data = (cache / f"{key}.c").read_bytes()
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rec, dict) or rec.get("sha256") != hashlib.sha256(data).hexdigest():
+        return None
+    try:
+        os.utime(cache / f"{key}.json")  # recently used: kept by the pruning
+    except OSError:
+        pass
+    return data.decode()
+
+
+def _store_translation(cache: Path | None, key: str, ctext: str) -> None:
+    """Keep ``ctext`` as the translation of ``key`` (atomic renames; a failure only costs a later Cython run)."""
+    if cache is None:
+        return
+    data = ctext.encode()
+    try:
+        tmp = cache / f".{key}.c.{os.getpid()}.tmp"
+        tmp.write_bytes(data)
+        os.replace(tmp, cache / f"{key}.c")
+        _atomic_write(cache / f"{key}.json", json.dumps({"sha256": hashlib.sha256(data).hexdigest()}) + "\n")
+        recs = sorted(cache.glob("*.json"), key=lambda p: p.stat().st_mtime)
+        for old in recs[:max(0, len(recs) - TRANSLATION_CACHE_MAX)]:
+            old.unlink(missing_ok=True)
+            old.with_suffix(".c").unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
+def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dict:
     """Compile ``gen`` in the private directory ``tmp``; move the results into place.
 
     The expression bodies (plain C, :attr:`Generated.c_sources`) are compiled by separate compiler
@@ -389,15 +475,18 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> Non
     most :func:`build_jobs` processes run at once, the largest first.  A body longer than
     :data:`O1_BODY_LINES` lines is compiled at ``-O1`` (except :data:`HOT_PARTS`).
     """
+    from .codegen.emit import WRAPPER_NAME
+
     modname = gen.module_name
-    src = tmp / f"{modname}.pyx"
+    src = tmp / f"{WRAPPER_NAME}.pyx"
     src.write_text(gen.source)
-    cfile = tmp / f"{modname}.c"
+    cfile = tmp / f"{WRAPPER_NAME}.c"
     for fname, text in gen.c_sources.items():
         (tmp / fname).write_text(text)
     comp, link = _compile_command()
     comp = comp + [f"-I{tmp}"]
     jobs = _Jobs(build_jobs(), tmp)
+    stats: dict = {"cython": 0.0}
     built = tmp / so_path.name
     objs = []
     for fname, text in gen.c_sources.items():
@@ -410,18 +499,25 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> Non
         jobs.submit(len(text), fname, comp + level + ["-c", str(tmp / fname), "-o", str(obj)])
     files = f"files: {src} (Cython source), {cfile} (C source), {', '.join(gen.c_sources)} (C of the expression bodies); kept in {tmp}"
     try:
-        jobs.start(max(1, jobs.limit - 1))  # one CPU for Cython meanwhile
-        log = io.StringIO()
-        try:
-            with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
-                _cythonize(src, cfile)
-            ctext, _ = size_optimise(cfile.read_text())
-            cfile.write_text(ctext)
-        except Exception as exc:  # Cython reports errors on stderr, then raises
-            jobs.kill()
-            raise BuildError(f"Cython failed on {src} (model {modname}):\n{log.getvalue().strip() or exc}\n"
-                             f"(source kept in {tmp})") from None
-        obj = tmp / f"{modname}.o"
+        cache = translation_cache_dir()
+        tkey = translation_key(gen.source, len(gen.spec.header) if gen.spec is not None else 0)
+        ctext = _cached_translation(cache, tkey)
+        tcy = time.perf_counter()
+        if ctext is None:
+            jobs.start(max(1, jobs.limit - 1))  # one CPU for Cython meanwhile
+            log = io.StringIO()
+            try:
+                with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
+                    _cythonize(src, cfile)
+                ctext, _ = size_optimise(cfile.read_text())
+            except Exception as exc:  # Cython reports errors on stderr, then raises
+                jobs.kill()
+                raise BuildError(f"Cython failed on {src} (model {modname}):\n{log.getvalue().strip() or exc}\n"
+                                 f"(source kept in {tmp})") from None
+            _store_translation(cache, tkey, ctext)
+            stats["cython"] = time.perf_counter() - tcy
+        cfile.write_text(ctext)
+        obj = tmp / f"{WRAPPER_NAME}.o"
         jobs.submit(len(ctext), cfile.name, comp + ["-c", str(cfile), "-o", str(obj)])
         jobs.wait()
         if not jobs.failed:
@@ -439,6 +535,9 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> Non
     os.replace(tmp / body.name, body)
     os.replace(built, so_path)
     os.replace(src, pyx_path)
+    stats["cc_cpu"] = sum(jobs.cpu.values())
+    stats["cc_cpu_parts"] = dict(jobs.cpu)
+    return stats
 
 
 # ------------------------------------------------------------------ the cache
@@ -570,10 +669,10 @@ def _find_cached(outdir: Path, name: str, base: str) -> tuple[str, dict] | None:
 
 
 def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacobian: bool,
-                  force: bool) -> tuple[dict, bool, float, float]:
+                  force: bool) -> tuple[dict, bool, float, float, dict]:
     """Generate and compile under the module's lock (unless another process just did).
 
-    Returns ``(meta, cache_hit, generation seconds, compile seconds)``.
+    Returns ``(meta, cache_hit, generation seconds, compile seconds, compile statistics)``.
     """
     outdir = paths.so.parent
     try:
@@ -585,7 +684,7 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
         try:
             meta = None if force else _read_meta(paths, key)
             if meta is not None:  # built meanwhile by another process
-                return meta, True, 0.0, 0.0
+                return meta, True, 0.0, 0.0, {}
             reap_stale(outdir)
             from .codegen import generate
 
@@ -593,7 +692,7 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
             gen = generate(eom, cse=cse, jacobian=jacobian, key=key)
             tg = time.perf_counter() - tg0
             tc0 = time.perf_counter()
-            _compile(gen, outdir, paths.so, paths.pyx)
+            cstats = _compile(gen, outdir, paths.so, paths.pyx)
             tc = time.perf_counter() - tc0
             size, sha = _digest(paths.so)
             meta = {"hash": gen.hash, "base_key": base, "module_name": gen.module_name, "ops_before": gen.ops_before,
@@ -603,7 +702,7 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
             raise _unwritable(outdir, exc) from None
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
-    return meta, False, tg, tc
+    return meta, False, tg, tc, cstats
 
 
 def _module_key(eom: EOM, outdir: Path, base: str, force: bool) -> str:
@@ -665,9 +764,9 @@ def build(eom: EOM, *, out: str | os.PathLike | None = None, cse: bool = True, j
     key = _module_key(eom, outdir, base, force)
     paths = _paths(outdir, eom.name, key)
     meta = None if force else _read_meta(paths, key)
-    hit, tg, tc = meta is not None, 0.0, 0.0
+    hit, tg, tc, cstats = meta is not None, 0.0, 0.0, {}
     if not hit:
-        meta, hit, tg, tc = _build_locked(eom, paths, key, base, cse, jacobian, force)
+        meta, hit, tg, tc, cstats = _build_locked(eom, paths, key, base, cse, jacobian, force)
     t2 = time.perf_counter()
     if force and str(paths.so) in _loaded:
         del _loaded[str(paths.so)]
@@ -685,7 +784,8 @@ def build(eom: EOM, *, out: str | os.PathLike | None = None, cse: bool = True, j
         inputs=tuple(mod.INPUTS), outputs=tuple(mod.OUTPUTS), elements=tuple(mod.ELEMENTS),
         state_names=lay.state_names, full_index=lay.full_index, half_index=lay.half_index,
         n=lay.n, nf=lay.nf, nh=lay.nh, nx=lay.nx, ops_before=int(meta["ops_before"]), ops_after=int(meta["ops_after"]),
-        timings={"generate": tg, "compile": tc, "import": t3 - t2, "total": t3 - t0},
+        timings={"generate": tg, "compile": tc, "import": t3 - t2, "total": t3 - t0,
+                 **{k: v for k, v in cstats.items() if k in ("cython", "cc_cpu")}},
         settings={"cse": cse, "jacobian": jacobian}, info=dict(meta["info"]),
     )
 

@@ -1,6 +1,8 @@
 """Emit a module: the :class:`~.spec.ModuleSpec` of an EOM rendered through the templates."""
 from __future__ import annotations
 
+import ast
+import json
 import time
 from dataclasses import dataclass, field
 
@@ -9,13 +11,105 @@ from .key import TEMPLATE_DIR, content_key
 from .sections import module_spec
 from .spec import ModuleSpec
 
-__all__ = ["Generated", "generate", "render", "BODY_HEADER", "BODY_PARTS"]
+__all__ = ["Generated", "generate", "render", "render_module", "render_bodies", "module_meta", "BODY_HEADER",
+           "BODY_PARTS", "WRAPPER_NAME", "SIZES"]
 
 #: The header of the expression bodies, declared by the Cython module (``cdef extern from``).
 BODY_HEADER = "lg_body.h"
 #: The translation units of the expression bodies (``templates/body.c.j2``, one per ``part``):
 #: ``lg_<part>.c``, compiled apart and in parallel.
 BODY_PARTS = ("setup", "rhs", "post", "jac")
+#: The name the Cython module is translated under (its C is shared by the models of one structure);
+#: ``lg_meta.c`` gives each extension module its own init function, which calls this one's.
+WRAPPER_NAME = "lg_wrapper"
+#: The sizes of :class:`~.spec.ModuleSpec` that the Cython module's text names as macros ``LG_<NAME>``.
+SIZES = ("n", "nf", "nh", "nx", "np", "nw", "nout", "ne", "nk", "lti_block", "np1", "nw1", "nf1", "nh1", "nk1", "ny1")
+
+
+class _Size:
+    """A size rendered into the Cython module: printed as its C macro, computed and compared as its value.
+
+    Arithmetic gives the parenthesised C expression (``(LG_NW * 4)``); truth, comparison and
+    ``int()`` use the value, so a branch of a template on a size is taken as for the plain number
+    (and shows in the rendered text, which keys the shared translation).
+    """
+
+    __slots__ = ("text", "value")
+
+    def __init__(self, text: str, value: int) -> None:
+        self.text, self.value = text, int(value)
+
+    def __str__(self) -> str:
+        return self.text
+
+    def __int__(self) -> int:
+        return self.value
+
+    __index__ = __int__
+
+    def __bool__(self) -> bool:
+        return bool(self.value)
+
+    def __hash__(self) -> int:
+        return hash(self.value)
+
+    def __eq__(self, other) -> bool:
+        return self.value == int(other)
+
+    def __lt__(self, other) -> bool:
+        return self.value < int(other)
+
+    def __le__(self, other) -> bool:
+        return self.value <= int(other)
+
+    def __gt__(self, other) -> bool:
+        return self.value > int(other)
+
+    def __ge__(self, other) -> bool:
+        return self.value >= int(other)
+
+    def _op(self, other, sym: str, fn, swap: bool = False) -> "_Size":
+        ot, ov = (other.text, other.value) if isinstance(other, _Size) else (str(int(other)), int(other))
+        a, b = (ot, self.text) if swap else (self.text, ot)
+        va, vb = (ov, self.value) if swap else (self.value, ov)
+        return _Size(f"({a} {sym} {b})", fn(va, vb))
+
+    def __add__(self, o):
+        return self._op(o, "+", lambda a, b: a + b)
+
+    def __radd__(self, o):
+        return self._op(o, "+", lambda a, b: a + b, True)
+
+    def __sub__(self, o):
+        return self._op(o, "-", lambda a, b: a - b)
+
+    def __rsub__(self, o):
+        return self._op(o, "-", lambda a, b: a - b, True)
+
+    def __mul__(self, o):
+        return self._op(o, "*", lambda a, b: a * b)
+
+    def __rmul__(self, o):
+        return self._op(o, "*", lambda a, b: a * b, True)
+
+    def __floordiv__(self, o):
+        return self._op(o, "//", lambda a, b: a // b)
+
+    def __mod__(self, o):
+        return self._op(o, "%", lambda a, b: a % b)
+
+
+class _WrapperSpec:
+    """The :class:`~.spec.ModuleSpec` as the Cython module's templates see it: :data:`SIZES` as :class:`_Size`."""
+
+    def __init__(self, spec: ModuleSpec) -> None:
+        self._spec = spec
+
+    wrapper_name = WRAPPER_NAME
+
+    def __getattr__(self, name: str):
+        value = getattr(self._spec, name)
+        return _Size(f"LG_{name.upper()}", value) if name in SIZES else value
 
 
 @dataclass
@@ -85,12 +179,60 @@ def render(spec: ModuleSpec, template: str = "module.pyx.j2", **context) -> str:
     return _environment().get_template(template).render(spec=spec, **context)
 
 
-def render_bodies(spec: ModuleSpec) -> dict:
-    """File name -> C text of the expression bodies (see :attr:`Generated.c_sources`)."""
+def render_module(spec: ModuleSpec) -> str:
+    """The ``.pyx`` text of the Cython module: the sizes as the macros ``LG_<NAME>`` of :data:`BODY_HEADER`."""
+    return render(_WrapperSpec(spec))  # type: ignore[arg-type]
+
+
+def module_doc(spec: ModuleSpec) -> str:
+    """The docstring of the compiled module."""
+    params = "\n".join(f"    {i}: {p} = {d}" for i, (p, d) in enumerate(zip(spec.names.params, spec.names.defaults)))
+    return (f"Compiled equations of motion of model {spec.name} (lagrange_gen {spec.version}).\n\n"
+            "Equations: M(q) q'' = f(q, q', u, u', u'', t) for the coordinates with inertia and\n"
+            "A(q) q'_h = b(q, q'_f, u, t) for the half degrees of freedom.\n"
+            f"State x = [q ({spec.n} coordinates, half DOF included), q'_f ({spec.nf} rates of the coordinates with\n"
+            "inertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\n"
+            f"Mass matrix: {spec.mass.kind}; half-DOF matrix: {spec.half.kind}.\n\n"
+            f"Parameter vector p (index: name = default):\n{params}\n")
+
+
+def module_meta(spec: ModuleSpec) -> dict:
+    """The model data the compiled module reads at import (``lg_meta``, JSON)."""
+    lay, nm = spec.layout, spec.names
+    return dict(
+        name=spec.name, version=spec.version, hash=spec.hash, mass=spec.mass.kind, half=spec.half.kind,
+        coordinates=list(lay.coordinates), half_dof=list(lay.half_dof), full_index=list(lay.full_index),
+        half_index=list(lay.half_index), state_names=list(lay.state_names), params=list(nm.params),
+        defaults=[float(d) for d in nm.defaults], inputs=list(nm.inputs), outputs=list(nm.outputs),
+        elements=list(nm.elements), inertia=[[a, b, ast.literal_eval(e)] for a, b, e in nm.inertia],
+        doc=module_doc(spec))
+
+
+def c_string_lines(text: str, width: int = 96) -> list[str]:
+    """``text`` (UTF-8) as the lines of a C string literal: quotes, backslashes and every byte outside
+    printable ASCII escaped (octal), at most about ``width`` characters a line."""
+    out, cur = [], ""
+    for byte in text.encode("utf-8"):
+        ch = chr(byte)
+        esc = "\\" + ch if ch in '"\\' else ch if 32 <= byte < 127 and ch != "?" else f"\\{byte:03o}"
+        cur += esc
+        if len(cur) >= width:
+            out.append(f'"{cur}"')
+            cur = ""
+    if cur or not out:
+        out.append(f'"{cur}"')
+    return out
+
+
+def render_bodies(spec: ModuleSpec, module_name: str) -> dict:
+    """File name -> C text of the expression bodies and the model data (see :attr:`Generated.c_sources`)."""
     out = {BODY_HEADER: render(spec, "body.h.j2")}
     for part in BODY_PARTS:
         if part != "jac" or spec.has_jac:
             out[f"lg_{part}.c"] = render(spec, "body.c.j2", part=part, header=BODY_HEADER)
+    meta = json.dumps(module_meta(spec), sort_keys=True, separators=(",", ":"))
+    out["lg_meta.c"] = render(spec, "meta.c.j2", header=BODY_HEADER, meta=c_string_lines(meta),
+                              module=module_name, wrapper=WRAPPER_NAME)
     return out
 
 
@@ -120,8 +262,8 @@ def generate(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprint: 
     t0 = time.perf_counter()
     h = key or content_key(eom, cse=cse, jacobian=jacobian, fingerprint=fingerprint)
     spec, rd = module_spec(eom, cse=cse, jacobian=jacobian, key=h)
-    source = render(spec)
-    c_sources = render_bodies(spec)
+    source = render_module(spec)
+    c_sources = render_bodies(spec, f"{eom.name}_{h[:12]}")
     info = dict(
         n=spec.n, nf=spec.nf, nh=spec.nh, nx=spec.nx, mass_kind=spec.mass.kind, half_kind=spec.half.kind,
         n_constants=spec.nk, n_temporaries=len(rd.rrep), cse=cse, jacobian=jacobian,
