@@ -13,7 +13,14 @@ with ``OPENBLAS_NUM_THREADS=1`` (BLAS threads only add overhead at these sizes o
 evaluation of the same equations (sparse CSR K, C), called through the same Python wrapper.
 
 PyDy is optional (``pip install pydy``); without it its columns are null.
-Run: ``python benchmarks/bench_runtime.py [--n 5 10 20] [--no-pydy]``; prints one JSON document.
+Run: ``python benchmarks/bench_runtime.py [--n 5 10 20] [--no-pydy] [--freight] [--cold-translation]``;
+prints one JSON document, with a ``targets`` section (issue 16 items 1 and 2): lagrange_gen's
+generate + compile (``lg_generate_compile_s``) at or below PyDy's on every model, the 20-link pendulum
+under 20 s, and with ``--freight`` the freight car's cold CLI build under 3 s and its CLI cache hit
+under 0.5 s (wall seconds of the whole ``python -m lagrange_gen`` process).  The Cython module's
+translation is shared by models of one structure and kept in ``$LAGRANGE_GEN_CACHE_DIR``
+(``~/.cache/lagrange_gen``); ``--cold-translation`` starts from an empty one, so that each structure
+pays its Cython run once (``lg_cython_s``).
 """
 from __future__ import annotations
 
@@ -254,7 +261,10 @@ def bench_model(model_fn, y0_fn, inputs_fn, use_pydy: bool, hand: bool = False, 
     out["derive_s"] = time.perf_counter() - t0
     s = lg.build(eom, force=True)
     out.update(model=eom.name, dof=s.nf, half_dof=s.nh, ops_before=s.ops_before, ops_after=s.ops_after,
-               generate_s=s.timings["generate"], compile_s=s.timings["compile"], mass_kind=s.info["mass_kind"])
+               generate_s=s.timings["generate"], compile_s=s.timings["compile"], mass_kind=s.info["mass_kind"],
+               lg_generate_compile_s=s.timings["generate"] + s.timings["compile"],
+               lg_cython_s=s.timings.get("cython"), lg_cc_cpu_s=s.timings.get("cc_cpu"),
+               load_avg_build=os.getloadavg()[0])
     t = np.linspace(0.0, T_END, int(T_END * 1000) + 1)
     inputs = inputs_fn(t)
     nw = len(s.inputs)
@@ -368,13 +378,34 @@ def _bench_pydy(eom, s, t, inputs, y0, ref, scale, x, w, solver, integrate=True)
     return out
 
 
+def targets(res: dict) -> dict:
+    """Issue 16, items 1 and 2: each figure against its target (None where not measured)."""
+    out: dict = {}
+    for m in res["models"]:
+        lg_s, py_s = m.get("lg_generate_compile_s"), m.get("pydy_generate_compile_s")
+        out[m["model"]] = {"lg_generate_compile_s": lg_s, "pydy_generate_compile_s": py_s,
+                           "at_or_below_pydy": None if py_s is None else lg_s <= py_s}
+        if m["model"] == "bench_pendulum20":
+            out[m["model"]]["under_20_s"] = lg_s < 20.0
+    f = res.get("freight_cli")
+    if f:
+        out["freight_cold_build_under_3_s"] = f["cold_wall_s"] < 3.0
+        out["freight_cli_cache_hit_under_0_5_s"] = f["hit_wall_s"] < 0.5
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="*", default=[5, 10, 20], help="pendulum sizes")
     ap.add_argument("--no-pydy", action="store_true", help="skip PyDy")
     ap.add_argument("--no-rail", action="store_true", help="skip the rail model")
+    ap.add_argument("--freight", action="store_true", help="also the freight car's cold CLI build and CLI cache hit")
+    ap.add_argument("--cold-translation", action="store_true",
+                    help="start from an empty Cython translation cache (each structure pays its Cython run once)")
     args = ap.parse_args(argv)
     os.environ.setdefault("LAGRANGE_GEN_BUILD_DIR", tempfile.mkdtemp(prefix="lg_bench_"))
+    if args.cold_translation:
+        os.environ["LAGRANGE_GEN_CACHE_DIR"] = tempfile.mkdtemp(prefix="lg_bench_tcache_")
     use_pydy = not args.no_pydy
     if use_pydy:
         try:
@@ -391,6 +422,11 @@ def main(argv=None) -> int:
     if not args.no_rail:
         res["models"].append(bench_model(rail22, lambda s: np.zeros(2 * s.n), lambda t: track_inputs(t, 4), use_pydy,
                                          hand=True, pydy_sym=use_pydy))
+    if args.freight:
+        from bench_scale import freight_cli
+
+        res["freight_cli"] = freight_cli(runs=3)
+    res["targets"] = targets(res)
     res["machine"]["load_avg_end"] = os.getloadavg()
     print(json.dumps(res, indent=1))
     return 0
