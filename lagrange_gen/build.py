@@ -433,38 +433,57 @@ def translation_key(pyx_text: str, header_lines: int) -> str:
 
 def _cached_translation(cache: Path | None, key: str) -> str | None:
     """The cached C text of ``key``, if present and intact (its SHA-256 is in its record)."""
+    data = _cached_file(cache, f"{key}.c")
+    return None if data is None else data.decode()
+
+
+def _store_translation(cache: Path | None, key: str, ctext: str) -> None:
+    """Keep ``ctext`` as the translation of ``key``."""
+    _store_file(cache, f"{key}.c", ctext.encode())
+
+
+def _cached_file(cache: Path | None, name: str) -> bytes | None:
+    """The bytes of ``name`` in the translation cache, if present and intact (SHA-256 in ``<name>.json``)."""
     if cache is None:
         return None
     try:
-        rec = json.loads((cache / f"{key}.json").read_text())
-        data = (cache / f"{key}.c").read_bytes()
+        rec = json.loads((cache / f"{name}.json").read_text())
+        data = (cache / name).read_bytes()
     except (OSError, ValueError):
         return None
     if not isinstance(rec, dict) or rec.get("sha256") != hashlib.sha256(data).hexdigest():
         return None
     try:
-        os.utime(cache / f"{key}.json")  # recently used: kept by the pruning
+        os.utime(cache / f"{name}.json")  # recently used: kept by the pruning
     except OSError:
         pass
-    return data.decode()
+    return data
 
 
-def _store_translation(cache: Path | None, key: str, ctext: str) -> None:
-    """Keep ``ctext`` as the translation of ``key`` (atomic renames; a failure only costs a later Cython run)."""
+def _store_file(cache: Path | None, name: str, data: bytes) -> None:
+    """Keep ``data`` as ``name`` in the translation cache (atomic renames; a failure only costs a later rebuild)."""
     if cache is None:
         return
-    data = ctext.encode()
     try:
-        tmp = cache / f".{key}.c.{os.getpid()}.tmp"
+        tmp = cache / f".{name}.{os.getpid()}.tmp"
         tmp.write_bytes(data)
-        os.replace(tmp, cache / f"{key}.c")
-        _atomic_write(cache / f"{key}.json", json.dumps({"sha256": hashlib.sha256(data).hexdigest()}) + "\n")
+        os.replace(tmp, cache / name)
+        _atomic_write(cache / f"{name}.json", json.dumps({"sha256": hashlib.sha256(data).hexdigest()}) + "\n")
         recs = sorted(cache.glob("*.json"), key=lambda p: p.stat().st_mtime)
         for old in recs[:max(0, len(recs) - TRANSLATION_CACHE_MAX)]:
             old.unlink(missing_ok=True)
-            old.with_suffix(".c").unlink(missing_ok=True)
+            old.with_suffix("").unlink(missing_ok=True)
     except OSError:
         pass
+
+
+def wrapper_object_key(tkey: str, header_text: str, header_lines: int, command: list[str]) -> str:
+    """The key of the compiled Cython module (its object file): its translation ``tkey``, the header
+    of the sizes it includes (after its ``header_lines`` comment lines, which name the model), the
+    compile command and the compiler's version."""
+    body = header_text.split("\n", header_lines)[-1]
+    text = f"{tkey}\n{' '.join(command)}\nccversion={compiler_version()}\n{body}"
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dict:
@@ -475,7 +494,7 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     most :func:`build_jobs` processes run at once, the largest first.  A body longer than
     :data:`O1_BODY_LINES` lines is compiled at ``-O1`` (except :data:`HOT_PARTS`).
     """
-    from .codegen.emit import WRAPPER_NAME
+    from .codegen.emit import BODY_HEADER, WRAPPER_NAME
 
     modname = gen.module_name
     src = tmp / f"{WRAPPER_NAME}.pyx"
@@ -486,7 +505,7 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     comp, link = _compile_command()
     comp = comp + [f"-I{tmp}"]
     jobs = _Jobs(build_jobs(), tmp)
-    stats: dict = {"cython": 0.0}
+    stats: dict = {"cython": 0.0, "wrapper_object_cached": False}
     built = tmp / so_path.name
     objs = []
     for fname, text in gen.c_sources.items():
@@ -518,8 +537,18 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
             stats["cython"] = time.perf_counter() - tcy
         cfile.write_text(ctext)
         obj = tmp / f"{WRAPPER_NAME}.o"
-        jobs.submit(len(ctext), cfile.name, comp + ["-c", str(cfile), "-o", str(obj)])
+        wcmd = comp + ["-c", str(cfile), "-o", str(obj)]
+        hlines = len(gen.spec.cheader) if gen.spec is not None else 0
+        okey = wrapper_object_key(tkey, gen.c_sources.get(BODY_HEADER, ""), hlines, comp)
+        odata = _cached_file(cache, f"{okey}.o")
+        if odata is not None:
+            obj.write_bytes(odata)
+            stats["wrapper_object_cached"] = True
+        else:
+            jobs.submit(len(ctext), cfile.name, wcmd)
         jobs.wait()
+        if odata is None and not jobs.failed and obj.is_file():
+            _store_file(cache, f"{okey}.o", obj.read_bytes())
         if not jobs.failed:
             jobs.submit(0, "link", link + [str(obj)] + [str(o) for o in objs] + ["-o", str(built)])
             jobs.wait()

@@ -23,7 +23,7 @@ BODY_PARTS = ("setup", "rhs", "post", "jac")
 #: ``lg_meta.c`` gives each extension module its own init function, which calls this one's.
 WRAPPER_NAME = "lg_wrapper"
 #: The sizes of :class:`~.spec.ModuleSpec` that the Cython module's text names as macros ``LG_<NAME>``.
-SIZES = ("n", "nf", "nh", "nx", "np", "nw", "nout", "ne", "nk", "lti_block", "np1", "nw1", "nf1", "nh1", "nk1", "ny1")
+SIZES = ("n", "nf", "nh", "nx", "np", "nw", "nout", "ne", "lti_block", "np1", "nw1", "nf1", "nh1", "nk_cap", "ny1")
 
 
 class _Size:

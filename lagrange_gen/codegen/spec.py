@@ -228,6 +228,13 @@ class ModuleSpec:
         return max(1, self.nk)
 
     @property
+    def nk_cap(self) -> int:
+        """Room for the hoisted constants in the parameter context: ``nk`` rounded up to a power of two
+        (so that the compiled Cython module, which only allocates the context, is shared by models
+        whose ``nk`` differ a little)."""
+        return 1 << max(0, self.nk - 1).bit_length()
+
+    @property
     def ny1(self) -> int:  # noqa: D102
         return max(1, self.nout + self.ne)
 
