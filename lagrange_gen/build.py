@@ -502,8 +502,8 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     cfile = tmp / f"{WRAPPER_NAME}.c"
     for fname, text in gen.c_sources.items():
         (tmp / fname).write_text(text)
-    comp, link = _compile_command()
-    comp = comp + [f"-I{tmp}"]
+    base_comp, link = _compile_command()
+    comp = base_comp + [f"-I{tmp}"]
     jobs = _Jobs(build_jobs(), tmp)
     stats: dict = {"cython": 0.0, "wrapper_object_cached": False}
     built = tmp / so_path.name
@@ -539,7 +539,7 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
         obj = tmp / f"{WRAPPER_NAME}.o"
         wcmd = comp + ["-c", str(cfile), "-o", str(obj)]
         hlines = len(gen.spec.cheader) if gen.spec is not None else 0
-        okey = wrapper_object_key(tkey, gen.c_sources.get(BODY_HEADER, ""), hlines, comp)
+        okey = wrapper_object_key(tkey, gen.c_sources.get(BODY_HEADER, ""), hlines, base_comp)
         odata = _cached_file(cache, f"{okey}.o")
         if odata is not None:
             obj.write_bytes(odata)
@@ -565,6 +565,7 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     os.replace(built, so_path)
     os.replace(src, pyx_path)
     stats["cc_cpu"] = sum(jobs.cpu.values())
+    stats["wrapper_cc_cpu"] = jobs.cpu.get(cfile.name, 0.0)
     stats["cc_cpu_parts"] = dict(jobs.cpu)
     return stats
 
@@ -814,7 +815,7 @@ def build(eom: EOM, *, out: str | os.PathLike | None = None, cse: bool = True, j
         state_names=lay.state_names, full_index=lay.full_index, half_index=lay.half_index,
         n=lay.n, nf=lay.nf, nh=lay.nh, nx=lay.nx, ops_before=int(meta["ops_before"]), ops_after=int(meta["ops_after"]),
         timings={"generate": tg, "compile": tc, "import": t3 - t2, "total": t3 - t0,
-                 **{k: v for k, v in cstats.items() if k in ("cython", "cc_cpu")}},
+                 **{k: v for k, v in cstats.items() if k in ("cython", "cc_cpu", "wrapper_cc_cpu")}},
         settings={"cse": cse, "jacobian": jacobian}, info=dict(meta["info"]),
     )
 
