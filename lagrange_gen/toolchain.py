@@ -1,0 +1,453 @@
+"""The toolchain of :mod:`lagrange_gen.build`: the compiler commands, the compiler processes run side
+by side, Cython's translation, and the translation cache shared by every build folder.
+
+:func:`compile_module` compiles a :class:`~lagrange_gen.codegen.Generated` in a private folder:
+the expression bodies (plain C, one translation unit each) are compiled by separate processes
+(:func:`build_jobs` at once, the largest source first), started before Cython translates the
+module (or its translation is taken from the cache, :func:`translation_key`); the module's own
+object is also cached (:func:`wrapper_object_key`), so that models of one structure compile only
+their bodies.  Entries of the cache carry their SHA-256 and a damaged one is ignored.
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ._version import __version__
+from .errors import BuildError
+
+if TYPE_CHECKING:
+    from .codegen import Generated
+
+__all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "HOT_PARTS", "size_optimise",
+           "compiler_version", "build_jobs", "translation_cache_dir", "translation_key", "wrapper_object_key",
+           "compile_module"]
+
+#: Flags added to Python's own compile flags (they come last, so -O2 overrides its -O3: gcc is 20-30 %
+#: faster on the large generated files and the right-hand side is as fast; no -ffast-math:
+#: results stay IEEE).
+EXTRA_COMPILE_ARGS = ["-O2", "-fno-math-errno", "-fno-trapping-math", "-Wno-unused-variable",
+                      "-Wno-unused-but-set-variable", "-Wno-unused-function", "-Wno-maybe-uninitialized"]
+
+
+def _compiler() -> list[str]:
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    return cc.split()
+
+
+def compiler_version() -> str | None:
+    """The first line of ``<cc> --version`` ("" if it prints none), or None if the C compiler is not found."""
+    return _compiler_version(tuple(_compiler()), os.environ.get("PATH", ""))
+
+
+@functools.lru_cache(maxsize=16)
+def _compiler_version(cc: tuple, path: str) -> str | None:
+    if not cc or shutil.which(cc[0], path=path or None) is None:
+        return None
+    try:
+        r = subprocess.run(list(cc) + ["--version"], capture_output=True, text=True, timeout=20)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return "".join(r.stdout.splitlines()[:1])
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+#: A C function of the Cython output longer than this many lines is compiled at ``-O1`` (its
+#: straight-line expression body costs gcc's ``-O2`` passes superlinear time);
+#: the rest of the module keeps :data:`EXTRA_COMPILE_ARGS`' level.
+O1_FUNCTION_LINES = 6000
+
+#: Functions kept at the module's level whatever their size: the right-hand side (measured on the
+#: 20-link pendulum, -O1 makes its call 10-20 % slower); the rule serves ``_setup`` (once per
+#: parameter set) and ``_jac`` (the largest function, used by the stiff method only).
+HOT_FUNCTIONS = ("__rhs", "__rhs_post")
+
+_PRAGMA_PUSH = ('#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC push_options\n'
+                '#pragma GCC optimize ("O1")\n#endif\n')
+_PRAGMA_POP = '#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC pop_options\n#endif\n'
+
+
+def size_optimise(ctext: str, max_lines: int = O1_FUNCTION_LINES) -> tuple[str, list[str]]:
+    """Wrap each top-level function of the Cython C text ``ctext`` longer than ``max_lines`` lines
+    (except :data:`HOT_FUNCTIONS`) in
+    ``#pragma GCC optimize ("O1")`` (GCC only; other compilers see nothing), and drop Cython's
+    source-line comments inside it.  Returns the new text and the names of the functions wrapped.
+
+    A function is a line at column 0 that starts with ``static `` and ends with ``{``, up to the
+    next line that is ``}``: the form Cython writes its functions in.
+    """
+    lines = ctext.splitlines(keepends=True)
+    out: list[str] = []
+    names: list[str] = []
+    i, n = 0, len(lines)
+    while i < n:
+        ln = lines[i]
+        if ln.startswith("static ") and ln.rstrip().endswith("{") and "(" in ln:
+            j = i + 1
+            while j < n and lines[j].rstrip("\r\n") != "}":
+                j += 1
+            name = ln.split("(", 1)[0].split()[-1].lstrip("*")
+            if j < n and j - i > max_lines and not name.endswith(HOT_FUNCTIONS):
+                names.append(name)
+                out.append(_PRAGMA_PUSH)
+                body, in_comment = [], False
+                for b in lines[i:j + 1]:
+                    st = b.lstrip()
+                    if in_comment:
+                        in_comment = "*/" not in b
+                        continue
+                    if st.startswith('/* "') and b.startswith("  "):  # Cython's quotation of the .pyx
+                        in_comment = "*/" not in b
+                        continue
+                    body.append(b)
+                out.extend(body)
+                out.append(_PRAGMA_POP)
+                i = j + 1
+                continue
+        out.append(ln)
+        i += 1
+    return "".join(out), names
+
+
+def compile_module(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> dict:
+    """Cythonize and compile into a private directory ``.build_<module>_<pid>``, then rename into ``out``.
+
+    The private directory is removed when done, and when the build is interrupted (Ctrl-C or
+    any other exception); after a :class:`BuildError` it is kept for inspection (the message
+    names it) until :func:`reap_stale` removes it.  A killed build leaves it to :func:`reap_stale`.
+    """
+    tmp = out / f".build_{gen.module_name}_{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    try:
+        stats = _compile_in(gen, tmp, so_path, pyx_path)
+    except BuildError:
+        raise
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    shutil.rmtree(tmp, ignore_errors=True)
+    return stats
+
+
+#: A translation unit of the expression bodies longer than this many lines (statements) is
+#: compiled at ``-O1`` (gcc's ``-O2`` passes cost superlinear time on long straight-line code),
+#: except :data:`HOT_PARTS`.
+O1_BODY_LINES = 2000
+
+#: The expression bodies kept at the module's level whatever their size: the right-hand side
+#: (``lg_rhs``, and ``lg_rhs_post`` which repeats it for the outputs); ``lg_setup`` runs once per
+#: parameter set and ``lg_jac`` serves the stiff method only.
+HOT_PARTS = ("rhs", "post")
+
+
+def build_jobs() -> int:
+    """Compiler processes run at once: ``$LAGRANGE_GEN_BUILD_JOBS`` if set, else the number of CPUs (at most 8)."""
+    env = os.environ.get("LAGRANGE_GEN_BUILD_JOBS", "")
+    if env.strip().isdigit() and int(env) > 0:
+        return int(env)
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    return max(1, min(8, n))
+
+
+def _compile_command() -> tuple[list[str], list[str]]:
+    """The compiler and linker commands of an extension module, as setuptools would run them."""
+    import shlex
+
+    cfg = sysconfig.get_config_var
+    cc = _compiler()
+    cflags = shlex.split(cfg("CFLAGS") or "") + shlex.split(os.environ.get("CFLAGS", ""))
+    cflags += shlex.split(os.environ.get("CPPFLAGS", ""))
+    cflags = [f for f in cflags if f != "-g"]
+    paths = sysconfig.get_paths()
+    inc = [f"-I{d}" for d in dict.fromkeys([paths["include"], paths["platinclude"]])]
+    comp = cc + cflags + shlex.split(cfg("CCSHARED") or "") + inc + list(EXTRA_COMPILE_ARGS)
+    ld = os.environ.get("LDSHARED")
+    if ld:
+        link = shlex.split(ld)
+    else:
+        link = shlex.split(cfg("LDSHARED") or "cc -shared")
+        default_cc = shlex.split(cfg("CC") or "cc")
+        if os.environ.get("CC") and link[:len(default_cc)] == default_cc:
+            link = cc + link[len(default_cc):]
+    link = [f for f in link if f != "-g"] + shlex.split(os.environ.get("LDFLAGS", ""))
+    if sys.platform.startswith("linux"):
+        link.append("-Wl,-Bsymbolic")  # PyInit_lg_wrapper of each module binds to its own definition
+    return comp, link
+
+
+class _Jobs:
+    """Compiler processes run side by side (at most ``limit``), the largest source first."""
+
+    def __init__(self, limit: int, tmp: Path) -> None:
+        self.limit, self.tmp = limit, tmp
+        self.pending: list[tuple[int, str, list[str]]] = []
+        self.running: list[tuple[str, list[str], subprocess.Popen, object]] = []
+        self.failed: list[str] = []
+        self.messages: list[str] = []
+        self.cpu: dict[str, float] = {}  # CPU seconds of each finished job
+
+    def submit(self, cost: int, name: str, cmd: list[str]) -> None:
+        self.pending.append((cost, name, cmd))
+        self.pending.sort(key=lambda j: -j[0])
+
+    def start(self, limit: int | None = None) -> None:
+        """Start pending jobs while fewer than ``limit`` (default: the pool's limit) run."""
+        limit = self.limit if limit is None else limit
+        while self.pending and len(self.running) < limit:
+            _, name, cmd = self.pending.pop(0)
+            log = open(self.tmp / f".{name}.log", "w+b")
+            try:
+                proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+            except OSError as exc:
+                log.close()
+                self.failed.append(f"{name}: cannot run {cmd[0]!r}: {exc}")
+                continue
+            self.running.append((name, cmd, proc, log))
+
+    def wait(self) -> None:
+        """Run every job to its end (stops at the first failure)."""
+        while self.running or (self.pending and not self.failed):
+            self.start()
+            for job in list(self.running):
+                name, cmd, proc, log = job
+                try:
+                    pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+                except ChildProcessError:
+                    pid, status, usage = proc.pid, 0, None
+                    proc.poll()
+                if pid == 0:
+                    continue
+                if usage is not None:
+                    proc.returncode = os.waitstatus_to_exitcode(status)
+                    self.cpu[name] = usage.ru_utime + usage.ru_stime
+                self.running.remove(job)
+                log.seek(0)
+                text = log.read().decode(errors="replace").strip()
+                log.close()
+                if text:
+                    self.messages.append(text)
+                if proc.returncode != 0:
+                    self.failed.append(f"{name}: command {cmd[0]!r} failed with exit code {proc.returncode}:\n{text}")
+            if self.failed:
+                self.kill()
+                return
+            if self.running:
+                time.sleep(0.005)
+
+    def kill(self) -> None:
+        """Stop the jobs still running (an interrupted or failed build)."""
+        for name, cmd, proc, log in self.running:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+            log.close()
+        self.running.clear()
+        self.pending.clear()
+
+
+def _cythonize(src: Path, cfile: Path) -> None:
+    """Translate the Cython module ``src`` into ``cfile`` (in this process)."""
+    from Cython.Compiler.Main import CompilationOptions, compile_single, default_options
+
+    opts = CompilationOptions(default_options, language_level=3, output_file=str(cfile))
+    res = compile_single(str(src), opts, full_module_name=src.stem)
+    if res is None or getattr(res, "num_errors", 0):
+        raise RuntimeError("Cython reported errors")
+
+
+#: Translations kept in the translation cache (the oldest are removed beyond this).
+TRANSLATION_CACHE_MAX = 64
+
+
+def translation_cache_dir() -> Path | None:
+    """Where Cython's translations of module texts are kept, shared by every build folder.
+
+    ``$LAGRANGE_GEN_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/lagrange_gen`` (``~/.cache/lagrange_gen``);
+    None if it cannot be created or written (then Cython runs on every build).
+    """
+    env = os.environ.get("LAGRANGE_GEN_CACHE_DIR")
+    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "lagrange_gen"
+    d = base / "cython"
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return d if os.access(d, os.W_OK) else None
+
+
+def translation_key(pyx_text: str, header_lines: int) -> str:
+    """The key of Cython's translation of a module text: the text after its ``header_lines`` comment lines
+    (the model's name and hash, which the translation does not contain), the Cython and SciPy versions
+    (the module cimports SciPy's BLAS declarations) and this lagrange_gen version."""
+    import Cython
+
+    try:
+        from importlib.metadata import version
+
+        scipy_version = version("scipy")
+    except Exception:  # noqa: BLE001 - no SciPy metadata: the key just does not carry it
+        scipy_version = "?"
+    body = pyx_text.split("\n", header_lines)[-1]
+    head = (f"cython={Cython.__version__};scipy={scipy_version};lagrange_gen={__version__};"
+            f"o1={O1_FUNCTION_LINES}:{','.join(HOT_FUNCTIONS)};build={hashlib.sha256(Path(__file__).read_bytes()).hexdigest()}\n")
+    return hashlib.sha256((head + body).encode()).hexdigest()
+
+
+def _cached_translation(cache: Path | None, key: str) -> str | None:
+    """The cached C text of ``key``, if present and intact (its SHA-256 is in its record)."""
+    data = _cached_file(cache, f"{key}.c")
+    return None if data is None else data.decode()
+
+
+def _store_translation(cache: Path | None, key: str, ctext: str) -> None:
+    """Keep ``ctext`` as the translation of ``key``."""
+    _store_file(cache, f"{key}.c", ctext.encode())
+
+
+def _cached_file(cache: Path | None, name: str) -> bytes | None:
+    """The bytes of ``name`` in the translation cache, if present and intact (SHA-256 in ``<name>.json``)."""
+    if cache is None:
+        return None
+    try:
+        rec = json.loads((cache / f"{name}.json").read_text())
+        data = (cache / name).read_bytes()
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rec, dict) or rec.get("sha256") != hashlib.sha256(data).hexdigest():
+        return None
+    try:
+        os.utime(cache / f"{name}.json")  # recently used: kept by the pruning
+    except OSError:
+        pass
+    return data
+
+
+def _store_file(cache: Path | None, name: str, data: bytes) -> None:
+    """Keep ``data`` as ``name`` in the translation cache (atomic renames; a failure only costs a later rebuild)."""
+    if cache is None:
+        return
+    try:
+        tmp = cache / f".{name}.{os.getpid()}.tmp"
+        tmp.write_bytes(data)
+        os.replace(tmp, cache / name)
+        _atomic_write(cache / f"{name}.json", json.dumps({"sha256": hashlib.sha256(data).hexdigest()}) + "\n")
+        recs = sorted(cache.glob("*.json"), key=lambda p: p.stat().st_mtime)
+        for old in recs[:max(0, len(recs) - TRANSLATION_CACHE_MAX)]:
+            old.unlink(missing_ok=True)
+            old.with_suffix("").unlink(missing_ok=True)
+    except OSError:
+        pass
+
+
+def wrapper_object_key(tkey: str, header_text: str, header_lines: int, command: list[str]) -> str:
+    """The key of the compiled Cython module (its object file): its translation ``tkey``, the header
+    of the sizes it includes (after its ``header_lines`` comment lines, which name the model), the
+    compile command and the compiler's version."""
+    body = header_text.split("\n", header_lines)[-1]
+    text = f"{tkey}\n{' '.join(command)}\nccversion={compiler_version()}\n{body}"
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dict:
+    """Compile ``gen`` in the private directory ``tmp``; move the results into place.
+
+    The expression bodies (plain C, :attr:`Generated.c_sources`) are compiled by separate compiler
+    processes, started before Cython translates the module, and the module's C joins them; at
+    most :func:`build_jobs` processes run at once, the largest first.  A body longer than
+    :data:`O1_BODY_LINES` lines is compiled at ``-O1`` (except :data:`HOT_PARTS`).
+    """
+    from .codegen.emit import BODY_HEADER, WRAPPER_NAME
+
+    modname = gen.module_name
+    src = tmp / f"{WRAPPER_NAME}.pyx"
+    src.write_text(gen.source)
+    cfile = tmp / f"{WRAPPER_NAME}.c"
+    for fname, text in gen.c_sources.items():
+        (tmp / fname).write_text(text)
+    base_comp, link = _compile_command()
+    comp = base_comp + [f"-I{tmp}"]
+    jobs = _Jobs(build_jobs(), tmp)
+    stats: dict = {"cython": 0.0, "wrapper_object_cached": False}
+    built = tmp / so_path.name
+    objs = []
+    for fname, text in gen.c_sources.items():
+        if not fname.endswith(".c"):
+            continue
+        part = fname[3:-2]
+        level = ["-O1"] if part not in HOT_PARTS and text.count("\n") > O1_BODY_LINES else []
+        obj = tmp / f"{fname[:-2]}.o"
+        objs.append(obj)
+        jobs.submit(len(text), fname, comp + level + ["-c", str(tmp / fname), "-o", str(obj)])
+    files = f"files: {src} (Cython source), {cfile} (C source), {', '.join(gen.c_sources)} (C of the expression bodies); kept in {tmp}"
+    try:
+        cache = translation_cache_dir()
+        tkey = translation_key(gen.source, len(gen.spec.header) if gen.spec is not None else 0)
+        ctext = _cached_translation(cache, tkey)
+        tcy = time.perf_counter()
+        if ctext is None:
+            jobs.start(max(1, jobs.limit - 1))  # one CPU for Cython meanwhile
+            log = io.StringIO()
+            try:
+                with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
+                    _cythonize(src, cfile)
+                ctext, _ = size_optimise(cfile.read_text())
+            except Exception as exc:  # Cython reports errors on stderr, then raises
+                jobs.kill()
+                raise BuildError(f"Cython failed on {src} (model {modname}):\n{log.getvalue().strip() or exc}\n"
+                                 f"(source kept in {tmp})") from None
+            _store_translation(cache, tkey, ctext)
+            stats["cython"] = time.perf_counter() - tcy
+        cfile.write_text(ctext)
+        obj = tmp / f"{WRAPPER_NAME}.o"
+        wcmd = comp + ["-c", str(cfile), "-o", str(obj)]
+        hlines = len(gen.spec.cheader) if gen.spec is not None else 0
+        okey = wrapper_object_key(tkey, gen.c_sources.get(BODY_HEADER, ""), hlines, base_comp)
+        odata = _cached_file(cache, f"{okey}.o")
+        if odata is not None:
+            obj.write_bytes(odata)
+            stats["wrapper_object_cached"] = True
+        else:
+            jobs.submit(len(ctext), cfile.name, wcmd)
+        jobs.wait()
+        if odata is None and not jobs.failed and obj.is_file():
+            _store_file(cache, f"{okey}.o", obj.read_bytes())
+        if not jobs.failed:
+            jobs.submit(0, "link", link + [str(obj)] + [str(o) for o in objs] + ["-o", str(built)])
+            jobs.wait()
+    except BaseException:
+        jobs.kill()
+        raise
+    if jobs.failed or not built.is_file():
+        detail = "\n".join(jobs.failed).strip() or "the compiler produced no module"
+        raise BuildError(f"compiling model {modname} failed.\ncompiler output:\n{detail}\n{files}")
+    body = pyx_path.with_name(f"{modname}_body.c")
+    with open(tmp / body.name, "w") as f:
+        f.write(gen.body_source)
+    os.replace(tmp / body.name, body)
+    os.replace(built, so_path)
+    os.replace(src, pyx_path)
+    stats["cc_cpu"] = sum(jobs.cpu.values())
+    stats["wrapper_cc_cpu"] = jobs.cpu.get(cfile.name, 0.0)
+    stats["cc_cpu_parts"] = dict(jobs.cpu)
+    return stats
