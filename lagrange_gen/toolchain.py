@@ -30,7 +30,7 @@ from .errors import BuildError
 if TYPE_CHECKING:
     from .codegen import Generated
 
-__all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "HOT_PARTS", "size_optimise",
+__all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "HOT_PARTS", "INLINE_BODY_LINES", "size_optimise",
            "compiler_version", "build_jobs", "translation_cache_dir", "translation_key", "wrapper_object_key",
            "compile_module"]
 
@@ -156,6 +156,11 @@ O1_BODY_LINES = 2000
 #: (``lg_rhs``, and ``lg_rhs_post`` which repeats it for the outputs); ``lg_setup`` runs once per
 #: parameter set and ``lg_jac`` serves the stiff method only.
 HOT_PARTS = ("rhs", "post")
+
+#: A right-hand side of at most this many lines is compiled into the Cython module's translation
+#: unit (with ``lg_rhs_post``), where the integrators can inline it; the module's object is then
+#: specific to the model (not shared through the translation cache).
+INLINE_BODY_LINES = 1000
 
 
 def build_jobs() -> int:
@@ -360,13 +365,16 @@ def _store_file(cache: Path | None, name: str, data: bytes) -> None:
         pass
 
 
-def wrapper_object_key(tkey: str, header_text: str, header_lines: int, command: list[str]) -> str:
-    """The key of the compiled Cython module (its object file): its translation ``tkey``, the header
-    of the sizes it includes (after its ``header_lines`` comment lines, which name the model), the
-    compile command and the compiler's version."""
-    body = header_text.split("\n", header_lines)[-1]
-    text = f"{tkey}\n{' '.join(command)}\nccversion={compiler_version()}\n{body}"
-    return hashlib.sha256(text.encode()).hexdigest()
+def wrapper_object_key(tkey: str, texts: list[str], header_lines: int, command: list[str]) -> str:
+    """The key of the compiled Cython module (its object file): its translation ``tkey``, the C
+    ``texts`` it includes (the size header, and a small right-hand side compiled with it), each
+    after its ``header_lines`` comment lines (which name the model), the compile command and the
+    compiler's version."""
+    h = hashlib.sha256(f"{tkey}\n{' '.join(command)}\nccversion={compiler_version()}\n".encode())
+    for text in texts:
+        body = text.split("\n", header_lines)[-1].encode()
+        h.update(f"{len(body)}:".encode() + body)
+    return h.hexdigest()
 
 
 def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dict:
@@ -391,8 +399,12 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     stats: dict = {"cython": 0.0, "wrapper_object_cached": False}
     built = tmp / so_path.name
     objs = []
+    # a small right-hand side is compiled into the module's own translation unit, where the
+    # integrators' calls can inline it (measured: 3-5 % of a 10 s run of the 22-DOF rail model)
+    inline = [f for f in (f"lg_{p}.c" for p in HOT_PARTS)
+              if f in gen.c_sources and gen.c_sources.get("lg_rhs.c", "").count("\n") <= INLINE_BODY_LINES]
     for fname, text in gen.c_sources.items():
-        if not fname.endswith(".c"):
+        if not fname.endswith(".c") or fname in inline:
             continue
         part = fname[3:-2]
         level = ["-O1"] if part not in HOT_PARTS and text.count("\n") > O1_BODY_LINES else []
@@ -418,11 +430,12 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
                                  f"(source kept in {tmp})") from None
             _store_translation(cache, tkey, ctext)
             stats["cython"] = time.perf_counter() - tcy
-        cfile.write_text(ctext)
+        cfile.write_text(ctext + "".join(f'\n#include "{f}"\n' for f in inline))
         obj = tmp / f"{WRAPPER_NAME}.o"
         wcmd = comp + ["-c", str(cfile), "-o", str(obj)]
         hlines = len(gen.spec.cheader) if gen.spec is not None else 0
-        okey = wrapper_object_key(tkey, gen.c_sources.get(BODY_HEADER, ""), hlines, base_comp)
+        okey = wrapper_object_key(tkey, [gen.c_sources.get(BODY_HEADER, "")] + [gen.c_sources[f] for f in inline],
+                                  hlines, base_comp)
         odata = _cached_file(cache, f"{okey}.o")
         if odata is not None:
             obj.write_bytes(odata)

@@ -20,10 +20,17 @@ def _oscillator(name: str, k: float):
 
 
 def test_models_of_one_structure_share_the_compiled_module(tmp_path, monkeypatch):
+    from lagrange_gen import toolchain
+
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
     out = tmp_path / "out"
     a = lg.build(_oscillator("lg_share_a", 800.0), out=out)
     assert a.timings["cython"] > 0 and a.timings["wrapper_cc_cpu"] > 0
+    # a small right-hand side is compiled into the module's unit: the translation is shared, not the object
+    b0 = lg.build(_oscillator("lg_share_b0", 900.0), out=out)
+    assert b0.timings["cython"] == 0 and b0.timings["wrapper_cc_cpu"] > 0
+    monkeypatch.setattr(toolchain, "INLINE_BODY_LINES", 0)  # as for a large model: bodies apart, object shared
+    lg.build(_oscillator("lg_share_a2", 800.0), out=out)
     b = lg.build(_oscillator("lg_share_b", 900.0), out=out)  # other name and default, same structure
     assert b.timings["cython"] == 0 and b.timings["wrapper_cc_cpu"] == 0
     # both loaded in one process: each module is its own (init function, names, defaults, numbers)
