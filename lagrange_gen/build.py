@@ -82,7 +82,7 @@ from .toolchain import (  # noqa: F401 - re-exported: the build's settings and t
     build_jobs,
     compile_module,
     compiler_version,
-    size_optimise,
+    size_optimise,  # noqa: F401
     translation_cache_dir,
     translation_key,
     wrapper_object_key,
