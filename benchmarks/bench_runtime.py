@@ -248,6 +248,14 @@ def hand_c_module(eom):
 
 
 # ------------------------------------------------------------------ measurements
+def cpu_now() -> float:
+    """CPU seconds of this process and its finished children (the compilers): robust to a loaded host."""
+    import resource
+
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+
+
 def per_call_us(fun, args, number=20000) -> float:
     fun(*args)
     best = min(timeit.repeat(lambda: fun(*args), number=number, repeat=5))
@@ -259,7 +267,9 @@ def bench_model(model_fn, y0_fn, inputs_fn, use_pydy: bool, hand: bool = False, 
     t0 = time.perf_counter()
     eom = lg.derive(model_fn())
     out["derive_s"] = time.perf_counter() - t0
+    c0 = cpu_now()
     s = lg.build(eom, force=True)
+    out["lg_build_cpu_s"] = cpu_now() - c0
     out.update(model=eom.name, dof=s.nf, half_dof=s.nh, ops_before=s.ops_before, ops_after=s.ops_after,
                generate_s=s.timings["generate"], compile_s=s.timings["compile"], mass_kind=s.info["mass_kind"],
                lg_generate_compile_s=s.timings["generate"] + s.timings["compile"],
@@ -342,8 +352,10 @@ def _bench_pydy(eom, s, t, inputs, y0, ref, scale, x, w, solver, integrate=True)
     from scipy.interpolate import CubicSpline
 
     out: dict = {}
+    c0 = cpu_now()
     fun, tg = pydy_rhs(eom, solver)
     out["pydy_generate_compile_s"] = tg
+    out["pydy_generate_compile_cpu_s"] = cpu_now() - c0
     p = s.defaults
     nw = len(s.inputs)
     r0 = np.concatenate([w, np.zeros(nw)]) if nw else None
@@ -384,7 +396,8 @@ def targets(res: dict) -> dict:
     for m in res["models"]:
         lg_s, py_s = m.get("lg_generate_compile_s"), m.get("pydy_generate_compile_s")
         out[m["model"]] = {"lg_generate_compile_s": lg_s, "pydy_generate_compile_s": py_s,
-                           "at_or_below_pydy": None if py_s is None else lg_s <= py_s}
+                           "at_or_below_pydy": None if py_s is None else lg_s <= py_s,
+                           "lg_build_cpu_s": m.get("lg_build_cpu_s"), "pydy_cpu_s": m.get("pydy_generate_compile_cpu_s")}
         if m["model"] == "bench_pendulum20":
             out[m["model"]]["under_20_s"] = lg_s < 20.0
     f = res.get("freight_cli")
