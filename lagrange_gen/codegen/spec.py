@@ -14,7 +14,7 @@ from .layout import StateLayout
 
 __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ModuleSpec"]
 
-#: The structures of a matrix solved at run time (``templates/matrix.pyx.j2`` has one macro per kind):
+#: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
 #: ``none`` (empty), ``const`` (only parameters: LU-factored once per parameter set), ``diag_const``
 #: (inverted once per parameter set), ``diag_state`` (divided through at each call), ``general``
 #: (LU-factored at each call).
