@@ -43,6 +43,13 @@ def test_source_key_hit_and_imported_file_change(tmp_path, lg_build_dir):
     assert hit is not None and hit["module_name"].startswith("lg_src_key_osc_")
     r2 = _run(model, tmp_path)
     assert r2.returncode == 0 and "cache hit on the model's source" in r2.stdout and "derivation" not in r2.stdout
+    # the hit imports none of the heavy libraries (lazy package import): it stays a fraction of a second
+    code = ("import sys; from lagrange_gen.cli import main; rc = main([%r]); "
+            "print(rc, sorted(m for m in ('sympy', 'symengine', 'jinja2', 'scipy', 'Cython.Compiler') if m in sys.modules))"
+            % str(model))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=300,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert r.returncode == 0 and r.stdout.strip().splitlines()[-1] == "0 []", (r.stdout, r.stderr)
     # other settings: not the same key
     assert lookup_source(model, dict(SETTINGS, cse=False)) is None
     # the imported file changes (a different stiffness): the source key misses, the model is derived again
