@@ -30,7 +30,7 @@ from .errors import BuildError
 if TYPE_CHECKING:
     from .codegen import Generated
 
-__all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "HOT_PARTS", "INLINE_BODY_LINES", "size_optimise",
+__all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "O0_BODY_LINES", "HOT_PARTS", "INLINE_BODY_LINES", "size_optimise",
            "compiler_version", "build_jobs", "translation_cache_dir", "translation_key", "wrapper_object_key",
            "compile_module"]
 
@@ -151,6 +151,10 @@ def compile_module(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> 
 #: compiled at ``-O1`` (gcc's ``-O2`` passes cost superlinear time on long straight-line code),
 #: except :data:`HOT_PARTS`.
 O1_BODY_LINES = 2000
+
+#: A body (not :data:`HOT_PARTS`) longer than this is compiled at ``-O0``: the Jacobian of the
+#: 20-link pendulum (9 500 lines) took 62 s of gcc at ``-O1``; it serves the stiff method only.
+O0_BODY_LINES = 6000
 
 #: The expression bodies kept at the module's level whatever their size: the right-hand side
 #: (``lg_rhs``, and ``lg_rhs_post`` which repeats it for the outputs); ``lg_setup`` runs once per
@@ -407,7 +411,8 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
         if not fname.endswith(".c") or fname in inline:
             continue
         part = fname[3:-2]
-        level = ["-O1"] if part not in HOT_PARTS and text.count("\n") > O1_BODY_LINES else []
+        lines = text.count("\n")
+        level = [] if part in HOT_PARTS else ["-O0"] if lines > O0_BODY_LINES else ["-O1"] if lines > O1_BODY_LINES else []
         obj = tmp / f"{fname[:-2]}.o"
         objs.append(obj)
         jobs.submit(len(text), fname, comp + level + ["-c", str(tmp / fname), "-o", str(obj)])
