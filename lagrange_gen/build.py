@@ -1,4 +1,11 @@
-"""Build: compile the emitted Cython module of an EOM, with a content-hash cache.
+"""Build: compile the emitted module of an EOM, with a content-hash cache.
+
+A module is two kinds of source (:func:`lagrange_gen.codegen.generate`): the plain C of the
+expression bodies (``lg_setup``, ``lg_rhs``, ``lg_rhs_post``, ``lg_jac``: one translation unit
+each, plus ``lg_meta.c`` with the model's names and defaults and the module's init function), and
+the Cython module (integrators, LTI recursion, post-processing, Python API), whose text names the
+model only through the size macros of ``lg_body.h``.  The compiler processes run side by side
+(:func:`build_jobs`, the largest source first); Cython translates the module meanwhile.
 
 The module of model ``<model>`` is named ``<model>_<hash12>`` where the hash covers the equations
 themselves (mass matrix, forcing, outputs, element forces, names and order of coordinates, half
@@ -10,10 +17,18 @@ compiler a cached module is still found by its base key, kept in its record.  Th
 computed without generating code, so a cache hit costs a hash, a checksum and an import; the code
 is generated only on a miss.
 
+Shared by every build folder, the *translation cache* (:func:`translation_cache_dir`) keeps
+Cython's C of each Cython module text (:func:`translation_key`: the text, Cython's and SciPy's
+versions) and the compiled object of each (:func:`wrapper_object_key`: the translation, the size
+header, the compile command, the compiler's version), each with its SHA-256: models of one
+structure (the same sizes; the hoisted constants rounded up to a power of two) compile only their
+expression bodies and link.  A damaged entry is ignored and replaced.
+
 Next to each module a small ``<module>.json`` keeps what generation reported (operation counts,
 structure) for the :class:`System` of a cache hit, with the keys and the size and SHA-256 of the
 compiled file: a module that does not match them (truncated, emptied, altered) is rebuilt, never
-imported.  Builds go to ``$LAGRANGE_GEN_BUILD_DIR`` if set, else to the repository's
+imported.  ``<module>.pyx`` and ``<module>_body.c`` are the sources, for reading.  Builds go to
+``$LAGRANGE_GEN_BUILD_DIR`` if set, else to the repository's
 ``generated/`` folder (a source checkout, if writable), else ``./generated``; a folder that
 cannot be written is a :class:`~lagrange_gen.errors.BuildError` naming it.  Two processes
 building the same module serialise on an ``fcntl`` lock; each compiles in its own
@@ -22,7 +37,9 @@ build are reaped by the next build, :func:`reap_stale`), and the compiled file i
 place by an atomic rename, so a reader never sees a half-written module.
 
 ``lagrange_gen.build`` is the function :func:`build` (the package binds it over this module's
-name, as for ``derive``); reach this module by ``from lagrange_gen.build import ...``.
+name, as for ``derive``); reach this module by ``from lagrange_gen.build import ...``.  Importing
+this module imports neither sympy nor Cython nor Jinja2 (they are imported when a module is
+generated), so that a cache hit of the command line stays light.
 
 A built module can be imported directly, without lagrange_gen's help::
 
@@ -32,44 +49,63 @@ A built module can be imported directly, without lagrange_gen's help::
 """
 from __future__ import annotations
 
-import contextlib
 import fcntl
 import functools
 import glob
 import hashlib
 import importlib.machinery
 import importlib.util
-import io
 import json
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import sysconfig
 import time
 from pathlib import Path
 from types import ModuleType
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from ._version import __version__
-from .codegen import Generated, StateLayout, content_key, generate
-from .eom import EOM
 from .errors import BuildError
-from .system import System
+from .toolchain import (  # noqa: F401 - re-exported: the build's settings and tools
+    EXTRA_COMPILE_ARGS,
+    HOT_FUNCTIONS,
+    HOT_PARTS,
+    INLINE_BODY_LINES,
+    O0_BODY_LINES,
+    O1_BODY_LINES,
+    O1_FUNCTION_LINES,
+    _atomic_write,
+    _compiler,
+    build_jobs,
+    compile_module,
+    compiler_version,
+    size_optimise,  # noqa: F401
+    translation_cache_dir,
+    translation_key,
+    wrapper_object_key,
+)
+
+if TYPE_CHECKING:  # imported on use: a cache hit of the command line needs neither sympy nor Cython nor Jinja2
+    from .eom import EOM
+    from .system import System
 
 __all__ = ["System", "build", "build_dir", "fingerprint", "compiler_version", "module_key", "reap_stale", "EXTRA_COMPILE_ARGS",
-           "source_key", "lookup_source", "record_source"]
-
-#: Flags added to Python's own compile flags (they come last, so -O2 overrides its -O3: gcc is 20-30 %
-#: faster on the large generated files and the right-hand side is as fast; no -ffast-math:
-#: results stay IEEE).
-EXTRA_COMPILE_ARGS = ["-O2", "-fno-math-errno", "-fno-trapping-math", "-Wno-unused-variable",
-                      "-Wno-unused-but-set-variable", "-Wno-unused-function", "-Wno-maybe-uninitialized"]
+           "source_key", "lookup_source", "record_source", "build_jobs", "translation_cache_dir", "translation_key",
+           "wrapper_object_key"]
 
 _loaded: dict[str, ModuleType] = {}
+
+
+def __getattr__(name: str):
+    if name == "System":  # re-exported, imported on first use (it imports sympy)
+        from .system import System
+
+        return System
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def build_dir(out: str | os.PathLike | None = None) -> Path:
@@ -89,27 +125,6 @@ def build_dir(out: str | os.PathLike | None = None) -> Path:
         except OSError:
             pass
     return Path.cwd() / "generated"
-
-
-def _compiler() -> list[str]:
-    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
-    return cc.split()
-
-
-def compiler_version() -> str | None:
-    """The first line of ``<cc> --version`` ("" if it prints none), or None if the C compiler is not found."""
-    return _compiler_version(tuple(_compiler()), os.environ.get("PATH", ""))
-
-
-@functools.lru_cache(maxsize=16)
-def _compiler_version(cc: tuple, path: str) -> str | None:
-    if not cc or shutil.which(cc[0], path=path or None) is None:
-        return None
-    try:
-        r = subprocess.run(list(cc) + ["--version"], capture_output=True, text=True, timeout=20)
-    except (OSError, subprocess.SubprocessError):
-        return ""
-    return "".join(r.stdout.splitlines()[:1])
 
 
 def fingerprint() -> str:
@@ -136,6 +151,7 @@ def _fingerprint(env: tuple, extra: tuple) -> str:
         f"cflags={sysconfig.get_config_var('CFLAGS')}|{os.environ.get('CFLAGS', '')}|{os.environ.get('CPPFLAGS', '')}",
         f"ldshared={os.environ.get('LDSHARED') or sysconfig.get_config_var('LDSHARED')}|{os.environ.get('LDFLAGS', '')}",
         f"extra={' '.join(extra)}", f"o1_function_lines={O1_FUNCTION_LINES}:{','.join(HOT_FUNCTIONS)}",
+        f"o1_body_lines={O1_BODY_LINES}:{O0_BODY_LINES}:{','.join(HOT_PARTS)};inline_body_lines={INLINE_BODY_LINES}",
         f"python={platform.python_implementation()} {sys.version.split()[0]} {sysconfig.get_config_var('EXT_SUFFIX')}",
         f"cython={Cython.__version__}", f"numpy={np.__version__}", f"lagrange_gen={__version__}",
     ]
@@ -167,193 +183,6 @@ def _import(modname: str, path: Path) -> ModuleType:
         sys.modules[modname] = mod
     _loaded[key] = mod
     return mod
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-class _FdLog:
-    def __init__(self, f) -> None:
-        self.f = f
-
-    def read_now(self) -> str:
-        self.f.flush()
-        self.f.seek(0)
-        return self.f.read().decode(errors="replace").strip()
-
-
-@contextlib.contextmanager
-def _fd_capture():
-    """Capture what subprocesses write to file descriptors 1 and 2 (the compiler's own messages)."""
-    import tempfile
-
-    with tempfile.TemporaryFile() as f:
-        saved = [os.dup(1), os.dup(2)]
-        try:
-            sys.stdout.flush()
-            sys.stderr.flush()
-        except (AttributeError, ValueError):
-            pass
-        os.dup2(f.fileno(), 1)
-        os.dup2(f.fileno(), 2)
-        try:
-            yield _FdLog(f)
-        finally:
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            os.close(saved[0])
-            os.close(saved[1])
-
-
-#: A C function of the Cython output longer than this many lines is compiled at ``-O1`` (its
-#: straight-line expression body costs gcc's ``-O2`` passes superlinear time);
-#: the rest of the module keeps :data:`EXTRA_COMPILE_ARGS`' level.
-O1_FUNCTION_LINES = 6000
-
-#: Functions kept at the module's level whatever their size: the right-hand side (measured on the
-#: 20-link pendulum, -O1 makes its call 10-20 % slower); the rule serves ``_setup`` (once per
-#: parameter set) and ``_jac`` (the largest function, used by the stiff method only).
-HOT_FUNCTIONS = ("__rhs", "__rhs_post")
-
-_PRAGMA_PUSH = ('#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC push_options\n'
-                '#pragma GCC optimize ("O1")\n#endif\n')
-_PRAGMA_POP = '#if defined(__GNUC__) && !defined(__clang__)\n#pragma GCC pop_options\n#endif\n'
-
-
-def size_optimise(ctext: str, max_lines: int = O1_FUNCTION_LINES) -> tuple[str, list[str]]:
-    """Wrap each top-level function of the Cython C text ``ctext`` longer than ``max_lines`` lines
-    (except :data:`HOT_FUNCTIONS`) in
-    ``#pragma GCC optimize ("O1")`` (GCC only; other compilers see nothing), and drop Cython's
-    source-line comments inside it.  Returns the new text and the names of the functions wrapped.
-
-    A function is a line at column 0 that starts with ``static `` and ends with ``{``, up to the
-    next line that is ``}``: the form Cython writes its functions in.
-    """
-    lines = ctext.splitlines(keepends=True)
-    out: list[str] = []
-    names: list[str] = []
-    i, n = 0, len(lines)
-    while i < n:
-        ln = lines[i]
-        if ln.startswith("static ") and ln.rstrip().endswith("{") and "(" in ln:
-            j = i + 1
-            while j < n and lines[j].rstrip("\r\n") != "}":
-                j += 1
-            name = ln.split("(", 1)[0].split()[-1].lstrip("*")
-            if j < n and j - i > max_lines and not name.endswith(HOT_FUNCTIONS):
-                names.append(name)
-                out.append(_PRAGMA_PUSH)
-                body, in_comment = [], False
-                for b in lines[i:j + 1]:
-                    st = b.lstrip()
-                    if in_comment:
-                        in_comment = "*/" not in b
-                        continue
-                    if st.startswith('/* "') and b.startswith("  "):  # Cython's quotation of the .pyx
-                        in_comment = "*/" not in b
-                        continue
-                    body.append(b)
-                out.extend(body)
-                out.append(_PRAGMA_POP)
-                i = j + 1
-                continue
-        out.append(ln)
-        i += 1
-    return "".join(out), names
-
-
-def _compile(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> None:
-    """Cythonize and compile into a private directory ``.build_<module>_<pid>``, then rename into ``out``.
-
-    The private directory is removed when done, and when the build is interrupted (Ctrl-C or
-    any other exception); after a :class:`BuildError` it is kept for inspection (the message
-    names it) until :func:`reap_stale` removes it.  A killed build leaves it to :func:`reap_stale`.
-    """
-    tmp = out / f".build_{gen.module_name}_{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    try:
-        _compile_in(gen, tmp, so_path, pyx_path)
-    except BuildError:
-        raise
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> None:
-    """Cythonize and compile ``gen`` in the private directory ``tmp``; move the results into place."""
-    from Cython.Build import cythonize
-    from Cython.Compiler.Errors import CompileError as CyCompileError
-    from setuptools import Distribution, Extension
-    from setuptools.command.build_ext import build_ext
-
-    modname = gen.module_name
-    src = tmp / f"{modname}.pyx"
-    src.write_text(gen.source)
-    cfile = tmp / f"{modname}.c"
-    log = io.StringIO()
-    try:
-        with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
-            exts = cythonize([Extension(modname, [str(src)], extra_compile_args=list(EXTRA_COMPILE_ARGS))],
-                             quiet=True, language_level=3, force=True)
-    except (CyCompileError, Exception) as exc:  # Cython reports errors on stderr, then raises
-        raise BuildError(
-            f"Cython failed on {src} (model {gen.module_name}):\n{log.getvalue().strip() or exc}\n"
-            f"(source kept in {tmp})") from None
-    try:
-        ctext, _ = size_optimise(cfile.read_text())
-        cfile.write_text(ctext)
-    except OSError as exc:
-        raise BuildError(f"cannot rewrite the C source {cfile}: {exc}") from None
-    messages: list[str] = []
-
-    class _Quiet(build_ext):
-        def build_extensions(self) -> None:  # noqa: D102
-            comp = self.compiler
-            comp.compiler_so = [a for a in comp.compiler_so if a not in ("-g",)]
-
-            def spawn(cmd, **kw):
-                r = subprocess.run(cmd, capture_output=True, text=True)
-                if r.stdout.strip() or r.stderr.strip():
-                    messages.append((r.stdout + r.stderr).strip())
-                if r.returncode != 0:
-                    from distutils.errors import DistutilsExecError
-
-                    raise DistutilsExecError(f"command {cmd[0]!r} failed with exit code {r.returncode}:\n{(r.stderr or r.stdout).strip()}")
-
-            comp.spawn = spawn
-            super().build_extensions()
-
-    dist = Distribution({"name": modname, "ext_modules": exts})
-    cmd = _Quiet(dist)
-    cmd.build_lib = str(tmp)
-    cmd.build_temp = str(tmp / "obj")
-    cmd.inplace = False
-    try:
-        with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log), _fd_capture() as fdlog:
-            try:
-                cmd.ensure_finalized()
-                cmd.run()
-            finally:
-                messages.extend(m for m in [fdlog.read_now()] if m)
-        built = Path(cmd.get_ext_fullpath(modname))
-        if not built.is_file():
-            raise BuildError(f"the compiler produced no module for {src}")
-    except BuildError:
-        raise
-    except Exception as exc:
-        detail = "\n".join(messages).strip() or str(exc)
-        raise BuildError(
-            f"compiling model {gen.module_name} failed ({type(exc).__name__}: {exc}).\n"
-            f"compiler output:\n{detail}\nfiles: {src} (Cython source), {cfile} (C source); kept in {tmp}") from None
-    os.replace(built, so_path)
-    os.replace(src, pyx_path)
 
 
 # ------------------------------------------------------------------ the cache
@@ -485,10 +314,10 @@ def _find_cached(outdir: Path, name: str, base: str) -> tuple[str, dict] | None:
 
 
 def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacobian: bool,
-                  force: bool) -> tuple[dict, bool, float, float]:
+                  force: bool) -> tuple[dict, bool, float, float, dict]:
     """Generate and compile under the module's lock (unless another process just did).
 
-    Returns ``(meta, cache_hit, generation seconds, compile seconds)``.
+    Returns ``(meta, cache_hit, generation seconds, compile seconds, compile statistics)``.
     """
     outdir = paths.so.parent
     try:
@@ -500,13 +329,15 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
         try:
             meta = None if force else _read_meta(paths, key)
             if meta is not None:  # built meanwhile by another process
-                return meta, True, 0.0, 0.0
+                return meta, True, 0.0, 0.0, {}
             reap_stale(outdir)
+            from .codegen import generate
+
             tg0 = time.perf_counter()
             gen = generate(eom, cse=cse, jacobian=jacobian, key=key)
             tg = time.perf_counter() - tg0
             tc0 = time.perf_counter()
-            _compile(gen, outdir, paths.so, paths.pyx)
+            cstats = compile_module(gen, outdir, paths.so, paths.pyx)
             tc = time.perf_counter() - tc0
             size, sha = _digest(paths.so)
             meta = {"hash": gen.hash, "base_key": base, "module_name": gen.module_name, "ops_before": gen.ops_before,
@@ -516,7 +347,7 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
             raise _unwritable(outdir, exc) from None
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
-    return meta, False, tg, tc
+    return meta, False, tg, tc, cstats
 
 
 def _module_key(eom: EOM, outdir: Path, base: str, force: bool) -> str:
@@ -561,6 +392,10 @@ def build(eom: EOM, *, out: str | os.PathLike | None = None, cse: bool = True, j
         the file paths), if there is no C compiler and the module is not cached, or if the
         build folder cannot be written.
     """
+    from .codegen import StateLayout, content_key
+    from .eom import EOM
+    from .system import System
+
     if not isinstance(eom, EOM):
         raise BuildError(f"build() takes the EOM from lagrange_gen.derive, got {type(eom).__name__}")
     t0 = time.perf_counter()
@@ -574,9 +409,9 @@ def build(eom: EOM, *, out: str | os.PathLike | None = None, cse: bool = True, j
     key = _module_key(eom, outdir, base, force)
     paths = _paths(outdir, eom.name, key)
     meta = None if force else _read_meta(paths, key)
-    hit, tg, tc = meta is not None, 0.0, 0.0
+    hit, tg, tc, cstats = meta is not None, 0.0, 0.0, {}
     if not hit:
-        meta, hit, tg, tc = _build_locked(eom, paths, key, base, cse, jacobian, force)
+        meta, hit, tg, tc, cstats = _build_locked(eom, paths, key, base, cse, jacobian, force)
     t2 = time.perf_counter()
     if force and str(paths.so) in _loaded:
         del _loaded[str(paths.so)]
@@ -594,7 +429,8 @@ def build(eom: EOM, *, out: str | os.PathLike | None = None, cse: bool = True, j
         inputs=tuple(mod.INPUTS), outputs=tuple(mod.OUTPUTS), elements=tuple(mod.ELEMENTS),
         state_names=lay.state_names, full_index=lay.full_index, half_index=lay.half_index,
         n=lay.n, nf=lay.nf, nh=lay.nh, nx=lay.nx, ops_before=int(meta["ops_before"]), ops_after=int(meta["ops_after"]),
-        timings={"generate": tg, "compile": tc, "import": t3 - t2, "total": t3 - t0},
+        timings={"generate": tg, "compile": tc, "import": t3 - t2, "total": t3 - t0,
+                 **{k: v for k, v in cstats.items() if k in ("cython", "cc_cpu", "wrapper_cc_cpu")}},
         settings={"cse": cse, "jacobian": jacobian}, info=dict(meta["info"]),
     )
 
@@ -609,9 +445,10 @@ _INDEX_MAX = 512  # entries kept per table (the oldest are dropped)
 @functools.lru_cache(maxsize=1)
 def _package_digest() -> str:
     """SHA-256 of every source file of lagrange_gen and every template (derivation and generation)."""
-    from .codegen.key import TEMPLATE_DIR
-
     pkg = Path(__file__).resolve().parent
+    TEMPLATE_DIR = pkg.parent / "templates"  # as lagrange_gen.codegen.key.TEMPLATE_DIR, without importing sympy
+    if not TEMPLATE_DIR.is_dir():
+        TEMPLATE_DIR = pkg / "templates"
     h = hashlib.sha256()
     files = sorted(pkg.rglob("*.py")) + sorted(TEMPLATE_DIR.rglob("*.j2"))
     for f in files:

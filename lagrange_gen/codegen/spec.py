@@ -14,7 +14,7 @@ from .layout import StateLayout
 
 __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ModuleSpec"]
 
-#: The structures of a matrix solved at run time (``templates/matrix.pyx.j2`` has one macro per kind):
+#: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
 #: ``none`` (empty), ``const`` (only parameters: LU-factored once per parameter set), ``diag_const``
 #: (inverted once per parameter set), ``diag_state`` (divided through at each call), ``general``
 #: (LU-factored at each call).
@@ -151,7 +151,9 @@ class ModuleSpec:
     name, version, hash : str
         Model name, lagrange_gen version and content hash.
     header : tuple of str
-        The comment lines opening the file.
+        The comment lines opening the ``.pyx`` file.
+    cheader : tuple of str
+        The same, as C comments: the lines opening each C file of the expression bodies.
     layout : StateLayout
         The state ``x = [q, q'_f]``.
     names : NamesSpec
@@ -172,6 +174,7 @@ class ModuleSpec:
     version: str
     hash: str
     header: tuple
+    cheader: tuple
     layout: StateLayout
     names: NamesSpec
     np: int
@@ -223,6 +226,13 @@ class ModuleSpec:
     @property
     def nk1(self) -> int:  # noqa: D102
         return max(1, self.nk)
+
+    @property
+    def nk_cap(self) -> int:
+        """Room for the hoisted constants in the parameter context: ``nk`` rounded up to a power of two
+        (so that the compiled Cython module, which only allocates the context, is shared by models
+        whose ``nk`` differ a little)."""
+        return 1 << max(0, self.nk - 1).bit_length()
 
     @property
     def ny1(self) -> int:  # noqa: D102
