@@ -29,13 +29,16 @@ def update_golden(request) -> bool:
 def lg_build_dir(tmp_path_factory):
     """One build directory for the whole session (set before any build)."""
     d = tmp_path_factory.mktemp("lg_build")
-    old = os.environ.get("LAGRANGE_GEN_BUILD_DIR")
+    # the Cython translation cache too: the suite neither reads nor fills the user's ~/.cache
+    saved = {k: os.environ.get(k) for k in ("LAGRANGE_GEN_BUILD_DIR", "LAGRANGE_GEN_CACHE_DIR")}
     os.environ["LAGRANGE_GEN_BUILD_DIR"] = str(d)
+    os.environ["LAGRANGE_GEN_CACHE_DIR"] = str(tmp_path_factory.mktemp("lg_translations"))
     yield d
-    if old is None:
-        os.environ.pop("LAGRANGE_GEN_BUILD_DIR", None)
-    else:
-        os.environ["LAGRANGE_GEN_BUILD_DIR"] = old
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 # ------------------------------------------------------------------ models
