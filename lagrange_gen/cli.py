@@ -71,7 +71,7 @@ def make_parser(active: str | None = None) -> argparse.ArgumentParser:
     s.add_argument("--dt", type=float, default=1e-3, help="output spacing in s (default 1e-3)")
     s.add_argument("--inputs", metavar="CSV", help="CSV with a column t and one column per model input")
     s.add_argument("--params", default="", help="parameter overrides: name=value,name=value")
-    s.add_argument("--method", default="dopri5", choices=["dopri5", "rk4", "rosenbrock", "exact"], help="integrator")
+    s.add_argument("--method", default="dopri5", choices=["dopri5", "rk4", "rosenbrock", "rosw", "exact"], help="integrator")
     s.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (adaptive methods)")
     s.add_argument("--atol", type=float, default=1e-8, help="absolute tolerance (adaptive methods)")
     s.add_argument("--out", metavar="CSV", help="result CSV (default: print a summary only)")
