@@ -18,7 +18,7 @@ from .fit import FitResult, Setup
 from .trace import ALPHA
 
 __all__ = ["GateResult", "Gate", "RefitContext", "GATES", "ROUND_RULE", "rules_text", "evaluate",
-           "MIN_SHARE", "MIN_CONTRIBUTION", "MIN_SIGNAL"]
+           "MIN_SHARE", "MIN_CONTRIBUTION", "MIN_SIGNAL", "BOUND_TOL"]
 
 #: an effect must remove at least this share of the residual sum of squares beyond the noise estimate
 #: (second differences of the residual, :func:`~.trace.noise_variance`)
@@ -29,6 +29,9 @@ MIN_CONTRIBUTION = 0.5
 #: and by at least this fraction of the measured channel's standard deviation (RMS, in its most affected
 #: channel): the noise estimate can be ~0 (noise-free data), the signal cannot
 MIN_SIGNAL = 1e-3
+#: an effect parameter within this relative distance of a bound of its refit (``refit_bounds``) ended
+#: at that bound: the data did not determine it (they pull it beyond the range its kind allows)
+BOUND_TOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -113,6 +116,30 @@ def _material_signal(ctx: RefitContext) -> GateResult:
                       f"channel's standard deviation in its most affected channel; at least {MIN_SIGNAL:g} required)")
 
 
+def _at_bound(ctx: RefitContext) -> str:
+    """The first fitted effect parameter of ``ctx`` that ended at a bound of its refit, in words ('' if none)."""
+    c = ctx.cand
+    names = c.param_names()
+    hit = getattr(ctx.refit, "at_bound", {}) or {}
+    for key, (lo, hi) in c.spec.refit_bounds(c, ctx.record_s).items():
+        v = ctx.values.get(key)
+        if v is None or key in c.fixed_keys():
+            continue
+        v = float(v)
+        for side, b in (("lower", lo), ("upper", hi)):
+            flagged = names.get(key) in hit and hit[names[key]][0] == side
+            if flagged or (np.isfinite(b) and abs(v - b) <= BOUND_TOL * max(abs(b), 1e-12)):
+                return f"{key} = {v:.4g} ended at the {side} bound ({b:.4g}) of its refit"
+    return ""
+
+
+def _determined(ctx: RefitContext) -> GateResult:
+    bad = _at_bound(ctx)
+    return GateResult(not bad, "determined", f"not determined by the data ({bad}: the data pull it beyond the "
+                      f"range its kind allows, so the value is no estimate and the effect stands in for something "
+                      f"else)" if bad else "")
+
+
 def _plausible(ctx: RefitContext) -> GateResult:
     bad = ctx.cand.spec.implausible(ctx)
     return GateResult(not bad, "plausible", f"not physically plausible ({bad})" if bad else "")
@@ -135,6 +162,9 @@ GATES: tuple[Gate, ...] = (
     Gate("material against the signal", f"material against the signal: switching it off changes the outputs by at "
          f"least {MIN_SIGNAL:g} of the measured channel's standard deviation (RMS) in some channel (noise-free data "
          f"has no noise floor to compare with)", _material_signal),
+    Gate("determined", f"determined by the data: no fitted parameter of the effect ended at (within "
+         f"{BOUND_TOL:g} relative of) a bound of its refit, e.g. a flexible mode's damping ratio at its lower bound "
+         f"(a lightly damped resonance fitted to a line of the input)", _determined),
     Gate("plausible", _plausible_rule(), _plausible),
 )
 

@@ -77,6 +77,12 @@ class Outcome:
 TIE_BIC = 2.0
 #: evaluation budget of a candidate's refit in full
 REFIT_NFEV = 30
+#: a candidate that explains at least this share of the residual in the (linearised) scoring is refitted
+#: in full even when the scoring's F test is not significant: that test counts the effective samples of
+#: the regression's residual, and a strong effect that removes the fast part of the residual leaves a
+#: slow remainder with few of them (Coulomb friction after an offset on a slow, closed-loop record).
+#: Its refit (nonlinear, simulated in full) must still pass every gate, the F test included
+REFIT_SHARE = 0.5
 #: budget for continuing a fit that stopped on its budget (before the next round, and an accepted refit)
 POLISH_NFEV = 80
 
@@ -279,7 +285,7 @@ def search_round(st: SearchState, rnd: int, refit_top: int, log) -> bool:
         log(f"residual line at {peak['frequency']:.3f} Hz is explained by the inputs "
             f"({peak['explained_by'] or 'coherence %.2f' % peak['coherence']}): no harmonic candidate")
     _remember(st, scored, rnd)
-    passing = [s for s in scored if s.passes][:refit_top]
+    passing = [s for s in scored if s.passes or (s.physical and s.score >= REFIT_SHARE)][:refit_top]
     if not passing:
         log("no candidate explains the residual better than chance: nothing added")
         return False
@@ -294,7 +300,7 @@ def search_round(st: SearchState, rnd: int, refit_top: int, log) -> bool:
         if ok:
             trials.append((res2.bic(), s, res2, st2, vals))
     if not trials:
-        log("no refit passes every gate (physical, significant, material, plausible): nothing more added")
+        log("no refit passes every gate (physical, significant, material, determined, plausible): nothing more added")
         return False
     bic, s, res2, st2, vals = select(st, trials)
     if bic >= st.current.bic():
