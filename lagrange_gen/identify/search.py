@@ -77,12 +77,6 @@ class Outcome:
 TIE_BIC = 2.0
 #: evaluation budget of a candidate's refit in full
 REFIT_NFEV = 30
-#: a candidate that explains at least this share of the residual in the (linearised) scoring is refitted
-#: in full even when the scoring's F test is not significant: that test counts the effective samples of
-#: the regression's residual, and a strong effect that removes the fast part of the residual leaves a
-#: slow remainder with few of them (Coulomb friction after an offset on a slow, closed-loop record).
-#: Its refit (nonlinear, simulated in full) must still pass every gate, the F test included
-REFIT_SHARE = 0.5
 #: budget for continuing a fit that stopped on its budget (before the next round, and an accepted refit)
 POLISH_NFEV = 80
 
@@ -285,7 +279,7 @@ def search_round(st: SearchState, rnd: int, refit_top: int, log) -> bool:
         log(f"residual line at {peak['frequency']:.3f} Hz is explained by the inputs "
             f"({peak['explained_by'] or 'coherence %.2f' % peak['coherence']}): no harmonic candidate")
     _remember(st, scored, rnd)
-    passing = [s for s in scored if s.passes or (s.physical and s.score >= REFIT_SHARE)][:refit_top]
+    passing = [s for s in scored if s.passes][:refit_top]
     if not passing:
         log("no candidate explains the residual better than chance: nothing added")
         return False
