@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import pytest
 
 from lagrange_gen.identify.effects import Candidate
+from lagrange_gen.identify.effects.coulomb_friction import V0_BOUNDS
 from lagrange_gen.identify.effects.flexible_mode import ZETA_BOUNDS
 from lagrange_gen.identify.gates import BOUND_TOL, GATES, RefitContext, evaluate, rules_text
 
@@ -62,3 +63,19 @@ def test_kinds_without_refit_bounds_pass_and_the_rules_name_the_gate():
 def test_damping_ratio_at_its_upper_bound_is_refused(zeta):
     r = _gate("determined").check(_ctx(zeta))
     assert not r.passed and "upper bound" in r.reason
+
+
+def test_a_bound_that_is_a_limit_of_the_law_passes():
+    # a Coulomb friction's smoothing v0 at its lower bound is practically sign(v): an answer, not a
+    # failure; at its upper bound (friction saturating only at the largest rates) it is refused
+    sv = 0.05
+    cand = Candidate("coulomb_friction", ("guide",), {"v0": 0.1 * sv, "rate_rms": sv}, label="guide_fric",
+                     init={"force": 18.0, "v0": 0.1 * sv})
+    lo, hi = V0_BOUNDS[0] * sv, V0_BOUNDS[1] * sv
+    ctx = RefitContext(None, None, cand, SimpleNamespace(at_bound={"guide_fric_v0": ("lower", lo)}),
+                       {"force": 18.7, "v0": lo}, 24.8)
+    assert _gate("determined").check(ctx).passed
+    ctx.values = {"force": 18.7, "v0": hi}
+    ctx.refit = SimpleNamespace(at_bound={})
+    r = _gate("determined").check(ctx)
+    assert not r.passed and "v0" in r.reason and "upper bound" in r.reason

@@ -127,6 +127,8 @@ def _at_bound(ctx: RefitContext) -> str:
             continue
         v = float(v)
         for side, b in (("lower", lo), ("upper", hi)):
+            if (key, side) in c.spec.limit_bounds:
+                continue
             flagged = names.get(key) in hit and hit[names[key]][0] == side
             if flagged or (np.isfinite(b) and abs(v - b) <= BOUND_TOL * max(abs(b), 1e-12)):
                 return f"{key} = {v:.4g} ended at the {side} bound ({b:.4g}) of its refit"
@@ -163,7 +165,8 @@ GATES: tuple[Gate, ...] = (
          f"least {MIN_SIGNAL:g} of the measured channel's standard deviation (RMS) in some channel (noise-free data "
          f"has no noise floor to compare with)", _material_signal),
     Gate("determined", f"determined by the data: no fitted parameter of the effect ended at (within "
-         f"{BOUND_TOL:g} relative of) a bound of its refit, e.g. a flexible mode's damping ratio at its lower bound "
+         f"{BOUND_TOL:g} relative of) a bound of its refit, other than a bound that is a limit of the kind's law "
+         f"(a friction smoothing at its sharpest is sign(v)), e.g. a flexible mode's damping ratio at its lower bound "
          f"(a lightly damped resonance fitted to a line of the input)", _determined),
     Gate("plausible", _plausible_rule(), _plausible),
 )

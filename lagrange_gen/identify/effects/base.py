@@ -127,6 +127,10 @@ class EffectKind:
     shared: bool = True
     #: sentence on what makes a fitted value implausible, for the report's rules ('' = none)
     plausibility_rule: str = ""
+    #: ``(key, side)`` pairs of refit bounds (``"lower"``/``"upper"``) that are a limit of the law itself:
+    #: a fitted value there is an answer, not a parameter the data failed to determine (a friction
+    #: smoothing at its sharpest is ``sign(v)``), so the ``determined`` gate lets it pass
+    limit_bounds: tuple = ()
     #: position in :data:`KINDS` (superset source order, candidate order at equal scores)
     order: int = 100
     #: coordinate kinds: extra coordinates the kind adds at its site (e.g. a flexible mode's mass).

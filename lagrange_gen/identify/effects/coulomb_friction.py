@@ -22,6 +22,8 @@ class CoulombFriction(EffectKind):
     params = (ParamSpec("force"), ParamSpec("v0", "+", False))
     evidence = "the residual follows the sign of the rate of {site}'s deflection"
     nonlinear_in_rate = True
+    #: v0 at its lower bound is practically sign(v): the ideal Coulomb law, not an undetermined value
+    limit_bounds = (("v0", "lower"),)
     order = 10
 
     def law(self, p: dict, aux: dict) -> str:

@@ -28,6 +28,8 @@ class StribeckFriction(EffectKind):
               ParamSpec("v0", "+", False, False))
     evidence = "the residual follows the sign of {site}'s deflection rate, stronger near rest (break-away)"
     nonlinear_in_rate = True
+    #: a Stribeck velocity at its lower bound is an abrupt drop from static to kinetic friction (a limit law)
+    limit_bounds = (("stribeck_velocity", "lower"),)
     order = 12
 
     def law(self, p: dict, aux: dict) -> str:
