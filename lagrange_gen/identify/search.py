@@ -294,7 +294,7 @@ def search_round(st: SearchState, rnd: int, refit_top: int, log) -> bool:
         if ok:
             trials.append((res2.bic(), s, res2, st2, vals))
     if not trials:
-        log("no refit passes every gate (physical, significant, material, plausible): nothing more added")
+        log("no refit passes every gate (physical, significant, material, determined, plausible): nothing more added")
         return False
     bic, s, res2, st2, vals = select(st, trials)
     if bic >= st.current.bic():
