@@ -42,6 +42,10 @@ class _Package(_types.ModuleType):
             return  # the function stays; the submodule is reached by ``from lagrange_gen.<name> import ...``
         super().__setattr__(name, value)
 
+    def __reduce__(self):
+        # pickled by name, like a plain module: a sweep's ``run`` that uses ``lg.`` travels to the workers
+        return (_importlib.import_module, (self.__name__,))
+
 
 _sys.modules[__name__].__class__ = _Package
 

@@ -21,3 +21,17 @@ def test_templates_are_package_data():
     conf = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert conf["package-dir"]["lagrange_gen.templates"] == "templates"
     assert list((ROOT / "templates").glob("*.j2"))
+
+
+def test_a_run_function_using_lg_pickles_for_dask_workers():
+    """A sweep's ``run`` written in a script (pickled by value) refers to ``lg``: the package pickles by name."""
+    import pickle
+
+    import cloudpickle
+
+    import lagrange_gen as lg
+
+    namespace = {"__name__": "__main__", "lg": lg}
+    exec("def run(system, params, seed):\n    return {'model': lg.Model.__name__}", namespace)
+    assert pickle.loads(pickle.dumps(lg)) is lg
+    assert pickle.loads(cloudpickle.dumps(namespace["run"]))(None, None, 0) == {"model": "Model"}
