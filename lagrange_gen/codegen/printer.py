@@ -57,6 +57,16 @@ class CythonPrinter(C99CodePrinter):
     def _print_Float(self, expr):  # noqa: D102
         return repr(float(expr))
 
+    #: the dialect: logical operators, Boolean constants (:class:`CPrinter` overrides them)
+    AND, OR, NOT, TRUE, FALSE = " and ", " or ", "(not {})", "True", "False"
+    SIGN = "(1.0 if ({a}) > 0 else (-1.0 if ({a}) < 0 else 0.0))"
+    HEAVISIDE = "(1.0 if ({a}) > 0 else ({h0} if ({a}) == 0 else 0.0))"
+
+    @staticmethod
+    def ternary(cond: str, a: str, b: str) -> str:
+        """The conditional expression ``a if cond else b`` in the dialect."""
+        return f"(({a}) if ({cond}) else ({b}))"
+
     def _print_Piecewise(self, expr):  # noqa: D102
         args = list(expr.args)
         if args[-1].cond != sp.true:
@@ -64,32 +74,32 @@ class CythonPrinter(C99CodePrinter):
         else:
             out = self._print(args.pop().expr)
         for e, c in reversed(args):
-            out = f"(({self._print(e)}) if ({self._print(c)}) else ({out}))"
+            out = self.ternary(self._print(c), self._print(e), out)
         return out
 
     def _print_And(self, expr):  # noqa: D102
-        return "(" + " and ".join(self._print(a) for a in expr.args) + ")"
+        return "(" + self.AND.join(self._print(a) for a in expr.args) + ")"
 
     def _print_Or(self, expr):  # noqa: D102
-        return "(" + " or ".join(self._print(a) for a in expr.args) + ")"
+        return "(" + self.OR.join(self._print(a) for a in expr.args) + ")"
 
     def _print_Not(self, expr):  # noqa: D102
-        return f"(not {self._print(expr.args[0])})"
+        return self.NOT.format(self._print(expr.args[0]))
 
     def _print_BooleanTrue(self, expr):  # noqa: D102
-        return "True"
+        return self.TRUE
 
     def _print_BooleanFalse(self, expr):  # noqa: D102
-        return "False"
+        return self.FALSE
 
     def _print_sign(self, expr):  # noqa: D102
         a = self._print(expr.args[0])
-        return f"(1.0 if ({a}) > 0 else (-1.0 if ({a}) < 0 else 0.0))"
+        return self.SIGN.format(a=a)
 
     def _print_Heaviside(self, expr):  # noqa: D102
         a = self._print(expr.args[0])
         h0 = self._print(expr.args[1]) if len(expr.args) > 1 else "0.5"
-        return f"(1.0 if ({a}) > 0 else ({h0} if ({a}) == 0 else 0.0))"
+        return self.HEAVISIDE.format(a=a, h0=h0)
 
     def _print_DiracDelta(self, expr):  # noqa: D102
         return "0.0"
@@ -117,36 +127,11 @@ class CPrinter(CythonPrinter):
     logical operators ``&&``/``||``/``!`` and the Boolean constants ``1``/``0``.
     """
 
-    def _print_Piecewise(self, expr):  # noqa: D102
-        args = list(expr.args)
-        if args[-1].cond != sp.true:
-            out = "NAN"
-        else:
-            out = self._print(args.pop().expr)
-        for e, c in reversed(args):
-            out = f"(({self._print(c)}) ? ({self._print(e)}) : ({out}))"
-        return out
+    AND, OR, NOT, TRUE, FALSE = " && ", " || ", "(!({}))", "1", "0"
+    SIGN = "((({a}) > 0) ? 1.0 : ((({a}) < 0) ? -1.0 : 0.0))"
+    HEAVISIDE = "((({a}) > 0) ? 1.0 : ((({a}) == 0) ? {h0} : 0.0))"
 
-    def _print_And(self, expr):  # noqa: D102
-        return "(" + " && ".join(self._print(a) for a in expr.args) + ")"
-
-    def _print_Or(self, expr):  # noqa: D102
-        return "(" + " || ".join(self._print(a) for a in expr.args) + ")"
-
-    def _print_Not(self, expr):  # noqa: D102
-        return f"(!({self._print(expr.args[0])}))"
-
-    def _print_BooleanTrue(self, expr):  # noqa: D102
-        return "1"
-
-    def _print_BooleanFalse(self, expr):  # noqa: D102
-        return "0"
-
-    def _print_sign(self, expr):  # noqa: D102
-        a = self._print(expr.args[0])
-        return f"((({a}) > 0) ? 1.0 : ((({a}) < 0) ? -1.0 : 0.0))"
-
-    def _print_Heaviside(self, expr):  # noqa: D102
-        a = self._print(expr.args[0])
-        h0 = self._print(expr.args[1]) if len(expr.args) > 1 else "0.5"
-        return f"((({a}) > 0) ? 1.0 : ((({a}) == 0) ? {h0} : 0.0))"
+    @staticmethod
+    def ternary(cond: str, a: str, b: str) -> str:
+        """The conditional expression ``cond ? a : b``."""
+        return f"(({cond}) ? ({a}) : ({b}))"
