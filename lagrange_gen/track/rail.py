@@ -67,7 +67,7 @@ excitation matters (``docs/vehicle_track.md``).
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -290,6 +290,17 @@ class EulerBernoulliRail(ModalRail):
         qd2 = sp.Add(*[c.diff(t) ** 2 for c in self.coordinates])
         kin = m * half / 2 * qd2
         pot = sp.Add(*[EI * sp.Float(b ** 4) * half / 2 * c ** 2 for b, c in zip(self.wavenumbers(), self.coordinates)])
+        return self._add_energies(model, m, kin, pot, qd2)
+
+    def _add_energies(self, model, m, kin: sp.Expr, pot: sp.Expr, qd2: sp.Expr) -> "EulerBernoulliRail":
+        """Add ``kin``, ``pot`` and the rail's weight to the model, and the modal damping
+        ``D = c_r L/4 sum q_k'^2`` (``qd2`` = the sum of the squared modal rates).
+
+        The weight per length ``m g`` does work ``m g int_0^L w dx = m g sum_k q_k 2L/(k pi)`` over the
+        odd modes ``k``.
+        """
+        p = self.prefix
+        half = sp.Float(self.length / 2)
         if self.gravity:
             g = sp.Float(GRAVITY)
             pot -= sp.Add(*[m * g * sp.Float(2 * self.length / (k * math.pi)) * c
@@ -355,17 +366,7 @@ class TimoshenkoRail(EulerBernoulliRail):
         kin = half / 2 * sp.Add(*[m * c.diff(t) ** 2 + rI * r.diff(t) ** 2 for c, r in zip(self.coordinates, self.rotations)])
         pot = half / 2 * sp.Add(*[EI * sp.Float(b ** 2) * r ** 2 + kGA * (sp.Float(b) * c - r) ** 2
                                   for b, c, r in zip(self.wavenumbers(), self.coordinates, self.rotations)])
-        if self.gravity:
-            g = sp.Float(GRAVITY)
-            pot -= sp.Add(*[m * g * sp.Float(2 * self.length / (k * math.pi)) * c
-                            for k, c in enumerate(self.coordinates, start=1) if k % 2 == 1])
-        model.kinetic_energy = model.kinetic_energy + kin
-        model.potential_energy = model.potential_energy + pot
-        if self.damping is not None:
-            c_r = _param(model, f"{p}_c", self.damping, "rail viscous damping per length (N s/m^2)")
-            self.symbols["c"] = c_r
-            model.dissipation = model.dissipation + c_r * half / 2 * sp.Add(*[c.diff(t) ** 2 for c in self.coordinates])
-        return self
+        return self._add_energies(model, m, kin, pot, sp.Add(*[c.diff(t) ** 2 for c in self.coordinates]))
 
     def modal_frequencies(self) -> np.ndarray:
         """Lower (bending) natural frequency of each mode pair (rad/s), numeric defaults."""
