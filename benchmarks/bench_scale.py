@@ -56,6 +56,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _growth import growth_exponent  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 T_END, RTOL, ATOL = 10.0, 1e-6, 1e-8
 FAMILIES = ("chain", "pendulum", "track")
@@ -154,14 +157,6 @@ def measure_one(family: str, n: int) -> dict:
     return out
 
 
-def _slope(xs, ys) -> float | None:
-    pts = [(np.log(a), np.log(b)) for a, b in zip(xs, ys) if a and b and b > 0]
-    if len(pts) < 2:
-        return None
-    a, b = np.array(pts).T
-    return float(np.polyfit(a, b, 1)[0])
-
-
 STAGES = ("derive_s", "generate_s", "compile_s", "build_s", "rhs_us", "run_10s_s", "rss_generate_compile_mb",
           "rss_compiler_mb")
 
@@ -169,9 +164,9 @@ STAGES = ("derive_s", "generate_s", "compile_s", "build_s", "rhs_us", "run_10s_s
 def exponents(rows: list[dict]) -> dict:
     """Growth exponents per stage (cost ~ n^p), and for linear models rhs ~ (nnz K + nnz C)^p."""
     ns = [r["n"] for r in rows]
-    out = {k: _slope(ns, [r.get(k) for r in rows]) for k in STAGES}
+    out = {k: growth_exponent(ns, [r.get(k) for r in rows]) for k in STAGES}
     if rows and "nnz_K" in rows[0]:
-        out["rhs_us_vs_nnz_KC"] = _slope([r["nnz_K"] + r["nnz_C"] for r in rows], [r["rhs_us"] for r in rows])
+        out["rhs_us_vs_nnz_KC"] = growth_exponent([r["nnz_K"] + r["nnz_C"] for r in rows], [r["rhs_us"] for r in rows])
     return out
 
 

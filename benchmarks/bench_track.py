@@ -39,6 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _growth import growth_exponent  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 L_RAIL, X0, WHEELBASE = 90.0, 3.0, 2.5
 RTOL, ATOL = 1e-6, 1e-9
@@ -130,14 +133,6 @@ def measure_one(family: str, n: int, speeds_kmh: list[float]) -> dict:
     return out
 
 
-def _slope(xs, ys) -> float | None:
-    pts = [(np.log(a), np.log(b)) for a, b in zip(xs, ys) if a and b and b > 0]
-    if len(pts) < 2:
-        return None
-    a, b = np.array(pts).T
-    return float(np.polyfit(a, b, 1)[0])
-
-
 STAGES = ("model_s", "derive_s", "generate_s", "compile_s", "build_s", "ops_after", "rhs_us", "run_1s_s")
 
 
@@ -145,7 +140,7 @@ def exponents(rows: list[dict]) -> dict:
     """Growth exponents per stage (cost ~ n^p)."""
     rows = [r for r in rows if "error" not in r]
     ns = [r["n"] for r in rows]
-    return {k: _slope(ns, [r.get(k) for r in rows]) for k in STAGES}
+    return {k: growth_exponent(ns, [r.get(k) for r in rows]) for k in STAGES}
 
 
 def main(argv=None) -> int:
