@@ -249,31 +249,55 @@ def bump_inputs(t: np.ndarray, speed: float, height: float = 0.005, length: floa
 
 
 def run_speeds(speeds=(15.0, 30.0, 45.0, 60.0), reading: str = "left", track: str = "modal", height: float = 0.005,
-               length: float = 1.0) -> dict:
-    """Rail deflection under the leading left wheel against speed: static, maximum, dynamic part."""
+               length: float = 1.0, start: str = "static", bump_start: float | None = None) -> dict:
+    """Rail deflection under the leading left wheel against speed: static, maximum, dynamic part.
+
+    ``start="static"``: every run starts at rest in the static equilibrium (the bump reaches the
+    leading wheel at ``bump_start``, default 0.1 s).  ``start="unloaded"``: the paper's start,
+    every coordinate zero (springs unloaded, wheels touching the rails) with gravity acting, so
+    the vehicle first drops onto the track (body acceleration ``-g`` at ``t = 0``); the bump
+    starts at ``bump_start``, default 0 (the paper's ``y = H sin(pi v t / L)`` for
+    ``0 <= t <= L / v`` under the leading wheel).
+    """
     import lagrange_gen as lg
     from lagrange_gen.runtime import static_equilibrium
 
+    if start not in ("static", "unloaded"):
+        raise ValueError(f"start must be 'static' or 'unloaded', got {start!r}")
+    t_bump = (0.1 if start == "static" else 0.0) if bump_start is None else float(bump_start)
     m = build_model(track)
     system = lg.build(lg.derive(m))
     q0 = np.array([-1e-3 if n.startswith(("z_w", "z_b", "z_c", "z_rail", "z_slp", "z_bal")) else
                    (1e-3 if n.startswith(("zs_", "zb_")) else 0.0) for n in system.coordinates])
     qe = static_equilibrium(system, q0=q0)
-    y0 = np.concatenate([qe, np.zeros_like(qe)])
+    y0 = np.concatenate([qe, np.zeros_like(qe)]) if start == "static" else np.zeros(2 * qe.size)
     out = {"n_coordinates": system.n, "track": track, "bump_reading": reading, "bump_H_mm": 1e3 * height,
-           "bump_L_m": length, "by_speed": {}}
+           "bump_L_m": length, "start": start, "bump_start_s": t_bump, "by_speed": {}}
     for v in speeds:
-        t_end = 0.1 + (axle_offsets()[-1] + length) / v + 0.4
+        t_end = max(t_bump + (axle_offsets()[-1] + length) / v + 0.4, 1.2)
         t = np.linspace(0.0, t_end, int(t_end * 5000) + 1)
-        res = lg.simulate(system, t, inputs=bump_inputs(t, v, height, length, reading=reading), y0=y0, max_step=1e-4)
+        res = lg.simulate(system, t, inputs=bump_inputs(t, v, height, length, t_start=t_bump, reading=reading),
+                          y0=y0, max_step=1e-4)
         w = res.outputs["rail_defl1"]
-        out["by_speed"][f"{v:g}"] = {"rail_defl_static_mm": 1e3 * float(w[0]), "rail_defl_max_mm": 1e3 * float(w.max()),
-                                     "rail_defl_dynamic_mm": 1e3 * float(w.max() - w[0]),
+        w_static = _static_deflection(system, qe)
+        out["by_speed"][f"{v:g}"] = {"rail_defl_static_mm": 1e3 * w_static, "rail_defl_max_mm": 1e3 * float(w.max()),
+                                     "rail_defl_max_time_s": float(t[int(np.argmax(w))]),
+                                     "rail_defl_dynamic_mm": 1e3 * float(w.max() - w_static),
                                      "acc_body_vert_max": float(np.abs(res.outputs["acc_body_vert"]).max()),
+                                     "acc_body_vert_t0": float(res.outputs["acc_body_vert"][0]),
                                      "acc_body_lat_max": float(np.abs(res.outputs["acc_body_lat"]).max()),
                                      "acc_body_roll_max": float(np.abs(res.outputs["acc_body_roll"]).max()),
                                      "_t": t, "_w": w}
     return out
+
+
+def _static_deflection(system, qe) -> float:
+    """``rail_defl1`` (m) in the static equilibrium ``qe``: a one-sample run at rest."""
+    import lagrange_gen as lg
+
+    t = np.array([0.0, 1e-6])
+    zero = {n: np.zeros(2) for n in system.inputs}
+    return float(lg.simulate(system, t, inputs=zero, y0=np.concatenate([qe, np.zeros_like(qe)])).outputs["rail_defl1"][0])
 
 
 def _main(argv=None) -> int:
@@ -285,9 +309,15 @@ def _main(argv=None) -> int:
     ap.add_argument("--speeds", type=float, nargs="+", default=[15.0, 30.0, 45.0, 60.0])
     ap.add_argument("--bump", choices=["left", "opposite"], default="left")
     ap.add_argument("--track", choices=["modal", "lumped"], default="modal")
+    ap.add_argument("--start", choices=["static", "unloaded"], default="static",
+                    help="start at rest in the static equilibrium, or unloaded (the paper's drop under gravity)")
+    ap.add_argument("--bump-start", type=float, default=None, help="time the bump reaches the leading wheel (s)")
+    ap.add_argument("--height", type=float, default=0.005, help="bump height H (m)")
+    ap.add_argument("--length", type=float, default=1.0, help="bump length L_b (m)")
+    ap.add_argument("--figure-name", default="vt_rail_deflection_speed.png")
     ap.add_argument("--figures", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
     a = ap.parse_args(argv)
-    out = run_speeds(a.speeds, a.bump, a.track)
+    out = run_speeds(a.speeds, a.bump, a.track, a.height, a.length, a.start, a.bump_start)
     if a.figures:
         import matplotlib
         matplotlib.use("Agg")
@@ -306,9 +336,10 @@ def _main(argv=None) -> int:
         ax2.legend(fontsize=7)
         for ax in (ax1, ax2):
             ax.grid(alpha=0.3)
-        fig.suptitle(f"Seed 003: bump ({a.bump} rail), {out['track']} track", fontsize=9)
+        fig.suptitle(f"Seed 003: {1e3 * a.height:g} mm x {a.length:g} m bump ({a.bump} rail), {out['track']} track, "
+                     f"start {a.start}", fontsize=9)
         fig.tight_layout()
-        path = Path(a.figures) / "vt_rail_deflection_speed.png"
+        path = Path(a.figures) / a.figure_name
         fig.savefig(path, dpi=90)
         out["figure"] = str(path)
     for row in out["by_speed"].values():

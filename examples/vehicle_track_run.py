@@ -4,7 +4,8 @@ Run::
 
     python examples/vehicle_track_run.py flat       [--speed 20] [--figures docs/figures]
     python examples/vehicle_track_run.py sleepers   [--counts 20 30 40]
-    python examples/vehicle_track_run.py active     [--speeds 10 15 20 30 40] [--maxiter 4] [--popsize 4]
+    python examples/vehicle_track_run.py resonance  [--speed 20]
+    python examples/vehicle_track_run.py active     [--speeds 10 15 20 30 40] [--irregularity cosine|random|both]
     python examples/vehicle_track_run.py all
 
 Each prints one JSON document with its figures and writes small PNGs ``vt_*.png``.
@@ -88,27 +89,36 @@ def at_rest(system, params=None) -> np.ndarray:
     return np.concatenate([qe, np.zeros_like(qe)])
 
 
-def dominant_period(t: np.ndarray, f: np.ndarray) -> float:
-    """Period (s) of the largest spectral peak of ``f - mean`` (Hann window, zero padded x8)."""
+def dominant_period(t: np.ndarray, f: np.ndarray, f_min: float = 30.0) -> float:
+    """Period (s) of the largest spectral peak of ``f - mean`` above ``f_min`` Hz (Hann window, zero padded x8).
+
+    ``f_min`` leaves out the body, bogie and wheel-lift motions (below 30 Hz here); the window of
+    40 ms resolves about 25 Hz, so the peak is read from the zero-padded spectrum.
+    """
     x = (f - f.mean()) * np.hanning(f.size)
     n = 8 * f.size
     spec = np.abs(np.fft.rfft(x, n))
     freq = np.fft.rfftfreq(n, t[1] - t[0])
-    spec[freq < 20.0] = 0.0                       # body and bogie motions are not the impact ringing
+    spec[freq < f_min] = 0.0                      # body and bogie motions are not the impact ringing
     return 1.0 / freq[int(np.argmax(spec))]
 
 
-def flat_run(n_sleepers: int = 40, speed: float = 20.0, t_end: float = 0.15, fs: float = 50_000.0) -> dict:
-    """The wheel-flat run (see the module docstring); returns the figures and the force history."""
+def flat_run(n_sleepers: int = 40, speed: float = 20.0, t_end: float = 0.15, fs: float = 50_000.0,
+             params: dict | None = None) -> dict:
+    """The wheel-flat run (see the module docstring); returns the figures and the force history.
+
+    ``params`` overrides model parameters (e.g. ``{"Mw": 200.0}`` or the track's ``s_kp``, ``s_kb``).
+    """
     model, system = system_for(n_sleepers=n_sleepers)
+    params = dict(params or {})
     t = np.arange(0.0, t_end + 0.5 / fs, 1.0 / fs)
     for c in model.contacts:
         c.check_run(t[-1], {"V": speed})
     r1 = wheel_flat(t, speed, VT.R_WHEEL, FLAT_LENGTH, t_first=T_FIRST, repeat=False)
     zero = np.zeros_like(t)
-    y0 = at_rest(system, {"V": speed})
+    y0 = at_rest(system, dict(params, V=speed))
     t0 = time.perf_counter()
-    res = lg.simulate(system, t, inputs={"r1": r1, "r2": zero, "r3": zero, "r4": zero}, params={"V": speed},
+    res = lg.simulate(system, t, inputs={"r1": r1, "r2": zero, "r3": zero, "r4": zero}, params=dict(params, V=speed),
                       y0=y0, max_step=2e-5, intersample="foh")
     wall = time.perf_counter() - t0
     F = res.outputs["F_c1"]
@@ -125,6 +135,120 @@ def flat_run(n_sleepers: int = 40, speed: float = 20.0, t_end: float = 0.15, fs:
             "dominant_period_ms": 1e3 * dominant_period(t[win], F[win]),
             "rail_defl_static_mm": 1e3 * float(res.outputs["w_c1"][0]), "run_wall_s": wall,
             "_t": t, "_F": F}
+
+
+# --------------------------------------------------------------------------- P2 resonance
+def track_point_stiffness(omega: float, EI: float, m_r: float, a: float, kp: float, ms: float, kb: float) -> float:
+    """Dynamic point stiffness (N/m) of an infinite rail on a smeared two-layer foundation, undamped.
+
+    Per support the pad ``kp`` carries the sleeper ``ms`` on the ballast ``kb``:
+    ``k_s(w) = kp (kb - ms w^2) / (kp + kb - ms w^2)``; smeared over the spacing ``a`` and less the
+    rail's inertia, ``k_f(w) = k_s(w) / a - m_r w^2`` (N/m^2); the rail on that Winkler foundation
+    has the point stiffness ``8 EI beta^3``, ``beta = (k_f / 4 EI)^(1/4)`` (at ``w = 0`` the static
+    ``2 k / beta``).  Returns ``nan`` where ``k_f <= 0`` (above the sleeper-on-ballast or the
+    foundation's own resonance, where the track is mass-like).
+    """
+    ksw = kb - ms * omega ** 2
+    den = kp + ksw
+    if ksw <= 0 or den <= 0:
+        return float("nan")
+    kf = kp * ksw / den / a - m_r * omega ** 2
+    if kf <= 0:
+        return float("nan")
+    return 8.0 * EI * (kf / (4.0 * EI)) ** 0.75
+
+
+def p2_closed_form(Mw: float, k_H: float, EI: float, m_r: float, a: float, kp: float, ms: float, kb: float) -> float | None:
+    """Frequency (Hz) of the wheel-on-track (P2-type) resonance: ``Mw w^2 = (1/k_H + 1/K_t(w))^-1``.
+
+    ``K_t`` from :func:`track_point_stiffness`; the wheel mass ``Mw`` on the linearised Hertz
+    spring ``k_H`` in series with the track (the primary suspension, 2-3 orders softer, left out).
+    Solved by bisection below the first frequency where the track turns mass-like; ``None`` if
+    the wheel mass is too light for a root there.
+    """
+    def g(w):
+        kt = track_point_stiffness(w, EI, m_r, a, kp, ms, kb)
+        return float("nan") if math.isnan(kt) else 1.0 / (1.0 / k_H + 1.0 / kt) - Mw * w ** 2
+
+    lo, hi = 1.0, 1.0
+    while hi < 2 * math.pi * 5e3 and not math.isnan(g(hi)) and g(hi) > 0:
+        lo, hi = hi, hi * 1.05
+    if math.isnan(g(hi)):                      # the track went mass-like first: refine that edge
+        while hi - lo > 1e-6 * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if not math.isnan(g(mid)) else (lo, mid)
+        return None if g(lo) > 0 else None
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if g(mid) > 0 else (lo, mid)
+    return 0.5 * (lo + hi) / (2 * math.pi)
+
+
+def _track_values(params: dict) -> dict:
+    tr, v = VT.TRACK, VT.VEHICLE
+    return dict(Mw=params.get("Mw", v["Mw"]), EI=params.get("r_EI", tr["EI"]), m_r=params.get("r_m", tr["mr"]),
+                a=tr["a"], kp=params.get("s_kp", tr["kp"]), ms=params.get("s_ms", tr["ms"]), kb=params.get("s_kb", tr["kb"]))
+
+
+def contact_frf_peak(system, params: dict | None = None, wheel: int = 1, band=(20.0, 300.0)) -> dict:
+    """Wheel-on-track (P2-type) resonance of the model linearised about its static equilibrium at ``V = 0``.
+
+    The transfer function of the wheel's displacement ``Z_w<wheel>`` to its own defect input
+    ``r<wheel>``, ``H(s) = e_w (s I - A)^-1 (B0 + s B1)``, from the compiled model (``A``, ``B0``,
+    ``B1`` by :func:`lagrange_gen.linear.state_space`): the wheel follows the input through the
+    contact and track springs, ``|H|`` peaks where wheel and track bounce together.  Returns the
+    frequency of ``max |H|`` in ``band``, the contact's linearised stiffness (``dF/d delta``, by
+    central differences of the output ``F_c<wheel>``) and the static load.
+    """
+    p_over = dict(params or {}, V=0.0)
+    ev = CompiledEvaluator(system)
+    qe = equilibrium(system, p_over)
+    x = np.concatenate([qe, np.zeros(system.nx - system.n)])
+    p = system.param_vector(p_over)
+    ss = state_space(ev, p, x=x)
+    nw = len(ev.inputs)
+    iw, io = list(ev.inputs).index(f"r{wheel}"), list(ev.outputs).index(f"F_c{wheel}")
+    z = np.zeros(nw)
+    e = np.zeros(nw); e[iw] = 1e-9
+    k_lin = -(ev.output_values(0.0, x, p, e, z, z)[io] - ev.output_values(0.0, x, p, -e, z, z)[io]) / 2e-9
+    A, B0, B1 = ss["A"], ss["B0"][:, iw], ss["B1"][:, iw]
+    iz = list(system.coordinates).index(f"Z_w{wheel}")
+    freqs = np.linspace(band[0], band[1], 561)
+    mag = np.empty_like(freqs)
+    eye = np.eye(A.shape[0])
+    for i, f in enumerate(freqs):
+        s_ = 2j * math.pi * f
+        mag[i] = abs(np.linalg.solve(s_ * eye - A, B0 + s_ * B1)[iz])
+    i = int(np.argmax(mag))
+    F0 = float(ev.output_values(0.0, x, p, z, z, z)[io])
+    return {"frf_peak_hz": float(freqs[i]), "k_H_linear": float(k_lin), "static_load_N": F0, "_f": freqs, "_mag": mag}
+
+
+def resonance_study(n_sleepers: int = 20, speed: float = 20.0, variants: dict | None = None) -> dict:
+    """P2 resonance against the flat's ringing: closed form, linearised FRF peak, simulated period, per variant."""
+    model, system = system_for(n_sleepers=n_sleepers)
+    variants = variants if variants is not None else RESONANCE_VARIANTS
+    rows = {}
+    for name, prm in variants.items():
+        fr = contact_frf_peak(system, prm)
+        tv = _track_values(prm)
+        f_cf = p2_closed_form(k_H=fr["k_H_linear"], **tv)
+        fl = flat_run(n_sleepers, speed, params=prm)
+        rows[name] = {"params": prm, "closed_form_hz": f_cf, "closed_form_period_ms": None if f_cf is None else 1e3 / f_cf,
+                      "frf_peak_hz": fr["frf_peak_hz"], "frf_period_ms": 1e3 / fr["frf_peak_hz"],
+                      "sleeper_on_ballast_hz": math.sqrt(tv["kb"] / tv["ms"]) / (2 * math.pi),
+                      "flat_period_ms": fl["dominant_period_ms"],
+                      "flat_peak_kN": fl["peak_kN"], "static_load_kN": fl["static_load_kN"], "k_H_linear": fr["k_H_linear"]}
+    return {"n_sleepers": n_sleepers, "speed_m_s": speed, "by_variant": rows}
+
+
+TR = VT.TRACK
+RESONANCE_VARIANTS = {
+    "assumed": {},
+    "Mw 250 kg": {"Mw": 250.0},
+    "track x2": {"s_kp": 2 * TR["kp"], "s_kb": 2 * TR["kb"]},
+    "track x3": {"s_kp": 3 * TR["kp"], "s_kb": 3 * TR["kb"]},
+}
 
 
 def cmd_flat(args) -> dict:
@@ -179,14 +303,48 @@ def irregularity_inputs(t: np.ndarray, speed: float, seed: int = 1, ramp: float 
     return {f"r{i + 1}": win * prof(VT.WHEEL_X[i] + speed * t) for i in range(4)}
 
 
+COSINE_DIP = dict(wavelength=10.0, depth=5e-3, t_hit=0.3)   #: m, m, s: the isolated irregularity (ASSUMED)
+
+
+def harmonic_inputs(t: np.ndarray, speed: float, wavelength: float = COSINE_DIP["wavelength"],
+                    amplitude: float = 0.5 * COSINE_DIP["depth"], ramp: float = 0.5) -> dict:
+    """A periodic irregularity ``amplitude sin(2 pi x / wavelength)`` under each wheel, faded in over ``ramp`` s.
+
+    One temporal frequency ``V / wavelength`` once faded in: the steady reduction is the
+    transfer-function ratio at that frequency (:meth:`ActiveStudy.reduction_spectrum`).
+    """
+    win = np.where(t < ramp, 0.5 * (1 - np.cos(np.pi * np.clip(t / ramp, 0, 1))), 1.0)
+    return {f"r{i + 1}": win * amplitude * np.sin(2 * math.pi * (VT.WHEEL_X[i] + speed * t) / wavelength) for i in range(4)}
+
+
+def cosine_dip_inputs(t: np.ndarray, speed: float, wavelength: float = COSINE_DIP["wavelength"],
+                      depth: float = COSINE_DIP["depth"], t_hit: float = COSINE_DIP["t_hit"]) -> dict:
+    """One isolated cosine dip ``depth/2 (1 - cos(2 pi s / wavelength))``, ``0 <= s <= wavelength``, under each wheel.
+
+    The leading wheel enters it at ``t_hit``, wheel i ``(x_1 - x_i) / V`` later (positive down).
+    Its content sits at the temporal frequency ``V / wavelength``: a fixed-wavelength input moves
+    up the frequency axis as the speed rises.
+    """
+    from lagrange_gen.track import dipped_joint
+
+    xj = VT.WHEEL_X[0] + speed * t_hit + wavelength / 2
+    return {f"r{i + 1}": dipped_joint(t, speed, xj, depth, wavelength, x0=VT.WHEEL_X[i]) for i in range(4)}
+
+
 class ActiveStudy:
     """The moving-irregularity model with the PID actuators, its equilibrium and its runs."""
 
-    def __init__(self, t_end: float = 3.0, dt: float = 4e-3, t_settle: float = 1.0) -> None:
-        self.model, self.system = system_for(**ACTIVE_KW)
+    def __init__(self, t_end: float = 3.0, dt: float = 4e-3, t_settle: float = 1.0, irregularity: str = "random",
+                 wavelength: float = COSINE_DIP["wavelength"], built: tuple | None = None) -> None:
+        if irregularity not in ("random", "cosine", "harmonic"):
+            raise ValueError(f"irregularity must be 'random', 'cosine' or 'harmonic', got {irregularity!r}")
+        self.irregularity, self.wavelength = irregularity, float(wavelength)
+        # built: another (model, system) with the PID (e.g. a small test model), linearised at V = 0
+        self.model, self.system = system_for(**ACTIVE_KW) if built is None else built
         self.t = np.arange(0.0, t_end + 0.5 * dt, dt)
         self.mask = self.t >= t_settle
-        qe = equilibrium(self.system)
+        self.base = {"V": 0.0} if "V" in self.system.params else {}
+        qe = equilibrium(self.system, self.base)
         names = list(self.system.coordinates)
         ic, it = names.index("Z_c"), names.index("theta_c")
         l1 = VT.VEHICLE["l1"]
@@ -207,10 +365,12 @@ class ActiveStudy:
         from scipy.signal import lsim
 
         if speed not in self._inputs:
-            w = irregularity_inputs(self.t, speed)
+            w = {"random": lambda: irregularity_inputs(self.t, speed),
+                 "cosine": lambda: cosine_dip_inputs(self.t, speed, self.wavelength),
+                 "harmonic": lambda: harmonic_inputs(self.t, speed, self.wavelength)}[self.irregularity]()
             W = np.column_stack([w[n] for n in self.ev.inputs])
             self._inputs[speed] = np.hstack([W, np.gradient(W, self.t, axis=0)])
-        p = self.system.param_vector(dict(self.zref, Kp=gains[0], Ki=gains[1], Kd=gains[2]))
+        p = self.system.param_vector(dict(self.base, **self.zref, Kp=gains[0], Ki=gains[1], Kd=gains[2]))
         ss = state_space(self.ev, p, x=self.xe)
         A, B = ss["A"], np.hstack([ss["B0"], ss["B1"]])
         n = self.system.n
@@ -229,6 +389,28 @@ class ActiveStudy:
             raise lg.LagrangeGenError("active run diverged")
         return {"acc_body": y[:, 0], "acc_body_pitch": y[:, 1], "u1": y[:, 2]}
 
+    def reduction_spectrum(self, gains, speed: float, freqs) -> np.ndarray:
+        """``1 - |a_active(f)| / |a_passive(f)|`` of the body vertical acceleration for one irregularity profile.
+
+        Every wheel sees the same profile, wheel i delayed by ``(x_1 - x_i) / V``; the ratio is
+        that of the transfer functions ``s e_v (s I - A)^-1 sum_i (B0_i + s B1_i) e^{-s (x_1 - x_i)/V}``
+        of the linearised model, so it holds for any irregularity amplitude.
+        """
+        n, ins = self.system.n, list(self.ev.inputs)
+        iv = n + self.ev.full_index.index(self.names.index("Z_c"))
+        out = []
+        for g in ((0.0, 0.0, 0.0), gains):
+            prm = dict(self.base, **self.zref, Kp=g[0], Ki=g[1], Kd=g[2])
+            ss = state_space(self.ev, self.system.param_vector(prm), x=self.xe)
+            A, eye, row = ss["A"], np.eye(ss["A"].shape[0]), []
+            for f in freqs:
+                s_ = 2j * math.pi * f
+                b = sum((ss["B0"][:, ins.index(f"r{i + 1}")] + s_ * ss["B1"][:, ins.index(f"r{i + 1}")])
+                        * np.exp(-s_ * (VT.WHEEL_X[0] - VT.WHEEL_X[i]) / speed) for i in range(4))
+                row.append(abs(s_ * np.linalg.solve(s_ * eye - A, b)[iv]))
+            out.append(np.array(row))
+        return 1.0 - out[1] / out[0]
+
     def rms(self, res, name: str = "acc_body") -> float:
         return float(np.sqrt(np.mean(res[name][self.mask] ** 2)))
 
@@ -242,11 +424,16 @@ class ActiveStudy:
         return a / passive if math.isfinite(a) else 10.0
 
 
-def cmd_active(args) -> dict:
+def active_table(irregularity: str, speeds, args) -> dict:
+    """Tune the shared gains at ``speeds[0]`` on ``irregularity``, then the reductions at every speed."""
     from scipy.optimize import differential_evolution
 
-    st = ActiveStudy(t_end=args.t_end, dt=args.dt)
-    v0 = args.speeds[0]
+    cosine = irregularity in ("cosine", "harmonic")
+    # the isolated dip: the whole run from rest (it passes in 0.3 + 16.2 m / V s and decays);
+    # random and harmonic inputs: after the fade-in, from 1 s
+    st = ActiveStudy(t_end=args.t_end, dt=args.dt, t_settle=0.0 if irregularity == "cosine" else 1.0,
+                     irregularity=irregularity, wavelength=args.wavelength)
+    v0 = speeds[0]
     passive0 = st.rms(st.run(v0))
     t0 = time.perf_counter()
     opt = differential_evolution(st.cost, GAIN_BOUNDS, args=(v0, passive0), maxiter=args.maxiter, popsize=args.popsize,
@@ -254,31 +441,53 @@ def cmd_active(args) -> dict:
     tune_s = time.perf_counter() - t0
     gains = [float(g) for g in opt.x]
     rows = {}
-    for v in args.speeds:
+    for v in speeds:
         rp, ra = st.run(v), st.run(v, gains)
         ap, aa = st.rms(rp), st.rms(ra)
+        pk = lambda r: float(np.abs(r["acc_body"]).max())
         rows[f"{v:g}"] = {"rms_acc_passive": ap, "rms_acc_active": aa, "reduction_pct": 100 * (1 - aa / ap),
+                          "peak_reduction_pct": 100 * (1 - pk(ra) / pk(rp)),
                           "rms_pitch_acc_passive": st.rms(rp, "acc_body_pitch"),
                           "rms_pitch_acc_active": st.rms(ra, "acc_body_pitch"),
-                          "rms_u1_kN": st.rms(ra, "u1") / 1e3}
-    out = {"n_coordinates": st.system.n, "half_dof": list(st.system.half_dof),
-           "tuned_at_m_s": v0, "gains": {"Kp": gains[0], "Ki": gains[1], "Kd": gains[2]},
-           "cost": float(opt.fun), "evaluations": int(opt.nfev), "tuning_wall_s": tune_s, "by_speed": rows}
+                          "rms_u1_kN": st.rms(ra, "u1") / 1e3, "max_u1_kN": float(np.abs(ra["u1"]).max()) / 1e3}
+        if cosine:
+            rows[f"{v:g}"]["excitation_hz"] = v / st.wavelength
+    freqs = np.array([0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0])
+    spec = st.reduction_spectrum(gains, v0, freqs)
+    return {"irregularity": irregularity, "wavelength_m": st.wavelength if cosine else None, "t_end_s": args.t_end,
+            "n_coordinates": st.system.n, "half_dof": list(st.system.half_dof),
+            "tuned_at_m_s": v0, "gains": {"Kp": gains[0], "Ki": gains[1], "Kd": gains[2]},
+            "cost": float(opt.fun), "evaluations": int(opt.nfev), "tuning_wall_s": tune_s, "by_speed": rows,
+            "reduction_spectrum_pct": {f"{f:g}": 100 * float(r) for f, r in zip(freqs, spec)}}
+
+
+def cmd_active(args) -> dict:
+    kinds = ["harmonic", "cosine", "random"] if args.irregularity == "all" else [args.irregularity]
+    out = {k: active_table(k, args.speeds, args) for k in kinds}
     if args.figures:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(5.5, 3.2))
-        vs = [float(k) for k in rows]
-        ax.plot(vs, [rows[k]["reduction_pct"] for k in rows], "o-", label="body vertical")
-        ax.plot(vs, [100 * (1 - rows[k]["rms_pitch_acc_active"] / rows[k]["rms_pitch_acc_passive"]) for k in rows],
-                "s--", label="body pitch")
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(8.0, 3.2))
+        for k, tab in out.items():
+            rows = tab["by_speed"]
+            vs = [float(v) for v in rows]
+            lab = {"cosine": f"one cosine dip, {tab['wavelength_m']:g} m", "random": "FRA class 4, 1-60 m",
+                   "harmonic": f"harmonic, {tab['wavelength_m']:g} m"}[k]
+            sty = {"harmonic": "o-", "cosine": "^-.", "random": "s--"}[k]
+            ax.plot(vs, [rows[v]["reduction_pct"] for v in rows], sty, label=lab)
+            spec = tab["reduction_spectrum_pct"]
+            ax2.semilogx([float(f) for f in spec], list(spec.values()), sty, label=f"gains tuned on {lab}")
         ax.axhline(60, color="grey", lw=0.8, ls=":")
         ax.set_xlabel("speed (m/s)")
-        ax.set_ylabel("RMS acceleration reduction (%)")
-        ax.set_title(f"Seed 002: PID secondary actuators tuned at {v0:g} m/s", fontsize=9)
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
+        ax.set_ylabel("RMS body vertical acc. reduction (%)")
+        ax.set_title(f"Seed 002: PID tuned at {args.speeds[0]:g} m/s", fontsize=9)
+        ax2.set_xlabel("frequency (Hz)")
+        ax2.set_ylabel("1 - |a_active| / |a_passive| (%)")
+        ax2.set_title(f"reduction against frequency ({args.speeds[0]:g} m/s)", fontsize=9)
+        for a_ in (ax, ax2):
+            a_.legend(fontsize=7)
+            a_.grid(alpha=0.3)
         fig.tight_layout()
         path = Path(args.figures) / "vt_active_reduction.png"
         fig.savefig(path, dpi=90)
@@ -288,13 +497,17 @@ def cmd_active(args) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("study", choices=["flat", "sleepers", "active", "all"])
+    ap.add_argument("study", choices=["flat", "sleepers", "resonance", "active", "all"])
     ap.add_argument("--speeds", type=float, nargs="+", default=None)
     ap.add_argument("--speed", type=float, default=20.0, help="speed of the sleeper study (m/s)")
     ap.add_argument("--counts", type=int, nargs="+", default=[20, 30, 40])
     ap.add_argument("--maxiter", type=int, default=4, help="differential_evolution generations")
     ap.add_argument("--popsize", type=int, default=4, help="differential_evolution population per gain")
-    ap.add_argument("--t-end", type=float, default=3.0, help="length of each active-suspension run (s)")
+    ap.add_argument("--t-end", type=float, default=4.0, help="length of each active-suspension run (s)")
+    ap.add_argument("--irregularity", choices=["harmonic", "cosine", "random", "all"], default="all",
+                    help="active study input: a periodic profile of one wavelength, one isolated cosine dip, the "
+                         "FRA class-4 random profile, or all three (default)")
+    ap.add_argument("--wavelength", type=float, default=COSINE_DIP["wavelength"], help="cosine dip wavelength (m)")
     ap.add_argument("--dt", type=float, default=4e-3, help="output step of the active-suspension runs (s)")
     ap.add_argument("--figures", default=str(FIG), help="folder of the PNGs ('' for none)")
     a = ap.parse_args(argv)
@@ -304,6 +517,9 @@ def main(argv=None) -> int:
         out["flat"] = cmd_flat(ns)
     if a.study in ("sleepers", "all"):
         out["sleepers"] = cmd_sleepers(a)
+    if a.study in ("resonance", "all"):
+        res = resonance_study(20, a.speed)
+        out["resonance"] = res
     if a.study in ("active", "all"):
         ns = argparse.Namespace(**{**vars(a), "speeds": a.speeds or [10.0, 15.0, 20.0, 30.0, 40.0]})
         out["active"] = cmd_active(ns)

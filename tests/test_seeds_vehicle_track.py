@@ -153,3 +153,94 @@ def test_pid_integral_state_is_integral_of_error(small_002):
     edot = np.gradient(e, t)
     np.testing.assert_allclose(u, gains["Kp"] * e + gains["Ki"] * s + gains["Kd"] * edot,
                                atol=2e-2 * np.abs(u).max())
+
+
+@pytest.fixture(scope="module")
+def vtrun():
+    return _example("vehicle_track_run")
+
+
+def test_seed002_p2_closed_form_static_limit(vtrun):
+    """At w -> 0 the track's point stiffness is the beam on elastic foundation's 2 k / beta."""
+    EI, a, kp, kb = 6.625e6, 0.6, 7.8e7, 4.78e7
+    k = kp * kb / (kp + kb) / a
+    beta = (k / (4 * EI)) ** 0.25
+    assert vtrun.track_point_stiffness(1e-6, EI, 60.64, a, kp, 125.5, kb) == pytest.approx(2 * k / beta, rel=1e-9)
+    # above the sleeper-on-ballast resonance sqrt(kb/ms) the track is mass-like: no stiffness
+    w_sb = np.sqrt(kb / 125.5)
+    assert np.isnan(vtrun.track_point_stiffness(1.01 * w_sb, EI, 60.64, a, kp, 125.5, kb))
+    # a wheel on a rigid track (k_H only, huge foundation) rings at sqrt(k_H / Mw)
+    f = vtrun.p2_closed_form(400.0, 8.6e8, EI, 60.64, a, 1e13, 1e-6, 1e13)
+    assert f == pytest.approx(np.sqrt(8.6e8 / 400.0) / (2 * np.pi), rel=0.02)
+
+
+def _flat_period(vt, vtrun, model, system, params: dict) -> float:
+    """Spectral period (s) of the contact force over the 40 ms after the flat impact (V = 10 m/s)."""
+    V, fs = 10.0, 50_000.0
+    t = np.arange(0.0, 0.05 + 0.5 / fs, 1 / fs)
+    for c in model.contacts:
+        c.check_run(t[-1], {"V": V})
+    r1 = wheel_flat(t, V, vt.R_WHEEL, 0.05, t_first=0.003, repeat=False)
+    zero = np.zeros_like(t)
+    res = lg.simulate(system, t, inputs={"r1": r1, "r2": zero, "r3": zero, "r4": zero}, params=dict(params, V=V),
+                      y0=vtrun.at_rest(system, dict(params, V=V)), max_step=2e-5, intersample="foh")
+    F = res.outputs["F_c1"]
+    i = int(np.argmax(F))
+    assert F[i] > 2 * F[0]                                  # an impact
+    win = (t >= t[i]) & (t <= t[i] + 0.04)
+    return vtrun.dominant_period(t[win], F[win])
+
+
+def test_seed002_flat_period_is_the_p2_resonance(vt, vtrun, small_002):
+    """The ringing after the flat impact is the wheel-on-track (P2-type) resonance of the linearised
+
+    model (peak of the wheel's response to its own input), for the assumed track and for one 3x
+    stiffer, whose resonance moves to about 10 ms (the paper's period)."""
+    model, eom, system, qe = small_002
+    stiff = {"s_kp": 3 * vt.TRACK["kp"], "s_kb": 3 * vt.TRACK["kb"]}
+    periods = {}
+    for name, prm in (("assumed", {}), ("stiff", stiff)):
+        fr = vtrun.contact_frf_peak(system, prm)
+        assert 40.0 < fr["frf_peak_hz"] < 150.0
+        assert fr["k_H_linear"] == pytest.approx(vt.linear_hertz_stiffness(fr["static_load_N"]), rel=1e-3)
+        periods[name] = (_flat_period(vt, vtrun, model, system, prm), 1.0 / fr["frf_peak_hz"])
+        assert periods[name][0] == pytest.approx(periods[name][1], rel=0.25), name
+    assert periods["stiff"][0] < 0.9 * periods["assumed"][0]
+    assert 1e3 * periods["stiff"][1] == pytest.approx(10.0, abs=1.5)
+
+
+def test_seed002_active_reduction_shrinks_with_excitation_frequency(vtrun, small_002):
+    """The body-referenced PID cuts the body acceleration near the body modes (> 60 % at 1 Hz) but
+
+    little above the bogie band; a fixed-wavelength profile moves up that axis with speed (V / wavelength),
+    so the reduction tuned at low speed shrinks as the speed rises (the paper's trend)."""
+    model, eom, system, qe = small_002
+    st = vtrun.ActiveStudy(t_end=3.0, dt=4e-3, t_settle=1.0, irregularity="harmonic", wavelength=10.0,
+                           built=(model, system))
+    gains = (5.76e4, 2.35e4, 1.5e5)
+    freqs = np.array([1.0, 2.0, 3.0, 4.0, 6.0])
+    red = st.reduction_spectrum(gains, 10.0, freqs)
+    assert red[0] > 0.6 and red[-1] < 0.3
+    assert np.all(np.diff(red) < 0)
+    by_v = {}
+    for v in (10.0, 40.0):
+        rp, ra = st.run(v), st.run(v, gains)
+        by_v[v] = 1 - st.rms(ra) / st.rms(rp)
+    assert by_v[10.0] > 0.6
+    assert by_v[40.0] < by_v[10.0] - 0.3
+    # the steady harmonic response is the transfer-function ratio at V / wavelength
+    assert by_v[40.0] == pytest.approx(st.reduction_spectrum(gains, 40.0, np.array([4.0]))[0], abs=0.1)
+
+
+def test_seed003_unloaded_start_drops_onto_the_track(coach):
+    """The paper's start: unloaded, gravity acting: body acceleration -g at t = 0, and the drop
+
+    overshoots the static rail deflection (the drop, not the bump, sets the maximum)."""
+    out = coach.run_speeds((15.0,), track="lumped", start="unloaded")
+    row = out["by_speed"]["15"]
+    assert row["acc_body_vert_t0"] == pytest.approx(-9.81, rel=1e-6)
+    assert out["bump_start_s"] == 0.0
+    assert 1.5 * row["rail_defl_static_mm"] < row["rail_defl_max_mm"] < 2.2 * row["rail_defl_static_mm"]
+    static = coach.run_speeds((15.0,), track="lumped", start="static")["by_speed"]["15"]
+    assert static["rail_defl_static_mm"] == pytest.approx(row["rail_defl_static_mm"], rel=1e-9)
+    assert static["rail_defl_max_mm"] < row["rail_defl_max_mm"]
