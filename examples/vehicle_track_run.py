@@ -17,11 +17,17 @@ Each prints one JSON document with its figures and writes small PNGs ``vt_*.png`
   spectral peak of F - P0 over the 40 ms after the peak; paper: about 10 ms).
 * ``sleepers``: the same flat with N sleepers (rail (N + 1) a long, N modes): peak force,
   separation time, period, static rail deflection under the wheel.
+* ``resonance``: which resonance sets the period after the flat impact: the closed form of a
+  wheel on an infinite rail on a smeared pad-sleeper-ballast foundation, the peak of the
+  linearised model's wheel response, and the flat run's period, for the assumed track and
+  stiffer or lighter variants (parameter overrides, one compiled module).
 * ``active``: the PID secondary actuators (integral states as half DOF), gains (Kp, Ki, Kd),
   shared by both actuators as the paper's three GA variables, tuned by scipy's
-  differential_evolution on the RMS car-body acceleration over an FRA class-4 random
-  irregularity at the lowest speed; then the reduction 1 - rms(active)/rms(passive) at every
-  speed.  The model is the moving-irregularity variant (contacts fixed on the rail, bilateral
+  differential_evolution on the RMS car-body acceleration at the lowest speed over one of three
+  irregularities (``--irregularity``): a periodic profile of one wavelength (``harmonic``), one
+  isolated cosine dip of that wavelength (``cosine``), or the FRA class-4 random profile
+  (``random``); then the reduction 1 - rms(active)/rms(passive) at every speed, and the
+  reduction against frequency from the linearised transfer functions.  The model is the moving-irregularity variant (contacts fixed on the rail, bilateral
   linearised Hertz, so linear time-invariant: the state-space matrices of the compiled model
   and ``scipy.signal.lsim``), which keeps the track's
   flexibility but not sleeper passing; a run of several seconds then fits on the 40-sleeper
@@ -472,8 +478,8 @@ def cmd_active(args) -> dict:
         for k, tab in out.items():
             rows = tab["by_speed"]
             vs = [float(v) for v in rows]
-            lab = {"cosine": f"one cosine dip, {tab['wavelength_m']:g} m", "random": "FRA class 4, 1-60 m",
-                   "harmonic": f"harmonic, {tab['wavelength_m']:g} m"}[k]
+            lab = {"cosine": f"one cosine dip, {args.wavelength:g} m", "random": "FRA class 4, 1-60 m",
+                   "harmonic": f"harmonic, {args.wavelength:g} m"}[k]
             sty = {"harmonic": "o-", "cosine": "^-.", "random": "s--"}[k]
             ax.plot(vs, [rows[v]["reduction_pct"] for v in rows], sty, label=lab)
             spec = tab["reduction_spectrum_pct"]
