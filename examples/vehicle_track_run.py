@@ -309,7 +309,9 @@ def irregularity_inputs(t: np.ndarray, speed: float, seed: int = 1, ramp: float 
     return {f"r{i + 1}": win * prof(VT.WHEEL_X[i] + speed * t) for i in range(4)}
 
 
-COSINE_DIP = dict(wavelength=10.0, depth=5e-3, t_hit=0.3)   #: m, m, s: the isolated irregularity (ASSUMED)
+# ASSUMED: 12 m, not 10 m: with the bogie centres 2 l1 = 5 m apart a 10 m (or 10/3 m) wavelength
+# reaches the two bogies in antiphase and cancels the body bounce exactly
+COSINE_DIP = dict(wavelength=12.0, depth=5e-3, t_hit=0.3)   #: m, m, s: the fixed-wavelength irregularity
 
 
 def harmonic_inputs(t: np.ndarray, speed: float, wavelength: float = COSINE_DIP["wavelength"],
@@ -395,12 +397,13 @@ class ActiveStudy:
             raise lg.LagrangeGenError("active run diverged")
         return {"acc_body": y[:, 0], "acc_body_pitch": y[:, 1], "u1": y[:, 2]}
 
-    def reduction_spectrum(self, gains, speed: float, freqs) -> np.ndarray:
+    def reduction_spectrum(self, gains, speed: float | None, freqs) -> np.ndarray:
         """``1 - |a_active(f)| / |a_passive(f)|`` of the body vertical acceleration for one irregularity profile.
 
         Every wheel sees the same profile, wheel i delayed by ``(x_1 - x_i) / V``; the ratio is
         that of the transfer functions ``s e_v (s I - A)^-1 sum_i (B0_i + s B1_i) e^{-s (x_1 - x_i)/V}``
-        of the linearised model, so it holds for any irregularity amplitude.
+        of the linearised model, so it holds for any irregularity amplitude.  ``speed=None``:
+        all wheels in phase (the body-bounce input, which no wheel spacing cancels).
         """
         n, ins = self.system.n, list(self.ev.inputs)
         iv = n + self.ev.full_index.index(self.names.index("Z_c"))
@@ -412,7 +415,8 @@ class ActiveStudy:
             for f in freqs:
                 s_ = 2j * math.pi * f
                 b = sum((ss["B0"][:, ins.index(f"r{i + 1}")] + s_ * ss["B1"][:, ins.index(f"r{i + 1}")])
-                        * np.exp(-s_ * (VT.WHEEL_X[0] - VT.WHEEL_X[i]) / speed) for i in range(4))
+                        * (1.0 if speed is None else np.exp(-s_ * (VT.WHEEL_X[0] - VT.WHEEL_X[i]) / speed))
+                        for i in range(4))
                 row.append(abs(s_ * np.linalg.solve(s_ * eye - A, b)[iv]))
             out.append(np.array(row))
         return 1.0 - out[1] / out[0]
@@ -459,7 +463,7 @@ def active_table(irregularity: str, speeds, args) -> dict:
         if cosine:
             rows[f"{v:g}"]["excitation_hz"] = v / st.wavelength
     freqs = np.array([0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0])
-    spec = st.reduction_spectrum(gains, v0, freqs)
+    spec = st.reduction_spectrum(gains, None, freqs)
     return {"irregularity": irregularity, "wavelength_m": st.wavelength if cosine else None, "t_end_s": args.t_end,
             "n_coordinates": st.system.n, "half_dof": list(st.system.half_dof),
             "tuned_at_m_s": v0, "gains": {"Kp": gains[0], "Ki": gains[1], "Kd": gains[2]},
@@ -490,7 +494,7 @@ def cmd_active(args) -> dict:
         ax.set_title(f"Seed 002: PID tuned at {args.speeds[0]:g} m/s", fontsize=9)
         ax2.set_xlabel("frequency (Hz)")
         ax2.set_ylabel("1 - |a_active| / |a_passive| (%)")
-        ax2.set_title(f"reduction against frequency ({args.speeds[0]:g} m/s)", fontsize=9)
+        ax2.set_title("reduction against frequency (wheels in phase)", fontsize=9)
         for a_ in (ax, ax2):
             a_.legend(fontsize=7)
             a_.grid(alpha=0.3)

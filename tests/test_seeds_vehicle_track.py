@@ -215,11 +215,11 @@ def test_seed002_active_reduction_shrinks_with_excitation_frequency(vtrun, small
     little above the bogie band; a fixed-wavelength profile moves up that axis with speed (V / wavelength),
     so the reduction tuned at low speed shrinks as the speed rises (the paper's trend)."""
     model, eom, system, qe = small_002
-    st = vtrun.ActiveStudy(t_end=3.0, dt=4e-3, t_settle=1.0, irregularity="harmonic", wavelength=10.0,
+    st = vtrun.ActiveStudy(t_end=3.0, dt=4e-3, t_settle=1.0, irregularity="harmonic", wavelength=12.0,
                            built=(model, system))
-    gains = (5.76e4, 2.35e4, 1.5e5)
+    gains = (7.85e4, 1.13e4, 1.46e5)          # tuned on the harmonic 12 m input at 10 m/s (docs)
     freqs = np.array([1.0, 2.0, 3.0, 4.0, 6.0])
-    red = st.reduction_spectrum(gains, 10.0, freqs)
+    red = st.reduction_spectrum(gains, None, freqs)
     assert red[0] > 0.6 and red[-1] < 0.3
     assert np.all(np.diff(red) < 0)
     by_v = {}
@@ -229,7 +229,7 @@ def test_seed002_active_reduction_shrinks_with_excitation_frequency(vtrun, small
     assert by_v[10.0] > 0.6
     assert by_v[40.0] < by_v[10.0] - 0.3
     # the steady harmonic response is the transfer-function ratio at V / wavelength
-    assert by_v[40.0] == pytest.approx(st.reduction_spectrum(gains, 40.0, np.array([4.0]))[0], abs=0.1)
+    assert by_v[40.0] == pytest.approx(st.reduction_spectrum(gains, 40.0, np.array([40.0 / 12.0]))[0], abs=0.1)
 
 
 def test_seed003_unloaded_start_drops_onto_the_track(coach):
