@@ -173,7 +173,10 @@ GATES: tuple[Gate, ...] = (
 
 #: the rule that decides among the refits that pass every gate
 ROUND_RULE = ("it lowers the BIC of the current model; the lowest BIC of the round wins (refits within 2 of it "
-              "are named in the evidence as equally consistent with the data)")
+              "are named in the evidence as equally consistent with the data), unless the best refits are a close "
+              "call (their BIC counted on the effective samples of their residuals within 6): then the best two are "
+              "each followed by their best next effect (the next round, with the same gates) and the pair with the "
+              "lowest BIC decides")
 
 
 def evaluate(ctx: RefitContext) -> list[GateResult]:

@@ -29,7 +29,8 @@ from .sim import TrialInputs
 from .gates import RefitContext, contribution, evaluate
 from .trace import Scored, analyse, noise_rss, refit_test, score_candidates
 
-__all__ = ["identify", "Outcome", "Step", "prepare", "search_round", "refit_candidate", "select"]
+__all__ = ["identify", "Outcome", "Step", "prepare", "search_round", "round_trials", "refit_candidate", "select",
+           "accept", "look_ahead", "effective_bic_gap"]
 
 
 @dataclass
@@ -79,6 +80,29 @@ TIE_BIC = 2.0
 REFIT_NFEV = 30
 #: budget for continuing a fit that stopped on its budget (before the next round, and an accepted refit)
 POLISH_NFEV = 80
+#: the linearised scoring is a screen: when fewer than ``refit_top`` candidates pass its test, the best
+#: others whose corrected p is below this are refitted in full too.  Its test counts the effective samples
+#: of the regression's residual, and an effect whose law is far from linear in its parameters at the
+#: scoring's operating point (a smoothed Coulomb friction) is underrated; its refit must still pass every gate
+SCREEN_ALPHA = 0.05
+#: the best refits of a round whose BIC on the effective samples (:func:`effective_bic_gap`) differ by less
+#: than this are a close call (Kass & Raftery: under 6 is at most "positive", not "strong" evidence), and
+#: the search looks two effects ahead to choose among them
+LOOKAHEAD_BIC = 6.0
+#: the most refits looked ahead in a close call, the greedy choice included (the width of the beam)
+LOOKAHEAD_WIDTH = 2
+
+
+@dataclass
+class RoundData:
+    """One round's scoring and refits: ``scored`` (best first), the residual ``peak``, the ``trials``
+    that passed every gate (``(bic, scored, refit, setup, values)``) and the ``reason`` in words when
+    nothing can be added ('' otherwise)."""
+
+    scored: list
+    peak: dict | None
+    trials: list
+    reason: str = ""
 
 
 @dataclass
@@ -96,6 +120,7 @@ class SearchState:
     ranked: dict = field(default_factory=dict)
     rounds_of: dict = field(default_factory=dict)
     peak0: dict | None = None
+    next_round: RoundData | None = None
 
 
 def _site_rank(model):
@@ -232,14 +257,14 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     return not failed, vals
 
 
-def select(st: SearchState, trials: list) -> tuple:
-    """The refit to accept among those that passed every gate: the lowest BIC.
+def _order(st: SearchState, trials: list) -> list:
+    """The refits that passed every gate, best first: the lowest BIC, exact ties to the site declared first.
 
     Refits the data cannot tell apart (equal BIC up to rounding, e.g. a constant load on either node
     of a spring in series with a damper, seen through the same outputs) are decided by the site
-    declared first; those within :data:`TIE_BIC` are named in the evidence as equally consistent.
+    declared first.  Returns a new list.
     """
-    trials.sort(key=lambda x: x[0])
+    trials = sorted(trials, key=lambda x: x[0])
     b0 = trials[0][0]
     same = [x for x in trials if x[0] - b0 <= 1e-9 * abs(b0) + 1e-6]
     if len(same) > 1:
@@ -247,14 +272,29 @@ def select(st: SearchState, trials: list) -> tuple:
         first = min(same, key=lambda x: rank(x[1].cand.site))
         trials.remove(first)
         trials.insert(0, first)
+    return trials
+
+
+def _tie_evidence(trials: list) -> None:
+    """Name in the evidence of ``trials[0]`` the refits within :data:`TIE_BIC` of it, as equally consistent."""
     bic, s = trials[0][0], trials[0][1]
-    alike = [x for x in trials[1:] if x[0] - bic < TIE_BIC]
+    alike = [x for x in trials[1:] if abs(x[0] - bic) < TIE_BIC]
     if alike:
         s.evidence += ("; the measured channels cannot tell it from " +
                        ", ".join(f"{x[1].cand.kind} at {x[1].cand.site} (BIC difference {x[0] - bic:.2g})"
                                  for x in alike) +
                        f": their refits fit equally well (BIC within {TIE_BIC:g}); a record of another output "
                        f"may separate them")
+
+
+def select(st: SearchState, trials: list) -> tuple:
+    """The refit to accept among those that passed every gate: the lowest BIC (one step ahead).
+
+    Sorts ``trials`` in place (:func:`_order`) and names the refits within :data:`TIE_BIC` of the
+    chosen one in its evidence (:func:`_tie_evidence`).
+    """
+    trials[:] = _order(st, trials)
+    _tie_evidence(trials)
     return trials[0]
 
 
@@ -269,48 +309,164 @@ def _remember(st: SearchState, scored: list, rnd: int) -> None:
             st.rounds_of[key] = rnd
 
 
-def search_round(st: SearchState, rnd: int, refit_top: int, log) -> bool:
-    """One round: score, refit the best few, judge them, accept the best. False when nothing was added."""
+def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
+    """Score the candidates on the current residual, refit the best few in full and judge them.
+
+    The refitted ones are the ``refit_top`` best that pass the scoring's test and, when fewer pass,
+    the best others whose corrected p is below :data:`SCREEN_ALPHA` (the linearised test is a screen
+    only; the refit in full must pass the same test, and every other gate, to count).  Returns the
+    round's :class:`RoundData`, or the reason in words when there is nothing to refit.
+    """
     polish(st, log)
     scored, peak = score_candidates(st.setup, st.current, st.taken, log=log)
-    if rnd == 1:
-        st.peak0 = peak
     if peak is not None and peak["explained"]:
         log(f"residual line at {peak['frequency']:.3f} Hz is explained by the inputs "
             f"({peak['explained_by'] or 'coherence %.2f' % peak['coherence']}): no harmonic candidate")
-    _remember(st, scored, rnd)
     passing = [s for s in scored if s.passes][:refit_top]
-    if not passing:
-        log("no candidate explains the residual better than chance: nothing added")
-        return False
+    promising = [s for s in scored if not s.passes and s.physical and s.score > 0 and s.p_value < SCREEN_ALPHA]
+    chosen = passing + promising[:max(refit_top - len(passing), 0)]
+    data = RoundData(scored, peak, [])
+    if not chosen:
+        data.reason = "no candidate explains the residual better than chance: nothing added"
+        return data
+    for s in chosen[len(passing):]:
+        log(f"{s.cand.kind} at {s.cand.site} is refitted in full although its linearised test is not significant "
+            f"(corrected p = {s.p_value:.2g}, below the screening level {SCREEN_ALPHA:g})")
     noise = noise_rss(st.setup, st.current.residual)
-    trials = []
-    for s in passing:
+    for s in chosen:
         got = refit_candidate(st, s, log)
         if got is None:
             continue
         res2, st2 = got
         ok, vals = judge(st, s, res2, len(scored), noise, log)
         if ok:
-            trials.append((res2.bic(), s, res2, st2, vals))
-    if not trials:
-        log("no refit passes every gate (physical, significant, material, determined, plausible): nothing more added")
-        return False
-    bic, s, res2, st2, vals = select(st, trials)
-    if bic >= st.current.bic():
-        log("the best refit does not lower the BIC: nothing more added")
-        return False
+            data.trials.append((res2.bic(), s, res2, st2, vals))
+    if not data.trials:
+        data.reason = ("no refit passes every gate (physical, significant, material, determined, plausible): "
+                       "nothing more added")
+    elif _order(st, data.trials)[0][0] >= st.current.bic():
+        data.reason = "the best refit does not lower the BIC: nothing more added"
+    return data
+
+
+def accept(st: SearchState, trial: tuple, log) -> None:
+    """Add the effect of ``trial`` (``(bic, scored, refit, setup, values)``) to the search state.
+
+    A refit that stopped on its budget is first continued to convergence.
+    """
+    bic, s, res2, st2, vals = trial
     if not res2.converged:
         pol = fit(st2, dict(res2.values), max_nfev=POLISH_NFEV, x0_start=[np.asarray(x) for x in res2.x0])
         if pol.rss < res2.rss:
             log(f"refit with {s.cand.kind} at {s.cand.site} continued to convergence: NRMSE total "
                 f"{res2.nrmse_total:.4f} -> {pol.nrmse_total:.4f}")
             res2, bic = pol, pol.bic()
-    st.steps.append(Step(s, res2, vals, st.current.bic(), bic,
-                         [(x[1].cand.kind, x[1].cand.site, x[0]) for x in trials[1:]]))
+    st.steps.append(Step(s, res2, vals, st.current.bic(), bic, []))
     st.taken |= set(s.cand.param_names().values()) | {s.cand.label}
     st.current, st.setup = res2, st2
     log(f"added {s.cand.kind} at {s.cand.site}: NRMSE total {res2.nrmse_total:.4f}")
+
+
+def effective_bic_gap(a: tuple, b: tuple) -> tuple[float, float]:
+    """BIC of refit ``b`` minus that of refit ``a`` counted on their effective samples.
+
+    ``n ln(RSS_b / RSS_a) + (k_b - k_a) ln n`` with ``n`` the smaller effective sample size of the two
+    refit residuals (:func:`~.trace.effective_samples`): the evidence the data carry, where the BIC of
+    the search (:meth:`~.fit.FitResult.bic`) counts every sample as independent.  Returns ``(gap, n)``.
+    """
+    n = max(min(a[1].refit.get("n_eff", 0.0), b[1].refit.get("n_eff", 0.0)), 2.0)
+    gap = n * np.log(max(b[2].rss, 1e-300) / max(a[2].rss, 1e-300)) + (b[2].n_params - a[2].n_params) * np.log(n)
+    return float(gap), float(n)
+
+
+def _branch(st: SearchState, trial: tuple, refit_top: int, log) -> tuple:
+    """The search one round ahead of ``trial``: a copy of ``st`` with its effect added, and the next round.
+
+    Returns ``(bic of the pair, the follow-up trial or None, the state, its next round's data)``; the
+    pair ends at the one effect when no follow-up passes every gate and lowers the BIC.
+    """
+    c = trial[1].cand
+    sub = (lambda m: log(f"lookahead after {c.kind} at {c.site}: {m}"))
+    br = dataclasses.replace(st, taken=set(st.taken), steps=list(st.steps), ranked=dict(st.ranked),
+                             rounds_of=dict(st.rounds_of), next_round=None)
+    accept(br, trial, sub)
+    data = round_trials(br, refit_top, sub)
+    if data.reason:
+        sub(data.reason)
+        return br.current.bic(), None, br, data
+    follow = _order(br, list(data.trials))[0]
+    return follow[0], follow, br, data
+
+
+def look_ahead(st: SearchState, close: list, refit_top: int, log) -> tuple:
+    """Choose among close refits by the BIC of each followed by its best follow-up (a beam of width ``len(close)``).
+
+    ``close`` are the round's best refits, the greedy choice first.  Each is added to a copy of the
+    search state and the next round is run on it (:func:`_branch`); the first effect of the pair
+    with the lowest BIC is chosen.  Returns ``(chosen trial, its branch state, its next round's data,
+    evidence sentence)``.
+    """
+    branches = [(t, *_branch(st, t, refit_top, log)) for t in close]
+    k = min(range(len(branches)), key=lambda i: (branches[i][1], i))
+    gap, n = effective_bic_gap(close[0], close[1])
+
+    def name(t):
+        return f"{t[1].cand.kind} at {t[1].cand.site}"
+
+    parts = []
+    for t, pair_bic, follow, br, _ in branches:
+        then = (f"then {name(follow)}" if follow is not None else "then nothing that passes every gate")
+        parts.append(f"{name(t)} (BIC {t[0]:.1f}) {then}: BIC {pair_bic:.1f}, NRMSE "
+                     f"{(follow[2] if follow is not None else br.current).nrmse_total:.4f}")
+    chosen = branches[k]
+    how = ("the greedy choice is kept" if k == 0 else
+           f"the two-step choice replaces the greedy {name(close[0])}")
+    ev = (f"looked two effects ahead (a close call: the refits of {name(close[0])} and {name(close[1])} differ by "
+          f"{abs(gap):.2g} in BIC on their ~{n:.0f} effective samples, within {LOOKAHEAD_BIC:g}): " + "; ".join(parts) +
+          f"; the pair with the lowest BIC starts with {name(chosen[0])}, {how}")
+    log(ev)
+    return chosen[0], chosen[3], chosen[4], ev
+
+
+def search_round(st: SearchState, rnd: int, refit_top: int, log, max_effects: int | None = None) -> bool:
+    """One round: score, refit the best few, judge them, accept the best. False when nothing was added.
+
+    When the best refits that pass every gate are a close call (within :data:`LOOKAHEAD_BIC` on the
+    effective samples, :func:`effective_bic_gap`) and another round may follow, the best
+    :data:`LOOKAHEAD_WIDTH` are each refitted with their best follow-up and the pair decides
+    (:func:`look_ahead`); the chosen branch's next round is kept for the next call.
+    """
+    data, st.next_round = st.next_round, None
+    if data is None:
+        data = round_trials(st, refit_top, log)
+    else:
+        log(f"round {rnd}: the scoring and refits of the lookahead (above) are reused")
+    if rnd == 1:
+        st.peak0 = data.peak
+    _remember(st, data.scored, rnd)
+    if data.reason:
+        log(data.reason)
+        return False
+    trials = _order(st, data.trials)
+    best = trials[0]
+    close = [x for x in trials[1:] if x[0] < st.current.bic() and effective_bic_gap(best, x)[0] < LOOKAHEAD_BIC]
+    ev = ""
+    if close and (max_effects is None or rnd < max_effects) and LOOKAHEAD_WIDTH > 1:
+        chosen, br, nxt, ev = look_ahead(st, [best] + close[:LOOKAHEAD_WIDTH - 1], refit_top, log)
+        trials.remove(chosen)
+        trials.insert(0, chosen)
+        _tie_evidence(trials)
+        st.setup, st.current, st.steps, st.taken = br.setup, br.current, br.steps, br.taken
+        st.next_round = nxt
+        step = st.steps[-1]
+        log(f"added {chosen[1].cand.kind} at {chosen[1].cand.site}: NRMSE total {step.result.nrmse_total:.4f}")
+    else:
+        _tie_evidence(trials)
+        accept(st, trials[0], log)
+        step = st.steps[-1]
+    step.alternatives = [(x[1].cand.kind, x[1].cand.site, x[0]) for x in trials[1:]]
+    if ev:
+        step.scored.evidence += "; " + ev
     return True
 
 
@@ -424,7 +580,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
     timings["rounds_s"] = []
     for rnd in range(1, max_effects + 1):
         t_r = time.perf_counter()
-        more = search_round(st, rnd, refit_top, log)
+        more = search_round(st, rnd, refit_top, log, max_effects)
         timings["rounds_s"].append(time.perf_counter() - t_r)
         if not more:
             break
