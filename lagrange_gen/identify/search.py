@@ -330,8 +330,11 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
         data.reason = "no candidate explains the residual better than chance: nothing added"
         return data
     for s in chosen[len(passing):]:
-        log(f"{s.cand.kind} at {s.cand.site} is refitted in full although its linearised test is not significant "
-            f"(corrected p = {s.p_value:.2g}, below the screening level {SCREEN_ALPHA:g})")
+        why = (f"refitted in full although its linearised test is not significant (corrected p = {s.p_value:.2g}, "
+               f"below the screening level {SCREEN_ALPHA:g}; the refit's own test decides)")
+        log(f"{s.cand.kind} at {s.cand.site} is {why}")
+        if "refitted in full although" not in s.evidence:
+            s.evidence += "; " + why
     noise = noise_rss(st.setup, st.current.residual)
     for s in chosen:
         got = refit_candidate(st, s, log)
@@ -398,6 +401,21 @@ def _branch(st: SearchState, trial: tuple, refit_top: int, log) -> tuple:
     return follow[0], follow, br, data
 
 
+def _missed(data: RoundData) -> str:
+    """The refits of a round that failed a gate, best BIC first, in words ('' when none was refitted)."""
+    tried = sorted((x for x in data.scored if x.refit and any(not g[1] for g in x.refit.get("gates", []))),
+                   key=lambda y: y.refit["bic"])
+    if not tried:
+        return ""
+    out = []
+    for x in tried:
+        r = x.refit
+        gate = next(g for g in r["gates"] if not g[1])[0]
+        out.append(f"{x.cand.kind} at {x.cand.site} (NRMSE {r['nrmse_total']:.4f}, corrected p = {r['p']:.2g} on "
+                   f"{r['n_eff']:.0f} effective samples) failed the {gate} gate")
+    return " (" + "; ".join(out) + ")"
+
+
 def look_ahead(st: SearchState, close: list, refit_top: int, log) -> tuple:
     """Choose among close refits by the BIC of each followed by its best follow-up (a beam of width ``len(close)``).
 
@@ -414,8 +432,8 @@ def look_ahead(st: SearchState, close: list, refit_top: int, log) -> tuple:
         return f"{t[1].cand.kind} at {t[1].cand.site}"
 
     parts = []
-    for t, pair_bic, follow, br, _ in branches:
-        then = (f"then {name(follow)}" if follow is not None else "then nothing that passes every gate")
+    for t, pair_bic, follow, br, data in branches:
+        then = f"then {name(follow)}" if follow is not None else "then nothing that passes every gate" + _missed(data)
         parts.append(f"{name(t)} (BIC {t[0]:.1f}) {then}: BIC {pair_bic:.1f}, NRMSE "
                      f"{(follow[2] if follow is not None else br.current).nrmse_total:.4f}")
     chosen = branches[k]
