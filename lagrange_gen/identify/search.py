@@ -7,6 +7,9 @@ current fit if it stopped on its budget, rank the candidate effects on the resid
 (:func:`~.trace.score_candidates`), refit the best few in full (:func:`refit_candidate`), judge
 each by the acceptance gates (:mod:`.gates`), keep the one with the lowest BIC if it lowers the
 BIC of the current model (:func:`select`), and repeat while another effect pays for itself.
+When the best refits are a close call on the effective samples (:func:`effective_bic_gap`), the
+best two are each followed one round further and the pair with the lower BIC decides
+(:func:`look_ahead`).
 """
 from __future__ import annotations
 
