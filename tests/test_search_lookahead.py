@@ -143,3 +143,21 @@ def test_lookahead_replaces_the_greedy_choice(record):
     assert "the two-step choice replaces the greedy asymmetric_damping at guide" in ev
     assert "constant_force at q" in ev and "then coulomb_friction at guide" in ev
     assert st.steps == [] and st.current is before  # the search state itself is untouched
+
+
+def test_close_call_in_the_search(record, monkeypatch):
+    """With every round-1 pair a close call, the search looks ahead, keeps the greedy offset (its pair
+    with the friction has the lower BIC), says so in the evidence and reuses the branch's next round."""
+    monkeypatch.setattr(search, "LOOKAHEAD_BIC", 1e9)
+    msgs = []
+    o = identify(str(EMPS), [str(record)], intersample="zoh", max_effects=2, log=msgs.append)
+    assert [(s.scored.cand.kind, s.scored.cand.site) for s in o.steps] == [("constant_force", "q"),
+                                                                          ("coulomb_friction", "guide")]
+    ev = o.steps[0].scored.evidence
+    assert "looked two effects ahead" in ev and "the greedy choice is kept" in ev
+    assert "asymmetric_damping at guide" in ev and "then coulomb_friction at guide" in ev
+    assert any(m.startswith("round 2: the scoring and refits of the lookahead") for m in msgs)
+    assert sum(m.startswith("lookahead after") for m in msgs) > 0
+    assert not any("looked two effects ahead" in m for m in msgs[msgs.index(next(
+        m for m in msgs if m.startswith("round 2:"))):])  # no lookahead from the last round
+    assert o.steps[1].values["force"] == pytest.approx(TRUE["Fc"], rel=0.02)
