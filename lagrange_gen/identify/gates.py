@@ -176,7 +176,7 @@ ROUND_RULE = ("it lowers the BIC of the current model; the lowest BIC of the rou
               "are named in the evidence as equally consistent with the data), unless the best refits are a close "
               "call (their BIC counted on the effective samples of their residuals within 6): then the best two are "
               "each followed by their best next effect (the next round, with the same gates) and the pair with the "
-              "lowest BIC decides")
+              "lowest BIC decides (the greedy choice stays unless another pair is lower by more than 2)")
 
 
 def evaluate(ctx: RefitContext) -> list[GateResult]:

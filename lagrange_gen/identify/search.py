@@ -260,6 +260,11 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     return not failed, vals
 
 
+def _same(b0: float, b1: float) -> bool:
+    """Two BIC equal up to rounding (refits the data cannot tell apart)."""
+    return abs(b1 - b0) <= 1e-9 * abs(b0) + 1e-6
+
+
 def _order(st: SearchState, trials: list) -> list:
     """The refits that passed every gate, best first: the lowest BIC, exact ties to the site declared first.
 
@@ -269,7 +274,7 @@ def _order(st: SearchState, trials: list) -> list:
     """
     trials = sorted(trials, key=lambda x: x[0])
     b0 = trials[0][0]
-    same = [x for x in trials if x[0] - b0 <= 1e-9 * abs(b0) + 1e-6]
+    same = [x for x in trials if _same(b0, x[0])]
     if len(same) > 1:
         rank = _site_rank(st.setup.model)
         first = min(same, key=lambda x: rank(x[1].cand.site))
@@ -424,11 +429,14 @@ def look_ahead(st: SearchState, close: list, refit_top: int, log) -> tuple:
 
     ``close`` are the round's best refits, the greedy choice first.  Each is added to a copy of the
     search state and the next round is run on it (:func:`_branch`); the first effect of the pair
-    with the lowest BIC is chosen.  Returns ``(chosen trial, its branch state, its next round's data,
+    with the lowest BIC is chosen, unless it is within :data:`TIE_BIC` of the greedy choice's pair
+    (then the greedy choice stays).  Returns ``(chosen trial, its branch state, its next round's data,
     evidence sentence)``.
     """
     branches = [(t, *_branch(st, t, refit_top, log)) for t in close]
     k = min(range(len(branches)), key=lambda i: (branches[i][1], i))
+    if branches[k][1] > branches[0][1] - TIE_BIC:  # pairs that fit equally well: the greedy choice stays
+        k = 0
     gap, n = effective_bic_gap(close[0], close[1])
 
     def name(t):
@@ -470,7 +478,8 @@ def search_round(st: SearchState, rnd: int, refit_top: int, log, max_effects: in
         return False
     trials = _order(st, data.trials)
     best = trials[0]
-    close = [x for x in trials[1:] if x[0] < st.current.bic() and effective_bic_gap(best, x)[0] < LOOKAHEAD_BIC]
+    close = [x for x in trials[1:] if x[0] < st.current.bic() and not _same(best[0], x[0])
+             and effective_bic_gap(best, x)[0] < LOOKAHEAD_BIC]  # exact ties: the site rule of _order
     ev = ""
     if close and (max_effects is None or rnd < max_effects) and LOOKAHEAD_WIDTH > 1:
         chosen, br, nxt, ev = look_ahead(st, [best] + close[:LOOKAHEAD_WIDTH - 1], refit_top, log)
