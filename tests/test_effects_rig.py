@@ -94,6 +94,26 @@ def test_asymmetric_damping_slopes(tmp_path):
     _augmented(tmp_path, cand, {"asym": 1200.0})  # the source loads
 
 
+def test_asymmetric_damping_slopes_follow_the_final_fit(tmp_path):
+    """The slopes are reported about the element's damping of the final fit: a later effect that
+    refits ``C`` (Coulomb friction after the asymmetry, EMPS) must not leave them at the value of
+    the round the asymmetry was accepted in."""
+    from types import SimpleNamespace
+
+    base = lg.load_model(_write(tmp_path, BASE))
+    cand = Candidate("asymmetric_damping", ("susp",), {"c_base": 3000.0}, label="susp_asym")
+    final = SimpleNamespace(params={"M": 1000.0, "K": 4.0e5, "C": 1500.0})
+    KINDS["asymmetric_damping"].finalise(cand, SimpleNamespace(model=base), final)
+    rep = cand.report_params({"asym": 200.0})
+    assert rep["c_compression"] == pytest.approx(1300.0) and rep["c_rebound"] == pytest.approx(1700.0)
+
+
+def _write(tmp_path, src: str):
+    p = tmp_path / "model_base.py"
+    p.write_text(src)
+    return p
+
+
 def test_stribeck_curve_limits():
     """Break-away force at rest (just above the smoothing), kinetic force at high rate."""
     law = KINDS["stribeck_friction"].law({"force": "100.0", "dstatic": "60.0", "stribeck_velocity": "0.01",

@@ -623,6 +623,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
     for step in st.steps:
         c = step.scored.cand
         step.values = {k: st.current.values.get(n, c.init.get(k)) for k, n in c.param_names().items()}
+        c.spec.finalise(c, st.setup, st.current)
     # ranked, best first: the effects the search added (in the order added), then every other
     # candidate by its score
     order = {(s.scored.cand.kind, s.scored.cand.site): i for i, s in enumerate(st.steps)}

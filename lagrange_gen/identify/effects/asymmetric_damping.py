@@ -1,6 +1,8 @@
 """Asymmetric damping in an element: different slopes in compression and rebound."""
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import sympy as sp
 
 from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
@@ -24,7 +26,7 @@ class AsymmetricDamping(EffectKind):
     (``v < 0``).  The symmetric part is the element's own damping ``c`` (declared, free or not);
     the effect adds only the asymmetry, which is what is identifiable next to a free ``c``.
     The report gives both slopes in N s/m (the element's fitted ``c`` is read when the refit is
-    judged and kept in ``aux['c_base']``).
+    judged, and again from the final fit, and kept in ``aux['c_base']``).
     """
 
     name = "asymmetric_damping"
@@ -52,6 +54,11 @@ class AsymmetricDamping(EffectKind):
             return (f"the slopes of {el} would be {c - a:.3g} N s/m in compression and {c + a:.3g} N s/m in "
                     f"rebound: one is not positive")
         return ""
+
+    def finalise(self, cand: Candidate, setup, result) -> None:
+        # the slopes are reported about the element's damping of the final fit, not of the round
+        # the asymmetry was accepted in (a later effect, e.g. Coulomb friction, refits it)
+        cand.aux["c_base"] = _element_damping(SimpleNamespace(setup=setup, refit=result), cand.sites[0])
 
     def report_params(self, cand: Candidate, values: dict) -> dict:
         a = float(values.get("asym", 0.0))

@@ -208,6 +208,11 @@ class EffectKind:
         return ""
 
     # ------------------------------------------------------------------ report
+    def finalise(self, cand: "Candidate", setup, result) -> None:
+        """Refresh what :meth:`report_params` reads besides the effect's own values (``cand.aux``)
+        from the final fit ``result`` of ``setup`` (later effects refit the declared parameters);
+        by default nothing."""
+
     def report_params(self, cand: "Candidate", values: dict[str, float]) -> dict[str, float]:
         """Parameters in the design vocabulary (SI) from fitted values by key."""
         return {k: float(v) for k, v in values.items()}
