@@ -74,7 +74,6 @@ from .toolchain import (  # noqa: F401 - re-exported: the build's settings and t
     EXTRA_COMPILE_ARGS,
     HOT_FUNCTIONS,
     HOT_PARTS,
-    INLINE_BODY_LINES,
     O0_BODY_LINES,
     O1_BODY_LINES,
     O1_FUNCTION_LINES,
@@ -151,7 +150,7 @@ def _fingerprint(env: tuple, extra: tuple) -> str:
         f"cflags={sysconfig.get_config_var('CFLAGS')}|{os.environ.get('CFLAGS', '')}|{os.environ.get('CPPFLAGS', '')}",
         f"ldshared={os.environ.get('LDSHARED') or sysconfig.get_config_var('LDSHARED')}|{os.environ.get('LDFLAGS', '')}",
         f"extra={' '.join(extra)}", f"o1_function_lines={O1_FUNCTION_LINES}:{','.join(HOT_FUNCTIONS)}",
-        f"o1_body_lines={O1_BODY_LINES}:{O0_BODY_LINES}:{','.join(HOT_PARTS)};inline_body_lines={INLINE_BODY_LINES}",
+        f"o1_body_lines={O1_BODY_LINES}:{O0_BODY_LINES}:{','.join(HOT_PARTS)}",
         f"python={platform.python_implementation()} {sys.version.split()[0]} {sysconfig.get_config_var('EXT_SUFFIX')}",
         f"cython={Cython.__version__}", f"numpy={np.__version__}", f"lagrange_gen={__version__}",
     ]

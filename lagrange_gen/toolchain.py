@@ -30,9 +30,9 @@ from .errors import BuildError
 if TYPE_CHECKING:
     from .codegen import Generated
 
-__all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "O0_BODY_LINES", "HOT_PARTS", "INLINE_BODY_LINES", "size_optimise",
+__all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "O0_BODY_LINES", "HOT_PARTS", "size_optimise",
            "compiler_version", "build_jobs", "translation_cache_dir", "translation_key", "wrapper_object_key",
-           "compile_module"]
+           "compile_module", "wrapper_object"]
 
 #: Flags added to Python's own compile flags (they come last, so -O2 overrides its -O3: gcc is 20-30 %
 #: faster on the large generated files and the right-hand side is as fast; no -ffast-math:
@@ -160,12 +160,6 @@ O0_BODY_LINES = 6000
 #: (``lg_rhs``, and ``lg_rhs_post`` which repeats it for the outputs); ``lg_setup`` runs once per
 #: parameter set and ``lg_jac`` serves the stiff method only.
 HOT_PARTS = ("rhs", "post")
-
-#: A right-hand side of at most this many lines is compiled into the Cython module's translation
-#: unit (with ``lg_rhs_post``), where the integrators can inline it; the module's object is then
-#: specific to the model (not shared through the translation cache).
-INLINE_BODY_LINES = 1000
-
 
 def build_jobs() -> int:
     """Compiler processes run at once: ``$LAGRANGE_GEN_BUILD_JOBS`` if set, else the number of CPUs (at most 8)."""
@@ -371,9 +365,9 @@ def _store_file(cache: Path | None, name: str, data: bytes) -> None:
 
 def wrapper_object_key(tkey: str, texts: list[str], header_lines: int, command: list[str]) -> str:
     """The key of the compiled Cython module (its object file): its translation ``tkey``, the C
-    ``texts`` it includes (the size header, and a small right-hand side compiled with it), each
-    after its ``header_lines`` comment lines (which name the model), the compile command and the
-    compiler's version."""
+    ``texts`` it includes (:data:`~lagrange_gen.codegen.emit.WRAPPER_HEADER`, the same for every
+    model), each after its ``header_lines`` comment lines, the compile command and the compiler's
+    version."""
     h = hashlib.sha256(f"{tkey}\n{' '.join(command)}\nccversion={compiler_version()}\n".encode())
     for text in texts:
         body = text.split("\n", header_lines)[-1].encode()
@@ -381,20 +375,75 @@ def wrapper_object_key(tkey: str, texts: list[str], header_lines: int, command: 
     return h.hexdigest()
 
 
+def _translate(source: str, src: Path, cfile: Path, header_lines: int, jobs: _Jobs, stats: dict) -> tuple[str, str]:
+    """Cython's C of the module text ``source`` (written at ``src``): from the translation cache, or
+    translated into ``cfile`` here (and kept).  Returns ``(translation key, C text)``."""
+    cache = translation_cache_dir()
+    tkey = translation_key(source, header_lines)
+    ctext = _cached_translation(cache, tkey)
+    if ctext is None:
+        tcy = time.perf_counter()
+        jobs.start(max(1, jobs.limit - 1))  # one CPU for Cython meanwhile
+        log = io.StringIO()
+        try:
+            with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
+                _cythonize(src, cfile)
+            ctext, _ = size_optimise(cfile.read_text())
+        except Exception as exc:  # Cython reports errors on stderr, then raises
+            jobs.kill()
+            raise BuildError(f"Cython failed on {src}:\n{log.getvalue().strip() or exc}\n"
+                             f"(source kept in {src.parent})") from None
+        _store_translation(cache, tkey, ctext)
+        stats["cython"] = time.perf_counter() - tcy
+    return tkey, ctext
+
+
+def wrapper_object(source: str, header: str, header_lines: int, tmp: Path, jobs: _Jobs, stats: dict) -> tuple[Path, str | None]:
+    """The compiled object of the Cython module text ``source`` (its first ``header_lines`` lines name
+    the model) with the model-independent header text ``header``, in ``tmp``.
+
+    Taken from the translation cache (:func:`wrapper_object_key`) if there, else its compile is
+    submitted to ``jobs`` (Cython's translation first, also cached).  Returns the object's path and,
+    when it is being compiled, the key to keep it under once ``jobs`` has finished (:func:`_keep_object`).
+    """
+    from .codegen.emit import WRAPPER_HEADER, WRAPPER_NAME
+
+    src, cfile, obj = tmp / f"{WRAPPER_NAME}.pyx", tmp / f"{WRAPPER_NAME}.c", tmp / f"{WRAPPER_NAME}.o"
+    src.write_text(source)
+    (tmp / WRAPPER_HEADER).write_text(header)
+    base_comp, _ = _compile_command()
+    cache = translation_cache_dir()
+    tkey = translation_key(source, header_lines)
+    okey = wrapper_object_key(tkey, [header], 0, base_comp)
+    odata = _cached_file(cache, f"{okey}.o")
+    stats["wrapper_object_cached"] = odata is not None
+    if odata is not None:
+        obj.write_bytes(odata)
+        return obj, None
+    _, ctext = _translate(source, src, cfile, header_lines, jobs, stats)
+    cfile.write_text(ctext)
+    jobs.submit(len(ctext), cfile.name, base_comp + [f"-I{tmp}", "-c", str(cfile), "-o", str(obj)])
+    return obj, okey
+
+
+def _keep_object(obj: Path, okey: str | None, jobs: _Jobs) -> None:
+    """Keep the object compiled by :func:`wrapper_object` in the translation cache (after ``jobs.wait()``)."""
+    if okey is not None and not jobs.failed and obj.is_file():
+        _store_file(translation_cache_dir(), f"{okey}.o", obj.read_bytes())
+
+
 def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dict:
     """Compile ``gen`` in the private directory ``tmp``; move the results into place.
 
     The expression bodies (plain C, :attr:`Generated.c_sources`) are compiled by separate compiler
-    processes, started before Cython translates the module, and the module's C joins them; at
-    most :func:`build_jobs` processes run at once, the largest first.  A body longer than
-    :data:`O1_BODY_LINES` lines is compiled at ``-O1`` (except :data:`HOT_PARTS`).
+    processes, started before Cython translates the module (if its object is not cached), and the
+    module's object joins them; at most :func:`build_jobs` processes run at once, the largest
+    first.  A body longer than :data:`O1_BODY_LINES` lines is compiled at ``-O1`` (except
+    :data:`HOT_PARTS`).
     """
-    from .codegen.emit import BODY_HEADER, WRAPPER_NAME
+    from .codegen.emit import WRAPPER_HEADER, WRAPPER_NAME
 
     modname = gen.module_name
-    src = tmp / f"{WRAPPER_NAME}.pyx"
-    src.write_text(gen.source)
-    cfile = tmp / f"{WRAPPER_NAME}.c"
     for fname, text in gen.c_sources.items():
         (tmp / fname).write_text(text)
     base_comp, link = _compile_command()
@@ -403,12 +452,8 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     stats: dict = {"cython": 0.0, "wrapper_object_cached": False}
     built = tmp / so_path.name
     objs = []
-    # a small right-hand side is compiled into the module's own translation unit, where the
-    # integrators' calls can inline it (measured: 3-5 % of a 10 s run of the 22-DOF rail model)
-    inline = [f for f in (f"lg_{p}.c" for p in HOT_PARTS)
-              if f in gen.c_sources and gen.c_sources.get("lg_rhs.c", "").count("\n") <= INLINE_BODY_LINES]
     for fname, text in gen.c_sources.items():
-        if not fname.endswith(".c") or fname in inline:
+        if not fname.endswith(".c"):
             continue
         part = fname[3:-2]
         lines = text.count("\n")
@@ -416,42 +461,18 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
         obj = tmp / f"{fname[:-2]}.o"
         objs.append(obj)
         jobs.submit(len(text), fname, comp + level + ["-c", str(tmp / fname), "-o", str(obj)])
+    src, cfile = tmp / f"{WRAPPER_NAME}.pyx", tmp / f"{WRAPPER_NAME}.c"
     files = f"files: {src} (Cython source), {cfile} (C source), {', '.join(gen.c_sources)} (C of the expression bodies); kept in {tmp}"
     try:
-        cache = translation_cache_dir()
-        tkey = translation_key(gen.source, len(gen.spec.header) if gen.spec is not None else 0)
-        ctext = _cached_translation(cache, tkey)
-        tcy = time.perf_counter()
-        if ctext is None:
-            jobs.start(max(1, jobs.limit - 1))  # one CPU for Cython meanwhile
-            log = io.StringIO()
-            try:
-                with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
-                    _cythonize(src, cfile)
-                ctext, _ = size_optimise(cfile.read_text())
-            except Exception as exc:  # Cython reports errors on stderr, then raises
-                jobs.kill()
-                raise BuildError(f"Cython failed on {src} (model {modname}):\n{log.getvalue().strip() or exc}\n"
-                                 f"(source kept in {tmp})") from None
-            _store_translation(cache, tkey, ctext)
-            stats["cython"] = time.perf_counter() - tcy
-        cfile.write_text(ctext + "".join(f'\n#include "{f}"\n' for f in inline))
-        obj = tmp / f"{WRAPPER_NAME}.o"
-        wcmd = comp + ["-c", str(cfile), "-o", str(obj)]
-        hlines = len(gen.spec.cheader) if gen.spec is not None else 0
-        okey = wrapper_object_key(tkey, [gen.c_sources.get(BODY_HEADER, "")] + [gen.c_sources[f] for f in inline],
-                                  hlines, base_comp)
-        odata = _cached_file(cache, f"{okey}.o")
-        if odata is not None:
-            obj.write_bytes(odata)
-            stats["wrapper_object_cached"] = True
-        else:
-            jobs.submit(len(ctext), cfile.name, wcmd)
+        try:
+            wobj, okey = wrapper_object(gen.source, gen.c_sources[WRAPPER_HEADER],
+                                        len(gen.spec.header) if gen.spec is not None else 0, tmp, jobs, stats)
+        except BuildError as exc:
+            raise BuildError(f"model {modname}: {exc}") from None
         jobs.wait()
-        if odata is None and not jobs.failed and obj.is_file():
-            _store_file(cache, f"{okey}.o", obj.read_bytes())
+        _keep_object(wobj, okey, jobs)
         if not jobs.failed:
-            jobs.submit(0, "link", link + [str(obj)] + [str(o) for o in objs] + ["-o", str(built)])
+            jobs.submit(0, "link", link + [str(wobj)] + [str(o) for o in objs] + ["-o", str(built)])
             jobs.wait()
     except BaseException:
         jobs.kill()

@@ -12,17 +12,22 @@ from .sections import module_spec
 from .spec import ModuleSpec
 
 __all__ = ["Generated", "generate", "render", "render_module", "render_bodies", "module_meta", "BODY_HEADER",
-           "BODY_PARTS", "WRAPPER_NAME", "SIZES"]
+           "BODY_PARTS", "WRAPPER_NAME", "WRAPPER_HEADER", "SIZES", "render_wrapper_header"]
 
-#: The header of the expression bodies, declared by the Cython module (``cdef extern from``).
+#: The header of the expression bodies (sizes, parameter context, LU), included by their translation units.
 BODY_HEADER = "lg_body.h"
+#: The header the Cython module declares the bodies from (``cdef extern from``): the same text for
+#: every model (sizes read at run time from ``lg_sizes``, the context opaque), so that the module's
+#: compiled object is shared by every model of one feature set.
+WRAPPER_HEADER = "lg_wrapper.h"
 #: The translation units of the expression bodies (``templates/body.c.j2``, one per ``part``):
 #: ``lg_<part>.c``, compiled apart and in parallel.
 BODY_PARTS = ("setup", "rhs", "post", "jac")
 #: The name the Cython module is translated under (its C is shared by the models of one structure);
 #: ``lg_meta.c`` gives each extension module its own init function, which calls this one's.
 WRAPPER_NAME = "lg_wrapper"
-#: The sizes of :class:`~.spec.ModuleSpec` that the Cython module's text names as macros ``LG_<NAME>``.
+#: The sizes of :class:`~.spec.ModuleSpec` that the Cython module's text names as macros ``LG_<NAME>``
+#: (in this order in ``lg_sizes``, defined by ``lg_meta.c``).
 SIZES = ("n", "nf", "nh", "nx", "np", "nw", "nout", "ne", "lti_block", "np1", "nw1", "nf1", "nh1", "nk_cap", "ny1")
 
 
@@ -122,8 +127,9 @@ class Generated:
         The complete ``.pyx`` text (header included): the Cython module (integrators, Python API),
         which declares the expression bodies from :data:`BODY_HEADER`.
     c_sources : dict
-        File name -> text of the plain C of the expression bodies: :data:`BODY_HEADER` and one
-        ``lg_<part>.c`` per part of :data:`BODY_PARTS` (``jac`` only with the analytic Jacobian).
+        File name -> text of the plain C of the expression bodies: :data:`BODY_HEADER`, one
+        ``lg_<part>.c`` per part of :data:`BODY_PARTS` (``jac`` only with the analytic Jacobian),
+        ``lg_meta.c`` (sizes, names, init function) and :data:`WRAPPER_HEADER` (model-independent).
     hash : str
         Content hash (SHA-256 hex) of the equations, the settings, the generator and the
         ``fingerprint`` (:func:`~.key.content_key`).
@@ -224,15 +230,24 @@ def c_string_lines(text: str, width: int = 96) -> list[str]:
     return out
 
 
+def _size_table() -> list[dict]:
+    return [{"macro": f"LG_{name.upper()}", "index": i} for i, name in enumerate(SIZES)]
+
+
+def render_wrapper_header(version: str) -> str:
+    """The text of :data:`WRAPPER_HEADER` (the same for every model of lagrange_gen ``version``)."""
+    return _environment().get_template("wrapper.h.j2").render(version=version, sizes=_size_table())
+
+
 def render_bodies(spec: ModuleSpec, module_name: str) -> dict:
     """File name -> C text of the expression bodies and the model data (see :attr:`Generated.c_sources`)."""
-    out = {BODY_HEADER: render(spec, "body.h.j2")}
+    out = {BODY_HEADER: render(spec, "body.h.j2"), WRAPPER_HEADER: render_wrapper_header(spec.version)}
     for part in BODY_PARTS:
         if part != "jac" or spec.has_jac:
             out[f"lg_{part}.c"] = render(spec, "body.c.j2", part=part, header=BODY_HEADER)
     meta = json.dumps(module_meta(spec), sort_keys=True, separators=(",", ":"))
     out["lg_meta.c"] = render(spec, "meta.c.j2", header=BODY_HEADER, meta=c_string_lines(meta),
-                              module=module_name, wrapper=WRAPPER_NAME)
+                              module=module_name, wrapper=WRAPPER_NAME, sizes=_size_table())
     return out
 
 
