@@ -17,10 +17,19 @@ Run: ``python benchmarks/bench_runtime.py [--n 5 10 20] [--no-pydy] [--freight] 
 prints one JSON document, with a ``targets`` section (issue 16 items 1 and 2): lagrange_gen's
 generate + compile (``lg_generate_compile_s``) at or below PyDy's on every model, the 20-link pendulum
 under 20 s, and with ``--freight`` the freight car's cold CLI build under 3 s and its CLI cache hit
-under 0.5 s (wall seconds of the whole ``python -m lagrange_gen`` process).  The Cython module's
-translation is shared by models of one structure and kept in ``$LAGRANGE_GEN_CACHE_DIR``
-(``~/.cache/lagrange_gen``); ``--cold-translation`` starts from an empty one, so that each structure
-pays its Cython run once (``lg_cython_s``).
+under 0.5 s (wall seconds of the whole ``python -m lagrange_gen`` process).
+
+The Cython module (integrators, exact discretisation, Python API) is the same for every model of
+one feature set (inputs or none, Jacobian or none): its translation and compiled object are kept
+in the translation cache ``$LAGRANGE_GEN_CACHE_DIR`` (``~/.cache/lagrange_gen``) and shared.
+Without options the user's cache is used.  ``--cold-translation`` measures two figures per model,
+both reported and checked:
+
+- ``lg_generate_compile_s_empty_cache``: the build with a new, empty cache of its own (Cython's
+  translation and the module's compile included: a first build on a new machine);
+- ``lg_generate_compile_s_installed``: the build (``force=True``) with a cache filled once at the
+  start by ``python -m lagrange_gen warm`` (``lagrange_gen.warm``; its own cost is reported as
+  ``warm``): the figure of an installation that ran ``warm`` once.
 """
 from __future__ import annotations
 
@@ -262,19 +271,49 @@ def per_call_us(fun, args, number=20000) -> float:
     return best / number * 1e6
 
 
-def bench_model(model_fn, y0_fn, inputs_fn, use_pydy: bool, hand: bool = False, pydy_sym: bool = False) -> dict:
+def _timed_build(eom, cache: str | None) -> tuple[object, dict]:
+    """``lg.build(eom, force=True)`` with the translation cache ``cache`` (None: as set); its figures."""
+    old = os.environ.get("LAGRANGE_GEN_CACHE_DIR")
+    if cache is not None:
+        os.environ["LAGRANGE_GEN_CACHE_DIR"] = cache
+    try:
+        c0 = cpu_now()
+        s = lg.build(eom, force=True)
+        cpu = cpu_now() - c0
+    finally:
+        if cache is not None:
+            if old is None:
+                os.environ.pop("LAGRANGE_GEN_CACHE_DIR", None)
+            else:
+                os.environ["LAGRANGE_GEN_CACHE_DIR"] = old
+    return s, {"generate_s": s.timings["generate"], "compile_s": s.timings["compile"],
+               "generate_compile_s": s.timings["generate"] + s.timings["compile"], "build_cpu_s": cpu,
+               "cython_s": s.timings.get("cython"), "cc_cpu_s": s.timings.get("cc_cpu"),
+               "wrapper_cc_cpu_s": s.timings.get("wrapper_cc_cpu"), "load_avg": os.getloadavg()[0]}
+
+
+def bench_model(model_fn, y0_fn, inputs_fn, use_pydy: bool, hand: bool = False, pydy_sym: bool = False,
+                warmed_cache: str | None = None) -> dict:
+    """One model's figures; with ``warmed_cache``, built twice: with an empty cache, then with that one."""
     out: dict = {}
     t0 = time.perf_counter()
     eom = lg.derive(model_fn())
     out["derive_s"] = time.perf_counter() - t0
-    c0 = cpu_now()
-    s = lg.build(eom, force=True)
-    out["lg_build_cpu_s"] = cpu_now() - c0
+    builds = {}
+    if warmed_cache is not None:
+        s, builds["empty_cache"] = _timed_build(eom, tempfile.mkdtemp(prefix="lg_bench_tcache_"))
+        s, builds["installed"] = _timed_build(eom, warmed_cache)
+        first = builds["empty_cache"]
+    else:
+        s, first = _timed_build(eom, None)
+    out["lg_build_cpu_s"] = first["build_cpu_s"]
     out.update(model=eom.name, dof=s.nf, half_dof=s.nh, ops_before=s.ops_before, ops_after=s.ops_after,
-               generate_s=s.timings["generate"], compile_s=s.timings["compile"], mass_kind=s.info["mass_kind"],
-               lg_generate_compile_s=s.timings["generate"] + s.timings["compile"],
-               lg_cython_s=s.timings.get("cython"), lg_cc_cpu_s=s.timings.get("cc_cpu"),
-               load_avg_build=os.getloadavg()[0])
+               generate_s=first["generate_s"], compile_s=first["compile_s"], mass_kind=s.info["mass_kind"],
+               lg_generate_compile_s=first["generate_compile_s"],
+               lg_cython_s=first["cython_s"], lg_cc_cpu_s=first["cc_cpu_s"], load_avg_build=first["load_avg"])
+    for mode, b in builds.items():
+        out[f"lg_generate_compile_s_{mode}"] = b["generate_compile_s"]
+        out[f"lg_build_{mode}"] = b
     t = np.linspace(0.0, T_END, int(T_END * 1000) + 1)
     inputs = inputs_fn(t)
     nw = len(s.inputs)
@@ -395,14 +434,23 @@ def targets(res: dict) -> dict:
     out: dict = {}
     for m in res["models"]:
         lg_s, py_s = m.get("lg_generate_compile_s"), m.get("pydy_generate_compile_s")
-        out[m["model"]] = {"lg_generate_compile_s": lg_s, "pydy_generate_compile_s": py_s,
-                           "at_or_below_pydy": None if py_s is None else lg_s <= py_s,
-                           "lg_build_cpu_s": m.get("lg_build_cpu_s"), "pydy_cpu_s": m.get("pydy_generate_compile_cpu_s")}
+        row = out[m["model"]] = {"lg_generate_compile_s": lg_s, "pydy_generate_compile_s": py_s,
+                                 "at_or_below_pydy": None if py_s is None else lg_s <= py_s,
+                                 "lg_build_cpu_s": m.get("lg_build_cpu_s"), "pydy_cpu_s": m.get("pydy_generate_compile_cpu_s")}
+        for mode in ("empty_cache", "installed"):
+            v = m.get(f"lg_generate_compile_s_{mode}")
+            if v is not None:
+                row[f"lg_generate_compile_s_{mode}"] = v
+                row[f"at_or_below_pydy_{mode}"] = None if py_s is None else v <= py_s
+                if m["model"] == "bench_pendulum20":
+                    row[f"under_20_s_{mode}"] = v < 20.0
         if m["model"] == "bench_pendulum20":
-            out[m["model"]]["under_20_s"] = lg_s < 20.0
+            row["under_20_s"] = lg_s < 20.0
     f = res.get("freight_cli")
     if f:
         out["freight_cold_build_under_3_s"] = f["cold_wall_s"] < 3.0
+        if f.get("installed_wall_s") is not None:
+            out["freight_installed_build_under_3_s"] = f["installed_wall_s"] < 3.0
         out["freight_cli_cache_hit_under_0_5_s"] = f["hit_wall_s"] < 0.5
     return out
 
@@ -414,11 +462,20 @@ def main(argv=None) -> int:
     ap.add_argument("--no-rail", action="store_true", help="skip the rail model")
     ap.add_argument("--freight", action="store_true", help="also the freight car's cold CLI build and CLI cache hit")
     ap.add_argument("--cold-translation", action="store_true",
-                    help="start from an empty Cython translation cache (each structure pays its Cython run once)")
+                    help="build each model twice: with a new empty translation cache (a first build on a new machine) "
+                         "and with a cache warmed once by `python -m lagrange_gen warm` (an installed runtime)")
     args = ap.parse_args(argv)
     os.environ.setdefault("LAGRANGE_GEN_BUILD_DIR", tempfile.mkdtemp(prefix="lg_bench_"))
+    warmed, warm_rec = None, None
     if args.cold_translation:
-        os.environ["LAGRANGE_GEN_CACHE_DIR"] = tempfile.mkdtemp(prefix="lg_bench_tcache_")
+        from lagrange_gen.warm import warm
+
+        warmed = tempfile.mkdtemp(prefix="lg_bench_warmed_")
+        os.environ["LAGRANGE_GEN_CACHE_DIR"] = warmed
+        c0, t0 = cpu_now(), time.perf_counter()
+        rows = warm()
+        warm_rec = {"wall_s": time.perf_counter() - t0, "cpu_s": cpu_now() - c0, "feature_sets": rows,
+                    "load_avg": os.getloadavg()[0]}
     use_pydy = not args.no_pydy
     if use_pydy:
         try:
@@ -427,18 +484,18 @@ def main(argv=None) -> int:
             use_pydy = False
     res = {"machine": {"python": sys.version.split()[0], "cpus": os.cpu_count(), "load_avg_start": os.getloadavg()},
            "pydy": use_pydy,
-           "rtol": RTOL, "atol": ATOL, "t_end": T_END, "models": []}
+           "rtol": RTOL, "atol": ATOL, "t_end": T_END, "warm": warm_rec, "models": []}
     for n in args.n:
         res["models"].append(bench_model(lambda n=n: pendulum(n), lambda s: np.r_[np.full(s.n, 0.1), np.zeros(s.n)],
-                                         lambda t: {}, use_pydy))
+                                         lambda t: {}, use_pydy, warmed_cache=warmed))
         print(json.dumps(res["models"][-1]), file=sys.stderr)
     if not args.no_rail:
         res["models"].append(bench_model(rail22, lambda s: np.zeros(2 * s.n), lambda t: track_inputs(t, 4), use_pydy,
-                                         hand=True, pydy_sym=use_pydy))
+                                         hand=True, pydy_sym=use_pydy, warmed_cache=warmed))
     if args.freight:
         from bench_scale import freight_cli
 
-        res["freight_cli"] = freight_cli(runs=3)
+        res["freight_cli"] = freight_cli(runs=3, installed_cache=warmed)
     res["targets"] = targets(res)
     res["machine"]["load_avg_end"] = os.getloadavg()
     print(json.dumps(res, indent=1))

@@ -269,11 +269,17 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines)
 
 
-def freight_cli(runs: int = 5) -> dict:
-    """The freight car through the CLI: a cold build in an empty build folder, then cache hits
-    (wall and CPU seconds of the whole ``python -m lagrange_gen`` process, best of ``runs``)."""
+def freight_cli(runs: int = 5, installed_cache: str | None = None) -> dict:
+    """The freight car through the CLI (wall and CPU seconds of the whole ``python -m lagrange_gen``
+    process): a cold build in an empty build folder with an empty translation cache
+    (``cold_wall_s``: nothing compiled before on the machine); with ``installed_cache`` (a
+    translation cache filled by ``python -m lagrange_gen warm``) also a build in another empty
+    build folder with a copy of it (``installed_wall_s``); then cache hits (best of ``runs``)."""
+    import shutil
+
     model = ROOT / "examples" / "freight_18_9996.py"
-    env = dict(os.environ, PYTHONPATH=str(ROOT), LAGRANGE_GEN_BUILD_DIR=tempfile.mkdtemp(prefix="lg_freight_"))
+    env = dict(os.environ, PYTHONPATH=str(ROOT), LAGRANGE_GEN_BUILD_DIR=tempfile.mkdtemp(prefix="lg_freight_"),
+               LAGRANGE_GEN_CACHE_DIR=tempfile.mkdtemp(prefix="lg_freight_tcache_"))
 
     def run() -> tuple[float, float, str]:
         c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -286,8 +292,15 @@ def freight_cli(runs: int = 5) -> dict:
         return wall, (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime), r.stdout
 
     cold = run()
+    out = {"cold_wall_s": cold[0], "cold_cpu_s": cold[1]}
+    if installed_cache is not None:
+        cache = Path(tempfile.mkdtemp(prefix="lg_freight_installed_")) / "c"
+        shutil.copytree(installed_cache, cache)
+        env.update(LAGRANGE_GEN_BUILD_DIR=tempfile.mkdtemp(prefix="lg_freight_"), LAGRANGE_GEN_CACHE_DIR=str(cache))
+        inst = run()
+        out.update(installed_wall_s=inst[0], installed_cpu_s=inst[1])
     hits = [run() for _ in range(runs)]
-    return {"cold_wall_s": cold[0], "cold_cpu_s": cold[1], "hit_wall_s": min(h[0] for h in hits),
+    return {**out, "hit_wall_s": min(h[0] for h in hits),
             "hit_cpu_s": min(h[1] for h in hits), "hit_by_source_key": "cache hit on the model's source" in hits[-1][2],
             "load_avg": os.getloadavg()[0]}
 

@@ -19,10 +19,14 @@ is generated only on a miss.
 
 Shared by every build folder, the *translation cache* (:func:`translation_cache_dir`) keeps
 Cython's C of each Cython module text (:func:`translation_key`: the text, Cython's and SciPy's
-versions) and the compiled object of each (:func:`wrapper_object_key`: the translation, the size
-header, the compile command, the compiler's version), each with its SHA-256: models of one
-structure (the same sizes; the hoisted constants rounded up to a power of two) compile only their
-expression bodies and link.  A damaged entry is ignored and replaced.
+versions) and the compiled object of each (:func:`wrapper_object_key`: the translation, the
+model-independent header ``lg_wrapper.h``, the compile command, the compiler's version), each with
+its SHA-256.  The module text is the same for every model of one feature set (inputs or none,
+analytic Jacobian or none; the sizes are read at run time from ``lg_sizes`` of the model's
+``lg_meta.c``), so a model compiles only its expression bodies and ``lg_meta.c`` and links, once
+its feature set was built on the machine; ``python -m lagrange_gen warm``
+(:mod:`lagrange_gen.warm`) builds all four ahead of first use.  A damaged entry is ignored and
+replaced.
 
 Next to each module a small ``<module>.json`` keeps what generation reported (operation counts,
 structure) for the :class:`System` of a cache hit, with the keys and the size and SHA-256 of the

@@ -32,6 +32,7 @@ LAZY_COMMANDS = {
     "modes": ("lagrange_gen.analysis.cli", "modes of the linearised model (table, sweep, plot)"),
     "critical-speed": ("lagrange_gen.analysis.cli_critical", "linear (and nonlinear) critical speed"),
     "sweep": ("lagrange_gen.sweep_cli", "run a parameter/seed sweep on Dask"),
+    "warm": ("lagrange_gen.warm", "compile the shared Cython modules ahead of first use"),
 }
 COMMANDS = ("build", "simulate", *LAZY_COMMANDS)
 

@@ -5,8 +5,8 @@ by side, Cython's translation, and the translation cache shared by every build f
 the expression bodies (plain C, one translation unit each) are compiled by separate processes
 (:func:`build_jobs` at once, the largest source first), started before Cython translates the
 module (or its translation is taken from the cache, :func:`translation_key`); the module's own
-object is also cached (:func:`wrapper_object_key`), so that models of one structure compile only
-their bodies.  Entries of the cache carry their SHA-256 and a damaged one is ignored.
+object is also cached (:func:`wrapper_object_key`), so that the models of one feature set, whatever
+their sizes, compile only their bodies.  Entries of the cache carry their SHA-256 and a damaged one is ignored.
 """
 from __future__ import annotations
 
@@ -398,13 +398,16 @@ def _translate(source: str, src: Path, cfile: Path, header_lines: int, jobs: _Jo
     return tkey, ctext
 
 
-def wrapper_object(source: str, header: str, header_lines: int, tmp: Path, jobs: _Jobs, stats: dict) -> tuple[Path, str | None]:
+def wrapper_object(source: str, header: str, header_lines: int, header_lines_c: int, tmp: Path, jobs: _Jobs,
+                   stats: dict, job: str | None = None) -> tuple[Path, str | None]:
     """The compiled object of the Cython module text ``source`` (its first ``header_lines`` lines name
-    the model) with the model-independent header text ``header``, in ``tmp``.
+    the model) with the header text ``header`` (:data:`~lagrange_gen.codegen.emit.WRAPPER_HEADER`,
+    model-independent after its first ``header_lines_c`` lines), in ``tmp``.
 
     Taken from the translation cache (:func:`wrapper_object_key`) if there, else its compile is
     submitted to ``jobs`` (Cython's translation first, also cached).  Returns the object's path and,
     when it is being compiled, the key to keep it under once ``jobs`` has finished (:func:`_keep_object`).
+    The compile is the job ``job`` of ``jobs`` (default: the C file's name).
     """
     from .codegen.emit import WRAPPER_HEADER, WRAPPER_NAME
 
@@ -414,7 +417,7 @@ def wrapper_object(source: str, header: str, header_lines: int, tmp: Path, jobs:
     base_comp, _ = _compile_command()
     cache = translation_cache_dir()
     tkey = translation_key(source, header_lines)
-    okey = wrapper_object_key(tkey, [header], 0, base_comp)
+    okey = wrapper_object_key(tkey, [header], header_lines_c, base_comp)
     odata = _cached_file(cache, f"{okey}.o")
     stats["wrapper_object_cached"] = odata is not None
     if odata is not None:
@@ -422,7 +425,7 @@ def wrapper_object(source: str, header: str, header_lines: int, tmp: Path, jobs:
         return obj, None
     _, ctext = _translate(source, src, cfile, header_lines, jobs, stats)
     cfile.write_text(ctext)
-    jobs.submit(len(ctext), cfile.name, base_comp + [f"-I{tmp}", "-c", str(cfile), "-o", str(obj)])
+    jobs.submit(len(ctext), job or cfile.name, base_comp + [f"-I{tmp}", "-c", str(cfile), "-o", str(obj)])
     return obj, okey
 
 
@@ -466,7 +469,8 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     try:
         try:
             wobj, okey = wrapper_object(gen.source, gen.c_sources[WRAPPER_HEADER],
-                                        len(gen.spec.header) if gen.spec is not None else 0, tmp, jobs, stats)
+                                        len(gen.spec.header) if gen.spec is not None else 0,
+                                        len(gen.spec.cheader) if gen.spec is not None else 0, tmp, jobs, stats)
         except BuildError as exc:
             raise BuildError(f"model {modname}: {exc}") from None
         jobs.wait()

@@ -234,14 +234,15 @@ def _size_table() -> list[dict]:
     return [{"macro": f"LG_{name.upper()}", "index": i} for i, name in enumerate(SIZES)]
 
 
-def render_wrapper_header(version: str) -> str:
-    """The text of :data:`WRAPPER_HEADER` (the same for every model of lagrange_gen ``version``)."""
-    return _environment().get_template("wrapper.h.j2").render(version=version, sizes=_size_table())
+def render_wrapper_header(spec: ModuleSpec) -> str:
+    """The text of :data:`WRAPPER_HEADER`: after its ``len(spec.cheader)`` header lines (which name the
+    model), the same for every model."""
+    return _environment().get_template("wrapper.h.j2").render(cheader=spec.cheader, sizes=_size_table())
 
 
 def render_bodies(spec: ModuleSpec, module_name: str) -> dict:
     """File name -> C text of the expression bodies and the model data (see :attr:`Generated.c_sources`)."""
-    out = {BODY_HEADER: render(spec, "body.h.j2"), WRAPPER_HEADER: render_wrapper_header(spec.version)}
+    out = {BODY_HEADER: render(spec, "body.h.j2"), WRAPPER_HEADER: render_wrapper_header(spec)}
     for part in BODY_PARTS:
         if part != "jac" or spec.has_jac:
             out[f"lg_{part}.c"] = render(spec, "body.c.j2", part=part, header=BODY_HEADER)
