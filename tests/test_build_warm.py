@@ -34,8 +34,8 @@ def test_warm_then_first_build_compiles_only_the_bodies(tmp_path, monkeypatch):
     x = np.array([0.01, 0.02, 0.0, 0.0])
     xd = s.module.rhs(0.0, x, s.defaults, np.zeros(0), np.zeros(0), np.zeros(0))
     assert xd[2:] == pytest.approx([(-100.0 * 0.01 + 50.0 * 0.01) / 1.0, -50.0 * 0.01 / 2.0], rel=1e-14)
-    assert s.module.STATE_NAMES == ("a", "b", "a_dot", "b_dot") or len(s.module.STATE_NAMES) == 4
-    assert s.params == ("m1", "m2", "k1", "k2") or set(s.params) == {"m1", "m2", "k1", "k2"}
+    assert s.module.STATE_NAMES == ("a", "b", "a_dot", "b_dot") and s.module.NX == 4
+    assert s.params == s.module.PARAMS == ("m1", "m2", "k1", "k2")
 
 
 def test_warm_without_a_writable_cache_is_a_build_error(tmp_path, monkeypatch):
