@@ -125,7 +125,7 @@ class Generated:
     ----------
     source : str
         The complete ``.pyx`` text (header included): the Cython module (integrators, Python API),
-        which declares the expression bodies from :data:`BODY_HEADER`.
+        which declares the expression bodies from :data:`WRAPPER_HEADER`.
     c_sources : dict
         File name -> text of the plain C of the expression bodies: :data:`BODY_HEADER`, one
         ``lg_<part>.c`` per part of :data:`BODY_PARTS` (``jac`` only with the analytic Jacobian),
