@@ -78,6 +78,7 @@ from .toolchain import (  # noqa: F401 - re-exported: the build's settings and t
     EXTRA_COMPILE_ARGS,
     HOT_FUNCTIONS,
     HOT_PARTS,
+    INLINE_RHS_ENV,
     O0_BODY_LINES,
     O1_BODY_LINES,
     O1_FUNCTION_LINES,
@@ -86,6 +87,7 @@ from .toolchain import (  # noqa: F401 - re-exported: the build's settings and t
     build_jobs,
     compile_module,
     compiler_version,
+    inline_rhs_lines,
     size_optimise,  # noqa: F401
     translation_cache_dir,
     translation_key,
@@ -140,7 +142,7 @@ def fingerprint() -> str:
     (:func:`compiler_version`) enters the module's key on top of this (:func:`module_key`), so
     that a cached module is found without a compiler.
     """
-    env = tuple(os.environ.get(k, "") for k in ("CC", "CFLAGS", "CPPFLAGS", "LDSHARED", "LDFLAGS"))
+    env = tuple(os.environ.get(k, "") for k in ("CC", "CFLAGS", "CPPFLAGS", "LDSHARED", "LDFLAGS", INLINE_RHS_ENV))
     return _fingerprint(env, tuple(EXTRA_COMPILE_ARGS))
 
 
@@ -154,7 +156,7 @@ def _fingerprint(env: tuple, extra: tuple) -> str:
         f"cflags={sysconfig.get_config_var('CFLAGS')}|{os.environ.get('CFLAGS', '')}|{os.environ.get('CPPFLAGS', '')}",
         f"ldshared={os.environ.get('LDSHARED') or sysconfig.get_config_var('LDSHARED')}|{os.environ.get('LDFLAGS', '')}",
         f"extra={' '.join(extra)}", f"o1_function_lines={O1_FUNCTION_LINES}:{','.join(HOT_FUNCTIONS)}",
-        f"o1_body_lines={O1_BODY_LINES}:{O0_BODY_LINES}:{','.join(HOT_PARTS)}",
+        f"o1_body_lines={O1_BODY_LINES}:{O0_BODY_LINES}:{','.join(HOT_PARTS)};inline_rhs_lines={inline_rhs_lines()}",
         f"python={platform.python_implementation()} {sys.version.split()[0]} {sysconfig.get_config_var('EXT_SUFFIX')}",
         f"cython={Cython.__version__}", f"numpy={np.__version__}", f"lagrange_gen={__version__}",
     ]

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 
 __all__ = ["EXTRA_COMPILE_ARGS", "O1_FUNCTION_LINES", "HOT_FUNCTIONS", "O1_BODY_LINES", "O0_BODY_LINES", "HOT_PARTS", "size_optimise",
            "compiler_version", "build_jobs", "translation_cache_dir", "translation_key", "wrapper_object_key",
-           "compile_module", "wrapper_object"]
+           "compile_module", "wrapper_object", "inline_rhs_lines", "INLINE_RHS_ENV"]
 
 #: Flags added to Python's own compile flags (they come last, so -O2 overrides its -O3: gcc is 20-30 %
 #: faster on the large generated files and the right-hand side is as fast; no -ffast-math:
@@ -160,6 +160,19 @@ O0_BODY_LINES = 6000
 #: (``lg_rhs``, and ``lg_rhs_post`` which repeats it for the outputs); ``lg_setup`` runs once per
 #: parameter set and ``lg_jac`` serves the stiff method only.
 HOT_PARTS = ("rhs", "post")
+
+#: ``$LAGRANGE_GEN_INLINE_RHS_LINES``: a right-hand side of at most this many lines is compiled into
+#: the Cython module's unit (with ``lg_rhs_post``), where the integrators can inline it; the module's
+#: object is then specific to the model (its gcc, about 3.3 s CPU, is paid by every such model's first
+#: build).  Default 0: never, the object is shared by every model of the feature set.
+INLINE_RHS_ENV = "LAGRANGE_GEN_INLINE_RHS_LINES"
+
+
+def inline_rhs_lines() -> int:
+    """The limit of :data:`INLINE_RHS_ENV` (0 if unset or not a non-negative integer)."""
+    env = os.environ.get(INLINE_RHS_ENV, "").strip()
+    return int(env) if env.isdigit() else 0
+
 
 def build_jobs() -> int:
     """Compiler processes run at once: ``$LAGRANGE_GEN_BUILD_JOBS`` if set, else the number of CPUs (at most 8)."""
@@ -399,7 +412,7 @@ def _translate(source: str, src: Path, cfile: Path, header_lines: int, jobs: _Jo
 
 
 def wrapper_object(source: str, header: str, header_lines: int, header_lines_c: int, tmp: Path, jobs: _Jobs,
-                   stats: dict, job: str | None = None) -> tuple[Path, str | None]:
+                   stats: dict, job: str | None = None, inline: dict | None = None) -> tuple[Path, str | None]:
     """The compiled object of the Cython module text ``source`` (its first ``header_lines`` lines name
     the model) with the header text ``header`` (:data:`~lagrange_gen.codegen.emit.WRAPPER_HEADER`,
     model-independent after its first ``header_lines_c`` lines), in ``tmp``.
@@ -407,7 +420,9 @@ def wrapper_object(source: str, header: str, header_lines: int, header_lines_c: 
     Taken from the translation cache (:func:`wrapper_object_key`) if there, else its compile is
     submitted to ``jobs`` (Cython's translation first, also cached).  Returns the object's path and,
     when it is being compiled, the key to keep it under once ``jobs`` has finished (:func:`_keep_object`).
-    The compile is the job ``job`` of ``jobs`` (default: the C file's name).
+    The compile is the job ``job`` of ``jobs`` (default: the C file's name).  ``inline``: file name ->
+    text of :data:`~lagrange_gen.codegen.emit.BODY_HEADER` and the bodies to compile into the module's
+    unit (:func:`inline_rhs_lines`; they enter the key, so that object is the model's own).
     """
     from .codegen.emit import WRAPPER_HEADER, WRAPPER_NAME
 
@@ -417,13 +432,18 @@ def wrapper_object(source: str, header: str, header_lines: int, header_lines_c: 
     base_comp, _ = _compile_command()
     cache = translation_cache_dir()
     tkey = translation_key(source, header_lines)
-    okey = wrapper_object_key(tkey, [header], header_lines_c, base_comp)
+    okey = wrapper_object_key(tkey, [header, *(inline or {}).values()], header_lines_c, base_comp)
     odata = _cached_file(cache, f"{okey}.o")
     stats["wrapper_object_cached"] = odata is not None
     if odata is not None:
         obj.write_bytes(odata)
         return obj, None
     _, ctext = _translate(source, src, cfile, header_lines, jobs, stats)
+    if inline:
+        from .codegen.emit import BODY_HEADER
+
+        ctext = (f'#include <Python.h>\n#include "{BODY_HEADER}"\n' + ctext
+                 + "".join(f'\n#include "{f}"\n' for f in inline if f != BODY_HEADER))
     cfile.write_text(ctext)
     jobs.submit(len(ctext), job or cfile.name, base_comp + [f"-I{tmp}", "-c", str(cfile), "-o", str(obj)])
     return obj, okey
@@ -444,11 +464,14 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     first.  A body longer than :data:`O1_BODY_LINES` lines is compiled at ``-O1`` (except
     :data:`HOT_PARTS`).
     """
-    from .codegen.emit import WRAPPER_HEADER, WRAPPER_NAME
+    from .codegen.emit import BODY_HEADER, WRAPPER_HEADER, WRAPPER_NAME
 
     modname = gen.module_name
     for fname, text in gen.c_sources.items():
         (tmp / fname).write_text(text)
+    limit = inline_rhs_lines()
+    inline = [f for f in (f"lg_{p}.c" for p in HOT_PARTS) if f in gen.c_sources] if (
+        limit and gen.c_sources.get("lg_rhs.c", "").count("\n") <= limit) else []
     base_comp, link = _compile_command()
     comp = base_comp + [f"-I{tmp}"]
     jobs = _Jobs(build_jobs(), tmp)
@@ -456,7 +479,7 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
     built = tmp / so_path.name
     objs = []
     for fname, text in gen.c_sources.items():
-        if not fname.endswith(".c"):
+        if not fname.endswith(".c") or fname in inline:
             continue
         part = fname[3:-2]
         lines = text.count("\n")
@@ -470,7 +493,8 @@ def _compile_in(gen: Generated, tmp: Path, so_path: Path, pyx_path: Path) -> dic
         try:
             wobj, okey = wrapper_object(gen.source, gen.c_sources[WRAPPER_HEADER],
                                         len(gen.spec.header) if gen.spec is not None else 0,
-                                        len(gen.spec.cheader) if gen.spec is not None else 0, tmp, jobs, stats)
+                                        len(gen.spec.cheader) if gen.spec is not None else 0, tmp, jobs, stats,
+                                        inline={f: gen.c_sources[f] for f in ([BODY_HEADER] + inline if inline else [])})
         except BuildError as exc:
             raise BuildError(f"model {modname}: {exc}") from None
         jobs.wait()

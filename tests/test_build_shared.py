@@ -50,3 +50,26 @@ def test_models_of_one_feature_set_share_the_compiled_module(tmp_path, monkeypat
     c = lg.build(_oscillator("lg_share_c", 700.0), out=out)
     assert c.timings["wrapper_cc_cpu"] > 0
     assert c.module.rhs(0.0, x, c.defaults, w, w, w)[1] == pytest.approx(-700.0 * 0.1 / 2.0, rel=1e-14)
+
+
+def test_inline_rhs_option_compiles_the_models_own_module(tmp_path, monkeypatch):
+    """LAGRANGE_GEN_INLINE_RHS_LINES: a small right-hand side compiled into the module's unit (to be
+    inlined by the integrators); that object is the model's own, never another model's."""
+    from lagrange_gen.toolchain import INLINE_RHS_ENV
+
+    monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv(INLINE_RHS_ENV, "1000")
+    out = tmp_path / "out"
+    a = lg.build(_oscillator("lg_inline_a", 800.0), out=out)
+    b = lg.build(_oscillator("lg_inline_b", 900.0, n=2), out=out)
+    assert b.timings["cython"] == 0 and b.timings["wrapper_cc_cpu"] > 0  # translation shared, object not
+    x, w = np.array([0.1, 0.0]), np.zeros(0)
+    assert a.module.rhs(0.0, x, a.defaults, w, w, w)[1] == pytest.approx(-800.0 * 0.1 / 2.0, rel=1e-14)
+    xb = np.array([0.1, 0.2, 0.0, 0.0])
+    assert b.module.rhs(0.0, xb, b.defaults, w, w, w)[2:] == pytest.approx(-900.0 * xb[:2] / 2.0, rel=1e-14)
+    t = np.linspace(0.0, 1.0, 11)
+    r = lg.simulate(b, t, y0=xb, rtol=1e-10, atol=1e-12)
+    assert r.q == pytest.approx(xb[:2, None] * np.cos(np.sqrt(450.0) * t[None, :]), abs=1e-7)
+    monkeypatch.delenv(INLINE_RHS_ENV)  # the setting keys the module: without it, another module
+    c = lg.build(_oscillator("lg_inline_a", 800.0), out=out)
+    assert c.hash != a.hash and c.timings["wrapper_cc_cpu"] > 0
