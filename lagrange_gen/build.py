@@ -19,10 +19,14 @@ is generated only on a miss.
 
 Shared by every build folder, the *translation cache* (:func:`translation_cache_dir`) keeps
 Cython's C of each Cython module text (:func:`translation_key`: the text, Cython's and SciPy's
-versions) and the compiled object of each (:func:`wrapper_object_key`: the translation, the size
-header, the compile command, the compiler's version), each with its SHA-256: models of one
-structure (the same sizes; the hoisted constants rounded up to a power of two) compile only their
-expression bodies and link.  A damaged entry is ignored and replaced.
+versions) and the compiled object of each (:func:`wrapper_object_key`: the translation, the
+model-independent header ``lg_wrapper.h``, the compile command, the compiler's version), each with
+its SHA-256.  The module text is the same for every model of one feature set (inputs or none,
+analytic Jacobian or none; the sizes are read at run time from ``lg_sizes`` of the model's
+``lg_meta.c``), so a model compiles only its expression bodies and ``lg_meta.c`` and links, once
+its feature set was built on the machine; ``python -m lagrange_gen warm``
+(:mod:`lagrange_gen.warm`) builds all four ahead of first use.  A damaged entry is ignored and
+replaced.
 
 Next to each module a small ``<module>.json`` keeps what generation reported (operation counts,
 structure) for the :class:`System` of a cache hit, with the keys and the size and SHA-256 of the
@@ -74,7 +78,7 @@ from .toolchain import (  # noqa: F401 - re-exported: the build's settings and t
     EXTRA_COMPILE_ARGS,
     HOT_FUNCTIONS,
     HOT_PARTS,
-    INLINE_BODY_LINES,
+    INLINE_RHS_ENV,
     O0_BODY_LINES,
     O1_BODY_LINES,
     O1_FUNCTION_LINES,
@@ -83,6 +87,7 @@ from .toolchain import (  # noqa: F401 - re-exported: the build's settings and t
     build_jobs,
     compile_module,
     compiler_version,
+    inline_rhs_lines,
     size_optimise,  # noqa: F401
     translation_cache_dir,
     translation_key,
@@ -137,7 +142,7 @@ def fingerprint() -> str:
     (:func:`compiler_version`) enters the module's key on top of this (:func:`module_key`), so
     that a cached module is found without a compiler.
     """
-    env = tuple(os.environ.get(k, "") for k in ("CC", "CFLAGS", "CPPFLAGS", "LDSHARED", "LDFLAGS"))
+    env = tuple(os.environ.get(k, "") for k in ("CC", "CFLAGS", "CPPFLAGS", "LDSHARED", "LDFLAGS", INLINE_RHS_ENV))
     return _fingerprint(env, tuple(EXTRA_COMPILE_ARGS))
 
 
@@ -151,7 +156,7 @@ def _fingerprint(env: tuple, extra: tuple) -> str:
         f"cflags={sysconfig.get_config_var('CFLAGS')}|{os.environ.get('CFLAGS', '')}|{os.environ.get('CPPFLAGS', '')}",
         f"ldshared={os.environ.get('LDSHARED') or sysconfig.get_config_var('LDSHARED')}|{os.environ.get('LDFLAGS', '')}",
         f"extra={' '.join(extra)}", f"o1_function_lines={O1_FUNCTION_LINES}:{','.join(HOT_FUNCTIONS)}",
-        f"o1_body_lines={O1_BODY_LINES}:{O0_BODY_LINES}:{','.join(HOT_PARTS)};inline_body_lines={INLINE_BODY_LINES}",
+        f"o1_body_lines={O1_BODY_LINES}:{O0_BODY_LINES}:{','.join(HOT_PARTS)};inline_rhs_lines={inline_rhs_lines()}",
         f"python={platform.python_implementation()} {sys.version.split()[0]} {sysconfig.get_config_var('EXT_SUFFIX')}",
         f"cython={Cython.__version__}", f"numpy={np.__version__}", f"lagrange_gen={__version__}",
     ]
