@@ -164,14 +164,19 @@ HOT_PARTS = ("rhs", "post")
 #: ``$LAGRANGE_GEN_INLINE_RHS_LINES``: a right-hand side of at most this many lines is compiled into
 #: the Cython module's unit (with ``lg_rhs_post``), where the integrators can inline it; the module's
 #: object is then specific to the model (its gcc, about 3.3 s CPU, is paid by every such model's first
-#: build).  Default 0: never, the object is shared by every model of the feature set.
+#: build).  Default :data:`INLINE_RHS_LINES`; ``0``: never, the object is shared by every model of the
+#: feature set (the fastest first builds of small models, their explicit runs up to ~18 % slower).
 INLINE_RHS_ENV = "LAGRANGE_GEN_INLINE_RHS_LINES"
+#: The default limit: the runtime of small models comes first (quiet A/B, 2026-12-22: the 22-DOF rail
+#: model's 10 s DOPRI5 run 120-123 ms inlined against 143-148 ms shared); a larger right-hand side is
+#: not inlined by gcc anyway, so its models share the module.
+INLINE_RHS_LINES = 1000
 
 
 def inline_rhs_lines() -> int:
-    """The limit of :data:`INLINE_RHS_ENV` (0 if unset or not a non-negative integer)."""
+    """The limit of :data:`INLINE_RHS_ENV` (:data:`INLINE_RHS_LINES` if unset or not a non-negative integer)."""
     env = os.environ.get(INLINE_RHS_ENV, "").strip()
-    return int(env) if env.isdigit() else 0
+    return int(env) if env.isdigit() else INLINE_RHS_LINES
 
 
 def build_jobs() -> int:

@@ -6,7 +6,10 @@ with or without inputs, with or without the analytic Jacobian.  Its sizes are re
 (``lg_sizes`` of the model's ``lg_meta.c``), so its Cython translation and its compiled object
 are kept once in the translation cache (:func:`lagrange_gen.build.translation_cache_dir`) and
 shared by every model of that feature set; a model's build then compiles only its plain-C
-expression bodies and links.
+expression bodies and links.  A model whose right-hand side has at most
+:data:`~lagrange_gen.toolchain.INLINE_RHS_LINES` lines (``$LAGRANGE_GEN_INLINE_RHS_LINES``) compiles
+its own copy of the module with the right-hand side inlined (faster explicit runs); it still
+shares the translation.
 
 The first build of each feature set on a machine pays Cython's translation and the compile of
 the module (several CPU seconds).  :func:`warm` pays them ahead, for all four feature sets, from

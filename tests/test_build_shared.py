@@ -22,7 +22,10 @@ def _oscillator(name: str, k: float, n: int = 1, pname: str = "k"):
 
 
 def test_models_of_one_feature_set_share_the_compiled_module(tmp_path, monkeypatch):
+    from lagrange_gen.toolchain import INLINE_RHS_ENV
+
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv(INLINE_RHS_ENV, "0")  # these right-hand sides are small: not inlined, shared
     out = tmp_path / "out"
     a = lg.build(_oscillator("lg_share_a", 800.0), out=out)
     assert a.timings["cython"] > 0 and a.timings["wrapper_cc_cpu"] > 0
@@ -53,12 +56,13 @@ def test_models_of_one_feature_set_share_the_compiled_module(tmp_path, monkeypat
 
 
 def test_inline_rhs_option_compiles_the_models_own_module(tmp_path, monkeypatch):
-    """LAGRANGE_GEN_INLINE_RHS_LINES: a small right-hand side compiled into the module's unit (to be
-    inlined by the integrators); that object is the model's own, never another model's."""
+    """By default (LAGRANGE_GEN_INLINE_RHS_LINES unset: 1000) a small right-hand side is compiled into
+    the module's unit (to be inlined by the integrators); that object is the model's own, never
+    another model's.  ``0`` shares it instead, and the setting keys the module."""
     from lagrange_gen.toolchain import INLINE_RHS_ENV
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setenv(INLINE_RHS_ENV, "1000")
+    monkeypatch.delenv(INLINE_RHS_ENV, raising=False)
     out = tmp_path / "out"
     a = lg.build(_oscillator("lg_inline_a", 800.0), out=out)
     b = lg.build(_oscillator("lg_inline_b", 900.0, n=2), out=out)
@@ -70,6 +74,6 @@ def test_inline_rhs_option_compiles_the_models_own_module(tmp_path, monkeypatch)
     t = np.linspace(0.0, 1.0, 11)
     r = lg.simulate(b, t, y0=xb, rtol=1e-10, atol=1e-12)
     assert r.q == pytest.approx(xb[:2, None] * np.cos(np.sqrt(450.0) * t[None, :]), abs=1e-7)
-    monkeypatch.delenv(INLINE_RHS_ENV)  # the setting keys the module: without it, another module
+    monkeypatch.setenv(INLINE_RHS_ENV, "0")  # the setting keys the module: shared, another module
     c = lg.build(_oscillator("lg_inline_a", 800.0), out=out)
     assert c.hash != a.hash and c.timings["wrapper_cc_cpu"] > 0

@@ -24,7 +24,10 @@ def _two_masses(name: str):
 def test_warm_then_first_build_compiles_only_the_bodies(tmp_path, monkeypatch):
     from lagrange_gen.warm import warm
 
+    from lagrange_gen.toolchain import INLINE_RHS_ENV
+
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv(INLINE_RHS_ENV, "0")  # a small model shares the warmed module only without inlining
     rows = warm([(False, True)])
     assert len(rows) == 1 and not rows[0]["cached"] and rows[0]["cython_s"] > 0 and rows[0]["cc_cpu_s"] > 0
     again = warm([(False, True)])  # kept: nothing is translated or compiled a second time
