@@ -17,8 +17,9 @@ __all__ = ["Generated", "generate", "render", "render_module", "render_bodies", 
 #: The header of the expression bodies, declared by the Cython module (``cdef extern from``).
 BODY_HEADER = "lg_body.h"
 #: The translation units of the expression bodies (``templates/body.c.j2``, one per ``part``):
-#: ``lg_<part>.c``, compiled apart and in parallel.
-BODY_PARTS = ("setup", "rhs", "post", "jac")
+#: ``lg_<part>.c``, compiled apart and in parallel (``jac`` only with the analytic Jacobian,
+#: ``data``, the static matrices of the linear coupling blocks, only with blocks).
+BODY_PARTS = ("setup", "rhs", "post", "jac", "data")
 #: The name the Cython module is translated under (its C is shared by the models of one structure);
 #: ``lg_meta.c`` gives each extension module its own init function, which calls this one's.
 WRAPPER_NAME = "lg_wrapper"
@@ -123,16 +124,19 @@ class Generated:
         which declares the expression bodies from :data:`BODY_HEADER`.
     c_sources : dict
         File name -> text of the plain C of the expression bodies: :data:`BODY_HEADER` and one
-        ``lg_<part>.c`` per part of :data:`BODY_PARTS` (``jac`` only with the analytic Jacobian).
+        ``lg_<part>.c`` per part of :data:`BODY_PARTS` (``jac`` only with the analytic Jacobian,
+        ``data`` only with linear coupling blocks).
     hash : str
         Content hash (SHA-256 hex) of the equations, the settings, the generator and the
         ``fingerprint`` (:func:`~.key.content_key`).
     module_name : str
         ``<model>_<hash[:12]>``.
     ops_before, ops_after : int
-        Operation counts of all emitted expressions before and after hoisting and CSE.
+        Operation counts of all emitted expressions before and after hoisting and CSE (the loops
+        of the linear coupling blocks, two flops per non-zero of ``info["block_nnz"]``, are not
+        expressions and not counted).
     info : dict
-        Sizes, names and structure (``mass_kind``, ``half_kind`` ...).
+        Sizes, names and structure (``mass_kind``, ``half_kind``, ``linear_blocks``, ``block_nnz`` ...).
     seconds : float
         Time spent generating.
     spec : ModuleSpec or None
@@ -228,7 +232,7 @@ def render_bodies(spec: ModuleSpec, module_name: str) -> dict:
     """File name -> C text of the expression bodies and the model data (see :attr:`Generated.c_sources`)."""
     out = {BODY_HEADER: render(spec, "body.h.j2")}
     for part in BODY_PARTS:
-        if part != "jac" or spec.has_jac:
+        if (part != "jac" or spec.has_jac) and (part != "data" or spec.blocks):
             out[f"lg_{part}.c"] = render(spec, "body.c.j2", part=part, header=BODY_HEADER)
     meta = json.dumps(module_meta(spec), sort_keys=True, separators=(",", ":"))
     out["lg_meta.c"] = render(spec, "meta.c.j2", header=BODY_HEADER, meta=c_string_lines(meta),
@@ -268,6 +272,9 @@ def generate(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprint: 
         n=spec.n, nf=spec.nf, nh=spec.nh, nx=spec.nx, mass_kind=spec.mass.kind, half_kind=spec.half.kind,
         n_constants=spec.nk, n_temporaries=len(rd.rrep), cse=cse, jacobian=jacobian,
         rhs_temporaries=len(spec.rhs.tmp0) + len(spec.rhs.tmp1),
+        linear_blocks=[dict(factor=b.factor, rows=b.nrows, columns=b.ncols, nnz=b.nnz, dense=b.dense)
+                       for b in spec.blocks],
+        block_nnz=sum(b.nnz for b in spec.blocks),
     )
     return Generated(source, h, f"{eom.name}_{h[:12]}", rd.ops_before, rd.ops_after, info,
                      time.perf_counter() - t0, spec, c_sources)

@@ -14,10 +14,11 @@ from .._version import __version__
 from ..eom import EOM
 from ..errors import BuildError
 from ..symbolic import T
+from .blocks import BLOCK_DENSE_FILL, LinearBlock, find_blocks
 from .cse import Reduced, reduce_groups
 from .layout import StateLayout
 from .printer import CPrinter
-from .spec import JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
+from .spec import ArraySpec, BlockSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
 __all__ = ["module_spec", "matrix_kind", "lti_block"]
 
@@ -159,6 +160,35 @@ def _equations(eom: EOM, lay: StateLayout) -> dict:
     return dict(groups=groups, fh=list(fh), mass_kind=matrix_kind(M, P), half_kind=matrix_kind(A, P))
 
 
+def _array(ctype: str, name: str, values: list, per_line: int) -> ArraySpec:
+    """The :class:`ArraySpec` of ``values`` (doubles exactly as ``repr`` prints them, or ints)."""
+    text = [repr(float(v)) if ctype == "double" else str(int(v)) for v in values]
+    lines = tuple(", ".join(text[i:i + per_line]) + "," for i in range(0, len(text), per_line))
+    return ArraySpec(ctype, name, len(text), lines)
+
+
+def _block_spec(b: int, blk: LinearBlock, factor: str) -> BlockSpec:
+    """The :class:`BlockSpec` of block number ``b``: dense when it fills :data:`~.blocks.BLOCK_DENSE_FILL`."""
+    dense = blk.fill >= BLOCK_DENSE_FILL
+    pre = f"lg_blk{b}"
+    row = _array("int", f"{pre}_row", list(blk.rows), 16)
+    if dense:
+        arrays = (_array("double", f"{pre}_val", blk.dense(), 8), _array("int", f"{pre}_col", list(blk.columns), 16), row)
+    else:
+        arrays = (_array("double", f"{pre}_val", list(blk.data), 8), _array("int", f"{pre}_col", list(blk.indices), 16),
+                  _array("int", f"{pre}_ptr", list(blk.indptr), 16), row)
+    return BlockSpec(dense=dense, nrows=len(blk.rows), ncols=len(blk.columns), nnz=blk.nnz, out=f"lb{b}",
+                     gather=f"lg{b}", val=f"{pre}_val", col=f"{pre}_col", ptr=f"{pre}_ptr" if not dense else "",
+                     row=f"{pre}_row", factor=factor, arrays=arrays)
+
+
+def _state_positions(eom: EOM, lay: StateLayout) -> dict:
+    """State symbol -> position in ``x = [q, q'_f]`` (the states a linear block may read)."""
+    pos = {s: i for i, s in enumerate(eom.qs)}
+    pos.update({eom.us[i]: lay.n + k for k, i in enumerate(lay.full_index)})
+    return pos
+
+
 def _setup_section(names: dict, rd: Reduced) -> SetupSpec:
     names_setup = dict(names)
     for i, (s, _) in enumerate(rd.srep):
@@ -195,10 +225,14 @@ def _rhs_sections(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, h
     return rhs, post
 
 
-def _jac_section(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, half: MatrixSpec) -> JacSpec:
+def _jac_section(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, half: MatrixSpec, block_syms: set) -> JacSpec:
     n, nx = lay.n, lay.nx
-    exprs = red["ph"] + red["r"] + red["fuh"] + ([] if half.constant else red["A"]) + ([] if mass.constant else red["M"])
+    exprs = (red["ph"] + red["r"] + red["fuh"] + red["blk"] + ([] if half.constant else red["A"])
+             + ([] if mass.constant else red["M"]))
     need = cp.needed(exprs)
+    used = set().union(*(e.free_symbols for e in exprs), *(cp.tmp_def[s].free_symbols for s in need))
+    if used & block_syms:  # d(c_b y_b)/dx is added by the block's loop; y_b itself is not computed here
+        raise BuildError("code generation: the Jacobian depends on the values of a linear block (internal error)")
     return JacSpec(
         decl=cp.decl(need), tmp=cp.assigns(need),
         r=cp.sparse("R", red["r"]), ph=cp.sparse("Ph", red["ph"]), fuh=cp.sparse("Fuh", red["fuh"]),
@@ -216,8 +250,13 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     jac = dict(fh=eq["fh"], xs=list(eom.qs) + [eom.us[i] for i in fidx], uh=uh, af=[eom.accs[i] for i in fidx],
                m_state=eq["mass_kind"] in ("general", "diag_state")) if jacobian else None
     syms = [T, *eom.qs, *eom.us, *eom.accs, *eom.ws, *eom.wds, *eom.wdds, *eom.params]
-    rd, _ = reduce_groups(eq["groups"], jac, list(eom.params), lay.nf, cse, syms)
+    eq["groups"]["f"], lblocks = find_blocks(eq["groups"]["f"], _state_positions(eom, lay), eom.params)
+    eq["groups"]["blk"] = [b.factor for b in lblocks]
+    bsyms = [s for b in lblocks for s in b.symbols]
+    rd, _ = reduce_groups(eq["groups"], jac, list(eom.params), lay.nf, cse, syms + bsyms)
     names = _symbol_names(eom, lay)
+    for b, blk in enumerate(lblocks):
+        names.update({s: f"lb{b}[{i}]" for i, s in enumerate(blk.symbols)})
     if len({s.name for s in syms}) == len(set(syms)):  # symengine's symbols carry no assumptions: map by name
         for s in syms:
             if s in names:
@@ -232,6 +271,7 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     mass = _matrix("M", eq["mass_kind"], lay.nf, red["M"], cp, lay.nx, lay.n)
     half = _matrix("A", eq["half_kind"], lay.nh, red["A"], cp, lay.nx, lay.n)
     rhs, post = _rhs_sections(cp, red, lay, mass, half)
+    blocks = tuple(_block_spec(b, blk, cp(f)) for b, (blk, f) in enumerate(zip(lblocks, red["blk"])))
     params = list(eom.params)
     spec = ModuleSpec(
         name=eom.name, version=__version__, hash=key,
@@ -248,6 +288,6 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
                         elements=tuple(eom.elements), inertia=_inertia_entries(eom)),
         np=len(params), nw=len(eom.ws), nout=len(eom.outputs), ne=len(eom.elements), nk=len(rd.kdefs),
         lti_block=lti_block(lay.nx), mass=mass, half=half, setup=setup, rhs=rhs, post=post,
-        jac=_jac_section(cp, red, lay, mass, half) if jacobian else None,
+        jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks,
     )
     return spec, rd

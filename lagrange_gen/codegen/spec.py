@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 from .layout import StateLayout
 
-__all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ModuleSpec"]
+__all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
+           "BlockSpec", "ModuleSpec"]
 
 #: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
 #: ``none`` (empty), ``const`` (only parameters: LU-factored once per parameter set), ``diag_const``
@@ -143,6 +144,56 @@ class JacSpec:
 
 
 @dataclass(frozen=True)
+class ArraySpec:
+    """A constant array of the expression bodies: ``LG_HIDDEN const <ctype> <name>[<size>] = {<lines>};``
+    (defined once, in ``lg_data.c``; declared ``extern`` by the other translation units)."""
+
+    ctype: str
+    name: str
+    size: int
+    lines: tuple
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    """A linear coupling block (:class:`~.blocks.LinearBlock`): ``out[r] = sum_j B[r, j] x[j]`` over
+    static data at the start of ``_rhs``, and ``J[row[r], j] += factor B[r, j]`` in ``_jac``.
+
+    Attributes
+    ----------
+    dense : bool
+        ``val`` is row-major ``nrows x ncols`` over the gathered columns ``col`` (else CSR:
+        ``ptr`` offsets, ``col`` and ``val`` per non-zero).
+    nrows, ncols, nnz : int
+        Rows, gathered columns (dense) and non-zeros.
+    out : str
+        The local array of the block's values (named by the printed forcing rows).
+    gather : str
+        The local array of the gathered state (dense).
+    val, col, ptr, row : str
+        The names of the static arrays (``ptr`` empty for dense); ``row`` holds the forcing
+        row (row of the Jacobian block ``R``) of each block row.
+    factor : str
+        The printed parameter factor (a parameter or a hoisted constant).
+    arrays : tuple of ArraySpec
+        The static data.
+    """
+
+    dense: bool
+    nrows: int
+    ncols: int
+    nnz: int
+    out: str
+    gather: str
+    val: str
+    col: str
+    ptr: str
+    row: str
+    factor: str
+    arrays: tuple
+
+
+@dataclass(frozen=True)
 class ModuleSpec:
     """Everything one emitted module is made of (see the module docstring).
 
@@ -168,6 +219,8 @@ class ModuleSpec:
         The bodies of ``_setup``, ``_rhs`` and ``_rhs_post``.
     jac : JacSpec or None
         The analytic Jacobian (None: finite differences).
+    blocks : tuple of BlockSpec
+        The linear coupling blocks of the forcing (:mod:`.blocks`); their data is ``lg_data.c``.
     """
 
     name: str
@@ -189,6 +242,7 @@ class ModuleSpec:
     rhs: RhsSpec
     post: PostSpec
     jac: JacSpec | None
+    blocks: tuple = ()
 
     # sizes read by the templates (arrays of C need at least one entry)
     @property
