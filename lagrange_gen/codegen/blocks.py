@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
+from mpmath.libmp import to_float as _mpf_to_float
 
 __all__ = ["LinearBlock", "find_blocks", "BLOCK_MIN_NNZ", "BLOCK_MIN_ROW_NNZ", "BLOCK_DENSE_FILL"]
 
@@ -92,6 +93,15 @@ class LinearBlock:
         return out
 
 
+def _float(a) -> float:
+    """``float(a)`` of a sympy number, without sympy's renormalisation for the common Floats and Integers."""
+    if a.is_Float and a._prec <= 53:
+        return _mpf_to_float(a._mpf_)  # exact: the mantissa fits a double
+    if a.is_Integer:
+        return float(a.p)
+    return float(a)
+
+
 class _Splitter:
     """Splits expressions into linear state terms with parameter factors, and the rest."""
 
@@ -102,39 +112,47 @@ class _Splitter:
 
     def _kind(self, e) -> int:
         """0: no symbols, 1: parameters only, 2: anything else (memoised: shared subtrees are walked once)."""
+        if not e.args:
+            if e.is_Symbol:
+                return 1 if e in self.P else 2
+            return 0 if e.is_number else 2
         k = self.kind.get(e)
         if k is None:
-            if not e.args:
-                k = (1 if e in self.P else 2) if isinstance(e, sp.Symbol) else (0 if e.is_number else 2)
-            else:
-                k = max(self._kind(a) for a in e.args)
+            k = 0
+            for a in e.args:
+                k = max(k, self._kind(a))
+                if k == 2:
+                    break
             self.kind[e] = k
         return k
 
-    def split(self, e, coef, factor, lin: list, rest: list) -> None:
+    def split(self, e, coef: float, factor, lin: list, rest: list) -> None:
         """Append ``(factor, state position, coef)`` of each linear term of ``coef * factor * e`` to
-        ``lin``, and every other term (times ``coef * factor``) to ``rest``."""
+        ``lin``, and every other term (times ``coef * factor``) to ``rest`` (``coef`` a float)."""
         if e.is_Add:
             for a in e.args:
                 self.split(a, coef, factor, lin, rest)
             return
-        pos = self.S.get(e)
-        if pos is not None:
-            lin.append((factor, pos, coef))
-            return
-        if e.is_Mul:
-            num, fac, other = [], [], []
+        if e.is_Symbol:
+            pos = self.S.get(e)
+            if pos is not None:
+                lin.append((factor, pos, coef))
+                return
+        elif e.is_Mul:
+            c, fac, other = coef, [], []
             for a in e.args:
                 if a.is_Number:
-                    num.append(a)
+                    c *= _float(a)
                 elif self._kind(a) < 2:
                     fac.append(a)
                 else:
                     other.append(a)
             if len(other) == 1 and (other[0].is_Add or other[0] in self.S):
-                self.split(other[0], coef * sp.Mul(*num), factor * sp.Mul(*fac), lin, rest)
+                if fac:
+                    factor = fac[0] if len(fac) == 1 and factor is sp.S.One else factor * sp.Mul(*fac)
+                self.split(other[0], c, factor, lin, rest)
                 return
-        rest.append(e if coef == 1 and factor == 1 else coef * factor * e)
+        rest.append(e if coef == 1.0 and factor is sp.S.One else sp.Float(coef) * factor * e)
 
 
 def find_blocks(rows: list, states: dict, params, *, min_nnz: int | None = None,
@@ -168,14 +186,14 @@ def find_blocks(rows: list, states: dict, params, *, min_nnz: int | None = None,
         lin: list = []
         rest: list = []
         e = sp.sympify(e)
-        sp_.split(e, sp.S.One, sp.S.One, lin, rest)
+        sp_.split(e, 1.0, sp.S.One, lin, rest)
         parts.append((lin, rest))
         for factor, pos, coef in lin:
             g = groups.setdefault(factor, {})
-            g[(r, pos)] = g.get((r, pos), sp.S.Zero) + coef
+            g[(r, pos)] = g.get((r, pos), 0.0) + coef
     chosen = {}
     for factor, entries in groups.items():
-        nz = {k: float(v) for k, v in entries.items() if float(v) != 0.0}
+        nz = {k: v for k, v in entries.items() if v != 0.0}
         nrows = len({r for r, _ in nz})
         if len(nz) >= min_nnz and len(nz) >= min_row_nnz * nrows:
             chosen[factor] = nz
@@ -207,7 +225,7 @@ def find_blocks(rows: list, states: dict, params, *, min_nnz: int | None = None,
         left: dict = {}  # the linear terms of factors that are not blocks, regrouped by factor
         for factor, pos, coef in lin:
             if factor not in chosen:
-                left.setdefault(factor, []).append(coef * pos_sym[pos])
+                left.setdefault(factor, []).append(sp.Float(coef) * pos_sym[pos])
         terms = list(rest)
         terms += [factor * sp.Add(*ts) for factor, ts in left.items()]
         terms += [factor * local[(factor, r)] for factor in chosen if (factor, r) in local]

@@ -98,19 +98,44 @@ class _SymengineOps(_SympyOps):
 
     def __init__(self) -> None:
         self.zero = _se.Integer(0)
+        self._memo: dict = {}
+        self._memo_diff: dict = {}
 
-    def conv(self, e):  # noqa: D102
-        try:
-            r = _se.sympify(e)
-        except Exception:  # a function symengine does not know
-            raise _NoFast(str(e)[:80]) from None
+    def _shell(self, e, leaf, memo: dict):
+        """``e`` in symengine: its sums and products rebuilt here, every other subexpression by
+        ``leaf``, each distinct one converted once (``memo``, shared by all rows).  A subexpression
+        in many rows (the shared contact force of a modal rail, in each of its ``N`` rows) is then
+        converted once instead of once per row."""
+        r = memo.get(e)
+        if r is None:
+            if isinstance(e, sp.Add):
+                r = _se.Add(*[self._shell(a, leaf, memo) for a in e.args])
+            elif isinstance(e, sp.Mul):
+                r = _se.Mul(*[self._shell(a, leaf, memo) for a in e.args])
+            else:
+                r = leaf(e)
+            memo[e] = r
         return r
 
-    def conv_diff(self, e):  # noqa: D102
+    @staticmethod
+    def _leaf(e):
+        try:
+            return _se.sympify(e)
+        except Exception:  # a function symengine does not know
+            raise _NoFast(str(e)[:80]) from None
+
+    @staticmethod
+    def _leaf_diff(e):
         r = to_fast(e)  # non-smooth functions as Piecewise: one-sided derivatives
         if not isinstance(r, _se.Basic):
             raise _NoFast(str(e)[:80])
         return r
+
+    def conv(self, e):  # noqa: D102
+        return self._shell(sp.sympify(e), self._leaf, self._memo)
+
+    def conv_diff(self, e):  # noqa: D102
+        return self._shell(sp.sympify(e), self._leaf_diff, self._memo_diff)
 
     def symbol(self, name: str):  # noqa: D102
         return _se.Symbol(name)
@@ -140,6 +165,8 @@ class _SymengineOps(_SympyOps):
         return _se.cse(list(exprs))
 
     def to_sympy(self, e):  # noqa: D102
+        if isinstance(e, _se.Integer):  # the zeros of a large mass matrix: no round trip through sympify
+            return sp.Integer(int(e))
         return sp.sympify(e)
 
 

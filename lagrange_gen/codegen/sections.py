@@ -28,8 +28,9 @@ def matrix_kind(mat: sp.Matrix, P: frozenset) -> str:
     n = mat.shape[0]
     if n == 0:
         return "none"
-    diag = all(mat[i, j] == 0 for i in range(n) for j in range(n) if i != j)
-    const = all(e.free_symbols <= P for e in mat)
+    nz = mat.todok()  # the non-zero entries: O(nnz), not O(n^2) element look-ups
+    diag = all(i == j for i, j in nz)
+    const = all(e.free_symbols <= P for e in nz.values())
     return ("diag_" if diag else "") + ("const" if const else "state") if diag or const else "general"
 
 
@@ -49,13 +50,8 @@ def _inertia_entries(eom: EOM) -> tuple:
     from ..inspection import readable
 
     names = [c.func.__name__ for c in eom.q]
-    out = []
-    for i in range(eom.n):
-        for j in range(i, eom.n):
-            e = eom.mass[i, j]
-            if e != 0:
-                out.append((names[i], names[j], repr(sp.sstr(readable(eom.table.to_user(e))))))
-    return tuple(out)
+    nz = sorted((ij, e) for ij, e in eom.mass.todok().items() if ij[1] >= ij[0] and e != 0)
+    return tuple((names[i], names[j], repr(sp.sstr(readable(eom.table.to_user(e))))) for (i, j), e in nz)
 
 
 def _symbol_names(eom: EOM, lay: StateLayout) -> dict:
@@ -137,6 +133,21 @@ def _matrix(label: str, kind: str, size: int, exprs: list, cp: _Printer, ncol: i
                       ncol, setup, fill)
 
 
+def _uses(exprs: list, syms: set) -> bool:
+    """Whether any of ``exprs`` contains one of ``syms`` (each shared subexpression walked once)."""
+    memo: dict = {}
+
+    def walk(e) -> bool:
+        if not e.args:
+            return e in syms
+        r = memo.get(e)
+        if r is None:
+            r = memo[e] = any(walk(a) for a in e.args)
+        return r
+
+    return any(walk(sp.sympify(e)) for e in exprs)
+
+
 def _equations(eom: EOM, lay: StateLayout) -> dict:
     """The groups of expressions to reduce, and the matrix kinds."""
     fidx, hidx = list(lay.full_index), list(lay.half_index)
@@ -149,10 +160,8 @@ def _equations(eom: EOM, lay: StateLayout) -> dict:
         fh = eom.forcing.extract(hidx, [0])
     else:
         A, b, fh = sp.zeros(0, 0), sp.zeros(0, 1), sp.zeros(0, 1)
-    accs = set(eom.accs)
-    for e in list(eom.mass) + list(eom.forcing):
-        if e.free_symbols & accs:
-            raise BuildError("code generation: the forcing or mass matrix contains accelerations (internal error)")
+    if _uses(list(eom.mass.todok().values()) + list(eom.forcing), set(eom.accs)):
+        raise BuildError("code generation: the forcing or mass matrix contains accelerations (internal error)")
     zero_acc_h = {eom.accs[i]: 0 for i in hidx}
     outs = [sp.sympify(v).xreplace(zero_acc_h) for v in eom.outputs.values()]
     forces = [el.force for el in eom.elements.values()]
