@@ -16,6 +16,7 @@ import sympy as sp
 from .._version import __version__
 from ..backend import HAVE_SYMENGINE
 from ..eom import EOM
+from . import blocks as _blocks
 
 __all__ = ["content_key", "generator_fingerprint", "generator_files", "TEMPLATE_DIR"]
 
@@ -96,7 +97,8 @@ def content_key(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprin
     hash-seed independent argument order, atoms by :func:`sympy.srepr`) of the mass matrix, the forcing (which determines the
     half-DOF system), the outputs and the element forces, with the names and order of the
     coordinates, half DOF, inputs and parameters, the parameter defaults, the generation
-    settings, :func:`generator_fingerprint` and ``fingerprint`` (compiler, flags, versions).
+    settings, the thresholds of the linear coupling blocks (:mod:`.blocks`, read at each call),
+    :func:`generator_fingerprint` and ``fingerprint`` (compiler, flags, versions).
 
     Parameters
     ----------
@@ -133,6 +135,7 @@ def content_key(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprin
     put("el", ser.many([v.force for v in eom.elements.values()], list(eom.elements)))
     put("nodes", "\n".join(ser.nodes))
     put("settings", f"cse={bool(cse)};jacobian={bool(jacobian)}")
+    put("blocks", f"{_blocks.BLOCK_MIN_NNZ};{_blocks.BLOCK_MIN_ROW_NNZ};{_blocks.BLOCK_DENSE_FILL}")
     put("generator", generator_fingerprint())
     put("fingerprint", fingerprint)
     return h.hexdigest()

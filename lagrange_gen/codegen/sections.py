@@ -14,7 +14,8 @@ from .._version import __version__
 from ..eom import EOM
 from ..errors import BuildError
 from ..symbolic import T
-from .blocks import BLOCK_DENSE_FILL, LinearBlock, find_blocks
+from . import blocks as _blocks
+from .blocks import LinearBlock, find_blocks
 from .cse import Reduced, reduce_groups
 from .layout import StateLayout
 from .printer import CPrinter
@@ -178,7 +179,7 @@ def _array(ctype: str, name: str, values: list, per_line: int) -> ArraySpec:
 
 def _block_spec(b: int, blk: LinearBlock, factor: str) -> BlockSpec:
     """The :class:`BlockSpec` of block number ``b``: dense when it fills :data:`~.blocks.BLOCK_DENSE_FILL`."""
-    dense = blk.fill >= BLOCK_DENSE_FILL
+    dense = blk.fill >= _blocks.BLOCK_DENSE_FILL
     pre = f"lg_blk{b}"
     row = _array("int", f"{pre}_row", list(blk.rows), 16)
     if dense:
