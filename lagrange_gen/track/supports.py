@@ -167,7 +167,10 @@ class DiscreteSupports:
 
         Expanded, the pad potential ``k_pad/2 [q^T G q - 2 q^T Phi^T z_s + z_s^T z_s]`` gives each
         modal equation ``N + n_supports`` terms instead of ``n_supports`` copies of the ``N``-term
-        deflection: the generated code stays of size ``O(N (N + n_supports))``.
+        deflection: the generated code stays of size ``O(N (N + n_supports))``.  The cross term is
+        written ``-sum_j z_j (sum_k Phi_jk q_k)`` (one product per sleeper, half the sympy
+        products of the fully expanded ``-sum_jk Phi_jk q_k z_j``); its constant coefficients
+        reach the generated code as a linear coupling block (:mod:`lagrange_gen.codegen.blocks`).
         """
         Phi, G = self.coupling_matrices(rail)
         N = rail.n_modes
@@ -182,9 +185,9 @@ class DiscreteSupports:
                         terms.append(sp.Float(G[k, m]) * qs[k] * qs[m])
             for j, z in enumerate(zs):
                 terms.append(z ** 2 / 2)
-                for k in range(N):
-                    if Phi[j, k] != 0.0:
-                        terms.append(-sp.Float(Phi[j, k]) * qs[k] * z)
+                # - z_j w(x_j): one product with the N-term deflection (not N products with z_j)
+                w = sp.Add(*[sp.Mul(sp.Float(-Phi[j, k]), qs[k]) for k in range(N) if Phi[j, k] != 0.0])
+                terms.append(sp.Mul(w, z))
             return sp.Add(*terms)
 
         qs = rail.coordinates
