@@ -12,7 +12,9 @@ parameter: one compiled module runs every speed).  Families:
 - ``pads``: 150 discrete supports at 0.6 m, each a pad + ballast spring in series to the ground
   (one layer); ``n = 4 + N``.
 - ``sleepers``: ``N`` sleepers (spacing ``90/N`` m) with sleeper masses on pads and ballast
-  (two layers); ``n = 4 + 2 N``: the dense modal–sleeper coupling, ``N^2`` terms.
+  (two layers); ``n = 4 + 2 N``: the dense modal–sleeper coupling, ``N^2`` terms, which the code
+  generator emits as linear coupling blocks (``block_nnz``: their non-zeros, two flops each per
+  call, besides the ``ops_after`` operations of straight-line code).
 
 For each (family, n) a fresh Python process measures: ``derive_s`` (``lg.derive``),
 ``generate_s`` and ``compile_s`` (``lg.build(force=True, jacobian=False)``, cold: the runs use
@@ -20,6 +22,11 @@ the explicit DOPRI5, which needs no Jacobian), ``rhs_us`` (one compiled right-ha
 from Python), then a 1 s run (DOPRI5, rtol 1e-6, atol 1e-9, from the static equilibrium) at
 each speed of ``--speeds`` km/h (``run_1s_s``: wall seconds per speed).  Growth exponents are
 the least-squares slopes of log(cost) against log(n).
+
+``build_s`` is model + derive + generate + compile; ``build_total_s`` adds the rest of
+``lg.build`` (the content key, the import).  "Cold" means an empty translation cache
+(``LAGRANGE_GEN_CACHE_DIR`` pointing to a new directory): ``force=True`` regenerates and
+recompiles the model but reuses a Cython translation of the same structure.
 
 Run (one command; prints one JSON document; timings depend on the host's load, which is
 recorded as ``load_avg``)::
@@ -102,8 +109,9 @@ def measure_one(family: str, n: int, speeds_kmh: list[float]) -> dict:
     out["n"] = len(eom.q)
     s = lg.build(eom, force=True, jacobian=False)
     out.update(generate_s=s.timings["generate"], compile_s=s.timings["compile"], ops_after=s.ops_after,
-               mass_kind=s.info["mass_kind"])
+               block_nnz=s.info.get("block_nnz", 0), mass_kind=s.info["mass_kind"])
     out["build_s"] = out["model_s"] + out["derive_s"] + out["generate_s"] + out["compile_s"]
+    out["build_total_s"] = out["model_s"] + out["derive_s"] + s.timings["total"]  # with the cache key and import
     x = np.random.default_rng(0).normal(size=s.nx) * 1e-6
     z, buf = np.zeros(0), np.empty(s.nx)
     args = (0.1, x, s.defaults, z, z, z, buf)
