@@ -26,7 +26,8 @@ the least-squares slopes of log(cost) against log(n).
 ``build_s`` is model + derive + generate + compile; ``build_total_s`` adds the rest of
 ``lg.build`` (the content key, the import).  "Cold" means an empty translation cache
 (``LAGRANGE_GEN_CACHE_DIR`` pointing to a new directory): ``force=True`` regenerates and
-recompiles the model but reuses a Cython translation of the same structure.
+recompiles the expression bodies but reuses a cached Cython translation (and its compiled
+object) of the same structure.
 
 Run (one command; prints one JSON document; timings depend on the host's load, which is
 recorded as ``load_avg``)::
