@@ -174,9 +174,21 @@ INLINE_RHS_LINES = 1000
 
 
 def inline_rhs_lines() -> int:
-    """The limit of :data:`INLINE_RHS_ENV` (:data:`INLINE_RHS_LINES` if unset or not a non-negative integer)."""
+    """The limit of :data:`INLINE_RHS_ENV` (:data:`INLINE_RHS_LINES` if unset or empty).
+
+    Raises
+    ------
+    BuildError
+        If it is set to anything but a non-negative integer (the setting keys the compiled module,
+        so a mistyped value is not silently replaced by the default).
+    """
     env = os.environ.get(INLINE_RHS_ENV, "").strip()
-    return int(env) if env.isdigit() else INLINE_RHS_LINES
+    if not env:
+        return INLINE_RHS_LINES
+    if not (env.isascii() and env.isdigit()):
+        raise BuildError(f"${INLINE_RHS_ENV} = {env!r} is not a non-negative integer (a number of lines; "
+                         f"0: never inline; unset: {INLINE_RHS_LINES})")
+    return int(env)
 
 
 def build_jobs() -> int:
