@@ -49,13 +49,27 @@ def _oscillator(with_input: bool):
     return derive(m)
 
 
+def _checked(feature_sets) -> list[tuple[bool, bool]]:
+    """``feature_sets`` as a list of ``(inputs, jacobian)`` pairs of bools, each once, in their order."""
+    try:
+        sets = list(feature_sets)
+    except TypeError:
+        raise BuildError(f"warm: the feature sets must be a sequence of (inputs, jacobian) pairs, not "
+                         f"{feature_sets!r}") from None
+    for fs in sets:
+        if not (isinstance(fs, (tuple, list)) and len(fs) == 2 and all(isinstance(v, bool) for v in fs)):
+            raise BuildError(f"warm: a feature set is an (inputs, jacobian) pair of bools, not {fs!r}")
+    return list(dict.fromkeys((bool(a), bool(b)) for a, b in sets))
+
+
 def warm(feature_sets=FEATURE_SETS, *, verbose: bool = False) -> list[dict]:
     """Translate and compile the shared Cython module of each feature set into the translation cache.
 
     Parameters
     ----------
     feature_sets : sequence of (bool, bool)
-        ``(inputs, jacobian)`` pairs (default: all four of :data:`FEATURE_SETS`).
+        ``(inputs, jacobian)`` pairs of bools (default: all four of :data:`FEATURE_SETS`); one listed
+        twice is warmed once.
     verbose : bool
         Print one line per feature set.
 
@@ -68,13 +82,15 @@ def warm(feature_sets=FEATURE_SETS, *, verbose: bool = False) -> list[dict]:
     Raises
     ------
     BuildError
-        If there is no writable translation cache, no C compiler, or Cython or the compiler fails.
+        If a feature set is not a pair of bools, if there is no writable translation cache, no C
+        compiler, or Cython or the compiler fails.
     """
     from .build import fingerprint
     from .codegen import generate
     from .codegen.emit import WRAPPER_HEADER, WRAPPER_NAME
     from .toolchain import _Jobs, _keep_object, build_jobs, compiler_version, translation_cache_dir, wrapper_object
 
+    feature_sets = _checked(feature_sets)
     if translation_cache_dir() is None:
         raise BuildError("there is no writable translation cache: set LAGRANGE_GEN_CACHE_DIR to a writable folder")
     if compiler_version() is None:

@@ -49,3 +49,24 @@ def test_warm_without_a_writable_cache_is_a_build_error(tmp_path, monkeypatch):
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(blocker))
     with pytest.raises(BuildError, match="translation cache"):
         warm([(False, True)])
+
+
+def test_warm_feature_sets_are_checked_and_each_warmed_once(tmp_path, monkeypatch):
+    """A feature set that is not an ``(inputs, jacobian)`` pair of bools is a BuildError before anything
+    is compiled; one listed twice is warmed once (its row once), not a FileExistsError."""
+    from lagrange_gen import toolchain
+    from lagrange_gen.warm import warm
+
+    monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
+    for bad in ([(True,)], [(False, True, 1)], [("yes", True)], [None]):
+        with pytest.raises(BuildError, match="feature set"):
+            warm(bad)
+    calls = []
+
+    def cached(source, header, *args, **kw):  # as if the object were in the cache: nothing compiled
+        calls.append(source)
+        return tmp_path / "none.o", None
+
+    monkeypatch.setattr(toolchain, "wrapper_object", cached)
+    rows = warm([(False, False), (False, False)])
+    assert len(calls) == 1 and [(r["inputs"], r["jacobian"], r["cached"]) for r in rows] == [(False, False, True)]
