@@ -459,7 +459,8 @@ def wrapper_object(source: str, header: str, header_lines: int, header_lines_c: 
     if inline:
         from .codegen.emit import BODY_HEADER
 
-        ctext = (f'#include <Python.h>\n#include "{BODY_HEADER}"\n' + ctext
+        # Python.h comes first (before any standard header), with the define Cython's C puts at its top
+        ctext = (f'#define PY_SSIZE_T_CLEAN\n#include <Python.h>\n#include "{BODY_HEADER}"\n' + ctext
                  + "".join(f'\n#include "{f}"\n' for f in inline if f != BODY_HEADER))
     cfile.write_text(ctext)
     jobs.submit(len(ctext), job or cfile.name, base_comp + [f"-I{tmp}", "-c", str(cfile), "-o", str(obj)])

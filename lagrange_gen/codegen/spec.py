@@ -230,8 +230,8 @@ class ModuleSpec:
     @property
     def nk_cap(self) -> int:
         """Room for the hoisted constants in the parameter context: ``nk`` rounded up to a power of two
-        (so that the compiled Cython module, which only allocates the context, is shared by models
-        whose ``nk`` differ a little)."""
+        (kept from when the module's object was shared only by models of one size; the context is now
+        opaque to the module, allocated with ``lg_ctx_size``, so this only fixes the layout)."""
         return 1 << max(0, self.nk - 1).bit_length()
 
     @property
