@@ -174,9 +174,21 @@ INLINE_RHS_LINES = 1000
 
 
 def inline_rhs_lines() -> int:
-    """The limit of :data:`INLINE_RHS_ENV` (:data:`INLINE_RHS_LINES` if unset or not a non-negative integer)."""
+    """The limit of :data:`INLINE_RHS_ENV` (:data:`INLINE_RHS_LINES` if unset or empty).
+
+    Raises
+    ------
+    BuildError
+        If it is set to anything but a non-negative integer (the setting keys the compiled module,
+        so a mistyped value is not silently replaced by the default).
+    """
     env = os.environ.get(INLINE_RHS_ENV, "").strip()
-    return int(env) if env.isdigit() else INLINE_RHS_LINES
+    if not env:
+        return INLINE_RHS_LINES
+    if not (env.isascii() and env.isdigit()):
+        raise BuildError(f"${INLINE_RHS_ENV} = {env!r} is not a non-negative integer (a number of lines; "
+                         f"0: never inline; unset: {INLINE_RHS_LINES})")
+    return int(env)
 
 
 def build_jobs() -> int:
@@ -447,7 +459,8 @@ def wrapper_object(source: str, header: str, header_lines: int, header_lines_c: 
     if inline:
         from .codegen.emit import BODY_HEADER
 
-        ctext = (f'#include <Python.h>\n#include "{BODY_HEADER}"\n' + ctext
+        # Python.h comes first (before any standard header), with the define Cython's C puts at its top
+        ctext = (f'#define PY_SSIZE_T_CLEAN\n#include <Python.h>\n#include "{BODY_HEADER}"\n' + ctext
                  + "".join(f'\n#include "{f}"\n' for f in inline if f != BODY_HEADER))
     cfile.write_text(ctext)
     jobs.submit(len(ctext), job or cfile.name, base_comp + [f"-I{tmp}", "-c", str(cfile), "-o", str(obj)])
