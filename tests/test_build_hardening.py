@@ -103,8 +103,11 @@ def test_interrupted_builds_leave_no_build_folders(tmp_path):
 
     def start() -> subprocess.Popen:
         marker.unlink(missing_ok=True)
+        # SIGINT back to its default in the child: a suite started from a background shell job inherits
+        # it ignored, and Python then installs no KeyboardInterrupt handler (the Ctrl-C would be lost)
         p = subprocess.Popen([sys.executable, str(_script(tmp_path)), str(out), "lg_interrupted"], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         _wait_for(lambda: marker.exists() or p.poll() is not None)
         assert p.poll() is None, p.communicate()
         return p
