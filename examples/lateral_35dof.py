@@ -317,6 +317,13 @@ def _main(argv=None) -> int:
     ap.add_argument("--figure-name", default="vt_rail_deflection_speed.png")
     ap.add_argument("--figures", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
     a = ap.parse_args(argv)
+    for name in ("height", "length"):
+        if not (np.isfinite(getattr(a, name)) and getattr(a, name) > 0):
+            ap.error(f"--{name} must be a positive number, got {getattr(a, name)}")
+    if a.bump_start is not None and not (np.isfinite(a.bump_start) and a.bump_start >= 0):
+        ap.error(f"--bump-start must be a time >= 0 s, got {a.bump_start}")
+    if not all(np.isfinite(v) and v > 0 for v in a.speeds):
+        ap.error(f"--speeds must hold positive speeds (m/s), got {a.speeds}")
     out = run_speeds(a.speeds, a.bump, a.track, a.height, a.length, a.start, a.bump_start)
     if a.figures:
         import matplotlib

@@ -505,6 +505,20 @@ def cmd_active(args) -> dict:
     return out
 
 
+def _check_ranges(ap: argparse.ArgumentParser, a: argparse.Namespace) -> None:
+    """Refuse (argparse's usage error, exit 2) a non-positive or non-finite speed, length or count."""
+    for name in ("speed", "t_end", "dt", "wavelength", "maxiter", "popsize"):
+        value = getattr(a, name)
+        if not (np.isfinite(value) and value > 0):
+            ap.error(f"--{name.replace('_', '-')} must be a positive number, got {value}")
+    for name in ("speeds", "counts"):
+        for value in getattr(a, name) or ():
+            if not (np.isfinite(value) and value > 0):
+                ap.error(f"--{name} must hold positive numbers, got {value}")
+    if min(a.counts) < 2:
+        ap.error(f"--counts needs at least 2 sleepers per model, got {min(a.counts)}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("study", choices=["flat", "sleepers", "resonance", "active", "all"])
@@ -521,6 +535,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dt", type=float, default=4e-3, help="output step of the active-suspension runs (s)")
     ap.add_argument("--figures", default=str(FIG), help="folder of the PNGs ('' for none)")
     a = ap.parse_args(argv)
+    _check_ranges(ap, a)
     out = {}
     if a.study in ("flat", "all"):
         ns = argparse.Namespace(**{**vars(a), "speeds": a.speeds or [10.0, 20.0, 30.0]})

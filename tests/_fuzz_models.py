@@ -386,7 +386,9 @@ def expectation(tab: Table, inputs: list, outputs: list | None, min_rows: int):
     if np.any(np.diff(cols["t"]) <= 0):
         return ERROR
     if outputs is not None:
-        if any(not np.nanstd(cols[n]) > 0 for n in keep[len(need):]):  # constant, or no sample at all
+        with np.errstate(over="ignore"):  # a huge value's spread overflows to inf: still not constant
+            spread = [np.nanstd(cols[n]) for n in keep[len(need):]]
+        if any(not s > 0 for s in spread):  # constant, or no sample at all
             return ERROR
         cols["__ignored__"] = [h for h in header if h not in keep]
     return cols

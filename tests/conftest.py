@@ -27,12 +27,22 @@ def update_golden(request) -> bool:
 
 @pytest.fixture(scope="session", autouse=True)
 def lg_build_dir(tmp_path_factory):
-    """One build directory for the whole session (set before any build)."""
-    d = tmp_path_factory.mktemp("lg_build")
+    """One build directory for the whole session (set before any build), shared by xdist workers."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        # pytest-xdist: the workers of one run share one build folder and one translation cache
+        # (each worker's base temp is a sibling under the run's own folder); concurrent builds of
+        # one module serialise on the build's own lock
+        root = tmp_path_factory.getbasetemp().parent
+        d, translations = root / "lg_build", root / "lg_translations"
+        d.mkdir(exist_ok=True)
+        translations.mkdir(exist_ok=True)
+    else:
+        d = tmp_path_factory.mktemp("lg_build")
+        translations = tmp_path_factory.mktemp("lg_translations")
     # the Cython translation cache too: the suite neither reads nor fills the user's ~/.cache
     saved = {k: os.environ.get(k) for k in ("LAGRANGE_GEN_BUILD_DIR", "LAGRANGE_GEN_CACHE_DIR")}
     os.environ["LAGRANGE_GEN_BUILD_DIR"] = str(d)
-    os.environ["LAGRANGE_GEN_CACHE_DIR"] = str(tmp_path_factory.mktemp("lg_translations"))
+    os.environ["LAGRANGE_GEN_CACHE_DIR"] = str(translations)
     yield d
     for key, value in saved.items():
         if value is None:

@@ -123,8 +123,11 @@ def test_too_few_samples_are_warned_about(tmp_path):
 
 def test_time_in_milliseconds_is_warned_about(tmp_path):
     # issue 9 item 11: t in ms gave NRMSE 1.0 without a word
-    mp, data = _one_record(tmp_path, t_scale=1000.0)
-    o, rep, md, msgs = _run(tmp_path, mp, data, free=["k", "c"], max_effects=1)
+    # no search on the mis-scaled record: the warning comes from the record and the declared fit alone
+    # (an effect search over a 3000 s record of 7 Hz dynamics was most of the suite's slowest test)
+    # (200 samples: a 400 s record of 7 Hz dynamics in the fit's simulations)
+    mp, data = _one_record(tmp_path, n=200, t_scale=1000.0)
+    o, rep, md, msgs = _run(tmp_path, mp, data, free=["k", "c"], max_effects=0)
     hits = [w for w in rep["warnings"] if "slower than the model's fastest mode" in w]
     assert hits and "time unit" in hits[0], rep["warnings"]
     # the same record in seconds: no such warning

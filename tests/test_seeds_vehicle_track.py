@@ -244,3 +244,23 @@ def test_seed003_unloaded_start_drops_onto_the_track(coach):
     static = coach.run_speeds((15.0,), track="lumped", start="static")["by_speed"]["15"]
     assert static["rail_defl_static_mm"] == pytest.approx(row["rail_defl_static_mm"], rel=1e-9)
     assert static["rail_defl_max_mm"] < row["rail_defl_max_mm"]
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["flat", "--dt", "-1"], "--dt"), (["flat", "--speeds", "10", "0"], "--speeds"),
+    (["sleepers", "--counts", "1"], "--counts"), (["active", "--t-end", "nan"], "--t-end"),
+])
+def test_vehicle_track_run_refuses_bad_ranges(vtrun, capsys, argv, what):
+    """A non-positive or non-finite option is argparse's usage error naming it, before any build."""
+    with pytest.raises(SystemExit) as e:
+        vtrun.main(argv)
+    assert e.value.code == 2 and what in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, what", [
+    (["--speeds", "-15"], "--speeds"), (["--height", "0"], "--height"), (["--bump-start", "-0.1"], "--bump-start"),
+])
+def test_lateral_35dof_refuses_bad_ranges(coach, capsys, argv, what):
+    with pytest.raises(SystemExit) as e:
+        coach._main(argv)
+    assert e.value.code == 2 and what in capsys.readouterr().err

@@ -120,10 +120,16 @@ def check_against(path: str | os.PathLike, input_names: list[str], output_names:
         raise DataError(f"CSV file {path!r}: input column(s) {', '.join(few)} have fewer than 2 samples; an input "
                         f"sampled slower than t (empty cells between) needs at least 2 to be reconstructed")
     measured = {n: tab.column(n) for n in outs}
-    flat = [n for n, y in measured.items() if not np.nanstd(y) > 0]
+    flat = [n for n, y in measured.items() if _constant(y)]
     if flat:
         raise DataError(f"CSV file {path!r}: measured channel(s) {', '.join(flat)} are constant; "
                         f"NRMSE is undefined for a channel without variation")
     if ignored and log is not None:
         log(f"{path}: ignored column(s) {', '.join(ignored)} (neither t, a model input nor a model output)")
     return Record(path, tab.column("t"), inputs, measured, ignored)
+
+
+def _constant(y: np.ndarray) -> bool:
+    """True when the samples of ``y`` (NaN: no sample) do not vary; no overflow on huge values."""
+    y = y[~np.isnan(y)]
+    return y.size == 0 or bool(np.max(y) == np.min(y))
