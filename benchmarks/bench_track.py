@@ -181,7 +181,8 @@ def main(argv=None) -> int:
     summary = {fam["rows"][0]["family"] if fam["rows"] else k: None for k, fam in results.items()}
     summary = {r["family"]: {"build_s": r["build_s"], "build_target_s": TARGETS["build_200_s"],
                              "run_1s_s": r["run_1s_s"], "run_target_s": TARGETS["run_1s_200_s"],
-                             "meets": bool(r["build_s"] < TARGETS["build_200_s"] and r["run_1s_s"] < TARGETS["run_1s_200_s"])}
+                             "meets": bool(r["build_s"] < TARGETS["build_200_s"]
+                                           and (r["run_1s_s"] is None or r["run_1s_s"] < TARGETS["run_1s_200_s"]))}
                for r in at200}
     print(json.dumps({"targets": TARGETS, "results": results, "at_200_dof": summary,
                       "load_avg_end": os.getloadavg()[0]}, indent=1))

@@ -20,6 +20,7 @@ from .constraints import eliminate
 from .eom import EOM, ElementTerms, LoadTerms, Removed
 from .errors import ModelError
 from .model import ElementForce, Model
+from .quadratic import form_rows
 from .reduce import classify_massless
 from .symbolic import T, SymbolTable
 from .backend import to_fast, to_sympy
@@ -129,6 +130,7 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
 
     elements, loads, Q = _generalised_forces(model, conv, F)
     M, f = _lagrange(F, Tf, Vf, Df, Q, indep, table)
+    f = _add_quadratic_forms(f, model, indep, table, elim.expressions)
     outputs = _outputs(model, conv, elements)
 
     removed = tuple(Removed(c, elim.expressions[c], "constraint") for c in elim.dependent)
@@ -155,6 +157,23 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
     eom = classify_massless(eom, check_mass=check_mass)
     eom.notes = eom.notes + (f"derived in {time.perf_counter() - t0:.3f} s",)
     return eom
+
+
+def _add_quadratic_forms(f: sp.Matrix, model: Model, indep: tuple, table: SymbolTable, removed: dict) -> sp.Matrix:
+    """Add the forces ``-s K q`` and ``-s C q'`` of the model's matrix quadratic forms to the forcing rows.
+
+    The forms (:meth:`Model.quadratic_potential`, :meth:`Model.quadratic_dissipation`) are
+    ``V += s q^T K q / 2`` and ``D += s q'^T C q' / 2`` with constant symmetric ``K``, ``C``:
+    ``dV/dq = s K q`` and ``dD/dq' = s C q'`` are formed from the non-zeros
+    (:func:`lagrange_gen.quadratic.form_rows`), not by differentiation.
+    """
+    forms = getattr(model, "quadratic_forms", ())
+    if not forms:
+        return f
+    rows = form_rows(forms, {c: i for i, c in enumerate(indep)}, table, removed)
+    for i, terms in rows.items():
+        f[i] = sp.Add(f[i], *terms)
+    return f
 
 
 def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]:

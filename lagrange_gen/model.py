@@ -20,6 +20,7 @@ from sympy.core.function import AppliedUndef
 from sympy.physics.vector import dynamicsymbols
 
 from .errors import ModelError
+from .quadratic import QuadraticForm, parse_matrix
 from .symbolic import dependence
 from .units import same_dimension, si_factor
 
@@ -186,6 +187,7 @@ class Model:
         self.loads: dict[str, Load] = {}
         self._constraints: list[tuple[sp.Function, sp.Expr]] = []
         self.outputs: dict[str, sp.Expr] = {}
+        self._quadratic: list[QuadraticForm] = []
         self.source: str | None = None
         self.check_mass: bool = True
 
@@ -448,6 +450,96 @@ class Model:
                 f"the potential energy or an element stiffness"
             )
         self._dissipation = e
+
+    # ------------------------------------------------------ quadratic forms
+    def quadratic_potential(self, K, coordinates, factor=1) -> QuadraticForm:
+        """Add ``factor * q^T K q / 2`` to the potential energy, with ``K`` given as a matrix.
+
+        For a large constant linear coupling (rail pads between every mode of a modal rail and
+        every sleeper) this is much cheaper than the same energy written in sympy: the derivation
+        adds the generalised forces ``-factor K q`` to the rows of ``q`` directly, never expanding
+        the energy nor differentiating it (:mod:`lagrange_gen.quadratic`).  The equations, their
+        linearisation (``K`` of ``M q'' + C q' + K q = Q``) and the generated code are the same as
+        with ``model.potential_energy += factor * q^T K q / 2``.  The form is not part of
+        :attr:`potential_energy`; it is listed in :attr:`quadratic_forms`.
+
+        Parameters
+        ----------
+        K : array-like, scipy.sparse matrix or sympy Matrix
+            Constant symmetric ``n x n`` matrix: numbers or expressions of parameters only (no
+            coordinates, inputs or ``t``).  Numeric entries may be asymmetric by rounding
+            (:data:`lagrange_gen.quadratic.SYMMETRY_RTOL` of the largest entry); ``(K + K^T)/2``
+            is used.
+        coordinates : sequence
+            ``n`` distinct declared coordinates (dynamicsymbols or their names); row and column
+            ``i`` of ``K`` refer to ``coordinates[i]``.  They must stay independent (not the
+            dependent side of a constraint).
+        factor : sympy expression or number
+            A parameter expression multiplying ``K`` (e.g. a stiffness parameter, so that ``K``
+            stays numeric and the value can change at run time).  Default 1.
+
+        Returns
+        -------
+        QuadraticForm
+            The stored form.
+
+        Raises
+        ------
+        ModelError
+            Naming the call: not square, the wrong size, not symmetric, a non-finite entry, an
+            entry or factor that depends on coordinates, inputs or ``t``, an unknown or repeated
+            coordinate.
+        """
+        return self._quadratic_form("potential", K, coordinates, factor)
+
+    def quadratic_dissipation(self, C, coordinates, factor=1) -> QuadraticForm:
+        """Add ``factor * q'^T C q' / 2`` to the Rayleigh dissipation function, with ``C`` given as a matrix.
+
+        The generalised forces ``-factor C q'`` go to the rows of ``q`` directly (see
+        :meth:`quadratic_potential`, which takes the same arguments); the linearisation's damping
+        matrix gets ``factor C``.  Not part of :attr:`dissipation`; listed in :attr:`quadratic_forms`.
+        """
+        return self._quadratic_form("dissipation", C, coordinates, factor)
+
+    @property
+    def quadratic_forms(self) -> tuple[QuadraticForm, ...]:
+        """The forms declared with :meth:`quadratic_potential` / :meth:`quadratic_dissipation`, in order."""
+        return tuple(self._quadratic)
+
+    def _quadratic_form(self, kind: str, A, coordinates, factor) -> QuadraticForm:
+        method = "quadratic_potential" if kind == "potential" else "quadratic_dissipation"
+        call = f"model.{method}(...) #{1 + sum(f.kind == kind for f in self._quadratic)}"
+        if isinstance(coordinates, (str, sp.Basic)) or not hasattr(coordinates, "__iter__"):
+            raise ModelError(f"{call}: coordinates must be a sequence of declared coordinates (or their names), "
+                             f"got {coordinates!r}")
+        by_name = {c.func.__name__: c for c in self._coords}
+        coords = []
+        for c in coordinates:
+            key = c if isinstance(c, str) else None
+            obj = by_name.get(key) if key is not None else (c if c in self._coords else None)
+            if obj is None:
+                raise ModelError(f"{call}: {c!r} is not a declared coordinate of model {self.name!r} (a quadratic "
+                                 f"form acts on coordinates, not on their rates, inputs or expressions)")
+            coords.append(obj)
+        seen = set()
+        for c in coords:
+            if c in seen:
+                raise ModelError(f"{call}: coordinate {c.func.__name__!r} is given twice; each row and column of the "
+                                 f"matrix refers to one coordinate")
+            seen.add(c)
+
+        def constant(expr, where):
+            e = self._checked(expr, where)
+            if e.atoms(AppliedUndef) or e.has(sp.Derivative) or e.has(T):
+                raise ModelError(f"{where} = {e} depends on coordinates, inputs or t; the matrix of a quadratic form "
+                                 f"must be constant (numbers and parameters); write such terms in the energy instead")
+            return e
+
+        fac = constant(factor, f"{call}: factor")
+        rows = parse_matrix(A, len(coords), call, constant)
+        form = QuadraticForm(kind, tuple(coords), rows, fac, call)
+        self._quadratic.append(form)
+        return form
 
     # -------------------------------------------------------- elements, loads
     def element(

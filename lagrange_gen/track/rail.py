@@ -60,7 +60,7 @@ derivation (Lagrange's equations with explicit time) handles the time-varying sh
     res = lg.simulate(system, np.linspace(0, 0.5, 2001), y0=np.concatenate([q0, 0 * q0]))
     w = rail.deflection_from(res, [3.0, 7.2])          # (2, nt), any points after the run
 
-Large models: keep ``DiscreteSupports(pad_elements=False)`` (the default, expanded pad energy),
+Large models: keep ``DiscreteSupports(pad_elements=False)`` (the default: the pads as matrix forms),
 build with ``jacobian=False``, and take ``N >= 3 L / a`` modes when the sleeper-passing
 excitation matters (``docs/vehicle_track.md``).
 """

@@ -4,8 +4,10 @@ Each support ``j`` at a fixed point ``x_j`` of a modal rail (:mod:`.rail`) is a 
 spring–damper elements, every displacement positive **down**:
 
 * the rail pad, deflection ``w(x_j, t) - z_s,j`` (stiffness ``k_pad``, damping ``c_pad``):
-  by default in the expanded energy and dissipation (see :meth:`DiscreteSupports._pad_forms`),
-  with ``pad_elements=True`` as the element ``pad_<p><j>``;
+  by default as constant matrix quadratic forms (:meth:`DiscreteSupports.pad_matrix`, handed
+  to :meth:`lagrange_gen.Model.quadratic_potential` / ``quadratic_dissipation``), with
+  ``pad_matrix=False`` as the expanded sympy energy and dissipation of
+  :meth:`DiscreteSupports._pad_forms`, with ``pad_elements=True`` as the element ``pad_<p><j>``;
 * ``bal_<p><j>``: the ballast under the sleeper, deflection ``z_s,j - z_b,j``;
 * ``sub_<p><j>``: the subgrade under the ballast block, deflection ``z_b,j``;
 * optionally ``shr_<p><j>``: the shear spring–damper between neighbouring ballast blocks,
@@ -81,15 +83,19 @@ class DiscreteSupports:
         Name prefix (default ``"s"``).
     pad_elements : bool
         Declare each pad as a named element ``pad_<p><j>`` (its force in ``result.forces``).
-        Default False: the pads enter as the expanded quadratic forms of :meth:`_pad_forms`
-        (potential and Rayleigh dissipation), which keeps large models small; use
-        :meth:`output_pad_force` for the force of a chosen pad.
+        Default False: the pads enter as quadratic forms (potential and Rayleigh dissipation),
+        which keeps large models small; use :meth:`output_pad_force` for the force of a chosen pad.
+    pad_matrix : bool
+        With ``pad_elements=False``: hand the pad forms to the model as matrices
+        (:meth:`pad_matrix`, default True), which the derivation turns into generalised forces
+        without building or differentiating sympy energy terms; False writes them as expanded
+        sympy energies (:meth:`_pad_forms`), the same equations at a much higher sympy cost.
     """
 
     def __init__(self, positions: Sequence[float], k_pad: Any, c_pad: Any = 0.0, sleeper_mass: Any = None,
                  k_ballast: Any = None, c_ballast: Any = 0.0, ballast_mass: Any = None, k_subgrade: Any = None,
                  c_subgrade: Any = 0.0, k_shear: Any = None, c_shear: Any = 0.0, gravity: bool = False,
-                 prefix: str = "s", pad_elements: bool = False) -> None:
+                 prefix: str = "s", pad_elements: bool = False, pad_matrix: bool = True) -> None:
         try:
             xs = np.asarray(positions, dtype=float).reshape(-1)
         except (TypeError, ValueError):
@@ -125,6 +131,7 @@ class DiscreteSupports:
             raise TrackError(f"supports prefix must be an identifier, got {prefix!r}")
         self.prefix = prefix
         self.pad_elements = bool(pad_elements)
+        self.pad_matrix_forms = bool(pad_matrix)
         self.symbols: dict[str, sp.Expr] = {}
         self._pad_dissipation = None
         self.sleepers: list = []
@@ -161,6 +168,22 @@ class DiscreteSupports:
         G = Phi.T @ Phi
         G[np.abs(G) < 1e-12 * max(1.0, float(np.abs(G).max()))] = 0.0
         return Phi, G
+
+    def pad_matrix(self, rail: ModalRail) -> tuple[list, np.ndarray]:
+        """The pads' constant quadratic form: ``(coordinates, A)`` with ``sum_j (w_j - z_s,j)^2 = x^T A x``.
+
+        ``x = [q_1..q_N, z_s,1..z_s,n]`` and ``A = [[G, -Phi^T], [-Phi, I]]`` (two or three
+        layers), or ``x = q`` and ``A = G`` (one layer), with ``Phi`` and ``G = Phi^T Phi`` of
+        :meth:`coupling_matrices`.  The pad potential is ``k_pad x^T A x / 2`` and the pad
+        dissipation ``c_pad x'^T A x' / 2``.
+        """
+        Phi, G = self.coupling_matrices(rail)
+        coords = list(rail.coordinates)
+        if not self.sleepers:
+            return coords, G
+        n = len(self.sleepers)
+        A = np.block([[G, -Phi.T], [-Phi, np.eye(n)]])
+        return coords + list(self.sleepers), A
 
     def _pad_forms(self, rail: ModalRail, t) -> tuple[sp.Expr, sp.Expr]:
         """``sum_j (w_j - z_s,j)^2 / 2`` expanded with numeric coefficients, and the same in the rates.
@@ -241,6 +264,10 @@ class DiscreteSupports:
                 for j, x in enumerate(self.positions):
                     below = self.sleepers[j] if self.sleepers else sp.S.Zero
                     model.element(f"pad_{p}{j + 1}", deflection=rail.deflection(float(x)) - below, stiffness=kp, damping=cp)
+            elif self.pad_matrix_forms:
+                coords, A = self.pad_matrix(rail)
+                model.quadratic_potential(A, coords, factor=kp)
+                model.quadratic_dissipation(A, coords, factor=cp)
             else:
                 vq, dq = self._pad_forms(rail, t)
                 pot += kp * vq
