@@ -404,7 +404,7 @@ class Model:
 
     @kinetic_energy.setter
     def kinetic_energy(self, expr) -> None:
-        self._kinetic = self._checked(expr, "the kinetic energy")
+        self._kinetic = self._checked(expr, "the kinetic energy", previous=self._kinetic)
 
     @property
     def potential_energy(self) -> sp.Expr:
@@ -413,8 +413,9 @@ class Model:
 
     @potential_energy.setter
     def potential_energy(self, expr) -> None:
-        e = self._checked(expr, "the potential energy")
-        bad = [term for term in sp.Add.make_args(e) if self._depends(term).rates]
+        e = self._checked(expr, "the potential energy", previous=self._potential)
+        new = self._added_terms(self._potential, e)
+        bad = [term for term in (sp.Add.make_args(e) if new is None else new) if self._depends(term).rates]
         if bad:
             raise ModelError(
                 f"the potential energy has {_terms(bad)} with coordinate rates, which Lagrange's equations "
@@ -434,9 +435,12 @@ class Model:
 
     @dissipation.setter
     def dissipation(self, expr) -> None:
-        e = self._checked(expr, "the dissipation function")
+        full = self._checked(expr, "the dissipation function", previous=self._dissipation)
+        new = self._added_terms(self._dissipation, full)
+        # ``D += more`` checks the added terms only (the terms before passed already, with a rate)
+        e = full if new is None else sp.Add(*new)
         dep = self._depends(e)
-        if e != 0 and not dep.rates:
+        if e != 0 and not dep.rates and new is None:
             raise ModelError(
                 f"the dissipation function {e} contains no coordinate rate; only dD/dq' enters the equations, "
                 f"so it would be dropped. Put position-dependent energy in the potential energy"
@@ -449,7 +453,7 @@ class Model:
                 f"enters the equations, so such a term would be dropped. Put position-dependent energy in "
                 f"the potential energy or an element stiffness"
             )
-        self._dissipation = e
+        self._dissipation = full
 
     # ------------------------------------------------------ quadratic forms
     def quadratic_potential(self, K, coordinates, factor=1) -> QuadraticForm:
@@ -513,10 +517,11 @@ class Model:
             raise ModelError(f"{call}: coordinates must be a sequence of declared coordinates (or their names), "
                              f"got {coordinates!r}")
         by_name = {c.func.__name__: c for c in self._coords}
+        coord_set = self._coordinate_set()
         coords = []
         for c in coordinates:
             key = c if isinstance(c, str) else None
-            obj = by_name.get(key) if key is not None else (c if c in self._coords else None)
+            obj = by_name.get(key) if key is not None else (c if isinstance(c, AppliedUndef) and c in coord_set else None)
             if obj is None:
                 raise ModelError(f"{call}: {c!r} is not a declared coordinate of model {self.name!r} (a quadratic "
                                  f"form acts on coordinates, not on their rates, inputs or expressions)")
@@ -686,8 +691,34 @@ class Model:
                 f"or force=lambda d, v: ... for velocity-dependent forces)"
             )
 
-    def _checked(self, expr, where: str, extra: Iterable[sp.Symbol] = (), allow_forces: bool = False, max_order: int = 1) -> sp.Expr:
-        """Sympify ``expr`` and check it uses only declared names."""
+    @staticmethod
+    def _added_terms(old: sp.Expr, e: sp.Expr) -> tuple | None:
+        """The terms of ``e`` that ``old`` lacks, when ``e = old + more`` kept every term of ``old``; else None."""
+        if old == 0 or not isinstance(e, sp.Add):
+            return None
+        mine = sp.Add.make_args(old)
+        have = set(e.args)
+        if not all(a in have for a in mine):
+            return None
+        mine = set(mine)
+        return tuple(a for a in e.args if a not in mine)
+
+    def _coordinate_set(self) -> frozenset:
+        """The declared coordinates as a set (cached; membership in the list compares sympy objects)."""
+        cached = getattr(self, "_coord_set", None)
+        if cached is None or cached[0] != len(self._coords):
+            cached = (len(self._coords), frozenset(self._coords))
+            self._coord_set = cached
+        return cached[1]
+
+    def _checked(self, expr, where: str, extra: Iterable[sp.Symbol] = (), allow_forces: bool = False, max_order: int = 1,
+                 previous: sp.Expr | None = None) -> sp.Expr:
+        """Sympify ``expr`` and check it uses only declared names.
+
+        With ``previous`` (an energy already checked) and ``expr = previous + more`` keeping every
+        term of ``previous``, only the added terms are walked: adding to an energy term by term
+        (``model.kinetic_energy += ...``) then costs the new terms, not the whole energy again.
+        """
         if expr is None or expr is Ellipsis:
             raise ModelError(f"{where}: no expression given")
         try:
@@ -696,6 +727,11 @@ class Model:
             raise ModelError(f"{where}: not a sympy expression ({exc})") from None
         if not isinstance(e, sp.Expr):
             raise ModelError(f"{where}: expected a scalar sympy expression, got {type(e).__name__}")
+        result = e
+        if previous is not None:
+            new = self._added_terms(previous, e)
+            if new is not None:
+                e = sp.Tuple(*new)
         forces = e.atoms(ElementForce)
         if forces:
             if not allow_forces:
@@ -712,7 +748,8 @@ class Model:
                 f"{'is' if len(unknown) == 1 else 'are'} not a declared parameter, coordinate or input "
                 f"(declare it with model.parameter(...) / model.coordinates(...) / model.inputs(...))"
             )
-        funcs = set(self._coords) | set(self._inputs)
+        coords = self._coordinate_set()
+        funcs = coords | set(self._inputs)
         for f in e.atoms(AppliedUndef):
             if f not in funcs:
                 fname = getattr(f.func, "__name__", str(f))
@@ -724,10 +761,10 @@ class Model:
                 raise ModelError(f"{where}: derivative {dv} is not a time derivative")
             base = dv.expr
             order = len(dv.variables)
-            limit = max_order if base in self._coords else 2
+            limit = max_order if base in coords else 2
             if order > limit:
                 raise ModelError(f"{where}: {dv} is a derivative of order {order}; at most {limit} is allowed here")
-        return e
+        return result
 
     # ---------------------------------------------------------------- views
     @property

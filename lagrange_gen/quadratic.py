@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
+from mpmath.libmp import from_float as _from_float
 from sympy.core.add import _addsort
 from sympy.core.function import AppliedUndef
 
@@ -50,7 +51,7 @@ class QuadraticForm:
         The model's coordinates (dynamicsymbols) the matrix rows and columns refer to.
     rows : tuple
         Row ``i`` of the (symmetric) matrix as a tuple of ``(j, value)``, non-zeros only; values
-        are sympy numbers or parameter expressions.
+        are Python floats or ints (a numeric matrix) or sympy expressions of parameters.
     factor : sympy expression
         Parameter factor ``s`` multiplying the matrix.
     call : str
@@ -74,13 +75,13 @@ class QuadraticForm:
         A = sp.zeros(n, n)
         for i, row in enumerate(self.rows):
             for j, v in row:
-                A[i, j] = self.factor * v
+                A[i, j] = self.factor * sp.sympify(v)
         return A
 
     def energy(self, t) -> sp.Expr:
         """The energy ``(1/2) factor x^T A x`` written out in sympy (for comparisons; ``O(nnz)``)."""
         xs = [c if self.kind == "potential" else c.diff(t) for c in self.coordinates]
-        return self.factor * sp.Add(*[v * xs[i] * xs[j] for i, row in enumerate(self.rows) for j, v in row]) / 2
+        return self.factor * sp.Add(*[sp.sympify(v) * xs[i] * xs[j] for i, row in enumerate(self.rows) for j, v in row]) / 2
 
 
 def _real(v, call: str, i: int, j: int):
@@ -122,10 +123,8 @@ def _numeric_rows(arr: np.ndarray, call: str) -> tuple:
     rows = []
     for i in range(a.shape[0]):
         js = np.nonzero(a[i])[0].tolist()
-        if exact:
-            rows.append(tuple((j, sp.Integer(int(arr[i, j]))) for j in js))
-        else:
-            rows.append(tuple((j, sp.Float(float(a[i, j]))) for j in js))
+        vals = arr[i, js].tolist() if exact else a[i, js].tolist()  # Python ints / floats
+        rows.append(tuple(zip(js, vals)))
     return tuple(rows)
 
 
@@ -223,6 +222,11 @@ def _canonical_sum(terms: list) -> sp.Expr:
     return sp.Add._from_args(terms, True)
 
 
+def _new_float(x: float) -> sp.Float:
+    """``sp.Float(x)`` for a finite Python float, without Float's argument parsing (the same object)."""
+    return sp.Float._new(_from_float(x, 53, "n"), 53)
+
+
 def _term(c, s) -> sp.Expr:
     """``c * s`` for a sympy number ``c != 0`` and a symbol ``s``, built without Mul's flattening."""
     if c is sp.S.One:
@@ -276,8 +280,10 @@ def form_rows(forms, position: dict, table, where_dep: dict) -> dict:
                 continue
             groups: dict = {}
             for j, v in row:
-                if v.is_Float and c0 is sp.S.One:
-                    c, p = sp.Float(-float(v)), p0
+                if isinstance(v, float):
+                    c, p = (_new_float(-v) if c0 is sp.S.One else -c0 * _new_float(v)), p0
+                elif isinstance(v, int):
+                    c, p = -c0 * sp.Integer(v), p0
                 elif v.is_Number:
                     c, p = -c0 * v, p0
                 else:

@@ -223,7 +223,7 @@ def test_bad_input_is_refused_naming_the_call(call, match):
 def test_rounding_asymmetry_is_accepted_and_symmetrised():
     m, x, k, w = _base()
     f = m.quadratic_potential(np.array([[2.0, 1.0 + 1e-14], [1.0, 3.0]]), x, factor=k)
-    assert f.rows[0][1][1] == f.rows[1][0][1]
+    assert f.rows[0][1][1] == f.rows[1][0][1] and isinstance(f.rows[0][1][1], float)
     assert f.matrix() == sp.Matrix([[2.0 * k, f.rows[0][1][1] * k], [f.rows[0][1][1] * k, 3.0 * k]])
 
 

@@ -168,8 +168,12 @@ class ModalRail:
         sympy expression (e.g. ``x0 + V t``) gives ``sin(k pi x / L)`` expressions.
         """
         if isinstance(x, sp.Basic) and x.free_symbols:
-            # a Float wavenumber: sympy's sin() then skips its search for multiples of pi
-            return [sp.sin(sp.Float(b) * x) for b in self.wavenumbers()]
+            # a Float wavenumber: no multiple of pi to find.  sin(b x) with b > 0 and x not
+            # extracting a minus sign is what sympy's evaluation returns unchanged, after ~15 ms
+            # of assumption queries per mode (the model stage of a 100-mode rail): skip it then
+            args = [sp.Float(b) * x for b in self.wavenumbers()]
+            plain = not x.could_extract_minus_sign()
+            return [sp.sin(a, evaluate=False) if plain else sp.sin(a) for a in args]
         xv = self.check_point(x)
         vals = np.sin(self.wavenumbers() * xv)
         vals[np.abs(vals) < 1e-13] = 0.0
