@@ -43,6 +43,7 @@ class _Fast:
 
     def __init__(self, table: SymbolTable, qs, us, accs) -> None:
         self.table = table
+        self.plain_qs = list(qs)
         self.qs = [to_fast(s) for s in qs]
         self.us = [to_fast(s) for s in us]
         self.t = to_fast(T)
@@ -176,6 +177,64 @@ def _add_quadratic_forms(f: sp.Matrix, model: Model, indep: tuple, table: Symbol
     return f
 
 
+def _put_in(expr: sp.Expr, mapping: dict) -> sp.Expr:
+    """``expr.xreplace(mapping)``, but a ``Max``/``Min`` whose arguments change is built unevaluated.
+
+    sympy's ``Max(delta, 0)`` of a long ``delta`` (a moving contact's penetration, ``N`` modal
+    terms) runs ``factor_terms`` and relational assumption queries on it to look for a
+    simplification, seconds per contact at ``N = 100``, and finds none for a deflection of unknown
+    sign; unevaluated it is the same object sympy returns when it finds none.  Used for the laws of
+    the elements of :data:`_SHARED_FORCE_ROWS` size only.
+    """
+    memo: dict = {}
+
+    def walk(e):
+        if e in mapping:
+            return mapping[e]
+        if not e.args:
+            return e
+        r = memo.get(e)
+        if r is None:
+            args = [walk(a) for a in e.args]
+            if all(a is b for a, b in zip(args, e.args)):
+                r = e
+            elif isinstance(e, (sp.Max, sp.Min)):
+                r = e.func(*args, evaluate=False)
+            else:
+                r = e.func(*args)
+            memo[e] = r
+        return r
+
+    return walk(expr)
+
+
+def _linear_levers(d: sp.Expr, syms: list) -> list:
+    """``-dd/ds`` for each ``s`` of ``syms`` read off the terms of ``d`` where ``d`` is linear in ``s``, else None.
+
+    A moving contact's penetration ``z_w - sum_k sin(b_k (x0 + V t)) q_k`` gives the levers
+    ``sin(b_k (x0 + V t))`` as the very sympy objects of ``d``: converting them back from the fast
+    backend rebuilt each ``sin`` and re-ran sympy's evaluation of it (about 15 ms a mode).
+    """
+    want = set(syms)
+    found: dict = {s: [] for s in syms}
+    bad: set = set()
+    for term in sp.Add.make_args(d):
+        hit = term.free_symbols & want
+        if not hit:
+            continue
+        if len(hit) > 1:
+            bad |= hit
+            continue
+        s = hit.pop()
+        if term == s:
+            found[s].append(sp.S.One)
+        elif term.is_Mul and sum(a == s for a in term.args) == 1 and not any(a.has(s) for a in term.args if a != s):
+            found[s].append(sp.Mul(*[a for a in term.args if a != s]))
+        else:
+            bad.add(s)
+    return [None if s in bad or not found[s] else -sp.Add(*found[s]) for s in syms]
+
+
 def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]:
     """Element and load terms, and their generalised forces ``Q_i``.
 
@@ -190,6 +249,9 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
     for name, el in model.elements.items():
         d = conv(el.deflection, f"element {name!r} deflection")
         dfast = F(d)
+        dsyms = dfast.free_symbols
+        rows = [i for i, s in enumerate(qf) if s in dsyms]
+        big = len(rows) > _SHARED_FORCE_ROWS
         vfast = F.dt(dfast)
         v = to_sympy(vfast)
         force = sp.S.Zero
@@ -200,18 +262,20 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
         law = None
         if el.law is not None:
             # the law may use coordinates, rates and inputs besides (d, d'): convert those too
-            law = conv(el.law, f"element {name!r} force law").xreplace({el.law_args[0]: d, el.law_args[1]: v})
+            law = conv(el.law, f"element {name!r} force law")
+            law = (_put_in(law, {el.law_args[0]: d, el.law_args[1]: v}) if big
+                   else law.xreplace({el.law_args[0]: d, el.law_args[1]: v}))
             force += law
         elements[name] = ElementTerms(name, d, v, force, el.stiffness, el.damping, law)
-        dsyms = dfast.free_symbols
-        rows = [i for i, s in enumerate(qf) if s in dsyms]
-        if len(rows) > _SHARED_FORCE_ROWS:
+        if big:
             # a force acting on many coordinates (a moving contact on a modal rail: N rows, each
             # with the N-term deflection inside the force): each row gets the one sympy force
             # object times its (small) lever, instead of N conversions of the force back from
             # the fast backend, each rebuilding it and re-asking sympy's assumptions
-            for i in rows:
-                shared[i].append(to_sympy(-dfast.diff(qf[i])))
+            levers = _linear_levers(d, [F.plain_qs[i] for i in rows])
+            for k, i in enumerate(rows):
+                shared[i].append(levers[k] if levers is not None and levers[k] is not None
+                                 else to_sympy(-dfast.diff(qf[i])))
             shared_forces.append((to_sympy(F(force)), rows))  # as the rows would hold it (Max -> Piecewise)
             continue
         Ff = F(force)
