@@ -106,7 +106,7 @@ def _numeric_rows(arr: np.ndarray, call: str) -> tuple:
     """Rows of a numeric square array: finite, symmetric to :data:`SYMMETRY_RTOL`, stored as ``(A + A^T)/2``."""
     if arr.dtype.kind == "c":
         raise ModelError(f"{call}: the matrix is complex; the entries must be real")
-    exact = arr.dtype.kind in "biu"
+    exact = arr.dtype.kind in "iu"
     a = arr.astype(float)
     bad = ~np.isfinite(a)
     if bad.any():
@@ -183,7 +183,7 @@ def parse_matrix(A, n: int, call: str, check_expr) -> tuple:
             A = np.asarray(A)
         except Exception as exc:  # ragged lists and the like
             raise ModelError(f"{call}: the matrix is not a 2-D array ({exc})") from None
-        if A.dtype.kind not in "biufcO":
+        if A.dtype.kind not in "iufcO":
             raise ModelError(f"{call}: the matrix must hold numbers or parameter expressions, got dtype {A.dtype}")
     shape = A.shape
     if len(shape) != 2 or shape[0] != shape[1]:

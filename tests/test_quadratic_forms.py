@@ -212,6 +212,8 @@ def _base():
     (lambda m, x, k, w: m.quadratic_potential(np.array([[np.nan, 0], [0, 1]]), x), r"entry \(0, 0\) is nan"),
     (lambda m, x, k, w: m.quadratic_potential(np.array([[1j, 0], [0, 1]]), x), r"complex"),
     (lambda m, x, k, w: m.quadratic_potential(np.array([["a", "b"], ["c", "d"]]), x), r"numbers or parameter expressions"),
+    (lambda m, x, k, w: m.quadratic_potential(np.eye(2, dtype=bool), x), r"numbers or parameter expressions"),
+    (lambda m, x, k, w: m.quadratic_potential(np.array([[1.0, 0.0], [1e-3, 1.0]]), x), r"entry \(0, 1\) = 0 but \(1, 0\) = 0.001"),
 ])
 def test_bad_input_is_refused_naming_the_call(call, match):
     m, x, k, w = _base()
