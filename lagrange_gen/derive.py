@@ -177,6 +177,10 @@ def _add_quadratic_forms(f: sp.Matrix, model: Model, indep: tuple, table: Symbol
     return f
 
 
+_NON_SMOOTH = (sp.Abs, sp.sign, sp.Heaviside, sp.Max, sp.Min)
+"""Functions the fast backend rewrites as ``Piecewise`` (:func:`lagrange_gen.backend.smooth_pieces`)."""
+
+
 def _put_in(expr: sp.Expr, mapping: dict) -> sp.Expr:
     """``expr.xreplace(mapping)``, but a ``Max``/``Min`` whose arguments change is built unevaluated.
 
@@ -232,6 +236,8 @@ def _linear_levers(d: sp.Expr, syms: list) -> list:
             found[s].append(sp.Mul(*[a for a in term.args if a != s]))
         else:
             bad.add(s)
+    # a coefficient with a non-smooth function would reach the rows as the backend's Piecewise
+    bad |= {s for s, cs in found.items() if any(c.has(*_NON_SMOOTH) for c in cs)}
     return [None if s in bad or not found[s] else -sp.Add(*found[s]) for s in syms]
 
 
@@ -274,8 +280,7 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
             # the fast backend, each rebuilding it and re-asking sympy's assumptions
             levers = _linear_levers(d, [F.plain_qs[i] for i in rows])
             for k, i in enumerate(rows):
-                shared[i].append(levers[k] if levers is not None and levers[k] is not None
-                                 else to_sympy(-dfast.diff(qf[i])))
+                shared[i].append(levers[k] if levers[k] is not None else to_sympy(-dfast.diff(qf[i])))
             shared_forces.append((to_sympy(F(force)), rows))  # as the rows would hold it (Max -> Piecewise)
             continue
         Ff = F(force)

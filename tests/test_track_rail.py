@@ -318,3 +318,21 @@ def test_ballast_shear_couples_neighbouring_blocks():
     assert K[b1, b2] == pytest.approx(-kw) and K[b1, b4] == 0.0
     assert K[b1, b1] == pytest.approx(1.8e8 + kf + kw)  # end block: one neighbour
     assert K[b2, b2] == pytest.approx(1.8e8 + kf + 2 * kw)
+
+
+def test_shared_force_levers_read_off_the_deflection():
+    """derive's levers -dd/dq_i of a large element, read off the terms of d: the derivative where d is
+    linear in q_i, None (the backend's derivative is used) where it is not or the coefficient is non-smooth."""
+    from lagrange_gen.derive import _linear_levers, _put_in
+
+    a, b, c, x, y, z, V, t = sp.symbols("a b c x y z V t")
+    d = 3 * x - sp.sin(0.5 * V * t + 1.0) * y + c + sp.Abs(a) * b + z ** 2
+    levers = _linear_levers(d, [x, y, b, z])
+    assert levers[:2] == [-3, sp.sin(0.5 * V * t + 1.0)] and levers[2] is None and levers[3] is None
+    for s, lev in zip([x, y], levers):
+        assert sp.simplify(lev + d.diff(s)) == 0
+    # the unevaluated Max of _put_in is sympy's own Max when nothing simplifies
+    dd = sp.Symbol("dd")
+    law = 2 * sp.Max(dd, 0) ** sp.Rational(3, 2)
+    pen = x - sp.sin(V * t) * y
+    assert _put_in(law, {dd: pen}) == law.xreplace({dd: pen})
