@@ -60,7 +60,7 @@ derivation (Lagrange's equations with explicit time) handles the time-varying sh
     res = lg.simulate(system, np.linspace(0, 0.5, 2001), y0=np.concatenate([q0, 0 * q0]))
     w = rail.deflection_from(res, [3.0, 7.2])          # (2, nt), any points after the run
 
-Large models: keep ``DiscreteSupports(pad_elements=False)`` (the default, expanded pad energy),
+Large models: keep ``DiscreteSupports(pad_elements=False)`` (the default: the pads as matrix forms),
 build with ``jacobian=False``, and take ``N >= 3 L / a`` modes when the sleeper-passing
 excitation matters (``docs/vehicle_track.md``).
 """
@@ -168,8 +168,12 @@ class ModalRail:
         sympy expression (e.g. ``x0 + V t``) gives ``sin(k pi x / L)`` expressions.
         """
         if isinstance(x, sp.Basic) and x.free_symbols:
-            # a Float wavenumber: sympy's sin() then skips its search for multiples of pi
-            return [sp.sin(sp.Float(b) * x) for b in self.wavenumbers()]
+            # a Float wavenumber: no multiple of pi to find.  sin(b x) with b > 0 and x not
+            # extracting a minus sign is what sympy's evaluation returns unchanged, after ~15 ms
+            # of assumption queries per mode (the model stage of a 100-mode rail): skip it then
+            args = [sp.Float(b) * x for b in self.wavenumbers()]
+            plain = not x.could_extract_minus_sign()
+            return [sp.sin(a, evaluate=False) if plain else sp.sin(a) for a in args]
         xv = self.check_point(x)
         vals = np.sin(self.wavenumbers() * xv)
         vals[np.abs(vals) < 1e-13] = 0.0
