@@ -4,7 +4,8 @@ Differentiation, hoisting of parameter-only subexpressions (:class:`_Hoister`) a
 subexpression elimination run in symengine (C++; :func:`symengine.cse`) through
 :class:`_SymengineOps`; a model with a function symengine cannot hold goes through the same steps
 in sympy (:func:`sympy.cse`) through :class:`_SympyOps`.  :func:`eliminate` runs them and returns
-the reduced expressions in sympy, for printing.  (Not to be confused with
+the reduced expressions in the backend that reduced them: symengine's are printed from
+symengine (:class:`~.printer.FastCPrinter`), without a conversion back to sympy.  (Not to be confused with
 :mod:`lagrange_gen.reduce`, which reduces the *equations*: constraints, half DOF.)
 """
 from __future__ import annotations
@@ -24,7 +25,7 @@ __all__ = ["Reduced", "eliminate", "reduce_groups"]
 
 @dataclass
 class Reduced:
-    """What :func:`eliminate` returns, in sympy.
+    """What :func:`eliminate` returns, in the backend of the elimination (symengine or sympy).
 
     Attributes
     ----------
@@ -88,6 +89,10 @@ class _SympyOps:
         return sp.cse(exprs, symbols=sp.numbered_symbols(prefix, real=True), order="canonical")
 
     def to_sympy(self, e):  # noqa: D102
+        return e
+
+    def result(self, e):
+        """An expression as :func:`eliminate` returns it (sympy here; symengine's stay in symengine)."""
         return e
 
 
@@ -252,7 +257,7 @@ def eliminate(ops: _SympyOps, groups: dict, jac: dict | None, params: list, nf: 
     Returns
     -------
     Reduced
-        In sympy: the constants, the setup and runtime eliminations and the reduced groups
+        In the backend of ``ops``: the constants, the setup and runtime eliminations and the reduced groups
         (``ph``, ``r``, ``fuh`` added: the Jacobian pieces).
     """
     bg = {k: [ops.conv(e) for e in v] for k, v in groups.items()}
@@ -286,7 +291,7 @@ def eliminate(ops: _SympyOps, groups: dict, jac: dict | None, params: list, nf: 
     rrep, rred = ops.cse(flat, "_v") if cse and flat else ([], flat)
     ops_after = (ops.count_ops(sred) + ops.count_ops([e for _, e in srep]) + ops.count_ops(rred)
                  + ops.count_ops([e for _, e in rrep]))
-    sy = ops.to_sympy
+    sy = ops.result
     red: dict = {}
     pos = 0
     for k in order:

@@ -135,3 +135,208 @@ class CPrinter(CythonPrinter):
     def ternary(cond: str, a: str, b: str) -> str:
         """The conditional expression ``cond ? a : b``."""
         return f"(({cond}) ? ({a}) : ({b}))"
+
+
+#: functions printed as ``name(args)`` by :class:`FastCPrinter` (symengine class name -> C99 name)
+_C_FUNCTIONS = {"sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
+                "atan2": "atan2", "sinh": "sinh", "cosh": "cosh", "tanh": "tanh", "asinh": "asinh",
+                "acosh": "acosh", "atanh": "atanh", "log": "log", "floor": "floor", "ceiling": "ceil",
+                "erf": "erf", "erfc": "erfc", "gamma": "tgamma", "loggamma": "lgamma"}
+_REL = {"StrictLessThan": "<", "LessThan": "<=", "Equality": "==", "Unequality": "!="}
+_P_OR, _P_AND, _P_REL, _P_ADD, _P_MUL, _P_POW, _P_FUNC, _P_ATOM = 20, 30, 35, 40, 50, 60, 70, 1000
+
+
+class FastCPrinter:
+    """Prints symengine expressions as plain C, as :class:`CPrinter` prints their sympy forms.
+
+    Generation keeps the reduced expressions in symengine and prints them here, without the
+    conversion back to sympy and sympy's printer (most of the generation time of a large model).
+    The conventions are :class:`CPrinter`'s: integer powers up to :data:`MAX_PRODUCT_POWER` as
+    products, ``1.0/(...)`` for negative ones, ``sqrt``/``cbrt``, ``c ? a : b`` conditionals,
+    numbers as doubles, symbols through ``names`` (symbol name -> C lvalue).  A product is printed
+    as ``sign numerator/denominator`` with the factors of negative exponent in the denominator,
+    parenthesised whenever it has more than one factor or a factor printed as a product.  A node
+    of any other kind (a function symengine holds but this printer does not know) is converted to
+    sympy and printed by ``fallback`` (a :class:`CPrinter` with the same names).
+
+    Parameters
+    ----------
+    names : dict
+        Symbol name -> C lvalue.
+    fallback : CPrinter
+        The printer of the nodes this one does not know.
+    """
+
+    def __init__(self, names: dict, fallback: CPrinter) -> None:
+        import symengine as se
+
+        self.se = se
+        self._names = names
+        self._fallback = fallback
+        self._memo: dict = {}
+
+    # -- precedence, as sympy's printer assigns it to the same nodes ------------------------
+    def prec(self, e) -> int:
+        """The precedence of ``e`` (sympy's values: Add 40, Mul 50, Pow 60, function 70, atom 1000)."""
+        se = self.se
+        if isinstance(e, se.Add):
+            return _P_ADD
+        if isinstance(e, se.Mul):
+            c = e.args[0]
+            return _P_ADD if isinstance(c, se.Number) and c.is_negative else _P_MUL
+        if isinstance(e, se.Pow):
+            return _P_FUNC if e.args[0] == se.E else _P_POW
+        if isinstance(e, (se.Integer, se.RealDouble)):
+            return _P_ADD if e.is_negative else _P_ATOM
+        if isinstance(e, se.Rational):
+            return _P_ADD if e.is_negative else _P_MUL
+        name = type(e).__name__
+        if isinstance(e, se.Symbol) or name in ("Pi", "Exp1"):
+            return _P_ATOM
+        if name == "And":
+            return _P_AND
+        if name == "Or":
+            return _P_OR
+        if name in _REL:
+            return _P_REL
+        return _P_FUNC
+
+    def paren(self, e, level: int) -> str:
+        """``e`` printed, in parentheses if its precedence is at most ``level``."""
+        s = self.doprint(e)
+        return f"({s})" if self.prec(e) <= level else s
+
+    def doprint(self, e) -> str:
+        """The C text of the symengine expression ``e``."""
+        r = self._memo.get(e)
+        if r is None:
+            r = self._memo[e] = self._print(e)
+        return r
+
+    __call__ = doprint
+
+    def _print(self, e) -> str:  # noqa: C901 - one dispatch over the node kinds
+        se = self.se
+        if isinstance(e, se.Symbol):
+            try:
+                return self._names[e.name]
+            except KeyError:
+                raise BuildError(f"code generation: symbol {e} is not a coordinate, rate, input, parameter or time") from None
+        if isinstance(e, se.Integer):
+            v = int(e)
+            return f"{v}.0" if abs(v) < 2**52 else repr(float(v))
+        if isinstance(e, se.Rational):
+            p, q = e.get_num_den()
+            return f"({int(p)}.0/{int(q)}.0)"
+        if isinstance(e, se.RealDouble):
+            return repr(float(e))
+        if isinstance(e, se.Add):
+            return self._add(e)
+        if isinstance(e, se.Mul):
+            return self._mul(e)
+        if isinstance(e, se.Pow):
+            return self._pow(*e.args)
+        name = type(e).__name__
+        if name in _C_FUNCTIONS:
+            return f"{_C_FUNCTIONS[name]}({', '.join(self.doprint(a) for a in e.args)})"
+        if name == "Abs":
+            return f"fabs({self.doprint(e.args[0])})"
+        if name in ("Max", "Min"):
+            out = self.doprint(e.args[0])
+            for a in e.args[1:]:
+                out = f"f{name.lower()}({out}, {self.doprint(a)})"
+            return out
+        if name == "sign":
+            return CPrinter.SIGN.format(a=self.doprint(e.args[0]))
+        if name == "Pi":
+            return "M_PI"
+        if name == "Exp1":
+            return "M_E"
+        if name in _REL:
+            return f"{self.doprint(e.args[0])} {_REL[name]} {self.doprint(e.args[1])}"
+        if name == "And":
+            return "(" + CPrinter.AND.join(self.doprint(a) for a in e.args) + ")"
+        if name == "Or":
+            return "(" + CPrinter.OR.join(self.doprint(a) for a in e.args) + ")"
+        if name == "Not":
+            return CPrinter.NOT.format(self.doprint(e.args[0]))
+        if name == "BooleanTrue":
+            return CPrinter.TRUE
+        if name == "BooleanFalse":
+            return CPrinter.FALSE
+        if name == "Piecewise":
+            return self._piecewise(e.args)
+        return self._fallback.doprint(sp.sympify(e))
+
+    def _piecewise(self, args) -> str:
+        pairs = list(zip(args[::2], args[1::2]))
+        if pairs[-1][1] == self.se.true:
+            out = self.doprint(pairs.pop()[0])
+        else:
+            out = "NAN"
+        for e, c in reversed(pairs):
+            out = CPrinter.ternary(self.doprint(c), self.doprint(e), out)
+        return out
+
+    def _add(self, e) -> str:
+        parts: list[str] = []
+        for term in e.args:
+            t = self.doprint(term)
+            if t.startswith("-"):
+                sign, t = "-", t[1:]
+            else:
+                sign = "+"
+            if self.prec(term) < _P_ADD:
+                t = f"({t})"
+            parts.extend((sign, t))
+        first = parts.pop(0)
+        return ("" if first == "+" else first) + " ".join(parts)
+
+    def _mul(self, e) -> str:
+        se = self.se
+        args = list(e.args)
+        sign = ""
+        if isinstance(args[0], se.Number) and args[0].is_negative:
+            c = -args[0]
+            sign = "-"
+            args = args[1:] if c == 1 else [c] + args[1:]
+        num, den = [], []
+        for a in args:
+            if isinstance(a, se.Pow) and isinstance(a.args[1], se.Rational) and a.args[1].is_negative:
+                den.append((a.args[0], -a.args[1]))
+            else:
+                num.append(a)
+        if not num:
+            num_s = ["1.0"]
+        elif len(num) == 1 and sign:
+            num_s = [self.paren(num[0], (_P_POW + _P_MUL) // 2)]
+        else:
+            num_s = [self.paren(a, _P_MUL) for a in num]
+        out = sign + "*".join(num_s)
+        if not den:
+            return out
+        den_s = [self._pow(b, x) if x != 1 else self.paren(b, _P_MUL) for b, x in den]
+        if len(den) == 1 and (den[0][1] == 1 or not self._is_product_power(den[0][1])):
+            return f"{out}/{den_s[0]}"
+        return f"{out}/({'*'.join(den_s)})"
+
+    def _is_product_power(self, x) -> bool:
+        return isinstance(x, self.se.Integer) and 1 < abs(int(x)) <= MAX_PRODUCT_POWER
+
+    def _pow(self, b, x) -> str:
+        se = self.se
+        if b == se.E:
+            return f"exp({self.doprint(x)})"
+        if isinstance(x, se.Integer) and 0 < abs(int(x)) <= MAX_PRODUCT_POWER:
+            k = abs(int(x))
+            base = self.paren(b, _P_MUL + 1)
+            prod = "*".join([base] * k)
+            return prod if x > 0 else f"1.0/({prod})"
+        if x == se.Rational(1, 2):
+            return f"sqrt({self.doprint(b)})"
+        if x == se.Rational(-1, 2):
+            return f"1.0/sqrt({self.doprint(b)})"
+        if x == se.Rational(1, 3):
+            return f"cbrt({self.doprint(b)})"
+        xs = repr(float(x)) if isinstance(x, se.Rational) else self.doprint(x)
+        return f"pow({self.doprint(b)}, {xs})"

@@ -18,7 +18,8 @@ from . import blocks as _blocks
 from .blocks import LinearBlock, find_blocks
 from .cse import Reduced, reduce_groups
 from .layout import StateLayout
-from .printer import CPrinter
+from ..backend import HAVE_SYMENGINE
+from .printer import CPrinter, FastCPrinter
 from .spec import ArraySpec, BlockSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
 __all__ = ["module_spec", "matrix_kind", "lti_block"]
@@ -73,22 +74,47 @@ def _symbol_names(eom: EOM, lay: StateLayout) -> dict:
     return names
 
 
+def _printer(names: dict):
+    """A printer of both backends' expressions: symengine's by :class:`FastCPrinter` (by symbol
+    name), sympy's by :class:`CPrinter` (by symbol)."""
+    pr = CPrinter(names)
+    if not HAVE_SYMENGINE:
+        return pr.doprint
+    fast = FastCPrinter({s.name: v for s, v in names.items() if getattr(s, "is_Symbol", False)}, pr)
+    basic = sp.Basic
+
+    def doprint(e) -> str:
+        return pr.doprint(e) if isinstance(e, basic) else fast.doprint(e)
+
+    return doprint
+
+
+def _with_sympy_keys(names: dict, syms) -> None:
+    """Also key ``names`` by the sympy twin of each symengine symbol of ``syms`` (for the nodes
+    :class:`FastCPrinter` hands to :class:`CPrinter`)."""
+    for s in syms:
+        if not isinstance(s, sp.Basic):
+            names[sp.Symbol(s.name)] = names[s]
+
+
 class _Printer:
     """Prints reduced expressions and the elimination temporaries they need."""
 
     def __init__(self, names: dict, rd: Reduced, uh: list) -> None:
         self.names = names
-        self.pr = CPrinter(names)
+        self.pr = _printer(names)
         self.tmp_def = {s: e for s, e in rd.rrep}
         self.tmp_order = {s: i for i, (s, _) in enumerate(rd.rrep)}
-        uh_set = set(uh) | {sp.Symbol(s.name) for s in uh}
+        uh_names = {s.name for s in uh}
         self.stage1: set = set()  # temporaries that need the half-DOF rates (after the solve of A)
+        stage1_names: set = set()
         for s, e in rd.rrep:
-            if (e.free_symbols & uh_set) or (e.free_symbols & self.stage1):
+            if any(x.name in uh_names or x.name in stage1_names for x in e.free_symbols):
                 self.stage1.add(s)
+                stage1_names.add(s.name)
 
     def __call__(self, e) -> str:
-        return self.pr.doprint(e)
+        return self.pr(e)
 
     def needed(self, exprs: list) -> list:
         """The temporaries ``exprs`` need (transitively), in elimination order."""
@@ -203,9 +229,10 @@ def _setup_section(names: dict, rd: Reduced) -> SetupSpec:
     names_setup = dict(names)
     for i, (s, _) in enumerate(rd.srep):
         names_setup[s] = f"s{i}"
-    pr = CPrinter(names_setup)
-    lines = [f"{names_setup[s]} = {pr.doprint(e)}" for s, e in rd.srep]
-    lines += [f"c->k[{j}] = {pr.doprint(e)}" for j, e in enumerate(rd.sred)]
+    _with_sympy_keys(names_setup, [s for s, _ in rd.srep])
+    pr = _printer(names_setup)
+    lines = [f"{names_setup[s]} = {pr(e)}" for s, e in rd.srep]
+    lines += [f"c->k[{j}] = {pr(e)}" for j, e in enumerate(rd.sred)]
     return SetupSpec(decl=_decl([names_setup[s] for s, _ in rd.srep]), lines=tuple(lines))
 
 
@@ -241,7 +268,7 @@ def _jac_section(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, ha
              + ([] if mass.constant else red["M"]))
     need = cp.needed(exprs)
     used = set().union(*(e.free_symbols for e in exprs), *(cp.tmp_def[s].free_symbols for s in need))
-    if used & block_syms:  # d(c_b y_b)/dx is added by the block's loop; y_b itself is not computed here
+    if {s.name for s in used} & {s.name for s in block_syms}:  # d(c_b y_b)/dx is added by the block's loop; y_b itself is not computed here
         raise BuildError("code generation: the Jacobian depends on the values of a linear block (internal error)")
     return JacSpec(
         decl=cp.decl(need), tmp=cp.assigns(need),
@@ -273,9 +300,11 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
                 names[sp.Symbol(s.name)] = names[s]
     for j, ks in enumerate(rd.kdefs):
         names[ks] = f"c->k[{j}]"
+    _with_sympy_keys(names, rd.kdefs)
     setup = _setup_section(names, rd)  # before the runtime temporaries are named
     for i, (s, _) in enumerate(rd.rrep):
         names[s] = f"v{i}"
+    _with_sympy_keys(names, [s for s, _ in rd.rrep])
     cp = _Printer(names, rd, uh)
     red = rd.red
     mass = _matrix("M", eq["mass_kind"], lay.nf, red["M"], cp, lay.nx, lay.n)
