@@ -37,6 +37,22 @@ def readable(expr: sp.Expr) -> sp.Expr:
     return e.xreplace({f: sp.Symbol(f.func.__name__) for f in e.atoms(AppliedUndef)})
 
 
+def display_symbols(table) -> dict:
+    """Internal symbol -> display symbol of a :class:`~lagrange_gen.symbolic.SymbolTable`: ``q``,
+    ``q'`` and ``q''`` for a coordinate's position, rate and acceleration (inputs likewise).
+
+    ``expr.xreplace(display_symbols(table))`` is ``readable(table.to_user(expr))`` in one pass
+    over ``expr``, without building the dynamicsymbols in between."""
+    out: dict = {}
+    for f in table.coords:
+        n = f.func.__name__
+        out[table.q[f]], out[table.rates[f]], out[table.a[f]] = sp.Symbol(n), sp.Symbol(n + "'"), sp.Symbol(n + "''")
+    for f in table.inputs:
+        n = f.func.__name__
+        out[table.w[f]], out[table.wd[f]], out[table.wdd[f]] = sp.Symbol(n), sp.Symbol(n + "'"), sp.Symbol(n + "''")
+    return out
+
+
 def _latex(expr: sp.Expr) -> str:
     from sympy.physics.vector.printing import vlatex
 

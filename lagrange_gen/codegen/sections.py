@@ -48,12 +48,17 @@ def _decl(names: list[str], per_line: int = 16) -> tuple[str, ...]:
 
 
 def _inertia_entries(eom: EOM) -> tuple:
-    """Non-zero inertial coefficients ``a_ij`` (j >= i) as ``(q_i, q_j, repr(expression))``."""
-    from ..inspection import readable
+    """Non-zero inertial coefficients ``a_ij`` (j >= i) as ``(q_i, q_j, repr(expression))``.
+
+    The expression is sympy's string of the entry in display symbols (``q``, ``q'``), its terms in
+    sympy's argument order (``order="none"``: sorting the terms of every sum for display took
+    most of the generation time of a 20-link pendulum's entries)."""
+    from ..inspection import display_symbols
 
     names = [c.func.__name__ for c in eom.q]
+    disp = display_symbols(eom.table)
     nz = sorted((ij, e) for ij, e in eom.mass.todok().items() if ij[1] >= ij[0] and e != 0)
-    return tuple((names[i], names[j], repr(sp.sstr(readable(eom.table.to_user(e))))) for (i, j), e in nz)
+    return tuple((names[i], names[j], repr(sp.sstr(e.xreplace(disp), order="none"))) for (i, j), e in nz)
 
 
 def _symbol_names(eom: EOM, lay: StateLayout) -> dict:
