@@ -153,8 +153,10 @@ def compile_module(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> 
 O1_BODY_LINES = 2000
 
 #: A body (not :data:`HOT_PARTS`) longer than this is compiled at ``-O0``: the Jacobian of the
-#: 20-link pendulum (9 500 lines) took 62 s of gcc at ``-O1``; it serves the stiff method only.
-O0_BODY_LINES = 6000
+#: 20-link pendulum (9 500 lines) took 62 s of gcc at ``-O1``, that of the 10-link one (2 100 lines)
+#: 6.0 s at ``-O1`` against 0.7 s at ``-O0`` (its call 12 us against 23 us); it serves the stiff
+#: method only.  (Was 6000 lines: ``-O1`` between 2000 and 6000; docs/benchmarks.md, issue 16.)
+O0_BODY_LINES = 2000
 
 #: The expression bodies kept at the module's level whatever their size: the right-hand side
 #: (``lg_rhs``, and ``lg_rhs_post`` which repeats it for the outputs); ``lg_setup`` runs once per
