@@ -169,17 +169,34 @@ _ENV = None
 
 
 def _environment():
-    """The Jinja2 environment of the templates (made once per process; templates are re-read when edited)."""
+    """The Jinja2 environment of the templates (made once per process; templates are re-read when edited).
+
+    The compiled templates are kept in ``jinja/`` of the translation cache (Jinja2's
+    ``FileSystemBytecodeCache``, keyed by the template's name and checked against its source's
+    checksum and the Python version): compiling the templates took a third of the freight car's
+    generation, in every process."""
     global _ENV
     if _ENV is None:
         import jinja2
 
+        from ..toolchain import translation_cache_dir
+
+        bcc = None
+        tdir = translation_cache_dir()
+        if tdir is not None:
+            jdir = tdir.parent / "jinja"
+            try:
+                jdir.mkdir(exist_ok=True)
+                bcc = jinja2.FileSystemBytecodeCache(str(jdir))
+            except OSError:  # an unwritable cache: compile the templates in memory
+                bcc = None
         _ENV = jinja2.Environment(
             loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
             undefined=jinja2.StrictUndefined,
             keep_trailing_newline=True,
             trim_blocks=True,
             lstrip_blocks=True,
+            bytecode_cache=bcc,
         )
     return _ENV
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
-from sympy.printing.precedence import precedence
+from sympy.printing.precedence import PRECEDENCE, precedence
 
 from ..errors import BuildError
 
@@ -24,6 +24,14 @@ class CythonPrinter(C99CodePrinter):
     def __init__(self, names: dict, settings: dict | None = None) -> None:
         super().__init__({"order": "none", **(settings or {})})  # args in their canonical order: no sort per Add/Mul
         self._names = names
+
+    def parenthesize(self, item, level, strict=False):  # noqa: D102
+        # an integer power printed as a product is parenthesised as a factor of a product: sympy's
+        # printer gives it the precedence of a power, so x/y**2 would print as x/y*y
+        if level in (PRECEDENCE["Mul"], PRECEDENCE["Add"]) and getattr(item, "is_Pow", False) and \
+                item.exp.is_Integer and 1 < int(item.exp) <= MAX_PRODUCT_POWER:
+            return f"({self._print(item)})"
+        return super().parenthesize(item, level, strict)
 
     def _print_Symbol(self, expr):  # noqa: D102
         try:
