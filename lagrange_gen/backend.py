@@ -72,9 +72,42 @@ def to_fast(expr):
         return e
 
 
-def to_sympy(expr) -> sp.Expr:
-    """Convert a backend expression back to sympy, resolving leftover derivatives of steps."""
-    e = sp.sympify(expr)
+#: symengine function classes rebuilt from their converted arguments by :func:`to_sympy` (by name)
+_FUNCTIONS = {name: getattr(sp, name) for name in (
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
+    "log", "Abs", "sign", "floor", "ceiling")}
+
+
+def _converted(e, memo: dict):
+    """``e`` (symengine) in sympy, each distinct subexpression converted once (``memo``): the rows of
+    ``M`` and ``f`` share most of their subexpressions.  Sums, products, powers and the functions of
+    :data:`_FUNCTIONS` are rebuilt (evaluated, as sympy builds them); any other node is converted
+    whole by symengine."""
+    r = memo.get(e)
+    if r is None:
+        if isinstance(e, se.Add):
+            r = sp.Add(*[_converted(a, memo) for a in e.args])
+        elif isinstance(e, se.Mul):
+            r = sp.Mul(*[_converted(a, memo) for a in e.args])
+        elif isinstance(e, se.Pow):
+            b, x = e.args
+            r = sp.Pow(_converted(b, memo), _converted(x, memo))
+        else:
+            f = _FUNCTIONS.get(type(e).__name__) if e.args else None
+            r = f(*[_converted(a, memo) for a in e.args]) if f is not None else sp.sympify(e)
+        memo[e] = r
+    return r
+
+
+def to_sympy(expr, memo: dict | None = None) -> sp.Expr:
+    """Convert a backend expression back to sympy, resolving leftover derivatives of steps.
+
+    With ``memo`` (a dict kept by the caller over many expressions) a subexpression shared by
+    several of them is converted once."""
+    if memo is not None and se is not None and isinstance(expr, se.Basic):
+        e = _converted(expr, memo)
+    else:
+        e = sp.sympify(expr)
     if e.has(sp.Derivative, sp.Subs):
         e = e.replace(lambda x: isinstance(x, sp.Subs) and x.expr.has(sp.Derivative), lambda x: sp.S.Zero)
         left = e.atoms(sp.Derivative)

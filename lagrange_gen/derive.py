@@ -222,6 +222,7 @@ def _lagrange(F: _Fast, Tf, Vf, Df, Q: tuple, indep: tuple, table: SymbolTable) 
     Q, shared, shared_forces = Q
     qf, uf = F.qs, F.us
     n = len(qf)
+    memo: dict = {}  # the rows share most subexpressions: each converted back to sympy once
     p = [Tf.diff(s) for s in uf]
     M = sp.zeros(n, n)
     uset = set(uf)
@@ -238,7 +239,7 @@ def _lagrange(F: _Fast, Tf, Vf, Df, Q: tuple, indep: tuple, table: SymbolTable) 
                     f"{_fmt(indep[i])}'*{_fmt(indep[j])}' depends on velocities ({table.to_user(to_sympy(mij))}); "
                     f"T must be (1/2) q'^T M(q) q' plus terms linear in q' and terms free of q'"
                 )
-            M[i, j] = M[j, i] = to_sympy(mij)
+            M[i, j] = M[j, i] = to_sympy(mij, memo)
     f = sp.zeros(n, 1)
     Tq, Vq, Dq = Tf.free_symbols, Vf.free_symbols, Df.free_symbols
     for i in range(n):
@@ -251,7 +252,7 @@ def _lagrange(F: _Fast, Tf, Vf, Df, Q: tuple, indep: tuple, table: SymbolTable) 
             lhs = lhs + Vf.diff(qf[i])
         if uf[i] in Dq:
             lhs = lhs + Df.diff(uf[i])
-        f[i] = to_sympy(Q[i] - lhs)
+        f[i] = to_sympy(Q[i] - lhs, memo)
     # the shared forces: F_e placed as one object, Q_i += F_e * (-dd_e/dq_i)
     fsym = [sp.Dummy(f"F{k}") for k in range(len(shared_forces))]
     for k, (force, rows) in enumerate(shared_forces):

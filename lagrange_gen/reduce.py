@@ -182,9 +182,55 @@ def _generic_point(eom: EOM, seed: int) -> dict:
     return dict(zip(syms, vals))
 
 
-def _real_matrix(eom: EOM, mat: sp.Matrix, point: dict) -> np.ndarray | None:
-    """``mat`` at the default parameters and ``point``; None where it is not real and finite there."""
+class _FastMatrix:
+    """The non-zero entries of a sympy matrix compiled once by symengine (``Lambdify``, complex
+    arithmetic), evaluated at several points: one conversion instead of a substitution and a sympy
+    evaluation per entry and point (the mass check took most of a 20-link pendulum's derivation).
+
+    ``None`` from :meth:`make` when symengine is missing, cannot hold an entry, or two symbols share
+    a name (symengine's symbols are matched by name)."""
+
+    def __init__(self, shape, index, syms, fn) -> None:
+        self.shape, self.index, self.syms, self.fn = shape, index, syms, fn
+
+    @classmethod
+    def make(cls, mat: sp.Matrix):
+        from .backend import HAVE_SYMENGINE
+
+        if not HAVE_SYMENGINE or not mat.shape[0]:
+            return None
+        import symengine as se
+
+        nz = [(ij, e) for ij, e in mat.todok().items() if e != 0]
+        syms = sorted(set().union(*(e.free_symbols for _, e in nz)), key=str) if nz else []
+        if len({s.name for s in syms}) != len(syms):
+            return None
+        try:
+            fast = [se.sympify(e) for _, e in nz]
+            fn = se.Lambdify([se.Symbol(s.name) for s in syms], fast, real=False) if nz else None
+        except Exception:  # a function symengine cannot hold or evaluate: the sympy path
+            return None
+        return cls(mat.shape, [ij for ij, _ in nz], syms, fn)
+
+    def __call__(self, vals: dict) -> np.ndarray | None:
+        out = np.zeros(self.shape)
+        if self.fn is None:
+            return out
+        v = np.asarray(self.fn([complex(vals.get(s, 0.0)) for s in self.syms]), dtype=complex).ravel()
+        if np.any(np.abs(v.imag) > 1e-12 * np.maximum(1.0, np.abs(v.real))):
+            return None
+        for (i, j), x in zip(self.index, v.real):
+            out[i, j] = x
+        return out if np.all(np.isfinite(out)) else None
+
+
+def _real_matrix(eom: EOM, mat: sp.Matrix, point: dict, fast: _FastMatrix | None = None) -> np.ndarray | None:
+    """``mat`` at the default parameters and ``point``; None where it is not real and finite there.
+
+    With ``fast`` (:class:`_FastMatrix` of ``mat``) it is evaluated by symengine."""
     vals = {**eom.defaults, **point}
+    if fast is not None:
+        return fast(vals)
     out = np.zeros(mat.shape)
     for i in range(mat.shape[0]):
         for j in range(mat.shape[1]):
@@ -251,8 +297,9 @@ def check_mass_matrix(eom: EOM, at: dict | None = None) -> None:
         pt = {by_name.get(k, k): float(v) for k, v in at.items()}
         points.append(("the given state", pt))
     states = []
+    fast = _FastMatrix.make(Msub)
     for label, pt in points:
-        Mn = _real_matrix(eom, Msub, pt)
+        Mn = _real_matrix(eom, Msub, pt, fast)
         if Mn is None and label == "a generic configuration":
             continue  # outside the domain of the model's expressions: no information
         states.append((label, pt, _mass_state(numeric_matrix(eom, Msub, pt) if Mn is None else Mn)))
