@@ -24,6 +24,14 @@ T = dynamicsymbols._t
 __all__ = ["T", "SymbolTable", "Dependence", "dependence"]
 
 
+def _derivatives(f) -> tuple:
+    """``(df/dt, d2f/dt2)`` of a function ``f(t)``: built directly as the ``Derivative`` objects that
+    ``f.diff(T)`` returns (which goes through sympy's differentiation dispatch, 3 ms each)."""
+    if f.args == (T,):
+        return sp.Derivative(f, T, evaluate=False), sp.Derivative(f, (T, 2), evaluate=False)
+    return f.diff(T), f.diff(T, 2)
+
+
 @dataclass(frozen=True)
 class Dependence:
     """What a user expression depends on (see :func:`dependence`).
@@ -117,18 +125,20 @@ class SymbolTable:
         fwd: dict = {}
         back: dict = {}
         for f in self.coords:
-            fwd[f.diff(T, 2)] = self.a[f]
-            fwd[f.diff(T)] = self.rates[f]
+            d1, d2 = _derivatives(f)
+            fwd[d2] = self.a[f]
+            fwd[d1] = self.rates[f]
             fwd[f] = self.q[f]
-            back[self.a[f]] = f.diff(T, 2)
-            back[self.rates[f]] = f.diff(T)
+            back[self.a[f]] = d2
+            back[self.rates[f]] = d1
             back[self.q[f]] = f
         for f in self.inputs:
-            fwd[f.diff(T, 2)] = self.wdd[f]
-            fwd[f.diff(T)] = self.wd[f]
+            d1, d2 = _derivatives(f)
+            fwd[d2] = self.wdd[f]
+            fwd[d1] = self.wd[f]
             fwd[f] = self.w[f]
-            back[self.wdd[f]] = f.diff(T, 2)
-            back[self.wd[f]] = f.diff(T)
+            back[self.wdd[f]] = d2
+            back[self.wd[f]] = d1
             back[self.w[f]] = f
         self._derivs = {k: v for k, v in fwd.items() if isinstance(k, sp.Derivative)}
         self._funcs = {k: v for k, v in fwd.items() if not isinstance(k, sp.Derivative)}
