@@ -20,8 +20,12 @@ from typing import Sequence
 import numpy as np
 import sympy as sp
 
+from .backend import HAVE_SYMENGINE, to_fast
 from .eom import EOM, Removed
 from .errors import DerivationError, ModelError
+
+if HAVE_SYMENGINE:
+    import symengine as _se
 
 __all__ = ["classify_massless", "check_mass_matrix", "decouple", "numeric_matrix"]
 
@@ -99,6 +103,10 @@ def _solve_algebraic(eom: EOM, G: list[int]) -> EOM:
     return new
 
 
+#: functions whose symengine derivative is not simplified (see :func:`classify_massless`)
+_PIECES = (sp.Piecewise, sp.Abs, sp.sign, sp.Heaviside, sp.Max, sp.Min)
+
+
 def classify_massless(eom: EOM, check_mass: bool = True) -> EOM:
     """Find half DOF, condense massless undamped coordinates, check the mass matrix.
 
@@ -127,10 +135,21 @@ def classify_massless(eom: EOM, check_mass: bool = True) -> EOM:
                 f"condensation; give them a mass or a damper"
             )
     uh = [us[i] for i in H]
+    uh_names = {s.name for s in uh}
     for i in H:
         fi = eom.forcing[i]
+        fs = fi.free_symbols
+        # differentiated in symengine (it matches symbols by name) unless fi has pieces: symengine
+        # leaves the derivative of a piece as Piecewise((0, c), (0, True)), which would still show u_h
+        smooth = len({s.name for s in fs}) == len(fs) and not fi.has(*_PIECES)
+        fast = to_fast(fi) if smooth else fi
         for s in uh:
-            if s in fi.free_symbols and sp.diff(fi, s).free_symbols & set(uh):
+            if s not in fs:
+                continue
+            d = fast.diff(to_fast(s)) if smooth else sp.diff(fi, s)
+            if smooth and not isinstance(d, sp.Basic) and d.atoms(_se.Derivative, _se.Subs):
+                d = sp.diff(fi, s)
+            if {x.name for x in d.free_symbols} & uh_names:
                 raise ModelError(
                     f"half degree of freedom {_name(eom.q[i])!r}: its equation (no inertia) must be linear in the "
                     f"half-DOF rates, but it is nonlinear in {eom.table.to_user(s)}; use a linear damper on it or give it a mass"
