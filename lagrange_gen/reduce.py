@@ -20,8 +20,12 @@ from typing import Sequence
 import numpy as np
 import sympy as sp
 
+from .backend import HAVE_SYMENGINE, to_fast
 from .eom import EOM, Removed
 from .errors import DerivationError, ModelError
+
+if HAVE_SYMENGINE:
+    import symengine as _se
 
 __all__ = ["classify_massless", "check_mass_matrix", "decouple", "numeric_matrix"]
 
@@ -99,6 +103,10 @@ def _solve_algebraic(eom: EOM, G: list[int]) -> EOM:
     return new
 
 
+#: functions whose symengine derivative is not simplified (see :func:`classify_massless`)
+_PIECES = (sp.Piecewise, sp.Abs, sp.sign, sp.Heaviside, sp.Max, sp.Min)
+
+
 def classify_massless(eom: EOM, check_mass: bool = True) -> EOM:
     """Find half DOF, condense massless undamped coordinates, check the mass matrix.
 
@@ -127,10 +135,21 @@ def classify_massless(eom: EOM, check_mass: bool = True) -> EOM:
                 f"condensation; give them a mass or a damper"
             )
     uh = [us[i] for i in H]
+    uh_names = {s.name for s in uh}
     for i in H:
         fi = eom.forcing[i]
+        fs = fi.free_symbols
+        # differentiated in symengine (it matches symbols by name) unless fi has pieces: symengine
+        # leaves the derivative of a piece as Piecewise((0, c), (0, True)), which would still show u_h
+        smooth = len({s.name for s in fs}) == len(fs) and not fi.has(*_PIECES)
+        fast = to_fast(fi) if smooth else fi
         for s in uh:
-            if s in fi.free_symbols and sp.diff(fi, s).free_symbols & set(uh):
+            if s not in fs:
+                continue
+            d = fast.diff(to_fast(s)) if smooth else sp.diff(fi, s)
+            if smooth and not isinstance(d, sp.Basic) and d.atoms(_se.Derivative, _se.Subs):
+                d = sp.diff(fi, s)
+            if {x.name for x in d.free_symbols} & uh_names:
                 raise ModelError(
                     f"half degree of freedom {_name(eom.q[i])!r}: its equation (no inertia) must be linear in the "
                     f"half-DOF rates, but it is nonlinear in {eom.table.to_user(s)}; use a linear damper on it or give it a mass"
@@ -182,9 +201,55 @@ def _generic_point(eom: EOM, seed: int) -> dict:
     return dict(zip(syms, vals))
 
 
-def _real_matrix(eom: EOM, mat: sp.Matrix, point: dict) -> np.ndarray | None:
-    """``mat`` at the default parameters and ``point``; None where it is not real and finite there."""
+class _FastMatrix:
+    """The non-zero entries of a sympy matrix compiled once by symengine (``Lambdify``, complex
+    arithmetic), evaluated at several points: one conversion instead of a substitution and a sympy
+    evaluation per entry and point (the mass check took most of a 20-link pendulum's derivation).
+
+    ``None`` from :meth:`make` when symengine is missing, cannot hold an entry, or two symbols share
+    a name (symengine's symbols are matched by name)."""
+
+    def __init__(self, shape, index, syms, fn) -> None:
+        self.shape, self.index, self.syms, self.fn = shape, index, syms, fn
+
+    @classmethod
+    def make(cls, mat: sp.Matrix):
+        from .backend import HAVE_SYMENGINE
+
+        if not HAVE_SYMENGINE or not mat.shape[0]:
+            return None
+        import symengine as se
+
+        nz = [(ij, e) for ij, e in mat.todok().items() if e != 0]
+        syms = sorted(set().union(*(e.free_symbols for _, e in nz)), key=str) if nz else []
+        if len({s.name for s in syms}) != len(syms):
+            return None
+        try:
+            fast = [se.sympify(e) for _, e in nz]
+            fn = se.Lambdify([se.Symbol(s.name) for s in syms], fast, real=False) if nz else None
+        except Exception:  # a function symengine cannot hold or evaluate: the sympy path
+            return None
+        return cls(mat.shape, [ij for ij, _ in nz], syms, fn)
+
+    def __call__(self, vals: dict) -> np.ndarray | None:
+        out = np.zeros(self.shape)
+        if self.fn is None:
+            return out
+        v = np.asarray(self.fn([complex(vals.get(s, 0.0)) for s in self.syms]), dtype=complex).ravel()
+        if np.any(np.abs(v.imag) > 1e-12 * np.maximum(1.0, np.abs(v.real))):
+            return None
+        for (i, j), x in zip(self.index, v.real):
+            out[i, j] = x
+        return out if np.all(np.isfinite(out)) else None
+
+
+def _real_matrix(eom: EOM, mat: sp.Matrix, point: dict, fast: _FastMatrix | None = None) -> np.ndarray | None:
+    """``mat`` at the default parameters and ``point``; None where it is not real and finite there.
+
+    With ``fast`` (:class:`_FastMatrix` of ``mat``) it is evaluated by symengine."""
     vals = {**eom.defaults, **point}
+    if fast is not None:
+        return fast(vals)
     out = np.zeros(mat.shape)
     for i in range(mat.shape[0]):
         for j in range(mat.shape[1]):
@@ -251,8 +316,9 @@ def check_mass_matrix(eom: EOM, at: dict | None = None) -> None:
         pt = {by_name.get(k, k): float(v) for k, v in at.items()}
         points.append(("the given state", pt))
     states = []
+    fast = _FastMatrix.make(Msub)
     for label, pt in points:
-        Mn = _real_matrix(eom, Msub, pt)
+        Mn = _real_matrix(eom, Msub, pt, fast)
         if Mn is None and label == "a generic configuration":
             continue  # outside the domain of the model's expressions: no information
         states.append((label, pt, _mass_state(numeric_matrix(eom, Msub, pt) if Mn is None else Mn)))
