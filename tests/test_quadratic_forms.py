@@ -117,6 +117,7 @@ def _track(pad_matrix: bool, layers: int = 2, gravity: bool = False, name: str =
     return m, rail, sup
 
 
+@pytest.mark.filterwarnings("ignore:q = q. = 0 is not an equilibrium")  # a gravity-loaded track: expected
 @pytest.mark.parametrize("layers", [1, 2, 3])
 def test_track_pad_matrix_matches_the_supports_energy_form(layers):
     (m1, _, sup), (m0, _, _) = _track(True, layers), _track(False, layers)
