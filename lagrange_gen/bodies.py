@@ -130,12 +130,13 @@ class Point:
     @property
     def velocity(self) -> sp.Matrix:
         """``r'`` in global axes."""
-        return self.position.diff(T)
+        # element-wise: Matrix.diff goes through sympy's array-derivative machinery, ~10x slower
+        return self.position.applyfunc(lambda e: e.diff(T))
 
     @property
     def acceleration(self) -> sp.Matrix:
         """``r''`` in global axes."""
-        return self.position.diff(T, 2)
+        return self.position.applyfunc(lambda e: e.diff(T, 2))
 
     def __repr__(self) -> str:
         on = f" on {self.body.name}" if self.body is not None else ""
@@ -228,13 +229,14 @@ class Body:
             self.add_to(model)
 
     # ----------------------------------------------------------------- checks
-    def _defaults(self) -> dict:
-        """``{parameter: sympy Float default}`` for numeric checks."""
-        return {k: sp.Float(v) for k, v in self.model.defaults.items()}
+    def _defaults(self, expr) -> dict:
+        """``{parameter: sympy Float default}`` of the parameters in ``expr``, for numeric checks."""
+        defaults = self.model.defaults
+        return {k: sp.Float(defaults[k]) for k in sp.sympify(expr).free_symbols if k in defaults}
 
     def _check_nonnegative(self, expr: sp.Expr, what: str) -> None:
         """Refuse a quantity that is negative at the parameter defaults."""
-        val = expr.xreplace(self._defaults())
+        val = expr.xreplace(self._defaults(expr))
         if val.is_number and val.is_real and float(val) < 0:
             raise ModelError(f"{what} {expr} is negative ({float(val):g} at the parameter defaults)")
 
@@ -259,7 +261,7 @@ class Body:
                              f"J[{j}][{i}] = {J[j, i]}")
         for k, ax in enumerate("xyz"):
             self._check_nonnegative(J[k, k], f"{where}: the moment of inertia about {ax}")
-        num = J.xreplace(self._defaults())
+        num = J.xreplace(self._defaults(J))
         if all(c.is_number for c in num):
             import numpy as np
             ev = np.linalg.eigvalsh(np.array(num, dtype=float))

@@ -17,7 +17,6 @@ from typing import Callable, Iterable, Mapping, Sequence
 
 import sympy as sp
 from sympy.core.function import AppliedUndef
-from sympy.physics.vector import dynamicsymbols
 
 from .errors import ModelError
 from .quadratic import QuadraticForm, parse_matrix
@@ -29,7 +28,9 @@ __all__ = ["Model", "Element", "Load", "Parameter", "ElementForce", "check_name"
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _RESERVED = {"t"}
 
-T = dynamicsymbols._t
+#: The time symbol, ``sympy.physics.vector.dynamicsymbols._t`` (a plain ``Symbol('t')``); built here
+#: so that loading a model does not import sympy.physics (and with it sympy.physics.units).
+T = sp.Symbol("t")
 
 
 class ElementForce(sp.Function):
@@ -349,7 +350,7 @@ class Model:
         objs = []
         for n in parts:
             self._claim(n, what)
-            f = dynamicsymbols(n)
+            f = sp.Function(n)(T)  # what dynamicsymbols(n) returns for one identifier
             store.append(f)
             objs.append(f)
         if isinstance(names, str) and len(parts) == 1:

@@ -15,11 +15,10 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 from sympy.core.function import AppliedUndef
-from sympy.physics.vector import dynamicsymbols
 
 from .errors import ModelError
 
-T = dynamicsymbols._t
+T = sp.Symbol("t")  # sympy.physics.vector.dynamicsymbols._t, without importing sympy.physics
 
 __all__ = ["T", "SymbolTable", "Dependence", "dependence"]
 

@@ -8,21 +8,33 @@ on any unit (``kN``, ``MN``, ``mrad``).  Angles are dimensionless in SI:
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
+import os
 import re
+from pathlib import Path
 
 import sympy as sp
-from sympy.physics import units as u
-from sympy.physics.units.prefixes import PREFIXES
-from sympy.physics.units.systems.si import dimsys_SI
 
 from .errors import ModelError
 
-_BASE = [u.kilogram, u.meter, u.second, u.ampere, u.kelvin, u.mole, u.candela]
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+#: Version of the stored unit records (bump when the record layout changes).
+_STORE_FORMAT = 1
+
+
+@functools.cache
+def _u():
+    """:mod:`sympy.physics.units`, imported on the first unit that is not in the store (~0.5 s)."""
+    from sympy.physics import units
+    return units
 
 
 def _unit_namespace(names: set[str]) -> dict[str, sp.Expr]:
     """Map every identifier in a unit string to a sympy quantity or prefixed quantity."""
+    u = _u()
+    from sympy.physics.units.prefixes import PREFIXES
     ns: dict[str, sp.Expr] = {}
     for name in names:
         obj = getattr(u, name, None)
@@ -45,31 +57,113 @@ def _unit_namespace(names: set[str]) -> dict[str, sp.Expr]:
     return ns
 
 
-@functools.lru_cache(maxsize=256)
-def _in_base_units(unit: str) -> tuple[float, tuple[tuple[str, sp.Expr], ...]]:
-    """``(factor, ((base unit, exponent), ...))`` of a unit string; angles count as dimensionless."""
-    if not isinstance(unit, str) or not unit.strip():
-        raise ModelError(f"a unit must be a non-empty string, got {unit!r}")
-    if "//" in unit or any(ch in unit for ch in "=<>!&|%@"):
-        raise ModelError(f"cannot parse unit {unit!r}: write units as in 'N/mm', 'kN*s/m', 'kg*m**2'")
-    names = set(_NAME_RE.findall(unit))
-    ns = _unit_namespace(names)
+def _parse(unit: str) -> dict:
+    """The record of a (syntactically checked) unit string, computed with sympy.physics.units.
+
+    ``{"factor": SI factor, "powers": [[base unit, exponent], ...], "dimension": {base dimension:
+    exponent}}``; exponents are rationals written as strings, angles count as dimensionless.
+    """
+    u = _u()
+    from sympy.physics.units.systems.si import dimsys_SI
+    base = [u.kilogram, u.meter, u.second, u.ampere, u.kelvin, u.mole, u.candela]
+    ns = _unit_namespace(set(_NAME_RE.findall(unit)))
     try:
         expr = sp.sympify(unit, locals=ns)
     except (sp.SympifyError, SyntaxError, TypeError) as exc:
         raise ModelError(f"cannot parse unit {unit!r}: {exc}") from None
+    raw = expr
     expr = expr.subs({u.radian: 1, u.degree: sp.pi / 180})
-    with_units = u.convert_to(expr, _BASE).subs({u.radian: 1})
+    with_units = u.convert_to(expr, base).subs({u.radian: 1})
     # dimensionless quantities (percent, permille, ...) stay symbolic in convert_to: use their scale
     with_units = with_units.subs({q: u.si.SI.get_quantity_scale_factor(q) for q in with_units.atoms(u.Quantity)
                                   if dimsys_SI.is_dimensionless(u.si.SI.get_quantity_dimension(q))})
-    powers = tuple(sorted((str(b), sp.sympify(with_units).as_powers_dict().get(b, 0)) for b in _BASE
-                          if with_units.has(b)))
-    si = with_units.subs({b: 1 for b in _BASE})
+    powers = [[str(b), str(sp.sympify(with_units).as_powers_dict().get(b, 0))] for b in base if with_units.has(b)]
+    si = with_units.subs({b: 1 for b in base})
     try:
-        return float(si), powers
+        factor = float(si)
     except TypeError:
         raise ModelError(f"unit {unit!r} does not reduce to an SI factor (got {si})") from None
+    deps = dimsys_SI.get_dimensional_dependencies(u.si.SI.get_dimensional_expr(raw))
+    dimension = {str(getattr(k, "name", k)): str(sp.nsimplify(e)) for k, e in deps.items() if e != 0}
+    return {"factor": factor, "powers": sorted(powers), "dimension": dimension}
+
+
+@functools.cache
+def _store_path() -> Path | None:
+    """The file that keeps parsed unit records between runs, or None if there is no cache folder.
+
+    ``$LAGRANGE_GEN_CACHE_DIR/units/`` (else ``$XDG_CACHE_HOME/lagrange_gen``, ``~/.cache/lagrange_gen``);
+    the file name holds the sympy version and a hash of this module's source, so a record is never
+    read by code that would compute it differently.
+    """
+    env = os.environ.get("LAGRANGE_GEN_CACHE_DIR")
+    root = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "lagrange_gen"
+    try:
+        src = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+    except OSError:
+        return None
+    return root / "units" / f"units-{_STORE_FORMAT}-sympy{sp.__version__}-{src}.json"
+
+
+@functools.cache
+def _stored() -> dict:
+    """The records kept by earlier runs (empty if none or unreadable)."""
+    path = _store_path()
+    try:
+        data = json.loads(path.read_text()) if path is not None else {}
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _keep(unit: str, record: dict) -> None:
+    """Add a record to the store (atomic replace; a store that cannot be written is skipped)."""
+    path = _store_path()
+    _stored()[unit] = record
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(_stored(), sort_keys=True))
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
+def _valid_record(record) -> bool:
+    """A stored record has the layout :func:`_parse` writes (else it is computed again)."""
+    try:
+        return (isinstance(record["factor"], float) and all(len(p) == 2 for p in record["powers"])
+                and isinstance(record["dimension"], dict))
+    except (KeyError, TypeError):
+        return False
+
+
+@functools.lru_cache(maxsize=256)
+def _record(unit: str) -> dict:
+    """The checked record of a unit string: from the store when an earlier run parsed it, else parsed."""
+    if not isinstance(unit, str) or not unit.strip():
+        raise ModelError(f"a unit must be a non-empty string, got {unit!r}")
+    if "//" in unit or any(ch in unit for ch in "=<>!&|%@"):
+        raise ModelError(f"cannot parse unit {unit!r}: write units as in 'N/mm', 'kN*s/m', 'kg*m**2'")
+    record = _stored().get(unit)
+    if not _valid_record(record):
+        record = _parse(unit)
+        _keep(unit, record)
+    return record
+
+
+@functools.lru_cache(maxsize=256)
+def _in_base_units(unit: str) -> tuple[float, tuple[tuple[str, sp.Expr], ...]]:
+    """``(factor, ((base unit, exponent), ...))`` of a unit string; angles count as dimensionless."""
+    record = _record(unit)
+    return record["factor"], tuple((b, sp.Rational(e)) for b, e in record["powers"])
+
+
+def dimension(unit: str) -> dict[str, sp.Rational]:
+    """The SI dimension of a unit string as ``{base dimension name: exponent}`` (angles dimensionless)."""
+    return {k: sp.Rational(e) for k, e in _record(unit)["dimension"].items()}
 
 
 def si_factor(unit: str) -> float:

@@ -35,11 +35,9 @@ from dataclasses import fields, is_dataclass
 from typing import Any, ClassVar
 
 import sympy as sp
-from sympy.physics import units as _u
-from sympy.physics.units.systems.si import dimsys_SI
 
 from ..errors import ModelError
-from ..units import _NAME_RE, _unit_namespace, si_factor
+from ..units import dimension as _unit_dimension, si_factor
 
 __all__ = ["ForceLaw", "register", "available", "get", "quantity", "table_factor", "number", "numbers",
            "Component", "register_component", "available_components", "get_component"]
@@ -242,10 +240,7 @@ def get_component(name: str) -> type[Component]:
 # ------------------------------------------------------------------ units
 def _dimension(unit: str) -> dict[str, sp.Rational]:
     """The SI dimension of a unit string as ``{base dimension name: exponent}``."""
-    si_factor(unit)  # validates the string with the project's messages
-    expr = sp.sympify(unit, locals=_unit_namespace(set(_NAME_RE.findall(unit))))
-    deps = dimsys_SI.get_dimensional_dependencies(_u.si.SI.get_dimensional_expr(expr))
-    return {str(getattr(k, "name", k)): sp.nsimplify(e) for k, e in deps.items() if e != 0}
+    return _unit_dimension(unit)  # validates the string with the project's messages
 
 
 def _check_dimension(unit: str, expected: str, where: str) -> None:
