@@ -117,10 +117,19 @@ class Point:
         self.body = body
         self.rest = self.position.applyfunc(_rest)
 
+    def _memo(self, kind: str, compute: Callable[[], sp.Matrix]) -> sp.Matrix:
+        """``compute()``, kept until :attr:`position` changes; a copy is returned (Matrices are mutable)."""
+        key = (tuple(self.position), tuple(self.rest))
+        memo = self.__dict__.setdefault("_memos", {})
+        hit = memo.get(kind)
+        if hit is None or hit[0] != key:
+            hit = memo[kind] = (key, compute())
+        return hit[1].copy()
+
     @property
     def displacement(self) -> sp.Matrix:
         """``u = r - r_rest``: the displacement from the rest position."""
-        return (self.position - self.rest).applyfunc(sp.expand)
+        return self._memo("u", lambda: (self.position - self.rest).applyfunc(sp.expand))
 
     @property
     def translation(self) -> dict[str, sp.Expr]:
@@ -131,12 +140,12 @@ class Point:
     def velocity(self) -> sp.Matrix:
         """``r'`` in global axes."""
         # element-wise: Matrix.diff goes through sympy's array-derivative machinery, ~10x slower
-        return self.position.applyfunc(lambda e: e.diff(T))
+        return self._memo("v", lambda: self.position.applyfunc(lambda e: e.diff(T)))
 
     @property
     def acceleration(self) -> sp.Matrix:
         """``r''`` in global axes."""
-        return self.position.applyfunc(lambda e: e.diff(T, 2))
+        return self._memo("a", lambda: self.position.applyfunc(lambda e: e.diff(T, 2)))
 
     def __repr__(self) -> str:
         on = f" on {self.body.name}" if self.body is not None else ""

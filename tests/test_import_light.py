@@ -140,3 +140,22 @@ def test_point_rates_equal_the_matrix_derivative():
               -r * sp.cos(psi) * pd**2 - r * sp.sin(psi) * psi.diff(T, 2), 0]
     assert [sp.simplify(a - b) for a, b in zip(q.velocity, want_v)] == [0, 0, 0]
     assert [sp.simplify(a - b) for a, b in zip(q.acceleration, want_a)] == [0, 0, 0]
+
+
+def test_point_memos_follow_the_position_and_are_copies():
+    """Displacement, velocity and acceleration are kept per point, recomputed when the position changes."""
+    from lagrange_gen import Model
+    from lagrange_gen.bodies import Point
+    from lagrange_gen.model import T
+
+    m = Model("memo")
+    x, y = m.coordinates("x y")
+    p = Point((x + 1, 2 * y, 0), "p")
+    u = p.displacement
+    assert list(u) == [x, 2 * y, 0] and list(p.velocity) == [x.diff(T), 2 * y.diff(T), 0]
+    u[0] = 99  # the caller's copy; the kept one is unchanged
+    assert list(p.displacement) == [x, 2 * y, 0]
+    p.position = sp.Matrix([3 * x, y, 1])  # a new position gives new results (rest stays (1, 0, 0))
+    assert list(p.displacement) == [3 * x - 1, y, 1] and list(p.acceleration) == [3 * x.diff(T, 2), y.diff(T, 2), 0]
+    p.position[2] = y**2  # also when changed in place
+    assert p.displacement[2] == y**2
