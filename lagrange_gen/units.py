@@ -97,10 +97,10 @@ def _store_path() -> Path | None:
     read by code that would compute it differently.
     """
     env = os.environ.get("LAGRANGE_GEN_CACHE_DIR")
-    root = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "lagrange_gen"
     try:
+        root = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "lagrange_gen"
         src = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
-    except OSError:
+    except (OSError, RuntimeError):  # no home folder, or the source cannot be read: no store
         return None
     return root / "units" / f"units-{_STORE_FORMAT}-sympy{sp.__version__}-{src}.json"
 
