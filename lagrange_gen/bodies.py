@@ -117,10 +117,19 @@ class Point:
         self.body = body
         self.rest = self.position.applyfunc(_rest)
 
+    def _memo(self, kind: str, compute: Callable[[], sp.Matrix]) -> sp.Matrix:
+        """``compute()``, kept until :attr:`position` changes; a copy is returned (Matrices are mutable)."""
+        key = (tuple(self.position), tuple(self.rest))
+        memo = self.__dict__.setdefault("_memos", {})
+        hit = memo.get(kind)
+        if hit is None or hit[0] != key:
+            hit = memo[kind] = (key, compute())
+        return hit[1].copy()
+
     @property
     def displacement(self) -> sp.Matrix:
         """``u = r - r_rest``: the displacement from the rest position."""
-        return (self.position - self.rest).applyfunc(sp.expand)
+        return self._memo("u", lambda: (self.position - self.rest).applyfunc(sp.expand))
 
     @property
     def translation(self) -> dict[str, sp.Expr]:
@@ -130,12 +139,13 @@ class Point:
     @property
     def velocity(self) -> sp.Matrix:
         """``r'`` in global axes."""
-        return self.position.diff(T)
+        # element-wise: Matrix.diff goes through sympy's array-derivative machinery, ~10x slower
+        return self._memo("v", lambda: self.position.applyfunc(lambda e: e.diff(T)))
 
     @property
     def acceleration(self) -> sp.Matrix:
         """``r''`` in global axes."""
-        return self.position.diff(T, 2)
+        return self._memo("a", lambda: self.position.applyfunc(lambda e: e.diff(T, 2)))
 
     def __repr__(self) -> str:
         on = f" on {self.body.name}" if self.body is not None else ""
@@ -228,13 +238,14 @@ class Body:
             self.add_to(model)
 
     # ----------------------------------------------------------------- checks
-    def _defaults(self) -> dict:
-        """``{parameter: sympy Float default}`` for numeric checks."""
-        return {k: sp.Float(v) for k, v in self.model.defaults.items()}
+    def _defaults(self, expr) -> dict:
+        """``{parameter: sympy Float default}`` of the parameters in ``expr``, for numeric checks."""
+        defaults = self.model.defaults
+        return {k: sp.Float(defaults[k]) for k in sp.sympify(expr).free_symbols if k in defaults}
 
     def _check_nonnegative(self, expr: sp.Expr, what: str) -> None:
         """Refuse a quantity that is negative at the parameter defaults."""
-        val = expr.xreplace(self._defaults())
+        val = expr.xreplace(self._defaults(expr))
         if val.is_number and val.is_real and float(val) < 0:
             raise ModelError(f"{what} {expr} is negative ({float(val):g} at the parameter defaults)")
 
@@ -259,7 +270,7 @@ class Body:
                              f"J[{j}][{i}] = {J[j, i]}")
         for k, ax in enumerate("xyz"):
             self._check_nonnegative(J[k, k], f"{where}: the moment of inertia about {ax}")
-        num = J.xreplace(self._defaults())
+        num = J.xreplace(self._defaults(J))
         if all(c.is_number for c in num):
             import numpy as np
             ev = np.linalg.eigvalsh(np.array(num, dtype=float))
