@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from ..eom import EOM
 from .key import TEMPLATE_DIR, content_key
-from .sections import module_spec
+from .sections import module_spec, split_rhs
 from .spec import ModuleSpec
 
 __all__ = ["Generated", "generate", "render", "render_module", "render_bodies", "module_meta", "BODY_HEADER",
@@ -266,7 +266,8 @@ def render_bodies(spec: ModuleSpec, module_name: str) -> dict:
     out = {BODY_HEADER: render(spec, "body.h.j2"), WRAPPER_HEADER: render_wrapper_header(spec)}
     for part in BODY_PARTS:
         if (part != "jac" or spec.has_jac) and (part != "data" or spec.blocks):
-            out[f"lg_{part}.c"] = render(spec, "body.c.j2", part=part, header=BODY_HEADER)
+            out[f"lg_{part}.c"] = render(spec, "body.c.j2", part=part, header=BODY_HEADER,
+                                         split=split_rhs(spec) if part == "rhs" else None)
     meta = json.dumps(module_meta(spec), sort_keys=True, separators=(",", ":"))
     out["lg_meta.c"] = render(spec, "meta.c.j2", header=BODY_HEADER, meta=c_string_lines(meta),
                               module=module_name, wrapper=WRAPPER_NAME, sizes=_size_table())

@@ -8,6 +8,9 @@ it are :func:`_matrix`'s ``setup`` and ``fill``; the templates do the rest per k
 """
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass
+
 import sympy as sp
 
 from .._version import __version__
@@ -22,7 +25,8 @@ from ..backend import HAVE_SYMENGINE
 from .printer import CPrinter, FastCPrinter
 from .spec import ArraySpec, BlockSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
-__all__ = ["module_spec", "matrix_kind", "lti_block"]
+__all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
+           "RHS_PIECE_LINES"]
 
 
 def matrix_kind(mat: sp.Matrix, P: frozenset) -> str:
@@ -335,3 +339,83 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
         jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks,
     )
     return spec, rd
+
+
+#: A right-hand side with more temporaries than this is split into functions (:func:`split_rhs`):
+#: gcc's time on one long straight-line function grows faster than its length (the combiner and
+#: the register allocator; docs/benchmarks.md, issue 16, "splitrhs").
+SPLIT_RHS_LINES = 1500
+#: The temporaries of one piece of a split right-hand side.
+RHS_PIECE_LINES = 200
+
+_IDENT = re.compile(r"[A-Za-z_]\w*")
+
+
+@dataclass(frozen=True)
+class RhsPiece:
+    """One function of a split right-hand side: ``lines`` (temporaries) after ``load``
+    (``v = lg_T[i]``, the temporaries of earlier pieces it uses), then ``store`` (``lg_T[i] = v``, those
+    later code uses); ``stage`` 0 before the solve of ``A``, 1 after."""
+
+    name: str
+    stage: int
+    decl: tuple
+    load: tuple
+    lines: tuple
+    store: tuple
+
+
+@dataclass(frozen=True)
+class RhsSplit:
+    """A right-hand side split into :class:`RhsPiece` functions passing the live temporaries
+    through the local array ``lg_T[size]``; ``decl`` declares the temporaries ``lg_rhs`` itself
+    reads, ``load0`` / ``load1`` read them from ``lg_T`` after the pieces of stage 0 / 1."""
+
+    size: int
+    pieces: tuple
+    decl: tuple
+    load0: tuple
+    load1: tuple
+
+
+def split_rhs(spec: ModuleSpec, max_lines: int | None = None, piece_lines: int | None = None) -> RhsSplit | None:
+    """The split of ``spec``'s right-hand side into functions, or None if it has at most ``max_lines``
+    temporaries (default :data:`SPLIT_RHS_LINES`; pieces of ``piece_lines``, default
+    :data:`RHS_PIECE_LINES`).
+
+    The statements and their order are those of the unsplit body (each temporary assigned once, by
+    the same printed expression), so the results are the same bit for bit; only where a temporary
+    lives between pieces changes (``lg_T``).
+    """
+    max_lines = SPLIT_RHS_LINES if max_lines is None else max_lines
+    piece_lines = RHS_PIECE_LINES if piece_lines is None else piece_lines
+    rhs = spec.rhs
+    if len(rhs.tmp0) + len(rhs.tmp1) <= max_lines or piece_lines < 1:
+        return None
+    chunks = [(st, lines[i:i + piece_lines]) for st, lines in ((0, rhs.tmp0), (1, rhs.tmp1))
+              for i in range(0, len(lines), piece_lines)]
+    defined = [[ln.split("=", 1)[0].strip() for ln in lines] for _, lines in chunks]
+    tmp_names = {nm for d in defined for nm in d}
+    owner = {nm: k for k, d in enumerate(defined) for nm in d}
+
+    def used(lines) -> set:
+        return {w for ln in lines for w in _IDENT.findall(ln.split("=", 1)[1] if "=" in ln else ln)} & tmp_names
+
+    uses = [used(lines) for _, lines in chunks]
+    tail0 = used(rhs.b + spec.half.fill)
+    tail1 = used(rhs.f + spec.mass.fill) - tail0
+    exported = sorted({nm for k, u in enumerate(uses) for nm in u if owner[nm] != k} | tail0 | tail1,
+                      key=lambda nm: (owner[nm], defined[owner[nm]].index(nm)))
+    slot = {nm: i for i, nm in enumerate(exported)}
+    pieces = []
+    for k, ((st, lines), d, u) in enumerate(zip(chunks, defined, uses)):
+        imp = sorted((nm for nm in u if owner[nm] < k), key=slot.__getitem__)
+        own = set(d)
+        pieces.append(RhsPiece(
+            name=f"lg_rhs_piece{k}", stage=st, decl=_decl(imp + d),
+            load=tuple(f"{nm} = lg_T[{slot[nm]}]" for nm in imp), lines=tuple(lines),
+            store=tuple(f"lg_T[{slot[nm]}] = {nm}" for nm in exported if nm in own)))
+    order = sorted(tail0 | tail1, key=slot.__getitem__)
+    return RhsSplit(size=max(1, len(exported)), pieces=tuple(pieces), decl=_decl(order),
+                    load0=tuple(f"{nm} = lg_T[{slot[nm]}]" for nm in order if nm in tail0),
+                    load1=tuple(f"{nm} = lg_T[{slot[nm]}]" for nm in order if nm in tail1))
