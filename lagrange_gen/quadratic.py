@@ -27,8 +27,12 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 from mpmath.libmp import from_float as _from_float
-from sympy.core.add import _addsort
 from sympy.core.function import AppliedUndef
+
+try:  # sympy's private term sort (sympy 1.12-1.14); without it the sums are built by sp.Add itself
+    from sympy.core.add import _addsort
+except ImportError:  # pragma: no cover - depends on the installed sympy
+    _addsort = None
 
 from .errors import ModelError
 
@@ -214,6 +218,8 @@ def _canonical_sum(terms: list) -> sp.Expr:
     """
     if len(terms) == 1:
         return terms[0]
+    if _addsort is None:  # pragma: no cover - depends on the installed sympy
+        return sp.Add(*terms)
     terms = list(terms)
     if all(t.is_Mul and len(t.args) == 2 and t.args[0].is_Float and t.args[1].is_Symbol for t in terms):
         terms.sort(key=_float_symbol_key)
