@@ -89,31 +89,48 @@ def _parse(unit: str) -> dict:
 
 
 @functools.cache
+def _source_hash() -> str | None:
+    """A hash of this module's source (None if it cannot be read)."""
+    try:
+        return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+    except OSError:
+        return None
+
+
 def _store_path() -> Path | None:
     """The file that keeps parsed unit records between runs, or None if there is no cache folder.
 
-    ``$LAGRANGE_GEN_CACHE_DIR/units/`` (else ``$XDG_CACHE_HOME/lagrange_gen``, ``~/.cache/lagrange_gen``);
-    the file name holds the sympy version and a hash of this module's source, so a record is never
-    read by code that would compute it differently.
+    ``$LAGRANGE_GEN_CACHE_DIR/units/`` (else ``$XDG_CACHE_HOME/lagrange_gen``, ``~/.cache/lagrange_gen``),
+    read at each call (a changed setting takes effect); the file name holds the sympy version and
+    a hash of this module's source, so a record is never read by code that would compute it
+    differently.
     """
     env = os.environ.get("LAGRANGE_GEN_CACHE_DIR")
+    src = _source_hash()
     try:
         root = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "lagrange_gen"
-        src = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
-    except (OSError, RuntimeError):  # no home folder, or the source cannot be read: no store
+    except (OSError, RuntimeError):  # no home folder: no store
+        return None
+    if src is None:
         return None
     return root / "units" / f"units-{_STORE_FORMAT}-sympy{sp.__version__}-{src}.json"
 
 
-@functools.cache
+_STORES: dict = {}
+"""Store file (or None) -> its records, read once per process and file."""
+
+
 def _stored() -> dict:
-    """The records kept by earlier runs (empty if none or unreadable)."""
+    """The records kept by earlier runs in the current store (empty if none or unreadable)."""
     path = _store_path()
-    try:
-        data = json.loads(path.read_text()) if path is not None else {}
-    except (OSError, ValueError):
-        return {}
-    return data if isinstance(data, dict) else {}
+    data = _STORES.get(path)
+    if data is None:
+        try:
+            data = json.loads(path.read_text()) if path is not None else {}
+        except (OSError, ValueError):
+            data = {}
+        _STORES[path] = data = data if isinstance(data, dict) else {}
+    return data
 
 
 def _keep(unit: str, record: dict) -> None:
@@ -190,3 +207,10 @@ def si_factor(unit: str) -> float:
 def same_dimension(unit_a: str, unit_b: str) -> bool:
     """True when two unit strings measure the same quantity (angles are dimensionless)."""
     return _in_base_units(unit_a)[1] == _in_base_units(unit_b)[1]
+
+
+def _forget() -> None:
+    """Drop this process's memos (the stores as read, the parsed records), as a new process starts."""
+    _STORES.clear()
+    _record.cache_clear()
+    _in_base_units.cache_clear()

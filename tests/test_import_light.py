@@ -68,14 +68,10 @@ def units_store(tmp_path, monkeypatch):
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path))
 
-    def clear():
-        for f in (units._store_path, units._stored, units._record, units._in_base_units):
-            f.cache_clear()
-
-    clear()
+    units._forget()
     yield units
     monkeypatch.undo()
-    clear()
+    units._forget()
 
 
 UNITS = ["kg", "N/mm", "kN*s/m", "kg*m**2", "mm", "deg", "mrad", "percent", "N*m/rad", "m/s**2", "MN/m"]
@@ -90,8 +86,7 @@ def test_stored_unit_records_equal_a_fresh_parse(units_store):
     assert fresh["deg"][2] == {} and fresh["percent"][0] == pytest.approx(0.01)
     assert u.same_dimension("N/mm", "MN/m") and not u.same_dimension("N/mm", "kN*s/m")
     # a new process (memos cleared) reads the store and gets the same answers
-    for f in (u._stored, u._record, u._in_base_units):
-        f.cache_clear()
+    u._forget()
     assert set(json.loads(u._store_path().read_text())) == set(UNITS)
     again = {name: (u.si_factor(name), u._in_base_units(name)[1], u.dimension(name)) for name in UNITS}
     assert again == fresh
@@ -107,9 +102,7 @@ def test_a_damaged_unit_store_is_recomputed_and_bad_units_still_fail(units_store
     assert u.si_factor("mm") == pytest.approx(1e-3)
     assert u.si_factor("kN") == pytest.approx(1e3)
     path.write_text("{not json")
-    u._stored.cache_clear()
-    u._record.cache_clear()
-    u._in_base_units.cache_clear()
+    u._forget()
     assert u.si_factor("kN/mm") == pytest.approx(1e6)
     with pytest.raises(ModelError, match="unknown unit 'furlongz'"):
         u.si_factor("furlongz")
@@ -159,3 +152,16 @@ def test_point_memos_follow_the_position_and_are_copies():
     assert list(p.displacement) == [3 * x - 1, y, 1] and list(p.acceleration) == [3 * x.diff(T, 2), y.diff(T, 2), 0]
     p.position[2] = y**2  # also when changed in place
     assert p.displacement[2] == y**2
+
+
+def test_unit_store_follows_the_cache_setting(tmp_path, monkeypatch):
+    """The store is where LAGRANGE_GEN_CACHE_DIR points at the time of the parse, not at the first one."""
+    from lagrange_gen import units
+
+    for name in ("a", "b"):
+        monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / name))
+        units._forget()
+        units.si_factor("kN/mm")
+        assert units._store_path().parent == tmp_path / name / "units"
+        assert "kN/mm" in json.loads(units._store_path().read_text())
+    units._forget()
