@@ -33,6 +33,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
+from .numbers import check_finite_expr
 from .model import T, Model, check_name
 
 __all__ = ["Body", "Point", "ground", "deflection", "connect", "element_deflection", "bodies_of", "rotation_matrix",
@@ -51,10 +52,17 @@ def _vec(v, where: str) -> sp.Matrix:
         raise ModelError(f"{where}: expected three components (x, y, z), got {v!r}") from None
     if len(items) != 3:
         raise ModelError(f"{where}: expected three components (x, y, z), got {len(items)}")
-    try:
-        return sp.Matrix([sp.sympify(c) for c in items])
-    except (sp.SympifyError, TypeError) as exc:
-        raise ModelError(f"{where}: a component is not a sympy expression ({exc})") from None
+    out = []
+    for axis, c in zip("xyz", items):
+        try:
+            e = sp.sympify(c)
+        except (sp.SympifyError, TypeError) as exc:
+            raise ModelError(f"{where}: the {axis} component is not a sympy expression ({exc})") from None
+        if not isinstance(e, sp.Expr):
+            raise ModelError(f"{where}: the {axis} component is {c!r}, not a number or a scalar expression; give "
+                             f"the three components one each, as (x, y, z) or point(x, y, z)")
+        out.append(check_finite_expr(e, f"{where}: the {axis} component"))
+    return sp.Matrix(out)
 
 
 def _rest(expr):

@@ -19,6 +19,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
+from .numbers import check_finite_expr, finite
 from .quadratic import QuadraticForm, parse_matrix
 from .symbolic import dependence
 from .units import same_dimension, si_factor
@@ -268,19 +269,14 @@ class Model:
             value, unit = value
         self._claim(name, "parameter")
         try:
-            try:
-                val = float(value)
-            except (TypeError, ValueError):
-                raise ModelError(f"parameter {name!r}: default value {value!r} is not a number") from None
+            val = finite(value, f"parameter {name!r}: default value")
             factor = 1.0
             if unit is not None:
                 try:
                     factor = si_factor(unit)
                 except ModelError as exc:
                     raise ModelError(f"parameter {name!r}: {exc}") from None
-            val *= factor
-            if not math.isfinite(val):
-                raise ModelError(f"parameter {name!r}: default value must be finite, got {val}")
+            val = finite(val * factor, f"parameter {name!r}: default value {value!r} {unit or ''}".rstrip())
             si_bounds = None if bounds is None else self._si_bounds(name, bounds, unit, factor, val)
         except ModelError:
             del self._names[name]
@@ -733,6 +729,7 @@ class Model:
             new = self._added_terms(previous, e)
             if new is not None:
                 e = sp.Tuple(*new)
+        check_finite_expr(e if e is not sp.nan else result, where)
         forces = e.atoms(ElementForce)
         if forces:
             if not allow_forces:

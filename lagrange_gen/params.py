@@ -11,6 +11,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .errors import ModelError
+from .numbers import finite
 
 __all__ = ["parameter_vector"]
 
@@ -69,11 +70,5 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
         i = index.get(key)
         if i is None:
             raise ModelError(f"unknown parameter {key!r} for model {model!r}; parameters: {', '.join(names) or 'none'}")
-        try:
-            val = float(v)
-        except (TypeError, ValueError):
-            raise ModelError(f"parameter {key!r}: value {v!r} is not a number") from None
-        if not np.isfinite(val):
-            raise ModelError(f"parameter {key!r} is not finite ({val})")
-        base[i] = val
+        base[i] = finite(v, f"parameter {key!r}: value")
     return base

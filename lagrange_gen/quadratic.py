@@ -21,7 +21,6 @@ them as part of the forcing ``f`` of ``M q'' = f``.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +34,7 @@ except ImportError:  # pragma: no cover - depends on the installed sympy
     _addsort = None
 
 from .errors import ModelError
+from .numbers import finite
 
 __all__ = ["QuadraticForm", "parse_matrix", "form_rows"]
 
@@ -96,10 +96,7 @@ def _real(v, call: str, i: int, j: int):
         return sp.Integer(int(v))
     if isinstance(v, (complex, np.complexfloating)):
         raise ModelError(f"{call}: entry ({i}, {j}) = {v} is complex; the matrix entries must be real")
-    x = float(v)
-    if not math.isfinite(x):
-        raise ModelError(f"{call}: entry ({i}, {j}) is {x}; the matrix entries must be finite")
-    return sp.Float(x)
+    return sp.Float(finite(v, f"{call}: entry ({i}, {j})", what="number or parameter expression"))
 
 
 def _not_square(call: str, shape) -> ModelError:

@@ -10,7 +10,9 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 import os
+import warnings
 import re
 from pathlib import Path
 
@@ -20,8 +22,8 @@ from .errors import ModelError
 
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 
-#: Version of the stored unit records (bump when the record layout changes).
-_STORE_FORMAT = 1
+#: Version of the stored unit records (bump when the record layout changes; 2: records carry a check).
+_STORE_FORMAT = 2
 
 
 @functools.cache
@@ -133,10 +135,16 @@ def _stored() -> dict:
     return data
 
 
+def _check(unit: str, record: dict) -> str:
+    """The integrity check of a stored record: a hash of the unit string and its parsed values."""
+    body = json.dumps([unit, repr(record["factor"]), record["powers"], record["dimension"]], sort_keys=True)
+    return hashlib.sha256(body.encode()).hexdigest()[:20]
+
+
 def _keep(unit: str, record: dict) -> None:
-    """Add a record to the store (atomic replace; a store that cannot be written is skipped)."""
+    """Add a record (with its check) to the store (atomic replace; a store that cannot be written is skipped)."""
     path = _store_path()
-    _stored()[unit] = record
+    _stored()[unit] = {**record, "check": _check(unit, record)}
     if path is None:
         return
     try:
@@ -148,13 +156,25 @@ def _keep(unit: str, record: dict) -> None:
         pass
 
 
-def _valid_record(record) -> bool:
-    """A stored record has the layout :func:`_parse` writes (else it is computed again)."""
+def _damage(unit: str, record) -> str | None:
+    """Why a stored record cannot be used (None: it is intact).
+
+    A record must have the layout :func:`_parse` writes, a finite non-zero factor, and the check
+    :func:`_check` wrote with it: an edited digit (``16016`` for ``16000`` in every kN/m) or a
+    NaN is caught here, and the unit is parsed again instead.
+    """
     try:
-        return (isinstance(record["factor"], float) and all(len(p) == 2 for p in record["powers"])
-                and isinstance(record["dimension"], dict))
-    except (KeyError, TypeError):
-        return False
+        factor = record["factor"]
+        if not (isinstance(factor, float) and all(len(p) == 2 for p in record["powers"])
+                and isinstance(record["dimension"], dict)):
+            return "its layout is not the one lagrange_gen writes"
+        if not math.isfinite(factor) or factor == 0.0:
+            return f"its SI factor is {factor}"
+        if record.get("check") != _check(unit, record):
+            return "it does not match its integrity check (edited or damaged)"
+    except (KeyError, TypeError, AttributeError):
+        return "its layout is not the one lagrange_gen writes"
+    return None
 
 
 @functools.lru_cache(maxsize=256)
@@ -165,10 +185,16 @@ def _record(unit: str) -> dict:
     if "//" in unit or any(ch in unit for ch in "=<>!&|%@"):
         raise ModelError(f"cannot parse unit {unit!r}: write units as in 'N/mm', 'kN*s/m', 'kg*m**2'")
     record = _stored().get(unit)
-    if not _valid_record(record):
+    why = None if record is None else _damage(unit, record)
+    if record is None or why is not None:
+        if why is not None:
+            warnings.warn(f"the unit store {_store_path()} held a bad record for {unit!r} ({why}); it was not "
+                          f"used: the unit is parsed again and the record rewritten", stacklevel=3)
         record = _parse(unit)
+        if not math.isfinite(record["factor"]) or record["factor"] == 0.0:
+            raise ModelError(f"unit {unit!r} has the SI factor {record['factor']}: not a usable unit")
         _keep(unit, record)
-    return record
+    return {k: v for k, v in record.items() if k != "check"}
 
 
 @functools.lru_cache(maxsize=256)

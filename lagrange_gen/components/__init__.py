@@ -29,7 +29,6 @@ Adding a law
 from __future__ import annotations
 
 import importlib
-import math
 import pkgutil
 from dataclasses import fields, is_dataclass
 from typing import Any, ClassVar
@@ -37,6 +36,7 @@ from typing import Any, ClassVar
 import sympy as sp
 
 from ..errors import ModelError
+from ..numbers import check_finite_expr, finite
 from ..units import dimension as _unit_dimension, si_factor
 
 __all__ = ["ForceLaw", "register", "available", "get", "quantity", "table_factor", "number", "numbers",
@@ -275,21 +275,16 @@ def quantity(value, si_unit: str, where: str, positive: bool = False):
     if isinstance(value, sp.Basic) and not value.is_number:
         if not isinstance(value, sp.Expr):
             raise ModelError(f"{where}: expected a number or a sympy expression, got {value!r}")
-        return value
+        return check_finite_expr(value, where)
     unit = None
     if isinstance(value, tuple):
         if len(value) != 2 or not isinstance(value[1], str):
             raise ModelError(f"{where}: give a number (SI) or (number, 'unit'), not {value!r}")
         value, unit = value
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{where}: {value!r} is not a number") from None
+    val = finite(value, where)
     if unit is not None:
         _check_dimension(unit, si_unit, where)
-        val *= si_factor(unit)
-    if not math.isfinite(val):
-        raise ModelError(f"{where}: the value must be finite, got {val}")
+        val = finite(val * si_factor(unit), f"{where} ({value!r} {unit})")
     if positive and not val > 0:
         raise ModelError(f"{where}: the value must be > 0, got {val} {si_unit}")
     return val
@@ -305,13 +300,7 @@ def table_factor(unit: str, si_unit: str, where: str) -> float:
 
 def number(value, where: str) -> float:
     """A finite float, or a ModelError naming ``where``."""
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{where}: {value!r} is not a number") from None
-    if not math.isfinite(f):
-        raise ModelError(f"{where}: the value must be finite, got {f}")
-    return f
+    return finite(value, where)
 
 
 def numbers(values, where: str) -> tuple[float, ...]:

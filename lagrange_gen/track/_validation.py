@@ -7,6 +7,7 @@ from typing import Sequence, Tuple, Union
 import numpy as np
 
 from ..errors import LagrangeGenError
+from ..numbers import finite
 
 __all__ = ["TrackError"]
 
@@ -27,13 +28,7 @@ TWO_PI = 2.0 * math.pi
 
 
 def _finite_scalar(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TrackError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise TrackError(f"{name} must be finite, got {value!r}")
-    return v
+    return finite(value, name, TrackError, what="real number")
 
 
 def _positive(name: str, value, unit: str = "") -> float:

@@ -27,18 +27,14 @@ from typing import Sequence
 
 import numpy as np
 
+from ..numbers import finite
 from ._validation import TrackError
 
 __all__ = ["flat_depth", "wheel_flat", "dipped_joint", "bump", "axle_delays"]
 
 
 def _num(name: str, value, *, positive: bool = True, allow_zero: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TrackError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise TrackError(f"{name} must be finite, got {value!r}")
+    v = finite(value, name, TrackError)
     if positive and (v < 0 or (v == 0 and not allow_zero)):
         raise TrackError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
     return v

@@ -73,6 +73,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelError
+from ..numbers import finite
 from ._validation import TrackError
 
 __all__ = ["ModalRail", "EulerBernoulliRail", "TimoshenkoRail", "GRAVITY"]
@@ -95,12 +96,7 @@ def _value(name: str, value, *, positive: bool = True, allow_zero: bool = False)
                       positive=positive, allow_zero=allow_zero)
     if isinstance(value, sp.Basic):
         return value
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TrackError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise TrackError(f"{name} must be finite, got {value!r}")
+    v = finite(value, name, TrackError, what="real number")
     if positive and (v < 0 or (v == 0 and not allow_zero)):
         raise TrackError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {v!r}")
     return v
