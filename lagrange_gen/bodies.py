@@ -404,4 +404,7 @@ def element_deflection(name: str, given, between, direction) -> sp.Expr:
         a, b = between
     except (TypeError, ValueError):
         raise ModelError(f"element {name!r}: between= must be a pair (point_a, point_b), got {between!r}") from None
+    if a is b:
+        raise ModelError(f"element {name!r}: between= names the same point twice ({a!r}): an element between a point "
+                         f"and itself never deflects; give two different points")
     return deflection(a, b, direction)

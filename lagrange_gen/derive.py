@@ -18,7 +18,7 @@ import sympy as sp
 
 from .constraints import eliminate
 from .eom import EOM, ElementTerms, LoadTerms, Removed
-from .errors import ModelError
+from .errors import DerivationError, ModelError
 from .model import ElementForce, Model
 from .quadratic import form_rows
 from .reduce import classify_massless
@@ -156,6 +156,15 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
     if check_mass is None:
         check_mass = bool(getattr(model, "check_mass", True))
     eom = classify_massless(eom, check_mass=check_mass)
+    if not eom.q:
+        gone = ", ".join(getattr(r.coordinate.func, '__name__', str(r.coordinate)) for r in eom.removed if r.reason != "constraint")
+        why = ("it has no kinetic energy (model.kinetic_energy is 0) and no damping"
+               if model.kinetic_energy == 0 else "no coordinate has inertia or damping")
+        raise DerivationError(
+            f"model {model.name!r} has no equation of motion left: {why}, so every coordinate ({gone}) was removed "
+            f"as massless and static. Give the kinetic energy (model.kinetic_energy = ..., or Body objects) or "
+            f"damping to the coordinates that move"
+        )
     eom.notes = eom.notes + (f"derived in {time.perf_counter() - t0:.3f} s",)
     return eom
 

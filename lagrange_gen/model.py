@@ -583,6 +583,10 @@ class Model:
                 )
             d = self._checked(deflection, f"element {name!r} deflection")
             self._position_only(d, f"element {name!r}: its deflection", "d(q, inputs, t)")
+            if d == 0:
+                raise ModelError(f"element {name!r}: its deflection is identically 0 (the same point at both ends, "
+                                 f"or terms that cancel), so the element would never act; check between= or "
+                                 f"deflection=")
             k = self._checked(stiffness, f"element {name!r} stiffness") if stiffness is not None else None
             c = self._checked(damping, f"element {name!r} damping") if damping is not None else None
             law = None

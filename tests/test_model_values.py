@@ -92,3 +92,42 @@ def test_a_model_without_nonfinite_numbers_derives_as_before():
     m.element("g", deflection=y, stiffness=3 * k)
     eom = lg.derive(m)
     assert np.allclose(np.array(eom.K.subs({k: 1.0}), dtype=float), [[1, -1], [-1, 4]])
+
+
+# ------------------------------------------------------------------ degenerate models (item 14)
+def test_a_model_with_elements_and_no_kinetic_energy_is_refused():
+    m = Model("nokin")
+    k = m.parameter("k", 1.0)
+    x = m.coordinates("x")
+    m.element("s", deflection=x, stiffness=k)
+    with pytest.raises(ModelError, match=r"model 'nokin' has no equation of motion left: it has no kinetic energy "
+                                         r"\(model.kinetic_energy is 0\) and no damping, so every coordinate \(x\)"):
+        lg.derive(m)
+
+
+def test_a_model_of_dampers_only_still_derives_as_half_dof():
+    m = Model("halfonly")
+    k, c = m.parameters(k=1.0, c=2.0)
+    x = m.coordinates("x")
+    m.element("s", deflection=x, stiffness=k, damping=c)
+    eom = lg.derive(m)
+    assert len(eom.half_dof) == 1 and len(eom.full_dof) == 0
+
+
+def test_an_element_between_a_point_and_itself_is_refused():
+    m, b = _body()
+    p = b.point(1, 0, 0)
+    with pytest.raises(ModelError, match=r"element 'e': between= names the same point twice"):
+        m.element("e", between=(p, p), direction="z", stiffness=1)
+    with pytest.raises(ModelError, match=r"element 'f': its deflection is identically 0"):
+        m.element("f", between=(p, b.point(1, 0, 0)), direction="z", stiffness=1)
+    assert "e" not in m.names and "f" not in m.names
+
+
+def test_negative_damper_slopes_are_refused_unless_asked():
+    table = dict(knees=(-0.1, 0.1), slopes=(19025.0, -1000.0, 19163.0), offsets=(2002.5, 0.0, -2016.3))
+    with pytest.raises(ModelError, match=r"slopes\[1\] = -1000 N/\(m/s\) is negative \(between knees 1 and 2\): "
+                                         r"there the damper would feed energy"):
+        lg.components.PiecewiseLinearDamper(**table)
+    law = lg.components.PiecewiseLinearDamper(**table, negative_slopes=True)
+    assert law.slopes[1] == -1000.0

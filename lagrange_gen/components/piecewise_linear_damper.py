@@ -55,6 +55,10 @@ class PiecewiseLinearDamper(ForceLaw):
         Relative tolerance of the continuity check, on the larger of the two forces at a knee
         (tables print rounded values; at a knee where both forces are near zero, on 1e-9 times
         the table's force scale); default 1e-6.
+    negative_slopes : bool
+        Accept a negative slope (default False: refused).  On such a range the force grows
+        with the velocity in the direction of the motion, so the damper feeds energy in; set
+        True only for a characteristic that really has one (a fitted or measured table).
 
     Notes
     -----
@@ -73,6 +77,7 @@ class PiecewiseLinearDamper(ForceLaw):
     velocity_unit: str = "m/s"
     force_unit: str = "N"
     rtol: float = 1e-6
+    negative_slopes: bool = False
     name: ClassVar[str] = "piecewise_linear_damper"
     units: ClassVar[dict[str, str]] = {"knees": "m/s", "slopes": "N*s/m", "offsets": "N"}
 
@@ -90,6 +95,15 @@ class PiecewiseLinearDamper(ForceLaw):
             raise ModelError(f"{where}: the knees must be strictly increasing, got {list(k)}")
         if not (isinstance(self.rtol, (int, float)) and 0 <= self.rtol < 1):
             raise ModelError(f"{where}: rtol must be a number in [0, 1), got {self.rtol!r}")
+        neg = [i for i, x in enumerate(a) if x < 0]
+        if neg and not self.negative_slopes:
+            i = neg[0]
+            rng = ("below the first knee" if i == 0 else "above the last knee" if i == len(k)
+                   else f"between knees {i} and {i + 1}")
+            raise ModelError(f"{where}: slopes[{i}] = {a[i]:g} {self.force_unit}/({self.velocity_unit}) is negative "
+                             f"({rng}): there the damper would feed energy into the motion instead of dissipating it; "
+                             f"fix the table, or pass negative_slopes=True if the characteristic really has it")
+        self.negative_slopes = bool(self.negative_slopes)
         self.knees = tuple(x * fv for x in k)
         self.slopes = tuple(x * ff / fv for x in a)
         self.offsets = tuple(x * ff for x in b)
