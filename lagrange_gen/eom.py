@@ -346,10 +346,10 @@ class EOM:
 
         See :func:`lagrange_gen.params.parameter_vector` (a full vector is accepted too).
         """
-        from .params import parameter_vector
+        from .params import parameter_vector, rules_of
 
         return parameter_vector([p.name for p in self.params], [self.defaults[p] for p in self.params], params,
-                                self.name).tolist()
+                                self.name, rules=None if params is None else rules_of(self)).tolist()
 
     def __repr__(self) -> str:
         return f"EOM({self.name!r}: {len(self.full_dof)} DOF + {len(self.half_dof)} half DOF, {len(self.removed)} coordinates removed)"

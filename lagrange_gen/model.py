@@ -190,6 +190,9 @@ class Model:
         self._constraints: list[tuple[sp.Function, sp.Expr]] = []
         self.outputs: dict[str, sp.Expr] = {}
         self._quadratic: list[QuadraticForm] = []
+        #: ``(expression, what)``: parameter expressions the model needs > 0 (a component quantity
+        #: given as a parameter); checked at the defaults here, at run time by lagrange_gen.params
+        self.requirements: list[tuple[sp.Expr, str]] = []
         self.source: str | None = None
         self.check_mass: bool = True
 
@@ -607,6 +610,13 @@ class Model:
                     law = force
                 law = self._checked(law, f"element {name!r} force law", extra={dsym, vsym})
                 args = (dsym, vsym)
+                needs = [(self._checked(e, f"element {name!r}: {what}"), f"the {what} of element {name!r}")
+                         for what, e in (force.requirements() if callable(getattr(force, "requirements", None))
+                                         else ())]
+                for e, what in needs:
+                    val = e.xreplace({p.symbol: sp.Float(p.value) for p in self._params.values()})
+                    if val.is_number and not float(val) > 0:
+                        raise ModelError(f"{what} ({e}) must be > 0, got {float(val):g} at the parameter defaults")
             for what, ex in (("stiffness", k), ("damping", c)):
                 if ex is not None and ex.atoms(AppliedUndef):
                     raise ModelError(f"element {name!r}: the {what} must be a parameter expression, not depend on coordinates or inputs; use force= for a nonlinear law")
@@ -614,6 +624,8 @@ class Model:
             del self._names[name]
             raise
         self.elements[name] = Element(name, d, k, c, law, args)
+        if force is not None:
+            self.requirements.extend(needs)
         return self.force_of(name)
 
     def force_of(self, name: str) -> sp.Expr:

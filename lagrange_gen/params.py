@@ -3,9 +3,16 @@
 :meth:`lagrange_gen.eom.EOM.parameter_vector` and :meth:`lagrange_gen.system.System.param_vector`
 are thin calls into :func:`parameter_vector`, so both accept the same spellings and refuse the
 same mistakes with the same messages.
+
+Run-time values are held to the rules of the defaults (:class:`ParameterRules`, built once per
+EOM by :func:`rules_of`): finite, inside the declared bounds, and > 0 where the model needs a
+positive value: a mass or inertia (a parameter that a diagonal entry of the mass matrix at
+``q = 0`` holds linearly, with a positive default) and a component quantity declared > 0 but
+given as a parameter (``PolachCreep(Q=Q_w)``, :meth:`lagrange_gen.components.ForceLaw.requirements`).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -13,7 +20,7 @@ import numpy as np
 from .errors import ModelError
 from .numbers import finite
 
-__all__ = ["parameter_vector"]
+__all__ = ["parameter_vector", "ParameterRules", "rules_of"]
 
 
 def _key(k: Any) -> str:
@@ -21,8 +28,110 @@ def _key(k: Any) -> str:
     return k if isinstance(k, str) else getattr(k, "name", str(k))
 
 
+@dataclass
+class ParameterRules:
+    """What a run-time parameter value must satisfy, as the defaults do.
+
+    Attributes
+    ----------
+    bounds : dict
+        ``{name: (low, high)}``: the declared bounds (SI, closed; +-inf for a missing side).
+    positive : dict
+        ``{name: why}``: parameters that must be > 0 (a mass or inertia, a component quantity).
+    expressions : list
+        ``(expression, why)``: parameter expressions that must be > 0 (a component quantity
+        given as an expression of several parameters).
+    """
+
+    bounds: dict = field(default_factory=dict)
+    positive: dict = field(default_factory=dict)
+    expressions: list = field(default_factory=list)
+
+    def check(self, names: Sequence[str], p: np.ndarray, defaults: np.ndarray, model: str) -> None:
+        """Raise :class:`ModelError` naming the first value (differing from its default) that breaks a rule."""
+        changed = np.flatnonzero(p != defaults)
+        if changed.size == 0:
+            return
+        for i in changed.tolist():
+            name, v = names[i], float(p[i])
+            lo, hi = self.bounds.get(name, (-np.inf, np.inf))
+            if not lo <= v <= hi:
+                raise ModelError(f"parameter {name!r} = {v:g} lies outside its declared bounds ({lo:g}, {hi:g}) (SI) "
+                                 f"of model {model!r}; the defaults and every run-time value must lie within them")
+            why = self.positive.get(name)
+            if why is not None and not v > 0:
+                raise ModelError(f"parameter {name!r} = {v:g} must be > 0: it is {why} (default "
+                                 f"{float(defaults[i]):g}), as the defaults are checked")
+        if self.expressions:
+            import sympy as sp
+
+            moved = {names[i] for i in changed.tolist()}
+            values = {sp.Symbol(n): float(x) for n, x in zip(names, p)}
+            for expr, why in self.expressions:
+                if {s.name for s in expr.free_symbols} & moved:
+                    val = expr.xreplace(values)
+                    if val.is_number and not float(val) > 0:
+                        raise ModelError(f"{why} = {expr} must be > 0, got {float(val):g} with the run-time "
+                                         f"parameters of model {model!r}; give values that keep it positive")
+
+
+def rules_of(eom) -> ParameterRules:
+    """The :class:`ParameterRules` of an EOM (built on first use, kept in its cache)."""
+    cache = getattr(eom, "_cache", None)
+    hit = cache.get("parameter_rules") if cache is not None else None
+    if hit is not None:
+        return hit
+    rules = ParameterRules()
+    for name, info in (getattr(eom, "parameter_info", None) or {}).items():
+        if info.bounds is not None:
+            rules.bounds[name] = tuple(info.bounds)
+    rules.positive.update(_mass_parameters(eom))
+    for expr, why in getattr(getattr(eom, "model", None), "requirements", ()):
+        if len(expr.free_symbols) == 1 and expr.is_Symbol:
+            rules.positive.setdefault(expr.name, why)
+        else:
+            rules.expressions.append((expr, why))
+    if cache is not None:
+        cache["parameter_rules"] = rules
+    return rules
+
+
+def _mass_parameters(eom) -> dict[str, str]:
+    """Parameters that a diagonal entry of ``M`` at ``q = 0`` holds linearly, with a positive default.
+
+    ``m`` in ``m l**2`` or ``I + m h**2`` is a mass or inertia; ``l`` and ``h`` (squared) are not.
+    """
+    import sympy as sp
+
+    mass = getattr(eom, "mass", None)
+    if mass is None or not hasattr(eom, "qs"):
+        return {}
+    zero = {s: 0 for s in eom.qs}
+    defaults = {p: float(v) for p, v in eom.defaults.items()}
+    out: dict[str, str] = {}
+    coords = [c.func.__name__ for c in eom.q]
+    for i in range(mass.shape[0]):
+        e = mass[i, i]
+        if e == 0:
+            continue
+        e = e.xreplace(zero)
+        for p in sorted(e.free_symbols & set(defaults), key=str):
+            if p.name in out or not defaults[p] > 0:
+                continue
+            try:
+                poly = sp.Poly(sp.expand(e), p)
+            except sp.PolynomialError:
+                continue
+            if poly.degree() != 1:
+                continue
+            coef = poly.coeff_monomial(p).xreplace({k: sp.Float(v) for k, v in defaults.items()})
+            if coef.is_number and float(coef) > 0:
+                out[p.name] = f"a mass or inertia (of coordinate {coords[i]} in the mass matrix)"
+    return out
+
+
 def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarray, params: Any = None,
-                     model: str = "the model") -> np.ndarray:
+                     model: str = "the model", rules: ParameterRules | None = None) -> np.ndarray:
     """The parameter vector ordered as ``names``: ``defaults`` overridden by ``params``.
 
     Parameters
@@ -36,6 +145,9 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
         of ``len(names)`` values; None gives the defaults.
     model : str
         Model name, for the messages.
+    rules : ParameterRules, optional
+        The rules of the defaults (:func:`rules_of`); values that differ from the defaults are
+        checked against them.
 
     Returns
     -------
@@ -63,6 +175,8 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
         bad = [names[i] for i in np.flatnonzero(~np.isfinite(p))]
         if bad:
             raise ModelError(f"parameter(s) {', '.join(bad)} are not finite")
+        if rules is not None:
+            rules.check(names, p, base, model)
         return p.copy()
     index = {n: i for i, n in enumerate(names)}
     for k, v in params.items():
@@ -71,4 +185,6 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
         if i is None:
             raise ModelError(f"unknown parameter {key!r} for model {model!r}; parameters: {', '.join(names) or 'none'}")
         base[i] = finite(v, f"parameter {key!r}: value")
+    if rules is not None:
+        rules.check(names, base, np.array(defaults, dtype=float).reshape(-1), model)
     return base

@@ -17,7 +17,7 @@ from typing import Any, Callable, Generic, Mapping, TypeVar
 import numpy as np
 
 from .eom import EOM
-from .params import parameter_vector
+from .params import parameter_vector, rules_of
 
 __all__ = ["System", "PerSystem"]
 
@@ -95,7 +95,8 @@ class System:
         ``params`` maps names (or parameter Symbols) to values, or is a full vector
         (:func:`lagrange_gen.params.parameter_vector`).
         """
-        return parameter_vector(self.params, self.defaults, params, self.name)
+        return parameter_vector(self.params, self.defaults, params, self.name,
+                                rules=None if params is None else rules_of(self.eom))
 
     def rhs(self, t: float, x, params=None, w=None, wd=None, wdd=None) -> np.ndarray:
         """``x' = [q', q''_f]`` at one point (convenience; inputs default to zero)."""

@@ -231,9 +231,9 @@ class LinearPoint:
 
     def param_vector(self, params: Mapping | None = None) -> np.ndarray:
         """Defaults overridden by ``params`` (validated: unknown names raise :class:`ModelError`)."""
-        from ..params import parameter_vector
+        from ..params import parameter_vector, rules_of
 
-        return parameter_vector(self.names, self._defaults, params, self.eom.name)
+        return parameter_vector(self.names, self._defaults, params, self.eom.name, rules=rules_of(self.eom))
 
     def with_params(self, params: Mapping | None) -> "LinearPoint":
         """A copy with other base parameters (sharing the evaluator and the lambdified matrices)."""

@@ -28,7 +28,9 @@ Adding a law
 """
 from __future__ import annotations
 
+import functools
 import importlib
+from contextvars import ContextVar
 import pkgutil
 from dataclasses import fields, is_dataclass
 from typing import Any, ClassVar
@@ -43,6 +45,8 @@ __all__ = ["ForceLaw", "register", "available", "get", "quantity", "table_factor
            "Component", "register_component", "available_components", "get_component"]
 
 _REGISTRY: dict[str, type["ForceLaw"]] = {}
+_POSITIVE: ContextVar[list | None] = ContextVar("lagrange_gen_positive_quantities", default=None)
+"""While a law is constructed: the symbolic quantities it asked to be > 0 (``(where, expr)``)."""
 _COMPONENTS: dict[str, type["Component"]] = {}
 
 
@@ -82,6 +86,15 @@ class ForceLaw:
     def parameters(self) -> dict[str, Any]:
         """The law's parameters in SI (numbers or sympy expressions), by field name."""
         return {f.name: getattr(self, f.name) for f in fields(self)}  # type: ignore[arg-type]
+
+    def requirements(self) -> tuple[tuple[str, sp.Expr], ...]:
+        """``(where, expression)`` of each symbolic parameter this law needs > 0.
+
+        A number is checked when the law is made; a sympy expression (a model parameter) has no
+        value yet, so :meth:`lagrange_gen.Model.element` checks it at the model's defaults and
+        the run-time parameter check (:mod:`lagrange_gen.params`) at every run-time value.
+        """
+        return getattr(self, "_positive", ())
 
     def evaluate(self, d, v=0.0):
         """Evaluate the law numerically (numpy broadcasting) at deflections ``d``, rates ``v``.
@@ -128,7 +141,28 @@ def register(cls: type[ForceLaw]) -> type[ForceLaw]:
     if not is_dataclass(cls):
         raise ModelError(f"force law {cls.__name__} must be a dataclass (its fields are its parameters)")
     _REGISTRY[key] = cls
+    if getattr(cls, "__post_init__", None) is not None:
+        cls.__post_init__ = _collecting(cls.__post_init__)
     return cls
+
+
+def _collecting(post):
+    """``__post_init__`` that records the symbolic quantities :func:`quantity` was asked to keep > 0."""
+    if getattr(post, "_collects", False):
+        return post
+
+    @functools.wraps(post)
+    def wrapped(self) -> None:
+        box: list = []
+        token = _POSITIVE.set(box)
+        try:
+            post(self)
+        finally:
+            _POSITIVE.reset(token)
+        self._positive = tuple(box)
+
+    wrapped._collects = True
+    return wrapped
 
 
 def available() -> tuple[str, ...]:
@@ -275,7 +309,11 @@ def quantity(value, si_unit: str, where: str, positive: bool = False):
     if isinstance(value, sp.Basic) and not value.is_number:
         if not isinstance(value, sp.Expr):
             raise ModelError(f"{where}: expected a number or a sympy expression, got {value!r}")
-        return check_finite_expr(value, where)
+        check_finite_expr(value, where)
+        box = _POSITIVE.get()
+        if positive and box is not None:   # checked at the model's defaults and at run time (requirements())
+            box.append((where, value))
+        return value
     unit = None
     if isinstance(value, tuple):
         if len(value) != 2 or not isinstance(value[1], str):

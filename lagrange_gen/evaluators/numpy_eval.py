@@ -18,7 +18,7 @@ from typing import Any, Mapping
 import numpy as np
 import sympy as sp
 
-from ..params import parameter_vector
+from ..params import parameter_vector, rules_of
 from ..symbolic import T
 
 __all__ = ["NumpyEvaluator", "EVALUATOR"]
@@ -101,7 +101,8 @@ class NumpyEvaluator:
 
     def param_vector(self, params: Mapping[Any, float] | np.ndarray | None = None) -> np.ndarray:
         """Defaults overridden by ``params``."""
-        return parameter_vector(self.params, self.defaults, params, self.name)
+        return parameter_vector(self.params, self.defaults, params, self.name,
+                                rules=None if params is None else rules_of(self.eom))
 
     # ------------------------------------------------------------------ batched core
     def _call_args(self, t, q, u, w, wd, wdd, P) -> list:
