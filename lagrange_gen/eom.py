@@ -22,7 +22,8 @@ import sympy as sp
 
 from .errors import ModelError
 from .symbolic import T, SymbolTable
-from .backend import to_fast, to_sympy
+from .backend import smooth_pieces, to_fast, to_sympy
+from .kinks import on_a_kink, one_sided
 
 __all__ = ["EOM", "ElementTerms", "LoadTerms", "Removed"]
 
@@ -197,6 +198,22 @@ class EOM:
         qf = [to_fast(s) for s in qs]
         uf = [to_fast(s) for s in us]
         states = set(qs) | set(us)
+        origin = {**at0, **{p: sp.Float(v) for p, v in self.defaults.items()}}
+        kinks: list = []
+
+        def slope(ff, xf, x, row_on_kink, what):
+            d = ff.diff(xf)
+            if row_on_kink:
+                ds = to_sympy(d)
+                sides = one_sided(ds, x, at0, origin) if ds.has(sp.Piecewise) else None
+                if sides is not None:
+                    right, left = sides
+                    if right == left or sp.expand(right - left) == 0:
+                        return right
+                    kinks.append((what, right.xreplace(origin), left.xreplace(origin)))
+                    return (right + left) / 2
+            return to_sympy(d.xreplace(at0f))
+
         for i in range(n):
             fi = f[i]
             if fi == 0:
@@ -205,16 +222,30 @@ class EOM:
             if not syms:
                 continue
             ff = to_fast(fi)
+            kinked = fi.has(sp.Piecewise, sp.Max, sp.Min, sp.Abs, sp.sign, sp.Heaviside) and \
+                on_a_kink(smooth_pieces(fi), origin)
             for j in range(n):
                 if qs[j] in syms:
-                    K[i, j] = -to_sympy(ff.diff(qf[j]).xreplace(at0f))
+                    K[i, j] = -slope(ff, qf[j], qs[j], kinked, f"K[{self._name(i)}, {self._name(j)}]")
                 if us[j] in syms:
-                    C[i, j] = -to_sympy(ff.diff(uf[j]).xreplace(at0f))
+                    C[i, j] = -slope(ff, uf[j], us[j], kinked, f"C[{self._name(i)}, {self._name(j)}]")
         Q = f.xreplace(zero)
         lin = {"M": M, "C": C, "K": K, "Q": Q.applyfunc(self.table.to_user)}
         self._cache["lin"] = lin
+        if kinks:
+            shown = "; ".join(f"{w}: {0.0 - float(r):.6g} from above, {0.0 - float(l):.6g} from below" for w, r, l in kinks[:3])
+            warnings.warn(
+                f"the linearisation of {self.name!r} about q = q' = 0 lies on a kink of a non-smooth force "
+                f"(Max, Min, Abs or Piecewise) whose one-sided derivatives differ: {shown}"
+                f"{' ...' if len(kinks) > 3 else ''}; eom.K and eom.C hold the mean of the two sides there "
+                f"(the motion about q = 0 is not linear; simulate it, or linearise about another point)",
+                stacklevel=4,
+            )
         self._warn_if_not_equilibrium(f.xreplace(at0))
         return lin
+
+    def _name(self, i: int) -> str:
+        return getattr(self.q[i].func, "__name__", str(self.q[i]))
 
     def _warn_if_not_equilibrium(self, f0: sp.Matrix) -> None:
         """Warn when q = q' = 0 (inputs at zero) is not an equilibrium of a nonlinear model.

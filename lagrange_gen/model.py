@@ -20,6 +20,7 @@ from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
 from .numbers import check_finite_expr, finite
+from .params import law_requirements
 from .quadratic import QuadraticForm, parse_matrix
 from .symbolic import dependence
 from .units import same_dimension, si_factor
@@ -190,9 +191,10 @@ class Model:
         self._constraints: list[tuple[sp.Function, sp.Expr]] = []
         self.outputs: dict[str, sp.Expr] = {}
         self._quadratic: list[QuadraticForm] = []
-        #: ``(expression, what)``: parameter expressions the model needs > 0 (a component quantity
-        #: given as a parameter); checked at the defaults here, at run time by lagrange_gen.params
-        self.requirements: list[tuple[sp.Expr, str]] = []
+        #: ``(expression, what, strict)``: parameter expressions the model needs > 0 (strict) or >= 0 (a
+        #: component quantity given as a parameter); checked at the defaults here, at run time by
+        #: lagrange_gen.params
+        self.requirements: list[tuple[sp.Expr, str, bool]] = []
         self.source: str | None = None
         self.check_mass: bool = True
 
@@ -610,13 +612,7 @@ class Model:
                     law = force
                 law = self._checked(law, f"element {name!r} force law", extra={dsym, vsym})
                 args = (dsym, vsym)
-                needs = [(self._checked(e, f"element {name!r}: {what}"), f"the {what} of element {name!r}")
-                         for what, e in (force.requirements() if callable(getattr(force, "requirements", None))
-                                         else ())]
-                for e, what in needs:
-                    val = e.xreplace({p.symbol: sp.Float(p.value) for p in self._params.values()})
-                    if val.is_number and not float(val) > 0:
-                        raise ModelError(f"{what} ({e}) must be > 0, got {float(val):g} at the parameter defaults")
+                needs = law_requirements(name, force, law, {p.symbol: sp.Float(p.value) for p in self._params.values()})
             for what, ex in (("stiffness", k), ("damping", c)):
                 if ex is not None and ex.atoms(AppliedUndef):
                     raise ModelError(f"element {name!r}: the {what} must be a parameter expression, not depend on coordinates or inputs; use force= for a nonlinear law")

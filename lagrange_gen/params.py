@@ -37,10 +37,11 @@ class ParameterRules:
     bounds : dict
         ``{name: (low, high)}``: the declared bounds (SI, closed; +-inf for a missing side).
     positive : dict
-        ``{name: why}``: parameters that must be > 0 (a mass or inertia, a component quantity).
+        ``{name: (why, strict)}``: parameters that must be > 0 (``strict``) or >= 0 (a mass or
+        inertia, a component quantity).
     expressions : list
-        ``(expression, why)``: parameter expressions that must be > 0 (a component quantity
-        given as an expression of several parameters).
+        ``(expression, why, strict)``: parameter expressions that must be > 0 or >= 0 (a
+        component quantity given as an expression of several parameters).
     """
 
     bounds: dict = field(default_factory=dict)
@@ -58,21 +59,21 @@ class ParameterRules:
             if not lo <= v <= hi:
                 raise ModelError(f"parameter {name!r} = {v:g} lies outside its declared bounds ({lo:g}, {hi:g}) (SI) "
                                  f"of model {model!r}; the defaults and every run-time value must lie within them")
-            why = self.positive.get(name)
-            if why is not None and not v > 0:
-                raise ModelError(f"parameter {name!r} = {v:g} must be > 0: it is {why} (default "
-                                 f"{float(defaults[i]):g}), as the defaults are checked")
+            why, strict = self.positive.get(name, (None, True))
+            if why is not None and not (v > 0 if strict else v >= 0):
+                raise ModelError(f"parameter {name!r} = {v:g} must be {'>' if strict else '>='} 0: it is {why} "
+                                 f"(default {float(defaults[i]):g}), as the defaults are checked")
         if self.expressions:
             import sympy as sp
 
             moved = {names[i] for i in changed.tolist()}
             values = {sp.Symbol(n): float(x) for n, x in zip(names, p)}
-            for expr, why in self.expressions:
+            for expr, why, strict in self.expressions:
                 if {s.name for s in expr.free_symbols} & moved:
                     val = expr.xreplace(values)
-                    if val.is_number and not float(val) > 0:
-                        raise ModelError(f"{why} = {expr} must be > 0, got {float(val):g} with the run-time "
-                                         f"parameters of model {model!r}; give values that keep it positive")
+                    if val.is_number and not (float(val) > 0 if strict else float(val) >= 0):
+                        raise ModelError(f"{why} ({expr}) must be {'>' if strict else '>='} 0, got {float(val):g} "
+                                         f"with the run-time parameters of model {model!r}")
 
 
 def rules_of(eom) -> ParameterRules:
@@ -86,17 +87,19 @@ def rules_of(eom) -> ParameterRules:
         if info.bounds is not None:
             rules.bounds[name] = tuple(info.bounds)
     rules.positive.update(_mass_parameters(eom))
-    for expr, why in getattr(getattr(eom, "model", None), "requirements", ()):
-        if len(expr.free_symbols) == 1 and expr.is_Symbol:
-            rules.positive.setdefault(expr.name, why)
+    for expr, why, strict in getattr(getattr(eom, "model", None), "requirements", ()):
+        if expr.is_Symbol:
+            old = rules.positive.get(expr.name)
+            if old is None or (strict and not old[1]):
+                rules.positive[expr.name] = (why, strict)
         else:
-            rules.expressions.append((expr, why))
+            rules.expressions.append((expr, why, strict))
     if cache is not None:
         cache["parameter_rules"] = rules
     return rules
 
 
-def _mass_parameters(eom) -> dict[str, str]:
+def _mass_parameters(eom) -> dict[str, tuple[str, bool]]:
     """Parameters that a diagonal entry of ``M`` at ``q = 0`` holds linearly, with a positive default.
 
     ``m`` in ``m l**2`` or ``I + m h**2`` is a mass or inertia; ``l`` and ``h`` (squared) are not.
@@ -108,7 +111,7 @@ def _mass_parameters(eom) -> dict[str, str]:
         return {}
     zero = {s: 0 for s in eom.qs}
     defaults = {p: float(v) for p, v in eom.defaults.items()}
-    out: dict[str, str] = {}
+    out: dict[str, tuple[str, bool]] = {}
     coords = [c.func.__name__ for c in eom.q]
     for i in range(mass.shape[0]):
         e = mass[i, i]
@@ -126,7 +129,45 @@ def _mass_parameters(eom) -> dict[str, str]:
                 continue
             coef = poly.coeff_monomial(p).xreplace({k: sp.Float(v) for k, v in defaults.items()})
             if coef.is_number and float(coef) > 0:
-                out[p.name] = f"a mass or inertia (of coordinate {coords[i]} in the mass matrix)"
+                out[p.name] = (f"a mass or inertia (of coordinate {coords[i]} in the mass matrix)", True)
+    return out
+
+
+def law_requirements(element: str, law_obj: Any, law: Any, defaults: Mapping) -> list[tuple[Any, str, bool]]:
+    """The sign requirements of an element's force law, checked at the model's defaults.
+
+    ``law_obj.requirements()`` (:meth:`lagrange_gen.components.ForceLaw.requirements`) names the
+    quantities the law needs positive but that were given as parameter expressions.  One whose
+    zero makes the law singular (``Q`` and ``V`` of Polach's law divide) must be > 0; one whose
+    zero only switches the force off (a contact stiffness) must be >= 0, as a model may disable
+    a contact with a zero default.
+
+    Returns
+    -------
+    list of (expression, why, strict)
+
+    Raises
+    ------
+    ModelError
+        When a requirement fails at ``defaults`` (``{Symbol: sympy Float}``).
+    """
+    import sympy as sp
+
+    from .numbers import nonfinite_in
+
+    reqs = law_obj.requirements() if callable(getattr(law_obj, "requirements", None)) else ()
+    out = []
+    for what, expr in reqs:
+        why = f"the {what} of element {element!r}"
+        try:
+            strict = bool(nonfinite_in(sp.sympify(law).subs(expr, 0)))
+        except (TypeError, ValueError, ZeroDivisionError):
+            strict = True
+        val = expr.xreplace(dict(defaults))
+        if val.is_number and not (float(val) > 0 if strict else float(val) >= 0):
+            raise ModelError(f"{why} ({expr}) must be {'>' if strict else '>='} 0, got {float(val):g} at the "
+                             f"parameter defaults")
+        out.append((expr, why, strict))
     return out
 
 
