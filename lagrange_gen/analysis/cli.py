@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import DataError
 
-__all__ = ["add_arguments", "main", "parse_sweep", "load_eom"]
+__all__ = ["add_arguments", "main", "parse_sweep", "load_eom", "positive_hz"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,8 +32,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="sweep one parameter, e.g. V=10:60:2 (HI included)")
     parser.add_argument("--plot", metavar="FILE", default=None, help="write a figure (PNG/PDF/SVG)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    parser.add_argument("--fmax", type=float, default=None, help="list/plot only modes up to this natural frequency (Hz)")
+    parser.add_argument("--fmax", type=positive_hz, default=None,
+                        help="list/plot only modes up to this natural frequency (Hz, > 0)")
     parser.add_argument("--q0", default=None, help="start of the equilibrium search: n comma-separated values")
+
+
+def positive_hz(text: str) -> float:
+    """An ``--fmax`` value: a finite frequency > 0 in Hz (argparse names the option on error)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (Hz)") from None
+    if not (np.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite frequency > 0 (Hz): it keeps the modes up to it")
+    return v
 
 
 def parse_sweep(text: str) -> tuple[str, np.ndarray]:
@@ -102,7 +114,7 @@ def main(args: argparse.Namespace) -> int:
     """Print the modes (or the sweep); 0 on success."""
     from ..cli import _parse_params
     from .modes import LinearPoint, mode_table
-    from .stability import eigen_sweep, plot_sweep
+    from .stability import STABILITY_RTOL, eigen_sweep, plot_sweep
 
     params = _parse_params(args.params)
     sweep = parse_sweep(args.sweep) if args.sweep else None
@@ -139,7 +151,7 @@ def main(args: argparse.Namespace) -> int:
                 print(f"{v:10.4g}  (no modes)")
                 continue
             m = min(ms, key=lambda mm: mm.damping_ratio)
-            flag = "  UNSTABLE" if m.eigenvalue.real > 0 else ""
+            flag = "  UNSTABLE" if m.eigenvalue.real > STABILITY_RTOL * abs(m.eigenvalue) else ""
             print(f"{v:10.4g}  {m.damping_ratio:9.4f}  {m.frequency:9.4g}  {m.eigenvalue.real:10.4g}  {m.name}{flag}")
     if args.plot:
         plot_sweep(sw, args.plot, fmax=fmax, title=f"{eom.name}: modes against {name}")

@@ -20,7 +20,8 @@ import json
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, ModelError
+from .cli import positive_hz
 
 __all__ = ["add_arguments", "main", "parse_range"]
 
@@ -34,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--grid", type=int, default=41, help="grid points that bracket the first crossing (default 41)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--plot", metavar="FILE", default=None, help="figure of the modes against speed")
-    parser.add_argument("--fmax", type=float, default=None, help="plot only modes up to this frequency (Hz)")
+    parser.add_argument("--fmax", type=positive_hz, default=None, help="plot only modes up to this frequency (Hz, > 0)")
     parser.add_argument("--nonlinear", metavar="COORD", default=None,
                         help="also the nonlinear critical speed by ramp-down from HI to LO (compiles the model), "
                              "watching coordinate COORD")
@@ -56,6 +57,26 @@ def parse_range(text: str) -> tuple[float, float]:
     return lo, hi
 
 
+#: Sampling step (s) of the ramp-down runs.
+RAMP_DT = 0.01
+
+
+def _check_ramp(args: argparse.Namespace) -> None:
+    """Refuse ramp options that cannot give an amplitude, naming the option."""
+    from .stability import MIN_SAMPLES
+
+    if args.steps < 1:
+        raise DataError(f"--steps must be >= 1, got {args.steps}")
+    for opt, val in (("--segment", args.segment), ("--settle", args.settle)):
+        if not (np.isfinite(val) and val >= MIN_SAMPLES * RAMP_DT):
+            raise DataError(f"{opt} {val:g} s is shorter than {MIN_SAMPLES} steps of the ramp's {RAMP_DT:g} s sampling: "
+                            f"an amplitude needs several periods; give {opt} of a few seconds (default "
+                            f"{'2' if opt == '--segment' else '10'})")
+    if not (np.isfinite(args.kick) and args.kick != 0):
+        raise DataError(f"--kick must be a non-zero finite displacement of {args.nonlinear}, got {args.kick:g}: a "
+                        f"limit cycle needs a start")
+
+
 def main(args: argparse.Namespace) -> int:
     """Print the critical speed (or that there is none in the range); 0 on success."""
     from ..cli import _parse_params
@@ -70,17 +91,22 @@ def main(args: argparse.Namespace) -> int:
     eom = load_eom(args.model)
     lp = LinearPoint(eom, params)
     info: dict = {}
-    cs = critical_speed(lp, args.speed, (lo, hi), n_grid=args.grid, info=info)
+    if args.nonlinear:
+        _check_ramp(args)
+    try:
+        cs = critical_speed(lp, args.speed, (lo, hi), n_grid=args.grid, info=info)
+    except ModelError as exc:
+        if "is not finite" not in str(exc):
+            raise
+        raise DataError(f"--range {args.range_}: {exc}") from None
     ramp = None
     if args.nonlinear:
-        from .. import build
+        from ..build import build
         from .stability import nonlinear_critical_speed
 
-        if args.steps < 1 or args.segment <= 0 or args.settle <= 0:
-            raise DataError("--steps must be >= 1, --segment and --settle > 0")
         ramp = nonlinear_critical_speed(build(eom), args.speed, hi, lo, coordinate=args.nonlinear, params=params,
                                         perturbation={args.nonlinear: args.kick}, settle=args.settle,
-                                        segment=args.segment, step=(hi - lo) / args.steps)
+                                        segment=args.segment, step=(hi - lo) / args.steps, dt=RAMP_DT)
     if args.json:
         out = {"model": eom.name, "parameter": args.speed, "range": [lo, hi], "params": params}
         out.update(cs.as_dict() if cs is not None else {"speed": None, "reason": info.get("reason")})
@@ -99,7 +125,12 @@ def main(args: argparse.Namespace) -> int:
         print(f"linear critical speed of {eom.name}: {args.speed} = {cs.speed:.6g} m/s ({cs.speed * 3.6:.5g} km/h)")
         print(f"unstable mode: {m.frequency:.4g} Hz, {m.name}")
     if ramp is not None and not args.json:
-        if ramp.speed is None:
+        if ramp.reason == "no_cycle":
+            print(f"nonlinear (ramp-down {hi:g} -> {lo:g}, {ramp.coordinate}): no limit cycle at {args.speed} = {hi:g}: "
+                  f"the kick of {args.kick:g} decayed to {ramp.start_amplitude:.3g} in --settle {args.settle:g} s, so "
+                  f"there is no nonlinear critical speed to find (start above the linear critical speed, or kick "
+                  f"harder)")
+        elif ramp.speed is None:
             print(f"nonlinear (ramp-down {hi:g} -> {lo:g}, {ramp.coordinate}): the cycle did not die "
                   f"(start amplitude {ramp.start_amplitude:.3g})")
         else:

@@ -150,7 +150,7 @@ def modes_of(A: np.ndarray, M_ff: np.ndarray, coordinates: Sequence[str], full_i
         Mv = M_ff @ vel
         parts = np.real(np.conj(vel) * Mv)
         tot = float(parts.sum())
-        if tot > 1e-12 * float(np.sum(np.abs(vel) ** 2) * max(np.abs(M_ff).max(), 1e-300)) and tot > 0:
+        if tot > 1e-12 * float(np.sum(np.abs(vel) ** 2) * max(np.abs(M_ff).max(initial=0.0), 1e-300)) and tot > 0:
             energy = {coordinates[i]: float(p / tot) for i, p in zip(fi, parts)}
         else:
             a2 = np.abs(qv) ** 2
@@ -261,7 +261,14 @@ class LinearPoint:
         from ..linear import first_order_matrix, static_equilibrium
 
         p = self.param_vector({**self.base, **(over or {})})
-        M, C, K = self._matrices(p)
+        with np.errstate(all="ignore"):
+            M, C, K = self._matrices(p)
+        bad = [nm for nm, X in (("M", M), ("C", C), ("K", K)) if not np.all(np.isfinite(X))]
+        if bad:
+            at = ", ".join(f"{k} = {v:g}" for k, v in (over or {}).items()) or "the given parameters"
+            raise ModelError(f"the linearisation of {self.eom.name!r} at {at} is not finite ({', '.join(bad)} "
+                             f"{'hold' if len(bad) > 1 else 'holds'} NaN or infinite entries: a parameter value divides by zero there, as a speed V = 0 in a "
+                             f"creepage v/V); choose values away from it")
         n = len(self.coordinates)
         if self.linear or self.zero_is_rest:
             q = np.zeros(n)

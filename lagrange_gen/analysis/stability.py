@@ -23,7 +23,7 @@ from ..errors import ModelError
 from .modes import RIGID_TOL, LinearPoint, Mode, modes_of, rigid_threshold
 
 __all__ = ["EigenSweep", "eigen_sweep", "CriticalSpeed", "critical_speed", "max_real_part",
-           "RampDown", "nonlinear_critical_speed", "plot_sweep", "plot_ramp"]
+           "RampDown", "nonlinear_critical_speed", "plot_sweep", "plot_ramp", "STABILITY_RTOL", "stability_threshold"]
 
 
 @dataclass
@@ -98,12 +98,37 @@ def eigen_sweep(eom, parameter: str, values: Sequence[float], params: Mapping | 
     return EigenSweep(parameter, vals, eigs, mods)
 
 
+#: Real parts up to this fraction of the largest eigenvalue magnitude count as zero: the round-off
+#: of ``eig`` is ~ 1e-16 of it (an undamped model gives ``Re lambda = +-3.6e-16``), and a growth rate
+#: of 1e-9 of the fastest mode's frequency doubles an amplitude only over ~1e8 of its periods.
+STABILITY_RTOL = 1e-9
+
+#: Fewest samples of ``dt`` in a ramp-down segment (and in the settling run).
+MIN_SAMPLES = 4
+
+
+def stability_threshold(w: np.ndarray) -> float:
+    """The round-off scale of the real parts of eigenvalues ``w``: ``STABILITY_RTOL * max |lambda|``."""
+    return STABILITY_RTOL * float(np.abs(w).max()) if w.size else 0.0
+
+
 def max_real_part(lp: LinearPoint, parameter: str, value: float, rigid_tol: float = RIGID_TOL) -> float:
     """``g = max Re lambda`` of the non-rigid eigenvalues at ``parameter = value``."""
+    return _growth(lp, parameter, value, rigid_tol)[0]
+
+
+def _growth(lp: LinearPoint, parameter: str, value: float, rigid_tol: float) -> tuple[float, float]:
+    """``(max Re lambda, its round-off scale)`` of the non-rigid eigenvalues at ``parameter = value``."""
     A, _, _ = lp.state_matrix({parameter: float(value)})
     w = np.linalg.eigvals(A)
     w = w[np.abs(w) > rigid_threshold(A, rigid_tol)]
-    return float(w.real.max()) if w.size else -np.inf
+    return (float(w.real.max()), stability_threshold(w)) if w.size else (-np.inf, 0.0)
+
+
+def _excess(lp: LinearPoint, parameter: str, value: float, rigid_tol: float) -> float:
+    """``max Re lambda - tol``: > 0 only for a growth beyond round-off (the decisions' function)."""
+    g, tol = _growth(lp, parameter, value, rigid_tol)
+    return g - tol
 
 
 @dataclass
@@ -141,9 +166,10 @@ def critical_speed(eom, parameter: str = "V", bounds: tuple[float, float] = (1.0
                    evaluator=None, q0=None, info: dict | None = None) -> CriticalSpeed | None:
     """The linear critical speed: the lowest ``parameter`` in ``bounds`` where ``max Re lambda = 0``.
 
-    ``g(V) = max Re lambda(V)`` over the non-rigid eigenvalues of the linearisation about the
-    static equilibrium is sampled on ``n_grid`` equally spaced values; the first interval where
-    it changes sign from ``< 0`` to ``>= 0`` is refined by :func:`scipy.optimize.brentq` to
+    ``g(V) = max Re lambda(V) - tol(V)`` over the non-rigid eigenvalues of the linearisation about
+    the static equilibrium (``tol`` the eigenvalues' round-off scale, :func:`stability_threshold`) is
+    sampled on ``n_grid`` equally spaced values; the first interval where it changes sign from
+    ``<= 0`` to ``> 0`` is refined by :func:`scipy.optimize.brentq` to
     ``xtol`` (relative to the value).
 
     Parameters
@@ -181,15 +207,15 @@ def critical_speed(eom, parameter: str = "V", bounds: tuple[float, float] = (1.0
         raise ModelError(f"the range of {parameter!r} must be finite with lo < hi, got ({lo}, {hi})")
     info = info if info is not None else {}
     grid = np.linspace(lo, hi, max(int(n_grid), 2))
-    g_prev = max_real_part(lp, parameter, grid[0], rigid_tol)
-    if g_prev >= 0:
-        info.update(reason="unstable_at_lo", g_lo=g_prev)
+    g_prev, tol = _growth(lp, parameter, grid[0], rigid_tol)
+    if g_prev > tol:
+        info.update(reason="unstable_at_lo", g_lo=g_prev, tol=tol)
         return None
     for a, b in zip(grid[:-1], grid[1:]):
-        g_b = max_real_part(lp, parameter, b, rigid_tol)
-        if g_b >= 0:
-            vc = b if g_b == 0 else brentq(lambda s: max_real_part(lp, parameter, s, rigid_tol), a, b,
-                                           xtol=xtol * max(abs(b), 1.0), rtol=1e-12)
+        g_b, tol = _growth(lp, parameter, b, rigid_tol)
+        if g_b > tol:
+            vc = brentq(lambda s: _excess(lp, parameter, s, rigid_tol), a, b,
+                        xtol=xtol * max(abs(b), 1.0), rtol=1e-12)
             A, Mff, _ = lp.state_matrix({parameter: float(vc)})
             ms = modes_of(A, Mff, lp.coordinates, lp.full_index, labels, rigid_tol)
             mode = max(ms, key=lambda m: m.eigenvalue.real)
@@ -214,6 +240,12 @@ class RampDown:
         over the segment's second half.
     coordinate : str
         The observed coordinate.
+    start_amplitude : float
+        The amplitude after ``settle`` s at the start speed.
+    reason : str
+        ``"died"`` (``speed`` is the nonlinear critical speed), ``"survived"`` (the cycle lived down
+        to the lowest speed) or ``"no_cycle"`` (the perturbation decayed at the start speed: there
+        was no limit cycle to ramp down, ``speed`` is None).
     """
 
     speed: float | None
@@ -221,11 +253,13 @@ class RampDown:
     amplitudes: np.ndarray
     coordinate: str
     start_amplitude: float = np.nan
+    reason: str = ""
 
     def as_dict(self) -> dict:
         """JSON-ready."""
         return {"speed": self.speed, "coordinate": self.coordinate, "speeds": self.speeds.tolist(),
-                "amplitudes": self.amplitudes.tolist(), "start_amplitude": self.start_amplitude}
+                "amplitudes": self.amplitudes.tolist(), "start_amplitude": self.start_amplitude,
+                "reason": self.reason}
 
 
 def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, *, coordinate: str,
@@ -242,7 +276,9 @@ def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, 
     ``stop``. The cycle has died when the amplitude (half peak-to-peak over a segment's second
     half) falls below ``die`` times the largest amplitude of the ramp so far; the reported speed
     is that segment's (a slow ramp, small ``step`` and long ``segment``, reports it more exactly:
-    near the critical speed the decay is slow).
+    near the critical speed the decay is slow).  A start amplitude below ``die`` times the
+    perturbation means the perturbation decayed at ``start``: there is no cycle to ramp down, and
+    the result says so (``reason = "no_cycle"``, no speed) instead of reporting the first step.
 
     Parameters
     ----------
@@ -266,7 +302,7 @@ def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, 
     ModelError
         Unknown parameter or coordinate, or ``start <= stop``.
     """
-    import lagrange_gen as lg
+    from ..runtime import simulate
 
     if parameter not in system.params:
         raise ModelError(f"model {system.name!r} has no parameter {parameter!r}; its parameters: "
@@ -278,18 +314,26 @@ def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, 
     if not start > stop:
         raise ModelError(f"the ramp goes down: start ({start}) must exceed stop ({stop})")
     step = float(step) if step else (start - stop) / 40.0
+    for what, val in (("settle", settle), ("segment", segment)):
+        if not (np.isfinite(val) and val >= MIN_SAMPLES * dt):
+            raise ModelError(f"{what} = {val:g} s is shorter than {MIN_SAMPLES} samples of dt = {dt:g} s: an "
+                             f"amplitude needs a few periods; give a longer {what}")
     n = len(coords)
     y0 = np.zeros(2 * n)
     for k, v in (perturbation or {coordinate: 1e-3}).items():
         if k not in coords:
             raise ModelError(f"perturbation: no coordinate {k!r} in {system.name!r}")
         y0[coords.index(k)] = float(v)
+    kick = float(np.abs(y0[:n]).max())
+    if not (np.isfinite(kick) and kick > 0):
+        raise ModelError(f"the perturbation is zero (or not finite): {perturbation!r}; a limit cycle needs a start "
+                         f"displacement, e.g. {{{coordinate!r}: 1e-3}}")
     inputs = {nm: (lambda t: 0.0 * np.asarray(t)) for nm in system.inputs} if inputs_zero else None
     j = coords.index(coordinate)
 
     def run(speed, duration, y):
         t = np.arange(0.0, duration + 0.5 * dt, dt)
-        res = lg.simulate(system, t, inputs=inputs, params={**(params or {}), parameter: float(speed)},
+        res = simulate(system, t, inputs=inputs, params={**(params or {}), parameter: float(speed)},
                           y0=y, **sim_kwargs)
         half = res.q[j][t >= 0.5 * duration]
         amp = 0.5 * float(half.max() - half.min())
@@ -297,9 +341,11 @@ def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, 
 
     a0, y = run(start, settle, y0)
     speeds, amps = [float(start)], [a0]
+    if not a0 >= die * kick:
+        return RampDown(None, np.array(speeds), np.array(amps), coordinate, a0, "no_cycle")
     died = None
     s = float(start)
-    while s - step >= stop - 1e-12 and a0 > 0:
+    while s - step >= stop - 1e-12:
         s -= step
         amp, y = run(s, segment, y)
         speeds.append(s)
@@ -307,7 +353,7 @@ def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, 
         if amp < die * max(amps):
             died = s
             break
-    return RampDown(died, np.array(speeds), np.array(amps), coordinate, a0)
+    return RampDown(died, np.array(speeds), np.array(amps), coordinate, a0, "survived" if died is None else "died")
 
 
 # ----------------------------------------------------------------------------- figures
