@@ -210,7 +210,10 @@ class EOM:
                     right, left = sides
                     if right == left or sp.expand(right - left) == 0:
                         return right
-                    kinks.append((what, right.xreplace(origin), left.xreplace(origin)))
+                    r0, l0 = right.xreplace(origin), left.xreplace(origin)
+                    if not (r0.is_number and l0.is_number and abs(float(r0) - float(l0))
+                            <= 1e-12 * max(abs(float(r0)), abs(float(l0)))):
+                        kinks.append((what, r0, l0))   # the sides differ at the defaults: say so
                     return (right + left) / 2
             return to_sympy(d.xreplace(at0f))
 
@@ -233,7 +236,9 @@ class EOM:
         lin = {"M": M, "C": C, "K": K, "Q": Q.applyfunc(self.table.to_user)}
         self._cache["lin"] = lin
         if kinks:
-            shown = "; ".join(f"{w}: {0.0 - float(r):.6g} from above, {0.0 - float(l):.6g} from below" for w, r, l in kinks[:3])
+            shown = "; ".join(f"{w}: {-r} from above, {-l} from below" if not (r.is_number and l.is_number) else
+                              f"{w}: {0.0 - float(r):.6g} from above, {0.0 - float(l):.6g} from below"
+                              for w, r, l in kinks[:3])
             warnings.warn(
                 f"the linearisation of {self.name!r} about q = q' = 0 lies on a kink of a non-smooth force "
                 f"(Max, Min, Abs or Piecewise) whose one-sided derivatives differ: {shown}"
@@ -372,15 +377,18 @@ class EOM:
             setattr(new, k, v)
         return new
 
-    def parameter_vector(self, params: dict | None = None) -> list[float]:
+    def parameter_vector(self, params: dict | None = None, *, check: bool = True) -> list[float]:
         """Parameter values ordered as :attr:`params`: defaults overridden by ``params`` (by name or Symbol).
 
-        See :func:`lagrange_gen.params.parameter_vector` (a full vector is accepted too).
+        See :func:`lagrange_gen.params.parameter_vector` (a full vector is accepted too).  With
+        ``check`` (default) the values are held to the rules of the defaults (declared bounds,
+        positive masses, :func:`lagrange_gen.params.rules_of`); the fit's own trial vectors,
+        which keep to the fit's bounds by construction, skip it.
         """
         from .params import parameter_vector, rules_of
 
         return parameter_vector([p.name for p in self.params], [self.defaults[p] for p in self.params], params,
-                                self.name, rules=None if params is None else rules_of(self)).tolist()
+                                self.name, rules=rules_of(self) if check and params is not None else None).tolist()
 
     def __repr__(self) -> str:
         return f"EOM({self.name!r}: {len(self.full_dof)} DOF + {len(self.half_dof)} half DOF, {len(self.removed)} coordinates removed)"

@@ -11,7 +11,7 @@ import scipy.linalg
 
 from .fit import FitResult, Setup
 
-__all__ = ["modal_rates", "record_warnings", "fit_warnings", "MIN_OBS_PER_ESTIMATE"]
+__all__ = ["modal_rates", "record_warnings", "time_scale_warnings", "fit_warnings", "MIN_OBS_PER_ESTIMATE"]
 
 #: fewer measured values (samples x channels) than this many per estimated quantity (free parameters
 #: and initial states) leave the estimate to the bounds and the start
@@ -54,6 +54,17 @@ def record_warnings(setup: Setup, res: FitResult, p_declared: np.ndarray) -> lis
                    f"({res.n_theta} free parameters and the initial states); at least "
                    f"{MIN_OBS_PER_ESTIMATE} values per estimated quantity are needed for the estimate to rest on "
                    f"the data rather than on the start and the bounds")
+    return out + time_scale_warnings(setup, setup.records, p_declared)
+
+
+def time_scale_warnings(setup: Setup, records, p_declared: np.ndarray, what: str = "record") -> list[str]:
+    """Records that are shorter than the slowest time constant or sampled slower than the fastest mode.
+
+    Both mean, most often, a time column that is not in seconds (milliseconds give a record 1000
+    times too long and a sampling 1000 times too slow).  ``what`` names the kind of record
+    (``"record"``, ``"validation record"``).
+    """
+    out: list[str] = []
     try:
         M, C, K = setup.sim.linear_matrices(p_declared)
         rates = modal_rates(M, C, K)
@@ -62,15 +73,15 @@ def record_warnings(setup: Setup, res: FitResult, p_declared: np.ndarray) -> lis
     if not rates.size:
         return out
     slow, fast = 1.0 / rates[0], rates[-1]
-    for rec in setup.records:
+    for rec in records:
         T = float(rec.t[-1] - rec.t[0])
         dt = float(np.median(np.diff(rec.t)))
         if T < slow:
-            out.append(f"record {rec.path!r} lasts {T:.4g} s, shorter than the model's slowest time constant "
+            out.append(f"{what} {rec.path!r} lasts {T:.4g} s, shorter than the model's slowest time constant "
                        f"({slow:.4g} s, from the eigenvalues of its linearisation at the declared values): the "
                        f"record cannot show the slow dynamics; check the time unit of column 't' (seconds)")
         if fast * dt > np.pi:
-            out.append(f"record {rec.path!r} is sampled every {dt:.4g} s, slower than the model's fastest mode "
+            out.append(f"{what} {rec.path!r} is sampled every {dt:.4g} s, slower than the model's fastest mode "
                        f"({fast / (2 * np.pi):.4g} Hz needs a sample at least every {np.pi / fast:.4g} s): that "
                        f"mode is aliased; check the time unit of column 't' (seconds)")
     return out

@@ -188,7 +188,7 @@ class Setup:
 
     def full_params(self, values: dict) -> np.ndarray:
         """Full parameter vector (ordered as the EOM) with ``values`` by name."""
-        return np.array(self.sim.eom.parameter_vector(values), dtype=float)
+        return np.array(self.sim.eom.parameter_vector(values, check=False), dtype=float)
 
     def residual(self, k: int, out: dict, b: int | slice = 0) -> np.ndarray:
         """Weighted residual (sim - meas)/std of record ``k`` for batch member(s) ``b``."""
@@ -313,6 +313,8 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
     defaults = {p.name: v for p, v in zip(sim.eom.params, sim.eom.parameter_vector())}
     for c in setup.effects:
         defaults.update({n: c.init.get(k, 0.0) for k, n in c.param_names().items()})
+    names = {p.name for p in sim.eom.params}
+    sim.eom.parameter_vector({k: v for k, v in (start or {}).items() if k in names})  # the rules of the defaults
     start = {**defaults, **(start or {})}
     tr = _transforms(setup, start)
     nth = len(tr)

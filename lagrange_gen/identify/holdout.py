@@ -115,7 +115,11 @@ def _eval(setup: Setup, res: FitResult, records: list, modes: dict) -> dict:
 
 
 def validation(o, paths: list[str], ignore_unknown: bool = False, log=None) -> dict:
-    """``{"files", "before", "after", "effects"}``: NRMSE on the validation records ``paths``.
+    """``{"files", "before", "after", "effects", "warnings"}``: NRMSE on the validation records ``paths``.
+
+    The records get the training records' checks: extra columns are named (``ignored_columns``)
+    and the time scales checked (a ``t`` in milliseconds), in ``warnings``, in the log and in the
+    outcome's warnings (the report).
 
     ``effects`` lists each accepted change in order (an input reconstruction, then the effects)
     with the validation NRMSE total without and with it, and ``generalises`` (it lowered the
@@ -129,6 +133,15 @@ def validation(o, paths: list[str], ignore_unknown: bool = False, log=None) -> d
         if r.channels != recs[0].channels or set(r.channels) != set(setup0.channels):
             raise DataError(f"validation record {r.path!r} measures {', '.join(r.channels)}; the training records "
                             f"measure {', '.join(setup0.channels)}")
+    # the training records' checks: ignored columns named, time scales (a 't' in ms) warned about
+    from .diagnostics import time_scale_warnings
+
+    warns = [f"validation record {r.path!r}: column(s) {', '.join(map(repr, r.ignored))} are neither t, an input "
+             f"nor an output of the model: ignored" for r in recs if r.ignored]
+    warns += time_scale_warnings(setup0, recs, setup0.vector({}), "validation record")
+    if log:
+        for w in warns:
+            log(f"warning: {w}")
     modes0 = dict(setup0.trials[0].intersample)
     before = _eval(setup0, o.before, recs, modes0)
     chain, prev, modes, setup = [], before, modes0, setup0
@@ -152,7 +165,8 @@ def validation(o, paths: list[str], ignore_unknown: bool = False, log=None) -> d
         log(f"validation on {', '.join(paths)}: NRMSE total {before['nrmse_total']:.4f} -> {after['nrmse_total']:.4f}")
         for n in notes:
             log(f"validation: {n}")
-    return {"files": list(paths), "before": before, "after": after, "effects": chain, "notes": notes}
+    return {"files": list(paths), "before": before, "after": after, "effects": chain, "notes": notes,
+            "warnings": warns, "ignored_columns": {r.path: list(r.ignored) for r in recs if r.ignored}}
 
 
 def _verdict(kind: str, site: str, prev: dict, cur: dict) -> dict:

@@ -640,4 +640,5 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
                 intersample=dict(st.setup.trials[0].intersample), hold=hold)
     if validate:
         o.validation = validation(o, list(validate), ignore_unknown=ignore_unknown, log=log)
+        o.warnings = list(o.warnings) + list(o.validation.get("warnings", []))
     return o
