@@ -195,6 +195,9 @@ class Model:
         #: component quantity given as a parameter); checked at the defaults here, at run time by
         #: lagrange_gen.params
         self.requirements: list[tuple[sp.Expr, str, bool]] = []
+        #: ``(t_max, what)``: the latest time (a parameter expression, s) a run may reach, and why (a
+        #: moving contact leaves its rail then); lagrange_gen.simulate refuses a longer run
+        self.time_limits: list[tuple[sp.Expr, str]] = []
         self.source: str | None = None
         self.check_mass: bool = True
 

@@ -20,7 +20,7 @@ import numpy as np
 from .errors import ModelError
 from .numbers import finite
 
-__all__ = ["parameter_vector", "ParameterRules", "rules_of"]
+__all__ = ["parameter_vector", "ParameterRules", "rules_of", "law_requirements", "time_limit_exceeded"]
 
 
 def _key(k: Any) -> str:
@@ -169,6 +169,29 @@ def law_requirements(element: str, law_obj: Any, law: Any, defaults: Mapping) ->
                              f"parameter defaults")
         out.append((expr, why, strict))
     return out
+
+
+def time_limit_exceeded(eom, names: Sequence[str], p: np.ndarray, t_end: float) -> str | None:
+    """Why a run to ``t_end`` is not allowed (None: it is), from the model's ``time_limits``.
+
+    A :class:`~lagrange_gen.track.contact.MovingContact` registers the time its wheel reaches the
+    rail's end, ``(L - x0) / V``; a run past it would keep the contact force acting beyond the
+    rail, where the mode shapes mean nothing.
+    """
+    limits = getattr(getattr(eom, "model", None), "time_limits", ())
+    if not limits:
+        return None
+    import sympy as sp
+
+    values = {sp.Symbol(n): sp.Float(float(x)) for n, x in zip(names, p)}
+    for expr, what in limits:
+        val = sp.sympify(expr).xreplace(values)
+        if not val.is_number or val.has(sp.zoo, sp.oo, sp.nan) or val.is_extended_real is False:
+            continue
+        if float(t_end) > float(val) * (1 + 1e-12):
+            return (f"{what} at t = {float(val):.4g} s, but the run lasts until t = {float(t_end):.4g} s "
+                    f"(at the run's parameters): lengthen the rail, start the contact earlier on it, or shorten the run")
+    return None
 
 
 def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarray, params: Any = None,

@@ -60,6 +60,7 @@ import numpy as np
 from .constraints import check_constraint_domains
 from .errors import SimulationError
 from .inputs import hold_coefficients, input_samples, intersample_modes
+from .params import time_limit_exceeded
 from .lti import SCRATCH, _exact, check_lti, lti_matrices  # noqa: F401  (re-exported)
 from .system import PerSystem, System
 
@@ -451,6 +452,9 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     jac_every, jac_tol = _jacobian_reuse(key, jac_every, jac_tol)
     tt = _times(t)
     p = system.param_vector(params)
+    late = time_limit_exceeded(system.eom, system.params, p, float(tt[-1]))
+    if late is not None:
+        raise SimulationError(f"simulation of {system.name!r}: {late}")
     Yin = _input_samples(system, tt, inputs)
     t0 = _time_origin(system, tt)
     ts = np.ascontiguousarray(tt - t0) if t0 else tt  # integrate in t - t0 (inputs and outputs at user times)

@@ -176,6 +176,11 @@ class MovingContact:
         w = self.rail.deflection(x_c)
         self.deflection = w
         delta = self.wheel - w - (self.irregularity if self.irregularity is not None else sp.S.Zero)
+        # a run past the rail end is refused by lagrange_gen.simulate (check_run by hand is no longer needed)
+        if isinstance(speed, sp.Basic) and speed != 0:
+            model.time_limits.append(((sp.Float(self.rail.length) - sp.Float(self.x0)) / speed,
+                                      f"contact {n!r} leaves rail {self.rail.prefix!r} (x0 = {self.x0:g} m, "
+                                      f"L = {self.rail.length:g} m, V = {speed})"))
         try:
             model.element(n, deflection=delta, force=self.law)
             model.output(f"F_{n}", model.force_of(n))

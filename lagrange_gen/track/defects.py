@@ -95,7 +95,13 @@ def wheel_flat(t, speed: float, radius: float, length: float, *, depth: float | 
     V = _num("wheel_flat speed V (m/s)", speed)
     R = _num("wheel radius R (m)", radius)
     Lf = _num("wheel flat length L_f (m)", length)
+    if Lf >= 2 * math.pi * R:
+        raise TrackError(f"wheel flat length L_f = {Lf:g} m is not shorter than the wheel's circumference "
+                         f"2 pi R = {2 * math.pi * R:.4g} m (R = {R:g} m): the wheel would be 'in the flat' all the time; "
+                         f"check the length and the radius (both in m)")
     d = flat_depth(Lf, R) if depth is None else _num("wheel flat depth (m)", depth)
+    if d >= R:
+        raise TrackError(f"wheel flat depth {d:g} m is not smaller than the wheel radius R = {R:g} m")
     if shape not in ("rounded", "sharp"):
         raise TrackError(f"wheel_flat shape must be 'rounded' or 'sharp', got {shape!r}")
     s = V * (ta - _num("wheel_flat t_first (s)", t_first, positive=False))
