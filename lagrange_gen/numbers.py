@@ -73,13 +73,25 @@ def finite_array(values: Any, where: str, error: type[Exception] = ModelError) -
     return arr
 
 
+def _beyond_double(a: sp.Basic) -> bool:
+    """True for a sympy number that is not finite, or too large for a double (``1e308 * 10``)."""
+    if a.is_finite is not True:
+        return True
+    try:
+        return not math.isfinite(float(a))
+    except (OverflowError, TypeError, ValueError):
+        return True
+
+
 def nonfinite_in(expr: sp.Basic) -> list[sp.Basic]:
-    """The NaN and infinite numbers (``nan``, ``oo``, ``-oo``, ``zoo``) inside a sympy expression."""
+    """The NaN and infinite numbers (``nan``, ``oo``, ``-oo``, ``zoo``) inside a sympy expression, and
+    the numbers beyond the range of a double (sympy keeps ``1e308 * 10`` as a finite Float; the
+    generated code would compute ``inf``)."""
     if isinstance(expr, sp.Number) or expr in _INFINITE:
         atoms = {expr}
     else:
         atoms = expr.atoms(sp.Number, type(sp.zoo))
-    return sorted((a for a in atoms if a.is_finite is not True), key=str)
+    return sorted((a for a in atoms if _beyond_double(a)), key=str)
 
 
 def check_finite_expr(expr: sp.Basic, where: str, error: type[Exception] = ModelError) -> sp.Basic:
@@ -92,5 +104,6 @@ def check_finite_expr(expr: sp.Basic, where: str, error: type[Exception] = Model
     if bad:
         whole = (" (a NaN absorbs every term it multiplies or is added to: the whole expression is lost)"
                  if expr is sp.nan else "")
-        raise error(f"{where} holds the non-finite number {', '.join(map(str, bad))}{whole}; give a finite value")
+        huge = " (beyond the largest double, 1.8e308)" if any(a.is_finite for a in bad) else ""
+        raise error(f"{where} holds the non-finite number {', '.join(map(str, bad))}{whole}{huge}; give a finite value")
     return expr

@@ -392,3 +392,68 @@ def expectation(tab: Table, inputs: list, outputs: list | None, min_rows: int):
             return ERROR
         cols["__ignored__"] = [h for h in header if h not in keep]
     return cols
+
+
+# ====================================================================== bad values in model files
+#: A model file with one slot: ``{site}`` lines are swapped for the drawn value (issue 23).
+MODEL_FILE = '''"""Quarter car with one drawn value (fuzz)."""
+import math
+import numpy as np
+import sympy as sp
+from lagrange_gen import Model, components
+model = Model("fz_values")
+t = model.t
+ms = model.parameter("ms", {P})
+mu = model.parameter("mu", 40.0)
+ks = model.parameter("ks", 16.0, unit={U})
+cs = model.parameter("cs", 1.0, unit="kN*s/m", bounds=({B}, 10))
+kt = model.parameter("kt", 160.0, unit="kN/m")
+zs, zu = model.coordinates("z_s z_u")
+w = model.inputs("w")
+model.kinetic_energy = (ms * zs.diff(t)**2 + {T} * mu * zu.diff(t)**2) / 2
+model.element("susp", deflection=zs - zu, stiffness=ks * {E}, damping=cs)
+model.element("tyre", deflection=zu - w, stiffness=kt)
+model.element("flange", deflection=zs, force=components.FlangeContact(k=({C}, {CU}), clearance=0.008))
+model.load("push", along=zs, force={L} * w)
+model.quadratic_potential([[{Q}, 0], [0, 0]], [zs, zu], factor=1)
+model.output("acc_body", {O} * zs.diff(t, 2))
+'''
+
+#: The slots' values that give the plain quarter car.
+MODEL_DEFAULTS = {"P": "250.0", "U": '"kN/m"', "B": "0.1", "T": "1", "E": "1", "C": "50.0", "CU": '"MN/m"',
+                  "L": "1.0", "Q": "1000.0", "O": "1"}
+
+#: Python expressions of non-finite numbers a model file may compute.
+NONFINITE = ('float("nan")', 'float("inf")', '-float("inf")', "math.inf", "-math.inf", "np.nan", "1e308 * 10",
+             "sp.nan", "sp.oo", "-sp.oo", "sp.zoo", 'np.float64("nan")', "math.nan * 2")
+
+#: Unit strings: ones of the dimension of a stiffness (N/m), and ones no parameter may have.
+GOOD_UNITS = ("kN/m", "N/mm", "MN/m", "N/m", "kg/s**2", "kN/mm")
+BAD_UNITS = ("kN//m", "furlongz", "", " ", "nan", "inf", "N/m**nan", "1/0", "N/(m-m)", "0*N/m", "kN/m; import os",
+             "N/m**inf", "__import__('os')", "kN/m=1", "N/m/0", "m**(1/0)", "kN/m**-nan", "1e999*N/m")
+
+
+@st.composite
+def bad_model_files(draw):
+    """``(source, slot, value, expect_ok)``: :data:`MODEL_FILE` with one slot given an odd value.
+
+    The slot is a number slot (a parameter default, a bound, an energy, element, load, matrix or
+    output coefficient, a component quantity) given a non-finite number, or a unit slot (a
+    parameter's unit, a component quantity's unit) given a unit string.  ``expect_ok`` is what
+    the documented rules say: a non-finite number is refused anywhere but as a missing bound
+    (``-inf`` as the low bound), a unit string is accepted when it is a unit (of a stiffness,
+    where the slot needs one).
+    """
+    kind = draw(st.sampled_from(("number", "unit")))
+    if kind == "number":
+        slot = draw(st.sampled_from(("P", "B", "T", "E", "C", "L", "Q", "O")))
+        value = draw(st.sampled_from(NONFINITE))
+        expect_ok = slot == "B" and value in ('-float("inf")', "-math.inf", "-sp.oo")
+    else:
+        slot = draw(st.sampled_from(("U", "CU")))
+        unit = draw(st.sampled_from(GOOD_UNITS + BAD_UNITS))
+        value = repr(unit)
+        expect_ok = unit in GOOD_UNITS
+    fill = dict(MODEL_DEFAULTS)
+    fill[slot] = value
+    return MODEL_FILE.format(**fill), slot, value, expect_ok

@@ -38,7 +38,7 @@ from lagrange_gen.identify.data import check_against
 from lagrange_gen.reference import ReferenceSystem
 
 from conftest import quarter_car_model
-from _fuzz_models import (ERROR, Table, build_model, energy_function, expectation, model_specs, random_spec,
+from _fuzz_models import (ERROR, Table, bad_model_files, build_model, energy_function, expectation, model_specs, random_spec,
                           serialise)
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -477,3 +477,34 @@ def test_command_line_on_corrupted_csv(record, command, kind):
         _check_cli_error(p.returncode, p.stderr, path.name, f"{command} CLI, {kind}", tab.located)
         assert not out.exists(), f"{command} CLI, {kind}: wrote {out} although it failed"
     one()
+
+
+# issue 23: non-finite numbers and unit strings in model files
+@_fuzz_settings(60)
+@given(case=bad_model_files())
+def test_model_files_with_nonfinite_numbers_or_odd_units(tmp_path_factory, case):
+    """A model file holding a non-finite number or a unit string either loads and derives to finite
+    matrices (the value is allowed: a missing bound, a real unit) or is refused with a one-line
+    error naming the file and line; never a traceback, never a NaN in the equations."""
+    source, slot, value, expect_ok = case
+    note(f"slot {slot} = {value}")
+    path = tmp_path_factory.mktemp("fz_values") / "m.py"
+    path.write_text(source)
+    try:
+        model = lg.load_model(path)
+        eom = lg.derive(model)
+        M, C, K = (np.array(X.subs(eom.defaults), dtype=float) for X in (eom.M, eom.C, eom.K))
+    except LagrangeGenError as exc:
+        msg = str(exc)
+        assert not expect_ok, f"slot {slot} = {value} was refused: {msg}"
+        assert "\n" not in msg and msg.startswith(f"{path}:"), msg    # names the file and the line
+        assert "Traceback" not in msg
+        return
+    assert expect_ok, f"slot {slot} = {value} was accepted"
+    for name, X in (("M", M), ("C", C), ("K", K)):
+        assert np.all(np.isfinite(X)), (slot, value, name, X)
+    assert np.all(np.isfinite(list(eom.defaults.values())))
+    if slot == "U":
+        from lagrange_gen.units import si_factor
+
+        assert model.parameter_info["ks"].value == pytest.approx(16.0 * si_factor(eval(value)))
