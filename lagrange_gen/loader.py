@@ -8,6 +8,7 @@ removed from ``sys.modules`` again, so two model files in different folders neve
 """
 from __future__ import annotations
 
+import ast
 import importlib.machinery
 import importlib.util
 import os
@@ -18,7 +19,7 @@ from pathlib import Path
 from .errors import LagrangeGenError, ModelError
 from .model import Model
 
-__all__ = ["load_model"]
+__all__ = ["load_model", "folder_imports"]
 
 
 def load_model(path: str | os.PathLike) -> Model:
@@ -68,6 +69,47 @@ def load_model(path: str | os.PathLike) -> Model:
     model.source = str(p.resolve())
     model.local_sources = isolation.files  # read by the build's source-key cache (lagrange_gen.build)
     return model
+
+
+def _direct_imports(path: Path, folder: Path) -> list[Path]:
+    """Files of ``folder`` that ``path`` imports directly (modules ``name.py`` and packages ``name/``)."""
+    try:
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    except (SyntaxError, UnicodeDecodeError, OSError, ValueError):
+        return []
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    found = []
+    for nm in sorted(names):
+        if (folder / f"{nm}.py").is_file():
+            found.append(folder / f"{nm}.py")
+        elif (folder / nm / "__init__.py").is_file():
+            found.extend(sorted((folder / nm).rglob("*.py")))
+    return found
+
+
+def folder_imports(path: str | os.PathLike) -> list[Path]:
+    """The ``.py`` files of the model file's folder that it imports, transitively, read from its
+    ``import`` statements without running it (the model file itself excluded).
+
+    These are the model's own sources: they travel with it to sweep workers, and no output of
+    lagrange_gen may overwrite them (:mod:`lagrange_gen.safe_write`).
+    """
+    main = Path(path).resolve()
+    folder = main.parent
+    todo, seen = [main], {main}
+    while todo:
+        p = todo.pop()
+        for q in _direct_imports(p, p.parent if p.name != "__init__.py" else folder):
+            q = q.resolve()
+            if q not in seen and q.is_relative_to(folder):
+                seen.add(q)
+                todo.append(q)
+    return sorted(seen - {main})
 
 
 def _module_folder_names(folder: Path) -> set[str]:

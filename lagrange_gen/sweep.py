@@ -65,6 +65,9 @@ __all__ = ["sweep", "make_cases", "ModelPayload", "model_payload", "to_xarray", 
 
 STATUS_OK = "ok"
 STATUS_ERROR = "error"
+#: Most cases of one sweep (grid points times seeds), and most values of one grid axis or range
+#: (the same cap as ``modes --sweep`` and ``critical-speed --grid``: :data:`lagrange_gen.ranges.MAX_POINTS`).
+MAX_CASES = 100_000
 #: Largest total size of the files shipped to the workers (bytes).
 MAX_PAYLOAD = 20_000_000
 _FIXED = ("case",)
@@ -99,6 +102,32 @@ def _check_values(name: str, values) -> list:
     return [v.item() if isinstance(v, np.generic) else v for v in vals]
 
 
+def _family(v) -> str:
+    """The table column type a value needs: number, bool, text or other."""
+    if isinstance(v, (bool, np.bool_)):
+        return "bool"
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        return "number"
+    if isinstance(v, str):
+        return "text"
+    return type(v).__name__
+
+
+def _check_types(psets: list[dict], what: str) -> None:
+    """One type per parameter: a table column (Parquet, NetCDF, CSV) holds one type."""
+    fams: dict = {}
+    for p in psets:
+        for k, v in p.items():
+            if v is None or (isinstance(v, float) and math.isnan(v)):
+                continue
+            fams.setdefault(k, {}).setdefault(_family(v), v)
+    for k, f in fams.items():
+        if len(f) > 1:
+            shown = ", ".join(f"{fam} ({v!r})" for fam, v in f.items())
+            raise SweepError(f"{what} {k!r} mixes value types: {shown}; a table column holds one type: give "
+                             f"every value of {k!r} as a number (or every one as text)")
+
+
 def _seed_list(seeds) -> list:
     if seeds is None:
         return [None]
@@ -107,7 +136,12 @@ def _seed_list(seeds) -> list:
     if isinstance(seeds, (int, np.integer)):
         if seeds < 1:
             raise SweepError(f"seeds={seeds}: give a positive count of seeds (or a list, or None)")
+        if seeds > MAX_CASES:
+            raise SweepError(f"seeds={seeds}: more than {MAX_CASES} seeds; a sweep holds at most {MAX_CASES} cases")
         return list(range(int(seeds)))
+    if isinstance(seeds, Iterable) and not isinstance(seeds, (str, bytes)) and hasattr(seeds, "__len__") \
+            and len(seeds) > MAX_CASES:
+        raise SweepError(f"seeds: {len(seeds)} seeds, more than {MAX_CASES}; a sweep holds at most {MAX_CASES} cases")
     try:
         out = [int(s) for s in seeds]
     except (TypeError, ValueError):
@@ -136,7 +170,13 @@ def make_cases(grid: Mapping[str, Sequence] | None = None, *, cases: Sequence[Ma
             raise SweepError(f"grid must be a non-empty dict {{name: values}}, got {grid!r}")
         names = [str(k) for k in grid]
         axes = [_check_values(k, grid[k]) for k in grid]
+        total = math.prod(len(a) for a in axes) * len(seed_list)
+        if total > MAX_CASES:
+            sizes = " x ".join([*(f"{len(a)} ({k})" for k, a in zip(names, axes)), f"{len(seed_list)} (seeds)"])
+            raise SweepError(f"the grid and seeds make {sizes} = {total} cases, more than {MAX_CASES}: "
+                             f"use fewer values per axis or fewer seeds (or split the sweep)")
         psets = [dict(zip(names, combo)) for combo in itertools.product(*axes)]
+        _check_types(psets, "grid axis")
     elif cases is not None:
         psets = []
         for i, c in enumerate(cases):
@@ -145,11 +185,18 @@ def make_cases(grid: Mapping[str, Sequence] | None = None, *, cases: Sequence[Ma
             psets.append({str(k): v for k, v in c.items()})
         if not psets:
             raise SweepError("cases is empty")
+        if len(psets) * len(seed_list) > MAX_CASES:
+            raise SweepError(f"{len(psets)} cases x {len(seed_list)} seeds = {len(psets) * len(seed_list)} cases, "
+                             f"more than {MAX_CASES}")
+        _check_types(psets, "parameter")
     else:
         if not callable(sampler):
             raise SweepError(f"sampler must be callable(rng) -> dict, got {sampler!r}")
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
             raise SweepError(f"a sampler needs n=, a positive number of samples, got {n!r}")
+        if int(n) * len(seed_list) > MAX_CASES:
+            raise SweepError(f"n={n} samples x {len(seed_list)} seeds = {int(n) * len(seed_list)} cases, more than "
+                             f"{MAX_CASES}")
         psets = []
         for i in range(int(n)):
             rng = np.random.default_rng(np.random.SeedSequence(int(master_seed), spawn_key=(i,)))
@@ -157,6 +204,7 @@ def make_cases(grid: Mapping[str, Sequence] | None = None, *, cases: Sequence[Ma
             if not isinstance(p, Mapping):
                 raise SweepError(f"sampler returned {p!r} for sample {i}; it must return a dict {{name: value}}")
             psets.append({str(k): (v.item() if isinstance(v, np.generic) else v) for k, v in p.items()})
+        _check_types(psets, "sampled parameter")
     out = []
     for p in psets:
         for s in seed_list:
@@ -174,27 +222,6 @@ class ModelPayload:
     files: dict = field(default_factory=dict)
     obj: Any = None
     build_options: dict = field(default_factory=dict)
-
-
-def _local_imports(path: Path, folder: Path) -> list[Path]:
-    """Files of ``folder`` that ``path`` imports (modules ``name.py`` and packages ``name/``)."""
-    try:
-        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    except (SyntaxError, UnicodeDecodeError, OSError):
-        return []
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names.update(a.name.split(".")[0] for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split(".")[0])
-    found = []
-    for nm in sorted(names):
-        if (folder / f"{nm}.py").is_file():
-            found.append(folder / f"{nm}.py")
-        elif (folder / nm / "__init__.py").is_file():
-            found.extend(sorted((folder / nm).rglob("*.py")))
-    return found
 
 
 def model_payload(model_or_path, build_options: Mapping | None = None) -> ModelPayload:
@@ -219,16 +246,10 @@ def model_payload(model_or_path, build_options: Mapping | None = None) -> ModelP
     path = Path(src).resolve()
     if not path.is_file():
         raise SweepError(f"model file {str(src)!r} does not exist")
+    from .loader import folder_imports
+
     folder = path.parent
-    todo, files = [path], {}
-    while todo:
-        p = todo.pop()
-        rel = p.relative_to(folder).as_posix()
-        if rel in files:
-            continue
-        files[rel] = p.read_text(encoding="utf-8")
-        todo.extend(q for q in _local_imports(p, p.parent if p.name != "__init__.py" else folder) if
-                    q.resolve().is_relative_to(folder))
+    files = {p.relative_to(folder).as_posix(): p.read_text(encoding="utf-8") for p in [path, *folder_imports(path)]}
     size = sum(len(v) for v in files.values())
     if size > MAX_PAYLOAD:
         raise SweepError(f"model file {path} and the files it imports total {size} bytes, more than {MAX_PAYLOAD}")
@@ -263,14 +284,16 @@ def system_for(payload: ModelPayload):
 
     if payload.obj is not None:
         eom = payload.obj if isinstance(payload.obj, EOM) else derive(payload.obj)
-    else:
-        folder = Path(tempfile.mkdtemp(prefix=f"lg_sweep_{payload.key[:12]}_"))
-        for rel, text in payload.files.items():
-            f = folder / rel
-            f.parent.mkdir(parents=True, exist_ok=True)
-            f.write_text(text, encoding="utf-8")
-        eom = derive(load_model(folder / payload.main))
-    sysm = build(eom, out=worker_build_dir(), **payload.build_options)
+        sysm = build(eom, out=worker_build_dir(), **payload.build_options)
+    else:  # the shipped files live in a private folder only while the model loads and builds
+        with tempfile.TemporaryDirectory(prefix=f"lg_sweep_{payload.key[:12]}_") as tmp:
+            folder = Path(tmp)
+            for rel, text in payload.files.items():
+                f = folder / rel
+                f.parent.mkdir(parents=True, exist_ok=True)
+                f.write_text(text, encoding="utf-8")
+            eom = derive(load_model(folder / payload.main))
+            sysm = build(eom, out=worker_build_dir(), **payload.build_options)
     _SYSTEMS[payload.key] = sysm
     return sysm
 
@@ -280,8 +303,14 @@ def _message(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
 
 
-def run_case(payload: ModelPayload, run: Callable, case: Case) -> dict:
-    """Run one case where it is called; never raises for an error of the model or of ``run``."""
+def run_case(payload: ModelPayload, run: Callable, case: Case, on_worker: bool = False) -> dict:
+    """Run one case where it is called; never raises for an error of the model or of ``run``.
+
+    A ``run`` that calls ``sys.exit`` is that case's failure; so is a ``KeyboardInterrupt`` it
+    raises on a Dask worker (``on_worker``), where it cannot be the user's Ctrl-C.  A metric that
+    is NaN or infinite makes the case a failure (status ``"error"``, the values kept): it is run
+    again by ``resume`` and left out of the summaries.
+    """
     rec = {"case": case.index, **case.params, "seed": case.seed}
     t0 = time.perf_counter()
     try:
@@ -293,11 +322,27 @@ def run_case(payload: ModelPayload, run: Callable, case: Case) -> dict:
         clash = [k for k in metrics if k in rec or k in _TAIL]
         if clash:
             raise SweepError(f"run returned metric names that are also columns: {', '.join(map(str, clash))}")
-        vals = {str(k): float(v) for k, v in metrics.items()}
+        vals = {}
+        for k, v in metrics.items():
+            try:
+                vals[str(k)] = float(v)
+            except (TypeError, ValueError):
+                raise SweepError(f"run returned metric {str(k)!r} = {v!r}, not a number") from None
+    except (SystemExit, KeyboardInterrupt) as exc:
+        if isinstance(exc, KeyboardInterrupt) and not on_worker:
+            raise  # the user's Ctrl-C in a serial sweep
+        rec.update(status=STATUS_ERROR, error=f"run raised {type(exc).__name__}({', '.join(map(repr, exc.args))}): a "
+                   f"run must return its metrics, not stop its process", elapsed=time.perf_counter() - t0)
+        return rec
     except Exception as exc:  # reported, the sweep goes on
         rec.update(status=STATUS_ERROR, error=_message(exc), elapsed=time.perf_counter() - t0)
         return rec
     rec.update(vals)
+    bad = [f"{k} = {v!r}" for k, v in vals.items() if not math.isfinite(v)]
+    if bad:
+        rec.update(status=STATUS_ERROR, error=f"run returned a non-finite metric: {', '.join(bad)}",
+                   elapsed=time.perf_counter() - t0)
+        return rec
     rec.update(status=STATUS_OK, error="", elapsed=time.perf_counter() - t0)
     return rec
 
@@ -352,39 +397,64 @@ def to_xarray(df, dims: Sequence[str] | None = None):
 
 
 def save_table(df, out: str | os.PathLike) -> Path:
-    """Write a sweep table to ``out`` (``.parquet`` or ``.nc``) atomically (temporary file, then rename)."""
+    """Write a sweep table to ``out`` (``.parquet``, ``.nc`` or ``.csv``) atomically (temporary file, then rename).
+
+    The file follows the umask (:func:`lagrange_gen.safe_write.write_atomic`).  A CSV file starts
+    with one comment line ``# lagrange_gen_sweep {...}`` naming the parameters and metrics.
+    """
+    from .safe_write import write_atomic
+
     p = Path(out)
     kind = _kind(p)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent if str(p.parent) else ".")
-    os.close(fd)
-    try:
+    _need_writer(p, kind)
+
+    def write(tmp: Path) -> None:
         if kind == "parquet":
             d = df.copy()
             d.attrs = {}
-            meta = json.dumps({"params": df.attrs.get("params", []), "metrics": df.attrs.get("metrics", [])})
             import pyarrow as pa
             import pyarrow.parquet as pq
 
             table = pa.Table.from_pandas(d, preserve_index=False)
-            table = table.replace_schema_metadata({**(table.schema.metadata or {}), b"lagrange_gen_sweep": meta.encode()})
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}), b"lagrange_gen_sweep": _meta(df).encode()})
             pq.write_table(table, tmp)
-        else:
+        elif kind == "netcdf":
             to_xarray(df).to_netcdf(tmp)
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return p
+        else:
+            tmp.write_text(csv_text(df), encoding="utf-8")
+
+    return write_atomic(p, write)
+
+
+def _meta(df) -> str:
+    return json.dumps({"params": list(df.attrs.get("params", [])), "metrics": list(df.attrs.get("metrics", [])),
+                       "columns": list(df.columns)})
+
+
+def csv_text(df) -> str:
+    """A sweep table as CSV text (a ``# lagrange_gen_sweep`` comment line first), as :func:`load_table` reads it."""
+    d = df.copy()
+    d.attrs = {}
+    return f"# lagrange_gen_sweep {_meta(df)}\n" + d.to_csv(index=False, float_format="%.17g")
 
 
 def _kind(p: Path) -> str:
-    suf = p.suffix.lower()
-    if suf in (".parquet", ".pq"):
-        return "parquet"
-    if suf in (".nc", ".nc4", ".netcdf"):
-        return "netcdf"
-    raise SweepError(f"out={str(p)!r}: the sweep table is written as Parquet (.parquet) or NetCDF (.nc); "
-                     f"give a file name with one of those extensions")
+    from .safe_write import TABLE_SUFFIXES
+
+    kind = TABLE_SUFFIXES.get(p.suffix.lower())
+    if kind is None:
+        raise SweepError(f"out={str(p)!r}: the sweep table is written as CSV (.csv), Parquet (.parquet) or NetCDF "
+                         f"(.nc); give a file name with one of those extensions")
+    return kind
+
+
+def _need_writer(p: Path, kind: str) -> None:
+    from .safe_write import EXTRA, missing_writer
+
+    lack = missing_writer(kind)
+    if lack is not None:
+        raise SweepError(f"out={str(p)!r}: writing {kind} needs the package {lack}, which is not installed: "
+                         f"pip install 'lagrange_gen[{EXTRA}]' (or pip install {lack}), or give a .csv file")
 
 
 def load_table(path: str | os.PathLike):
@@ -395,8 +465,20 @@ def load_table(path: str | os.PathLike):
     kind = _kind(p)
     if not p.is_file():
         raise SweepError(f"sweep table {str(p)!r} does not exist")
+    _need_writer(p, kind)
     try:
-        if kind == "parquet":
+        if kind == "csv":
+            with p.open(encoding="utf-8") as fh:
+                first = fh.readline()
+            if not first.startswith("# lagrange_gen_sweep "):
+                raise SweepError(f"{p} is not a sweep table (no '# lagrange_gen_sweep' first line)")
+            meta = json.loads(first.split(" ", 2)[2])
+            df = pd.read_csv(p, skiprows=1, keep_default_na=False, na_values=[""])
+            cols = list(df.columns)
+            if "error" in df:
+                df["error"] = df["error"].fillna("")
+            df = df.astype(object).where(df.notna(), None)
+        elif kind == "parquet":
             import pyarrow.parquet as pq
 
             table = pq.read_table(p)
@@ -490,26 +572,103 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def _unguarded_main_line() -> int | None:
+    """The line of the script's top-level code that called :func:`sweep` outside ``if __name__ == "__main__":``.
+
+    A local cluster starts its workers with the *spawn* method: each worker runs the script's
+    top-level code again, and a sweep there starts a cluster of its own in every worker.  None when
+    the call is guarded, in a function, or not from a script file (an interactive session, ``-c``).
+    """
+    import inspect
+
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if not path or not os.path.isfile(path):
+        return None
+    frame = inspect.currentframe()
+    try:
+        while frame is not None:
+            if frame.f_globals.get("__name__") in ("__main__", "__mp_main__") and frame.f_code.co_name == "<module>" \
+                    and os.path.abspath(frame.f_code.co_filename) == os.path.abspath(path):
+                line = frame.f_lineno
+                break
+            frame = frame.f_back
+        else:
+            return None
+    finally:
+        del frame
+    try:
+        tree = ast.parse(Path(path).read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, UnicodeDecodeError, ValueError):
+        return None
+    for node in tree.body:
+        if isinstance(node, ast.If) and node.lineno <= line <= (node.end_lineno or node.lineno) and _is_main_test(node.test):
+            return None
+    return line
+
+
+def _is_main_test(test) -> bool:
+    if not (isinstance(test, ast.Compare) and len(test.ops) == 1 and isinstance(test.ops[0], ast.Eq)):
+        return False
+    sides = [test.left, test.comparators[0]]
+    return any(isinstance(a, ast.Name) and a.id == "__name__" for a in sides) and \
+        any(isinstance(a, ast.Constant) and a.value == "__main__" for a in sides)
+
+
 def _local_client(workers: int | None):
+    import logging
+    import signal
+    import threading
+
     from distributed import Client, LocalCluster
 
+    line = _unguarded_main_line()
+    if line is not None:
+        script = getattr(sys.modules["__main__"], "__file__", "the script")
+        raise SweepError(f"{script}:{line}: lg.sweep on a local cluster is called at the top level of the script; its "
+                         f"worker processes run the script again when they start: put the sweep under "
+                         f"`if __name__ == \"__main__\":` (see docs/sweeps.md)")
     n = int(workers) if workers else max(1, os.cpu_count() or 1)
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+    # the workers ignore SIGINT (they inherit it at their start): Ctrl-C stops this process only, which
+    # saves the table and closes the cluster, without a traceback from every worker
+    main_thread = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, old)
     return Client(cluster), cluster
 
 
 def run_cases(payload: ModelPayload, run: Callable, cases: Sequence[Case]) -> list[dict]:
     """:func:`run_case` for a batch of cases (one Dask task)."""
-    return [run_case(payload, run, c) for c in cases]
+    return [run_case(payload, run, c, on_worker=True) for c in cases]
+
+
+def _identity(x):
+    return x
+
+
+def _lost(exc: BaseException) -> str:
+    name = type(exc).__name__
+    if name == "KilledWorker":
+        return ("the worker process died each time it ran this case (a run that calls os._exit, a crash of "
+                "compiled code, or out of memory); the other cases went on")
+    return _message(exc)
 
 
 def _execute(client, payload, run, todo, on_record, progress_bar, batch: int) -> None:
     from distributed import as_completed
 
-    pf = client.scatter(payload, broadcast=True, hash=False)  # a key of its own: no race with an earlier sweep's release
     stamp = time.time_ns()
+    # the payload is a task of its own, not scattered data: when the worker that holds it dies, the
+    # scheduler computes it again from the task (scattered data would be lost with the worker, and
+    # every case waiting on it with it); a case whose worker dies is run again on another worker
+    pf = client.submit(_identity, payload, pure=False, key=f"lg-sweep-payload-{payload.key[:8]}-{stamp}")
     chunks = [todo[i:i + batch] for i in range(0, len(todo), batch)]
-    futures = {client.submit(run_cases, pf, run, ch, pure=False,
+    futures = {client.submit(run_cases, pf, run, ch, pure=False, retries=2,
                              key=f"lg-sweep-{payload.key[:8]}-{ch[0].index}-{stamp}"): ch for ch in chunks}
     try:
         for fut in as_completed(futures):
@@ -517,13 +676,42 @@ def _execute(client, payload, run, todo, on_record, progress_bar, batch: int) ->
                 recs = fut.result()
             except Exception as exc:  # the worker died or the task could not run
                 recs = [{"case": c.index, **c.params, "seed": c.seed, "status": STATUS_ERROR,
-                         "error": _message(exc), "elapsed": float("nan")} for c in futures[fut]]
+                         "error": _lost(exc), "elapsed": float("nan")} for c in futures[fut]]
             for rec in recs:
                 on_record(rec)
             if progress_bar is not None:
                 progress_bar.update(len(recs))
     finally:
-        client.cancel(list(futures))
+        client.cancel([*futures, pf])
+
+
+def _check_client(client, workers) -> None:
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer))
+                                or not 1 <= workers <= 4096):
+        raise SweepError(f"workers={workers!r}: give a positive number of worker processes (at most 4096)")
+    if client is None or isinstance(client, str):
+        if isinstance(client, str) and client != "serial" and "://" not in client and ":" not in client:
+            raise SweepError(f"client={client!r}: give a scheduler address (tcp://host:port), a distributed.Client, "
+                             f"'serial' or None (a local cluster)")
+        return
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - distributed is a dependency
+        Client = ()
+    if not isinstance(client, Client):
+        raise SweepError(f"client={client!r}: give a distributed.Client, a scheduler address (tcp://host:port), "
+                         f"'serial' or None (a local cluster), not a {type(client).__name__}")
+
+
+def _check_picklable(run) -> None:
+    import cloudpickle
+
+    try:
+        cloudpickle.dumps(run)
+    except Exception as exc:  # noqa: BLE001 - any pickling failure is the user's run
+        raise SweepError(f"run={run!r} cannot be sent to the Dask workers (pickling it failed: {_message(exc)}); "
+                         f"make run a module-level function or an object of picklable attributes, or use "
+                         f"client='serial'") from None
 
 
 def sweep(model_or_path, grid: Mapping[str, Sequence] | None = None, run: Callable | None = None, seeds=None,
@@ -584,23 +772,27 @@ def sweep(model_or_path, grid: Mapping[str, Sequence] | None = None, run: Callab
     bad = [k for k in param_names if k in ("case", "seed", *_TAIL)]
     if bad:
         raise SweepError(f"parameter names {bad} clash with the table's own columns")
+    _check_client(client, workers)
     outp = Path(out) if out is not None else None
     if outp is not None:
-        _kind(outp)
-        if not outp.parent.is_dir():
-            raise SweepError(f"out={str(outp)!r}: folder {str(outp.parent)!r} does not exist")
+        _check_out(outp, model_or_path)
     elif resume:
         raise SweepError("resume=True needs out=, the file of the interrupted sweep")
     done = _resume_done(outp, all_cases) if (resume and outp is not None) else {}
     todo = [c for c in all_cases if c.index not in done]
     payload = model_payload(model_or_path, build_options)
+    if todo and not (isinstance(client, str) and client == "serial"):
+        _check_picklable(run)
     records = dict(done)
     last = [time.monotonic()]
 
     def on_record(rec: dict) -> None:
         records[rec["case"]] = rec
         if outp is not None and time.monotonic() - last[0] > checkpoint:
-            save_table(_frame(records.values(), param_names), outp)
+            try:
+                save_table(_frame(records.values(), param_names), outp)
+            except (OSError, LagrangeGenError, ValueError) as exc:  # the final write reports it
+                print(f"warning: checkpoint of {outp} failed ({_message(exc)}); the sweep goes on", file=sys.stderr)
             last[0] = time.monotonic()
 
     bar = _progress(len(all_cases), len(done), progress)
@@ -624,14 +816,48 @@ def sweep(model_or_path, grid: Mapping[str, Sequence] | None = None, run: Callab
             else:
                 cl = client
             _execute(cl, payload, run, todo, on_record, bar, batch)
-    finally:
-        if bar is not None:
-            bar.close()
-        if own is not None:
-            _close(own)
-        if outp is not None and records and (todo or not outp.exists()):
-            save_table(_frame(records.values(), param_names), outp)
+    except BaseException:
+        _finish(bar, own, outp, records, param_names, todo, failing=True)
+        raise
+    _finish(bar, own, outp, records, param_names, todo, failing=False)
     return _frame(records.values(), param_names)
+
+
+def _check_out(outp: Path, model_or_path) -> None:
+    """The checks of ``out=`` before any case runs (:func:`lagrange_gen.safe_write.check_target`)."""
+    from .outdir import OutputPathError
+    from .safe_write import check_target, model_files
+
+    kind = _kind(outp)
+    _need_writer(outp, kind)
+    model = model_or_path if isinstance(model_or_path, (str, os.PathLike)) else None
+    try:
+        check_target(outp, option="out=", protected=model_files(model), what="the sweep table")
+    except OutputPathError as exc:
+        raise SweepError(str(exc)) from None
+
+
+def _finish(bar, own, outp, records, param_names, todo, failing: bool) -> None:
+    """Close the bar and the cluster; write the table (to a rescue file, named, if ``out`` fails)."""
+    if bar is not None:
+        bar.close()
+    if own is not None:
+        _close(own)
+    if outp is None or not records or not (todo or not outp.exists()):
+        return
+    df = _frame(records.values(), param_names)
+    try:
+        save_table(df, outp)
+    except Exception as exc:  # noqa: BLE001 - a late failure: the results are kept elsewhere
+        from .safe_write import rescue
+
+        where = rescue(csv_text(df), outp.name)
+        msg = (f"writing the sweep table to {str(outp)!r} failed ({_message(exc)}); its {len(df)} cases were saved "
+               f"to {where} (CSV; lg.sweep.load_table reads it)")
+        if failing:
+            print(f"error: {msg}", file=sys.stderr)
+            return
+        raise SweepError(msg) from None
 
 
 def _close(own: list) -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 import sys
 from dataclasses import dataclass, field
 from typing import Mapping
@@ -32,41 +31,18 @@ STATISTICS = {
     "p2p": lambda x: float(np.max(x) - np.min(x)),
     "mean": lambda x: float(np.mean(x)),
 }
-_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
-def parse_grid(text: str) -> tuple[str, list[float]]:
-    """``NAME=lo:hi:step`` (``hi`` included), ``NAME=a,b,c`` or ``NAME=lo:hi:step@UNIT`` -> (name, SI values)."""
-    if "=" not in text:
-        raise DataError(f"--grid {text!r}: write NAME=lo:hi:step or NAME=a,b,c (optionally @UNIT, e.g. V=60:150:10@km/h)")
-    name, spec = (s.strip() for s in text.split("=", 1))
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z_0-9]*", name):
-        raise DataError(f"--grid {text!r}: {name!r} is not a parameter name")
-    factor = 1.0
-    if "@" in spec:
-        spec, unit = (s.strip() for s in spec.split("@", 1))
-        from .units import si_factor
+def parse_grid(text: str, units: Mapping[str, str | None] | None = None,
+               quantities: Mapping[str, str] | None = None) -> tuple[str, list[float]]:
+    """``NAME=lo:hi:step`` (``hi`` included), ``NAME=a,b,c`` or ``NAME=lo:hi:step@UNIT`` -> (name, SI values).
 
-        try:
-            factor = si_factor(unit)
-        except Exception as exc:  # noqa: BLE001 - a bad unit is the user's
-            raise DataError(f"--grid {text!r}: unknown unit {unit!r} ({' '.join(str(exc).split())})") from None
-    if re.fullmatch(rf"{_NUM}:{_NUM}:{_NUM}", spec):
-        lo, hi, step = (float(s) for s in spec.split(":"))
-        if not step > 0 or hi < lo:
-            raise DataError(f"--grid {text!r}: need lo <= hi and a positive step")
-        k = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9))
-        if k > 100_000:
-            raise DataError(f"--grid {text!r} has {k + 1} values, more than 100000")
-        vals = [lo + i * step for i in range(k + 1)]
-    elif re.fullmatch(rf"{_NUM}(?:,{_NUM})*", spec):
-        vals = [float(s) for s in spec.split(",")]
-    else:
-        raise DataError(f"--grid {text!r}: write NAME=lo:hi:step or NAME=a,b,c")
-    vals = [v * factor for v in vals]
-    if not all(math.isfinite(v) for v in vals):
-        raise DataError(f"--grid {text!r} has a non-finite value")
-    return name, vals
+    The shared parser :func:`lagrange_gen.ranges.parse_axis`: finite values, a normal step, at most
+    100 000 values, and ``@UNIT`` of the quantity of the parameter's declared unit (``units``).
+    """
+    from .ranges import parse_axis
+
+    return parse_axis(text, "--grid", units, quantities)
 
 
 def _parse_metric(text: str) -> tuple[str, str]:
@@ -78,12 +54,19 @@ def _parse_metric(text: str) -> tuple[str, str]:
 
 
 def _parse_seeds(text: str | None):
+    from .ranges import MAX_POINTS, parse_count
+
     if text is None:
         return None
-    try:
-        return int(text) if "," not in text else [int(s) for s in text.split(",")]
-    except ValueError:
-        raise DataError(f"--seeds {text!r}: give a count (20) or a list of seeds (1,2,5)") from None
+    if "," not in text:
+        return parse_count(text, "--seeds")
+    items = [s.strip() for s in text.split(",")]
+    if len(items) > MAX_POINTS:
+        raise DataError(f"--seeds: {len(items)} seeds, more than {MAX_POINTS}")
+    seeds = [parse_count(s, "--seeds", low=0, high=2**63 - 1) for s in items]
+    if len(set(seeds)) != len(seeds):
+        raise DataError(f"--seeds {text!r}: a seed is given more than once")
+    return seeds
 
 
 def track_inputs(system, t: np.ndarray, speed: float, seed, spectrum: str, sigma: float | None,
@@ -195,7 +178,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: CPU count)")
     p.add_argument("--batch", type=int, default=1, help="cases per Dask task (default 1; more for short cases)")
     p.add_argument("--serial", action="store_true", help="no Dask: run the cases in this process")
-    p.add_argument("--out", metavar="FILE", help="every case to FILE (.parquet or .nc)")
+    p.add_argument("--out", metavar="FILE", help="every case to FILE (.csv, .parquet or .nc)")
     p.add_argument("--resume", action="store_true", help="skip the cases --out already holds (status ok)")
     p.add_argument("--plot", metavar="FILE", help="each metric against the first grid axis, mean +- std over seeds")
     p.add_argument("--progress", action="store_true", default=None, help="show a progress bar (default: on a terminal)")
@@ -247,10 +230,62 @@ def plot(df, axes: list[str], metrics: list[str], path: str) -> None:
     plt.close(fig)
 
 
+def _check_options(args, info: Mapping, grid: Mapping[str, list]) -> dict:
+    """The checks of ``--params``, ``--speed-param``, ``--seeds`` and ``--inputs`` against the model (before the work)."""
+    from .cli import _parse_params
+    from .units import same_dimension
+
+    fixed = _parse_params(args.params)
+    unknown = [k for k in fixed if k not in info]
+    if unknown:
+        from .csvio import close_match
+
+        hints = [f"{k!r}" + (f" (did you mean {m!r}?)" if (m := close_match(k, list(info))) else "") for k in unknown]
+        raise DataError(f"--params: {', '.join(hints)} is not a parameter of {args.model} (parameters: "
+                        f"{', '.join(sorted(info))})")
+    both = [k for k in fixed if k in grid]
+    if both:
+        raise DataError(f"--params {', '.join(both)}: also a --grid axis; give each parameter in one of them")
+    sp_name = args.speed_param
+    unit = getattr(info.get(sp_name), "unit", None)
+    if unit is not None:
+        try:
+            ok = same_dimension(unit, "m/s")
+        except Exception:  # noqa: BLE001 - the model's unit parsed when it loaded
+            ok = True
+        if not ok:
+            raise DataError(f"--speed-param {sp_name}: {sp_name!r} is in {unit!r}, not a speed; name the parameter "
+                            f"(or grid axis) that is the running speed in m/s")
+    if args.speed is not None and not (args.speed > 0 and math.isfinite(args.speed)):
+        raise DataError(f"--speed must be a positive running speed in m/s, got {args.speed}")
+    return fixed
+
+
+def _warnings(args, model, seeds, track) -> None:
+    """Warn of sweeps that run but cannot mean what was asked."""
+    inputs = [getattr(f, "func", f) for f in model.u]
+    inputs = [getattr(f, "__name__", str(f)) for f in inputs]
+    if seeds is not None and track is None:
+        n = seeds if isinstance(seeds, int) else len(seeds)
+        print(f"warning: --seeds {args.seeds} without random inputs (--track): the seed reaches no input, so "
+              f"the {n} seeds of each grid point run the same case", file=sys.stderr)
+    if track is None and inputs:
+        layout = " (it declares a track_layout)" if getattr(model, "track_layout", None) else ""
+        print(f"warning: {args.model} has inputs ({', '.join(map(str, inputs))}){layout} and --inputs zero holds "
+              f"them at 0: a model at rest stays at rest; give --track SPECTRUM for track irregularities",
+              file=sys.stderr)
+
+
+def _write_plot(df, axes, names, target) -> None:
+    from .safe_write import write_atomic
+
+    write_atomic(target, lambda tmp: plot(df, axes, names, str(tmp)))
+
+
 def main(args) -> int:
     """Run the sweep, print the summary, write ``--out`` and ``--plot``."""
-    from .cli import _parse_params
-    from .outdir import check_output_file
+    from .loader import load_model
+    from .safe_write import FIGURE_SUFFIXES, TABLE_SUFFIXES, check_all, model_files
     from .sweep import sweep
 
     if not args.grid:
@@ -259,25 +294,36 @@ def main(args) -> int:
         raise DataError("sweep: give at least one --metric KIND:NAME (e.g. rms:acc)")
     if not (args.t_end > 0 and math.isfinite(args.t_end)) or not (args.dt > 0 and args.dt < args.t_end):
         raise DataError(f"--t-end ({args.t_end}) and --dt ({args.dt}) must be positive with --dt < --t-end")
-    grid = dict(parse_grid(g) for g in args.grid)
-    if len(grid) != len(args.grid):
-        raise DataError("sweep: a --grid axis is given more than once")
+    if args.t_end / args.dt > 1e8:
+        raise DataError(f"--t-end {args.t_end:g} s at --dt {args.dt:g} s is more than 1e8 samples per case")
+    if args.workers is not None and not 1 <= args.workers <= 4096:
+        raise DataError(f"--workers {args.workers}: give a positive number of worker processes")
+    if args.batch < 1:
+        raise DataError(f"--batch {args.batch}: give a positive number of cases per task")
     metrics = [_parse_metric(m) for m in args.metric]
-    from .loader import load_model
-
-    known = {str(s) for s in load_model(args.model).params}
-    unknown = [a for a in grid if a not in known and a != args.speed_param]
+    protected = model_files(args.model)
+    check_all([(args.out, "--out", TABLE_SUFFIXES), (args.plot, "--plot", FIGURE_SUFFIXES)], protected)
+    model = load_model(args.model)
+    info = dict(model.parameter_info)
+    units = {k: p.unit for k, p in info.items()}
+    grid: dict = {}
+    for g in args.grid:
+        name, vals = parse_grid(g, units, {args.speed_param: "m/s"})
+        if name in grid:
+            raise DataError(f"--grid {name}: the axis is given more than once")
+        grid[name] = vals
+    unknown = [a for a in grid if a not in info and a != args.speed_param]
     if unknown:
         raise DataError(f"--grid {', '.join(unknown)}: not a parameter of {args.model} (parameters: "
-                        f"{', '.join(sorted(known))}) nor the speed (--speed-param {args.speed_param})")
-    for f in (args.out, args.plot):
-        if f:
-            check_output_file(f, {"the model file": args.model})
+                        f"{', '.join(sorted(info))}) nor the speed (--speed-param {args.speed_param})")
+    fixed = _check_options(args, info, grid)
+    seeds = _parse_seeds(args.seeds)
     track = args.track or ("paper" if args.inputs == "track" else None)
+    _warnings(args, model, seeds, track)
     run = MetricRun(metrics=metrics, t_end=args.t_end, dt=args.dt, method=args.method, track=track,
-                    sigma=args.sigma, speed_param=args.speed_param, speed=args.speed, fixed=_parse_params(args.params))
+                    sigma=args.sigma, speed_param=args.speed_param, speed=args.speed, fixed=fixed)
     client = "serial" if args.serial else args.scheduler
-    df = sweep(args.model, grid=grid, run=run, seeds=_parse_seeds(args.seeds), client=client, out=args.out,
+    df = sweep(args.model, grid=grid, run=run, seeds=seeds, client=client, out=args.out,
                resume=args.resume, workers=args.workers, progress=args.progress, batch=args.batch)
     names = [f"{k}:{n}" for k, n in metrics]
     bad = df[df["status"] != "ok"]
@@ -291,6 +337,6 @@ def main(args) -> int:
     if args.out:
         print(f"wrote {args.out}")
     if args.plot and n_ok:
-        plot(df, list(grid), names, args.plot)
+        _write_plot(df, list(grid), names, args.plot)
         print(f"wrote {args.plot}")
     return 0 if n_ok == len(df) else 1
