@@ -229,27 +229,35 @@ def _pid_alive(pid: int) -> bool:
 
 
 def reap_stale(outdir: Path, min_age: float = STALE_SECONDS) -> list[Path]:
-    """Remove the leftovers of builds whose process is gone: ``.build_<module>_<pid>`` folders and
-    ``.<file>.<pid>.tmp`` files, last modified more than ``min_age`` seconds ago.
+    """Remove the leftovers of builds whose process is gone: ``.build_<module>_<pid>`` folders that
+    hold lagrange_gen's marker, and the ``<file>.<pid>.tmp`` files of the marked folder
+    ``.lagrange_gen_tmp``, last modified more than ``min_age`` seconds ago.
 
     A build that was killed (SIGKILL, a crash) cannot clean up after itself; the next build in
     the same folder does it here.  The age keeps away from folders of processes on other hosts
-    sharing the folder.  Returns what was removed.
+    sharing the folder.  Only what a marker shows lagrange_gen wrote is deleted: a user's
+    ``.build_x_123`` folder or ``.notes.123.tmp`` file stays.  Returns what was removed.
     """
+    from .toolchain import TMP_DIR, TMP_MARKER, is_marked
+
     removed: list[Path] = []
     now = time.time()
     try:
         entries = list(outdir.iterdir())
     except OSError:
         return removed
+    candidates = []
     for p in entries:
-        name = p.name
-        if name.startswith(".build_"):
-            pid = name.rsplit("_", 1)[-1]
-        elif name.startswith(".") and name.endswith(".tmp"):
-            pid = name[:-4].rsplit(".", 1)[-1]
-        else:
-            continue
+        if p.name.startswith(".build_") and p.is_dir() and not p.is_symlink() and is_marked(p):
+            candidates.append((p, p.name.rsplit("_", 1)[-1]))
+        elif p.name == TMP_DIR and p.is_dir() and not p.is_symlink() and is_marked(p):
+            try:
+                inner = list(p.iterdir())
+            except OSError:
+                continue
+            candidates += [(f, f.name[:-4].rsplit(".", 1)[-1]) for f in inner
+                           if f.name.endswith(".tmp") and f.name != TMP_MARKER]
+    for p, pid in candidates:
         try:
             if not pid.isdigit() or _pid_alive(int(pid)) or now - p.lstat().st_mtime < min_age:
                 continue

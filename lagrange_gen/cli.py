@@ -69,7 +69,8 @@ def make_parser(active: str | None = None) -> argparse.ArgumentParser:
                        description="Build (cached) and simulate MODEL.py; writes t, the coordinates and the outputs.")
     s.add_argument("model", help="model file")
     s.add_argument("--t-end", type=float, default=None, help="end time in s (default: the last time of --inputs)")
-    s.add_argument("--dt", type=float, default=1e-3, help="output spacing in s (default 1e-3)")
+    s.add_argument("--dt", type=float, default=None,
+                   help="output spacing in s (default: the --inputs file's own times, else 1e-3)")
     s.add_argument("--inputs", metavar="CSV", help="CSV with a column t and one column per model input")
     s.add_argument("--params", default="", help="parameter overrides: name=value,name=value")
     s.add_argument("--method", default="dopri5", choices=["dopri5", "rk4", "rosenbrock", "rosw", "exact"], help="integrator")
@@ -164,6 +165,21 @@ def _samples(t0: float, t_end: float, dt: float, what: str) -> np.ndarray:
 
 
 def _sim_times(args, tin: np.ndarray | None) -> np.ndarray:
+    """The output times: the --inputs file's own (up to --t-end) unless --dt is given, else a grid of --dt."""
+    if args.dt is None and tin is not None:
+        t_end = args.t_end if args.t_end is not None else float(tin[-1])
+        if not np.isfinite(t_end):
+            raise DataError(f"--t-end must be a finite time, got {args.t_end}")
+        if t_end <= tin[0]:
+            raise DataError(f"--t-end {t_end} must be after the first input time {tin[0]}")
+        if t_end > tin[-1] * (1 + 1e-12) + 1e-12:
+            raise DataError(f"--t-end {t_end} is beyond the last input time {tin[-1]}")
+        t = tin[tin <= t_end * (1 + 1e-12) + 1e-12]
+        if t.size < 2:
+            raise DataError(f"--t-end {t_end} leaves fewer than two samples of --inputs")
+        return t
+    if args.dt is None:
+        args.dt = 1e-3
     if not (args.dt > 0 and np.isfinite(args.dt)):
         raise DataError(f"--dt must be a positive time step, got {args.dt}")
     if args.t_end is not None and not np.isfinite(args.t_end):
@@ -187,23 +203,28 @@ def _cmd_simulate(args) -> int:
     from . import derive, load_model
     from .build import build as _build
     from .csvio import read_table, require_inputs
-    from .outdir import check_output_file, write_text_atomic
     from .runtime import simulate
+    from .safe_write import check_target, model_files
 
     params = _parse_params(args.params)
+    protected = {"the --inputs file": args.inputs, **model_files(args.model)}
     if args.out:
-        check_output_file(args.out, {"the --inputs file": args.inputs, "the model file": args.model})
+        check_target(args.out, option="--out", protected=protected, what="the result CSV")
     tab = read_table(args.inputs, time="t", min_rows=2) if args.inputs else None
     t = _sim_times(args, tab.column("t") if tab else None)
     model = load_model(args.model)
+    if args.out:  # the files the model file imported as it ran (a sys.path it extended itself, too)
+        for f in getattr(model, "local_sources", ()) or ():
+            protected[f"the module {Path(f).name!r} that the model file imports"] = f
+        check_target(args.out, option="--out", protected=protected, what="the result CSV")
     eom = derive(model, check_mass=False if args.no_check_mass else None)
     system = _build(eom, out=args.build_dir)
     if tab is not None:
         tin = tab.column("t")
         require_inputs(tab, system.inputs)
-        if t.shape == tin.shape and np.allclose(t, tin, rtol=0, atol=1e-9 * args.dt):
-            t = tin
-            inputs = {n: tab.column(n) for n in system.inputs}
+        if args.dt is None or (t.shape == tin.shape and np.allclose(t, tin, rtol=0, atol=1e-9 * args.dt)):
+            inputs = {n: tab.column(n)[:t.size] for n in system.inputs}
+            t = tin[:t.size]
         else:  # resample the inputs on the output times (cubic, or as --intersample holds them)
             from scipy.interpolate import CubicSpline
 
@@ -246,9 +267,21 @@ def _cmd_simulate(args) -> int:
         w.writerow(names)
         for row in np.array(cols).T:
             w.writerow([repr(float(v)) for v in row])
-        write_text_atomic(args.out, buf.getvalue())
+        _write_result(args.out, buf.getvalue())
         print(f"wrote {args.out}")
     return 0
+
+
+def _write_result(out: str, text: str) -> None:
+    """Write the result CSV (:func:`lagrange_gen.safe_write.write_atomic`); on a failure keep it elsewhere, named."""
+    from .safe_write import rescue, write_atomic
+
+    try:
+        write_atomic(out, lambda tmp: tmp.write_text(text, encoding="utf-8", newline=""))
+    except OSError as exc:
+        where = rescue(text, out)
+        raise DataError(f"--out {out!r}: writing the result failed ({exc.strerror or exc}); it was saved to "
+                        f"{where}") from None
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import subprocess
+import tempfile
 import sys
 import sysconfig
 import time
@@ -62,10 +63,47 @@ def _compiler_version(cc: tuple, path: str) -> str | None:
     return "".join(r.stdout.splitlines()[:1])
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+#: The marker file of every folder of lagrange_gen's temporary files (a build's ``.build_<module>_<pid>``,
+#: a folder's :data:`TMP_DIR`); :func:`lagrange_gen.build.reap_stale` deletes only what a marked folder holds,
+#: never a user's file that happens to match a name pattern.
+TMP_MARKER = ".lagrange_gen_marker"
+#: The folder (in a build folder or the translation cache) of the temporary files of atomic writes.
+TMP_DIR = ".lagrange_gen_tmp"
+#: The record field that marks a translation-cache record as lagrange_gen's (pruned only with it).
+RECORD_MARK = {"written_by": "lagrange_gen"}
+
+
+def mark_dir(d: Path, what: str) -> None:
+    """Write the marker file :data:`TMP_MARKER` into ``d`` (a folder of lagrange_gen's temporary files)."""
+    m = d / TMP_MARKER
+    if not m.is_file():
+        m.write_text(json.dumps({**RECORD_MARK, "what": what, "pid": os.getpid()}) + "\n")
+
+
+def is_marked(d: Path) -> bool:
+    """Whether the folder ``d`` holds lagrange_gen's marker (:func:`mark_dir`)."""
+    try:
+        doc = json.loads((d / TMP_MARKER).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and doc.get("written_by") == RECORD_MARK["written_by"]
+
+
+def _atomic_write(path: Path, text: str | bytes) -> None:
+    """Write ``path`` through ``<its folder>/.lagrange_gen_tmp/<name>.<pid>.tmp`` (a marked folder), then rename."""
+    tmpdir = path.parent / TMP_DIR
+    tmpdir.mkdir(exist_ok=True)
+    mark_dir(tmpdir, "temporary files of atomic writes")
+    tmp = tmpdir / f"{path.name}.{os.getpid()}.tmp"
+    try:
+        if isinstance(text, bytes):
+            tmp.write_bytes(text)
+        else:
+            tmp.write_text(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 #: A C function of the Cython output longer than this many lines is compiled at ``-O1`` (its
@@ -126,16 +164,16 @@ def size_optimise(ctext: str, max_lines: int = O1_FUNCTION_LINES) -> tuple[str, 
 
 
 def compile_module(gen: Generated, out: Path, so_path: Path, pyx_path: Path) -> dict:
-    """Cythonize and compile into a private directory ``.build_<module>_<pid>``, then rename into ``out``.
+    """Cythonize and compile into a private directory ``.build_<module>_<random>_<pid>``, then rename into ``out``.
 
     The private directory is removed when done, and when the build is interrupted (Ctrl-C or
     any other exception); after a :class:`BuildError` it is kept for inspection (the message
     names it) until :func:`reap_stale` removes it.  A killed build leaves it to :func:`reap_stale`.
     """
-    tmp = out / f".build_{gen.module_name}_{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
+    out.mkdir(parents=True, exist_ok=True)
+    # a new folder of its own (never one of the user's that matches the name), marked as lagrange_gen's
+    tmp = Path(tempfile.mkdtemp(prefix=f".build_{gen.module_name}_", suffix=f"_{os.getpid()}", dir=out))
+    mark_dir(tmp, f"build of {gen.module_name}")
     try:
         stats = _compile_in(gen, tmp, so_path, pyx_path)
     except BuildError:
@@ -383,16 +421,52 @@ def _store_file(cache: Path | None, name: str, data: bytes) -> None:
     if cache is None:
         return
     try:
-        tmp = cache / f".{name}.{os.getpid()}.tmp"
-        tmp.write_bytes(data)
-        os.replace(tmp, cache / name)
-        _atomic_write(cache / f"{name}.json", json.dumps({"sha256": hashlib.sha256(data).hexdigest()}) + "\n")
-        recs = sorted(cache.glob("*.json"), key=lambda p: p.stat().st_mtime)
-        for old in recs[:max(0, len(recs) - TRANSLATION_CACHE_MAX)]:
-            old.unlink(missing_ok=True)
-            old.with_suffix("").unlink(missing_ok=True)
+        _atomic_write(cache / name, data)
+        _atomic_write(cache / f"{name}.json",
+                      json.dumps({**RECORD_MARK, "sha256": hashlib.sha256(data).hexdigest()}) + "\n")
+        prune_cache(cache)
     except OSError:
         pass
+
+
+def _our_record(p: Path) -> str | None:
+    """The SHA-256 of the file a lagrange_gen record ``<name>.json`` describes; None if not ours."""
+    try:
+        doc = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(doc, dict) or doc.get("written_by") != RECORD_MARK["written_by"]:
+        return None
+    sha = doc.get("sha256")
+    return sha if isinstance(sha, str) else None
+
+
+def prune_cache(cache: Path, keep: int | None = None) -> list[Path]:
+    """Keep the ``keep`` (:data:`TRANSLATION_CACHE_MAX`) most recently used entries of the translation cache.
+
+    Only records that carry lagrange_gen's mark are pruned, and a record's data file only when its
+    content is the one the record describes: a user's file in the folder is never deleted.
+    Returns the files removed.
+    """
+    keep = TRANSLATION_CACHE_MAX if keep is None else keep
+    recs = []
+    for p in cache.glob("*.json"):
+        sha = _our_record(p)
+        if sha is not None:
+            recs.append((p.stat().st_mtime, p, sha))
+    recs.sort()
+    removed = []
+    for _, rec, sha in recs[:max(0, len(recs) - keep)]:
+        data = rec.with_suffix("")
+        try:
+            if data.is_file() and not data.is_symlink() and hashlib.sha256(data.read_bytes()).hexdigest() == sha:
+                data.unlink()
+                removed.append(data)
+            rec.unlink()
+            removed.append(rec)
+        except OSError:
+            continue
+    return removed
 
 
 def wrapper_object_key(tkey: str, texts: list[str], header_lines: int, command: list[str]) -> str:

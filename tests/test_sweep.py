@@ -178,7 +178,7 @@ def test_parquet_and_netcdf_round_trip(tmp_path, suffix):
     assert ds["m"].dims == ("k", "seed") and float(ds["m"].sel(k=3.0, seed=5)) == 35.0
     assert np.isnan(float(ds["m"].sel(k=2.0, seed=5))) and str(ds["status"].sel(k=2.0, seed=5).values) == "error"
     with pytest.raises(SweepError, match="Parquet"):
-        save_table(df, tmp_path / "t.csv")
+        save_table(df, tmp_path / "t.xlsx")
 
 
 def test_sampler_cases_are_the_spawned_seed_sequence_children():

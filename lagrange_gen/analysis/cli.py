@@ -36,24 +36,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--q0", default=None, help="start of the equilibrium search: n comma-separated values")
 
 
-def parse_sweep(text: str) -> tuple[str, np.ndarray]:
-    """``"V=10:60:2"`` -> ``("V", [10, 12, ..., 60])`` (``HI`` included when on the step)."""
-    if "=" not in text:
+def parse_sweep(text: str, units=None) -> tuple[str, np.ndarray]:
+    """``"V=10:60:2"`` -> ``("V", [10, 12, ..., 60])`` (``HI`` included when on the step; ``@UNIT`` converts to SI).
+
+    The shared parser :func:`lagrange_gen.ranges.parse_axis` (finite values, a normal step, at most
+    100 000 values, a unit of the parameter's quantity).
+    """
+    from ..ranges import parse_axis
+
+    if "=" not in text or len(text.split("=", 1)[1].split("@", 1)[0].split(":")) != 3:
         raise DataError(f"--sweep: {text!r} is not NAME=LO:HI:STEP (e.g. V=10:60:2)")
-    name, rng = (s.strip() for s in text.split("=", 1))
-    parts = rng.split(":")
-    if not name or len(parts) != 3:
-        raise DataError(f"--sweep: {text!r} is not NAME=LO:HI:STEP (e.g. V=10:60:2)")
-    try:
-        lo, hi, step = (float(p) for p in parts)
-    except ValueError:
-        raise DataError(f"--sweep: LO, HI and STEP of {text!r} must be numbers") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and np.isfinite(step)) or step <= 0 or hi < lo:
-        raise DataError(f"--sweep: need LO <= HI and STEP > 0, got {text!r}")
-    npts = int(np.floor((hi - lo) / step + 1e-9)) + 1
-    if npts > 100000:
-        raise DataError(f"--sweep: {npts} points is too many")
-    return name, lo + step * np.arange(npts)
+    name, vals = parse_axis(text, "--sweep", units)
+    return name, np.asarray(vals, dtype=float)
 
 
 def load_eom(path: str):
@@ -98,15 +92,28 @@ def _plot_energy(mode_list, path, title: str) -> None:
     plt.close(fig)
 
 
+def _save(target: str, draw) -> None:
+    """Draw a figure into a temporary file beside ``target``, then rename it (:mod:`lagrange_gen.safe_write`)."""
+    from ..safe_write import write_atomic
+
+    write_atomic(target, lambda tmp: draw(str(tmp)))
+
+
 def main(args: argparse.Namespace) -> int:
     """Print the modes (or the sweep); 0 on success."""
     from ..cli import _parse_params
     from .modes import LinearPoint, mode_table
     from .stability import eigen_sweep, plot_sweep
 
+    from ..safe_write import FIGURE_SUFFIXES, check_target, model_files
+
     params = _parse_params(args.params)
-    sweep = parse_sweep(args.sweep) if args.sweep else None
+    if args.plot:
+        check_target(args.plot, option="--plot", protected=model_files(args.model), suffixes=FIGURE_SUFFIXES,
+                     what="the figure")
     eom = load_eom(args.model)
+    info = getattr(eom.model, "parameter_info", None) or {}
+    sweep = parse_sweep(args.sweep, {k: p.unit for k, p in dict(info).items()}) if args.sweep else None
     lp = LinearPoint(eom, params, q0=parse_q0(args.q0, eom.n))
     fmax = args.fmax
 
@@ -122,7 +129,7 @@ def main(args: argparse.Namespace) -> int:
                   f"{len(ms)} modes (rigid-body modes left out)")
             print(mode_table(ms))
         if args.plot:
-            _plot_energy(ms, args.plot, f"{eom.name}: modes")
+            _save(args.plot, lambda tmp: _plot_energy(ms, tmp, f"{eom.name}: modes"))
             if not args.json:
                 print(f"figure: {args.plot}")
         return 0
@@ -142,7 +149,7 @@ def main(args: argparse.Namespace) -> int:
             flag = "  UNSTABLE" if m.eigenvalue.real > 0 else ""
             print(f"{v:10.4g}  {m.damping_ratio:9.4f}  {m.frequency:9.4g}  {m.eigenvalue.real:10.4g}  {m.name}{flag}")
     if args.plot:
-        plot_sweep(sw, args.plot, fmax=fmax, title=f"{eom.name}: modes against {name}")
+        _save(args.plot, lambda tmp: plot_sweep(sw, tmp, fmax=fmax, title=f"{eom.name}: modes against {name}"))
         if not args.json:
             print(f"figure: {args.plot}")
     return 0

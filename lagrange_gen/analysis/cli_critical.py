@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", default="V", help="name of the speed parameter (m/s; default V)")
     parser.add_argument("--range", dest="range_", metavar="LO,HI", required=True, help="speeds searched (m/s)")
     parser.add_argument("--params", default="", help="parameter overrides: name=value,name=value")
-    parser.add_argument("--grid", type=int, default=41, help="grid points that bracket the first crossing (default 41)")
+    parser.add_argument("--grid", default="41", help="grid points that bracket the first crossing (default 41, at most 100000)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--plot", metavar="FILE", default=None, help="figure of the modes against speed")
     parser.add_argument("--fmax", type=float, default=None, help="plot only modes up to this frequency (Hz)")
@@ -39,19 +39,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also the nonlinear critical speed by ramp-down from HI to LO (compiles the model), "
                              "watching coordinate COORD")
     parser.add_argument("--kick", type=float, default=1e-3, help="initial displacement of COORD (default 1e-3)")
-    parser.add_argument("--steps", type=int, default=40, help="speed steps of the ramp (default 40)")
+    parser.add_argument("--steps", default="40", help="speed steps of the ramp (default 40, at most 100000)")
     parser.add_argument("--segment", type=float, default=2.0, help="seconds per speed step (default 2)")
     parser.add_argument("--settle", type=float, default=10.0, help="seconds at HI before the ramp (default 10)")
 
 
 def parse_range(text: str) -> tuple[float, float]:
     """``"LO,HI"`` -> ``(lo, hi)``, ``lo < hi``."""
+    from ..ranges import parse_number
+
     parts = text.replace(":", ",").split(",")
-    try:
-        lo, hi = (float(p) for p in parts)
-    except ValueError:
-        raise DataError(f"--range: {text!r} is not LO,HI (two numbers, m/s)") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+    if len(parts) != 2:
+        raise DataError(f"--range: {text!r} is not LO,HI (two numbers, m/s)")
+    lo, hi = (parse_number(p, f"--range {text!r}", w) for p, w in zip(parts, ("LO", "HI")))
+    if not lo < hi:
         raise DataError(f"--range: need finite LO < HI, got {text!r}")
     return lo, hi
 
@@ -63,10 +64,17 @@ def main(args: argparse.Namespace) -> int:
     from .modes import LinearPoint
     from .stability import critical_speed, eigen_sweep, plot_sweep
 
+    from ..ranges import parse_count
+    from ..safe_write import FIGURE_SUFFIXES, check_target, model_files
+    from .cli import _save
+
     params = _parse_params(args.params)
     lo, hi = parse_range(args.range_)
-    if args.grid < 2:
-        raise DataError(f"--grid must be at least 2, got {args.grid}")
+    args.grid = parse_count(args.grid, "--grid", low=2)
+    args.steps = parse_count(args.steps, "--steps")
+    if args.plot:
+        check_target(args.plot, option="--plot", protected=model_files(args.model), suffixes=FIGURE_SUFFIXES,
+                     what="the figure")
     eom = load_eom(args.model)
     lp = LinearPoint(eom, params)
     info: dict = {}
@@ -108,15 +116,15 @@ def main(args: argparse.Namespace) -> int:
     if args.plot and ramp is not None:
         from .stability import plot_ramp
 
-        plot_ramp(ramp, args.plot, linear=cs.speed if cs is not None else None)
+        _save(args.plot, lambda tmp: plot_ramp(ramp, tmp, linear=cs.speed if cs is not None else None))
         if not args.json:
             print(f"figure: {args.plot}")
         return 0
     if args.plot:
         pad = 0.0
         sw = eigen_sweep(lp, args.speed, np.linspace(lo, hi + pad, max(args.grid, 41)))
-        plot_sweep(sw, args.plot, critical=cs, fmax=args.fmax, title=f"{eom.name}: modes against {args.speed}",
-                   unit="(m/s)")
+        _save(args.plot, lambda tmp: plot_sweep(sw, tmp, critical=cs, fmax=args.fmax,
+                                                title=f"{eom.name}: modes against {args.speed}", unit="(m/s)"))
         if not args.json:
             print(f"figure: {args.plot}")
     return 0
