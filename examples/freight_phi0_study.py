@@ -54,14 +54,14 @@ def study(seeds: Sequence[int], duration: float, workers: int, scheduler: str | 
     run = fs.TrackRun(duration=duration, settle=2.0, depth=10e-3, sigma=1e-3,
                       base={**fs.PAPER, "V": SPEED_KMH / fs.KMH})
     grid = {"phi_0": list(PHI0), "K_cz": [k * 1e3 / 2 for k in K2], "planar": [0.0, 1.0]}
-    out = out_dir / "freight_phi0.parquet"
+    out = fs.table_path(out_dir, "freight_phi0")       # CSV when pyarrow is not installed
     df = fs.run_sweep(run, grid=grid, seeds=seeds, out=out, client=scheduler, workers=workers, resume=resume)
     try:
         from lagrange_gen.sweep import to_xarray
 
         to_xarray(df[df["status"] == "ok"]).to_netcdf(out.with_suffix(".nc"))
         print(f"tables: {out}, {out.with_suffix('.nc')}")
-    except Exception as exc:  # noqa: BLE001 - NetCDF needs xarray + a backend; Parquet is written anyway
+    except Exception as exc:  # noqa: BLE001 - NetCDF needs xarray + a backend; the table is written anyway
         print(f"table: {out} (NetCDF not written: {exc})")
     return df
 

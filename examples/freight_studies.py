@@ -24,14 +24,13 @@ cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running clust
     python examples/freight_studies.py table3      # Table 3 frequencies, 5 seeds x 60 s
     python examples/freight_studies.py all
 
-Each writes its table (Parquet) to ``--out-dir`` (default ``freight_studies_out``), prints the
+Each writes its table (Parquet; CSV when pyarrow is not installed) to ``--out-dir`` (default ``freight_studies_out``), prints the
 Markdown tables recorded in docs/freight_results.md (section 8) and a figure
 ``docs/figures/freight_<study>.png``.
 """
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -74,7 +73,8 @@ class TrackRun:
     ``sb_close`` = b_s max|Delta_theta1| - Delta_0 (m, > 0: the side-bearer gap closed);
     ``fl_max`` (N), the largest flange force of the leading wheelset; ``y_max`` (m), the largest
     wheel-to-rail excursion; ``diverged`` (1 if ``y_max`` > :data:`DIVERGED`); with ``freqs``
-    the three dominant frequencies ``f1_<out>..f3_<out>`` (Hz, NaN if fewer) of the Table 3
+    the three dominant frequencies ``f1_<out>..f3_<out>`` (Hz; left out when fewer, so NaN in the
+    table: a metric returned as NaN would make the case a failure) of the Table 3
     processes (Welch, 20 s segments, :func:`freight_run.dominant_frequencies`).
 
     Parameters in ``params`` override :attr:`base`; ``V`` (m/s) is the speed, else ``speed_kmh``;
@@ -139,12 +139,19 @@ def metrics(res: Any, keep: np.ndarray, pv: Mapping[str, float], dt: float, freq
     if freqs:
         for name in fr.TABLE3:
             fl = fr.dominant_frequencies(o[name], dt) if np.all(np.isfinite(o[name])) else []
-            for k in range(3):
-                out[f"f{k + 1}_{name}"] = float(fl[k]) if k < len(fl) else math.nan
+            for k in range(min(3, len(fl))):
+                out[f"f{k + 1}_{name}"] = float(fl[k])
     return out
 
 
 # ----------------------------------------------------------------------------- sweeps
+def table_path(out_dir: Path, name: str) -> Path:
+    """Where a study's table goes: Parquet when pyarrow is installed, else CSV (a plain install)."""
+    from lagrange_gen.safe_write import missing_writer
+
+    return out_dir / f"{name}{'.parquet' if missing_writer('parquet') is None else '.csv'}"
+
+
 def run_sweep(run: TrackRun, *, grid: Mapping[str, Sequence] | None = None,
               cases: Sequence[Mapping] | None = None, seeds: Sequence[int] = (1, 2, 3),
               out: Path | None = None, client: Any = None, workers: int = 2, resume: bool = False) -> Any:
@@ -198,7 +205,7 @@ def study_clearance(a: argparse.Namespace) -> Any:
     speeds = [60.0, 80.0, 100.0, 120.0, 140.0, 150.0]
     run = TrackRun(duration=a.duration, depth=5e-3, sigma=1e-3, base=PAPER)
     df = run_sweep(run, grid={"V": [s / KMH for s in speeds], "delta_fl": [7e-3, 9e-3]}, seeds=a.seeds,
-                   out=a.out_dir / "freight_clearance.parquet", client=a.scheduler, workers=a.workers)
+                   out=table_path(a.out_dir, "freight_clearance"), client=a.scheduler, workers=a.workers)
     df["kmh"] = (df["V"] * KMH).round()
     df["closed"] = (df["sb_close"] > 0).astype(float)
     st = seed_stats(df, ["kmh", "delta_fl"], [*CLEARANCE_COLS, "closed"])
@@ -228,7 +235,7 @@ def study_gap120(a: argparse.Namespace) -> Any:
     up to a clearance the flange never reaches (1 m, the car without flange contact)."""
     clear = [7e-3, 9e-3, 11e-3, 13e-3, 15e-3, 1.0]
     run = TrackRun(duration=a.duration, depth=5e-3, sigma=1e-3, base={**PAPER, "V": 120.0 / KMH})
-    df = run_sweep(run, grid={"delta_fl": clear}, seeds=a.seeds, out=a.out_dir / "freight_gap120.parquet",
+    df = run_sweep(run, grid={"delta_fl": clear}, seeds=a.seeds, out=table_path(a.out_dir, "freight_gap120"),
                    client=a.scheduler, workers=a.workers)
     df["closed"] = (df["sb_close"] > 0).astype(float)
     st = seed_stats(df, ["delta_fl"], ["peak_Delta_theta1", "peak_theta_K", "sb_close", "closed", "y_max",
@@ -269,7 +276,7 @@ def study_gamma150(a: argparse.Namespace) -> Any:
     """gamma = 0.05 at 150 km/h, 10 mm dips + 1 mm random: with the flange (7 mm) and without."""
     run = TrackRun(duration=60.0, depth=10e-3, sigma=1e-3, base={**PAPER, "V": 150.0 / KMH})
     df = run_sweep(run, grid={"K_fl": [0.0, PAPER["K_fl"]], "K_cpsi1": [0.0, PAPER["K_cpsi1"]]}, seeds=a.seeds,
-                   out=a.out_dir / "freight_gamma150.parquet", client=a.scheduler, workers=a.workers)
+                   out=table_path(a.out_dir, "freight_gamma150"), client=a.scheduler, workers=a.workers)
     print("\n| flange | K_cpsi1 (kN·m/rad) | seed | status | wheel-rail excursion max (mm) | flange force max (kN) | S_cy11 peak (kN) "
           "| S_cz11 peak (kN) | Δψ1 peak (mrad) | diverged |\n|---|---|---|---|---|---|---|---|---|---|")
     for _, r in df.iterrows():
@@ -299,7 +306,7 @@ def study_yaw(a: argparse.Namespace) -> Any:
     cases = [{"variant": float(k), "V": s / KMH, **YAW_CASES[n]} for s in speeds for k, n in enumerate(names)]
     run = TrackRun(duration=a.duration, depth=5e-3, sigma=1e-3, base=PAPER)
     run_v = _VariantRun(run)
-    df = run_sweep(run_v, cases=cases, seeds=a.seeds, out=a.out_dir / "freight_yaw.parquet",
+    df = run_sweep(run_v, cases=cases, seeds=a.seeds, out=table_path(a.out_dir, "freight_yaw"),
                    client=a.scheduler, workers=a.workers)
     df["kmh"] = (df["V"] * KMH).round()
     cols = ("peak_S_cz11", "peak_S_cy11", "rms_S_cz11", "rms_S_cy11", "peak_Delta_psi1", "peak_Delta_theta1")
@@ -333,7 +340,7 @@ def study_table3(a: argparse.Namespace) -> Any:
     seeds = a.seeds if len(a.seeds) >= 5 else list(range(1, 6))
     run = TrackRun(duration=60.0, settle=5.0, depth=5e-3, sigma=1e-3, base=PAPER, freqs=True)
     df = run_sweep(run, grid={"V": [s / KMH for s in speeds]}, seeds=seeds,
-                   out=a.out_dir / "freight_table3.parquet", client=a.scheduler, workers=a.workers)
+                   out=table_path(a.out_dir, "freight_table3"), client=a.scheduler, workers=a.workers)
     df["kmh"] = (df["V"] * KMH).round()
     ok = df[df["status"] == "ok"]
     print("\n| km/h | process | f1 mean ± sd over seeds (Hz) | per seed: f1 (f2, f3) | paper sim / exp |")

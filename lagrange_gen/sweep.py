@@ -476,7 +476,7 @@ def load_table(path: str | os.PathLike):
             df = pd.read_csv(p, skiprows=1, keep_default_na=False, na_values=[""])
             cols = list(df.columns)
             if "error" in df:
-                df["error"] = df["error"].fillna("")
+                df["error"] = df["error"].astype(object).where(df["error"].notna(), "")
             df = df.astype(object).where(df.notna(), None)
         elif kind == "parquet":
             import pyarrow.parquet as pq
@@ -620,13 +620,15 @@ def _local_client(workers: int | None):
     import signal
     import threading
 
+    import dask
     from distributed import Client, LocalCluster
 
     line = _unguarded_main_line()
     if line is not None:
         script = getattr(sys.modules["__main__"], "__file__", "the script")
-        raise SweepError(f"{script}:{line}: lg.sweep on a local cluster is called at the top level of the script; its "
-                         f"worker processes run the script again when they start: put the sweep under "
+        # SystemExit: one line, not a traceback (the script cannot go on; a worker would re-run it anyway)
+        raise SystemExit(f"error: {script}:{line}: lg.sweep on a local cluster is called at the top level of the "
+                         f"script; its worker processes run the script again when they start: put the sweep under "
                          f"`if __name__ == \"__main__\":` (see docs/sweeps.md)")
     n = int(workers) if workers else max(1, os.cpu_count() or 1)
     # the workers ignore SIGINT (they inherit it at their start): Ctrl-C stops this process only, which
@@ -634,8 +636,11 @@ def _local_client(workers: int | None):
     main_thread = threading.current_thread() is threading.main_thread()
     old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+        # one task at a time per worker: when a worker dies (a run that kills its process), only the
+        # case it was running is blamed; the scheduler runs every other case again elsewhere
+        with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, old)
