@@ -581,10 +581,17 @@ def _unguarded_main_line() -> int | None:
     """
     import inspect
 
+    import dask
+
+    if dask.config.get("distributed.worker.multiprocessing-method", "spawn") == "fork":
+        return None  # forked workers do not run the script again
     main = sys.modules.get("__main__")
     path = getattr(main, "__file__", None)
     if not path or not os.path.isfile(path):
         return None
+    spec = getattr(main, "__spec__", None)
+    if spec is not None and (spec.name == "__main__" or spec.name.endswith(".__main__")):
+        return None  # `python -m package`: multiprocessing does not run a package's __main__ again
     frame = inspect.currentframe()
     try:
         while frame is not None:

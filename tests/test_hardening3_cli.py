@@ -448,3 +448,47 @@ def test_simulate_writes_on_the_input_files_own_times(qc, capsys):
     assert got.tolist() == t
     assert cli_main(["simulate", "qc.py", "--inputs", "in.csv", "--out", "o.csv", "--dt", "0.01"]) == 0
     assert np.loadtxt(qc / "o.csv", delimiter=",", skiprows=1).shape[0] == 11
+
+
+SLOW_STUDY = '''import sys, time
+from pathlib import Path
+import lagrange_gen as lg
+
+def run(system, params, seed):
+    Path(sys.argv[2], f"started_{params['k']}").touch()
+    time.sleep(0.5 if params["k"] < 2 else 60)
+    return {"m": params["k"]}
+
+if __name__ == "__main__":
+    lg.sweep(sys.argv[1], grid={"k": [0.0, 1.0, 2.0, 3.0]}, run=run, workers=2, out=sys.argv[3], checkpoint=1e9)
+'''
+
+
+@pytest.mark.slow
+def test_ctrl_c_saves_the_table_without_worker_tracebacks(osc, tmp_path):
+    import signal
+
+    from lagrange_gen.sweep import load_table
+
+    script, marks, out = tmp_path / "study.py", tmp_path / "marks", tmp_path / "t.csv"
+    script.write_text(SLOW_STUDY)
+    marks.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    p = subprocess.Popen([sys.executable, str(script), str(osc), str(marks), str(out)], env=env, text=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        t0 = time.monotonic()
+        while not (marks / "started_2.0").exists() or not (marks / "started_3.0").exists():
+            assert p.poll() is None and time.monotonic() - t0 < 120, p.communicate()
+            time.sleep(0.1)
+        time.sleep(1.0)                          # the results of cases 0 and 1 reach the client
+        os.killpg(p.pid, signal.SIGINT)          # Ctrl-C reaches the whole process group
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode != 0 and err.count("Traceback") <= 1, err   # the script's own KeyboardInterrupt only
+    assert "KeyboardInterrupt" in err and len(err.splitlines()) < 25, err
+    assert out.exists(), err
+    assert load_table(out)["k"].tolist() == [0.0, 1.0]
