@@ -218,6 +218,13 @@ def _unwritable(outdir: Path, exc: OSError) -> BuildError:
         f"written there. Make it writable, or set LAGRANGE_GEN_BUILD_DIR (or pass out=...) to a writable folder.")
 
 
+def _open_lock(path: Path):
+    """Open a lock file without truncating it and without following a symbolic link: a link planted at
+    its name (to the model file, say) is refused, never written through."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+    return os.fdopen(fd, "w")
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -334,7 +341,7 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
     """
     outdir = paths.so.parent
     try:
-        lock = open(paths.lock, "w")
+        lock = _open_lock(paths.lock)
     except OSError as exc:
         raise _unwritable(outdir, exc) from None
     with lock:
@@ -540,7 +547,7 @@ def record_source(model_file: str | os.PathLike, files: list[str] | tuple[str, .
     if sk is None:
         return None
     try:
-        with open(outdir / f".{SOURCE_INDEX}.lock", "w") as lock:
+        with _open_lock(outdir / f".{SOURCE_INDEX}.lock") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
             idx = _read_index(outdir)
             idx["deps"].pop(main, None)

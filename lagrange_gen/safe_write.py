@@ -216,7 +216,8 @@ def check_all(targets: Sequence[tuple[object, str, Mapping[str, str] | None]],
     for target, option, suffixes in targets:
         if target is None:
             continue
-        p = check_target(target, option=option, protected=protected, suffixes=suffixes)
+        what = "the figure" if suffixes is FIGURE_SUFFIXES else "the table" if suffixes is TABLE_SUFFIXES else "the result"
+        p = check_target(target, option=option, protected=protected, suffixes=suffixes, what=what)
         for q, opt in seen.items():
             if _same(p, q):
                 raise OutputPathError(f"{option} {os.fspath(target)!r} is also {opt}: give two different files")
