@@ -118,7 +118,7 @@ def csv_text(df) -> str:
     """A sweep table as CSV text (a ``# lagrange_gen_sweep`` comment line first), as :func:`load_table` reads it."""
     d = df.copy()
     d.attrs = {}
-    return f"# lagrange_gen_sweep {_meta(df)}\n" + d.to_csv(index=False, float_format="%.17g")
+    return f"# lagrange_gen_sweep {_meta(df)}\n" + d.to_csv(index=False)  # floats as repr: exact, and 0.0 stays a float
 
 
 def _kind(p: Path) -> str:

@@ -482,7 +482,7 @@ def test_ctrl_c_saves_the_table_without_worker_tracebacks(osc, tmp_path):
         while not (marks / "started_2.0").exists() or not (marks / "started_3.0").exists():
             assert p.poll() is None and time.monotonic() - t0 < 120, p.communicate()
             time.sleep(0.1)
-        time.sleep(1.0)                          # the results of cases 0 and 1 reach the client
+        time.sleep(4.0)                          # the results of cases 0 and 1 reach the client (a loaded machine)
         os.killpg(p.pid, signal.SIGINT)          # Ctrl-C reaches the whole process group
         _, err = p.communicate(timeout=60)
     finally:
@@ -490,5 +490,8 @@ def test_ctrl_c_saves_the_table_without_worker_tracebacks(osc, tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode != 0 and err.count("Traceback") <= 1, err   # the script's own KeyboardInterrupt only
     assert "KeyboardInterrupt" in err and len(err.splitlines()) < 25, err
+    # the workers were not interrupted (on the old code their running tasks were cancelled by the
+    # signal and the nanny had to kill them: "ended with CancelledError", "still alive after")
+    assert "CancelledError" not in err and "still alive" not in err, err
     assert out.exists(), err
-    assert load_table(out)["k"].tolist() == [0.0, 1.0]
+    assert load_table(out)["k"].tolist() == [0.0, 1.0] and (load_table(out)["status"] == "ok").all()

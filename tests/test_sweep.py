@@ -168,7 +168,7 @@ def _table():
     return _frame(recs, ["k"])
 
 
-@pytest.mark.parametrize("suffix", [".parquet", ".nc"])
+@pytest.mark.parametrize("suffix", [".parquet", ".nc", ".csv"])
 def test_parquet_and_netcdf_round_trip(tmp_path, suffix):
     pytest.importorskip("pyarrow" if suffix == ".parquet" else "xarray")
     df = _table()
