@@ -218,6 +218,13 @@ def _unwritable(outdir: Path, exc: OSError) -> BuildError:
         f"written there. Make it writable, or set LAGRANGE_GEN_BUILD_DIR (or pass out=...) to a writable folder.")
 
 
+def _open_lock(path: Path):
+    """Open a lock file without truncating it and without following a symbolic link: a link planted at
+    its name (to the model file, say) is refused, never written through."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+    return os.fdopen(fd, "w")
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -229,27 +236,35 @@ def _pid_alive(pid: int) -> bool:
 
 
 def reap_stale(outdir: Path, min_age: float = STALE_SECONDS) -> list[Path]:
-    """Remove the leftovers of builds whose process is gone: ``.build_<module>_<pid>`` folders and
-    ``.<file>.<pid>.tmp`` files, last modified more than ``min_age`` seconds ago.
+    """Remove the leftovers of builds whose process is gone: ``.build_<module>_<pid>`` folders that
+    hold lagrange_gen's marker, and the ``<file>.<pid>.tmp`` files of the marked folder
+    ``.lagrange_gen_tmp``, last modified more than ``min_age`` seconds ago.
 
     A build that was killed (SIGKILL, a crash) cannot clean up after itself; the next build in
     the same folder does it here.  The age keeps away from folders of processes on other hosts
-    sharing the folder.  Returns what was removed.
+    sharing the folder.  Only what a marker shows lagrange_gen wrote is deleted: a user's
+    ``.build_x_123`` folder or ``.notes.123.tmp`` file stays.  Returns what was removed.
     """
+    from .toolchain import TMP_DIR, TMP_MARKER, is_marked
+
     removed: list[Path] = []
     now = time.time()
     try:
         entries = list(outdir.iterdir())
     except OSError:
         return removed
+    candidates = []
     for p in entries:
-        name = p.name
-        if name.startswith(".build_"):
-            pid = name.rsplit("_", 1)[-1]
-        elif name.startswith(".") and name.endswith(".tmp"):
-            pid = name[:-4].rsplit(".", 1)[-1]
-        else:
-            continue
+        if p.name.startswith(".build_") and p.is_dir() and not p.is_symlink() and is_marked(p):
+            candidates.append((p, p.name.rsplit("_", 1)[-1]))
+        elif p.name == TMP_DIR and p.is_dir() and not p.is_symlink() and is_marked(p):
+            try:
+                inner = list(p.iterdir())
+            except OSError:
+                continue
+            candidates += [(f, f.name[:-4].rsplit(".", 1)[-1]) for f in inner
+                           if f.name.endswith(".tmp") and f.name != TMP_MARKER]
+    for p, pid in candidates:
         try:
             if not pid.isdigit() or _pid_alive(int(pid)) or now - p.lstat().st_mtime < min_age:
                 continue
@@ -326,7 +341,7 @@ def _build_locked(eom: EOM, paths: _Paths, key: str, base: str, cse: bool, jacob
     """
     outdir = paths.so.parent
     try:
-        lock = open(paths.lock, "w")
+        lock = _open_lock(paths.lock)
     except OSError as exc:
         raise _unwritable(outdir, exc) from None
     with lock:
@@ -532,7 +547,7 @@ def record_source(model_file: str | os.PathLike, files: list[str] | tuple[str, .
     if sk is None:
         return None
     try:
-        with open(outdir / f".{SOURCE_INDEX}.lock", "w") as lock:
+        with _open_lock(outdir / f".{SOURCE_INDEX}.lock") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX)
             idx = _read_index(outdir)
             idx["deps"].pop(main, None)
