@@ -18,7 +18,7 @@ import lagrange_gen as lg
 from _records import write_record
 from lagrange_gen.identify import identify, write_report
 from lagrange_gen.identify.effects import KINDS, PREAMBLE, Candidate, Superset, source_lines
-from lagrange_gen.identify.fit import Setup, build_model
+from lagrange_gen.identify.fit import Setup
 from lagrange_gen.identify.data import Record
 
 MODEL = '''"""Two masses on a base input (the effect contract's model)."""
@@ -88,13 +88,13 @@ def superset(tmp_path_factory):
     sup = Superset({n: e.stiffness is not None for n, e in model.elements.items()},
                    [c.func.__name__ for c in eom.q], set(model._names), outputs=list(model.outputs),
                    inputs=[f.func.__name__ for f in model.u])
-    smodel = build_model(str(mp), sup.lines())
+    sup.attach(model)  # the effects attach to the Model object, as components do
     t = np.arange(N) * DT
     rng = np.random.default_rng(11)
     b, a = butter(2, 0.04)
     w = lfilter(b, a, rng.standard_normal(N)) * 0.02
     rec = Record("base", t, {"w": w}, {c: np.zeros(N) for c in model.outputs})
-    setup = Setup.create(smodel, [rec], ["k1", "c1"], superset=sup)
+    setup = Setup.create(model, [rec], ["k1", "c1"], superset=sup)
     p = setup.vector({})
     o = setup.sim.simulate_batch(setup.trials[0], p[:, None], np.zeros((setup.sim.nx, 1)))
     i = setup.sim.element_names.index("susp")

@@ -13,7 +13,7 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.identify.effects import KINDS, PREAMBLE, Candidate, source_lines
+from lagrange_gen.identify.effects import KINDS, PREAMBLE, At, Candidate, source_lines
 
 BASE = '''"""One mass on a spring and damper to the ground."""
 from lagrange_gen import Model
@@ -73,10 +73,11 @@ def test_backlash_spring_is_slack_inside_the_gap(tmp_path):
     cand = Candidate("backlash", ("susp",), {}, label="susp_backlash")
     model = _augmented(tmp_path, cand, {"gap": gap})
     k = 4.0e5
-    src = KINDS["backlash"].law({"gap": repr(gap)}, {})
+    el = model.elements["susp"]
     for dd in (-5e-3, -2.5e-3, -1e-3, 0.0, 1.5e-3, 2e-3, 4e-3):
-        extra = float(eval(src, {"_lg_sp": sp, "_lg_el": model.elements["susp"], "d": dd}).subs(
-            {s: model.parameter_info[s.name].value for s in sp.sympify(model.elements["susp"].stiffness).free_symbols}))
+        law = KINDS["backlash"].law({"gap": sp.Float(gap)}, {}, At(d=sp.Float(dd), stiffness=el.stiffness))
+        extra = float(sp.sympify(law).subs(
+            {s: model.parameter_info[s.name].value for s in sp.sympify(el.stiffness).free_symbols}))
         total = k * dd + extra
         want = 0.0 if abs(dd) <= gap else k * (dd - math.copysign(gap, dd))
         assert total == pytest.approx(want, abs=1e-9), dd
@@ -85,9 +86,8 @@ def test_backlash_spring_is_slack_inside_the_gap(tmp_path):
 def test_asymmetric_damping_slopes(tmp_path):
     """``c v + asym |v|``: slope c + asym in rebound (v > 0), c - asym in compression."""
     cand = Candidate("asymmetric_damping", ("susp",), {"c_base": 3000.0}, label="susp_asym")
-    src = KINDS["asymmetric_damping"].law({"asym": "1200.0"}, {})
     for v in (-0.3, 0.2):
-        f = 3000.0 * v + float(eval(src, {"_lg_sp": sp, "v": v}))
+        f = 3000.0 * v + float(KINDS["asymmetric_damping"].law({"asym": sp.Float(1200.0)}, {}, At(v=sp.Float(v))))
         assert f / v == pytest.approx(1800.0 if v < 0 else 4200.0)
     rep = cand.report_params({"asym": 1200.0})
     assert rep["c_compression"] == pytest.approx(1800.0) and rep["c_rebound"] == pytest.approx(4200.0)
@@ -116,9 +116,9 @@ def _write(tmp_path, src: str):
 
 def test_stribeck_curve_limits():
     """Break-away force at rest (just above the smoothing), kinetic force at high rate."""
-    law = KINDS["stribeck_friction"].law({"force": "100.0", "dstatic": "60.0", "stribeck_velocity": "0.01",
-                                           "v0": "1e-5"}, {})
-    f = lambda v: float(eval(law, {"_lg_sp": sp, "v": v}))  # noqa: E731
+    p = {"force": 100.0, "dstatic": 60.0, "stribeck_velocity": 0.01, "v0": 1e-5}
+    f = lambda v: float(KINDS["stribeck_friction"].law({k: sp.Float(x) for k, x in p.items()}, {},  # noqa: E731
+                                                        At(v=sp.Float(v))))
     assert f(1e-3) == pytest.approx(100.0 + 60.0 * math.exp(-0.01), rel=1e-6)  # (v/vs)^2 = 0.01
     assert f(0.1) == pytest.approx(100.0, rel=1e-9)
     assert f(-0.1) == pytest.approx(-100.0, rel=1e-9)

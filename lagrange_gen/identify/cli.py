@@ -51,14 +51,13 @@ def parse_free(text: str | None) -> list[str] | None:
     return free
 
 
-def _default_out(model_path: str) -> str:
-    from ..loader import load_model
-
-    return f"fit-{load_model(model_path).name}"
+def _default_out(model) -> str:
+    return f"fit-{model.name}"
 
 
 def main(args: argparse.Namespace) -> int:
     """Run the fit; 0 when it ran (effect found or not), 1 with a message on bad input."""
+    from ..loader import load_model
     from ..outdir import check_report_dir
     from .report import write_report
     from .search import identify
@@ -70,9 +69,10 @@ def main(args: argparse.Namespace) -> int:
         max_effects = getattr(args, "max_effects", 3)
         if max_effects < 0:
             raise DataError(f"--max-effects must be 0 or more, got {max_effects}")
-        out = args.out or _default_out(args.model)
+        model = load_model(args.model)  # loaded once: it names the default folder and is the fit's model
+        out = args.out or _default_out(model)
         check_report_dir(out, replace=replace)  # refuse a bad --out before the fit runs, not after
-        o = identify(args.model, list(args.data), free=free, backend=getattr(args, "backend", "auto"),
+        o = identify(args.model, list(args.data), free=free, backend=getattr(args, "backend", "auto"), model=model,
                      max_effects=max_effects, log=log, ignore_unknown=bool(getattr(args, "ignore_columns", False)),
                      intersample=getattr(args, "intersample", None), validate=getattr(args, "validate", None))
         path = write_report(o, out, replace=replace)

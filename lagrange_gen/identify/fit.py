@@ -23,30 +23,17 @@ from scipy.optimize import least_squares
 
 from ..derive import derive
 from ..errors import DataError, LagrangeGenError, ModelError
-from ..loader import load_model
 from ..model import Model
 from .data import Record
-from .effects import PREAMBLE, Candidate, Superset
+from .effects import Candidate, Superset
 from .sim import Simulator, TrialInputs
 
-__all__ = ["build_model", "Setup", "FitResult", "fit"]
+__all__ = ["Setup", "FitResult", "fit"]
 
 #: a declared positive parameter without declared bounds is fitted within this many decades of its
 #: declared value
 DECADES = 3.0
 _FAIL = 10.0  # residual value (in measured-std units) standing in for a run that blew up
-
-
-def build_model(model_path: str, lines: list[str] | None = None) -> Model:
-    """Load the model file afresh and append effect source ``lines`` to it."""
-    model = load_model(model_path)
-    if lines:
-        code = "\n".join(PREAMBLE + list(lines))
-        try:
-            exec(compile(code, "<effects>", "exec"), {"model": model})  # noqa: S102 - our own generated lines
-        except LagrangeGenError as exc:
-            raise ModelError(f"adding effects to {model.name!r} failed: {exc}") from None
-    return model
 
 
 @dataclass
@@ -106,32 +93,27 @@ class Setup:
 
     @classmethod
     def create(cls, model: Model, records: list[Record], free: list[str], signs: dict | None = None,
-               backend: str = "auto", superset: Superset | None = None, declared: Model | None = None,
-               intersample: dict | None = None) -> "Setup":
-        """Derive, build the simulator and check the records against ``model``.
+               backend: str = "auto", superset: Superset | None = None, intersample: dict | None = None,
+               eom=None) -> "Setup":
+        """Derive (unless ``eom``, its derivation, is given), build the simulator and check the records.
 
         ``intersample`` (``{input: "zoh" | "foh" | "spline"}``) is how each input is reconstructed
         between its samples (:class:`~lagrange_gen.identify.sim.TrialInputs`).
 
-        ``superset`` says that ``model`` is the declared model plus every candidate effect
-        switched off (see :class:`~lagrange_gen.identify.effects.Superset`); ``declared``
-        is then the declared model, derived for a precise message when ``model`` fails.
+        ``superset`` says that ``model`` is the declared model with every candidate effect
+        attached, switched off (see :class:`~lagrange_gen.identify.effects.Superset`): the one
+        model the search compiles.
         """
-        try:
-            eom = derive(model)
-        except LagrangeGenError:
-            if declared is not None:
-                derive(declared)
-            raise
-        except Exception as exc:  # noqa: BLE001 - a model that does not derive is bad input
-            if declared is not None:
-                try:
-                    derive(declared)
-                except LagrangeGenError:
+        if eom is None:
+            try:
+                eom = derive(model)
+            except LagrangeGenError as exc:
+                if superset is None:
                     raise
-                except Exception as exc2:  # noqa: BLE001
-                    raise ModelError(f"model {declared.name!r} does not derive: {type(exc2).__name__}: {exc2}") from None
-            raise ModelError(f"model {model.name!r} does not derive: {type(exc).__name__}: {exc}") from None
+                raise type(exc)(f"model {model.name!r} with the candidate effects of fit attached: {exc}") from None
+            except Exception as exc:  # noqa: BLE001 - a model that does not derive is bad input
+                what = " with the candidate effects of fit attached" if superset is not None else ""
+                raise ModelError(f"model {model.name!r}{what} does not derive: {type(exc).__name__}: {exc}") from None
         sim = Simulator(eom, backend=backend)
         if superset is not None:
             sim.delays = {n: sim.param_names.index(pn) for n, pn in superset.delay_params().items()

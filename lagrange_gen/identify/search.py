@@ -23,11 +23,12 @@ import sympy as sp
 from ..derive import derive
 from ..errors import DataError, LagrangeGenError, ModelError
 from ..inputs import intersample_modes
+from ..loader import load_model
 from ..model import Model
 from .data import Record, check_against
 from .diagnostics import fit_warnings, record_warnings
 from .effects import Superset, source_lines
-from .fit import FitResult, Setup, build_model, fit
+from .fit import FitResult, Setup, fit
 from .sim import TrialInputs
 from .gates import RefitContext, contribution, evaluate
 from .trace import Scored, analyse, noise_rss, refit_test, score_candidates
@@ -156,13 +157,20 @@ def resolve_free(model: Model, free: list[str] | None) -> list[str]:
 
 
 def prepare(model_path: str, data_paths: list[str], free: list[str] | None, backend: str, *,
-            ignore_unknown: bool = False, log=None, intersample=None):
+            ignore_unknown: bool = False, log=None, intersample=None, model: Model | None = None):
     """Load the model and the records and build the one superset model of the search.
 
-    ``intersample`` (one mode for every input, or None: the model file's) is how the inputs are
-    reconstructed between their samples.  Returns ``(declared model, free names, records, setup)``.
+    The model file is loaded once (or ``model``, already loaded from it, is used) and derived
+    once as declared (its independent coordinates and half DOF decide the sites); every effect of
+    the library is then attached to that same ``Model`` object at every site, switched off
+    (:meth:`~.effects.Superset.attach`), and the result derived once more: the superset model
+    the search compiles.  ``intersample`` (one mode for every input, or None: the model file's)
+    is how the inputs are reconstructed between their samples.  Returns ``(model, free names,
+    records, setup, declared names)``: ``model`` is the superset model object (its declared part
+    unchanged), ``declared names`` the names the declared model defines.
     """
-    model = build_model(model_path)
+    if model is None:
+        model = load_model(model_path)
     modes = intersample_modes([f.func.__name__ for f in model.u], getattr(model, "intersample", {}), intersample)
     free = resolve_free(model, free)
     if not data_paths:
@@ -177,13 +185,17 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
         raise ModelError(f"model {model.name!r} ({model_path}) does not derive: {type(exc).__name__}: {exc}") from None
     half = set(eom.half_dof)
     rate_linear = {n for n, e in model.elements.items() if sp.sympify(e.deflection).atoms(sp.Function) & half}
+    names = set(model.names)
     # loads act on the independent coordinates
     sup = Superset({n: e.stiffness is not None for n, e in model.elements.items()},
-                   [c.func.__name__ for c in eom.q], set(model.names), rate_linear, list(model.outputs),
+                   [c.func.__name__ for c in eom.q], names, rate_linear, list(model.outputs),
                    [f.func.__name__ for f in model.u])
-    smodel = build_model(model_path, sup.lines())
-    setup = Setup.create(smodel, records, free, backend=backend, superset=sup, declared=model, intersample=modes)
-    return model, free, records, setup
+    try:
+        sup.attach(model)
+    except LagrangeGenError as exc:
+        raise ModelError(f"attaching the candidate effects to {model.name!r} failed: {exc}") from None
+    setup = Setup.create(model, records, free, backend=backend, superset=sup, intersample=modes)
+    return model, free, records, setup, names
 
 
 def polish(st: SearchState, log) -> None:
@@ -556,7 +568,8 @@ def _warnings(setup: Setup, records: list, before: FitResult, after: FitResult, 
 
 def identify(model_path: str, data_paths: list[str], free: list[str] | None = None, backend: str = "auto",
              max_effects: int = 3, refit_top: int = 3, log=print, ignore_unknown: bool = False,
-             intersample: str | None = None, validate: list[str] | None = None) -> Outcome:
+             intersample: str | None = None, validate: list[str] | None = None,
+             model: Model | None = None) -> Outcome:
     """Run the whole cycle on a model file and measured CSV records.
 
     Parameters
@@ -580,12 +593,15 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
         the other reconstructions are scored as candidates (:func:`~lagrange_gen.identify.holdout.intersample_candidate`).
     validate : list of str, optional
         Records the fit does not see: NRMSE before and after on them (:func:`~lagrange_gen.identify.holdout.validation`).
+    model : Model, optional
+        The model already loaded from ``model_path`` (the file is then not loaded again); it
+        becomes the search's superset model (the effects are attached to it).
     """
     from .holdout import intersample_candidate, validation
 
     t_start = time.perf_counter()
-    model, free, records, setup = prepare(model_path, data_paths, free, backend, ignore_unknown=ignore_unknown, log=log,
-                                          intersample=intersample)
+    model, free, records, setup, names = prepare(model_path, data_paths, free, backend, ignore_unknown=ignore_unknown,
+                                                 log=log, intersample=intersample, model=model)
     log(f"model {model.name}: {setup.sim.n} coordinates, {len(free)} free parameters, back end {setup.sim.backend}; "
         f"{len(records)} record(s), {setup.n_samples} samples, channels {', '.join(setup.channels)}; "
         f"built with every candidate effect switched off ({time.perf_counter() - t_start:.1f} s)")
@@ -602,7 +618,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
     timings = {"build_s": t0 - t_start, "fit_declared_s": time.perf_counter() - t0}
     log(f"declared model fitted: NRMSE total {before.nrmse_total:.4f} ({before.nfev} evaluations)")
     declared = {n: float(setup.model.parameter_info[n].value) for n in free}
-    st = SearchState(search_setup, before, before, free, declared, set(model.names),
+    st = SearchState(search_setup, before, before, free, declared, set(names),
                      min(float(r.t[-1] - r.t[0]) for r in search_setup.records))
     t_search = time.perf_counter()
     hold = intersample_candidate(st, log)  # the other reconstructions of the inputs, before any effect

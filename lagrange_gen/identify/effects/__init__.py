@@ -12,12 +12,12 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from .base import (ACTS, KINDS, PREAMBLE, Candidate, EffectKind, ParamSpec, SiteStats, register, source_lines,
-                   unique_label)
+from .base import (ACTS, KINDS, PREAMBLE, At, Candidate, EffectKind, ParamSpec, SiteStats, attach, register,
+                   source_lines, unique_label)
 from .superset import Superset
 
 __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "Superset", "register", "source_lines",
-           "unique_label", "PREAMBLE", "ACTS"]
+           "unique_label", "PREAMBLE", "ACTS", "At", "attach"]
 
 _INFRA = {"base", "superset"}
 

@@ -39,8 +39,8 @@ class AsymmetricDamping(EffectKind):
     plausibility_rule = "an asymmetric damper keeps both slopes (compression and rebound) positive"
     order = 32
 
-    def law(self, p: dict, aux: dict) -> str:
-        return f"{p['asym']}*_lg_sp.Abs(v)"
+    def law(self, p: dict, aux: dict, at):
+        return p["asym"] * sp.Abs(at.v)
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({}, 1e-3 * stats.force_std / stats.v_rms)]

@@ -1,6 +1,8 @@
 """Backlash (a dead zone) in an element: its spring carries no force inside a gap."""
 from __future__ import annotations
 
+import sympy as sp
+
 from .base import EffectKind, ParamSpec, SiteStats, register
 
 
@@ -8,7 +10,7 @@ from .base import EffectKind, ParamSpec, SiteStats, register
 class Backlash(EffectKind):
     """The element's spring acts on the deflection beyond a dead band ``|d| <= gap`` (``gap`` [m], half width).
 
-    With the element's declared stiffness ``k`` (``_lg_el.stiffness``) its spring force becomes
+    With the element's declared stiffness ``k`` (``at.stiffness``) its spring force becomes
     ``k*(d - clip(d, -gap, gap))``: zero inside the dead band, ``k*(d -+ gap)`` beyond it.  The
     effect is the term ``-k*clip(d, -gap, gap)``, with ``clip(d, -g, g) = (|d + g| - |d - g|)/2``;
     ``gap = 0`` switches it off, and near zero it is ``-k gap sign(d)``, which the scoring
@@ -24,9 +26,9 @@ class Backlash(EffectKind):
     shared = False
     order = 42
 
-    def law(self, p: dict, aux: dict) -> str:
-        g = p["gap"]
-        return f"-_lg_el.stiffness*(_lg_sp.Abs(d + {g}) - _lg_sp.Abs(d - {g}))/2"
+    def law(self, p: dict, aux: dict, at):
+        g, d = p["gap"], at.d
+        return -at.stiffness * (sp.Abs(d + g) - sp.Abs(d - g)) / 2
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({}, 1e-3 * stats.d_rms)]

@@ -1,8 +1,10 @@
-"""What an effect kind is, the registry of kinds, and the model-file source of a placed effect.
+"""What an effect kind is, the registry of kinds, and how a placed effect attaches to a model.
 
 An :class:`EffectKind` says where it acts (``acts``: an element's deflection, a load on a
-coordinate, or an output channel), which parameters it has (:class:`ParamSpec`), how its
-force (or, on an output, its additive term) reads as model-file source (:meth:`EffectKind.law`),
+coordinate, or an output channel), which parameters it has (:class:`ParamSpec`), its force
+(or, on an output, its additive term) as a sympy expression (:meth:`EffectKind.law`), which
+:func:`attach` declares on a :class:`~lagrange_gen.model.Model` object as components do and
+:func:`source_lines` writes as model-file source (the same placement, :mod:`._place`),
 and carries the hooks the scorer, the refit, the plausibility gate and the report call:
 :meth:`~EffectKind.variants`, :meth:`~EffectKind.init_values`, :meth:`~EffectKind.refit_bounds`,
 :meth:`~EffectKind.implausible`, :meth:`~EffectKind.report_params`, ...  Nothing outside a kind's
@@ -16,11 +18,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "register", "source_lines",
-           "unique_label", "PREAMBLE", "ACTS", "fmt", "state_source"]
+from ._place import PREAMBLE, At, ObjectBuilder, SourceBuilder
 
-#: lines that every block of appended effect source relies on
-PREAMBLE = ["import sympy as _lg_sp", "_lg_q = {_c.func.__name__: _c for _c in model.q}"]
+__all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "register", "source_lines",
+           "unique_label", "PREAMBLE", "ACTS", "fmt", "attach", "place", "At", "coordinate_law"]
 
 #: where a kind can act: an element's deflection, a load on a coordinate, an output channel, an input
 #: channel (its timing: the simulator reads the kind's parameter, see :attr:`EffectKind.acts`)
@@ -97,15 +98,17 @@ class EffectKind:
     """One kind of effect: its definition and the hooks every stage of ``fit`` calls.
 
     Subclass it in a module of this package, set the class attributes and decorate the class
-    with :func:`register`.  ``law(p, aux)`` returns Python source in the names ``d`` and ``v``
-    (element kinds: deflection and rate; the force acts to reduce ``d``), ``model.t``
-    (coordinate kinds: the load) or none (output kinds: a term added to the channel), with
-    ``p`` mapping parameter keys to variable names.  Element laws may also use ``_lg_el``, the
-    declared element they act on (its ``stiffness`` and ``damping`` expressions), and output
-    laws ``y``, the channel's declared expression (a term proportional to it is a gain error).
-    Input kinds (``acts = "input"``) act on an input channel's timing: they have one parameter,
-    which the simulator reads as the channel's delay (:class:`~lagrange_gen.identify.sim.Simulator`
-    ``delays``); ``law`` returns that parameter's variable.
+    with :func:`register`.  ``law(p, aux, at)`` returns a sympy expression, with ``p`` mapping
+    parameter keys to sympy expressions (the model's parameter symbols, or numbers) and ``at``
+    (:class:`~._place.At`) what it acts on: element kinds ``at.d``, ``at.v`` (deflection and rate;
+    the force acts to reduce ``d``), ``at.stiffness``, ``at.damping`` (the declared element's)
+    and ``at.s`` (their internal states, :attr:`states`); coordinate kinds (the load) ``at.x``,
+    ``at.xd``, ``at.z``, ``at.zd`` and ``at.t``; output kinds ``at.y``, the channel's declared
+    expression (a term proportional to it is a gain error).  Input kinds (``acts = "input"``) act
+    on an input channel's timing: they have one parameter, which the simulator reads as the
+    channel's delay (:class:`~lagrange_gen.identify.sim.Simulator` ``delays``); ``law`` returns
+    that parameter (``at`` is None).  Laws use sympy functions only (``sp.tanh``, ``sp.Abs``):
+    the same law is evaluated on the model's objects and on source placeholders.
     """
 
     #: vocabulary name (``report.json`` ``kind``)
@@ -136,16 +139,20 @@ class EffectKind:
     #: coordinate kinds: extra coordinates the kind adds at its site (e.g. a flexible mode's mass).
     #: Each extra coordinate ``z[i]`` gets the kinetic energy ``z[i]'**2/2`` (unit mass) and the load
     #: :meth:`state_laws` ``[i]`` along it; :meth:`law` (the load on the site) and the state laws may
-    #: use ``x`` (the site coordinate) and ``z`` (the tuple of extra coordinates)
+    #: use ``at.x`` (the site coordinate) and ``at.z`` (the tuple of extra coordinates).
+    #: Element kinds: internal first-order states ``s[i]`` per element (a hysteresis variable), each a
+    #: coordinate without inertia driven by a unit damper, ``s[i]' = state_laws(...)[i]`` (a half
+    #: degree of freedom, as the stateful components' internal nodes); the laws use ``at.s``
     states: int = 0
 
     # ------------------------------------------------------------------ source
-    def law(self, p: dict, aux: dict) -> str:
-        """Source of the force (or output term) in the parameter variables ``p``."""
+    def law(self, p: dict, aux: dict, at) -> Any:
+        """The force (or output term, or the input's delay) as a sympy expression (see the class docstring)."""
         raise NotImplementedError
 
-    def state_laws(self, p: dict, aux: dict) -> list[str]:
-        """Source of the load along each extra coordinate (see :attr:`states`), in ``x``, ``z`` and ``p``."""
+    def state_laws(self, p: dict, aux: dict, at) -> list:
+        """Coordinate kinds: the load along each extra coordinate; element kinds: the rate of each internal
+        state (see :attr:`states`); sympy expressions."""
         return []
 
     def amplitude_keys(self) -> list[str]:
@@ -293,8 +300,68 @@ def _default(c: Candidate, key: str) -> float:
     return float(c.aux.get(key, 0.0))
 
 
+def place(b, c: Candidate, values: dict[str, float], free: bool, fixed: tuple = ()) -> None:
+    """Place candidate ``c`` with parameter ``values`` (by key) through builder ``b`` (see :mod:`._place`).
+
+    The one placing code of a single effect: :func:`attach` runs it on a ``Model`` object and
+    :func:`source_lines` on model-file source.  Element kinds add an element ``<label>`` (or
+    ``<label>_<element>`` per element of a shared effect) on the element's deflection, with the
+    kind's internal states (:attr:`EffectKind.states`) ``<label>_s<i>``; coordinate kinds a load
+    ``<label>`` along the site (plus lever arms), with their extra coordinates ``<label>_z<i>``;
+    output kinds a term added to the channel; input kinds the input's delay.
+    """
+    kind = c.spec
+    var: dict = {}
+    for key, pname in c.param_names().items():
+        val = values.get(key, _default(c, key))
+        var[key] = b.num(val) if key in fixed else b.par(pname, val, free)
+    if kind.acts == "element":
+        for el in c.sites:
+            ename = f"{c.label}_{el}" if len(c.sites) > 1 else c.label
+            s = ()
+            if kind.states:
+                s = b.element_states([f"{ename}_s{i}" for i in range(kind.states)], el,
+                                     lambda at: kind.state_laws(var, c.aux, at))
+            b.element(ename, el, lambda at: kind.law(var, c.aux, at), s)
+        return
+    if kind.acts == "output":
+        b.output(c.sites[0], lambda at: kind.law(var, c.aux, at))
+        return
+    if kind.acts == "input":
+        b.delay(c.sites[0], kind.law(var, c.aux, None))
+        return
+    x, xd = b.q(c.sites[0])
+    along = x
+    for k in c.aux.get("arms", {}):
+        along = along + var["arm_" + k] * b.q(k)[0]
+    law = coordinate_law(b, kind, var, c.aux, c.sites[0], c.label)
+    b.load(c.label, along, law)
+
+
+def coordinate_law(b, kind: EffectKind, var: dict, aux: dict, site: str, stem: str):
+    """A coordinate kind's load on ``site``, its extra coordinates (``<stem>_z<i>``) and their loads placed first."""
+    x, xd = b.q(site)
+    z, zd = b.coord_states([f"{stem}_z{i}" for i in range(kind.states)]) if kind.states else ((), ())
+    at = At(x=x, xd=xd, z=z, zd=zd, t=b.t)
+    for i, sl in enumerate(kind.state_laws(var, aux, at) if kind.states else ()):
+        b.load(f"{stem}_z{i}_load", z[i], sl)
+    return kind.law(var, aux, at)
+
+
+def attach(model, c: Candidate, values: dict[str, float], free: bool = False) -> None:
+    """Add candidate ``c`` to the :class:`~lagrange_gen.model.Model` object ``model``, ``values`` (by key) as defaults.
+
+    As components attach: parameters, elements, loads, coordinates and output terms are declared
+    on the object (:class:`~._place.ObjectBuilder`); nothing is written or executed.
+    """
+    place(ObjectBuilder(model), c, values, free)
+
+
 def source_lines(c: Candidate, values: dict[str, float], free: bool, fixed: tuple = ()) -> list[str]:
     """Model-file lines adding candidate ``c`` with parameter ``values`` (by key) as defaults.
+
+    The same placement as :func:`attach`, written as source (:class:`~._place.SourceBuilder`);
+    the lines rely on :data:`PREAMBLE`.
 
     Parameters
     ----------
@@ -307,63 +374,9 @@ def source_lines(c: Candidate, values: dict[str, float], free: bool, fixed: tupl
     fixed : tuple of str
         Keys written as numbers instead of parameters.
     """
-    kind = c.spec
-    lines: list[str] = []
-    var: dict[str, str] = {}
-    for key, pname in c.param_names().items():
-        val = values.get(key, _default(c, key))
-        if key in fixed:
-            var[key] = fmt(val)
-            continue
-        v = f"_lg_{pname}"
-        lines.append(f"{v} = model.parameter({pname!r}, {fmt(val)}, free={bool(free)})")
-        var[key] = v
-    if kind.acts == "element":
-        law = kind.law(var, c.aux)
-        binds = ", ".join(f"{v}={v}" for v in var.values() if v.startswith("_lg_"))
-        for el in c.sites:
-            ename = f"{c.label}_{el}" if len(c.sites) > 1 else c.label
-            lines.append(f"model.element({ename!r}, deflection=model.elements[{el!r}].deflection, "
-                         f"force=lambda d, v, _lg_el=model.elements[{el!r}]{', ' + binds if binds else ''}: {law})")
-        return lines
-    if kind.acts == "output":
-        return lines + [output_line(c.sites[0], kind.law(var, c.aux))]
-    if kind.acts == "input":
-        return lines + [f"model.input_delays = {{**getattr(model, 'input_delays', {{}}), {c.sites[0]!r}: "
-                        f"{kind.law(var, c.aux)}}}  # the model sees {c.sites[0]}(t - delay): shift that input "
-                        f"column by the delay to simulate it"]
-    along = f"_lg_q[{c.sites[0]!r}]"
-    for k in c.aux.get("arms", {}):
-        along += f" + {var['arm_' + k]}*_lg_q[{k!r}]"
-    pre, law = state_source(kind, var, c.aux, c.sites[0], c.label)
-    lines += pre
-    lines.append(f"model.load({c.label!r}, along={along}, force={law})")
-    return lines
-
-
-def state_source(kind: EffectKind, var: dict, aux: dict, site: str, stem: str) -> tuple[list[str], str]:
-    """Source declaring a coordinate kind's extra coordinates at ``site``, and its load on the site.
-
-    Returns ``(lines, load source)``: without :attr:`EffectKind.states` no lines and the plain law;
-    otherwise coordinates ``<stem>_z<i>`` with unit-mass kinetic energy and their loads (``<stem>_z<i>_load``), and the law
-    evaluated with ``x`` = the site coordinate and ``z`` = the extra coordinates.
-    """
-    law = kind.law(var, aux)
-    if not kind.states:
-        return [], law
-    names = [f"{stem}_z{i}" for i in range(kind.states)]
-    zt = f"_lg_z_{stem}"
-    lines = [f"{zt} = tuple(model.coordinate(_n) for _n in {names!r})",
-             f"model.kinetic_energy = model.kinetic_energy + sum(_z.diff(model.t)**2 for _z in {zt})/2"]
-    for n, sl in zip(names, kind.state_laws(var, aux)):
-        lines.append(f"model.load({n + '_load'!r}, along={zt}[{names.index(n)}], "
-                     f"force=(lambda x, z: {sl})(_lg_q[{site!r}], {zt}))")
-    return lines, f"(lambda x, z: {law})(_lg_q[{site!r}], {zt})"
-
-
-def output_line(channel: str, term: str) -> str:
-    """Source adding ``term`` (in ``y``, the channel's declared expression) to output ``channel``."""
-    return f"model.outputs[{channel!r}] = (lambda y: y + {term})(model.outputs[{channel!r}])"
+    b = SourceBuilder()
+    place(b, c, values, free, fixed)
+    return b.lines
 
 
 def unique_label(stem: str, taken: set) -> str:

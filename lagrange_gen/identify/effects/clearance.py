@@ -1,7 +1,9 @@
 """A clearance (bump stop) in an element: a stiffness acting only beyond a gap."""
 from __future__ import annotations
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, fmt, register
+import sympy as sp
+
+from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: the gaps scored, as multiples of the element's RMS deflection in the current fit
 GAP_FRACTIONS = (0.5, 1.0, 1.5, 2.0)
@@ -19,9 +21,9 @@ class Clearance(EffectKind):
     needs_stiffness = True
     order = 40
 
-    def law(self, p: dict, aux: dict) -> str:
-        g = p["gap"] if "gap" in p else fmt(aux["gap"])
-        return f"{p['stiffness']}*(d - {g} + _lg_sp.Abs(d - {g}) + d + {g} - _lg_sp.Abs(d + {g}))/2"
+    def law(self, p: dict, aux: dict, at):
+        g, d = p["gap"], at.d
+        return p["stiffness"] * (d - g + sp.Abs(d - g) + d + g - sp.Abs(d + g)) / 2
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({"gap": g * stats.d_rms}, 1e-3 * stats.force_std / stats.d_rms) for g in GAP_FRACTIONS]

@@ -15,8 +15,8 @@ class ConstantForce(EffectKind):
     evidence = "the residual has a mean/offset that a constant load on {site} explains"
     order = 60
 
-    def law(self, p: dict, aux: dict) -> str:
-        return f"{p['force']}"
+    def law(self, p: dict, aux: dict, at):
+        return p["force"]
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({}, 1e-3 * stats.force_std)]

@@ -1,7 +1,9 @@
 """Coulomb friction in an element, smoothed: ``force*tanh(v/v0)``."""
 from __future__ import annotations
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, fmt, register
+import sympy as sp
+
+from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: smoothing velocities of the candidates, as fractions of the RMS deflection rate of the current fit:
 #: from practically sign(v) to a friction that saturates only at the larger rates.  Each is scored;
@@ -26,9 +28,8 @@ class CoulombFriction(EffectKind):
     limit_bounds = (("v0", "lower"),)
     order = 10
 
-    def law(self, p: dict, aux: dict) -> str:
-        v0 = p["v0"] if "v0" in p else fmt(aux["v0"])
-        return f"{p['force']}*_lg_sp.tanh(v/{v0})"
+    def law(self, p: dict, aux: dict, at):
+        return p["force"] * sp.tanh(at.v / p["v0"])
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         sv = stats.v_rms

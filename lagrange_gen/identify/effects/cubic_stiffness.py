@@ -21,8 +21,8 @@ class CubicStiffness(EffectKind):
                          "positive over the measured deflections")
     order = 20
 
-    def law(self, p: dict, aux: dict) -> str:
-        return f"{p['k3']}*d**3"
+    def law(self, p: dict, aux: dict, at):
+        return p["k3"] * at.d ** 3
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({}, 1e-3 * stats.force_std / stats.d_rms ** 3)]

@@ -1,7 +1,9 @@
 """A missing flexible mode: a mass on a spring and damper attached at a coordinate's point."""
 from __future__ import annotations
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, fmt, register
+import sympy as sp
+
+from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: the mode's frequencies scored, as multiples of the residual's spectral peak
 F_FACTORS = (0.9, 1.0, 1.1)
@@ -42,18 +44,12 @@ class FlexibleMode(EffectKind):
                          f"below a quarter of the sample rate")
     order = 55
 
-    def _w(self, p: dict, aux: dict) -> tuple[str, str]:
-        f = p["frequency"] if "frequency" in p else fmt(aux.get("frequency", 1.0))
-        z = p["damping_ratio"] if "damping_ratio" in p else fmt(aux.get("damping_ratio", 1.0))
-        return f"(2*_lg_sp.pi*{f})", z
+    def law(self, p: dict, aux: dict, at):
+        return -p["mass"] * self.state_laws(p, aux, at)[0]
 
-    def law(self, p: dict, aux: dict) -> str:
-        w, zeta = self._w(p, aux)
-        return (f"{p['mass']}*({w}**2*(z[0] - x) + 2*{zeta}*{w}*(z[0].diff(model.t) - x.diff(model.t)))")
-
-    def state_laws(self, p: dict, aux: dict) -> list[str]:
-        w, zeta = self._w(p, aux)
-        return [f"-{w}**2*(z[0] - x) - 2*{zeta}*{w}*(z[0].diff(model.t) - x.diff(model.t))"]
+    def state_laws(self, p: dict, aux: dict, at) -> list:
+        w, zeta = 2 * sp.pi * p["frequency"], p["damping_ratio"]
+        return [-w ** 2 * (at.z[0] - at.x) - 2 * zeta * w * (at.zd[0] - at.xd)]
 
     # ----------------------------------------------------------------- scoring
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:

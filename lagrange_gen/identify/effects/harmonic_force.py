@@ -4,8 +4,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, fmt, register
+from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: a harmonic load needs at least this many periods in the shortest record (fewer cannot be told from
 #: slow model error)
@@ -51,9 +52,9 @@ class HarmonicForce(EffectKind):
                          f"effect already in the model")
     order = 50
 
-    def law(self, p: dict, aux: dict) -> str:
-        f = p["frequency"] if "frequency" in p else fmt(aux.get("frequency", 1.0))
-        return f"{p['a']}*_lg_sp.cos(2*_lg_sp.pi*{f}*model.t) + {p['b']}*_lg_sp.sin(2*_lg_sp.pi*{f}*model.t)"
+    def law(self, p: dict, aux: dict, at):
+        wt = 2 * sp.pi * p["frequency"] * at.t
+        return p["a"] * sp.cos(wt) + p["b"] * sp.sin(wt)
 
     def extra_param_names(self, cand: Candidate) -> dict:
         return {f"arm_{c}": f"{cand.label}_arm_{c}" for c in cand.aux.get("arms", {})}

@@ -35,7 +35,7 @@ class InputDelay(EffectKind):
                          f"of the record")
     order = 80
 
-    def law(self, p: dict, aux: dict) -> str:
+    def law(self, p: dict, aux: dict, at):
         return p["tau"]
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:

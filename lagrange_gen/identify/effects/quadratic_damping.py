@@ -1,6 +1,8 @@
 """Quadratic damping in an element: ``c2*v*|v|``."""
 from __future__ import annotations
 
+import sympy as sp
+
 from .base import EffectKind, ParamSpec, SiteStats, register
 
 
@@ -16,8 +18,8 @@ class QuadraticDamping(EffectKind):
     nonlinear_in_rate = True
     order = 30
 
-    def law(self, p: dict, aux: dict) -> str:
-        return f"{p['c2']}*v*_lg_sp.Abs(v)"
+    def law(self, p: dict, aux: dict, at):
+        return p["c2"] * at.v * sp.Abs(at.v)
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({}, 1e-3 * stats.force_std / stats.v_rms ** 2)]

@@ -23,8 +23,8 @@ class SensorGain(EffectKind):
     plausibility_rule = "a sensor gain must be positive (a sign-inverted channel is a wiring error, not a gain)"
     order = 75
 
-    def law(self, p: dict, aux: dict) -> str:
-        return f"{p['dgain']}*y"
+    def law(self, p: dict, aux: dict, at):
+        return p["dgain"] * at.y
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({}, 1e-3)]

@@ -20,8 +20,8 @@ class SensorOffset(EffectKind):
     shared = False
     order = 70
 
-    def law(self, p: dict, aux: dict) -> str:
-        return f"{p['offset']}"
+    def law(self, p: dict, aux: dict, at):
+        return p["offset"]
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         return [({}, 1e-3 * stats.channel_std)]

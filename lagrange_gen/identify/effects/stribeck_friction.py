@@ -1,7 +1,9 @@
 """Stribeck friction in an element: break-away above the Coulomb level, falling off with the rate."""
 from __future__ import annotations
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, fmt, register
+import sympy as sp
+
+from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: smoothing velocity of the sign, as a fraction of the RMS deflection rate of the current fit
 V0_FRACTION = 0.05
@@ -32,10 +34,9 @@ class StribeckFriction(EffectKind):
     limit_bounds = (("stribeck_velocity", "lower"),)
     order = 12
 
-    def law(self, p: dict, aux: dict) -> str:
-        vs = p["stribeck_velocity"] if "stribeck_velocity" in p else fmt(aux["stribeck_velocity"])
-        v0 = p["v0"] if "v0" in p else fmt(aux["v0"])
-        return f"({p['force']} + {p['dstatic']}*_lg_sp.exp(-(v/{vs})**2))*_lg_sp.tanh(v/{v0})"
+    def law(self, p: dict, aux: dict, at):
+        v = at.v
+        return (p["force"] + p["dstatic"] * sp.exp(-(v / p["stribeck_velocity"]) ** 2)) * sp.tanh(v / p["v0"])
 
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         sv = stats.v_rms

@@ -1,7 +1,12 @@
 """One compiled model for the whole search: the declared model plus every effect at every site."""
 from __future__ import annotations
 
-from .base import KINDS, Candidate, output_line, state_source, unique_label
+import dataclasses
+
+import sympy as sp
+
+from ._place import ObjectBuilder, SourceBuilder
+from .base import KINDS, Candidate, coordinate_law, unique_label
 
 __all__ = ["Superset"]
 
@@ -68,48 +73,64 @@ class Superset:
         amp = key in k.amplitude_keys()
         return f"{self.prefix}_{k.short}{slot}_{site}_{key}" if amp else f"{self.prefix}_{k.short}{slot}_{key}"
 
-    def lines(self) -> list[str]:
-        """Model-file source adding every effect at every site (all switched off)."""
-        out: list[str] = []
-        seen: set = set()
+    def place(self, b) -> None:
+        """Add every effect at every site (all switched off) through builder ``b`` (see :mod:`._place`).
 
-        def par(name: str, amp: bool) -> str:
+        Per declared element one element ``<prefix>_<element>`` carries the sum of the element
+        kinds' forces (the internal states of the stateful kinds declared first, per site); per
+        coordinate one load ``<prefix>_<coordinate>`` the sum of the coordinate kinds' loads; per
+        output channel one added term; per input a delay parameter (read by the simulator).
+        """
+        seen: dict = {}
+
+        def par(name: str, amp: bool):
             if name not in seen:
-                seen.add(name)
-                out.append(f"_lg_{name} = model.parameter({name!r}, {0.0 if amp else 1.0!r})")
-            return f"_lg_{name}"
+                seen[name] = b.par(name, 0.0 if amp else 1.0)
+            return seen[name]
 
-        def terms(acts: str, site: str) -> list[str]:
-            ts = []
-            for kind, k in KINDS.items():
-                if k.acts != acts or site not in self.sites(kind):
-                    continue
-                for slot in range(k.slots if acts == "coordinate" else 1):
-                    var = {s.key: par(self.pname(kind, s.key, site, slot), s.amplitude) for s in k.params}
-                    if acts == "coordinate":
-                        pre, law = state_source(k, var, {}, site, f"{self.prefix}_{k.short}{slot}_{site}")
-                        out.extend(pre)
-                        ts.append(f"({law})")
-                    else:
-                        ts.append(f"({k.law(var, {})})")
-            return ts
+        def kinds(acts: str, site: str) -> list:
+            return [(kind, k) for kind, k in KINDS.items() if k.acts == acts and site in self.sites(kind)]
 
         for el in self.elements:
-            ts = terms("element", el)
-            if ts:
-                out.append(f"model.element({self.prefix + '_' + el!r}, deflection=model.elements[{el!r}].deflection, "
-                           f"force=lambda d, v, _lg_el=model.elements[{el!r}]: {' + '.join(ts)})")
+            laws, states = [], []
+            for kind, k in kinds("element", el):
+                var = {s.key: par(self.pname(kind, s.key, el), s.amplitude) for s in k.params}
+                st = ()
+                if k.states:
+                    st = b.element_states([f"{self.prefix}_{k.short}_{el}_s{i}" for i in range(k.states)], el,
+                                          lambda at, k=k, var=var: k.state_laws(var, {}, at))
+                laws.append((k, var, len(states), len(st)))
+                states.extend(st)
+            if laws:
+                def force(at, laws=laws):
+                    return sum((k.law(var, {}, dataclasses.replace(at, s=at.s[i0:i0 + n]))
+                                for k, var, i0, n in laws), sp.S.Zero)
+                b.element(f"{self.prefix}_{el}", el, force, tuple(states))
         for c in self.coords:
-            ts = terms("coordinate", c)
+            ts = []
+            for kind, k in kinds("coordinate", c):
+                for slot in range(k.slots):
+                    var = {s.key: par(self.pname(kind, s.key, c, slot), s.amplitude) for s in k.params}
+                    ts.append(coordinate_law(b, k, var, {}, c, f"{self.prefix}_{k.short}{slot}_{c}"))
             if ts:
-                out.append(f"model.load({self.prefix + '_' + c!r}, along=_lg_q[{c!r}], force={' + '.join(ts)})")
+                b.load(f"{self.prefix}_{c}", b.q(c)[0], sum(ts, sp.S.Zero))
         for ch in self.outputs:
-            ts = terms("output", ch)
-            if ts:
-                out.append(output_line(ch, " + ".join(ts)))
+            terms = [(k, {s.key: par(self.pname(kind, s.key, ch), s.amplitude) for s in k.params})
+                     for kind, k in kinds("output", ch)]
+            if terms:
+                b.output(ch, lambda at, terms=terms: sum((k.law(var, {}, at) for k, var in terms), sp.S.Zero))
         for name in self.delay_params().values():  # read by the simulator, not by the equations
             par(name, True)
-        return out
+
+    def attach(self, model) -> None:
+        """Add every effect at every site (switched off) to the :class:`~lagrange_gen.model.Model` object ``model``."""
+        self.place(ObjectBuilder(model))
+
+    def lines(self) -> list[str]:
+        """The same as model-file source (relies on :data:`~._place.PREAMBLE`)."""
+        b = SourceBuilder()
+        self.place(b)
+        return b.lines
 
     def delay_params(self) -> dict[str, str]:
         """``{input: superset parameter}`` of the delay of every input (the input kind's parameter)."""
