@@ -17,7 +17,7 @@ from scipy.signal import butter, lfilter
 import lagrange_gen as lg
 from _records import write_record
 from lagrange_gen.identify import identify, write_report
-from lagrange_gen.identify.effects import KINDS, PREAMBLE, Candidate, Superset, source_lines
+from lagrange_gen.identify.effects import KINDS, PREAMBLE, Candidate, Superset, attach, source_lines
 from lagrange_gen.identify.fit import Setup
 from lagrange_gen.identify.data import Record
 
@@ -44,7 +44,9 @@ VOCAB = {"coulomb_friction": {"force"}, "cubic_stiffness": {"k3"}, "quadratic_da
          "constant_force": {"force"}, "sensor_offset": {"offset"}, "sensor_gain": {"gain"},
          "asymmetric_damping": {"c_compression", "c_rebound"},
          "stribeck_friction": {"force", "static_force", "stribeck_velocity"}, "backlash": {"gap"},
-         "flexible_mode": {"mass", "frequency", "damping_ratio"}, "input_delay": {"delay", "samples"}}
+         "flexible_mode": {"mass", "frequency", "damping_ratio"}, "input_delay": {"delay", "samples"},
+         "bouc_wen": {"alpha", "beta_gamma", "beta_delta"},
+         "jenkins": {"stiffness", "slip_force", "slip_deflection"}}
 SITE = {"element": "susp", "coordinate": "x1", "output": "defl", "input": "w"}
 N, DT, NOISE = 2500, 0.002, 0.01
 
@@ -74,6 +76,10 @@ def _truth(kind: str, st: dict) -> tuple[dict, dict, float | dict]:
                           {"mass": 0.2, "frequency": 0.03, "damping_ratio": 0.5}),
         # 2.5 samples of latency on the (spline) base input: within 5 %
         "input_delay": ({"dt": DT}, {"tau": 2.5 * DT}, 0.05),
+        # a softening Bouc-Wen loop (the identifiable combinations alpha, beta*gamma, beta*delta): within 5 %
+        "bouc_wen": ({"d_rms": d}, {"alpha": 0.3 * F / d, "beta_gamma": 1.0 / d, "beta_delta": 0.5 / d}, 0.05),
+        # a spring of 0.3 F/d that slips at half the RMS deflection: within 5 %
+        "jenkins": ({"d_rms": d}, {"stiffness": 0.3 * F / d, "slip_deflection": 0.5 * d}, 0.05),
     }[kind]
 
 
@@ -152,6 +158,26 @@ def test_appended_source_reloads(superset, kind, tmp_path):
         assert n in aug.parameter_info and aug.parameter_info[n].free
         assert aug.parameter_info[n].value == pytest.approx(truth.get(key, aux.get(key, 0.0)))
     lg.derive(aug)
+
+
+@pytest.mark.parametrize("kind", list(KINDS))
+def test_written_source_derives_to_the_attached_objects(superset, kind, tmp_path):
+    """The model-file lines of a placed effect (``model_augmented.py``) and the same effect attached
+    to a ``Model`` object (what ``fit`` compiles) give the same equations, term for term."""
+    k = KINDS[kind]
+    aux, truth, _ = _truth(kind, superset["stats"])
+    cand = Candidate(kind, (SITE[k.acts],), dict(aux), label=f"{SITE[k.acts]}_{k.short}")
+    path = tmp_path / "model_augmented.py"
+    path.write_text(MODEL + "\n" + "\n".join(PREAMBLE + source_lines(cand, truth, True)) + "\n")
+    written = lg.derive(lg.load_model(path))
+    obj = lg.load_model(superset["model_path"])
+    attach(obj, cand, truth, free=True)
+    attached = lg.derive(obj)
+    assert [str(q) for q in written.q] == [str(q) for q in attached.q]
+    assert written.mass == attached.mass
+    assert list(written.forcing) == list(attached.forcing)
+    assert written.outputs == attached.outputs
+    assert written.parameter_vector() == pytest.approx(attached.parameter_vector())
 
 
 @pytest.mark.parametrize("kind", list(KINDS))

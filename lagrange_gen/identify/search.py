@@ -221,7 +221,9 @@ def refit_candidate(st: SearchState, s: Scored, log) -> tuple[FitResult, Setup] 
     """Refit the current model with candidate ``s`` switched on, in full (nonlinear simulation).
 
     Starts from the current fit and the scoring's estimates; when the missing effect has driven a
-    declared parameter more than a decade from its declared value, also from the declared values.
+    declared parameter more than a decade from its declared value, also from the declared values;
+    and from the kind's own extra starts (:meth:`~.effects.EffectKind.refit_starts`).  The refit
+    with the lowest residual is kept.
     """
     c = s.cand
     cur = st.current
@@ -235,6 +237,7 @@ def refit_candidate(st: SearchState, s: Scored, log) -> tuple[FitResult, Setup] 
     starts = [dict(cur.values)]
     if far:
         starts.append({**cur.values, **{n: st.declared[n] for n in far}})
+    starts += [{**cur.values, **extra} for extra in c.spec.refit_starts(c, st.setup, dict(cur.values))]
     try:
         st2 = st.setup.with_effect(c, bounds)
         res2 = None

@@ -210,6 +210,11 @@ class EffectKind:
         """Bounds of the refit on the kind's parameters (by key); ``record_s`` the shortest record."""
         return {}
 
+    def refit_starts(self, cand: "Candidate", setup: Any, values: dict) -> list[dict]:
+        """Extra starts of the refit besides the current fit (``values``, by model parameter name): a
+        list of ``{name: value}`` overrides, each refitted in full (the lowest residual is kept); none by default."""
+        return []
+
     def implausible(self, ctx: Any) -> str:
         """Why the fitted effect is not physically plausible ('' when it is); see ``search.RefitContext``."""
         return ""
@@ -388,3 +393,22 @@ def unique_label(stem: str, taken: set) -> str:
         i += 1
     taken.add(lab)
     return lab
+
+
+def parallel_start(cand: Candidate, setup: Any, values: dict, amplitude: str) -> list[dict]:
+    """The start of a hysteretic element kind whose force ``a (s - d)`` keeps the element's stiffness ``k``
+    as the initial one: ``k + a`` for the element's stiffness (a single free parameter), i.e. the loop
+    added in parallel to the current fit's spring rather than carved out of it.
+
+    The current fit's ``k`` is the best linear stiffness: a softening or slipping loop left it near
+    the post-yield (secant) stiffness, a stiffening one above the initial stiffness; the refit is
+    started from both (``values``: the current fit's, by model parameter name).
+    """
+    a = float(cand.init.get(amplitude, 0.0))
+    out = []
+    for el in cand.sites:
+        k = setup.model.elements[el].stiffness if el in setup.model.elements else None
+        name = getattr(k, "name", None)
+        if name in values and name in setup.free and a > 0:
+            out.append({name: float(values[name]) + a})
+    return out[:1]
