@@ -27,10 +27,14 @@ model.output("vel", x.diff(t))
 '''
 
 
-def model_file(d: Path, intersample: str | None = None) -> Path:
-    """The model file in ``d``, its input declared with ``intersample`` (None: the default)."""
-    p = Path(d) / f"msd_{intersample or 'default'}.py"
-    p.write_text(MODEL.format(kw=f", intersample={intersample!r}" if intersample else ""))
+def model_file(d: Path, intersample: str | None = None, delayable: bool = False) -> Path:
+    """The model file in ``d``, its input declared with ``intersample`` (None: the default).
+
+    ``delayable``: the force is a command that may act late (``model.input_delays``), so ``fit``
+    may fit its delay; a measured force (the default) has none of its own."""
+    p = Path(d) / f"msd_{intersample or 'default'}{'_delayable' if delayable else ''}.py"
+    p.write_text(MODEL.format(kw=f", intersample={intersample!r}" if intersample else "")
+                 + ('model.input_delays = {"u": 0.0}  # a commanded force: it may act late\n' if delayable else ""))
     return p
 
 

@@ -57,7 +57,7 @@ def test_delayed_trial_is_the_shifted_hold():
 def test_input_delay_of_one_and_a_half_samples_on_a_zoh_record(msd, tmp_path):
     t, u, y = _delayed_record(msd, 400, 7)
     rec = write_record(tmp_path / "d.csv", {"t": t, "u": u, "pos": y})
-    o = identify(str(model_file(tmp_path, "zoh")), [str(rec)], log=lambda m: None, max_effects=1)
+    o = identify(str(model_file(tmp_path, "zoh", delayable=True)), [str(rec)], log=lambda m: None, max_effects=1)
     d = json.loads((write_report(o, tmp_path / "out") / "report.json").read_text())
     assert [(e["kind"], e["site"]) for e in d["effects"]] == [("input_delay", "u")], d["effects"]
     p = d["effects"][0]["params"]

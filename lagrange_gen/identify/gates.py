@@ -67,6 +67,8 @@ class RefitContext:
     values: dict
     record_s: float
     stats: dict = field(default_factory=dict)
+    #: the validation records (``--validate``, :class:`~.generalise.ValidationSet`), or None
+    validation: object = None
 
 
 @dataclass(frozen=True)
@@ -147,6 +149,13 @@ def _plausible(ctx: RefitContext) -> GateResult:
     return GateResult(not bad, "plausible", f"not physically plausible ({bad})" if bad else "")
 
 
+def _generalises(ctx: RefitContext) -> GateResult:
+    from .generalise import judge
+
+    ok, why = judge(ctx)
+    return GateResult(ok, "generalises", why)
+
+
 def _plausible_rule() -> str:
     rules = [k.plausibility_rule for k in KINDS.values() if k.plausibility_rule]
     return "physically plausible: " + ("; ".join(rules) if rules else "no kind has a further rule")
@@ -169,6 +178,9 @@ GATES: tuple[Gate, ...] = (
          f"(a friction smoothing at its sharpest is sign(v)), e.g. a flexible mode's damping ratio at its lower bound "
          f"(a lightly damped resonance fitted to a line of the input)", _determined),
     Gate("plausible", _plausible_rule(), _plausible),
+    Gate("generalises", "it generalises: with validation records (--validate) it lowers their NRMSE (the parameters "
+         "held, only their initial states estimated); one that removes less than half as much of their residual as "
+         "of the training records' is kept but reported as generalising only partly", _generalises),
 )
 
 #: the rule that decides among the refits that pass every gate

@@ -28,6 +28,7 @@ from ..model import Model
 from .data import Record, check_against
 from .diagnostics import fit_warnings, record_warnings
 from .effects import Superset, source_lines
+from .effects.superset import delayable_inputs
 from .fit import FitResult, Setup, fit
 from .sim import TrialInputs
 from .gates import RefitContext, contribution, evaluate
@@ -125,6 +126,8 @@ class SearchState:
     rounds_of: dict = field(default_factory=dict)
     peak0: dict | None = None
     next_round: RoundData | None = None
+    #: validation records judging the refits (``--validate``, :class:`~.generalise.ValidationSet`), or None
+    validation: object = None
 
 
 def _site_rank(model):
@@ -189,7 +192,7 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
     # loads act on the independent coordinates
     sup = Superset({n: e.stiffness is not None for n, e in model.elements.items()},
                    [c.func.__name__ for c in eom.q], names, rate_linear, list(model.outputs),
-                   [f.func.__name__ for f in model.u])
+                   delayable_inputs(model))
     try:
         sup.attach(model)
     except LagrangeGenError as exc:
@@ -260,7 +263,7 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     rss_noise, sig_noise = noise
     excess = cur.rss - rss_noise
     contrib, signal = contribution(st.setup, res2, sig_noise)
-    ctx = RefitContext(st.setup, cur, c, res2, vals, st.record_s)
+    ctx = RefitContext(st.setup, cur, c, res2, vals, st.record_s, validation=st.validation)
     ctx.stats = {"nrmse_total": res2.nrmse_total, "bic": res2.bic(), "F": fst, "p": p_adj, "n_eff": neff,
                  "share": (cur.rss - res2.rss) / excess if excess > 0 else 0.0, "contribution": contrib,
                  "signal": signal}
@@ -268,6 +271,10 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     failed = [g for g in verdicts if not g.passed]
     s.refit = dict(ctx.stats, gates=[(g.gate, g.passed, g.reason) for g in verdicts])
     why = f" -- rejected: {failed[0].reason}" if failed else ""
+    if not failed and (ctx.stats.get("validation") or {}).get("partly"):
+        from .generalise import partly_sentence
+        if "generalises only partly" not in s.evidence:
+            s.evidence += "; " + partly_sentence(ctx.stats["validation"])
     log(f"refit {c.kind} at {c.site}: NRMSE {res2.nrmse_total:.4f}, BIC {res2.bic():.1f} "
         f"(current {cur.bic():.1f}; F = {fst:.3g} on {neff:.0f} effective samples, p = {p_adj:.2g}; "
         f"{100 * ctx.stats['share']:.0f} % of the excess over the noise, contribution {contrib:.2f} noise std, "
@@ -623,6 +630,9 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
     declared = {n: float(setup.model.parameter_info[n].value) for n in free}
     st = SearchState(search_setup, before, before, free, declared, set(names),
                      min(float(r.t[-1] - r.t[0]) for r in search_setup.records))
+    if validate:  # the refits are judged on them too (the generalises gate)
+        from .generalise import load_validation
+        st.validation = load_validation(list(validate), setup, ignore_unknown=ignore_unknown, log=log)
     t_search = time.perf_counter()
     hold = intersample_candidate(st, log)  # the other reconstructions of the inputs, before any effect
     timings["intersample_s"] = time.perf_counter() - t_search
@@ -639,6 +649,11 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
         st.setup, st.current = (_whole(st.setup, setup, st.current, log, "final model")
                                 if (st.steps or (hold or {}).get("accepted")) else (setup, st.before))
         timings["whole_records_s"] = time.perf_counter() - t_w
+    for step in st.steps:
+        v = (step.scored.refit or {}).get("validation") or {}
+        if v.get("partly"):
+            from .generalise import partly_sentence
+            notes.append(f"{step.scored.cand.kind} at {step.scored.cand.site}: {partly_sentence(v)}")
     for step in st.steps:
         c = step.scored.cand
         step.values = {k: st.current.values.get(n, c.init.get(k)) for k, n in c.param_names().items()}

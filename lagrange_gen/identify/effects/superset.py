@@ -8,7 +8,30 @@ import sympy as sp
 from ._place import ObjectBuilder, SourceBuilder
 from .base import KINDS, Candidate, coordinate_law, unique_label
 
-__all__ = ["Superset"]
+__all__ = ["Superset", "delayable_inputs"]
+
+
+def delayable_inputs(model) -> list[str]:
+    """The inputs of ``model`` a rig can deliver late: the sites of the input kinds (a transport delay).
+
+    An input that the model uses kinematically (in an element's deflection, a load's ``along``, an
+    energy or a constraint: a prescribed displacement, a road or track profile, an actuator's
+    stroke) is a signal whose measurement and action can be apart in time (an actuator's latency,
+    an unsynchronised acquisition); so is an input the model file names in ``model.input_delays``
+    (e.g. a commanded force: ``model.input_delays = {"u": 0.0}``).  An input that enters only as
+    the force of a load is the measured force acting on the model: the record's channels share one
+    time base, so it has no delay of its own, and a delay fitted there would stand in for missing
+    physics (a hysteretic restoring force looks like a lag of the force).
+    """
+    declared = set(getattr(model, "input_delays", None) or {})
+    exprs = [e.deflection for e in model.elements.values()] + [ld.along for ld in model.loads.values()]
+    exprs += [model.kinetic_energy, model.potential_energy, model.dissipation] + [ex for _, ex in model.constraints]
+    out = []
+    for f in model.u:
+        name = f.func.__name__
+        if name in declared or any(sp.sympify(ex).has(f) for ex in exprs):
+            out.append(name)
+    return out
 
 
 class Superset:
