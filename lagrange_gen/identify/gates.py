@@ -58,6 +58,8 @@ class RefitContext:
     stats : dict
         ``F``, ``p``, ``n_eff``, ``share``, ``contribution`` (noise std), ``signal`` (channel std)
         and ``nrmse_total``, ``bic`` of the refit (filled by :mod:`.search`).
+    bounds : dict
+        The bounds the refit used, by parameter name (:attr:`~.fit.Setup.bounds` of its setup).
     """
 
     setup: Setup
@@ -67,6 +69,7 @@ class RefitContext:
     values: dict
     record_s: float
     stats: dict = field(default_factory=dict)
+    bounds: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -116,22 +119,41 @@ def _material_signal(ctx: RefitContext) -> GateResult:
                       f"channel's standard deviation in its most affected channel; at least {MIN_SIGNAL:g} required)")
 
 
+def bound_tolerance(lo: float, hi: float, b: float) -> float:
+    """How close to bound ``b`` of the interval ``[lo, hi]`` a value counts as at it.
+
+    :data:`BOUND_TOL` of the smaller of ``|b|`` and the interval's width ``hi - lo``: relative to
+    the bound for a wide interval (a smoothing velocity within 0.001-5 times a scale), relative to
+    the width for a narrow one (a frequency within a few bins ``1/T`` of 50 Hz, where 0.1 % of
+    the bound, 0.05 Hz, would be wider than the interval itself and every value would be "at" it).
+    """
+    width = hi - lo if np.isfinite(lo) and np.isfinite(hi) else np.inf
+    return BOUND_TOL * max(min(abs(b), width), 1e-12)
+
+
 def _at_bound(ctx: RefitContext) -> str:
-    """The first fitted effect parameter of ``ctx`` that ended at a bound of its refit, in words ('' if none)."""
+    """The first fitted effect parameter of ``ctx`` that ended at a bound of its refit, in words ('' if none).
+
+    The test is on the parameter's value against the bounds it was fitted within (those the refit
+    recorded, :attr:`~.fit.Setup.bounds`; else the kind's :meth:`~.effects.EffectKind.refit_bounds`),
+    and on the optimiser's own flag (:attr:`~.fit.FitResult.at_bound`) for the same side.
+    """
     c = ctx.cand
     names = c.param_names()
     hit = getattr(ctx.refit, "at_bound", {}) or {}
+    used = getattr(ctx, "bounds", None) or {}
     for key, (lo, hi) in c.spec.refit_bounds(c, ctx.record_s).items():
         v = ctx.values.get(key)
         if v is None or key in c.fixed_keys():
             continue
+        lo, hi = used.get(names.get(key), (lo, hi))
         v = float(v)
         for side, b in (("lower", lo), ("upper", hi)):
             if (key, side) in c.spec.limit_bounds:
                 continue
             flagged = names.get(key) in hit and hit[names[key]][0] == side
-            if flagged or (np.isfinite(b) and abs(v - b) <= BOUND_TOL * max(abs(b), 1e-12)):
-                return f"{key} = {v:.4g} ended at the {side} bound ({b:.4g}) of its refit"
+            if flagged or (np.isfinite(b) and abs(v - b) <= bound_tolerance(lo, hi, b)):
+                return f"{key} = {v:.7g} ended at the {side} bound ({b:.7g}) of its refit"
     return ""
 
 

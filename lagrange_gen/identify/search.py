@@ -237,7 +237,8 @@ def refit_candidate(st: SearchState, s: Scored, log) -> tuple[FitResult, Setup] 
     return res2, st2
 
 
-def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tuple, log) -> tuple[bool, dict]:
+def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tuple, log,
+          bounds: dict | None = None) -> tuple[bool, dict]:
     """Run the acceptance gates on a refit; record its statistics in ``s.refit`` and log the verdict."""
     c, cur = s.cand, st.current
     vals = {k: res2.values.get(n, c.init.get(k)) for k, n in c.param_names().items()}
@@ -245,7 +246,7 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     rss_noise, sig_noise = noise
     excess = cur.rss - rss_noise
     contrib, signal = contribution(st.setup, res2, sig_noise)
-    ctx = RefitContext(st.setup, cur, c, res2, vals, st.record_s)
+    ctx = RefitContext(st.setup, cur, c, res2, vals, st.record_s, bounds=dict(bounds or {}))
     ctx.stats = {"nrmse_total": res2.nrmse_total, "bic": res2.bic(), "F": fst, "p": p_adj, "n_eff": neff,
                  "share": (cur.rss - res2.rss) / excess if excess > 0 else 0.0, "contribution": contrib,
                  "signal": signal}
@@ -349,7 +350,7 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
         if got is None:
             continue
         res2, st2 = got
-        ok, vals = judge(st, s, res2, len(scored), noise, log)
+        ok, vals = judge(st, s, res2, len(scored), noise, log, st2.bounds)
         if ok:
             data.trials.append((res2.bic(), s, res2, st2, vals))
     if not data.trials:

@@ -30,7 +30,8 @@ from .effects.harmonic_force import line_ratio
 from .fit import FitResult, Setup
 
 __all__ = ["analyse", "Scored", "score_candidates", "effective_samples", "residual_peak", "refit_test",
-           "noise_variance", "noise_rss", "line_ratio"]
+           "noise_variance", "noise_rss", "line_ratio",
+           "line_frequency", "input_coherence"]
 
 #: significance level of the F test (after the Bonferroni correction)
 ALPHA = 1e-3
@@ -140,9 +141,14 @@ def analyse(setup: Setup, res: FitResult) -> dict:
 def residual_peak(setup: Setup, res: FitResult) -> dict | None:
     """The strongest spectral line of the residual that the inputs do not explain.
 
+    The line is located on the channels' summed Hann periodogram (8x zero-padded) and its
+    frequency refined by :func:`line_frequency`, so it does not depend on where the line falls
+    between the record's frequency bins.
+
     Returns ``{'frequency', 'ratio' (peak/median of the periodogram), 'coherence'
-    (largest coherence with an input there), 'bins', 'explained' (an input explains it:
-    coherence >= 0.5, an input's own line there, or a harmonic of a periodic input),
+    (largest coherence with an input there), 'coherence_level' (the level it must reach,
+    :func:`input_coherence`), 'bins', 'explained' (an input explains it: coherence at or
+    above its level, an input's own line there, or a harmonic of a periodic input),
     'explained_by' (why)}`` or None.
     """
     k = int(np.argmax([r.t.size for r in setup.records]))
@@ -161,24 +167,10 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
     if hi <= lo + 8:
         return None
     i = lo + int(np.argmax(P[lo:hi]))
-    if 0 < i < P.size - 1:
-        a, b, c = np.log(P[i - 1: i + 2] + 1e-300)
-        den = a - 2 * b + c
-        di = 0.5 * (a - c) / den if den != 0 else 0.0
-    else:
-        di = 0.0
-    freq = float(f[i] + di * (f[1] - f[0]))
+    freq = line_frequency(blk, fs, float(f[i]))
     ratio = float(P[i] / np.median(P[lo:hi]))
-    coh = 0.0
-    nper = min(N, 1024)
     trial = setup.trials[k]  # the inputs as reconstructed (multi-rate: filled)
-    for u in trial.inputs.values():
-        if np.std(u) == 0:
-            continue
-        for b in blk:
-            fc, C = signal.coherence(b, u, fs=fs, nperseg=nper)
-            j = int(np.argmin(np.abs(fc - freq)))
-            coh = max(coh, float(C[max(j - 1, 0): j + 2].max()))
+    coh, coh_crit = input_coherence(blk, list(trial.inputs.values()), fs, freq)
     # an input with a line spectrum explains the residual at its lines and at their multiples
     # (a periodic input drives the missing physics, whatever it is, at the harmonics of its period)
     T = float(rec.t[-1] - rec.t[0])
@@ -196,8 +188,103 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
                 hit = (f"{name} is periodic (fundamental {f0:.4f} Hz) and {freq:.3f} Hz is its harmonic {n} "
                        f"({n * f0:.3f} Hz)")
                 break
-    return {"frequency": freq, "ratio": ratio, "coherence": coh, "bins": int(N // 2),
-            "explained": bool(hit is not None or coh >= 0.5), "explained_by": hit or ""}
+    return {"frequency": freq, "ratio": ratio, "coherence": coh, "coherence_level": coh_crit, "bins": int(N // 2),
+            "explained": bool(hit is not None or coh >= coh_crit), "explained_by": hit or ""}
+
+
+def _line_power(x: np.ndarray, fs: float, freq: float, win: np.ndarray) -> float:
+    """Summed power of the Hann-windowed DTFT of the rows of ``x`` at ``freq`` (any frequency, not a bin)."""
+    n = np.arange(x.shape[1])
+    e = np.exp(-2j * np.pi * freq / fs * n) * win
+    return float(np.sum(np.abs(x @ e) ** 2))
+
+
+def line_frequency(x, fs: float, f_coarse: float) -> float:
+    """Frequency of the spectral line of ``x`` near ``f_coarse``: the maximum of its windowed DTFT.
+
+    ``x`` is one series or several (rows, e.g. channels, sharing the line). The Hann-windowed
+    discrete-time Fourier transform ``X(f) = sum_n w_n x_n exp(-2 pi i f n / fs)`` is evaluated at
+    any frequency, not on the record's bin grid ``k fs / N``, and ``sum_rows |X(f)|^2`` is
+    maximised (bounded Brent search) within one bin of the 8x zero-padded periodogram
+    (``fs / (8 N)``) around ``f_coarse``, its peak there. For one sinusoid in white noise, far
+    from other lines, this is the least-squares (maximum-likelihood) frequency up to the
+    window's weighting; its error falls as ``N^-1.5`` and does not depend on whether the line
+    lies on a bin or between two.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N,) or (rows, N)
+        The series (their means are removed).
+    fs : float
+        Sampling rate [Hz].
+    f_coarse : float
+        Peak of the 8x zero-padded Hann periodogram [Hz].
+
+    Returns
+    -------
+    float
+        The refined frequency [Hz].
+    """
+    from scipy.optimize import minimize_scalar
+
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    x = x - x.mean(axis=1, keepdims=True)
+    N = x.shape[1]
+    if N < 8 or not np.all(np.isfinite(x)):
+        return float(f_coarse)
+    win = np.hanning(N)
+    step = fs / (8.0 * N)
+    lo, hi = max(f_coarse - step, step), min(f_coarse + step, 0.5 * fs - step)
+    if not hi > lo:
+        return float(f_coarse)
+    sol = minimize_scalar(lambda fr: -_line_power(x, fs, fr, win), bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-4 * step})
+    best = float(sol.x)
+    if _line_power(x, fs, f_coarse, win) > _line_power(x, fs, best, win):
+        best = float(f_coarse)
+    return best
+
+
+#: a residual line is coherent with an input (so the input explains it) when the largest coherence
+#: there reaches the level a chance coherence exceeds with probability COHERENCE_ALPHA (over every
+#: input, channel and neighbouring bin examined), and at least COHERENCE_MIN
+COHERENCE_ALPHA = 1e-3
+COHERENCE_MIN = 0.5
+#: Welch segments for the coherence: at most this long, and at least COHERENCE_SEGMENTS of them
+COHERENCE_NPERSEG = 1024
+COHERENCE_SEGMENTS = 8
+
+
+def input_coherence(blocks, inputs: list, fs: float, freq: float) -> tuple[float, float]:
+    """Largest magnitude-squared coherence between a residual's channels and the inputs at ``freq``.
+
+    Welch estimate, Hann segments of ``min(1024, N / 8)`` samples (50 % overlap), so that at least
+    :data:`COHERENCE_SEGMENTS` segments are averaged: with one segment (a 1024-sample segment on a
+    1000-sample record) every coherence is 1, and with few, chance coherences are large. The
+    estimate over ``K`` independent segments of unrelated signals exceeds ``c`` with probability
+    ``(1 - c)^(K - 1)``; the level returned is the ``c`` that chance exceeds with probability
+    :data:`COHERENCE_ALPHA` over all the pairs and bins looked at (``K`` counted as the
+    non-overlapping segments), and at least :data:`COHERENCE_MIN`.
+
+    Returns
+    -------
+    (coherence, level) : tuple of float
+    """
+    blocks = [np.asarray(b, dtype=float) for b in blocks]
+    N = blocks[0].size if blocks else 0
+    used = [np.asarray(u, dtype=float) for u in inputs if np.std(u) > 0]
+    nper = int(min(COHERENCE_NPERSEG, max(N // COHERENCE_SEGMENTS, 16), N))
+    coh, tests = 0.0, 0
+    for u in used:
+        for b in blocks:
+            fc, C = signal.coherence(b, u, fs=fs, nperseg=nper)
+            j = int(np.argmin(np.abs(fc - freq)))
+            sel = C[max(j - 1, 0): j + 2]
+            tests += sel.size
+            coh = max(coh, float(np.nan_to_num(sel).max()))
+    K = max(N // max(nper, 1), 2)
+    level = 1.0 - (COHERENCE_ALPHA / max(tests, 1)) ** (1.0 / (K - 1))
+    return coh, float(max(level, COHERENCE_MIN))
 
 
 def input_lines(rec, fs: float, ratio: float = 100.0) -> dict:

@@ -13,6 +13,8 @@ MIN_CYCLES = 8.0
 #: a line in the force of an effect already in the model at least this many times the median
 #: around it explains a residual line at that frequency
 LINE_RATIO = 100.0
+#: the refit moves a harmonic's frequency by at most this many resolution bins (1/T) from its estimate
+FREQ_BINS = 2.0
 
 
 def line_ratio(x: np.ndarray, fs: float, freq: float) -> float:
@@ -113,11 +115,20 @@ class HarmonicForce(EffectKind):
 
     # ------------------------------------------------------------------- refit
     def refit_bounds(self, cand: Candidate, record_s: float) -> dict:
-        # the frequency may move within the resolution of the line it was found at
+        """The frequency moves within ``FREQ_BINS`` resolution bins ``1/T`` of its estimate.
+
+        The estimate (:func:`~lagrange_gen.identify.trace.line_frequency`) is good to a small
+        fraction of a bin; a refit that runs to the edge of ``FREQ_BINS`` bins has wandered from
+        the line (the output error is periodic in the frequency with period ~``1/T``), so the
+        bound is the width the estimate can be wrong by, not the basin of a fit.  A record of
+        ``T`` s cannot resolve better than ``1/T``; the relative floor ``1e-4 f`` keeps a
+        very long record's interval from collapsing below rounding of the frequency.
+        """
         if "frequency" not in cand.init:
             return {}
-        f = cand.init["frequency"]
-        return {"frequency": (max(f - 1.0 / record_s, 0.5 * f), f + 1.0 / record_s)}
+        f = float(cand.init["frequency"])
+        half = max(FREQ_BINS / record_s, 1e-4 * f)
+        return {"frequency": (max(f - half, 0.5 * f), f + half)}
 
     def implausible(self, ctx) -> str:
         setup, c = ctx.setup, ctx.cand
