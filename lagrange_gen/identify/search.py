@@ -30,7 +30,7 @@ from .effects import Superset, source_lines
 from .fit import FitResult, Setup, build_model, fit
 from .sim import TrialInputs
 from .gates import RefitContext, contribution, evaluate
-from .trace import Scored, analyse, noise_rss, refit_test, score_candidates
+from .trace import Scored, analyse, family_sizes, noise_rss, refit_test, score_candidates
 
 __all__ = ["identify", "Outcome", "Step", "prepare", "search_round", "round_trials", "refit_candidate", "select",
            "accept", "look_ahead", "effective_bic_gap"]
@@ -242,12 +242,13 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     """Run the acceptance gates on a refit; record its statistics in ``s.refit`` and log the verdict."""
     c, cur = s.cand, st.current
     vals = {k: res2.values.get(n, c.init.get(k)) for k, n in c.param_names().items()}
-    fst, p_adj, neff = refit_test(st.setup, cur, res2, n_tests)
+    fst, p_adj, neff, n_white = refit_test(st.setup, cur, res2, n_tests)
     rss_noise, sig_noise = noise
     excess = cur.rss - rss_noise
     contrib, signal = contribution(st.setup, res2, sig_noise)
     ctx = RefitContext(st.setup, cur, c, res2, vals, st.record_s, bounds=dict(bounds or {}))
     ctx.stats = {"nrmse_total": res2.nrmse_total, "bic": res2.bic(), "F": fst, "p": p_adj, "n_eff": neff,
+                 "n_white": n_white, "family": n_tests,
                  "share": (cur.rss - res2.rss) / excess if excess > 0 else 0.0, "contribution": contrib,
                  "signal": signal}
     verdicts = evaluate(ctx)
@@ -255,7 +256,8 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     s.refit = dict(ctx.stats, gates=[(g.gate, g.passed, g.reason) for g in verdicts])
     why = f" -- rejected: {failed[0].reason}" if failed else ""
     log(f"refit {c.kind} at {c.site}: NRMSE {res2.nrmse_total:.4f}, BIC {res2.bic():.1f} "
-        f"(current {cur.bic():.1f}; F = {fst:.3g} on {neff:.0f} effective samples, p = {p_adj:.2g}; "
+        f"(current {cur.bic():.1f}; F = {fst:.3g} on {n_white} whitened samples, p = {p_adj:.2g} over {n_tests} "
+        f"test(s) of {c.kind}; {neff:.0f} Bartlett-effective samples; "
         f"{100 * ctx.stats['share']:.0f} % of the excess over the noise, contribution {contrib:.2f} noise std, "
         f"{signal:.2g} signal std){why}")
     return not failed, vals
@@ -345,12 +347,14 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
         if "refitted in full although" not in s.evidence:
             s.evidence += "; " + why
     noise = noise_rss(st.setup, st.current.residual)
+    family = family_sizes(scored)
     for s in chosen:
         got = refit_candidate(st, s, log)
         if got is None:
             continue
         res2, st2 = got
-        ok, vals = judge(st, s, res2, len(scored), noise, log, st2.bounds)
+        n_tests = family.get(s.cand.kind, 1) * s.cand.spec.search_width(peak)
+        ok, vals = judge(st, s, res2, n_tests, noise, log, st2.bounds)
         if ok:
             data.trials.append((res2.bic(), s, res2, st2, vals))
     if not data.trials:

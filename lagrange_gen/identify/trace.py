@@ -28,10 +28,12 @@ from scipy import signal, stats
 from .effects import KINDS, Candidate, SiteStats, unique_label
 from .effects.harmonic_force import line_ratio
 from .fit import FitResult, Setup
+from .noise import NoiseModel, f_test
 
 __all__ = ["analyse", "Scored", "score_candidates", "effective_samples", "residual_peak", "refit_test",
            "noise_variance", "noise_rss", "line_ratio",
-           "line_frequency", "input_coherence"]
+           "line_frequency", "strongest_line", "input_coherence",
+           "family_sizes"]
 
 #: significance level of the F test (after the Bonferroni correction)
 ALPHA = 1e-3
@@ -158,17 +160,10 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
     if N < 64:
         return None
     fs = 1.0 / float(np.median(np.diff(rec.t)))
-    win = np.hanning(N)
-    pad = 8 * N
-    P = sum(np.abs(np.fft.rfft((b - b.mean()) * win, pad)) ** 2 for b in blk)
-    f = np.fft.rfftfreq(pad, 1.0 / fs)
-    lo = max(int(np.ceil(3 * pad / N)), 1)
-    hi = int(0.9 * P.size)
-    if hi <= lo + 8:
+    line = strongest_line(blk, fs)
+    if line is None:
         return None
-    i = lo + int(np.argmax(P[lo:hi]))
-    freq = line_frequency(blk, fs, float(f[i]))
-    ratio = float(P[i] / np.median(P[lo:hi]))
+    freq, ratio = line
     trial = setup.trials[k]  # the inputs as reconstructed (multi-rate: filled)
     coh, coh_crit = input_coherence(blk, list(trial.inputs.values()), fs, freq)
     # an input with a line spectrum explains the residual at its lines and at their multiples
@@ -190,6 +185,29 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
                 break
     return {"frequency": freq, "ratio": ratio, "coherence": coh, "coherence_level": coh_crit, "bins": int(N // 2),
             "explained": bool(hit is not None or coh >= coh_crit), "explained_by": hit or ""}
+
+
+def strongest_line(x, fs: float) -> tuple[float, float] | None:
+    """The strongest spectral line of one series or several (rows sharing it): ``(frequency, ratio)``.
+
+    Located on the rows' summed Hann periodogram, 8x zero-padded, between 3 resolution bins
+    (``3 fs / N``) and 0.45 ``fs``; refined by :func:`line_frequency`.  ``ratio`` is the peak
+    over the median of the periodogram in that band.  None for fewer than 64 samples.
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    N = x.shape[1]
+    if N < 64:
+        return None
+    pad = 8 * N
+    win = np.hanning(N)
+    P = np.sum(np.abs(np.fft.rfft((x - x.mean(axis=1, keepdims=True)) * win, pad, axis=1)) ** 2, axis=0)
+    f = np.fft.rfftfreq(pad, 1.0 / fs)
+    lo = max(int(np.ceil(3 * pad / N)), 1)
+    hi = int(0.9 * P.size)
+    if hi <= lo + 8:
+        return None
+    i = lo + int(np.argmax(P[lo:hi]))
+    return line_frequency(x, fs, float(f[i])), float(P[i] / np.median(P[lo:hi]))
 
 
 def _line_power(x: np.ndarray, fs: float, freq: float, win: np.ndarray) -> float:
@@ -495,28 +513,60 @@ def _entries(setup: Setup, base: list, by_param: dict, perp, r_p: np.ndarray, ma
     return entries
 
 
-def _score_entry(setup: Setup, entry: tuple, perp, r_p: np.ndarray, rss0: float, n_par: int, n_tests: int,
+def _score_entry(setup: Setup, entry: tuple, perp, r_p: np.ndarray, rss0: float, n_par: int, family: dict,
                  peak) -> Scored:
-    """Step 4: the regression, F test (Bonferroni) and sign check of one candidate."""
+    """Step 4: the regression, F test (on the whitened residual, corrected within the kind) and sign check.
+
+    The regression ``r_p + C_p beta`` (least squares) gives the score (the fraction of the
+    residual's sum of squares explained) and the refit's start; the test is the same
+    regression on the residual and columns whitened by the noise model of the regression's
+    own residual (:class:`~.noise.NoiseModel`), on the whitened samples, and its p-value is
+    corrected over ``family[kind]`` (the sites its kind is scored at this round) times the
+    kind's scan width: never over the other kinds (:func:`family_sizes`).
+    """
     c, C, keys, extra = entry
     Cp = perp(C)
     beta, *_ = np.linalg.lstsq(Cp, -r_p, rcond=None)
     e = r_p + Cp @ beta
     rss1 = float(e @ e)
     m = C.shape[1]
-    neff = max(_neff(setup, e), n_par + m + 2.0)
     gain = max(rss0 - rss1, 0.0)
-    fst = (gain / m) / max(rss1 / (neff - n_par - m), 1e-300)
-    p = float(stats.f.sf(fst, m, neff - n_par - m))
-    p_adj = min(1.0, p * n_tests * c.spec.search_width(peak))
+    nm = NoiseModel.fit(_sizes(setup), e)
+    rw, Cw = nm.whiten(r_p), nm.whiten(Cp)
+    bw, *_ = np.linalg.lstsq(Cw, -rw, rcond=None)
+    ew = rw + Cw @ bw
+    n = nm.n
+    fst, p = f_test(float(rw @ rw), float(ew @ ew), m, n, n_par + m)
+    p_adj = min(1.0, p * family.get(c.kind, 1) * c.spec.search_width(peak))
     c.init = c.spec.init_values(c, list(beta), peak)
     physical = all(c.init[s.key] > 0 for s in c.spec.params if s.sign == "+" and s.key in c.init)
     ev = c.spec.describe(c, peak)
     ev += (f"; with corrections of the existing parameters it explains {100 * gain / max(rss0, 1e-300):.1f}% of the "
-           f"residual (F = {fst:.3g} on {m} and {neff - n_par - m:.0f} effective d.o.f., corrected p = {p_adj:.2g})")
+           f"residual (F = {fst:.3g} on {m} and {n - n_par - m} d.o.f. of the whitened residual, AR order up to "
+           f"{max(nm.orders, default=0)}; p = {p_adj:.2g} corrected over the {family.get(c.kind, 1)} site(s) of "
+           f"{c.kind})")
     if not physical:
         ev += "; rejected: the estimate has a physically impossible sign"
-    return Scored(c, gain / max(rss0, 1e-300), p_adj, physical, ev, fst, neff, extra)
+    return Scored(c, gain / max(rss0, 1e-300), p_adj, physical, ev, fst, float(n), extra)
+
+
+def family_sizes(cands) -> dict:
+    """The false-alarm family of each kind: the number of distinct sites it is tested at (``{kind: count}``).
+
+    ``cands`` are candidates (or scored candidates, or entries whose first item is one).  A kind's
+    test is corrected over its own sites only, so adding a kind to the library leaves every other
+    kind's p-value unchanged (docs/closing_the_loop.md, "false-alarm control").
+    """
+    sites: dict = {}
+    for x in cands:
+        c = x.cand if hasattr(x, "cand") else (x[0] if isinstance(x, tuple) else x)
+        sites.setdefault(c.kind, set()).add(c.site)
+    return {k: len(v) for k, v in sites.items()}
+
+
+def _sizes(setup: Setup) -> list:
+    """``(channels, samples)`` of each record: the stacking of a weighted residual."""
+    return [(len(setup.channels), r.t.size) for r in setup.records]
 
 
 def _best_per_site(out: list[Scored], taken: set) -> list[Scored]:
@@ -579,25 +629,31 @@ def score_candidates(setup: Setup, res: FitResult, taken: set, log=lambda m: Non
     idx = setup.sim.coord_names.index
     mass = {cn: float(M[idx(cn), idx(cn)]) for cn in setup.superset.coords}
     entries = _entries(setup, base, by_param, perp, r_p, mass, peak)
-    out = [_score_entry(setup, e, perp, r_p, rss0, res.n_params, len(entries), peak) for e in entries]
+    family = family_sizes(entries)
+    out = [_score_entry(setup, e, perp, r_p, rss0, res.n_params, family, peak) for e in entries]
     return _best_per_site(out, taken), peak
 
 
-def refit_test(setup: Setup, res0: FitResult, res1: FitResult, n_tests: int) -> tuple[float, float, float]:
+def refit_test(setup: Setup, res0: FitResult, res1: FitResult, n_tests: int) -> tuple[float, float, float, int]:
     """F test of a nonlinear refit ``res1`` (model with the effect) against ``res0`` (without).
 
-    The same test as the scoring's, on the refit's residual: the gain in the residual sum
-    of squares per added parameter against the remaining one per effective degree of
-    freedom (effective samples from the refit residual's autocorrelation), Bonferroni
-    corrected over the ``n_tests`` candidates of the round.
+    Prediction-error form: both residuals are whitened by the noise model of the refit's
+    residual (:class:`~.noise.NoiseModel`, an AR filter per record and channel), and the gain
+    in the whitened sum of squares per added parameter is tested against the whitened
+    residual per degree of freedom, on the whitened samples.  The p-value is corrected over
+    ``n_tests``: the candidate's own family (its kind's sites this round, times its scan
+    width), never the whole library.
 
     Returns
     -------
-    fstat, p_adj, n_eff : float
+    fstat, p_adj, n_eff, n_white
+        ``n_eff`` is the Bartlett effective sample size of the refit residual
+        (:func:`effective_samples`, kept for the lookahead's evidence scale), ``n_white`` the
+        whitened samples the test counts.
     """
     m = max(res1.n_params - res0.n_params, 1)
     neff = max(_neff(setup, res1.residual), res1.n_params + 2.0)
-    gain = max(res0.rss - res1.rss, 0.0)
-    fst = (gain / m) / max(res1.rss / (neff - res1.n_params), 1e-300)
-    p = float(stats.f.sf(fst, m, neff - res1.n_params))
-    return float(fst), min(1.0, p * max(n_tests, 1)), float(neff)
+    nm = NoiseModel.fit(_sizes(setup), res1.residual)
+    w0, w1 = nm.whiten(res0.residual), nm.whiten(res1.residual)
+    fst, p = f_test(float(w0 @ w0), float(w1 @ w1), m, nm.n, res1.n_params)
+    return fst, min(1.0, p * max(n_tests, 1)), float(neff), int(nm.n)
