@@ -28,9 +28,12 @@ from scipy import signal, stats
 from .effects import KINDS, Candidate, SiteStats, unique_label
 from .effects.harmonic_force import line_ratio
 from .fit import FitResult, Setup
+from .noise import NoiseModel, f_test
 
 __all__ = ["analyse", "Scored", "score_candidates", "effective_samples", "residual_peak", "refit_test",
-           "noise_variance", "noise_rss", "line_ratio"]
+           "noise_variance", "noise_rss", "line_ratio",
+           "line_frequency", "strongest_line", "input_coherence",
+           "family_sizes"]
 
 #: significance level of the F test (after the Bonferroni correction)
 ALPHA = 1e-3
@@ -140,9 +143,14 @@ def analyse(setup: Setup, res: FitResult) -> dict:
 def residual_peak(setup: Setup, res: FitResult) -> dict | None:
     """The strongest spectral line of the residual that the inputs do not explain.
 
+    The line is located on the channels' summed Hann periodogram (8x zero-padded) and its
+    frequency refined by :func:`line_frequency`, so it does not depend on where the line falls
+    between the record's frequency bins.
+
     Returns ``{'frequency', 'ratio' (peak/median of the periodogram), 'coherence'
-    (largest coherence with an input there), 'bins', 'explained' (an input explains it:
-    coherence >= 0.5, an input's own line there, or a harmonic of a periodic input),
+    (largest coherence with an input there), 'coherence_level' (the level it must reach,
+    :func:`input_coherence`), 'bins', 'explained' (an input explains it: coherence at or
+    above its level, an input's own line there, or a harmonic of a periodic input),
     'explained_by' (why)}`` or None.
     """
     k = int(np.argmax([r.t.size for r in setup.records]))
@@ -152,33 +160,12 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
     if N < 64:
         return None
     fs = 1.0 / float(np.median(np.diff(rec.t)))
-    win = np.hanning(N)
-    pad = 8 * N
-    P = sum(np.abs(np.fft.rfft((b - b.mean()) * win, pad)) ** 2 for b in blk)
-    f = np.fft.rfftfreq(pad, 1.0 / fs)
-    lo = max(int(np.ceil(3 * pad / N)), 1)
-    hi = int(0.9 * P.size)
-    if hi <= lo + 8:
+    line = strongest_line(blk, fs)
+    if line is None:
         return None
-    i = lo + int(np.argmax(P[lo:hi]))
-    if 0 < i < P.size - 1:
-        a, b, c = np.log(P[i - 1: i + 2] + 1e-300)
-        den = a - 2 * b + c
-        di = 0.5 * (a - c) / den if den != 0 else 0.0
-    else:
-        di = 0.0
-    freq = float(f[i] + di * (f[1] - f[0]))
-    ratio = float(P[i] / np.median(P[lo:hi]))
-    coh = 0.0
-    nper = min(N, 1024)
+    freq, ratio = line
     trial = setup.trials[k]  # the inputs as reconstructed (multi-rate: filled)
-    for u in trial.inputs.values():
-        if np.std(u) == 0:
-            continue
-        for b in blk:
-            fc, C = signal.coherence(b, u, fs=fs, nperseg=nper)
-            j = int(np.argmin(np.abs(fc - freq)))
-            coh = max(coh, float(C[max(j - 1, 0): j + 2].max()))
+    coh, coh_crit = input_coherence(blk, list(trial.inputs.values()), fs, freq)
     # an input with a line spectrum explains the residual at its lines and at their multiples
     # (a periodic input drives the missing physics, whatever it is, at the harmonics of its period)
     T = float(rec.t[-1] - rec.t[0])
@@ -196,8 +183,126 @@ def residual_peak(setup: Setup, res: FitResult) -> dict | None:
                 hit = (f"{name} is periodic (fundamental {f0:.4f} Hz) and {freq:.3f} Hz is its harmonic {n} "
                        f"({n * f0:.3f} Hz)")
                 break
-    return {"frequency": freq, "ratio": ratio, "coherence": coh, "bins": int(N // 2),
-            "explained": bool(hit is not None or coh >= 0.5), "explained_by": hit or ""}
+    return {"frequency": freq, "ratio": ratio, "coherence": coh, "coherence_level": coh_crit, "bins": int(N // 2),
+            "explained": bool(hit is not None or coh >= coh_crit), "explained_by": hit or ""}
+
+
+def strongest_line(x, fs: float) -> tuple[float, float] | None:
+    """The strongest spectral line of one series or several (rows sharing it): ``(frequency, ratio)``.
+
+    Located on the rows' summed Hann periodogram, 8x zero-padded, between 3 resolution bins
+    (``3 fs / N``) and 0.45 ``fs``; refined by :func:`line_frequency`.  ``ratio`` is the peak
+    over the median of the periodogram in that band.  None for fewer than 64 samples.
+    """
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    N = x.shape[1]
+    if N < 64:
+        return None
+    pad = 8 * N
+    win = np.hanning(N)
+    P = np.sum(np.abs(np.fft.rfft((x - x.mean(axis=1, keepdims=True)) * win, pad, axis=1)) ** 2, axis=0)
+    f = np.fft.rfftfreq(pad, 1.0 / fs)
+    lo = max(int(np.ceil(3 * pad / N)), 1)
+    hi = int(0.9 * P.size)
+    if hi <= lo + 8:
+        return None
+    i = lo + int(np.argmax(P[lo:hi]))
+    return line_frequency(x, fs, float(f[i])), float(P[i] / np.median(P[lo:hi]))
+
+
+def _line_power(x: np.ndarray, fs: float, freq: float, win: np.ndarray) -> float:
+    """Summed power of the Hann-windowed DTFT of the rows of ``x`` at ``freq`` (any frequency, not a bin)."""
+    n = np.arange(x.shape[1])
+    e = np.exp(-2j * np.pi * freq / fs * n) * win
+    return float(np.sum(np.abs(x @ e) ** 2))
+
+
+def line_frequency(x, fs: float, f_coarse: float) -> float:
+    """Frequency of the spectral line of ``x`` near ``f_coarse``: the maximum of its windowed DTFT.
+
+    ``x`` is one series or several (rows, e.g. channels, sharing the line). The Hann-windowed
+    discrete-time Fourier transform ``X(f) = sum_n w_n x_n exp(-2 pi i f n / fs)`` is evaluated at
+    any frequency, not on the record's bin grid ``k fs / N``, and ``sum_rows |X(f)|^2`` is
+    maximised (bounded Brent search) within one bin of the 8x zero-padded periodogram
+    (``fs / (8 N)``) around ``f_coarse``, its peak there. For one sinusoid in white noise, far
+    from other lines, this is the least-squares (maximum-likelihood) frequency up to the
+    window's weighting; its error falls as ``N^-1.5`` and does not depend on whether the line
+    lies on a bin or between two.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N,) or (rows, N)
+        The series (their means are removed).
+    fs : float
+        Sampling rate [Hz].
+    f_coarse : float
+        Peak of the 8x zero-padded Hann periodogram [Hz].
+
+    Returns
+    -------
+    float
+        The refined frequency [Hz].
+    """
+    from scipy.optimize import minimize_scalar
+
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    x = x - x.mean(axis=1, keepdims=True)
+    N = x.shape[1]
+    if N < 8 or not np.all(np.isfinite(x)):
+        return float(f_coarse)
+    win = np.hanning(N)
+    step = fs / (8.0 * N)
+    lo, hi = max(f_coarse - step, step), min(f_coarse + step, 0.5 * fs - step)
+    if not hi > lo:
+        return float(f_coarse)
+    sol = minimize_scalar(lambda fr: -_line_power(x, fs, fr, win), bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-4 * step})
+    best = float(sol.x)
+    if _line_power(x, fs, f_coarse, win) > _line_power(x, fs, best, win):
+        best = float(f_coarse)
+    return best
+
+
+#: a residual line is coherent with an input (so the input explains it) when the largest coherence
+#: there reaches the level a chance coherence exceeds with probability COHERENCE_ALPHA (over every
+#: input, channel and neighbouring bin examined), and at least COHERENCE_MIN
+COHERENCE_ALPHA = 1e-3
+COHERENCE_MIN = 0.5
+#: Welch segments for the coherence: at most this long, and at least COHERENCE_SEGMENTS of them
+COHERENCE_NPERSEG = 1024
+COHERENCE_SEGMENTS = 8
+
+
+def input_coherence(blocks, inputs: list, fs: float, freq: float) -> tuple[float, float]:
+    """Largest magnitude-squared coherence between a residual's channels and the inputs at ``freq``.
+
+    Welch estimate, Hann segments of ``min(1024, N / 8)`` samples (50 % overlap), so that at least
+    :data:`COHERENCE_SEGMENTS` segments are averaged: with one segment (a 1024-sample segment on a
+    1000-sample record) every coherence is 1, and with few, chance coherences are large. The
+    estimate over ``K`` independent segments of unrelated signals exceeds ``c`` with probability
+    ``(1 - c)^(K - 1)``; the level returned is the ``c`` that chance exceeds with probability
+    :data:`COHERENCE_ALPHA` over all the pairs and bins looked at (``K`` counted as the
+    non-overlapping segments), and at least :data:`COHERENCE_MIN`.
+
+    Returns
+    -------
+    (coherence, level) : tuple of float
+    """
+    blocks = [np.asarray(b, dtype=float) for b in blocks]
+    N = blocks[0].size if blocks else 0
+    used = [np.asarray(u, dtype=float) for u in inputs if np.std(u) > 0]
+    nper = int(min(COHERENCE_NPERSEG, max(N // COHERENCE_SEGMENTS, 16), N))
+    coh, tests = 0.0, 0
+    for u in used:
+        for b in blocks:
+            fc, C = signal.coherence(b, u, fs=fs, nperseg=nper)
+            j = int(np.argmin(np.abs(fc - freq)))
+            sel = C[max(j - 1, 0): j + 2]
+            tests += sel.size
+            coh = max(coh, float(np.nan_to_num(sel).max()))
+    K = max(N // max(nper, 1), 2)
+    level = 1.0 - (COHERENCE_ALPHA / max(tests, 1)) ** (1.0 / (K - 1))
+    return coh, float(max(level, COHERENCE_MIN))
 
 
 def input_lines(rec, fs: float, ratio: float = 100.0) -> dict:
@@ -408,28 +513,60 @@ def _entries(setup: Setup, base: list, by_param: dict, perp, r_p: np.ndarray, ma
     return entries
 
 
-def _score_entry(setup: Setup, entry: tuple, perp, r_p: np.ndarray, rss0: float, n_par: int, n_tests: int,
+def _score_entry(setup: Setup, entry: tuple, perp, r_p: np.ndarray, rss0: float, n_par: int, family: dict,
                  peak) -> Scored:
-    """Step 4: the regression, F test (Bonferroni) and sign check of one candidate."""
+    """Step 4: the regression, F test (on the whitened residual, corrected within the kind) and sign check.
+
+    The regression ``r_p + C_p beta`` (least squares) gives the score (the fraction of the
+    residual's sum of squares explained) and the refit's start; the test is the same
+    regression on the residual and columns whitened by the noise model of the regression's
+    own residual (:class:`~.noise.NoiseModel`), on the whitened samples, and its p-value is
+    corrected over ``family[kind]`` (the sites its kind is scored at this round) times the
+    kind's scan width: never over the other kinds (:func:`family_sizes`).
+    """
     c, C, keys, extra = entry
     Cp = perp(C)
     beta, *_ = np.linalg.lstsq(Cp, -r_p, rcond=None)
     e = r_p + Cp @ beta
     rss1 = float(e @ e)
     m = C.shape[1]
-    neff = max(_neff(setup, e), n_par + m + 2.0)
     gain = max(rss0 - rss1, 0.0)
-    fst = (gain / m) / max(rss1 / (neff - n_par - m), 1e-300)
-    p = float(stats.f.sf(fst, m, neff - n_par - m))
-    p_adj = min(1.0, p * n_tests * c.spec.search_width(peak))
+    nm = NoiseModel.fit(_sizes(setup), e)
+    rw, Cw = nm.whiten(r_p), nm.whiten(Cp)
+    bw, *_ = np.linalg.lstsq(Cw, -rw, rcond=None)
+    ew = rw + Cw @ bw
+    n = nm.n
+    fst, p = f_test(float(rw @ rw), float(ew @ ew), m, n, n_par + m)
+    p_adj = min(1.0, p * family.get(c.kind, 1) * c.spec.search_width(peak))
     c.init = c.spec.init_values(c, list(beta), peak)
     physical = all(c.init[s.key] > 0 for s in c.spec.params if s.sign == "+" and s.key in c.init)
     ev = c.spec.describe(c, peak)
     ev += (f"; with corrections of the existing parameters it explains {100 * gain / max(rss0, 1e-300):.1f}% of the "
-           f"residual (F = {fst:.3g} on {m} and {neff - n_par - m:.0f} effective d.o.f., corrected p = {p_adj:.2g})")
+           f"residual (F = {fst:.3g} on {m} and {n - n_par - m} d.o.f. of the whitened residual, AR order up to "
+           f"{max(nm.orders, default=0)}; p = {p_adj:.2g} corrected over the {family.get(c.kind, 1)} site(s) of "
+           f"{c.kind})")
     if not physical:
         ev += "; rejected: the estimate has a physically impossible sign"
-    return Scored(c, gain / max(rss0, 1e-300), p_adj, physical, ev, fst, neff, extra)
+    return Scored(c, gain / max(rss0, 1e-300), p_adj, physical, ev, fst, float(n), extra)
+
+
+def family_sizes(cands) -> dict:
+    """The false-alarm family of each kind: the number of distinct sites it is tested at (``{kind: count}``).
+
+    ``cands`` are candidates (or scored candidates, or entries whose first item is one).  A kind's
+    test is corrected over its own sites only, so adding a kind to the library leaves every other
+    kind's p-value unchanged (docs/closing_the_loop.md, "false-alarm control").
+    """
+    sites: dict = {}
+    for x in cands:
+        c = x.cand if hasattr(x, "cand") else (x[0] if isinstance(x, tuple) else x)
+        sites.setdefault(c.kind, set()).add(c.site)
+    return {k: len(v) for k, v in sites.items()}
+
+
+def _sizes(setup: Setup) -> list:
+    """``(channels, samples)`` of each record: the stacking of a weighted residual."""
+    return [(len(setup.channels), r.t.size) for r in setup.records]
 
 
 def _best_per_site(out: list[Scored], taken: set) -> list[Scored]:
@@ -492,25 +629,31 @@ def score_candidates(setup: Setup, res: FitResult, taken: set, log=lambda m: Non
     idx = setup.sim.coord_names.index
     mass = {cn: float(M[idx(cn), idx(cn)]) for cn in setup.superset.coords}
     entries = _entries(setup, base, by_param, perp, r_p, mass, peak)
-    out = [_score_entry(setup, e, perp, r_p, rss0, res.n_params, len(entries), peak) for e in entries]
+    family = family_sizes(entries)
+    out = [_score_entry(setup, e, perp, r_p, rss0, res.n_params, family, peak) for e in entries]
     return _best_per_site(out, taken), peak
 
 
-def refit_test(setup: Setup, res0: FitResult, res1: FitResult, n_tests: int) -> tuple[float, float, float]:
+def refit_test(setup: Setup, res0: FitResult, res1: FitResult, n_tests: int) -> tuple[float, float, float, int]:
     """F test of a nonlinear refit ``res1`` (model with the effect) against ``res0`` (without).
 
-    The same test as the scoring's, on the refit's residual: the gain in the residual sum
-    of squares per added parameter against the remaining one per effective degree of
-    freedom (effective samples from the refit residual's autocorrelation), Bonferroni
-    corrected over the ``n_tests`` candidates of the round.
+    Prediction-error form: both residuals are whitened by the noise model of the refit's
+    residual (:class:`~.noise.NoiseModel`, an AR filter per record and channel), and the gain
+    in the whitened sum of squares per added parameter is tested against the whitened
+    residual per degree of freedom, on the whitened samples.  The p-value is corrected over
+    ``n_tests``: the candidate's own family (its kind's sites this round, times its scan
+    width), never the whole library.
 
     Returns
     -------
-    fstat, p_adj, n_eff : float
+    fstat, p_adj, n_eff, n_white
+        ``n_eff`` is the Bartlett effective sample size of the refit residual
+        (:func:`effective_samples`, kept for the lookahead's evidence scale), ``n_white`` the
+        whitened samples the test counts.
     """
     m = max(res1.n_params - res0.n_params, 1)
     neff = max(_neff(setup, res1.residual), res1.n_params + 2.0)
-    gain = max(res0.rss - res1.rss, 0.0)
-    fst = (gain / m) / max(res1.rss / (neff - res1.n_params), 1e-300)
-    p = float(stats.f.sf(fst, m, neff - res1.n_params))
-    return float(fst), min(1.0, p * max(n_tests, 1)), float(neff)
+    nm = NoiseModel.fit(_sizes(setup), res1.residual)
+    w0, w1 = nm.whiten(res0.residual), nm.whiten(res1.residual)
+    fst, p = f_test(float(w0 @ w0), float(w1 @ w1), m, nm.n, res1.n_params)
+    return fst, min(1.0, p * max(n_tests, 1)), float(neff), int(nm.n)
