@@ -102,7 +102,8 @@ def _effect(kind: str, site: str, target: float, i: int, fam: str) -> dict:
 
 
 def _spec(rid: str, fam: str, k: int, effects: list, seed: int) -> dict:
-    T, fs = CONDITIONS[k % len(CONDITIONS)]
+    conds = FAMILIES[fam].conditions or CONDITIONS
+    T, fs = conds[k % len(conds)]
     return {"id": rid, "family": fam, "T": T, "fs": fs, "noise": NOISES[(k // 2 + seed) % len(NOISES)],
             "seed": seed, "effects": effects}
 
@@ -168,7 +169,7 @@ def grid() -> list[dict]:
 #: harmonic record, a null record, and a small record of another family
 SLICE = ("issue22_harmonic", "null_00", "coulomb_friction_03")
 #: --quick: the issue's records and every 20th record of the grid
-QUICK_EVERY = 20
+QUICK_EVERY = 17
 
 
 def select(specs: list[dict], args) -> list[dict]:
@@ -291,6 +292,8 @@ def main(argv=None) -> int:
     out = Path(args.out)
     if args.summary:
         from grid_summary import summarise, print_summary
+        if not out.is_dir() or not any(out.glob("*.json")):
+            raise SystemExit(f"error: --out {str(out)!r} holds no record results (*.json): run the grid into it first")
         summ = summarise(out, specs)
         print_summary(summ)
         if args.json:

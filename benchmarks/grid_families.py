@@ -87,6 +87,9 @@ class Family:
     frequencies: dict = field(default_factory=dict)
     #: coordinates where a constant load is observable through the measured channels
     static_visible: list = field(default_factory=list)
+    #: record conditions ``[(length s, sampling Hz)]`` of this family (None: the grid's); the half car
+    #: costs ~5x a small family per sample, so its records hold at most 8,000 samples
+    conditions: list | None = None
 
 
 def _road(rng, t0, t1):
@@ -115,7 +118,9 @@ FAMILIES: dict[str, Family] = {f.name: f for f in [
            {"ks": 0.9 * 461629.0, "cs": 1.15 * 61375.0, "kp": 1.1 * 1509460.0, "cp": 0.9 * 40800.0},
            ["acc_body_center", "acc_body_b1", "acc_body_b2", "acc_bogie1", "acc_bogie2"], _track,
            ["sec1", "prim1"], ["z_c", "z_b1"], point={"z_c": {"theta_c": -3.0}},
-           frequencies={"z_c": (6.0, 10.0), "z_b1": (5.0, 9.0)}),
+           frequencies={"z_c": (6.0, 10.0), "z_b1": (5.0, 9.0)},
+           conditions=[(10.0, 800.0), (20.0, 400.0), (40.0, 200.0), (80.0, 100.0), (12.0, 500.0), (30.0, 250.0),
+                       (60.0, 125.0), (16.0, 500.0), (10.0, 700.0), (25.0, 300.0)]),
     Family("wheelset", HERE / "grid_models" / "wheelset_lateral.py", {"kpy": 3.2e6, "kpsi": 2.4e6, "csy": 2.5e4},
            ["acc_wheelset", "yaw_rate", "acc_frame"], _alignment, ["prim_lat", "sec_lat"], ["y_b", "y_w"],
            frequencies={"y_b": (3.0, 6.0), "y_w": (4.0, 8.0)}),

@@ -165,7 +165,7 @@ def summarise(out: Path, specs: list[dict] | None = None) -> dict:
         "detection >= 95 % at contribution > 2 (every covered kind)": {
             "pass": bool(covered) and all(x["detect_rate"] >= TARGETS["detect_rate"] for x in covered),
             "measured": {x["kind"]: x["detect_rate"] for x in covered}},
-        "at most 1 null record with an addition": {"pass": len(null_add) <= TARGETS["null_max_additions"],
+        "at most 1 null record with an addition": {"pass": bool(nulls) and len(null_add) <= TARGETS["null_max_additions"],
                                                     "measured": f"{len(null_add)} of {len(nulls)}"},
         "parameters within 5 % (found at site, contribution > 2)": {
             "pass": bool(all_err) and within == len(all_err), "measured": f"{within} of {len(all_err)}"},
@@ -174,7 +174,21 @@ def summarise(out: Path, specs: list[dict] | None = None) -> dict:
             "measured": f"{sum(1 for x in ratios_all if x is not None and x <= TARGETS['nrmse_ratio'])} of "
                         f"{len(ratios_all)} (median ratio {_med([x for x in ratios_all if x]) or 0:.3f})"},
     }
+    # the whole grid's cost, projected from the measured CPU time per record of each family
+    cost: dict = {}
+    for r in ok:
+        cost.setdefault(r["spec"]["family"], []).append(r.get("fit_cpu_s", 0.0) + r.get("generate_cpu_s", 0.0))
+    proj = {}
+    for s in specs or []:
+        f = s["family"]
+        if cost.get(f):
+            proj[f] = proj.get(f, 0.0) + _med(cost[f])
+    projection = {"per_family_cpu_s_median": {f: _med(v) for f, v in cost.items()},
+                  "grid_records": len(specs or []), "grid_cpu_s": float(sum(proj.values())),
+                  "grid_hours_on_2_cores": float(sum(proj.values())) / 7200.0,
+                  "families_unmeasured": sorted({s["family"] for s in specs or []} - set(cost))}
     return {"records": len(res), "ok": len(ok), "errors": errors, "kinds": rows, "nulls": nulls, "gates": gates,
+            "projection": projection,
             "targets": targets, "fit_s_median": _med(fit_all), "fit_s_total": float(sum(fit_all)),
             "fit_cpu_s_total": float(sum(r.get("fit_cpu_s", 0.0) for r in ok)),
             "generate_cpu_s_total": float(sum(r.get("generate_cpu_s", 0.0) for r in ok))}
@@ -191,6 +205,13 @@ def print_summary(s: dict) -> None:
     print(f"{s['ok']} of {s['records']} records fitted ({len(s['errors'])} failed); fit wall time: median "
           f"{_f(s['fit_s_median'], nd=1)} s per record, {s['fit_s_total']:.0f} s in all; CPU {s['fit_cpu_s_total']:.0f} s "
           f"fitting + {s['generate_cpu_s_total']:.0f} s generating\n")
+    pj = s.get("projection", {})
+    if pj.get("per_family_cpu_s_median"):
+        per = ", ".join(f"{f} {v:.0f} s" for f, v in pj["per_family_cpu_s_median"].items())
+        print(f"CPU time per record (median, generation + fit): {per}; the whole grid ({pj['grid_records']} records) "
+              f"projected at {pj['grid_cpu_s']:.0f} CPU s = {pj['grid_hours_on_2_cores']:.2f} h on 2 cores"
+              + (f" (families not measured yet: {', '.join(pj['families_unmeasured'])})"
+                 if pj["families_unmeasured"] else "") + "\n")
     print("| kind | status | records | contribution > 2 | found at site | found (any site) | right site of found | "
           "param error median / max | within 5 % | false additions | NRMSE / floor median / max | fit s (median) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")

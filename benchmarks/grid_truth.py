@@ -289,7 +289,9 @@ BUILDERS: dict[str, Builder] = {b.kind: b for b in [
     Builder("backlash", "element", _backlash_add, _lin("g", lambda c: 0.2 * c.d_rms), lambda c: {"g": 0.0},
             lambda v, c: {"gap": v["g"]}, needs_stiffness=True, linear=False),
     Builder("bouc_wen", "element", _bouc_wen_add, _bouc_wen_values, lambda c: {"kh": 0.0},
-            lambda v, c: {"stiffness": v["kh"], "beta": v["beta"], "gamma": v["gamma"]}, needs_stiffness=True),
+            # the identifiable combinations at n = 1 (the hysteretic branch's initial stiffness and the two
+            # loop-shape coefficients in 1/m): F_h = kh z, z' = v - beta |v| z - gamma v |z|
+            lambda v, c: {"alpha": v["kh"], "beta_gamma": v["beta"], "beta_delta": v["gamma"]}, needs_stiffness=True),
     Builder("jenkins", "element", _jenkins_add, _jenkins_values, lambda c: {"kj": 0.0},
             lambda v, c: {"stiffness": v["kj"], "slip_force": v["Fy"]}, needs_stiffness=True),
     Builder("harmonic_force", "coordinate", _harmonic_add, _harmonic_values, lambda c: {"A": 0.0}, _harmonic_expect),
@@ -313,7 +315,9 @@ NEUTRAL = {("sensor_gain", "gain"): 1.0}
 SYNONYMS = {
     ("jenkins", "stiffness"): ("stiffness", "k", "kj", "spring_stiffness", "k_series"),
     ("jenkins", "slip_force"): ("slip_force", "yield_force", "force", "fy", "f_slip"),
-    ("bouc_wen", "stiffness"): ("stiffness", "k", "kh", "hysteretic_stiffness"),
+    ("bouc_wen", "alpha"): ("alpha", "stiffness", "kh", "hysteretic_stiffness"),
+    ("bouc_wen", "beta_gamma"): ("beta_gamma", "beta"),
+    ("bouc_wen", "beta_delta"): ("beta_delta", "gamma"),
 }
 
 
