@@ -40,6 +40,10 @@ A fourth layer models the flexible track itself (vehicle–track interaction,
 ``docs/vehicle_track.md``): modal rails (:mod:`.rail`), discrete sleeper supports
 (:mod:`.supports`), moving Hertz contacts (:mod:`.contact`) and wheel/rail defects as contact
 inputs (:mod:`.defects`).  These build :class:`lagrange_gen.Model` parts and import sympy.
+
+A fifth, :mod:`.wheel_rail`, computes the wheel-rail contact geometry from real wheel and rail
+profiles (:class:`WheelProfile`, :class:`RailProfile`, :class:`ContactGeometry`, contact tables,
+EN 15302 conicity, FASTSIM; ``docs/wheel_rail.md``).
 """
 from __future__ import annotations
 
@@ -75,6 +79,8 @@ from .rail import GRAVITY, EulerBernoulliRail, ModalRail, TimoshenkoRail
 from .supports import DiscreteSupports, uniform_positions
 from .contact import MovingContact, OneSidedLinear, linearised_hertz_stiffness
 from .defects import axle_delays, bump, dipped_joint, flat_depth, wheel_flat
+from .wheel_rail import ContactGeometry, ContactState, RailProfile, WheelProfile
+from .wheel_rail.table import ContactTable
 from .vehicle import (
     DEFAULT_NAME_TEMPLATE,
     DIRECTIONS,
@@ -136,4 +142,10 @@ __all__ = [
     "dipped_joint",
     "bump",
     "axle_delays",
+    # wheel-rail contact from profiles (issue 29, docs/wheel_rail.md)
+    "WheelProfile",
+    "RailProfile",
+    "ContactGeometry",
+    "ContactState",
+    "ContactTable",
 ]

@@ -330,18 +330,31 @@ def check_points(name: str, kind: str, y: np.ndarray, z: np.ndarray, lines: np.n
 class Profile:
     """A checked wheel or rail profile ``z(y)`` in m (see the module docstring for the axes).
 
+    Parameters
+    ----------
+    y, z : array_like
+        The points (m, axes of the module docstring).
+    name : str
+        Where it came from (file name), for messages.
+    lines : array_like, optional
+        The file line of each point (for messages).
+    smooth : float, optional
+        Smoothing penalty (m^3), see :meth:`smoothed`.
+    check : bool
+        Run the checks (off only for synthetic test shapes such as a flangeless cylinder).
+    linear : bool
+        Interpolate linearly between the points instead of PCHIP (a polyline: cones, knife edges).
+
     Attributes
     ----------
     y, z : ndarray
         The points, ``y`` strictly increasing.
-    name : str
-        Where it came from (file name), for messages.
     """
 
     kind = "profile"
 
     def __init__(self, y, z, *, name: str = "profile", lines=None, smooth: float | None = None,
-                 check: bool = True) -> None:
+                 check: bool = True, linear: bool = False) -> None:
         y = np.asarray(y, dtype=float)
         z = np.asarray(z, dtype=float)
         if check:
@@ -353,11 +366,17 @@ class Profile:
         if smooth:
             self.y, self.z = self._smooth(float(smooth))
             self.smoothing = float(smooth)
-        from scipy.interpolate import PchipInterpolator
+        self.linear = bool(linear)
+        if self.linear:                  # a polyline (cones, knife edges: exact checks)
+            from scipy.interpolate import make_interp_spline
 
-        self._pchip = PchipInterpolator(self.y, self.z, extrapolate=False)
+            self._pchip = make_interp_spline(self.y, self.z, k=1)
+            self._pchip.extrapolate = False
+        else:
+            from scipy.interpolate import PchipInterpolator
+
+            self._pchip = PchipInterpolator(self.y, self.z, extrapolate=False)
         self._d1 = self._pchip.derivative(1)
-        self._d2 = self._pchip.derivative(2)
 
     # -- construction
     @classmethod
