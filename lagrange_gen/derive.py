@@ -19,7 +19,8 @@ import sympy as sp
 from .constraints import eliminate
 from .eom import EOM, ElementTerms, LoadTerms, Removed
 from .errors import ModelError
-from .model import ElementForce, Model
+from .model import ConstraintForce, ElementForce, Model
+from .multipliers import check_rank, constraint_rows
 from .quadratic import form_rows
 from .reduce import classify_massless
 from .symbolic import T, SymbolTable
@@ -132,7 +133,12 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
     elements, loads, Q = _generalised_forces(model, conv, F)
     M, f = _lagrange(F, Tf, Vf, Df, Q, indep, table)
     f = _add_quadratic_forms(f, model, indep, table, elim.expressions)
-    outputs = _outputs(model, conv, elements)
+    rows = None
+    if model.implicit_constraints:
+        rows = constraint_rows(model.implicit_constraints, conv, table, qs, us, accs)
+        check_rank(rows, qs, us, [table.w[f] for f in model.u],
+                   list(model.params), model.defaults, model.name)
+    outputs = _outputs(model, conv, elements, rows)
 
     removed = tuple(Removed(c, elim.expressions[c], "constraint") for c in elim.dependent)
     eom = EOM(
@@ -152,10 +158,16 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
         removed=removed,
         parameter_info=model.parameter_info,
         model=model,
+        constraints=rows,
     )
     if check_mass is None:
         check_mass = bool(getattr(model, "check_mass", True))
     eom = classify_massless(eom, check_mass=check_mass)
+    if rows is not None and (eom.half_dof or tuple(eom.q) != indep):
+        raise ModelError(
+            f"model {model.name!r}: coordinates without inertia ({', '.join(_fmt(c) for c in indep if c in set(eom.half_dof) or c not in set(eom.q))}) "
+            f"in a model with implicit constraints are not supported; give them inertia or remove them with "
+            f"model.constrain")
     eom.notes = eom.notes + (f"derived in {time.perf_counter() - t0:.3f} s",)
     return eom
 
@@ -351,10 +363,23 @@ def _lagrange(F: _Fast, Tf, Vf, Df, Q: tuple, indep: tuple, table: SymbolTable) 
     return M, f
 
 
-def _outputs(model: Model, conv, elements: dict) -> dict:
-    """The outputs in internal symbols, with ``force_of(name)`` replaced by the element's force."""
+def _outputs(model: Model, conv, elements: dict, rows=None) -> dict:
+    """The outputs in internal symbols, with ``force_of(name)`` replaced by the element's force and
+    ``constraint_force(name)`` by the multiplier's symbol (:func:`lagrange_gen.multipliers.lambda_symbol`)."""
     outputs = {}
+    lams = dict(zip(rows.names, rows.lams)) if rows is not None else {}
     for name, expr in model.outputs.items():
+        cforces = expr.atoms(ConstraintForce)
+        if cforces:
+            crepl = {}
+            for cf in cforces:
+                cn = cf.args[0].name
+                if cn not in lams:
+                    raise ModelError(f"output {name!r} uses constraint_force({cn!r}), but model {model.name!r} has no "
+                                     f"implicit constraint {cn!r}; implicit constraints: {', '.join(lams) or 'none'} "
+                                     f"(model.constrain(dep, expr) removes a coordinate and has no multiplier)")
+                crepl[cf] = lams[cn]
+            expr = expr.xreplace(crepl)
         forces = expr.atoms(ElementForce)
         repl = {}
         for fo in forces:

@@ -73,7 +73,10 @@ class EOM:
     mass : sympy.Matrix
         ``M(q)`` in plain symbols; zero rows/columns for half DOF.
     forcing : sympy.Matrix
-        ``f`` in plain symbols, such that ``M(q) q'' = f``.
+        ``f`` in plain symbols, such that ``M(q) q'' = f`` (without the constraint forces).
+    constraints : ConstraintRows or None
+        The implicit constraints (:mod:`lagrange_gen.multipliers`): then
+        ``M q'' = f + G^T lambda`` and ``G q'' = gamma``.
     """
 
     name: str
@@ -93,6 +96,7 @@ class EOM:
     notes: tuple = ()
     parameter_info: dict = field(default_factory=dict)
     model: Any = None
+    constraints: Any = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------------------ symbol views

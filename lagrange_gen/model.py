@@ -20,10 +20,12 @@ from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
 from .quadratic import QuadraticForm, parse_matrix
+from .implicit import ConstraintForce, ImplicitConstraint, ImplicitConstraintsMixin
 from .symbolic import dependence
 from .units import same_dimension, si_factor
 
-__all__ = ["Model", "Element", "Load", "Parameter", "ElementForce", "check_name", "MAX_MODEL_NAME"]
+__all__ = ["Model", "Element", "Load", "Parameter", "ElementForce", "ConstraintForce", "ImplicitConstraint",
+           "check_name", "MAX_MODEL_NAME"]
 
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _RESERVED = {"t"}
@@ -148,7 +150,7 @@ def _terms(terms) -> str:
     return f"the term{'s' if len(terms) > 1 else ''} {shown}"
 
 
-class Model:
+class Model(ImplicitConstraintsMixin):
     """A lumped-parameter mechanical model described by energies and elements.
 
     Lagrange's equations of the second kind with Rayleigh dissipation,
@@ -187,6 +189,7 @@ class Model:
         self.elements: dict[str, Element] = {}
         self.loads: dict[str, Load] = {}
         self._constraints: list[tuple[sp.Function, sp.Expr]] = []
+        self._implicit: dict[str, ImplicitConstraint] = {}
         self.outputs: dict[str, sp.Expr] = {}
         self._quadratic: list[QuadraticForm] = []
         self.source: str | None = None
@@ -660,6 +663,7 @@ class Model:
             raise ModelError(f"the constraint on {dependent.func.__name__!r} refers to the coordinate itself; write it as dependent = expression in other coordinates")
         self._constraints.append((dependent, expr))
 
+
     # ----------------------------------------------------------------- outputs
     def output(self, name: str, expression) -> None:
         """Declare a sensor ``name`` = expression in q, q', q'', inputs, t and element forces.
@@ -733,10 +737,11 @@ class Model:
             new = self._added_terms(previous, e)
             if new is not None:
                 e = sp.Tuple(*new)
-        forces = e.atoms(ElementForce)
+        forces = e.atoms(ElementForce) | e.atoms(ConstraintForce)
         if forces:
             if not allow_forces:
-                raise ModelError(f"{where}: element forces (force_of) may only be used in outputs")
+                raise ModelError(f"{where}: element forces (force_of) and constraint forces (constraint_force) may "
+                                 f"only be used in outputs")
             e_plain = e.xreplace({f: sp.Symbol("__force__") for f in forces})
             extra = set(extra) | {sp.Symbol("__force__")}
         else:
@@ -784,6 +789,11 @@ class Model:
         return tuple(self._constraints)
 
     @property
+    def implicit_constraints(self) -> tuple:
+        """The implicit constraints (:class:`ImplicitConstraint`), in declaration order."""
+        return tuple(self._implicit.values())
+
+    @property
     def parameter_info(self) -> dict[str, Parameter]:
         """Parameter records by name, in declaration order."""
         return dict(self._params)
@@ -810,6 +820,6 @@ class Model:
     def __repr__(self) -> str:
         return (
             f"Model({self.name!r}: {len(self._coords)} coordinates, {len(self._constraints)} constraints, "
-            f"{len(self._params)} parameters, {len(self._inputs)} inputs, {len(self.elements)} elements, "
+            f"{len(self._implicit)} implicit constraints, {len(self._params)} parameters, {len(self._inputs)} inputs, {len(self.elements)} elements, "
             f"{len(self.loads)} loads, {len(self.outputs)} outputs)"
         )

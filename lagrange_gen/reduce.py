@@ -412,6 +412,9 @@ def decouple(eom: EOM, qa, qb=None, *, pairs: Sequence | None = None, simplify: 
         for a, b in pairs:
             out = decouple(out, a, b, simplify=simplify)
         return out
+    if getattr(eom, "constraints", None) is not None:
+        raise ModelError(f"decouple: {eom.name!r} has implicit constraints (model.constraint); a change of coordinate "
+                         f"of a model held by multipliers is not supported")
     if qb is None:
         raise ModelError("decouple(eom, qa, qb): give the two coordinates (or blocks), or pairs=[(qa, qb), ...]")
     A = [eom.index(c) for c in _as_list(qa)]

@@ -154,6 +154,11 @@ class Result:
         ``{element name: ndarray (nt,)}``: the element forces.
     stats : dict
         ``nsteps``, ``nfev``, ``njev``, ``nrejected``, ``method``.
+    constraint_residuals : dict
+        ``{constraint name: ndarray (nt,)}``: ``phi`` (holonomic) or ``psi`` (velocity) along the
+        run, for a model with implicit constraints (:mod:`lagrange_gen.constrained_run`).
+    constraint_tolerances : dict
+        ``{constraint name: float}``: the residual the run accepts (beyond it: a warning).
     """
 
     t: np.ndarray
@@ -164,6 +169,8 @@ class Result:
     forces: dict
     stats: dict = field(default_factory=dict)
     coordinates: tuple = ()
+    constraint_residuals: dict = field(default_factory=dict)
+    constraint_tolerances: dict = field(default_factory=dict)
     _qdd: np.ndarray | None = field(default=None, repr=False)
     _make_qdd: Any = field(default=None, repr=False, compare=False)
 
@@ -370,7 +377,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
              y0=None, rtol: float = 1e-6, atol: float = 1e-8, method: str = "dopri5", max_step: float | None = None,
              dt: float | None = None, first_step: float | None = None, max_steps: int = 50_000_000,
              blowup=None, intersample: str | Mapping[str, str] | None = None, jac_every: int | None = None,
-             jac_tol: float | None = None) -> Result:
+             jac_tol: float | None = None, project: bool = False) -> Result:
     """Integrate ``system`` over the output times ``t`` in compiled code.
 
     Parameters
@@ -458,6 +465,15 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     tb, cf = _splines(system, tt, inputs, Yin, t0, modes)
     held = int(any(m != "spline" for m in modes))
     x0 = _initial_state(system, y0)
+    cons = getattr(system.eom, "constraints", None)
+    if cons is not None:
+        from . import constrained_run as _cr
+
+        WD = _input_rates(tt, Yin)
+        x0 = np.ascontiguousarray(_cr.check_initial(system, x0, float(tt[0]), Yin[0] if Yin.size else np.zeros(0),
+                                                    WD[0] if WD.size else np.zeros(0), p, rtol, atol, bool(project)))
+    elif project:
+        raise SimulationError(f"project=True projects y0 onto implicit constraints, and {system.name!r} has none")
     lim = _blowup_bound(system, blowup, x0, Yin)
     mod = system.module
     buf = np.empty((_rows(system), tt.size))  # the Result's arrays are row blocks (views) of this one buffer
@@ -475,13 +491,27 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
             np.copyto(xT, X.T)
         else:
             _check_failed_run(system, tt, X, p, Yin, float(t_fail) + t0)
+            if cons is not None:
+                _cr.check_singular(system, tt, X.T, Yin, WD, p, float(t_fail) + t0)
         pool.give("X", X)  # reused by the next run (fresh pages are slow to fault in)
     if status:
         raise SimulationError(_fail_message(system, key, status, float(t_fail) + t0, i_fail, v_fail, lim, max_steps))
     res = _result(system, tt, ts, buf, p, tb, cf, {"nsteps": nsteps, "nfev": nfev, "njev": njev, "nrejected": nrej,
                                                    "method": key})
     check_constraint_domains(system.eom, tt, res.x[:system.n], p, Yin, system.name)
+    if cons is not None:
+        res.constraint_residuals, res.constraint_tolerances = _cr.residuals(system, tt, res.x, Yin, WD, p, rtol, atol)
     return res
+
+
+def _input_rates(t: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Rates of the input samples (nt, nw) at ``t``: the derivative of their not-a-knot cubic spline."""
+    Y = np.asarray(Y, dtype=float).reshape(t.size, -1)
+    if not Y.shape[1]:
+        return Y
+    from scipy.interpolate import CubicSpline
+
+    return CubicSpline(t, Y, axis=0)(t, 1) if t.size > 2 else np.gradient(Y, t, axis=0)
 
 
 def _check_failed_run(system: System, tt: np.ndarray, X: np.ndarray, p: np.ndarray, Y: np.ndarray,

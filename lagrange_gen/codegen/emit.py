@@ -304,7 +304,8 @@ def generate(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprint: 
     c_sources = render_bodies(spec, f"{eom.name}_{h[:12]}")
     info = dict(
         n=spec.n, nf=spec.nf, nh=spec.nh, nx=spec.nx, mass_kind=spec.mass.kind, half_kind=spec.half.kind,
-        n_constants=spec.nk, n_temporaries=len(rd.rrep), cse=cse, jacobian=jacobian,
+        n_constants=spec.nk, n_temporaries=len(rd.rrep), cse=cse, jacobian=spec.has_jac,
+        constraints=spec.cons.m if spec.cons else 0,
         rhs_temporaries=len(spec.rhs.tmp0) + len(spec.rhs.tmp1),
         linear_blocks=[dict(factor=b.factor, rows=b.nrows, columns=b.ncols, nnz=b.nnz, dense=b.dense)
                        for b in spec.blocks],

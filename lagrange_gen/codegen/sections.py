@@ -23,7 +23,8 @@ from .cse import Reduced, reduce_groups
 from .layout import StateLayout
 from ..backend import HAVE_SYMENGINE
 from .printer import CPrinter, FastCPrinter
-from .spec import ArraySpec, BlockSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
+from .spec import (ArraySpec, BlockSpec, ConstraintSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec,
+                   SetupSpec)
 
 __all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
            "RHS_PIECE_LINES"]
@@ -148,8 +149,12 @@ class _Printer:
         return tuple(f"{lhs}[{idx}] = {self(e)}" for idx, e in enumerate(exprs) if e != 0)
 
 
-def _matrix(label: str, kind: str, size: int, exprs: list, cp: _Printer, ncol: int, n: int) -> MatrixSpec:
-    """The :class:`MatrixSpec` of ``M`` (label ``"M"``) or ``A``: the one place the kind picks lines."""
+def _matrix(label: str, kind: str, size: int, exprs: list, cp: _Printer, ncol: int, n: int,
+            vec: str | None = None) -> MatrixSpec:
+    """The :class:`MatrixSpec` of ``M`` (label ``"M"``) or ``A``: the one place the kind picks lines.
+
+    ``vec`` names the vector solved in place instead of ``xd + n`` (the augmented system of a model
+    with implicit constraints solves the local ``lg_xa = [q''_f, lambda]``)."""
     lo = label.lower()
     setup: tuple = ()
     fill: tuple = ()
@@ -163,8 +168,8 @@ def _matrix(label: str, kind: str, size: int, exprs: list, cp: _Printer, ncol: i
     elif kind == "diag_state":
         fill = tuple(f"{label}{'m' if label == 'M' else 'h'}[{i}] = {cp(e)}" for i, e in enumerate(diag))
     if label == "M":
-        return MatrixSpec("M", kind, size, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", f"xd + {n}",
-                          f"xd[{n} + i]", "R", ncol, setup, fill)
+        return MatrixSpec("M", kind, size, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", vec or f"xd + {n}",
+                          f"{vec}[i]" if vec else f"xd[{n} + i]", "R", ncol, setup, fill)
     return MatrixSpec("A", kind, size, 2, "c->alu", "c->apiv", "c->ainv", "Ah", "pa", "bh", "bh[i]", "Ph",
                       ncol, setup, fill)
 
@@ -198,6 +203,15 @@ def _equations(eom: EOM, lay: StateLayout) -> dict:
         A, b, fh = sp.zeros(0, 0), sp.zeros(0, 1), sp.zeros(0, 1)
     if _uses(list(eom.mass.todok().values()) + list(eom.forcing), set(eom.accs)):
         raise BuildError("code generation: the forcing or mass matrix contains accelerations (internal error)")
+    cons = getattr(eom, "constraints", None)
+    if cons is not None and cons.m:
+        # the augmented system [M -G^T; G 0] [q''_f; lambda] = [f; gamma] (lagrange_gen.multipliers)
+        if nh:
+            raise BuildError("code generation: half degrees of freedom in a model with implicit constraints (internal error)")
+        m = cons.m
+        G = cons.G.extract(list(range(m)), fidx)
+        M = M.row_join(-G.T).col_join(G.row_join(sp.zeros(m, m)))
+        f = f.col_join(cons.gamma)
     zero_acc_h = {eom.accs[i]: 0 for i in hidx}
     outs = [sp.sympify(v).xreplace(zero_acc_h) for v in eom.outputs.values()]
     forces = [el.force for el in eom.elements.values()]
@@ -245,9 +259,11 @@ def _setup_section(names: dict, rd: Reduced) -> SetupSpec:
     return SetupSpec(decl=_decl([names_setup[s] for s, _ in rd.srep]), lines=tuple(lines))
 
 
-def _rhs_sections(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, half: MatrixSpec) -> tuple:
+def _rhs_sections(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, half: MatrixSpec,
+                  cons: ConstraintSpec | None = None) -> tuple:
     """``_rhs`` and ``_rhs_post``; also the temporaries of the right-hand side."""
     n = lay.n
+    target = (lambda i: f"{cons.vec}[{i}]") if cons is not None else (lambda i: f"xd[{n + i}]")
     exprs_0 = red["b"] + ([] if half.constant else red["A"])
     exprs_1 = red["f"] + ([] if mass.constant else red["M"])
     need = cp.needed(exprs_0 + exprs_1)
@@ -260,7 +276,7 @@ def _rhs_sections(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, h
         b=tuple(f"bh[{i}] = {cp(e)}" for i, e in enumerate(red["b"])),
         scatter=tuple(f"xd[{i}] = bh[{k}]" for k, i in enumerate(lay.half_index)),
         tmp1=cp.assigns([s for s in need if s in cp.stage1]),
-        f=tuple(f"xd[{n + i}] = {cp(e)}" for i, e in enumerate(red["f"])),
+        f=tuple(f"{target(i)} = {cp(e)}" for i, e in enumerate(red["f"])),
     )
     # the output temporaries not already computed by the rhs, in elimination order (after the
     # mass solve: they may use the accelerations)
@@ -293,14 +309,24 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     eq = _equations(eom, lay)
     fidx = list(lay.full_index)
     uh = [eom.us[i] for i in lay.half_index]
+    rows = getattr(eom, "constraints", None)
+    lams = list(rows.lams) if rows is not None else []
+    if rows is not None:
+        jacobian = False  # the module differentiates the augmented solve by finite differences
     jac = dict(fh=eq["fh"], xs=list(eom.qs) + [eom.us[i] for i in fidx], uh=uh, af=[eom.accs[i] for i in fidx],
                m_state=eq["mass_kind"] in ("general", "diag_state")) if jacobian else None
-    syms = [T, *eom.qs, *eom.us, *eom.accs, *eom.ws, *eom.wds, *eom.wdds, *eom.params]
+    syms = [T, *eom.qs, *eom.us, *eom.accs, *eom.ws, *eom.wds, *eom.wdds, *eom.params, *lams]
     eq["groups"]["f"], lblocks = find_blocks(eq["groups"]["f"], _state_positions(eom, lay), eom.params)
     eq["groups"]["blk"] = [b.factor for b in lblocks]
     bsyms = [s for b in lblocks for s in b.symbols]
     rd, _ = reduce_groups(eq["groups"], jac, list(eom.params), lay.nf, cse, syms + bsyms)
     names = _symbol_names(eom, lay)
+    cons = None
+    if rows is not None:
+        cons = ConstraintSpec(m=rows.m, vec="lg_xa", size=lay.nf + rows.m, names=tuple(rows.names),
+                              copy=tuple(f"xd[{lay.n + k}] = lg_xa[{k}]" for k in range(lay.nf)))
+        for k, lam in enumerate(lams):
+            names[lam] = f"lg_xa[{lay.nf + k}]"
     for b, blk in enumerate(lblocks):
         names.update({s: f"lb{b}[{i}]" for i, s in enumerate(blk.symbols)})
     if len({s.name for s in syms}) == len(set(syms)):  # symengine's symbols carry no assumptions: map by name
@@ -316,9 +342,10 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     _with_sympy_keys(names, [s for s, _ in rd.rrep])
     cp = _Printer(names, rd, uh)
     red = rd.red
-    mass = _matrix("M", eq["mass_kind"], lay.nf, red["M"], cp, lay.nx, lay.n)
+    mass = _matrix("M", eq["mass_kind"], cons.size if cons else lay.nf, red["M"], cp, lay.nx, lay.n,
+                   cons.vec if cons else None)
     half = _matrix("A", eq["half_kind"], lay.nh, red["A"], cp, lay.nx, lay.n)
-    rhs, post = _rhs_sections(cp, red, lay, mass, half)
+    rhs, post = _rhs_sections(cp, red, lay, mass, half, cons)
     blocks = tuple(_block_spec(b, blk, cp(f)) for b, (blk, f) in enumerate(zip(lblocks, red["blk"])))
     params = list(eom.params)
     spec = ModuleSpec(
@@ -336,7 +363,7 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
                         elements=tuple(eom.elements), inertia=_inertia_entries(eom)),
         np=len(params), nw=len(eom.ws), nout=len(eom.outputs), ne=len(eom.elements), nk=len(rd.kdefs),
         lti_block=lti_block(lay.nx), mass=mass, half=half, setup=setup, rhs=rhs, post=post,
-        jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks,
+        jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks, cons=cons,
     )
     return spec, rd
 

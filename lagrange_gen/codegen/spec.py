@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from .layout import StateLayout
 
 __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
-           "BlockSpec", "ModuleSpec"]
+           "BlockSpec", "ConstraintSpec", "ModuleSpec"]
 
 #: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
 #: ``none`` (empty), ``const`` (only parameters: LU-factored once per parameter set), ``diag_const``
@@ -194,6 +194,34 @@ class BlockSpec:
 
 
 @dataclass(frozen=True)
+class ConstraintSpec:
+    """The implicit constraints of a module (:mod:`lagrange_gen.multipliers`): ``_rhs`` fills the local
+    ``vec[size]`` with ``[f; gamma]``, the mass matrix spec solves the augmented system
+    ``[M -G^T; G 0] [q''_f; lambda] = [f; gamma]`` in it, and ``copy`` moves ``q''_f`` into ``xd``;
+    the multipliers stay in ``vec[nf + k]`` for the outputs.
+
+    Attributes
+    ----------
+    m : int
+        Constraint rows.
+    vec : str
+        The local array.
+    size : int
+        ``nf + m``.
+    names : tuple of str
+        The constraint of each row.
+    copy : tuple of str
+        ``xd[n + i] = vec[i]`` lines.
+    """
+
+    m: int
+    vec: str
+    size: int
+    names: tuple
+    copy: tuple
+
+
+@dataclass(frozen=True)
 class ModuleSpec:
     """Everything one emitted module is made of (see the module docstring).
 
@@ -221,6 +249,8 @@ class ModuleSpec:
         The analytic Jacobian (None: finite differences).
     blocks : tuple of BlockSpec
         The linear coupling blocks of the forcing (:mod:`.blocks`); their data is ``lg_data.c``.
+    cons : ConstraintSpec or None
+        The implicit constraints (None: ``mass`` is ``M`` alone).
     """
 
     name: str
@@ -243,6 +273,7 @@ class ModuleSpec:
     post: PostSpec
     jac: JacSpec | None
     blocks: tuple = ()
+    cons: ConstraintSpec | None = None
 
     # sizes read by the templates (arrays of C need at least one entry)
     @property
@@ -274,6 +305,11 @@ class ModuleSpec:
         return max(1, self.nf)
 
     @property
+    def nm1(self) -> int:
+        """Rows of the matrix solved for the accelerations (``nf``, or ``nf + m`` augmented), at least 1."""
+        return max(1, self.mass.size)
+
+    @property
     def nh1(self) -> int:  # noqa: D102
         return max(1, self.nh)
 
@@ -298,5 +334,8 @@ class ModuleSpec:
         return self.jac is not None
 
     def to_dict(self) -> dict:
-        """Plain data (tuples as lists), for JSON."""
-        return dataclasses.asdict(self)
+        """Plain data (tuples as lists), for JSON (``cons`` only when there are implicit constraints)."""
+        d = dataclasses.asdict(self)
+        if d.get("cons") is None:
+            d.pop("cons", None)
+        return d
