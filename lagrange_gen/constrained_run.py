@@ -141,10 +141,13 @@ def project_state(system, x: np.ndarray, t0: float, w: np.ndarray, wd: np.ndarra
         Q, U = x[:n, None], x[n:, None]
         r = _eval(lm.res, m, t0, Q, U, W, WD, p)[hol, 0]
         s = _eval(lm.scale, m, t0, Q, U, W, WD, p)[hol, 0]
-        if np.all(np.abs(r) <= 1e-3 * constraint_tolerance(np.maximum(s, 1.0), rtol, atol)):
+        if np.all(np.abs(r) <= 1e-14 * np.maximum(s, 1.0)):
             break
         G = _eval(lm.G, m * n, t0, Q, U, W, WD, p)[:, 0].reshape(m, n)[hol]
-        x[:n] -= np.linalg.lstsq(G, r, rcond=None)[0]
+        dq = np.linalg.lstsq(G, r, rcond=None)[0]
+        x[:n] -= dq
+        if np.all(np.abs(dq) <= 1e-15 * (1.0 + np.abs(x[:n]))):
+            break
     for _ in range(3):  # linear in the rates: one step, repeated against round-off
         Q, U = x[:n, None], x[n:, None]
         r = _eval(lm.rate, m, t0, Q, U, W, WD, p)[:, 0]

@@ -86,15 +86,24 @@ class NumpyEvaluator:
         self._args = [T] + qs + us + eom.ws + eom.wds + eom.wdds + list(eom.params)
         fi = self.f_idx
         M = eom.mass.extract(fi, fi) if fi else sp.zeros(0, 0)
-        self.const_mass = not (M.free_symbols & set(qs + us + eom.ws + [T]))
+        f = [eom.forcing[i] for i in fi]
+        rows = getattr(eom, "constraints", None)
+        self.nc = rows.m if rows is not None else 0
+        lams = list(rows.lams) if rows is not None else []
+        if self.nc:
+            # the augmented system [M -G^T; G 0] [q''; lambda] = [f; gamma] (lagrange_gen.multipliers)
+            G = rows.G.extract(list(range(self.nc)), fi)
+            M = M.row_join(-G.T).col_join(G.row_join(sp.zeros(self.nc, self.nc)))
+            f = f + list(rows.gamma)
+        self.const_mass = not self.nc and not (M.free_symbols & set(qs + us + eom.ws + [T]))
         self._Mf = sp.lambdify(self._args, list(M), modules="numpy", cse=True)
-        self._ff = sp.lambdify(self._args, [eom.forcing[i] for i in fi], modules="numpy", cse=True)
+        self._ff = sp.lambdify(self._args, f, modules="numpy", cse=True)
         if self.h_idx:
             A, b = eom.half_dof_system()
             self._A = sp.lambdify(self._args, list(A), modules="numpy", cse=True)
             self._b = sp.lambdify(self._args, list(b), modules="numpy", cse=True)
-        self._out = sp.lambdify(self._args + eom.accs, [eom.outputs[k] for k in self.outputs], modules="numpy",
-                                cse=True)
+        self._out = sp.lambdify(self._args + eom.accs + lams, [eom.outputs[k] for k in self.outputs],
+                                modules="numpy", cse=True)
         el = list(eom.elements.values())
         self._el = sp.lambdify(self._args, [e.deflection for e in el] + [e.rate for e in el] + [e.force for e in el],
                                modules="numpy", cse=True)
@@ -112,8 +121,14 @@ class NumpyEvaluator:
 
         ``x`` is (nx, *s), ``P`` (n_params, *s) or (n_params,), inputs (nw, *s) or (nw,);
         ``Minv`` (nf, nf, B) is a constant mass matrix's inverse per parameter set
-        (:meth:`mass_inverse`), for batches of shape (B, ...).
+        (:meth:`mass_inverse`), for batches of shape (B, ...).  With implicit constraints the
+        accelerations come from the augmented solve ``[M -G^T; G 0] [q''; lambda] = [f; gamma]``.
         """
+        u, acc, _ = self._rates(t, x, w, wd, wdd, P, Minv)
+        return u, acc
+
+    def _rates(self, t, x, w, wd, wdd, P, Minv=None) -> tuple:
+        """:meth:`rates` and the multipliers (nc, *s) of the implicit constraints."""
         n = self.n
         x = np.asarray(x, dtype=float)
         shape = x.shape[1:]
@@ -130,15 +145,18 @@ class NumpyEvaluator:
                 u[i] = uh[k]
             args = self._call_args(t, q, u, w, wd, wdd, P)
         nf = self.nf
-        acc = None
+        acc, lam = None, np.zeros((0,) + shape)
         if nf:
             f = _stack(self._ff(*args), shape)
             if Minv is None:
-                acc = _solve(_stack(self._Mf(*args), shape).reshape((nf, nf) + shape), f)
+                na = nf + self.nc
+                acc = _solve(_stack(self._Mf(*args), shape).reshape((na, na) + shape), f)
+                if self.nc:
+                    acc, lam = acc[:nf], acc[nf:]
             else:
                 B = Minv.shape[-1]
                 acc = np.einsum("ijb,jbk->ibk", Minv, f.reshape(nf, B, -1)).reshape(f.shape)
-        return np.stack(u) if n else np.zeros((0,) + shape), acc
+        return np.stack(u) if n else np.zeros((0,) + shape), acc, lam
 
     def mass_inverse(self, P: np.ndarray) -> np.ndarray | None:
         """Inverse (nf, nf, B) of a constant mass matrix for each of the B parameter sets ``P``
@@ -157,12 +175,12 @@ class NumpyEvaluator:
         n = self.n
         X = np.asarray(X, dtype=float)
         shape = X.shape[1:]
-        u, a = self.rates(t, X, w, wd, wdd, P, Minv)
+        u, a, lam = self._rates(t, X, w, wd, wdd, P, Minv)
         acc = np.zeros((n,) + shape)
         if a is not None:
             acc[self.f_idx] = a
         args = self._call_args(t, X[:n], u, w, wd, wdd, P)
-        outs = _stack(self._out(*(args + list(acc))), shape) if self.outputs else np.zeros((0,) + shape)
+        outs = _stack(self._out(*(args + list(acc) + list(lam))), shape) if self.outputs else np.zeros((0,) + shape)
         els = _stack(self._el(*args), shape) if self.elements else np.zeros((0,) + shape)
         ne = len(self.elements)
         return {"q": X[:n], "qd": u, "qdd": acc, "outputs": outs, "d": els[:ne], "v": els[ne:2 * ne],

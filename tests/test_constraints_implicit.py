@@ -1,0 +1,180 @@
+"""Implicit holonomic constraints held by multipliers (issue 25, item 1), against sympy.physics.mechanics."""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import lagrange_gen as lg
+from lagrange_gen.errors import ModelError, SimulationError
+
+from _constrained_models import FOUR_BAR_Q0, FOUR_BAR_U0, four_bar, four_bar_reference, pendulum
+
+
+def _numpy(eom):
+    from lagrange_gen.evaluators import NumpyEvaluator
+
+    return NumpyEvaluator(eom)
+
+
+def test_nonminimal_pendulum_equations_match_sympy():
+    """sympy's test_nonminimal_pendulum: the same equations, with lambda = -lam_vec."""
+    from sympy.physics.mechanics import LagrangesMethod, Lagrangian, Particle, Point, ReferenceFrame, dynamicsymbols
+
+    q1, q2 = dynamicsymbols("q1:3")
+    L, m = sp.symbols("L m")
+    N = ReferenceFrame("N")
+    pN = Point("N*")
+    pN.set_vel(N, 0)
+    P = pN.locatenew("P1", q1 * N.x + q2 * N.y)
+    P.set_vel(N, P.pos_from(pN).dt(N))
+    LM = LagrangesMethod(Lagrangian(N, Particle("pP", P, m)), [q1, q2], hol_coneqs=sp.Matrix([q1 ** 2 + q2 ** 2 - L ** 2]),
+                         forcelist=[(P, m * 9.8 * N.x)], frame=N)
+    LM.form_lagranges_equations()
+    lam_s = LM.lam_vec[0, 0]
+
+    eom = lg.derive(pendulum())
+    rows = eom.constraints
+    tab = eom.table
+    lam = sp.Symbol("lam")
+    acc = sp.Matrix([a for a in eom.accs])
+    ours = (eom.mass * acc - eom.forcing - rows.G.T * sp.Matrix([lam])).applyfunc(tab.to_user)
+    ours = ours.xreplace({sp.Symbol("L"): L, sp.Symbol("m"): m, lam: -lam_s})
+    # the acceleration symbols of the table are the user's second derivatives after to_user
+    assert sp.simplify(ours - LM.eom) == sp.zeros(2, 1)
+
+    # the multiplier: sympy's lam_vec solves to lam_sol; ours (constraint_force) is its negative
+    lam_sol = sp.simplify(LM.solve_multipliers(sol_type="Matrix")[0])
+    ev = _numpy(eom)
+    Lv, mv = 1.3, 2.0
+    th, w = 0.7, -1.9
+    x = np.array([Lv * np.cos(th), Lv * np.sin(th), -Lv * w * np.sin(th), Lv * w * np.cos(th)])
+    p = ev.param_vector()
+    y = ev.output_values(0.0, x, p, np.zeros(0), np.zeros(0), np.zeros(0))
+    ref = float(lam_sol.subs({L: Lv, m: mv, q1: x[0], q2: x[1], q1.diff(): x[2], q2.diff(): x[3]}))
+    assert y[0] == pytest.approx(-ref, rel=1e-12)
+
+
+def test_rows_are_the_design_note_form():
+    """G = dphi/dq, and gamma = -(phi'')_(q''=0) - 2 alpha phi' - alpha^2 phi."""
+    eom = lg.derive(pendulum())
+    rows = eom.constraints
+    qx, qy = eom.qs
+    ux, uy = eom.us
+    L = sp.Symbol("L")
+    a = rows.alpha[0]
+    assert rows.G == sp.Matrix([[2 * qx, 2 * qy]])
+    phi = qx ** 2 + qy ** 2 - L ** 2
+    phid = 2 * qx * ux + 2 * qy * uy
+    assert sp.expand(rows.gamma[0] - (-(2 * ux ** 2 + 2 * uy ** 2) - 2 * a * phid - a * a * phi)) == 0
+
+
+def test_bad_constraints_are_refused():
+    def base():
+        m = lg.Model("bad")
+        x, y = m.coordinates("x y")
+        m.kinetic_energy = (x.diff(m.t) ** 2 + y.diff(m.t) ** 2) / 2
+        return m, x, y
+
+    m, x, y = base()
+    m.constraint("c1", x + y - 1)
+    m.constraint("c2", 2 * x + 2 * y - 2)
+    with pytest.raises(ModelError, match=r"redundant or inconsistent.*rank 1 < 2.*'c2'"):
+        lg.derive(m)
+    m, x, y = base()
+    m.constraint("c1", x - 1)
+    m.constraint("c2", x - 2)
+    with pytest.raises(ModelError, match=r"rank 1 < 2"):
+        lg.derive(m)
+    m, x, y = base()
+    with pytest.raises(ModelError, match="may not use coordinate rates"):
+        m.constraint("c1", x.diff(m.t) - y)
+    with pytest.raises(ModelError, match="constrains no coordinate"):
+        m.constraint("c1", sp.Integer(3))
+    with pytest.raises(ModelError, match="already used"):
+        m.constraint("x", x - y)
+    m.output("bad_out", m.constraint_force("nope"))
+    m.constraint("c1", x - y)
+    with pytest.raises(ModelError, match=r"constraint_force\('nope'\).*implicit constraints: c1"):
+        lg.derive(m)
+    m, x, y = base()
+    with pytest.raises(ModelError, match="stabilization must be a finite rate"):
+        m.constraint("c1", x - y, stabilization=-1.0)
+
+
+@pytest.fixture(scope="module")
+def pendulum_system():
+    return lg.build(lg.derive(pendulum()))
+
+
+@pytest.mark.slow
+def test_pendulum_multiplier_and_drift(pendulum_system):
+    """The multiplier along a run equals sympy's solved lam_vec with the opposite sign; the residual
+    stays below its tolerance at the default tolerances (drift controlled)."""
+    t = np.linspace(0.0, 5.0, 501)
+    Lv, th0 = 1.3, 0.9
+    y0 = [Lv * np.cos(th0), Lv * np.sin(th0), 0.0, 0.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = lg.simulate(pendulum_system, t, y0=y0)
+    x, y, xd, yd = r.q[0], r.q[1], r.qd[0], r.qd[1]
+    # sympy's lam_sol: (19.6 q1 + 2 q1'^2 + 2 q2'^2) / (4 q1^2/m + 4 q2^2/m)
+    lam_sympy = (19.6 * x + 2 * xd ** 2 + 2 * yd ** 2) / (4 * x ** 2 / 2.0 + 4 * y ** 2 / 2.0)
+    assert np.allclose(r.outputs["lam"], -lam_sympy, rtol=1e-5, atol=1e-6)
+    res = r.constraint_residuals["rod"]
+    assert np.abs(res).max() <= r.constraint_tolerances["rod"]
+    # energy is conserved by the constraint force (it does no work)
+    E = (xd ** 2 + yd ** 2) - 2.0 * 9.8 * x
+    assert np.ptp(E) < 1e-4
+
+
+@pytest.mark.slow
+def test_initial_state_checked_and_projected(pendulum_system):
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(SimulationError, match=r"violates its constraints.*'rod': phi = -1\.69.*project=True"):
+        lg.simulate(pendulum_system, t)  # y0 = 0: q1^2 + q2^2 - L^2 = -L^2
+    with pytest.raises(SimulationError, match=r"'rod': phi' = 2\.6"):
+        lg.simulate(pendulum_system, t, y0=[1.3, 0.0, 1.0, 0.0])  # on the circle, moving off it
+    r = lg.simulate(pendulum_system, t, y0=[1.0, 0.5, 0.3, 0.0], project=True)
+    assert abs(r.q[0, 0] ** 2 + r.q[1, 0] ** 2 - 1.3 ** 2) < 1e-10
+    assert abs(r.q[0, 0] * r.qd[0, 0] + r.q[1, 0] * r.qd[1, 0]) < 1e-10
+    with pytest.raises(SimulationError, match="has none"):
+        lg.simulate(lg.build(lg.derive(_unconstrained())), t, project=True)
+
+
+def _unconstrained() -> lg.Model:
+    m = lg.Model("free_mass_h25")
+    x = m.coordinates("x")
+    m.kinetic_energy = x.diff(m.t) ** 2 / 2
+    return m
+
+
+@pytest.mark.slow
+def test_singular_configuration_is_named():
+    """Two constraints whose Jacobian loses rank at the start (a point held on two touching circles)."""
+    m = lg.Model("tangent_circles")
+    x, y = m.coordinates("x y")
+    m.kinetic_energy = (x.diff(m.t) ** 2 + y.diff(m.t) ** 2) / 2
+    m.constraint("c1", (x - 1) ** 2 + y ** 2 - 1)
+    m.constraint("c2", (x + 1) ** 2 + y ** 2 - 1)
+    s = lg.build(lg.derive(m))
+    with pytest.raises(SimulationError, match=r"singular configuration of its constraints at the initial state.*rank 1 < 2"):
+        lg.simulate(s, np.linspace(0, 1, 5), y0=[0.0, 0.0, 0.0, 0.0])
+
+
+@pytest.mark.slow
+def test_four_bar_through_the_fold_matches_sympy():
+    """sympy's manual-constraint four-bar, all three angles with two loop constraints: through the
+    configuration where links 3 and 4 fold (q1 ~ 2.747 rad), against LagrangesMethod with hol_coneqs."""
+    s = lg.build(lg.derive(four_bar()))
+    t = np.linspace(0.0, 8.0, 401)
+    r = lg.simulate(s, t, y0=FOUR_BAR_Q0 + FOUR_BAR_U0, rtol=1e-12, atol=1e-12)
+    ref = four_bar_reference(t)
+    assert np.abs(np.vstack([r.q, r.qd]) - ref).max() < 1e-9
+    k = int(np.argmax(r.q[0]))
+    assert r.q[0, k] == pytest.approx(2.747, abs=1e-3) and 0 < k < t.size - 1  # reached, and came back
+    assert abs(r.qd[0, k]) < 0.01  # q1 turns there: q1 alone cannot parametrise the mechanism
+    for name in ("loop_x", "loop_y"):
+        assert np.abs(r.constraint_residuals[name]).max() < 1e-11
