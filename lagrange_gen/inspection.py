@@ -87,7 +87,27 @@ def summary(eom: EOM) -> dict[str, Any]:
         "damping": _entries(C, C.is_symmetric()),
         "damping_symmetric": bool(C.is_symmetric()),
         "forcing": [(i, eom.Q[i]) for i in range(eom.n) if eom.Q[i] != 0],
+        "implicit": _implicit(eom),
     }
+
+
+def _implicit(eom: EOM) -> list[tuple[str, str, sp.Expr, list]]:
+    """``(name, kind, expression, G row)`` of each implicit constraint (user symbols)."""
+    rows = getattr(eom, "constraints", None)
+    if rows is None:
+        return []
+    return [(n, k, readable(rows.user[i]) if rows.user else readable(eom.table.to_user(rows.residual[i])),
+             [readable(eom.table.to_user(g)) for g in rows.G.row(i)]) for i, (n, k) in enumerate(zip(rows.names, rows.kinds))]
+
+
+def _implicit_header(eom: EOM) -> str:
+    rows = getattr(eom, "constraints", None)
+    if rows is None:
+        return ""
+    nh = len(rows.holonomic)
+    nv = rows.m - nh
+    return (f"; {rows.m} implicit constraints ({nh} holonomic, {nv} velocity) held by multipliers: "
+            f"{eom.n - nh} DOF of position, {eom.n - rows.m} of velocity")
 
 
 def _coef(letter: str, i: int, j: int) -> str:
@@ -98,7 +118,7 @@ def to_text(eom: EOM) -> str:
     """Readable plain-text report."""
     s = summary(eom)
     lines = [f"model {s['model']}: {len(eom.full_dof)} DOF + {len(eom.half_dof)} half DOF "
-             f"({eom.n} independent coordinates)"]
+             f"({eom.n} independent coordinates){_implicit_header(eom)}"]
     lines.append("")
     lines.append("independent coordinates (* = half DOF, a first-order state):")
     for k, name, h in s["coordinates"]:
@@ -108,6 +128,15 @@ def to_text(eom: EOM) -> str:
         lines.append(f"removed coordinates ({len(s['removed'])}):")
         for name, expr, why in s["removed"]:
             lines.append(f"  {name} = {sp.sstr(readable(expr))}    [{why}]")
+    if s["implicit"]:
+        lines.append("")
+        lines.append(f"implicit constraints ({len(s['implicit'])}; M q'' = f + G^T lambda, G q'' = gamma; the "
+                     f"coefficients below are those of M q'' = f, before the constraint forces):")
+        for name, kind, expr, g in s["implicit"]:
+            what = "phi" if kind == "holonomic" else "psi"
+            lines.append(f"  {name} [{kind}]: {what} = {sp.sstr(expr)} = 0")
+            label = "dphi/dq" if kind == "holonomic" else "dpsi/dq'"
+            lines.append(f"      G row ({label}): [{', '.join(sp.sstr(x) for x in g)}]")
     if s["notes"]:
         lines.append("")
         lines.extend(f"note: {n}" for n in s["notes"])
@@ -146,6 +175,10 @@ def to_latex(eom: EOM) -> str:
         out.append(r"\begin{align*}")
         out.append(" \\\\\n".join(f"{sp.latex(sp.Symbol(n))} &= {_latex(e)}" for n, e, _ in s["removed"]))
         out.append(r"\end{align*}")
+    if s["implicit"]:
+        out.append(r"\begin{align*}")
+        out.append(" \\\\\n".join(f"0 &= {_latex(e)} && \\text{{({n}, {k})}}" for n, k, e, _ in s["implicit"]))
+        out.append(r"\end{align*}")
     return "\n".join(out) + "\n"
 
 
@@ -160,6 +193,9 @@ def to_json(eom: EOM) -> str:
         "removed": [{"name": n, "expression": sp.sstr(readable(e)), "reason": w} for n, e, w in s["removed"]],
         "notes": s["notes"],
     }
+    if s["implicit"]:
+        doc["implicit_constraints"] = [{"name": n, "kind": k, "expression": sp.sstr(e), "G": [sp.sstr(x) for x in g]}
+                                       for n, k, e, g in s["implicit"]]
     names = [_name(c) for c in eom.q]
     for key in ("inertia", "stiffness", "damping"):
         doc[key] = [{"i": i + 1, "j": j + 1, "qi": names[i], "qj": names[j], "value": sp.sstr(e)} for i, j, e in s[key]]

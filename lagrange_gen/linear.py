@@ -21,7 +21,7 @@ import numpy as np
 from .errors import SimulationError
 
 __all__ = ["first_order_matrix", "linear_matrices", "state_space", "static_equilibrium", "linearize",
-           "Linearization"]
+           "Linearization", "on_manifold"]
 
 
 def linear_matrices(eom, params: Mapping | np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -264,6 +264,11 @@ class Linearization:
         Names of the coordinates (``eom.q``).
     half_dof : tuple of str
         Names of the half DOF.
+    basis : ndarray (nx, nr) or None
+        With implicit constraints: the orthonormal basis of the admissible deviations
+        (:func:`on_manifold`); ``A = basis A_reduced basis^T``.
+    A_reduced : ndarray (nr, nr) or None
+        The state matrix in the coordinates of ``basis``.
     """
 
     A: np.ndarray
@@ -272,6 +277,40 @@ class Linearization:
     params: np.ndarray
     coordinates: tuple
     half_dof: tuple
+    basis: np.ndarray | None = None
+    A_reduced: np.ndarray | None = None
+
+
+def on_manifold(eom, A: np.ndarray, q: np.ndarray, p: np.ndarray, w: np.ndarray | None = None,
+                t: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The linearisation of a model with implicit constraints restricted to its constraint manifold.
+
+    At a rest state ``(q, 0)`` on the constraints the admissible deviations are ``dq`` in the null
+    space of the holonomic rows ``G_h`` and ``dq'`` in the null space of all rows ``G``
+    (holonomic and velocity): ``T = blockdiag(N(G_h), N(G))`` with orthonormal columns.  The
+    manifold is invariant under the flow (the Baumgarte terms vanish on it), so its tangent space
+    is invariant under ``A`` and ``A_r = T^T A T`` is the linearisation on it, free of the
+    artificial transverse dynamics of the stabilisation.
+
+    Returns
+    -------
+    (A_full, T, A_r)
+        ``A_full = T A_r T^T`` (nx, nx): the same dynamics on the full state ``[q, q']``, with zero
+        eigenvalues for the constrained directions (dropped as rigid by the mode tables); the
+        basis ``T`` (nx, nr) and ``A_r`` (nr, nr).
+    """
+    from scipy.linalg import block_diag, null_space
+
+    from .multipliers import numeric_rows
+
+    n = len(eom.q)
+    G = numeric_rows(eom, t, q, np.zeros(n), np.zeros(len(eom.inputs)) if w is None else w, p)
+    hol = eom.constraints.holonomic
+    Nh = null_space(G[hol]) if hol else np.eye(n)
+    Na = null_space(G)
+    T = block_diag(Nh, Na)
+    Ar = T.T @ A @ T
+    return T @ Ar @ T.T, T, Ar
 
 
 def linearize(eom, params: Mapping | np.ndarray | None = None, q0=None, evaluator=None) -> Linearization:
@@ -279,7 +318,9 @@ def linearize(eom, params: Mapping | np.ndarray | None = None, q0=None, evaluato
 
     The equilibrium is found by Newton (:func:`static_equilibrium`, from ``q0`` or ``q = 0``).
     When it is ``q = 0`` the state matrix is :func:`first_order_matrix` of the exact symbolic
-    ``eom.M, eom.C, eom.K``; elsewhere it is the evaluator's Jacobian at the equilibrium.
+    ``eom.M, eom.C, eom.K``; elsewhere it is the evaluator's Jacobian at the equilibrium.  With
+    implicit constraints it is the Jacobian restricted to the constraint manifold
+    (:func:`on_manifold`: ``lin.basis``, ``lin.A_reduced``).
 
     Parameters
     ----------
@@ -304,6 +345,13 @@ def linearize(eom, params: Mapping | np.ndarray | None = None, q0=None, evaluato
     p = ev.param_vector(params)
     q = static_equilibrium(ev, p, q0=q0)
     nx = ev.nx
+    if getattr(eom, "constraints", None) is not None:
+        x = np.zeros(nx)
+        x[:ev.n] = q
+        z = np.zeros(len(ev.inputs))
+        A, T, Ar = on_manifold(eom, np.asarray(ev.jacobian(0.0, x, p, z, z, z), dtype=float), q, p)
+        return Linearization(A=A, states=tuple(ev.state_names), q0=q, params=p, coordinates=tuple(ev.coordinates),
+                             half_dof=tuple(ev.half_dof), basis=T, A_reduced=Ar)
     if not np.any(q):
         M, C, K = linear_matrices(eom, p)
         A = first_order_matrix(M, C, K, ev.half_index)

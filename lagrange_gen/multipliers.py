@@ -40,7 +40,7 @@ import sympy as sp
 from .errors import ModelError
 
 __all__ = ["BAUMGARTE", "ConstraintRows", "constraint_rows", "stack_rows", "check_rank", "lambda_symbol",
-           "RANK_TOL"]
+           "numeric_rows", "RANK_TOL"]
 
 #: Default Baumgarte rate ``alpha`` (1/s) of the drift control (``docs/constraints.md``).
 BAUMGARTE = 20.0
@@ -229,3 +229,24 @@ def check_rank(rows: ConstraintRows, qs: list, us: list, ws: list, params: list,
             f"({rows.m} rows: {', '.join(rows.names)}) has rank {rank} < {rows.m} at generic configurations; "
             f"{who} {'depends' if len(dep) == 1 else 'depend'} on the others (remove the repeated constraint, "
             f"or fix the contradiction)")
+
+
+_G_FUNCTIONS: dict = {}
+
+
+def numeric_rows(eom, t: float, q, u, w, p) -> np.ndarray:
+    """``G`` (m, n) of ``eom.constraints`` at one state (input rates zero), lambdified once per EOM."""
+    import weakref
+
+    hit = _G_FUNCTIONS.get(id(eom))
+    if hit is None or hit[0]() is not eom:
+        rows = eom.constraints
+        fn = sp.lambdify([eom.t, list(eom.qs), list(eom.us), list(eom.ws), list(eom.wds), list(eom.params)],
+                         list(rows.G), modules="numpy")
+        hit = (weakref.ref(eom, lambda _r, k=id(eom): _G_FUNCTIONS.pop(k, None)), fn)
+        _G_FUNCTIONS[id(eom)] = hit
+    m, n = eom.constraints.m, len(eom.q)
+    w = np.asarray(w, dtype=float)
+    vals = hit[1](float(t), list(np.asarray(q, dtype=float)), list(np.asarray(u, dtype=float)), list(w),
+                  list(np.zeros_like(w)), list(np.asarray(p, dtype=float)))
+    return np.array([float(v) for v in vals]).reshape(m, n)

@@ -211,7 +211,8 @@ class LinearPoint:
         # identically (or the model is linear: a constant load only shifts the rest point)
         self.zero_is_rest = False
         self.linear = False
-        if q0 is None and not np.any(self.w):
+        self.constrained = getattr(eom, "constraints", None) is not None
+        if q0 is None and not np.any(self.w) and not self.constrained:
             at0 = {s: 0 for s in list(eom.qs) + list(eom.us) + list(eom.ws) + list(eom.wds) + list(eom.wdds)}
             self.zero_is_rest = all(e == 0 for e in eom.forcing.xreplace(at0))
             if not self.zero_is_rest:
@@ -254,6 +255,12 @@ class LinearPoint:
     def _matrices(self, p: np.ndarray):
         from ..linear import linear_matrices
 
+        if self.constrained:  # only M enters (energy shares): q = 0 need not be a rest state
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return linear_matrices(self.eom, p)
         return linear_matrices(self.eom, p)
 
     def state_matrix(self, over: Mapping | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -272,9 +279,9 @@ class LinearPoint:
             z = np.zeros(len(self.input_names))
             w = self.w
             rows = list(self.half_index) + list(range(n, nx))
-            with np.errstate(all="ignore"):
-                r0 = ev.rhs(0.0, np.zeros(nx), p, w, z, z)[rows]
-            if (self.q0 is None and not np.any(w) and np.all(np.isfinite(r0))
+            with np.errstate(all="ignore"):  # (q = 0 need not satisfy implicit constraints: not tried then)
+                r0 = ev.rhs(0.0, np.zeros(nx), p, w, z, z)[rows] if not self.constrained else np.array([np.nan])
+            if (self.q0 is None and not np.any(w) and np.all(np.isfinite(r0)) and not self.constrained
                     and float(np.abs(r0).max(initial=0.0)) <= 1e-10):
                 q = np.zeros(n)
                 A = first_order_matrix(M, C, K, self.half_index)
@@ -290,6 +297,10 @@ class LinearPoint:
                 x = np.zeros(nx)
                 x[:n] = q
                 A = np.asarray(ev.jacobian(0.0, x, p, w, z, z), dtype=float)
+            if self.constrained:  # the linearisation on the constraint manifold (lagrange_gen.linear.on_manifold)
+                from ..linear import on_manifold
+
+                A = on_manifold(self.eom, A, q, p, w)[0]
         fi = list(self.full_index)
         return A, M[np.ix_(fi, fi)], q
 

@@ -18,6 +18,7 @@ from typing import Any, Mapping
 import numpy as np
 import sympy as sp
 
+from ..errors import SimulationError
 from ..params import parameter_vector
 from ..symbolic import T
 
@@ -150,7 +151,12 @@ class NumpyEvaluator:
             f = _stack(self._ff(*args), shape)
             if Minv is None:
                 na = nf + self.nc
-                acc = _solve(_stack(self._Mf(*args), shape).reshape((na, na) + shape), f)
+                try:
+                    acc = _solve(_stack(self._Mf(*args), shape).reshape((na, na) + shape), f)
+                except np.linalg.LinAlgError:
+                    what = "the augmented matrix [M -G^T; G 0] (the constraint Jacobian G loses rank, or M)" \
+                        if self.nc else "the mass matrix"
+                    raise SimulationError(f"{self.name!r}: {what} is singular at the state evaluated") from None
                 if self.nc:
                     acc, lam = acc[:nf], acc[nf:]
             else:
