@@ -256,6 +256,10 @@ class Simulator:
         self.delays: dict[str, int] = {}
         self.system = None
         self.backend = "numpy"
+        #: implicit constraints: the estimated initial states are projected onto them (the optimiser
+        #: moves x0 in the full state space)
+        self.constrained = getattr(eom, "constraints", None) is not None
+        self._project = {"project": True} if self.constrained else {}
         if backend in ("auto", "compiled"):
             try:
                 import lagrange_gen.runtime  # noqa: F401
@@ -303,6 +307,14 @@ class Simulator:
         n, nf = self.n, len(self.f_idx)
         X = np.zeros((self.nx, B, N))
         x = np.array(X0, dtype=float).copy()
+        if self.constrained:  # start on the implicit constraints (as the compiled runs do)
+            from types import SimpleNamespace
+
+            from ..constrained_run import project_state
+
+            view = SimpleNamespace(eom=self.eom, n=self.n, name=self.eom.name)
+            for b in range(B):
+                x[:, b] = project_state(view, x[:, b], float(tt[0, 0]), W[:, 0, 0], WD[:, 0, 0], P[:, b], 1e-10, 1e-12)
         X[:, :, 0] = x
         Minv = self._mass_inverse(P)
 
@@ -446,7 +458,7 @@ class Simulator:
             params = dict(zip(self.param_names, P[:, b]))
             try:
                 r = simulate(self.system, trial.t, inputs=trial.inputs, params=params, y0=X0[:, b], method="rk4", dt=dt,
-                             intersample={n: trial.mode(n) for n in self.input_names})
+                             intersample={n: trial.mode(n) for n in self.input_names}, **self._project)
             except Exception:  # noqa: BLE001 - a failed run is a NaN run for the optimiser
                 continue
             for i, name in enumerate(self.output_names):
