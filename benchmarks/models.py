@@ -6,15 +6,16 @@ import sympy as sp
 from lagrange_gen import Model
 
 
-def linear_constrained(n_coords: int = 54, n_constraints: int = 32) -> Model:
+def linear_constrained(n_coords: int = 54, n_constraints: int = 32, implicit: bool = False) -> Model:
     """A linear rail-like chain: ``n_coords`` coordinates of which ``n_constraints`` ride on others.
 
     Independent coordinates are masses on a chain of springs and dampers; each dependent
     coordinate is the mean of two independent ones (as a side frame on two wheelsets) and
     carries its own mass and a spring to ground, so the constraints enter the kinetic and
-    potential energy.
+    potential energy.  ``implicit=True`` writes the same constraints as implicit ones
+    (``model.constraint(name, dep - expr)``, held by multipliers; model name suffixed ``_implicit``).
     """
-    m = Model(f"chain{n_coords}_{n_constraints}")
+    m = Model(f"chain{n_coords}_{n_constraints}" + ("_implicit" if implicit else ""))
     t = m.t
     names = " ".join(f"x{i}" for i in range(n_coords))
     xs = m.coordinates(names)
@@ -25,7 +26,10 @@ def linear_constrained(n_coords: int = 54, n_constraints: int = 32) -> Model:
     dep = xs[n_ind:]
     for j, d in enumerate(dep):
         a, b = ind[j % n_ind], ind[(j + 1) % n_ind]
-        m.constrain(d, (a + b) / 2 + (0.1 * (j % 3)) * (a - b))
+        if implicit:
+            m.constraint(f"c{j}", d - ((a + b) / 2 + (0.1 * (j % 3)) * (a - b)))
+        else:
+            m.constrain(d, (a + b) / 2 + (0.1 * (j % 3)) * (a - b))
     m.kinetic_energy = sum(mi * x.diff(t) ** 2 for mi, x in zip(mass, xs)) / 2
     for i in range(n_ind - 1):
         m.element(f"s{i}", ind[i + 1] - ind[i], stiffness=k, damping=c)

@@ -43,7 +43,7 @@ __all__ = ["BAUMGARTE", "ConstraintRows", "constraint_rows", "stack_rows", "chec
            "numeric_rows", "RANK_TOL"]
 
 #: Default Baumgarte rate ``alpha`` (1/s) of the drift control (``docs/constraints.md``).
-BAUMGARTE = 20.0
+BAUMGARTE = 10.0
 
 #: Relative singular-value threshold below which ``G`` counts as rank deficient.
 RANK_TOL = 1e-9
