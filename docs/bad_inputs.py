@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Sections of docs/bad_inputs.md from this marker on are written by hand and kept when regenerating.
+KEEP_MARKER = "\n## Implicit constraints (issue 25"
 
 QUARTER = '''"""Quarter car (README)."""
 from lagrange_gen import Model
@@ -275,7 +277,13 @@ def main() -> int:
             "the time and the state | test_runtime_hardening.py |",
             "| fuzz | random small models; random corruptions of a CSV | compiled = reference; a clear error or the "
             "right data, never a traceback | test_fuzz.py |", ""]
-    (ROOT / "docs" / "bad_inputs.md").write_text("\n".join(out))
+    target = ROOT / "docs" / "bad_inputs.md"
+    kept = ""
+    if target.exists():  # the hand-written sections of other issues (each starts with this marker)
+        old = target.read_text()
+        k = old.find(KEEP_MARKER)
+        kept = old[k:] if k >= 0 else ""
+    target.write_text("\n".join(out) + (kept if kept else ""))
     bad = [c.what for c, rc, m in rows if m.startswith("TRACEBACK")]
     if bad:
         print(f"tracebacks: {bad}", file=sys.stderr)

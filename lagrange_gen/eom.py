@@ -339,6 +339,11 @@ class EOM:
                 for k, v in self.elements.items()
             },
             loads={k: dataclasses.replace(v, along=sub(v.along), force=sub(v.force)) for k, v in self.loads.items()},
+            constraints=(None if self.constraints is None else dataclasses.replace(
+                self.constraints, G=self.constraints.G.xreplace(mapping) if mapping else self.constraints.G,
+                gamma=self.constraints.gamma.xreplace(mapping) if mapping else self.constraints.gamma,
+                residual=tuple(sub(e) for e in self.constraints.residual),
+                rate=tuple(sub(e) for e in self.constraints.rate))),
             _cache={},
         )
         for k, v in changes.items():
