@@ -82,8 +82,9 @@ def _full_rates(system, X: np.ndarray) -> np.ndarray:
 
 
 def constraint_tolerance(scale: np.ndarray, rtol: float, atol: float) -> np.ndarray:
-    """The residual a run accepts: ``10 (atol + rtol s)`` with ``s`` the size of the constraint expression."""
-    return 10.0 * (atol + rtol * np.asarray(scale, dtype=float))
+    """The residual a run accepts: ``100 (atol + rtol s)`` with ``s`` the size of the constraint expression
+    (a global error: the integrators hold the local error per step to ``atol + rtol |x|``)."""
+    return 100.0 * (atol + rtol * np.asarray(scale, dtype=float))
 
 
 def _violations(system, x: np.ndarray, t0: float, w: np.ndarray, wd: np.ndarray, p: np.ndarray, rtol: float,

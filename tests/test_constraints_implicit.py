@@ -178,3 +178,34 @@ def test_four_bar_through_the_fold_matches_sympy():
     assert abs(r.qd[0, k]) < 0.01  # q1 turns there: q1 alone cannot parametrise the mechanism
     for name in ("loop_x", "loop_y"):
         assert np.abs(r.constraint_residuals[name]).max() < 1e-11
+
+
+@pytest.mark.slow
+def test_constraint_driven_by_an_input():
+    """A pendulum whose pivot follows the input w(t) = A sin(W t) (phi = (x - w)^2 + y^2 - L^2: gamma
+    uses w' and w''), against the angle equation theta'' = -(g sin(theta) + w'' cos(theta)) / L."""
+    from scipy.integrate import solve_ivp
+
+    m = lg.Model("driven_pendulum")
+    t = m.t
+    L, mass, g = m.parameters(L=0.5, m=1.0, g=9.81)
+    x, y = m.coordinates("x y")
+    w = m.inputs("w")
+    m.kinetic_energy = mass * (x.diff(t) ** 2 + y.diff(t) ** 2) / 2
+    m.potential_energy = mass * g * y
+    m.constraint("rod", (x - w) ** 2 + y ** 2 - L ** 2)
+    s = lg.build(lg.derive(m))
+    A, W = 0.05, 5.0
+    tt = np.linspace(0.0, 3.0, 3001)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = lg.simulate(s, tt, inputs={"w": lambda tv: A * np.sin(W * tv)}, y0=[0.0, -0.5, A * W, 0.0],
+                        rtol=1e-10, atol=1e-12)
+
+    def f(tv, z):
+        return [z[1], -(9.81 * np.sin(z[0]) - A * W ** 2 * np.sin(W * tv) * np.cos(z[0])) / 0.5]
+
+    ref = solve_ivp(f, (0, 3), [0.0, 0.0], t_eval=tt, rtol=1e-12, atol=1e-13, method="DOP853")
+    theta = np.arctan2(r.q[0] - A * np.sin(W * tt), -r.q[1])
+    assert np.abs(theta - ref.y[0]).max() < 1e-8
+    assert np.abs(r.constraint_residuals["rod"]).max() <= r.constraint_tolerances["rod"]
