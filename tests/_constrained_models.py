@@ -186,3 +186,32 @@ def surface_particle(a: float = 0.8) -> lg.Model:
     # the normal force: lambda times the length of grad(phi) = (-a x, -a y, 1)
     m.output("N1", lam * sp.sqrt(1 + a ** 2 * (x ** 2 + y ** 2)))
     return m
+
+
+def sleigh_reference(t: np.ndarray, v0: float, w0: float) -> np.ndarray:
+    """sympy's KanesMethod of the sleigh (speeds x', y', theta'; y' dependent through the blade's
+    velocity constraint), integrated by solve_ivp from x = y = theta = 0: x, y, theta (3, nt)."""
+    from scipy.integrate import solve_ivp
+    from sympy.physics.mechanics import KanesMethod, Point, ReferenceFrame, RigidBody, dot, dynamicsymbols, inertia
+
+    x, y, th = dynamicsymbols("x y theta")
+    u1, u2, u3 = dynamicsymbols("u1:4")
+    m, I, a = sp.symbols("m I a")
+    N = ReferenceFrame("N")
+    B = N.orientnew("B", "Axis", [th, N.z])
+    B.set_ang_vel(N, u3 * N.z)
+    O = Point("O")
+    O.set_vel(N, 0)
+    P = O.locatenew("P", x * N.x + y * N.y)
+    P.set_vel(N, u1 * N.x + u2 * N.y)
+    C = P.locatenew("C", a * B.x)
+    C.v2pt_theory(P, N, B)
+    KM = KanesMethod(N, q_ind=[x, y, th], u_ind=[u1, u3], u_dependent=[u2],
+                     kd_eqs=[x.diff() - u1, y.diff() - u2, th.diff() - u3], velocity_constraints=[dot(P.vel(N), B.y)])
+    KM.kanes_equations([RigidBody("sleigh", C, B, m, (inertia(B, 0, 0, I), C))], [])
+    rhs = sp.lambdify([[x, y, th], list(KM.u)], KM.rhs().subs({m: 1.5, I: 0.2, a: 0.3}), "numpy")
+    u0 = {u1: v0, u3: w0, u2: 0.0}  # heading 0: the blade's forward speed is x'
+    sol = solve_ivp(lambda _t, z: np.array(rhs(z[:3], z[3:]), float).ravel(), (t[0], t[-1]),
+                    [0.0, 0.0, 0.0] + [u0[u] for u in KM.u], t_eval=t, rtol=1e-12, atol=1e-13, method="DOP853")
+    assert sol.success
+    return sol.y[:3]

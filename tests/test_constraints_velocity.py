@@ -8,7 +8,7 @@ import sympy as sp
 import lagrange_gen as lg
 from lagrange_gen.errors import ModelError, SimulationError
 
-from _constrained_models import rolling_disc, rolling_disc_reference, sleigh
+from _constrained_models import rolling_disc, rolling_disc_reference, sleigh, sleigh_reference
 
 
 def test_nonlinear_in_the_rates_is_refused():
@@ -49,7 +49,8 @@ def _sleigh_reduced(t, v0, w0, m=1.5, I=0.2, a=0.3):
 
 @pytest.mark.slow
 def test_chaplygin_sleigh():
-    """Against its reduced equations; the blade's lateral force lambda = m (v w + a w'); energy conserved."""
+    """Against sympy's KanesMethod sleigh and its reduced equations; the blade's lateral force
+    lambda = m (v w + a w')."""
     s = lg.build(lg.derive(sleigh()))
     t = np.linspace(0.0, 10.0, 501)
     v0, w0 = 0.5, 1.2
@@ -61,6 +62,7 @@ def test_chaplygin_sleigh():
     assert np.abs(r.q[2] - th).max() < 1e-9
     assert np.abs(r.outputs["lam"] - 1.5 * (v * w + 0.3 * wd)).max() < 1e-9
     assert np.abs(r.constraint_residuals["blade"]).max() < 1e-11
+    assert np.abs(r.q - sleigh_reference(t, v0, w0)).max() < 1e-9
     # a state moving sideways is refused (psi = 1 at theta = 0)
     with pytest.raises(SimulationError, match=r"'blade': psi = 1"):
         lg.simulate(s, t[:3], y0=[0, 0, 0, 0, 1.0, 0])
