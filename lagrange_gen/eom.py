@@ -74,7 +74,10 @@ class EOM:
     mass : sympy.Matrix
         ``M(q)`` in plain symbols; zero rows/columns for half DOF.
     forcing : sympy.Matrix
-        ``f`` in plain symbols, such that ``M(q) q'' = f``.
+        ``f`` in plain symbols, such that ``M(q) q'' = f`` (without the constraint forces).
+    constraints : ConstraintRows or None
+        The implicit constraints (:mod:`lagrange_gen.multipliers`): then
+        ``M q'' = f + G^T lambda`` and ``G q'' = gamma``.
     """
 
     name: str
@@ -94,6 +97,7 @@ class EOM:
     notes: tuple = ()
     parameter_info: dict = field(default_factory=dict)
     model: Any = None
+    constraints: Any = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------------------ symbol views
@@ -371,6 +375,11 @@ class EOM:
                 for k, v in self.elements.items()
             },
             loads={k: dataclasses.replace(v, along=sub(v.along), force=sub(v.force)) for k, v in self.loads.items()},
+            constraints=(None if self.constraints is None else dataclasses.replace(
+                self.constraints, G=self.constraints.G.xreplace(mapping) if mapping else self.constraints.G,
+                gamma=self.constraints.gamma.xreplace(mapping) if mapping else self.constraints.gamma,
+                residual=tuple(sub(e) for e in self.constraints.residual),
+                rate=tuple(sub(e) for e in self.constraints.rate))),
             _cache={},
         )
         for k, v in changes.items():
