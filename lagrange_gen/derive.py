@@ -21,6 +21,7 @@ from .eom import EOM, ElementTerms, LoadTerms, Removed
 from .errors import ModelError
 from .model import ElementForce, Model
 from .quadratic import form_rows
+from .nonsmooth import freeze_relations
 from .reduce import classify_massless
 from .symbolic import T, SymbolTable
 from .backend import to_fast, to_sympy
@@ -156,6 +157,7 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
     if check_mass is None:
         check_mass = bool(getattr(model, "check_mass", True))
     eom = classify_massless(eom, check_mass=check_mass)
+    eom = freeze_relations(eom)
     eom.notes = eom.notes + (f"derived in {time.perf_counter() - t0:.3f} s",)
     return eom
 

@@ -93,6 +93,7 @@ class EOM:
     notes: tuple = ()
     parameter_info: dict = field(default_factory=dict)
     model: Any = None
+    events: tuple = ()
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------------------ symbol views

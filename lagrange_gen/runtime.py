@@ -153,7 +153,10 @@ class Result:
     forces : dict
         ``{element name: ndarray (nt,)}``: the element forces.
     stats : dict
-        ``nsteps``, ``nfev``, ``njev``, ``nrejected``, ``method``.
+        ``nsteps``, ``nfev``, ``njev``, ``nrejected``, ``method`` (and ``nevents`` for an event-driven run).
+    events : list of Event
+        What switched during the run, in time order (:class:`lagrange_gen.eventloop.Event`: ``.t``,
+        ``.name``, ``.kind``); empty for a model without switching relations.
     """
 
     t: np.ndarray
@@ -164,6 +167,7 @@ class Result:
     forces: dict
     stats: dict = field(default_factory=dict)
     coordinates: tuple = ()
+    events: list = field(default_factory=list)
     _qdd: np.ndarray | None = field(default=None, repr=False)
     _make_qdd: Any = field(default=None, repr=False, compare=False)
 
@@ -370,7 +374,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
              y0=None, rtol: float = 1e-6, atol: float = 1e-8, method: str = "dopri5", max_step: float | None = None,
              dt: float | None = None, first_step: float | None = None, max_steps: int = 50_000_000,
              blowup=None, intersample: str | Mapping[str, str] | None = None, jac_every: int | None = None,
-             jac_tol: float | None = None) -> Result:
+             jac_tol: float | None = None, events: bool = True) -> Result:
     """Integrate ``system`` over the output times ``t`` in compiled code.
 
     Parameters
@@ -422,6 +426,13 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     jac_tol : float, optional
         ``"rosw"`` only: re-evaluate the Jacobian when it mispredicts the change of ``F`` over an
         accepted step by more than this fraction (positive; default :data:`JAC_TOL`).
+    events : bool
+        For a model with switching relations (``system.eom.events``: the conditions of its
+        ``Max``/``Min``/``Piecewise``/``sign``/``abs`` laws, :mod:`lagrange_gen.nonsmooth`), locate
+        every switch and restart there in the new mode (:mod:`lagrange_gen.eventloop`; the switches
+        in ``Result.events``).  ``False``: integrate through them with the laws evaluated freely
+        (the behaviour before events; ``Result.events`` empty).  ``"exact"`` refuses a model that
+        has any.
 
     Returns
     -------
@@ -463,14 +474,35 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     buf = np.empty((_rows(system), tt.size))  # the Result's arrays are row blocks (views) of this one buffer
     xT = buf[:system.nx]
     pool = SCRATCH(system)
+    rels = tuple(getattr(system.eom, "events", ()) or ())
+    evlist: list = []
+    segments = None
+    if METHODS[key] == 3 and rels:
+        names = sorted({r.name for r in rels})
+        raise SimulationError(f"method={method!r} needs a linear time-invariant model; {system.name!r} has "
+                              f"{len(rels)} switching relation(s) (in {', '.join(map(repr, names[:6]))}"
+                              f"{' ...' if len(names) > 6 else ''}): use an event-driven method (dopri5, rk4, "
+                              f"rosenbrock, rosw)")
     if METHODS[key] == 3:
         status, t_fail, i_fail, v_fail, nsteps, nfev, njev = _exact(system, ts, p, cf, x0, lim, xT)
         nrej = 0
+    elif rels and events:
+        from .eventloop import run_segments
+
+        X = pool.take("X", (tt.size, system.nx))
+        (status, t_fail, i_fail, v_fail, nsteps, nfev, njev, nrej, evlist, segments, _) = run_segments(
+            system, METHODS[key], ts, x0, p, tb, cf, rtol, atol, steps, max_steps, lim, X, held, jac_every,
+            jac_tol, t0)
+        if not status:
+            np.copyto(xT, X.T)
+        else:
+            _check_failed_run(system, tt, X, p, Yin, float(t_fail) + t0)
+        pool.give("X", X)
     else:
         X = pool.take("X", (tt.size, system.nx))
         status, t_fail, i_fail, v_fail, nsteps, nfev, njev, nrej = mod.integrate(
             METHODS[key], ts, x0, p, tb, cf, rtol, atol, steps["first_step"], steps["max_step"], steps["dt"],
-            max_steps, lim, X, held, jac_every, jac_tol)
+            max_steps, lim, X, held, jac_every, jac_tol)[:8]
         if not status:
             np.copyto(xT, X.T)
         else:
@@ -478,8 +510,11 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         pool.give("X", X)  # reused by the next run (fresh pages are slow to fault in)
     if status:
         raise SimulationError(_fail_message(system, key, status, float(t_fail) + t0, i_fail, v_fail, lim, max_steps))
-    res = _result(system, tt, ts, buf, p, tb, cf, {"nsteps": nsteps, "nfev": nfev, "njev": njev, "nrejected": nrej,
-                                                   "method": key})
+    stats = {"nsteps": int(nsteps), "nfev": int(nfev), "njev": int(njev), "nrejected": int(nrej), "method": key}
+    if rels and events and METHODS[key] != 3:
+        stats["nevents"] = len(evlist)
+    res = _result(system, tt, ts, buf, p, tb, cf, stats, segments)
+    res.events = evlist
     check_constraint_domains(system.eom, tt, res.x[:system.n], p, Yin, system.name)
     return res
 
@@ -575,7 +610,7 @@ def _nxd(system: System) -> int:
 
 
 def _result(system: System, tt: np.ndarray, ts: np.ndarray, buf: np.ndarray, p: np.ndarray, tb, cf,
-            stats: dict) -> Result:
+            stats: dict, segments: list | None = None) -> Result:
     """The Result of a run whose states (column-major) fill ``buf[:nx]``: rates, accelerations,
     outputs and element forces at the output times evaluated in compiled code into the rest of
     ``buf`` (see :func:`_rows`), checked.  ``tt`` are the user's times, ``ts`` the times the
@@ -586,7 +621,19 @@ def _result(system: System, tt: np.ndarray, ts: np.ndarray, buf: np.ndarray, p: 
     xT = buf[:nx]
 
     def post(XDT: np.ndarray, YT: np.ndarray) -> None:
-        st, jf = mod.post_t(ts, xT, p, tb, cf, XDT, YT)
+        if segments:  # an event-driven run: each stretch of output times with the modes that produced it
+            for a, b, pp in segments:
+                xd = np.empty((XDT.shape[0], b - a))
+                yy = np.empty((YT.shape[0], b - a))
+                st, jf = mod.post_t(np.ascontiguousarray(ts[a:b]), np.ascontiguousarray(xT[:, a:b]), pp, tb, cf,
+                                    xd, yy)
+                if st:
+                    jf += a
+                    break
+                XDT[:, a:b] = xd
+                YT[:, a:b] = yy
+        else:
+            st, jf = mod.post_t(ts, xT, p, tb, cf, XDT, YT)
         if st:
             raise SimulationError(f"evaluating the outputs of {system.name!r} failed at t = {tt[jf]:.9g} s: {mod.STATUS.get(st, st)}")
 

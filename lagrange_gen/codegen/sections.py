@@ -23,7 +23,7 @@ from .cse import Reduced, reduce_groups
 from .layout import StateLayout
 from ..backend import HAVE_SYMENGINE
 from .printer import CPrinter, FastCPrinter
-from .spec import ArraySpec, BlockSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
+from .spec import ArraySpec, BlockSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
 __all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
            "RHS_PIECE_LINES"]
@@ -201,7 +201,8 @@ def _equations(eom: EOM, lay: StateLayout) -> dict:
     zero_acc_h = {eom.accs[i]: 0 for i in hidx}
     outs = [sp.sympify(v).xreplace(zero_acc_h) for v in eom.outputs.values()]
     forces = [el.force for el in eom.elements.values()]
-    groups = {"A": list(A) if nh else [], "b": list(b), "M": list(M) if nf else [], "f": list(f), "out": outs + forces}
+    groups = {"A": list(A) if nh else [], "b": list(b), "M": list(M) if nf else [], "f": list(f), "out": outs + forces,
+              "ev": [r.g for r in getattr(eom, "events", ())]}
     return dict(groups=groups, fh=list(fh), mass_kind=matrix_kind(M, P), half_kind=matrix_kind(A, P))
 
 
@@ -320,6 +321,9 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     half = _matrix("A", eq["half_kind"], lay.nh, red["A"], cp, lay.nx, lay.n)
     rhs, post = _rhs_sections(cp, red, lay, mass, half)
     blocks = tuple(_block_spec(b, blk, cp(f)) for b, (blk, f) in enumerate(zip(lblocks, red["blk"])))
+    ev_need = cp.needed(red["ev"])
+    events = EventSpec(decl=cp.decl(ev_need), tmp=cp.assigns(ev_need),
+                       g=tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"])))
     params = list(eom.params)
     spec = ModuleSpec(
         name=eom.name, version=__version__, hash=key,
@@ -336,7 +340,7 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
                         elements=tuple(eom.elements), inertia=_inertia_entries(eom)),
         np=len(params), nw=len(eom.ws), nout=len(eom.outputs), ne=len(eom.elements), nk=len(rd.kdefs),
         lti_block=lti_block(lay.nx), mass=mass, half=half, setup=setup, rhs=rhs, post=post,
-        jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks,
+        jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks, events=events,
     )
     return spec, rd
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from .layout import StateLayout
 
 __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
-           "BlockSpec", "ModuleSpec"]
+           "BlockSpec", "EventSpec", "ModuleSpec"]
 
 #: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
 #: ``none`` (empty), ``const`` (only parameters: LU-factored once per parameter set), ``diag_const``
@@ -131,6 +131,16 @@ class PostSpec:
 
 
 @dataclass(frozen=True)
+class EventSpec:
+    """``lg_events``: the event functions ``g`` of the switching relations (:mod:`lagrange_gen.nonsmooth`),
+    evaluated after ``lg_rhs`` at the same point: declarations, the temporaries they need, ``g[k] = ...``."""
+
+    decl: tuple = ()
+    tmp: tuple = ()
+    g: tuple = ()
+
+
+@dataclass(frozen=True)
 class JacSpec:
     """``_jac``: temporaries, the pieces ``R``, ``Ph`` and ``Fuh``, the half-DOF rows and the unit entries."""
 
@@ -243,6 +253,7 @@ class ModuleSpec:
     post: PostSpec
     jac: JacSpec | None
     blocks: tuple = ()
+    events: EventSpec = EventSpec()
 
     # sizes read by the templates (arrays of C need at least one entry)
     @property
@@ -291,6 +302,15 @@ class ModuleSpec:
     @property
     def ny1(self) -> int:  # noqa: D102
         return max(1, self.nout + self.ne)
+
+    @property
+    def nev(self) -> int:
+        """Event functions (switching relations)."""
+        return len(self.events.g)
+
+    @property
+    def nev1(self) -> int:  # noqa: D102
+        return max(1, self.nev)
 
     @property
     def has_jac(self) -> bool:
