@@ -21,7 +21,8 @@ from .eom import EOM, ElementTerms, LoadTerms, Removed
 from .errors import ModelError
 from .model import ElementForce, Model
 from .quadratic import form_rows
-from .nonsmooth import freeze_relations
+from .components.dry_friction import StickSlip
+from .nonsmooth import freeze_relations, friction_symbol
 from .reduce import classify_massless
 from .symbolic import T, SymbolTable
 from .backend import to_fast, to_sympy
@@ -273,7 +274,13 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
             law = conv(el.law, f"element {name!r} force law")
             law = (_put_in(law, {el.law_args[0]: d, el.law_args[1]: v}) if big
                    else law.xreplace({el.law_args[0]: d, el.law_args[1]: v}))
-            force += law
+            if law.has(StickSlip):
+                if not isinstance(law, StickSlip):
+                    raise ModelError(f"element {name!r}: a DryFriction law cannot be combined with other terms in "
+                                     f"one force expression; declare the other terms as their own element")
+                force += friction_symbol(name)  # the friction force, given by its mode (lagrange_gen.nonsmooth)
+            else:
+                force += law
         elements[name] = ElementTerms(name, d, v, force, el.stiffness, el.damping, law)
         if big:
             # a force acting on many coordinates (a moving contact on a modal rail: N rows, each

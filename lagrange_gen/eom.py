@@ -94,6 +94,7 @@ class EOM:
     parameter_info: dict = field(default_factory=dict)
     model: Any = None
     events: tuple = ()
+    contacts: tuple = ()
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------------------ symbol views

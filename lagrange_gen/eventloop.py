@@ -89,6 +89,109 @@ def initial_modes(system: System, t: float, x: np.ndarray, p: np.ndarray, tb, cf
     return side
 
 
+class _Friction:
+    """The stick/slip state of a run's DryFriction contacts and its resolution at a switch.
+
+    ``stuck[c]`` and ``dirn[c]`` (the slip direction, +1/-1) per contact; :meth:`resolve` picks the
+    modes of the contacts at rest together: every assignment of stick, slip + and slip - over
+    them is tried at the point, and the consistent ones are kept (stuck: ``|lam| <= F_s``; slipping
+    with direction s under the kinetic force: ``s v' > 0``).  Of those, the one with the most
+    contacts stuck, then the smallest sum of ``|lam| / F_s``, is taken: the result does not depend
+    on the order in which the contacts are visited (only an exact tie falls back to their order).
+    """
+
+    def __init__(self, system: System, p: np.ndarray, tb, cf) -> None:
+        self.sys, self.mod = system, system.module
+        self.cs = system.eom.contacts
+        idx = self.mod.PARAM_INDEX
+        self.ist = np.array([idx[c.stick.name] for c in self.cs], dtype=int)
+        self.idir = np.array([idx[system.eom.events[c.rate_relation].mode.name] for c in self.cs], dtype=int)
+        self.kv = np.array([c.rate_relation for c in self.cs], dtype=int)
+        self.ks = np.array([c.stick_relation for c in self.cs], dtype=int)
+        self.stuck = np.zeros(len(self.cs), dtype=bool)
+        self.dirn = np.ones(len(self.cs))
+        self.tb, self.cf, self.nw = tb, cf, system.module.NW
+
+    def apply(self, p: np.ndarray, sg: np.ndarray) -> None:
+        """Write the modes into the parameters and the watched sides."""
+        p[self.ist] = self.stuck.astype(float)
+        p[self.idir] = self.dirn
+        sg[self.kv] = np.where(self.stuck, 0.0, self.dirn)
+        sg[self.ks] = np.where(self.stuck, 1.0, 0.0)
+
+    def _trial(self, t: float, x: np.ndarray, p: np.ndarray, Z, modes) -> tuple | None:
+        """(consistent, stuck count, sum |lam|/F_s) of one assignment, None if its rows are singular."""
+        mod = self.mod
+        q = p.copy()
+        for c, m in zip(Z, modes):
+            q[self.ist[c]] = 1.0 if m == 0 else 0.0
+            if m:
+                q[self.idir[c]] = float(m)
+        w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+        try:
+            xd = np.asarray(mod.rhs(t, x, q, w, wd, wdd))
+            lam = np.asarray(mod.contact_forces(t, x, q, w, wd, wdd))
+            g = np.asarray(mod.event_values(t, x, q, w, wd, wdd))
+        except ArithmeticError:
+            return None
+        h = 1e-7 * max(1.0, abs(t))
+        n = self.sys.n
+        vel = np.zeros_like(x)
+        vel[:n] = xd[:n]
+        vel[n:] = xd[n:][:x.size - n]
+        gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t + h)))
+        gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
+        ok, ratio = True, 0.0
+        for c, m in zip(Z, modes):
+            if m == 0:
+                fs = g[self.ks[c]] + abs(lam[c])
+                ok &= abs(lam[c]) <= fs
+                ratio += abs(lam[c]) / fs if fs > 0 else 0.0
+            else:
+                acc = (gp[self.kv[c]] - gm[self.kv[c]]) / (2 * h)
+                ok &= m * acc > 0
+        return bool(ok), sum(1 for m in modes if m == 0), ratio
+
+    def resolve(self, t: float, x: np.ndarray, p: np.ndarray, Z: list, where: str) -> list:
+        """Set the modes of the contacts ``Z`` (at rest, or just switched) consistently at (t, x);
+        returns the contacts whose state changed."""
+        import itertools
+
+        if not Z:
+            return []
+        if len(Z) > 8:
+            raise SimulationError(f"{where}: {len(Z)} DryFriction contacts switch at once at t = {t:.9g} s; at most "
+                                  f"8 are resolved together")
+        best, singular = None, 0
+        for modes in itertools.product((0, 1, -1), repeat=len(Z)):
+            r = self._trial(t, x, p, Z, modes)
+            if r is None:
+                singular += 1
+                continue
+            ok, nst, ratio = r
+            if ok and (best is None or (nst, -ratio) > (best[0], -best[1])):
+                best = (nst, ratio, modes)
+        names = ", ".join(repr(self.cs[c].name) for c in Z)
+        if best is None:
+            why = ("their stuck rows are redundant (G M^-1 G^T singular)" if singular
+                   else "no assignment of stick and slip is consistent (Painleve-type indeterminacy)")
+            raise SimulationError(f"{where}: the DryFriction contacts {names} have no consistent stick/slip state at "
+                                  f"t = {t:.9g} s: {why}")
+        changed = []
+        for c, m in zip(Z, best[2]):
+            new_stuck, new_dir = m == 0, (self.dirn[c] if m == 0 else float(m))
+            if new_stuck != self.stuck[c] or (not new_stuck and new_dir != self.dirn[c]):
+                changed.append(c)
+            self.stuck[c], self.dirn[c] = new_stuck, new_dir
+        return changed
+
+    def at_rest(self, t: float, x: np.ndarray, p: np.ndarray, vtol: float) -> list:
+        """The contacts stuck or slipping with ``|v| <= vtol`` at (t, x)."""
+        w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+        g = np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))
+        return [c for c in range(len(self.cs)) if self.stuck[c] or abs(g[self.kv[c]]) <= vtol]
+
+
 def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p: np.ndarray, tb, cf,
                  rtol: float, atol: float, steps: dict, max_steps: int, lim: np.ndarray, X: np.ndarray,
                  held: int, jac_every: int, jac_tol: float, t0: float) -> tuple:
@@ -108,9 +211,17 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
     frozen = np.array([r.frozen for r in rels], dtype=bool)
     sg = initial_modes(system, float(ts[0]), x0, p, tb, cf).astype(float)
     p[mi[frozen]] = sg[frozen]
+    fr = _Friction(system, p, tb, cf) if system.eom.contacts else None
+    vtol = max(atol, 1e-12)
+    if fr is not None:
+        fr.dirn[:] = np.where(sg[fr.kv] < 0, -1.0, 1.0)
+        fr.apply(p, sg)
+        fr.resolve(float(ts[0]), x0, p, fr.at_rest(float(ts[0]), x0, p, vtol),
+                   f"the initial state of {system.name!r}")
+        fr.apply(p, sg)
     tol = max(EVENT_TOL * span, 8 * np.finfo(float).eps * float(max(abs(ts[0]), abs(ts[-1]))))
     window = min(1e-3, STORM_WINDOW * span)
-    recent = [deque() for _ in range(nev)]
+    recent: dict = {}  # element name -> its recent switch times
     events: list[Event] = []
     segments: list = []
     xe, ge = np.empty(nx), np.empty(nev)
@@ -146,15 +257,31 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             break
         flipped = np.flatnonzero(sg * ge < 0)
         if flipped.size == 0:  # located on a relation that is back on its side: treat as a switch of the nearest
-            flipped = np.array([int(np.argmin(np.abs(ge)))])
+            watched = np.flatnonzero(sg != 0)
+            flipped = watched[[int(np.argmin(np.abs(ge[watched])))]]
+        switched = []
         for k in flipped:
+            rel = rels[k]
+            if rel.role:
+                continue
             new = np.sign(ge[k]) if ge[k] != 0 else -sg[k]
             sg[k] = new
             if frozen[k]:
                 p[mi[k]] = new
+            switched.append((k, rel.kind(new)))
+        if fr is not None:
+            hit = sorted({rels[k].contact for k in flipped if rels[k].role})
+            Z = sorted(set(hit) | set(fr.at_rest(float(t_ev), xe, p, vtol)))
+            for c in fr.resolve(float(t_ev), xe, p, Z, f"simulation of {system.name!r}"):
+                k = int(fr.ks[c] if fr.stuck[c] else fr.kv[c])
+                switched.append((k, "stick" if fr.stuck[c] else "slip"))
+            fr.apply(p, sg)
+            if not switched and hit:  # a contact located at its switch but kept in its mode: count it as chattering
+                switched = [(int(fr.kv[c]), "slip") for c in hit]
+        for k, kind in switched:
             rel = rels[k]
-            events.append(Event(float(t_ev) + t0, rel.name, rel.kind(new), int(k)))
-            q = recent[k]
+            events.append(Event(float(t_ev) + t0, rel.name, kind, int(k)))
+            q = recent.setdefault(rel.name, deque())
             q.append(float(t_ev))
             while q and q[0] < t_ev - window:
                 q.popleft()

@@ -29,8 +29,9 @@ from sympy.core.relational import Relational
 
 from .backend import smooth_pieces
 from .eom import EOM
+from .errors import ModelError
 
-__all__ = ["Relation", "freeze_relations", "MODE_PREFIX"]
+__all__ = ["Relation", "Contact", "freeze_relations", "friction_symbol", "MODE_PREFIX"]
 
 #: Names of the mode parameters: ``MODE_PREFIX + str(k)``.
 MODE_PREFIX = "lg_mode_"
@@ -67,10 +68,73 @@ class Relation:
     name: str
     close: int = 1
     frozen: bool = True
+    role: str = ""
+    contact: int = -1
 
     def kind(self, sign: float) -> str:
         """``"close"`` when the relation goes to its ``close`` side, else ``"open"``."""
         return "close" if sign * self.close > 0 else "open"
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A :class:`~lagrange_gen.components.DryFriction` element: its stuck row and its modes.
+
+    Attributes
+    ----------
+    name : str
+        The element.
+    index : int
+        Position in ``eom.contacts`` (and of its multiplier ``c->lam[index]`` in generated code).
+    rate, static, kinetic : sympy.Expr
+        The element's rate ``v = G q' + b`` and its limits ``F_s``, ``F_k`` (free, plain symbols).
+    G : tuple
+        ``dv/dq'_f`` (one entry per coordinate with inertia): the row of the stuck constraint.
+    gamma : sympy.Expr
+        ``-(dv/dq q' + dv/dt)`` (inputs' rates included): stuck, ``G q''_f = gamma``.
+    stick, lam : sympy.Symbol
+        The stick parameter (1 stuck, 0 not) and the multiplier's symbol (the friction force while stuck).
+    rate_relation, stick_relation : int
+        Indices in ``eom.events`` of ``g = v`` (watched while slipping, its mode the slip direction)
+        and ``g = F_s - |lam|`` (watched while stuck).
+    """
+
+    name: str
+    index: int
+    rate: sp.Expr
+    static: sp.Expr
+    kinetic: sp.Expr
+    G: tuple
+    gamma: sp.Expr
+    stick: sp.Symbol
+    lam: sp.Symbol
+    rate_relation: int
+    stick_relation: int
+
+
+def friction_symbol(name: str) -> sp.Symbol:
+    """The placeholder of a DryFriction element's force in the derived forcing (replaced here)."""
+    return sp.Symbol(f"lg_friction_{name}", real=True)
+
+
+def _contact_rows(eom: EOM, name: str, v: sp.Expr) -> tuple[tuple, sp.Expr]:
+    """``G = dv/dq'_f`` and ``gamma = -(dv/dq q' + dv/dt)`` of a DryFriction rate ``v`` (ModelError if
+    ``v`` involves a half-DOF rate or is not linear in the rates)."""
+    qs, us = eom.qs, eom.us
+    half = set(eom.half_dof)
+    full = [i for i, c in enumerate(eom.q) if c not in half]
+    for i, c in enumerate(eom.q):
+        if c in half and v.has(us[i]):
+            raise ModelError(f"element {name!r}: DryFriction on a deflection that moves a half DOF "
+                             f"({c.func.__name__}, no inertia) is not supported: its stuck state needs inertia")
+    G = tuple(sp.diff(v, us[i]) for i in full)
+    if any(sp.diff(gi, u) != 0 for gi in G for u in us):
+        raise ModelError(f"element {name!r}: the DryFriction rate is not linear in the velocities")
+    gamma = sum((sp.diff(v, qs[i]) * us[i] for i in range(len(qs)) if v.has(qs[i])), sp.S.Zero)
+    for w, wd, wdd in zip(eom.ws, eom.wds, eom.wdds):
+        gamma += sp.diff(v, w) * wd + sp.diff(v, wd) * wdd
+    gamma += sp.diff(v, eom.t)
+    return G, -gamma
 
 
 def _normal(r: Relational):
@@ -134,6 +198,22 @@ def _close_sides(expr, info: dict) -> dict:
     return out
 
 
+def _check_limits(eom: EOM, name: str, fs: sp.Expr, fk: sp.Expr) -> None:
+    """Limits of a DryFriction element at the default parameters: finite, >= 0 and static >= kinetic."""
+    ps = set(eom.params)
+    vals = {}
+    for what, e in (("static", fs), ("kinetic", fk)):
+        if e.free_symbols <= ps:
+            x = float(e.xreplace({p: eom.defaults[p] for p in e.free_symbols}))
+            if not (x == x and abs(x) != float("inf")) or x < 0:
+                raise ModelError(f"element {name!r}: the DryFriction {what} limit is {x:g} at the default parameters; "
+                                 f"it must be finite and non-negative")
+            vals[what] = x
+    if len(vals) == 2 and vals["static"] < vals["kinetic"]:
+        raise ModelError(f"element {name!r}: the DryFriction static limit {vals['static']:g} is below the kinetic "
+                         f"one {vals['kinetic']:g} at the default parameters; static >= kinetic")
+
+
 def freeze_relations(eom: EOM) -> EOM:
     """Give every switching relation of ``eom`` an event function and a mode parameter (module docstring).
 
@@ -142,12 +222,21 @@ def freeze_relations(eom: EOM) -> EOM:
     its mode, the mode parameters appended to ``eom.params`` (defaults 0) and ``eom.events`` set
     (a tuple of :class:`Relation`).  A model without switching relations is left as it was.
     """
+    from .components.dry_friction import StickSlip
+
     params = set(eom.params)
+    fric = [(k, v) for k, v in eom.elements.items() if isinstance(v.law, StickSlip)]
+    limits = {}
+    for k, el in fric:
+        rate, fs, fk = el.law.args
+        _check_limits(eom, k, fs, fk)
+        limits[k] = (rate, smooth_pieces(fs), smooth_pieces(fk))
     elements = {k: (replace(v, force=smooth_pieces(v.force)) if v.force.has(*_NONSMOOTH) else v)
                 for k, v in eom.elements.items()}
     outputs = {k: (smooth_pieces(sp.sympify(v)) if sp.sympify(v).has(*_NONSMOOTH) else sp.sympify(v))
                for k, v in eom.outputs.items()}
     sources: list = [(f"element {k}", k, v.force) for k, v in elements.items()]
+    sources += [(f"element {k}", k, e) for k, (_, fs, fk) in limits.items() for e in (fs, fk)]
     sources += [(f"load {k}", k, smooth_pieces(v.force)) for k, v in eom.loads.items()]
     sources += [(f"output {k}", k, v) for k, v in outputs.items()]
     sources += [("forcing", "forcing", e) for e in eom.forcing]
@@ -172,10 +261,21 @@ def freeze_relations(eom: EOM) -> EOM:
             info[r] = keys[g]
         for r, side in _close_sides(e, info).items():
             closes.setdefault(info[r], side)
-    if not gs:
+    if not gs and not fric:
         eom.events = ()
+        eom.contacts = ()
         return eom
     observe = {info[r] for r in bad if r in info}
+    # each contact: its rate relation (frozen: the slip direction) and its stick relation (located only)
+    nrel = len(gs)
+    cinfo = []
+    for j, (k, _) in enumerate(fric):
+        rate, fs, fk = limits[k]
+        lam = sp.Symbol(f"lg_lam_{j}", real=True)
+        cinfo.append((k, j, rate, fs, fk, lam, len(gs), len(gs) + 1))
+        gs += [rate, fs - sp.Abs(lam)]
+        names += [k, k]
+        observe.add(len(gs) - 1)
     modes = [sp.Symbol(f"{MODE_PREFIX}{k}", real=True) for k in range(len(gs))]
     repl: dict = {}
     for r, k in info.items():
@@ -188,11 +288,31 @@ def freeze_relations(eom: EOM) -> EOM:
     def put(e):
         return e.xreplace(repl) if repl and e.has(sp.Piecewise) else e
 
+    slip, total, contacts, sticks = {}, {}, [], []
+    for k, j, rate, fs, fk, lam, kv, ks in cinfo:
+        m, st = modes[kv], sp.Symbol(f"lg_stick_{j}", real=True)
+        z = m + (1 - m ** 2) * rate
+        sgn = sp.Piecewise((1, z > 0), (-1, z < 0), (0, True))
+        fslip = (1 - st) * put(fk) * sgn
+        slip[friction_symbol(k)] = fslip
+        total[friction_symbol(k)] = fslip + st * lam
+        G, gamma = _contact_rows(eom, k, rate)
+        contacts.append(Contact(k, j, rate, fs, fk, G, gamma, st, lam, kv, ks))
+        sticks.append(st)
     eom.forcing = eom.forcing.applyfunc(put)
     eom.elements = {k: (replace(v, force=put(v.force)) if v.force.has(sp.Piecewise) else v) for k, v in elements.items()}
     eom.outputs = {k: put(v) for k, v in outputs.items()}
-    eom.params = tuple(eom.params) + tuple(modes)
-    eom.defaults = {**eom.defaults, **{m: 0.0 for m in modes}}
-    eom.events = tuple(Relation(k, gs[k], modes[k], names[k], closes.get(k, 1), k not in observe)
-                       for k in range(len(gs)))
+    if fric:
+        by_name = {k.name: v for k, v in slip.items()}  # the forcing's placeholders came back from the fast backend
+        fsyms = set().union(*(e.free_symbols for e in eom.forcing)) if len(eom.forcing) else set()
+        eom.forcing = eom.forcing.xreplace({s: by_name[s.name] for s in fsyms if s.name in by_name})
+        eom.elements = {k: replace(v, force=v.force.xreplace(total)) for k, v in eom.elements.items()}
+        eom.outputs = {k: sp.sympify(v).xreplace(total) for k, v in eom.outputs.items()}
+    eom.params = tuple(eom.params) + tuple(modes) + tuple(sticks)
+    eom.defaults = {**eom.defaults, **{m: 0.0 for m in modes + sticks}}
+    roles = {kv: ("rate", j) for _, j, _, _, _, _, kv, _ in cinfo}
+    roles.update({ks: ("stick", j) for _, j, _, _, _, _, _, ks in cinfo})
+    eom.events = tuple(Relation(k, gs[k], modes[k], names[k], closes.get(k, 1), k not in observe,
+                                *roles.get(k, ("", -1))) for k in range(len(gs)))
+    eom.contacts = tuple(contacts)
     return eom

@@ -29,7 +29,7 @@ BODY_PARTS = ("setup", "rhs", "post", "jac", "data")
 WRAPPER_NAME = "lg_wrapper"
 #: The sizes of :class:`~.spec.ModuleSpec` that the Cython module's text names as macros ``LG_<NAME>``
 #: (in this order in ``lg_sizes``, defined by ``lg_meta.c``).
-SIZES = ("n", "nf", "nh", "nx", "np", "nw", "nout", "ne", "lti_block", "np1", "nw1", "nf1", "nh1", "nk_cap", "ny1", "nev", "nev1")
+SIZES = ("n", "nf", "nh", "nx", "np", "nw", "nout", "ne", "lti_block", "np1", "nw1", "nf1", "nh1", "nk_cap", "ny1", "nev", "nev1", "nc")
 
 
 class _Size:

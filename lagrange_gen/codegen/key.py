@@ -134,6 +134,7 @@ def content_key(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprin
     put("out", ser.many([sp.sympify(v) for v in eom.outputs.values()], list(eom.outputs)))
     put("el", ser.many([v.force for v in eom.elements.values()], list(eom.elements)))
     put("ev", ser.many([r.g for r in getattr(eom, "events", ())]))
+    put("contacts", ser.many([e for c in getattr(eom, "contacts", ()) for e in (*c.G, c.gamma, c.stick)]))
     put("nodes", "\n".join(ser.nodes))
     put("settings", f"cse={bool(cse)};jacobian={bool(jacobian)}")
     put("blocks", f"{_blocks.BLOCK_MIN_NNZ};{_blocks.BLOCK_MIN_ROW_NNZ};{_blocks.BLOCK_DENSE_FILL}")

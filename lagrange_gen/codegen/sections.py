@@ -23,7 +23,7 @@ from .cse import Reduced, reduce_groups
 from .layout import StateLayout
 from ..backend import HAVE_SYMENGINE
 from .printer import CPrinter, FastCPrinter
-from .spec import ArraySpec, BlockSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
+from .spec import ArraySpec, BlockSpec, ContactSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
 __all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
            "RHS_PIECE_LINES"]
@@ -80,6 +80,8 @@ def _symbol_names(eom: EOM, lay: StateLayout) -> dict:
         names[a], names[b], names[c] = f"w[{k}]", f"wd[{k}]", f"wdd[{k}]"
     for j, p in enumerate(eom.params):
         names[p] = f"c->p[{j}]"
+    for c in getattr(eom, "contacts", ()):
+        names[c.lam] = f"c->lam[{c.index}]"
     return names
 
 
@@ -202,7 +204,9 @@ def _equations(eom: EOM, lay: StateLayout) -> dict:
     outs = [sp.sympify(v).xreplace(zero_acc_h) for v in eom.outputs.values()]
     forces = [el.force for el in eom.elements.values()]
     groups = {"A": list(A) if nh else [], "b": list(b), "M": list(M) if nf else [], "f": list(f), "out": outs + forces,
-              "ev": [r.g for r in getattr(eom, "events", ())]}
+              "ev": [r.g for r in getattr(eom, "events", ())],
+              "gc": [g for c in getattr(eom, "contacts", ()) for g in c.G],
+              "gam": [c.gamma for c in getattr(eom, "contacts", ())]}
     return dict(groups=groups, fh=list(fh), mass_kind=matrix_kind(M, P), half_kind=matrix_kind(A, P))
 
 
@@ -250,7 +254,7 @@ def _rhs_sections(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, h
     """``_rhs`` and ``_rhs_post``; also the temporaries of the right-hand side."""
     n = lay.n
     exprs_0 = red["b"] + ([] if half.constant else red["A"])
-    exprs_1 = red["f"] + ([] if mass.constant else red["M"])
+    exprs_1 = red["f"] + ([] if mass.constant else red["M"]) + red.get("gc", []) + red.get("gam", [])
     need = cp.needed(exprs_0 + exprs_1)
     if set(cp.needed(exprs_0)) & cp.stage1:
         raise BuildError("code generation: the half-DOF system depends on the half-DOF rates (internal error)")
@@ -321,6 +325,12 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     half = _matrix("A", eq["half_kind"], lay.nh, red["A"], cp, lay.nx, lay.n)
     rhs, post = _rhs_sections(cp, red, lay, mass, half)
     blocks = tuple(_block_spec(b, blk, cp(f)) for b, (blk, f) in enumerate(zip(lblocks, red["blk"])))
+    nc = len(getattr(eom, "contacts", ()))
+    pidx = {p: j for j, p in enumerate(eom.params)}
+    clines = tuple(f"lg_G[{k}] = {cp(e)}" for k, e in enumerate(red["gc"]) if e != 0)
+    clines += tuple(f"lg_gam[{k}] = {cp(e)}" for k, e in enumerate(red["gam"]))
+    contacts = ContactSpec(n=nc, stick=tuple(pidx[c.stick] for c in getattr(eom, "contacts", ())), lines=clines,
+                           vec=mass.vec)
     ev_need = cp.needed(red["ev"])
     events = EventSpec(decl=cp.decl(ev_need), tmp=cp.assigns(ev_need),
                        g=tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"])))
@@ -340,7 +350,7 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
                         elements=tuple(eom.elements), inertia=_inertia_entries(eom)),
         np=len(params), nw=len(eom.ws), nout=len(eom.outputs), ne=len(eom.elements), nk=len(rd.kdefs),
         lti_block=lti_block(lay.nx), mass=mass, half=half, setup=setup, rhs=rhs, post=post,
-        jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks, events=events,
+        jac=_jac_section(cp, red, lay, mass, half, set(bsyms)) if jacobian else None, blocks=blocks, events=events, contacts=contacts,
     )
     return spec, rd
 
@@ -407,7 +417,7 @@ def split_rhs(spec: ModuleSpec, max_lines: int | None = None, piece_lines: int |
 
     uses = [used(lines) for _, lines in chunks]
     tail0 = used(rhs.b + spec.half.fill)
-    tail1 = used(rhs.f + spec.mass.fill) - tail0
+    tail1 = used(rhs.f + spec.mass.fill + spec.contacts.lines) - tail0
     exported = sorted({nm for k, u in enumerate(uses) for nm in u if owner[nm] != k} | tail0 | tail1,
                       key=lambda nm: (owner[nm], defined[owner[nm]].index(nm)))
     slot = {nm: i for i, nm in enumerate(exported)}

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from .layout import StateLayout
 
 __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
-           "BlockSpec", "EventSpec", "ModuleSpec"]
+           "BlockSpec", "EventSpec", "ContactSpec", "ModuleSpec"]
 
 #: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
 #: ``none`` (empty), ``const`` (only parameters: LU-factored once per parameter set), ``diag_const``
@@ -141,6 +141,22 @@ class EventSpec:
 
 
 @dataclass(frozen=True)
+class ContactSpec:
+    """The stuck rows of the DryFriction contacts (:class:`lagrange_gen.nonsmooth.Contact`), solved in
+    ``_rhs`` after ``M q''_0 = f``: ``(G_S M^-1 G_S^T) lam_S = G_S q''_0 - gamma_S`` over the stuck set
+    ``S`` and ``q'' = q''_0 - M^-1 G_S^T lam_S`` (``lam`` into ``c->lam``, the friction forces).
+
+    ``stick`` holds the parameter index of each contact's stick flag; ``lines`` fill ``lg_G``
+    (row-major, ``n x nf``) and ``lg_gam``; ``decl`` and ``tmp`` their temporaries (in ``_rhs``'s
+    own elimination); ``vec`` the accelerations solved by the mass matrix."""
+
+    n: int = 0
+    stick: tuple = ()
+    lines: tuple = ()
+    vec: str = ""
+
+
+@dataclass(frozen=True)
 class JacSpec:
     """``_jac``: temporaries, the pieces ``R``, ``Ph`` and ``Fuh``, the half-DOF rows and the unit entries."""
 
@@ -254,6 +270,7 @@ class ModuleSpec:
     jac: JacSpec | None
     blocks: tuple = ()
     events: EventSpec = EventSpec()
+    contacts: ContactSpec = ContactSpec()
 
     # sizes read by the templates (arrays of C need at least one entry)
     @property
@@ -311,6 +328,15 @@ class ModuleSpec:
     @property
     def nev1(self) -> int:  # noqa: D102
         return max(1, self.nev)
+
+    @property
+    def nc(self) -> int:
+        """DryFriction contacts (stuck rows)."""
+        return self.contacts.n
+
+    @property
+    def nc1(self) -> int:  # noqa: D102
+        return max(1, self.contacts.n)
 
     @property
     def has_jac(self) -> bool:
