@@ -30,7 +30,7 @@ class StickSlip(sp.Function):
 
 def _limit(value: Any, what: str) -> sp.Expr:
     """A limit (force or coefficient) as a sympy expression; a number is checked (finite, >= 0)."""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str)) or value is None:
         raise ModelError(f"DryFriction: {what} must be a number or a sympy expression, got {value!r}")
     try:
         e = sp.sympify(value)

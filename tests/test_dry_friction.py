@@ -1,0 +1,213 @@
+"""DryFriction with true stick (issue 26, items 1, 3, 7): closed forms and bad input.
+
+- the stick-slip oscillator (mass, spring, belt at vb, static > kinetic): period, stuck share and
+  amplitude of its limit cycle;
+- a block on an incline: stuck below the static angle (exactly at rest, the friction force
+  m g sin(theta)), sliding above it, and launched uphill stopping at the closed-form time and
+  staying stuck; a normal force that changes sign: the friction vanishes, never reverses;
+- several contacts: the same model with its contacts declared in the other order gives the same
+  run; redundant stuck rows are refused with the contacts named.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import lagrange_gen as lg
+from lagrange_gen import components
+from lagrange_gen.errors import ModelError, SimulationError
+
+MASS, K, VB, FS, FK = 1.0, 100.0, 0.1, 6.0, 4.0
+
+
+def belt_model() -> lg.Model:
+    m = lg.Model("df_belt")
+    mass, k, vb = m.parameters(mass=MASS, k=K, vb=VB)
+    x = m.coordinates("x")
+    t = m.t
+    m.kinetic_energy = mass * x.diff(t) ** 2 / 2
+    m.element("spring", deflection=x, stiffness=k)
+    m.element("belt", deflection=x - vb * t, force=components.DryFriction(static=FS, kinetic=FK))
+    m.output("f_belt", m.force_of("belt"))
+    return m
+
+
+def limit_cycle() -> dict:
+    """The closed-form limit cycle: stuck from x = x_k - (x_s - x_k) to x_s = F_s/k at the belt speed,
+    then slipping about x_k = F_k/k (harmonic, omega = sqrt(k/m), amplitude A) back to belt speed:
+    x swings between x_k - A and x_k + A."""
+    w = math.sqrt(K / MASS)
+    xs, xk = FS / K, FK / K
+    A = math.hypot(xs - xk, VB / w)
+    t_stick = 2 * (xs - xk) / VB
+    t_slip = (math.pi + 2 * math.atan2(VB / w, xs - xk)) / w
+    return dict(period=t_stick + t_slip, share=t_stick / (t_stick + t_slip), xmax=xk + A, xmin=xk - A)
+
+
+@pytest.mark.slow
+def test_stick_slip_oscillator_limit_cycle():
+    s = lg.build(lg.derive(belt_model()))
+    t = np.linspace(0.0, 6.0, 60001)
+    r = lg.simulate(s, t, y0=[0.0, 0.0], rtol=1e-10, atol=1e-12)
+    ref = limit_cycle()
+    kinds = [e.kind for e in r.events]
+    assert kinds[:4] == ["stick", "slip", "stick", "slip"] and {e.name for e in r.events} == {"belt"}
+    st = np.array([e.t for e in r.events if e.kind == "stick"])
+    sl = np.array([e.t for e in r.events if e.kind == "slip"])
+    # on the cycle (after the first stick): period, stuck share
+    period = np.diff(st[1:])
+    np.testing.assert_allclose(period, ref["period"], rtol=1e-8)
+    stuck = sl[1:len(st)] - st[1:len(sl)]
+    np.testing.assert_allclose(stuck / ref["period"], ref["share"], rtol=1e-7)
+    cyc = t > st[1]
+    assert r.q[0][cyc].max() == pytest.approx(ref["xmax"], abs=1e-8)
+    assert r.q[0][cyc].min() == pytest.approx(ref["xmin"], abs=1e-6)
+    # stuck: the rate is the belt's, the friction force is what holds the mass (-k x), within F_s
+    for a, b in zip(st[1:], sl[1:]):
+        inside = (t > a + 1e-6) & (t < b - 1e-6)
+        np.testing.assert_allclose(r.qd[0][inside], VB, atol=1e-9)
+        np.testing.assert_allclose(r["f_belt"][inside], -K * r.q[0][inside], atol=1e-7)
+        assert np.all(np.abs(r["f_belt"][inside]) <= FS + 1e-9)
+    # slipping (mass slower than the belt): the kinetic force against the rate
+    slip = (r.qd[0] < VB - 1e-6)
+    np.testing.assert_allclose(r["f_belt"][slip], -FK)
+    # the other integrators agree on the switching times
+    for method in ("rosenbrock", "rosw"):
+        r2 = lg.simulate(s, t, y0=[0.0, 0.0], method=method, rtol=1e-9, atol=1e-11)
+        st2 = np.array([e.t for e in r2.events if e.kind == "stick"])
+        np.testing.assert_allclose(st2[:len(st)], st[:len(st2)], atol=1e-6)
+
+
+def incline_model() -> lg.Model:
+    m = lg.Model("df_incline")
+    mass, g, th, mus, muk = m.parameters(mass=2.0, g=9.81, theta=0.3, mu_s=0.5, mu_k=0.4)
+    s = m.coordinates("s")  # down the slope
+    lift = m.inputs("lift")  # an upward pull on the block (N)
+    t = m.t
+    m.kinetic_energy = mass * s.diff(t) ** 2 / 2
+    m.potential_energy = -mass * g * sp.sin(th) * s
+    m.element("contact", deflection=s,
+              force=components.DryFriction(static=mus, kinetic=muk, normal=mass * g * sp.cos(th) - lift))
+    m.output("f", m.force_of("contact"))
+    return m
+
+
+@pytest.fixture(scope="module")
+def incline():
+    return lg.build(lg.derive(incline_model()))
+
+
+@pytest.mark.slow
+def test_incline_stuck_below_the_static_angle_slides_above(incline):
+    t = np.linspace(0.0, 2.0, 201)
+    z = {"lift": np.zeros_like(t)}
+    mg = 2.0 * 9.81
+    # tan(0.3) = 0.309 < 0.5: stuck, at rest, the friction carries the slope's pull
+    r = lg.simulate(incline, t, inputs=z, y0=[0.0, 0.0])
+    assert r.events == []
+    assert np.max(np.abs(r.q[0])) < 1e-12 and np.max(np.abs(r.qd[0])) < 1e-12
+    np.testing.assert_allclose(r["f"], mg * math.sin(0.3), rtol=1e-12)
+    # tan(0.5) = 0.546 > 0.5: slides from rest with a = g (sin - mu_k cos)
+    r = lg.simulate(incline, t, inputs=z, params={"theta": 0.5}, y0=[0.0, 0.0], rtol=1e-10, atol=1e-12)
+    a = 9.81 * (math.sin(0.5) - 0.4 * math.cos(0.5))
+    np.testing.assert_allclose(r.q[0], a * t ** 2 / 2, atol=1e-9)
+    np.testing.assert_allclose(r["f"], 0.4 * mg * math.cos(0.5))
+
+
+@pytest.mark.slow
+def test_incline_launched_uphill_stops_at_the_closed_form_time_and_sticks(incline):
+    t = np.linspace(0.0, 1.0, 101)
+    v0 = 2.0
+    r = lg.simulate(incline, t, inputs={"lift": np.zeros_like(t)}, y0=[0.0, -v0], rtol=1e-10, atol=1e-12)
+    t_stop = v0 / (9.81 * (math.sin(0.3) + 0.4 * math.cos(0.3)))
+    assert [e.kind for e in r.events] == ["stick"]
+    assert abs(r.events[0].t - t_stop) < 1e-9
+    after = t > t_stop
+    s_stop = -v0 * t_stop + 0.5 * v0 / t_stop * t_stop ** 2
+    np.testing.assert_allclose(r.q[0][after], s_stop, atol=1e-9)
+    np.testing.assert_allclose(r.qd[0][after], 0.0, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_normal_force_through_zero_friction_vanishes_never_reverses(incline):
+    # the pull grows through the normal load: stuck, then sliding, then lifted off (N < 0)
+    t = np.linspace(0.0, 2.0, 2001)
+    mg = 2.0 * 9.81
+    lift = mg * math.cos(0.3) * t  # N = m g cos(theta) (1 - t): zero at t = 1
+    r = lg.simulate(incline, t, inputs={"lift": lift}, y0=[0.0, 0.0], rtol=1e-10, atol=1e-12)
+    kinds = [(e.name, e.kind) for e in r.events]
+    assert ("contact", "slip") in kinds
+    t_slip = next(e.t for e in r.events if e.kind == "slip")
+    # slip starts where m g sin = mu_s N(t): 1 - tan(0.3) / 0.5
+    assert t_slip == pytest.approx(1 - math.tan(0.3) / 0.5, abs=1e-6)
+    f = r["f"]
+    assert np.all(f >= -1e-12)  # never reverses
+    np.testing.assert_allclose(f[t > 1.0 + 1e-6], 0.0, atol=1e-12)  # lifted off: no friction
+    off = t > 1.0 + 1e-6
+    np.testing.assert_allclose(np.gradient(r.qd[0][off], t[off])[5:-5], 9.81 * math.sin(0.3), rtol=1e-5)
+
+
+def two_blocks(order: tuple[str, str]) -> lg.Model:
+    m = lg.Model("df_two_" + "".join(order))
+    m1, m2, k, P = m.parameters(m1=1.0, m2=1.5, k=400.0, P=12.0)
+    x1, x2 = m.coordinates("x1 x2")
+    t = m.t
+    m.kinetic_energy = (m1 * x1.diff(t) ** 2 + m2 * x2.diff(t) ** 2) / 2
+    m.element("link", deflection=x2 - x1, stiffness=k)
+    m.load("pull", along=x2, force=P * sp.sin(3 * t))
+    laws = {"f1": (x1, components.DryFriction(static=5.0, kinetic=3.0)),
+            "f2": (x2, components.DryFriction(static=5.0, kinetic=3.0))}
+    for name in order:
+        d, law = laws[name]
+        m.element(name, deflection=d, force=law)
+    return m
+
+
+@pytest.mark.slow
+def test_several_contacts_resolved_independently_of_their_order():
+    ra = lg.simulate(lg.build(lg.derive(two_blocks(("f1", "f2")))), np.linspace(0, 4, 401), rtol=1e-10, atol=1e-12)
+    rb = lg.simulate(lg.build(lg.derive(two_blocks(("f2", "f1")))), np.linspace(0, 4, 401), rtol=1e-10, atol=1e-12)
+    assert len(ra.events) >= 4 and {e.name for e in ra.events} == {"f1", "f2"}
+    assert [(e.name, e.kind) for e in ra.events] == [(e.name, e.kind) for e in rb.events]
+    np.testing.assert_allclose([e.t for e in ra.events], [e.t for e in rb.events], atol=1e-9)
+    np.testing.assert_allclose(ra.q, rb.q, atol=1e-9)
+    for name in ("f1", "f2"):
+        assert np.all(np.abs(ra.forces[name]) <= 5.0 + 1e-9)
+
+
+def test_bad_limits_are_refused():
+    with pytest.raises(ModelError, match="static limit 3 is below the kinetic one 4"):
+        components.DryFriction(static=3.0, kinetic=4.0)
+    with pytest.raises(ModelError, match="kinetic must be non-negative"):
+        components.DryFriction(static=3.0, kinetic=-1.0)
+    with pytest.raises(ModelError, match="static must be finite"):
+        components.DryFriction(static=float("nan"), kinetic=1.0)
+    with pytest.raises(ModelError, match="static must be a number"):
+        components.DryFriction(static="fast", kinetic=1.0)
+    # parameters are checked at their defaults when derived
+    m = belt_model()
+    mus = m.parameter("mu_lo", 1.0)
+    m.element("second", deflection=m.q[0], force=components.DryFriction(static=mus, kinetic=2.0))
+    with pytest.raises(ModelError, match="'second'.*static limit 1 is below the kinetic one 2"):
+        lg.derive(m)
+
+
+@pytest.mark.slow
+def test_redundant_stuck_contacts_are_refused_with_their_names():
+    m = lg.Model("df_redundant")
+    mass, P = m.parameters(mass=1.0, P=1.0)
+    x = m.coordinates("x")
+    t = m.t
+    m.kinetic_energy = mass * x.diff(t) ** 2 / 2
+    m.load("push", along=x, force=P)
+    m.element("pad_a", deflection=x, force=components.DryFriction(static=5.0, kinetic=3.0))
+    m.element("pad_b", deflection=x, force=components.DryFriction(static=5.0, kinetic=3.0))
+    s = lg.build(lg.derive(m))
+    with pytest.raises(SimulationError, match=r"initial state.*'pad_a', 'pad_b'.*redundant"):
+        lg.simulate(s, np.linspace(0, 1, 11))
+    # moving, both slip: fine, until they would stick together
+    with pytest.raises(SimulationError, match=r"'pad_a', 'pad_b'.*t = 0\.2"):
+        lg.simulate(s, np.linspace(0, 1, 11), y0=[0.0, 1.0])
