@@ -254,6 +254,8 @@ def freeze_relations(eom: EOM) -> EOM:
             g, _, _ = _normal(r)
             if not (g.free_symbols - params):
                 continue  # a condition on parameters alone never switches during a run
+            if sp.count_ops(g) < 200 and sp.expand(g) == 0:
+                continue  # identically zero: never switches (kept as the free condition)
             if g not in keys:
                 keys[g] = len(gs)
                 gs.append(g)

@@ -211,3 +211,42 @@ def test_redundant_stuck_contacts_are_refused_with_their_names():
     # moving, both slip: fine, until they would stick together
     with pytest.raises(SimulationError, match=r"'pad_a', 'pad_b'.*t = 0\.2"):
         lg.simulate(s, np.linspace(0, 1, 11), y0=[0.0, 1.0])
+
+
+def test_unsupported_uses_are_refused_at_derivation():
+    m = lg.Model("df_half")
+    mass, c = m.parameters(mass=1.0, c=10.0)
+    x, h = m.coordinates("x h")
+    t = m.t
+    m.kinetic_energy = mass * x.diff(t) ** 2 / 2
+    m.element("damper", deflection=x - h, damping=c)
+    m.element("pad", deflection=h, force=components.DryFriction(static=2.0, kinetic=1.0))
+    with pytest.raises(ModelError, match=r"'pad': DryFriction on a deflection that moves a half DOF \(h"):
+        lg.derive(m)
+    m = lg.Model("df_sum")
+    mass, = m.parameters(mass=1.0)
+    x = m.coordinates("x")
+    m.kinetic_energy = mass * x.diff(m.t) ** 2 / 2
+    law = components.DryFriction(static=2.0, kinetic=1.0)
+    m.element("pad", deflection=x, force=lambda d, v: law(d, v) + 3 * d)
+    with pytest.raises(ModelError, match="'pad': a DryFriction law cannot be combined"):
+        lg.derive(m)
+
+
+def test_contact_rows_are_the_deflection_gradient_and_its_rate():
+    m = lg.Model("df_rows")
+    mass, r = m.parameters(mass=1.0, r=0.5)
+    x, th = m.coordinates("x th")
+    w = m.inputs("w")
+    t = m.t
+    m.kinetic_energy = mass * (x.diff(t) ** 2 + th.diff(t) ** 2) / 2
+    m.element("roll", deflection=x - r * sp.sin(th) - w, force=components.DryFriction(static=2.0, kinetic=1.0))
+    eom = lg.derive(m)
+    (c,) = eom.contacts
+    qx, qt = eom.qs
+    ux, ut = eom.us
+    assert sp.simplify(c.G[0] - 1) == 0 and sp.simplify(c.G[1] + r * sp.cos(qt)) == 0
+    # stuck: v' = G q'' - gamma = 0 with gamma = -(dv/dq q' + dv/dt): here -(r sin(th) th'^2) - w''
+    assert sp.simplify(c.gamma - (-r * sp.sin(qt) * ut ** 2 + eom.wdds[0])) == 0
+    rate_rel, stick_rel = eom.events[c.rate_relation], eom.events[c.stick_relation]
+    assert rate_rel.role == "rate" and rate_rel.frozen and stick_rel.role == "stick" and not stick_rel.frozen
