@@ -19,11 +19,21 @@
 # which follow the body; wheelset spin, tied to x by rolling; the body centre of gravity h above
 # the centre plate) enter as expressions in their coordinate slots.
 # All values are SI defaults; the car itself has no figures in the paper (see the doc).
+import os
+
 import sympy as sp
 
 from lagrange_gen import Model
-from lagrange_gen.components import FlangeContact
+from lagrange_gen.components import DryFriction, FlangeContact
 from lagrange_gen.bodies import Body
+
+# Dry friction of the wedges and of the centre plate in yaw: "smooth" (default, the earlier model:
+# F tanh(v / v_f)) or "true" (components.DryFriction: stick as a constraint, no smoothing velocity;
+# issue 26). Set LAGRANGE_GEN_FREIGHT_FRICTION=true before loading the file.
+FRICTION = os.environ.get("LAGRANGE_GEN_FREIGHT_FRICTION", "smooth").strip().lower()
+if FRICTION not in ("smooth", "true"):
+    raise ValueError(f"LAGRANGE_GEN_FREIGHT_FRICTION must be 'smooth' or 'true', got {FRICTION!r}")
+TRUE_FRICTION = FRICTION == "true"
 
 model = Model("freight_18_9996", "Gondola car on 18-9996 bogies, spatial, Malik et al. 2026")
 t = model.t
@@ -173,10 +183,18 @@ for i in I:
     for j in J:
         ij = f"{i}{j}"
         nest = (bolster[i].point(0, sgn(j) * b, 0), frame[(i, j)].centre)  # spring nest ij
-        model.element(f"cz_{ij}", between=nest, direction="z",
-                      stiffness=K_cz, force=lambda dd, v: phi_0 * P_K / 4 * sp.tanh(v / v_f))
-        model.element(f"cy_{ij}", between=nest, direction="y",
-                      stiffness=K_cy, force=lambda dd, v: phi_y * P_K / 4 * sp.tanh(v / v_f))
+        if TRUE_FRICTION:  # the spring nest and its wedges' friction as two elements on one deflection
+            model.element(f"cz_{ij}", between=nest, direction="z", stiffness=K_cz)
+            model.element(f"wz_{ij}", between=nest, direction="z",
+                          force=DryFriction(static=phi_0 * P_K / 4, kinetic=phi_0 * P_K / 4))
+            model.element(f"cy_{ij}", between=nest, direction="y", stiffness=K_cy)
+            model.element(f"wy_{ij}", between=nest, direction="y",
+                          force=DryFriction(static=phi_y * P_K / 4, kinetic=phi_y * P_K / 4))
+        else:
+            model.element(f"cz_{ij}", between=nest, direction="z",
+                          stiffness=K_cz, force=lambda dd, v: phi_0 * P_K / 4 * sp.tanh(v / v_f))
+            model.element(f"cy_{ij}", between=nest, direction="y",
+                          stiffness=K_cy, force=lambda dd, v: phi_y * P_K / 4 * sp.tanh(v / v_f))
         model.element(f"cw_{ij}", psi[i] - psi_S[(i, j)], stiffness=K_wpsi)
         for mm in M:                                       # diagonal braces / axle-box stage
             model.element(f"bpsi_{i}{mm}{j}", psi_S[(i, j)] - psi_W[(i, mm)], stiffness=K_bpsi)
@@ -185,10 +203,17 @@ for i in I:
 M_cp = P_K * R_cp / 2                                      # rocking moment of one centre plate
 F_sb = 2 * mu_C * K_0 * dz_0 * b_s                         # yaw friction of two elastic bearers
 for i in I:
-    model.element(f"cpsi_{i}", psi_K - psi[i], stiffness=K_cpsi,   # bevelled wedge + friction
-                  force=lambda dd, v: (K_cpsi1 * (ramp(dd, s_psi) - s_psi / 2)
-                                       - K_cpsi2 * (ramp(-dd, s_psi) - s_psi / 2)
-                                       + (F_cpsi + F_sb) * sp.tanh(v / w_f)))
+    if TRUE_FRICTION:
+        model.element(f"cpsi_{i}", psi_K - psi[i], stiffness=K_cpsi,   # bevelled wedge
+                      force=lambda dd, v: (K_cpsi1 * (ramp(dd, s_psi) - s_psi / 2)
+                                           - K_cpsi2 * (ramp(-dd, s_psi) - s_psi / 2)))
+        model.element(f"wpsi_{i}", psi_K - psi[i],                      # its friction moment
+                      force=DryFriction(static=F_cpsi + F_sb, kinetic=F_cpsi + F_sb))
+    else:
+        model.element(f"cpsi_{i}", psi_K - psi[i], stiffness=K_cpsi,   # bevelled wedge + friction
+                      force=lambda dd, v: (K_cpsi1 * (ramp(dd, s_psi) - s_psi / 2)
+                                           - K_cpsi2 * (ramp(-dd, s_psi) - s_psi / 2)
+                                           + (F_cpsi + F_sb) * sp.tanh(v / w_f)))
     model.element(f"cp_{i}", theta_K - theta[i], force=lambda dd, v: M_cp * sp.tanh(K_cp * dd / M_cp))
     for j in J:
         gap = sgn(j) * b_s * (theta_K - theta[i])          # closing of side bearer ij
@@ -219,7 +244,8 @@ for imj in IMJ:
 
 # ------------------------------------------------------------------ outputs
 for out, el in (("S_cz11", "cz_11"), ("S_cz21", "cz_21"), ("S_cy11", "cy_11")):
-    model.output(out, model.force_of(el))
+    # the nest's force: spring and wedge friction (one element when smoothed, two with true friction)
+    model.output(out, model.force_of(el) + (model.force_of("w" + el[1:]) if TRUE_FRICTION else 0))
 model.output("Delta_cz11", model.elements["cz_11"].deflection)
 model.output("Delta_theta1", theta_K - theta[1])
 model.output("Delta_psi1", psi_K - psi_b[1])

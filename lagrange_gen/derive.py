@@ -21,7 +21,7 @@ from .eom import EOM, ElementTerms, LoadTerms, Removed
 from .errors import ModelError
 from .model import ElementForce, Model
 from .quadratic import form_rows
-from .components.dry_friction import StickSlip
+from .components._dry_friction import StickSlip
 from .nonsmooth import freeze_relations, friction_symbol
 from .reduce import classify_massless
 from .symbolic import T, SymbolTable

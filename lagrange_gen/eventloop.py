@@ -92,12 +92,10 @@ def initial_modes(system: System, t: float, x: np.ndarray, p: np.ndarray, tb, cf
 class _Friction:
     """The stick/slip state of a run's DryFriction contacts and its resolution at a switch.
 
-    ``stuck[c]`` and ``dirn[c]`` (the slip direction, +1/-1) per contact; :meth:`resolve` picks the
-    modes of the contacts at rest together: every assignment of stick, slip + and slip - over
-    them is tried at the point, and the consistent ones are kept (stuck: ``|lam| <= F_s``; slipping
-    with direction s under the kinetic force: ``s v' > 0``).  Of those, the one with the most
-    contacts stuck, then the smallest sum of ``|lam| / F_s``, is taken: the result does not depend
-    on the order in which the contacts are visited (only an exact tie falls back to their order).
+    ``stuck[c]`` and ``dirn[c]`` (the slip direction, +1/-1) per contact; :meth:`resolve` sets the
+    modes of the contacts at rest together, consistently (stuck: ``|lam| <= F_s``; slipping with
+    direction s under the kinetic force: ``s v' > 0``), every contact judged on the same trial
+    evaluation, so that the result does not depend on the order of the contacts.
     """
 
     def __init__(self, system: System, p: np.ndarray, tb, cf) -> None:
@@ -120,7 +118,8 @@ class _Friction:
         sg[self.ks] = np.where(self.stuck, 1.0, 0.0)
 
     def _trial(self, t: float, x: np.ndarray, p: np.ndarray, Z, modes) -> tuple | None:
-        """(consistent, stuck count, sum |lam|/F_s) of one assignment, None if its rows are singular."""
+        """Per contact of ``Z`` under ``modes`` (0 stuck, +1/-1 slipping that way): (consistent flags,
+        lam, F_s); None if the stuck rows are singular."""
         mod = self.mod
         q = p.copy()
         for c, m in zip(Z, modes):
@@ -141,49 +140,121 @@ class _Friction:
         vel[n:] = xd[n:][:x.size - n]
         gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t + h)))
         gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
-        ok, ratio = True, 0.0
-        for c, m in zip(Z, modes):
+        ok = np.zeros(len(Z), dtype=bool)
+        lz, fz = np.zeros(len(Z)), np.zeros(len(Z))
+        for a, (c, m) in enumerate(zip(Z, modes)):
             if m == 0:
-                fs = g[self.ks[c]] + abs(lam[c])
-                ok &= abs(lam[c]) <= fs
-                ratio += abs(lam[c]) / fs if fs > 0 else 0.0
+                lz[a] = lam[c]
+                fz[a] = g[self.ks[c]] + abs(lam[c])
+                ok[a] = abs(lam[c]) <= fz[a]
             else:
-                acc = (gp[self.kv[c]] - gm[self.kv[c]]) / (2 * h)
-                ok &= m * acc > 0
-        return bool(ok), sum(1 for m in modes if m == 0), ratio
+                ok[a] = m * (gp[self.kv[c]] - gm[self.kv[c]]) / (2 * h) > 0
+        return ok, lz, fz
 
-    def resolve(self, t: float, x: np.ndarray, p: np.ndarray, Z: list, where: str) -> list:
+    def resolve(self, t: float, x: np.ndarray, p: np.ndarray, Z: list, where: str, start: dict | None = None) -> list:
         """Set the modes of the contacts ``Z`` (at rest, or just switched) consistently at (t, x);
-        returns the contacts whose state changed."""
+        returns the contacts whose state changed.
+
+        First the natural assignment (``start``: contact -> mode; the others keep theirs, stuck when
+        at rest): every contact found inconsistent is changed at once (a stuck one beyond F_s slips
+        in the direction of its force, a slipping one that does not leave rest sticks, then
+        reverses), until all are consistent. If that does not settle, every assignment is tried
+        (at most 8 contacts) and the one with the most contacts stuck, then the smallest sum of
+        ``|lam| / F_s``, is taken. Both are independent of the order of the contacts."""
         import itertools
 
         if not Z:
             return []
-        if len(Z) > 8:
-            raise SimulationError(f"{where}: {len(Z)} DryFriction contacts switch at once at t = {t:.9g} s; at most "
-                                  f"8 are resolved together")
+        names = ", ".join(repr(self.cs[c].name) for c in Z)
+        start = start or {}
+        modes = [start.get(c, 0 if self.stuck[c] else int(self.dirn[c])) for c in Z]
+        tried: set = set()
         best, singular = None, 0
-        for modes in itertools.product((0, 1, -1), repeat=len(Z)):
+        for _ in range(3 * len(Z) + 2):
+            key = tuple(modes)
+            if key in tried:
+                break
+            tried.add(key)
             r = self._trial(t, x, p, Z, modes)
             if r is None:
                 singular += 1
-                continue
-            ok, nst, ratio = r
-            if ok and (best is None or (nst, -ratio) > (best[0], -best[1])):
-                best = (nst, ratio, modes)
-        names = ", ".join(repr(self.cs[c].name) for c in Z)
+                break
+            ok, lz, _ = r
+            if ok.all():
+                best = key
+                break
+            new = list(modes)
+            for a in np.flatnonzero(~ok):
+                m = modes[a]
+                if m == 0:
+                    new[a] = 1 if lz[a] > 0 else -1
+                elif not any(k[a] == 0 for k in tried):
+                    new[a] = 0
+                else:
+                    new[a] = -m
+            modes = new
+        if best is None and len(Z) <= 8:
+            score = None
+            for cand in itertools.product((0, 1, -1), repeat=len(Z)):
+                r = self._trial(t, x, p, Z, cand)
+                if r is None:
+                    singular += 1
+                    continue
+                ok, lz, fz = r
+                if ok.all():
+                    sc = (sum(1 for m in cand if m == 0), -float(np.sum(np.abs(lz) / np.where(fz > 0, fz, 1.0))))
+                    if score is None or sc > score:
+                        best, score = cand, sc
         if best is None:
-            why = ("their stuck rows are redundant (G M^-1 G^T singular)" if singular
-                   else "no assignment of stick and slip is consistent (Painleve-type indeterminacy)")
+            if len(Z) > 8 and not singular:
+                why = (f"the {len(Z)} contacts at rest did not settle on a consistent state, and at most 8 are "
+                       f"searched exhaustively")
+            elif singular:
+                why = "their stuck rows are redundant (G M^-1 G^T singular)"
+            else:
+                why = "no assignment of stick and slip is consistent (Painleve-type indeterminacy)"
             raise SimulationError(f"{where}: the DryFriction contacts {names} have no consistent stick/slip state at "
                                   f"t = {t:.9g} s: {why}")
         changed = []
-        for c, m in zip(Z, best[2]):
+        for c, m in zip(Z, best):
             new_stuck, new_dir = m == 0, (self.dirn[c] if m == 0 else float(m))
             if new_stuck != self.stuck[c] or (not new_stuck and new_dir != self.dirn[c]):
                 changed.append(c)
             self.stuck[c], self.dirn[c] = new_stuck, new_dir
         return changed
+
+    def required(self, t: float, x: np.ndarray, p: np.ndarray, names, vtol: float, rest: list) -> list:
+        """The contacts ``names`` that must start stuck, checked at rest (rate within ``vtol``)."""
+        if isinstance(names, str):
+            names = (names,)
+        byname = {c.name: i for i, c in enumerate(self.cs)}
+        out = []
+        for n in names:
+            if n not in byname:
+                raise SimulationError(f"stuck={n!r}: {self.sys.name!r} has no DryFriction element {n!r}; its "
+                                      f"DryFriction elements: {', '.join(byname) or 'none'}")
+            c = byname[n]
+            if c not in rest:
+                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                v = float(np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))[self.kv[c]])
+                raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
+                                      f"{n!r}: its rate is {v:.6g} (a stuck contact's rate is 0, within atol "
+                                      f"{vtol:g}); set y0 so that its deflection rate is zero")
+            out.append(c)
+        return out
+
+    def check_required(self, t: float, x: np.ndarray, p: np.ndarray, must: list) -> None:
+        """After the initial resolution: each required contact stuck, else an error with its force."""
+        for c in must:
+            if not self.stuck[c]:
+                q = p.copy()
+                q[self.ist[c]] = 1.0
+                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                lam = float(np.asarray(self.mod.contact_forces(t, x, q, w, wd, wdd))[c])
+                fs = float(np.asarray(self.mod.event_values(t, x, q, w, wd, wdd))[self.ks[c]]) + abs(lam)
+                raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
+                                      f"{self.cs[c].name!r}: holding it needs a friction force of {lam:.6g} N, beyond "
+                                      f"its static limit {fs:.6g} N")
 
     def at_rest(self, t: float, x: np.ndarray, p: np.ndarray, vtol: float) -> list:
         """The contacts stuck or slipping with ``|v| <= vtol`` at (t, x)."""
@@ -194,13 +265,15 @@ class _Friction:
 
 def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p: np.ndarray, tb, cf,
                  rtol: float, atol: float, steps: dict, max_steps: int, lim: np.ndarray, X: np.ndarray,
-                 held: int, jac_every: int, jac_tol: float, t0: float) -> tuple:
+                 held: int, jac_every: int, jac_tol: float, t0: float, stuck: tuple = ()) -> tuple:
     """Integrate ``system`` over ``ts`` in segments of constant mode (module docstring) into ``X`` (nt x nx).
 
     Returns ``(status, t_fail, i_fail, v_fail, nsteps, nfev, njev, nrej, events, segments)``:
     the integrator's status and statistics summed over the segments, the :class:`Event` list (times
     in the user's clock, ``ts + t0``), and ``segments``, ``(first row, end row, parameter vector)`` of
-    the output rows each mode produced (for the outputs and element forces).
+    the output rows each mode produced (for the outputs and element forces).  ``stuck``: names of
+    DryFriction contacts that must start stuck (their rates at most ``atol``, their forces within
+    the static limits), else a SimulationError naming the contact and the residual.
     """
     mod = system.module
     rels = system.eom.events
@@ -216,8 +289,10 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
     if fr is not None:
         fr.dirn[:] = np.where(sg[fr.kv] < 0, -1.0, 1.0)
         fr.apply(p, sg)
-        fr.resolve(float(ts[0]), x0, p, fr.at_rest(float(ts[0]), x0, p, vtol),
-                   f"the initial state of {system.name!r}")
+        rest = fr.at_rest(float(ts[0]), x0, p, vtol)
+        must = fr.required(float(ts[0]), x0, p, stuck, vtol, rest)
+        fr.resolve(float(ts[0]), x0, p, rest, f"the initial state of {system.name!r}", {c: 0 for c in rest})
+        fr.check_required(float(ts[0]), x0, p, must)
         fr.apply(p, sg)
     tol = max(EVENT_TOL * span, 8 * np.finfo(float).eps * float(max(abs(ts[0]), abs(ts[-1]))))
     window = min(1e-3, STORM_WINDOW * span)
@@ -272,7 +347,19 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         if fr is not None:
             hit = sorted({rels[k].contact for k in flipped if rels[k].role})
             Z = sorted(set(hit) | set(fr.at_rest(float(t_ev), xe, p, vtol)))
-            for c in fr.resolve(float(t_ev), xe, p, Z, f"simulation of {system.name!r}"):
+            # the natural switch of each triggered contact: a slipping one sticks, a stuck one slips
+            # the way its force pushes (resolve corrects it if inconsistent)
+            lam_now = None
+            start = {}
+            for c in hit:
+                if fr.stuck[c]:
+                    if lam_now is None:
+                        w_, wd_, wdd_ = inputs_at(tb, cf, mod.NW, float(t_ev))
+                        lam_now = np.asarray(mod.contact_forces(float(t_ev), xe, p, w_, wd_, wdd_))
+                    start[c] = 1 if lam_now[c] > 0 else -1
+                else:
+                    start[c] = 0
+            for c in fr.resolve(float(t_ev), xe, p, Z, f"simulation of {system.name!r}", start):
                 k = int(fr.ks[c] if fr.stuck[c] else fr.kv[c])
                 switched.append((k, "stick" if fr.stuck[c] else "slip"))
             fr.apply(p, sg)

@@ -222,7 +222,7 @@ def freeze_relations(eom: EOM) -> EOM:
     its mode, the mode parameters appended to ``eom.params`` (defaults 0) and ``eom.events`` set
     (a tuple of :class:`Relation`).  A model without switching relations is left as it was.
     """
-    from .components.dry_friction import StickSlip
+    from .components._dry_friction import StickSlip
 
     params = set(eom.params)
     fric = [(k, v) for k, v in eom.elements.items() if isinstance(v.law, StickSlip)]

@@ -20,6 +20,11 @@ def _key(k: Any) -> str:
     return k if isinstance(k, str) else getattr(k, "name", str(k))
 
 
+def _hidden(name: str) -> bool:
+    """A mode parameter appended by :func:`lagrange_gen.nonsmooth.freeze_relations` (not the user's)."""
+    return name.startswith(("lg_mode_", "lg_stick_"))
+
+
 def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarray, params: Any = None,
                      model: str = "the model") -> np.ndarray:
     """The parameter vector ordered as ``names``: ``defaults`` overridden by ``params``.
@@ -57,6 +62,11 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
         except (TypeError, ValueError):
             raise ModelError(f"params must be {{name: value}} or a vector of {len(names)} numbers "
                              f"({', '.join(names)}), got {params!r}") from None
+        hidden = [i for i, n in enumerate(names) if _hidden(n)]
+        if hidden and p.size == len(names) - len(hidden) and hidden == list(range(p.size, len(names))):
+            # the user's parameters only: the trailing mode parameters of the switching relations
+            # (lagrange_gen.nonsmooth: lg_mode_*, lg_stick_*) keep their defaults
+            p = np.concatenate([p, base[p.size:]])
         if p.size != len(names):
             raise ModelError(f"a parameter vector for {model!r} needs {len(names)} values, got {p.size}")
         bad = [names[i] for i in np.flatnonzero(~np.isfinite(p))]

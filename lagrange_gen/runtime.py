@@ -374,7 +374,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
              y0=None, rtol: float = 1e-6, atol: float = 1e-8, method: str = "dopri5", max_step: float | None = None,
              dt: float | None = None, first_step: float | None = None, max_steps: int = 50_000_000,
              blowup=None, intersample: str | Mapping[str, str] | None = None, jac_every: int | None = None,
-             jac_tol: float | None = None, events: bool = True) -> Result:
+             jac_tol: float | None = None, events: bool = True, stuck: Sequence[str] | str = ()) -> Result:
     """Integrate ``system`` over the output times ``t`` in compiled code.
 
     Parameters
@@ -433,6 +433,11 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         in ``Result.events``).  ``False``: integrate through them with the laws evaluated freely
         (the behaviour before events; ``Result.events`` empty).  ``"exact"`` refuses a model that
         has any.
+    stuck : str or sequence of str
+        DryFriction elements that must start stuck: each must be at rest in ``y0`` (its deflection
+        rate within ``atol``) and held within its static limit, else a SimulationError names it and
+        the residual.  Without it the stuck set is inferred (every contact at rest that the static
+        limits can hold).
 
     Returns
     -------
@@ -475,6 +480,8 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     xT = buf[:system.nx]
     pool = SCRATCH(system)
     rels = tuple(getattr(system.eom, "events", ()) or ())
+    if stuck and not getattr(system.eom, "contacts", ()):
+        raise SimulationError(f"stuck={stuck!r}: {system.name!r} has no DryFriction elements")
     evlist: list = []
     segments = None
     if METHODS[key] == 3 and rels:
@@ -492,7 +499,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         X = pool.take("X", (tt.size, system.nx))
         (status, t_fail, i_fail, v_fail, nsteps, nfev, njev, nrej, evlist, segments, _) = run_segments(
             system, METHODS[key], ts, x0, p, tb, cf, rtol, atol, steps, max_steps, lim, X, held, jac_every,
-            jac_tol, t0)
+            jac_tol, t0, tuple([stuck] if isinstance(stuck, str) else stuck))
         if not status:
             np.copyto(xT, X.T)
         else:

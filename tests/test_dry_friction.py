@@ -6,7 +6,8 @@
   m g sin(theta)), sliding above it, and launched uphill stopping at the closed-form time and
   staying stuck; a normal force that changes sign: the friction vanishes, never reverses;
 - several contacts: the same model with its contacts declared in the other order gives the same
-  run; redundant stuck rows are refused with the contacts named.
+  run; redundant stuck rows share the load (minimum norm); an initial state inconsistent with the
+  contacts declared stuck (``stuck=``) is refused with the contact and the residual.
 """
 from __future__ import annotations
 
@@ -196,7 +197,7 @@ def test_bad_limits_are_refused():
 
 
 @pytest.mark.slow
-def test_redundant_stuck_contacts_are_refused_with_their_names():
+def test_redundant_stuck_contacts_share_the_load_and_bad_initial_states_are_refused():
     m = lg.Model("df_redundant")
     mass, P = m.parameters(mass=1.0, P=1.0)
     x = m.coordinates("x")
@@ -206,11 +207,25 @@ def test_redundant_stuck_contacts_are_refused_with_their_names():
     m.element("pad_a", deflection=x, force=components.DryFriction(static=5.0, kinetic=3.0))
     m.element("pad_b", deflection=x, force=components.DryFriction(static=5.0, kinetic=3.0))
     s = lg.build(lg.derive(m))
-    with pytest.raises(SimulationError, match=r"initial state.*'pad_a', 'pad_b'.*redundant"):
-        lg.simulate(s, np.linspace(0, 1, 11))
-    # moving, both slip: fine, until they would stick together
-    with pytest.raises(SimulationError, match=r"'pad_a', 'pad_b'.*t = 0\.2"):
-        lg.simulate(s, np.linspace(0, 1, 11), y0=[0.0, 1.0])
+    tt = np.linspace(0, 1, 11)
+    # statically indeterminate (two stuck rows on one deflection): the minimum-norm split, at rest
+    r = lg.simulate(s, tt, stuck=["pad_a", "pad_b"])
+    assert r.events == [] and np.max(np.abs(r.q[0])) < 1e-10  # the regularised rows: 1e-11 relative residual
+    np.testing.assert_allclose(r.forces["pad_a"], 0.5, rtol=1e-9)
+    np.testing.assert_allclose(r.forces["pad_b"], 0.5, rtol=1e-9)
+    # sliding, both pads decelerate it (1 - 6 N) to rest at t = 0.2 s, where both stick
+    r = lg.simulate(s, tt, y0=[0.0, 1.0], rtol=1e-10, atol=1e-12)
+    assert sorted((e.name, e.kind) for e in r.events) == [("pad_a", "stick"), ("pad_b", "stick")]
+    assert r.events[0].t == pytest.approx(0.2, abs=1e-9)
+    np.testing.assert_allclose(r.q[0][tt > 0.25], 0.1, atol=1e-9)
+    # an initial state inconsistent with the contacts declared stuck
+    with pytest.raises(SimulationError, match=r"inconsistent with the stuck contact 'pad_a': its rate is 1"):
+        lg.simulate(s, tt, y0=[0.0, 1.0], stuck="pad_a")
+    with pytest.raises(SimulationError, match=r"inconsistent with the stuck contact 'pad_a': holding it needs a "
+                                              r"friction force of 9 N, beyond its static limit 5 N"):
+        lg.simulate(s, tt, params={"P": 12.0}, stuck=["pad_a"])
+    with pytest.raises(SimulationError, match=r"stuck='pad_c'.*no DryFriction element 'pad_c'.*pad_a, pad_b"):
+        lg.simulate(s, tt, stuck="pad_c")
 
 
 def test_unsupported_uses_are_refused_at_derivation():

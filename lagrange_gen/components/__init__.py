@@ -338,7 +338,7 @@ def _discover() -> None:
 _discover()
 
 # dry friction with true stick is a constraint while stuck, not a plain F(d, v) law: exported
-# beside the registered laws, outside the force-law contract (see dry_friction.py)
-from .dry_friction import DryFriction, StickSlip  # noqa: E402
+# beside the registered laws, outside the force-law contract (see _dry_friction.py)
+from ._dry_friction import DryFriction, StickSlip  # noqa: E402
 
 __all__ += ["DryFriction", "StickSlip"]

@@ -84,6 +84,7 @@ class NumpyEvaluator:
         eom = self.eom
         qs, us = eom.qs, eom.us
         self._args = [T] + qs + us + eom.ws + eom.wds + eom.wdds + list(eom.params)
+        self._np = len(eom.params)
         fi = self.f_idx
         M = eom.mass.extract(fi, fi) if fi else sp.zeros(0, 0)
         self.const_mass = not (M.free_symbols & set(qs + us + eom.ws + [T]))
@@ -105,7 +106,10 @@ class NumpyEvaluator:
 
     # ------------------------------------------------------------------ batched core
     def _call_args(self, t, q, u, w, wd, wdd, P) -> list:
-        return [t] + list(q) + list(u) + list(w) + list(wd) + list(wdd) + list(P)
+        P = list(P)
+        if len(P) < self._np:  # the user's parameters only: the trailing mode parameters (lg_mode_*,
+            P += [0.0] * (self._np - len(P))  # lg_stick_*) at their default 0, the laws evaluated freely
+        return [t] + list(q) + list(u) + list(w) + list(wd) + list(wdd) + P
 
     def rates(self, t, x, w, wd, wdd, P, Minv: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
         """All rates ``q'`` (n, *s) and the accelerations ``q''_f`` (nf, *s; None without inertia).
@@ -147,7 +151,7 @@ class NumpyEvaluator:
             return None
         nf, B = self.nf, P.shape[1]
         z = np.zeros(B)
-        args = [0.0] + [z] * (2 * self.n) + [z] * (3 * len(self.inputs)) + list(P)
+        args = [0.0] + [z] * (2 * self.n) + [z] * (3 * len(self.inputs)) + list(P) + [0.0] * (self._np - len(P))
         M = _stack(self._Mf(*args), (B,)).reshape(nf, nf, B)
         return np.moveaxis(np.linalg.inv(np.moveaxis(M, -1, 0)), 0, -1)
 
