@@ -105,6 +105,7 @@ class _Friction:
         self.ist = np.array([idx[c.stick.name] for c in self.cs], dtype=int)
         self.idir = np.array([idx[system.eom.events[c.rate_relation].mode.name] for c in self.cs], dtype=int)
         self.kv = np.array([c.rate_relation for c in self.cs], dtype=int)
+        self.iel = np.array([list(self.mod.ELEMENTS).index(c.name) for c in self.cs], dtype=int)
         self.ks = np.array([c.stick_relation for c in self.cs], dtype=int)
         self.stuck = np.zeros(len(self.cs), dtype=bool)
         self.dirn = np.ones(len(self.cs))
@@ -142,14 +143,74 @@ class _Friction:
         gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
         ok = np.zeros(len(Z), dtype=bool)
         lz, fz = np.zeros(len(Z)), np.zeros(len(Z))
+        acc = np.array([(gp[self.kv[c]] - gm[self.kv[c]]) / (2 * h) for c in Z])
         for a, (c, m) in enumerate(zip(Z, modes)):
             if m == 0:
                 lz[a] = lam[c]
                 fz[a] = g[self.ks[c]] + abs(lam[c])
                 ok[a] = abs(lam[c]) <= fz[a]
             else:
-                ok[a] = m * (gp[self.kv[c]] - gm[self.kv[c]]) / (2 * h) > 0
+                ok[a] = m * acc[a] > 0
+        self._acc = acc
         return ok, lz, fz
+
+    def _box(self, t: float, x: np.ndarray, p: np.ndarray, Z: list) -> list | None:
+        """The modes of ``Z`` from the friction forces that keep as many at rest as the static limits allow:
+        ``a = b - W F`` (the contacts' accelerations, affine in their forces; ``W = G M^-1 G^T`` probed by
+        flipping each contact's kinetic force), ``F`` = argmin 1/2 F W F - b F over ``|F| <= F_s`` (a box QP,
+        strictly convex: one solution, whatever the order of the contacts; projected Gauss-Seidel).
+        Stuck where ``|F| < F_s``, else slipping the way ``F`` points.  None if it cannot be probed."""
+        n = len(Z)
+        base = [1] * n
+        r = self._trial(t, x, p, Z, base)
+        if r is None:
+            return None
+        a0 = self._acc.copy()
+        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        g = np.asarray(self.mod.event_values(t, x, p, w_, wd_, wdd_))
+        q = p.copy()
+        q[self.ist[Z]] = 1.0
+        lam = np.asarray(self.mod.contact_forces(t, x, q, w_, wd_, wdd_))
+        fs = np.array([max(0.0, g[self.ks[c]] + abs(lam[c])) for c in Z])
+        fk = np.array([self._kinetic(t, x, p, c) for c in Z])
+        if np.any(fk <= 0):
+            return None
+        W = np.empty((n, n))
+        for j in range(n):
+            m = list(base)
+            m[j] = -1
+            if self._trial(t, x, p, Z, m) is None:
+                return None
+            W[:, j] = (self._acc - a0) / (2 * fk[j])
+        W = (W + W.T) / 2
+        b = a0 + W @ fk
+        F = np.zeros(n)
+        d = np.diag(W).copy()
+        if np.any(d <= 0):
+            return None
+        for _ in range(2000):
+            old = F.copy()
+            for j in range(n):
+                F[j] = np.clip(F[j] + (b[j] - W[j] @ F) / d[j], -fs[j], fs[j])
+            if np.max(np.abs(F - old)) <= 1e-13 * max(1.0, np.max(np.abs(F))):
+                break
+        acc = b - W @ F
+        modes = []
+        for j in range(n):
+            if abs(F[j]) < fs[j] * (1 - 1e-9) or (fs[j] == 0 and acc[j] == 0):
+                modes.append(0)
+            else:
+                modes.append(1 if (F[j] > 0 or (F[j] == 0 and acc[j] > 0)) else -1)
+        return modes
+
+    def _kinetic(self, t: float, x: np.ndarray, p: np.ndarray, c: int) -> float:
+        """The kinetic limit of contact ``c`` at (t, x): its slipping force's magnitude."""
+        q = p.copy()
+        q[self.ist[c]] = 0.0
+        q[self.idir[c]] = 1.0
+        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        fr = np.asarray(self.mod.element_forces(t, x, q, w_, wd_, wdd_))
+        return abs(float(fr[self.iel[c]]))
 
     def resolve(self, t: float, x: np.ndarray, p: np.ndarray, Z: list, where: str, start: dict | None = None) -> list:
         """Set the modes of the contacts ``Z`` (at rest, or just switched) consistently at (t, x);
@@ -193,6 +254,10 @@ class _Friction:
                 else:
                     new[a] = -m
             modes = new
+        if best is None and len(Z) > 8:
+            box = self._box(t, x, p, Z)
+            if box is not None:
+                best = tuple(box)
         if best is None and len(Z) <= 8:
             score = None
             for cand in itertools.product((0, 1, -1), repeat=len(Z)):
