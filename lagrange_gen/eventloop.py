@@ -221,7 +221,8 @@ class _Friction:
         in the direction of its force, a slipping one that does not leave rest sticks, then
         reverses), until all are consistent. If that does not settle, every assignment is tried
         (at most 8 contacts) and the one with the most contacts stuck, then the smallest sum of
-        ``|lam| / F_s``, is taken. Both are independent of the order of the contacts."""
+        ``|lam| / F_s``, is taken; with more contacts the box QP of :meth:`_box` decides. All are
+        independent of the order of the contacts."""
         import itertools
 
         if not Z:
@@ -272,8 +273,8 @@ class _Friction:
                         best, score = cand, sc
         if best is None:
             if len(Z) > 8 and not singular:
-                why = (f"the {len(Z)} contacts at rest did not settle on a consistent state, and at most 8 are "
-                       f"searched exhaustively")
+                why = (f"the {len(Z)} contacts at rest did not settle on a consistent state (natural switches, "
+                       f"then the box QP of their forces)")
             elif singular:
                 why = "their stuck rows are redundant (G M^-1 G^T singular)"
             else:

@@ -1,0 +1,74 @@
+"""The freight car (examples/freight_18_9996.py) on smoothed and on true dry friction, in one process.
+
+Builds the model twice (``LAGRANGE_GEN_FREIGHT_FRICTION=smooth`` and ``=true``: the wedges and the
+centre plate's yaw friction on ``components.DryFriction``), runs the demo's case (10 s at 100 km/h
+over joint dips and random track, DOPRI5 at rtol 1e-5) and reports, per model: CPU seconds of the
+run (best of 3), steps, right-hand sides, events, the key outputs' RMS (after 1 s), and their
+relative error against a tight-tolerance run (rtol 1e-8) of the same model; and the ratio of the
+smoothed model's CPU time to the true one's.
+
+Run: ``python benchmarks/bench_freight_friction.py`` (prints one JSON document).
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "examples"))
+
+import lagrange_gen as lg  # noqa: E402
+
+KEY = ("S_cz11", "S_cy11", "Delta_cz11", "Delta_psi1", "acc_z_body", "acc_y_body", "acc_y_axle11")
+
+
+def build(friction: str):
+    os.environ["LAGRANGE_GEN_FREIGHT_FRICTION"] = friction
+    model = lg.load_model(str(ROOT / "examples" / "freight_18_9996.py"))
+    return lg.build(lg.derive(model))
+
+
+def rms(res, t) -> dict:
+    keep = t >= 1.0
+    return {k: float(np.sqrt(np.mean((res[k][keep] - res[k][keep].mean()) ** 2))) for k in KEY}
+
+
+def case(system, fr, rtol: float, repeat: int = 3) -> dict:
+    t = np.arange(0.0, 10.0 + 0.0025, 5e-3)
+    inputs = fr.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom, params=None)
+    params = fr.speed_params(100.0, None)
+    best, res = None, None
+    for _ in range(repeat):
+        c0 = time.process_time()
+        res = lg.simulate(system, t, inputs=inputs, params=params, rtol=rtol, atol=rtol * 1e-2)
+        c = time.process_time() - c0
+        best = c if best is None else min(best, c)
+    return {"cpu_s": best, "stats": {k: v for k, v in res.stats.items() if k != "method"},
+            "events": len(res.events), "rms": rms(res, t)}
+
+
+def main() -> int:
+    fr = importlib.import_module("freight_run")
+    out = {"load_avg_start": os.getloadavg()}
+    for friction in ("smooth", "true"):
+        system = build(friction)
+        run = case(system, fr, 1e-5)
+        tight = case(system, fr, 1e-8, repeat=1)
+        err = max(abs(run["rms"][k] - tight["rms"][k]) / abs(tight["rms"][k]) for k in KEY)
+        out[friction] = {**run, "tight_rms": tight["rms"], "key_output_error_vs_tight": err,
+                         "realtime_factor_cpu": 10.0 / run["cpu_s"]}
+    out["speedup_true_over_smooth_cpu"] = out["smooth"]["cpu_s"] / out["true"]["cpu_s"]
+    out["load_avg_end"] = os.getloadavg()
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
