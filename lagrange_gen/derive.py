@@ -22,6 +22,8 @@ from .errors import DerivationError, ModelError
 from .model import ConstraintForce, ElementForce, Model
 from .multipliers import check_rank, constraint_rows
 from .quadratic import form_rows
+from .components._dry_friction import StickSlip
+from .nonsmooth import freeze_relations, friction_symbol
 from .reduce import classify_massless
 from .symbolic import T, SymbolTable
 from .backend import to_fast, to_sympy
@@ -177,6 +179,12 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
             f"model {model.name!r}: coordinates without inertia ({', '.join(_fmt(c) for c in indep if c in set(eom.half_dof) or c not in set(eom.q))}) "
             f"in a model with implicit constraints are not supported; give them inertia or remove them with "
             f"model.constrain")
+    eom = freeze_relations(eom)
+    if rows is not None and getattr(eom, "contacts", ()):
+        raise ModelError(
+            f"model {model.name!r}: DryFriction elements ({', '.join(c.name for c in eom.contacts)}) in a model with "
+            f"implicit or velocity constraints (model.constraint / model.velocity_constraint) are not supported yet; "
+            f"write the constraints explicitly with model.constrain, or use the smoothed friction law")
     eom.notes = eom.notes + (f"derived in {time.perf_counter() - t0:.3f} s",)
     return eom
 
@@ -292,7 +300,13 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
             law = conv(el.law, f"element {name!r} force law")
             law = (_put_in(law, {el.law_args[0]: d, el.law_args[1]: v}) if big
                    else law.xreplace({el.law_args[0]: d, el.law_args[1]: v}))
-            force += law
+            if law.has(StickSlip):
+                if not isinstance(law, StickSlip):
+                    raise ModelError(f"element {name!r}: a DryFriction law cannot be combined with other terms in "
+                                     f"one force expression; declare the other terms as their own element")
+                force += friction_symbol(name)  # the friction force, given by its mode (lagrange_gen.nonsmooth)
+            else:
+                force += law
         elements[name] = ElementTerms(name, d, v, force, el.stiffness, el.damping, law)
         if big:
             # a force acting on many coordinates (a moving contact on a modal rail: N rows, each

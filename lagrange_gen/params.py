@@ -192,6 +192,9 @@ def time_limit_exceeded(eom, names: Sequence[str], p: np.ndarray, t_end: float) 
             return (f"{what} at t = {float(val):.4g} s, but the run lasts until t = {float(t_end):.4g} s "
                     f"(at the run's parameters): lengthen the rail, start the contact earlier on it, or shorten the run")
     return None
+def _hidden(name: str) -> bool:
+    """A mode parameter appended by :func:`lagrange_gen.nonsmooth.freeze_relations` (not the user's)."""
+    return name.startswith(("lg_mode_", "lg_stick_"))
 
 
 def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarray, params: Any = None,
@@ -234,6 +237,11 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
         except (TypeError, ValueError):
             raise ModelError(f"params must be {{name: value}} or a vector of {len(names)} numbers "
                              f"({', '.join(names)}), got {params!r}") from None
+        hidden = [i for i, n in enumerate(names) if _hidden(n)]
+        if hidden and p.size == len(names) - len(hidden) and hidden == list(range(p.size, len(names))):
+            # the user's parameters only: the trailing mode parameters of the switching relations
+            # (lagrange_gen.nonsmooth: lg_mode_*, lg_stick_*) keep their defaults
+            p = np.concatenate([p, base[p.size:]])
         if p.size != len(names):
             raise ModelError(f"a parameter vector for {model!r} needs {len(names)} values, got {p.size}")
         bad = [names[i] for i in np.flatnonzero(~np.isfinite(p))]

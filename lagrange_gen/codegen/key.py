@@ -138,6 +138,8 @@ def content_key(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprin
         put("cons", ",".join(f"{n}:{k}" for n, k in zip(rows.names, rows.kinds)))
         put("G", ser.many(list(rows.G)))
         put("gamma", ser.many(list(rows.gamma)))
+    put("ev", ser.many([r.g for r in getattr(eom, "events", ())]))
+    put("contacts", ser.many([e for c in getattr(eom, "contacts", ()) for e in (*c.G, c.gamma, c.stick)]))
     put("nodes", "\n".join(ser.nodes))
     put("settings", f"cse={bool(cse)};jacobian={bool(jacobian)}")
     put("blocks", f"{_blocks.BLOCK_MIN_NNZ};{_blocks.BLOCK_MIN_ROW_NNZ};{_blocks.BLOCK_DENSE_FILL}")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from .layout import StateLayout
 
 __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
-           "BlockSpec", "ConstraintSpec", "ModuleSpec"]
+           "BlockSpec", "ConstraintSpec", "EventSpec", "ContactSpec", "ModuleSpec"]
 
 #: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
 #: ``none`` (empty), ``const`` (only parameters: LU-factored once per parameter set), ``diag_const``
@@ -128,6 +128,32 @@ class PostSpec:
     decl: tuple
     tmp: tuple
     out: tuple
+
+
+@dataclass(frozen=True)
+class EventSpec:
+    """``lg_events``: the event functions ``g`` of the switching relations (:mod:`lagrange_gen.nonsmooth`),
+    evaluated after ``lg_rhs`` at the same point: declarations, the temporaries they need, ``g[k] = ...``."""
+
+    decl: tuple = ()
+    tmp: tuple = ()
+    g: tuple = ()
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """The stuck rows of the DryFriction contacts (:class:`lagrange_gen.nonsmooth.Contact`), solved in
+    ``_rhs`` after ``M q''_0 = f``: ``(G_S M^-1 G_S^T) lam_S = G_S q''_0 - gamma_S`` over the stuck set
+    ``S`` and ``q'' = q''_0 - M^-1 G_S^T lam_S`` (``lam`` into ``c->lam``, the friction forces).
+
+    ``stick`` holds the parameter index of each contact's stick flag; ``lines`` fill ``lg_G``
+    (row-major, ``n x nf``) and ``lg_gam``; ``decl`` and ``tmp`` their temporaries (in ``_rhs``'s
+    own elimination); ``vec`` the accelerations solved by the mass matrix."""
+
+    n: int = 0
+    stick: tuple = ()
+    lines: tuple = ()
+    vec: str = ""
 
 
 @dataclass(frozen=True)
@@ -274,6 +300,8 @@ class ModuleSpec:
     jac: JacSpec | None
     blocks: tuple = ()
     cons: ConstraintSpec | None = None
+    events: EventSpec = EventSpec()
+    contacts: ContactSpec = ContactSpec()
 
     # sizes read by the templates (arrays of C need at least one entry)
     @property
@@ -327,6 +355,24 @@ class ModuleSpec:
     @property
     def ny1(self) -> int:  # noqa: D102
         return max(1, self.nout + self.ne)
+
+    @property
+    def nev(self) -> int:
+        """Event functions (switching relations)."""
+        return len(self.events.g)
+
+    @property
+    def nev1(self) -> int:  # noqa: D102
+        return max(1, self.nev)
+
+    @property
+    def nc(self) -> int:
+        """DryFriction contacts (stuck rows)."""
+        return self.contacts.n
+
+    @property
+    def nc1(self) -> int:  # noqa: D102
+        return max(1, self.contacts.n)
 
     @property
     def has_jac(self) -> bool:
