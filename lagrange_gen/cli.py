@@ -76,6 +76,10 @@ def make_parser(active: str | None = None) -> argparse.ArgumentParser:
     s.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (adaptive methods)")
     s.add_argument("--atol", type=float, default=1e-8, help="absolute tolerance (adaptive methods)")
     s.add_argument("--out", metavar="CSV", help="result CSV (default: print a summary only)")
+    s.add_argument("--y0", default=None, metavar="Q..,QD..",
+                   help="initial state: every coordinate, then every rate, comma-separated (default: rest at q = 0)")
+    s.add_argument("--project", action="store_true",
+                   help="project the initial state onto the model's implicit constraints (docs/constraints.md)")
     s.add_argument("--intersample", choices=["zoh", "foh", "spline"], default=None,
                    help="how every input is joined between its samples (default: the model file's, else spline)")
     s.add_argument("--build-dir", metavar="DIR", help="build directory")
@@ -233,8 +237,15 @@ def _cmd_simulate(args) -> int:
             raise DataError(f"model {system.name!r} has inputs ({', '.join(system.inputs)}): give --inputs CSV")
         inputs = {}
     t0 = time.perf_counter()
+    y0 = None
+    if args.y0:
+        try:
+            y0 = [float(v) for v in args.y0.split(",")]
+        except ValueError:
+            raise DataError(f"--y0 {args.y0!r}: give numbers separated by commas (every coordinate, then every "
+                            f"rate: {', '.join(system.coordinates)}, then their rates)") from None
     r = simulate(system, t, inputs=inputs, params=params, method=args.method, rtol=args.rtol, atol=args.atol,
-                 intersample=args.intersample)
+                 intersample=args.intersample, y0=y0, project=args.project)
     el = time.perf_counter() - t0
     print(f"simulated {system.name} over {t[0]:g}..{t[-1]:g} s ({t.size} samples, {args.method}, "
           f"{r.stats['nsteps']} steps) in {el * 1e3:.1f} ms")

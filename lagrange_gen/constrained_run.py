@@ -122,7 +122,8 @@ def check_initial(system, x0: np.ndarray, t0: float, w0: np.ndarray, wd0: np.nda
     if bad:
         what = "; ".join(f"constraint {n!r}: {lvl} = {v:.6g} (tolerance {tol:.3g})" for n, lvl, v, tol in bad)
         hint = ("the projection did not converge (start closer to the constraints)" if project else
-                "give a consistent y0 (all q and q'), or simulate(..., project=True) to project it onto the constraints")
+                "give a consistent y0 (all q and q'), or simulate(..., project=True) (command line: --project) to project "
+                "it onto the constraints")
         raise SimulationError(f"the initial state of {system.name!r} violates its constraints at t = {t0:.9g} s: "
                               f"{what}; {hint}")
     _check_rank(system, x[:, None], np.array([t0]), w0[:, None], wd0[:, None], p, "at the initial state")

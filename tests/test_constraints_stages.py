@@ -129,3 +129,17 @@ def test_sweep_of_a_constrained_model():
     assert list(df["status"]) == ["ok", "ok"]
     assert df["Q_max"].iloc[1] != pytest.approx(df["Q_max"].iloc[0], rel=1e-6)
     assert (df["Q_max"] > 48_000).all()
+
+
+@pytest.mark.slow
+def test_simulate_command_line_y0_and_project(tmp_path, capsys):
+    from lagrange_gen.cli import main
+
+    fb = str(EXAMPLES / "four_bar_implicit.py")
+    out = tmp_path / "o.csv"
+    assert main(["simulate", fb, "--t-end", "0.5", "--y0", "2.1,0.6,2.5,0.2,0,0", "--project", "--out", str(out)]) == 0
+    assert out.read_text().splitlines()[0].startswith("t,q1,q2,q3,q1_dot")
+    assert main(["simulate", fb, "--t-end", "0.5"]) == 1
+    err = capsys.readouterr().err
+    assert "violates its constraints" in err and "--project" in err
+    assert main(["simulate", fb, "--t-end", "0.5", "--y0", "1,x"]) == 1
