@@ -2,7 +2,10 @@
 
     PYTHONPATH=$PWD nice python benchmarks/bench_constraints.py [four_bar] [chain]
 
-``four_bar``: sympy's four-bar (links 0.13, 0.24, 0.21, 0.34) as ``examples/four_bar_implicit.py``
+``freight``: the Malik et al. freight car (``examples/freight_18_9996.py``: 62 coordinates, 32
+explicit constraints, 22 DOF + 8 half DOF) against the same model with its 32 constraints written
+as implicit ones (62 coordinates, of which 8 half DOF; 32 multipliers); zero inputs, from a
+lateral and yaw displacement of the car body, 1 s.  ``four_bar``: sympy's four-bar (links 0.13, 0.24, 0.21, 0.34) as ``examples/four_bar_implicit.py``
 (q1..q3 and two loop constraints held by multipliers) and written explicitly (q2, q3 substituted as
 functions of q1 by the closed-form assembly on the branch of sympy's initial state).  The explicit
 form cannot pass the fold at q1 ~ 2.747 rad (its acos argument reaches 1 there), so the runs compare
@@ -78,18 +81,21 @@ def measure(name: str, form: str, model: lg.Model, y0, t_end: float) -> dict:
     t0 = time.perf_counter()
     system = lg.build(eom, force=True)
     t_build = time.perf_counter() - t0
+    y0 = list(y0)
     x = np.concatenate([np.asarray(y0[:system.n]), np.asarray(y0[system.n:])[list(system.full_index)]])
     us = rhs_us(system, x)
     t = np.linspace(0.0, t_end, 201)
+    zeros = {n: np.zeros_like(t) for n in system.inputs}
     best, res = np.inf, None
     for _ in range(3):
         c0 = time.process_time()
-        res = lg.simulate(system, t, y0=y0, rtol=1e-8, atol=1e-10)
+        res = lg.simulate(system, t, y0=y0, rtol=1e-8, atol=1e-10, inputs=zeros)
         best = min(best, time.process_time() - c0)
     return dict(model=name, form=form, n_states=system.nx, constraints=len(model.implicit_constraints) or len(model.constraints),
                 derive_s=round(t_derive, 3), build_s=round(t_build, 2), rhs_us=round(us, 2), run_cpu_s=round(best, 4),
                 nfev=res.stats["nfev"], us_per_eval=round(1e6 * best / res.stats["nfev"], 2),
-                q_end=[round(float(v), 9) for v in res.q[:, -1][:3]], loadavg=round(os.getloadavg()[0], 2))
+                q_end={c: round(float(v), 12) for c, v in zip(system.coordinates[:6], res.q[:6, -1])},
+                loadavg=round(os.getloadavg()[0], 2))
 
 
 def chain_state(n_coords: int = 54, n_constraints: int = 32):
@@ -105,9 +111,43 @@ def chain_state(n_coords: int = 54, n_constraints: int = 32):
     return q, n_ind
 
 
+def freight_models():
+    """The freight car explicit, and with its constraints implicit; consistent initial states."""
+    from lagrange_gen.implicit import ImplicitConstraint
+
+    path = root / "examples" / "freight_18_9996.py"
+    explicit = lg.load_model(path)
+    implicit = lg.load_model(path)
+    cons = list(implicit._constraints)
+    implicit._constraints = []
+    for k, (dep, e) in enumerate(cons):
+        implicit._implicit[f"c{k}"] = ImplicitConstraint(f"c{k}", "holonomic", dep - e, None)
+    implicit.name = "freight_implicit"
+    eom = lg.derive(explicit)
+    q_ind = {c: 0.0 for c in eom.q}
+    names = [c.func.__name__ for c in eom.q]
+    for nm, v in (("q4", 0.004), ("q5", 0.002)):  # car body lateral displacement and yaw (the paper's numbering)
+        if nm in names:
+            q_ind[eom.q[names.index(nm)]] = v
+    x_exp = [q_ind[c] for c in eom.q] + [0.0] * len(eom.q)
+    sub = {c: v for c, v in q_ind.items()}
+    vals = {}
+    for c in implicit.q:
+        if c in sub:
+            vals[c] = sub[c]
+    for r in eom.removed:
+        vals[r.coordinate] = float(sp.sympify(r.expression).xreplace(sub).xreplace(explicit.defaults))
+    x_imp = [vals[c] for c in implicit.q] + [0.0] * len(implicit.q)
+    return (explicit, x_exp), (implicit, x_imp)
+
+
 def main() -> None:
     which = sys.argv[1:] or ["four_bar", "chain"]
     out = []
+    if "freight" in which:
+        (ex, x_exp), (im, x_imp) = freight_models()
+        out.append(measure("freight_18_9996", "implicit", im, x_imp, 1.0))
+        out.append(measure("freight_18_9996", "explicit", ex, x_exp, 1.0))
     if "four_bar" in which:
         out.append(measure("four_bar", "implicit", lg.load_model(root / "examples" / "four_bar_implicit.py"),
                            Q0 + U0, 2.0))

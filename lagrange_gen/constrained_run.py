@@ -77,8 +77,21 @@ def _eval(fn, shape_m: int, t, Q, U, W, WD, p) -> np.ndarray:
 
 
 def _full_rates(system, X: np.ndarray) -> np.ndarray:
-    """All rates ``q'`` (n, nt) from the states (no half DOF in a constrained model)."""
-    return X[system.n:]
+    """All rates ``q'`` (n, ...) from states ``X`` (nx, ...): the half-DOF rates as zeros (no implicit
+    constraint involves a half DOF, so no residual or ``G`` reads them)."""
+    X = np.asarray(X, dtype=float)
+    U = np.zeros((system.n,) + X.shape[1:])
+    U[_full_index(system)] = X[system.n:]
+    return U
+
+
+def _full_index(system) -> list:
+    """Positions of the coordinates with inertia (the rate states) among the ``n``."""
+    idx = getattr(system, "full_index", None)
+    if idx is None:
+        half = set(system.eom.half_dof)
+        idx = [i for i, c in enumerate(system.eom.q) if c not in half]
+    return list(idx)
 
 
 def constraint_tolerance(scale: np.ndarray, rtol: float, atol: float) -> np.ndarray:
@@ -91,7 +104,7 @@ def _violations(system, x: np.ndarray, t0: float, w: np.ndarray, wd: np.ndarray,
                 atol: float) -> list:
     lm = _lambdified(system.eom)
     m, n = len(lm.names), system.n
-    Q, U = x[:n, None], x[n:, None]
+    Q, U = x[:n, None], _full_rates(system, x[:, None])
     W, WD = w[:, None], wd[:, None]
     r = _eval(lm.res, m, t0, Q, U, W, WD, p)[:, 0]
     rd = _eval(lm.rate, m, t0, Q, U, W, WD, p)[:, 0]
@@ -139,8 +152,9 @@ def project_state(system, x: np.ndarray, t0: float, w: np.ndarray, wd: np.ndarra
     hol = [k for k, kd in enumerate(lm.kinds) if kd == "holonomic"]
     x = np.array(x, dtype=float)
     W, WD = w[:, None], wd[:, None]
+    full = _full_index(system)
     for _ in range(maxiter if hol else 0):
-        Q, U = x[:n, None], x[n:, None]
+        Q, U = x[:n, None], _full_rates(system, x[:, None])
         r = _eval(lm.res, m, t0, Q, U, W, WD, p)[hol, 0]
         s = _eval(lm.scale, m, t0, Q, U, W, WD, p)[hol, 0]
         if np.all(np.abs(r) <= 1e-14 * np.maximum(s, 1.0)):
@@ -151,9 +165,9 @@ def project_state(system, x: np.ndarray, t0: float, w: np.ndarray, wd: np.ndarra
         if np.all(np.abs(dq) <= 1e-15 * (1.0 + np.abs(x[:n]))):
             break
     for _ in range(3):  # linear in the rates: one step, repeated against round-off
-        Q, U = x[:n, None], x[n:, None]
+        Q, U = x[:n, None], _full_rates(system, x[:, None])
         r = _eval(lm.rate, m, t0, Q, U, W, WD, p)[:, 0]
-        G = _eval(lm.G, m * n, t0, Q, U, W, WD, p)[:, 0].reshape(m, n)
+        G = _eval(lm.G, m * n, t0, Q, U, W, WD, p)[:, 0].reshape(m, n)[:, full]
         x[n:] -= np.linalg.lstsq(G, r, rcond=None)[0]
     return x
 

@@ -286,8 +286,9 @@ def on_manifold(eom, A: np.ndarray, q: np.ndarray, p: np.ndarray, w: np.ndarray 
     """The linearisation of a model with implicit constraints restricted to its constraint manifold.
 
     At a rest state ``(q, 0)`` on the constraints the admissible deviations are ``dq`` in the null
-    space of the holonomic rows ``G_h`` and ``dq'`` in the null space of all rows ``G``
-    (holonomic and velocity): ``T = blockdiag(N(G_h), N(G))`` with orthonormal columns.  The
+    space of the holonomic rows ``G_h`` and ``dq'_f`` in the null space of all rows ``G``
+    (holonomic and velocity; the columns of the rate states ``q'_f``):
+    ``T = blockdiag(N(G_h), N(G_f))`` with orthonormal columns.  The
     manifold is invariant under the flow (the Baumgarte terms vanish on it), so its tangent space
     is invariant under ``A`` and ``A_r = T^T A T`` is the linearisation on it, free of the
     artificial transverse dynamics of the stabilisation.
@@ -304,10 +305,12 @@ def on_manifold(eom, A: np.ndarray, q: np.ndarray, p: np.ndarray, w: np.ndarray 
     from .multipliers import numeric_rows
 
     n = len(eom.q)
+    half = set(eom.half_dof)
+    full = [i for i, c in enumerate(eom.q) if c not in half]
     G = numeric_rows(eom, t, q, np.zeros(n), np.zeros(len(eom.inputs)) if w is None else w, p)
     hol = eom.constraints.holonomic
     Nh = null_space(G[hol]) if hol else np.eye(n)
-    Na = null_space(G)
+    Na = null_space(G[:, full])  # the rate states: the coordinates with inertia (no constraint reads a half DOF)
     T = block_diag(Nh, Na)
     Ar = T.T @ A @ T
     return T @ Ar @ T.T, T, Ar

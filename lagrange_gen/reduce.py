@@ -107,6 +107,22 @@ def _solve_algebraic(eom: EOM, G: list[int]) -> EOM:
 _PIECES = (sp.Piecewise, sp.Abs, sp.sign, sp.Heaviside, sp.Max, sp.Min)
 
 
+def _held_by_multipliers(eom: EOM) -> set:
+    """Indices of the coordinates that an implicit constraint involves (a non-zero column of ``G``):
+    such a coordinate may carry no inertia of its own (the augmented system determines its
+    acceleration), so it is neither a half DOF nor condensed."""
+    rows = getattr(eom, "constraints", None)
+    if rows is None:
+        return set()
+    return {j for j in range(rows.G.shape[1]) if any(rows.G[k, j] != 0 for k in range(rows.m))}
+
+
+def _massless_held(eom: EOM) -> set:
+    """The coordinates held by multipliers whose row of ``M`` is zero (see :func:`_held_by_multipliers`)."""
+    n = eom.n
+    return {i for i in _held_by_multipliers(eom) if all(eom.mass[i, j] == 0 for j in range(n))}
+
+
 def classify_massless(eom: EOM, check_mass: bool = True) -> EOM:
     """Find half DOF, condense massless undamped coordinates, check the mass matrix.
 
@@ -118,7 +134,8 @@ def classify_massless(eom: EOM, check_mass: bool = True) -> EOM:
         Check the mass matrix of the coordinates with inertia (:func:`check_mass_matrix`).
     """
     n = eom.n
-    zero_rows = [i for i in range(n) if all(eom.mass[i, j] == 0 for j in range(n))]
+    held = _held_by_multipliers(eom)
+    zero_rows = [i for i in range(n) if i not in held and all(eom.mass[i, j] == 0 for j in range(n))]
     us = eom.us
     H = [i for i in zero_rows if us[i] in eom.forcing[i].free_symbols]
     G = [i for i in zero_rows if i not in H]
@@ -126,7 +143,7 @@ def classify_massless(eom: EOM, check_mass: bool = True) -> EOM:
         eom = _solve_algebraic(eom, G)
         n = eom.n
         us = eom.us
-        zero_rows = [i for i in range(n) if all(eom.mass[i, j] == 0 for j in range(n))]
+        zero_rows = [i for i in range(n) if i not in held and all(eom.mass[i, j] == 0 for j in range(n))]
         H = [i for i in zero_rows if us[i] in eom.forcing[i].free_symbols]
         left = [i for i in zero_rows if i not in H]
         if left:
@@ -305,7 +322,8 @@ def check_mass_matrix(eom: EOM, at: dict | None = None) -> None:
         Missing or negative inertia, or singular at ``at``.
     """
     half = set(eom.half_dof)
-    full = [i for i in range(eom.n) if eom.q[i] not in half]
+    skip = _massless_held(eom)  # no inertia of their own: the constraints carry them
+    full = [i for i in range(eom.n) if eom.q[i] not in half and i not in skip]
     if not full:
         return
     Msub = eom.mass.extract(full, full)

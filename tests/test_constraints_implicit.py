@@ -209,3 +209,40 @@ def test_constraint_driven_by_an_input():
     theta = np.arctan2(r.q[0] - A * np.sin(W * tt), -r.q[1])
     assert np.abs(theta - ref.y[0]).max() < 1e-8
     assert np.abs(r.constraint_residuals["rod"]).max() <= r.constraint_tolerances["rod"]
+
+
+def _maxwell(implicit: bool) -> lg.Model:
+    """A mass x on a spring through a massless lever coordinate x_a = 2 x (explicit or implicit) and a
+    Maxwell branch (spring to the half DOF y, damper to ground), driven by the input F."""
+    m = lg.Model("maxwell_lever_" + ("implicit" if implicit else "explicit"))
+    t = m.t
+    mass, k1, k2, c2 = m.parameters(m=10.0, k1=1e3, k2=2e3, c2=50.0)
+    x, y, xa = m.coordinates("x y x_a")
+    F = m.inputs("F")
+    m.kinetic_energy = mass * x.diff(t) ** 2 / 2
+    m.element("spr1", deflection=xa / 2, stiffness=k1)
+    m.element("spr2", deflection=x - y, stiffness=k2)
+    m.element("d2", deflection=y, damping=c2)
+    m.load("push", along=x, force=F)
+    if implicit:
+        m.output("lam", m.constraint("lever", xa - 2 * x))
+    else:
+        m.constrain(xa, 2 * x)
+    return m
+
+
+@pytest.mark.slow
+def test_half_dof_and_a_massless_coordinate_held_by_a_multiplier():
+    """The same model with the lever constraint explicit and implicit: x_a has no inertia of its own
+    (the multiplier carries it), y is a half DOF; the trajectories agree, and the multiplier balances
+    the spring's generalised force on x_a, -k1 (x_a / 2) / 2: lambda = k1 x_a / 4."""
+    t = np.linspace(0.0, 2.0, 401)
+    F = 100 * np.sin(2 * np.pi * 1.3 * t)
+    eom_i = lg.derive(_maxwell(True))
+    assert [c.func.__name__ for c in eom_i.half_dof] == ["y"]
+    ri = lg.simulate(lg.build(eom_i), t, inputs={"F": F}, rtol=1e-10, atol=1e-12)
+    re = lg.simulate(lg.build(lg.derive(_maxwell(False))), t, inputs={"F": F}, rtol=1e-10, atol=1e-12)
+    assert np.abs(ri["x"] - re["x"]).max() < 1e-9 * np.abs(re["x"]).max()
+    assert np.abs(ri["y"] - re["y"]).max() < 1e-9 * np.abs(re["y"]).max()
+    assert np.abs(ri["x_a"] - 2 * ri["x"]).max() < 1e-12
+    assert np.allclose(ri.outputs["lam"], 1e3 * ri["x_a"] / 4, rtol=1e-8, atol=1e-9)

@@ -206,9 +206,7 @@ def _equations(eom: EOM, lay: StateLayout) -> dict:
     cons = getattr(eom, "constraints", None)
     if cons is not None and cons.m:
         # the augmented system [M -G^T; G 0] [q''_f; lambda] = [f; gamma] (lagrange_gen.multipliers)
-        if nh:
-            raise BuildError("code generation: half degrees of freedom in a model with implicit constraints (internal error)")
-        m = cons.m
+        m = cons.m  # (the constraints involve no half DOF: derive checks it; their rates are solved before)
         G = cons.G.extract(list(range(m)), fidx)
         M = M.row_join(-G.T).col_join(G.row_join(sp.zeros(m, m)))
         f = f.col_join(cons.gamma)
