@@ -130,11 +130,11 @@ def freight_models():
         if nm in names:
             q_ind[eom.q[names.index(nm)]] = v
     x_exp = [q_ind[c] for c in eom.q] + [0.0] * len(eom.q)
-    sub = {c: v for c, v in q_ind.items()}
+    sub = {c: sp.Float(v) for c, v in q_ind.items()}
     vals = {}
     for c in implicit.q:
         if c in sub:
-            vals[c] = sub[c]
+            vals[c] = float(sub[c])
     for r in eom.removed:
         vals[r.coordinate] = float(sp.sympify(r.expression).xreplace(sub).xreplace(explicit.defaults))
     x_imp = [vals[c] for c in implicit.q] + [0.0] * len(implicit.q)

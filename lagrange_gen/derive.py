@@ -163,20 +163,6 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
     if check_mass is None:
         check_mass = bool(getattr(model, "check_mass", True))
     eom = classify_massless(eom, check_mass=check_mass)
-    if rows is not None and tuple(eom.q) != indep:
-        gone = ", ".join(_fmt(c) for c in indep if c not in set(eom.q))
-        raise ModelError(
-            f"model {model.name!r}: massless, undamped coordinates ({gone}) that no implicit constraint involves "
-            f"cannot be condensed in a model with implicit constraints; give them inertia or damping, or remove "
-            f"them with model.constrain")
-    if rows is not None and eom.half_dof:
-        half = {i for i, c in enumerate(eom.q) if c in set(eom.half_dof)}
-        bad = sorted({rows.names[k] for k in range(rows.m) for j in half if rows.G[k, j] != 0})
-        if bad:
-            raise ModelError(
-                f"model {model.name!r}: the implicit constraint(s) {', '.join(map(repr, bad))} involve half degrees of "
-                f"freedom (massless, damped coordinates: {', '.join(_fmt(eom.q[j]) for j in sorted(half))}), whose "
-                f"accelerations are not states; give them inertia or constrain other coordinates")
     eom.notes = eom.notes + (f"derived in {time.perf_counter() - t0:.3f} s",)
     return eom
 

@@ -100,6 +100,11 @@ def _solve_algebraic(eom: EOM, G: list[int]) -> EOM:
     new.forcing = f.xreplace(mapping)
     new.q = tuple(eom.q[i] for i in keep)
     new.removed = tuple(removed)
+    if new.constraints is not None:  # G loses the condensed columns (zero: no constraint involves them)
+        import dataclasses
+
+        rows = new.constraints
+        new.constraints = dataclasses.replace(rows, G=rows.G.extract(list(range(rows.m)), keep))
     return new
 
 
