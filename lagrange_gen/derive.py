@@ -174,11 +174,6 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
             f"as massless and static. Give the kinetic energy (model.kinetic_energy = ..., or Body objects) or "
             f"damping to the coordinates that move"
         )
-    if rows is not None and (eom.half_dof or tuple(eom.q) != indep):
-        raise ModelError(
-            f"model {model.name!r}: coordinates without inertia ({', '.join(_fmt(c) for c in indep if c in set(eom.half_dof) or c not in set(eom.q))}) "
-            f"in a model with implicit constraints are not supported; give them inertia or remove them with "
-            f"model.constrain")
     eom = freeze_relations(eom)
     if rows is not None and getattr(eom, "contacts", ()):
         raise ModelError(
