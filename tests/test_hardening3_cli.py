@@ -479,7 +479,9 @@ def test_ctrl_c_saves_the_table_without_worker_tracebacks(osc, tmp_path):
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         t0 = time.monotonic()
-        while not (marks / "started_2.0").exists() or not (marks / "started_3.0").exists():
+        done = lambda: all((marks / f"started_{k}").exists() for k in ("0.0", "1.0")) and \
+            any((marks / f"started_{k}").exists() for k in ("2.0", "3.0"))      # noqa: E731
+        while not done():                        # the quick cases ran, a long one is running
             assert p.poll() is None and time.monotonic() - t0 < 120, p.communicate()
             time.sleep(0.1)
         time.sleep(4.0)                          # the results of cases 0 and 1 reach the client (a loaded machine)
