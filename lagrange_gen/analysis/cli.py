@@ -29,8 +29,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", help="model file (Python, binds `model`)")
     parser.add_argument("--params", default="", help="parameter overrides: name=value,name=value")
     parser.add_argument("--sweep", metavar="NAME=LO:HI:STEP", default=None,
-                        help="sweep one parameter, e.g. V=10:60:2 (HI included)")
-    parser.add_argument("--plot", metavar="FILE", default=None, help="write a figure (PNG/PDF/SVG)")
+                        help="sweep one parameter, e.g. V=10:60:2 (HI included; V=36:216:36@km/h converts to SI; "
+                             "at most 100000 values)")
+    parser.add_argument("--plot", metavar="FILE", default=None,
+                        help="write a figure (.png/.pdf/.svg; never onto the model or a module it imports)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--fmax", type=float, default=None, help="list/plot only modes up to this natural frequency (Hz)")
     parser.add_argument("--q0", default=None, help="start of the equilibrium search: n comma-separated values")
