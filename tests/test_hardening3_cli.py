@@ -456,7 +456,7 @@ import lagrange_gen as lg
 
 def run(system, params, seed):
     Path(sys.argv[2], f"started_{params['k']}").touch()
-    time.sleep(0.5 if params["k"] < 2 else 60)
+    time.sleep(0.5 if params["k"] < 3 else 120)
     return {"m": params["k"]}
 
 if __name__ == "__main__":
@@ -479,12 +479,11 @@ def test_ctrl_c_saves_the_table_without_worker_tracebacks(osc, tmp_path):
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         t0 = time.monotonic()
-        done = lambda: all((marks / f"started_{k}").exists() for k in ("0.0", "1.0")) and \
-            any((marks / f"started_{k}").exists() for k in ("2.0", "3.0"))      # noqa: E731
-        while not done():                        # the quick cases ran, a long one is running
+        # the quick cases 0, 1, 2 ran and the long one, 3, is running (in whatever order they started)
+        while not all((marks / f"started_{k}").exists() for k in ("0.0", "1.0", "2.0", "3.0")):
             assert p.poll() is None and time.monotonic() - t0 < 120, p.communicate()
             time.sleep(0.1)
-        time.sleep(4.0)                          # the results of cases 0 and 1 reach the client (a loaded machine)
+        time.sleep(4.0)                          # the quick results reach the client (a loaded machine)
         os.killpg(p.pid, signal.SIGINT)          # Ctrl-C reaches the whole process group
         _, err = p.communicate(timeout=60)
     finally:
@@ -496,4 +495,4 @@ def test_ctrl_c_saves_the_table_without_worker_tracebacks(osc, tmp_path):
     # signal and the nanny had to kill them: "ended with CancelledError", "still alive after")
     assert "CancelledError" not in err and "still alive" not in err, err
     assert out.exists(), err
-    assert load_table(out)["k"].tolist() == [0.0, 1.0] and (load_table(out)["status"] == "ok").all()
+    assert load_table(out)["k"].tolist() == [0.0, 1.0, 2.0] and (load_table(out)["status"] == "ok").all()
