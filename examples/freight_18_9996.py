@@ -25,7 +25,18 @@ from lagrange_gen import Model
 from lagrange_gen.components import FlangeContact
 from lagrange_gen.bodies import Body
 
-model = Model("freight_18_9996", "Gondola car on 18-9996 bogies, spatial, Malik et al. 2026")
+# wheel-rail contact: "conicity" (default: the paper's gamma and a flange spring) or "profiles"
+# (S1002 on UIC60 1:40 contact tables: rolling radii, contact angles, the normal load, the flange
+# force from the contact angle; Kalker's linear creep with F_0 as in the paper; docs/wheel_rail.md). examples/freight_18_9996_profiles.py
+# runs this file with WHEEL_RAIL = "profiles".
+WHEEL_RAIL = globals().get("WHEEL_RAIL", "conicity")
+if WHEEL_RAIL not in ("conicity", "profiles"):
+    raise ValueError(f"WHEEL_RAIL must be 'conicity' or 'profiles', got {WHEEL_RAIL!r}")
+PROFILES = WHEEL_RAIL == "profiles"
+
+model = Model("freight_18_9996_profiles" if PROFILES else "freight_18_9996",
+              "Gondola car on 18-9996 bogies, spatial, Malik et al. 2026"
+              + (", S1002/UIC60 contact tables" if PROFILES else ""))
 t = model.t
 I, M, J = (1, 2), (1, 2), (1, 2)          # bogie, wheelset-in-bogie and side indices
 
@@ -197,6 +208,17 @@ for i in I:
                       force=lambda dd, v: K_0 * (ramp(dd + dz_0, s_g) - ramp(dz_0, s_g)))
 
 # ------------------------------------------------------------------ wheel-rail contact, track
+if PROFILES:
+    from lagrange_gen import track
+    from lagrange_gen.track.wheel_rail import data_file
+    from lagrange_gen.track.wheel_rail.model_contact import ProfileContact
+
+    _geo = track.ContactGeometry(track.WheelProfile.read(data_file("MBench_S1002_v3.prw")),
+                                 track.RailProfile.read(data_file("MBench_UIC60_v3.prr")),
+                                 gauge=1.435, gauge_height=0.014, flange_back=1.360, wheel_radius=0.475)
+    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5))
+    mu_wr = 0.3                                                    # (used by Polach's law only)
+    Q_0 = (m + 2 * m1 + 4 * m_b + 4 * m_K) * g / 8                 # static wheel load
 for imj in IMJ:
     i, mm, j = imj
     n = "%d%d%d" % imj
@@ -204,12 +226,28 @@ for imj in IMJ:
     u_x, u_y, u_z = wheelset[im].point(0, sgn(j) * b_0, r).displacement  # wheel-rail contact
     lat = u_y - y_p[imj]                                   # contact point relative to the rail
     Delta_p = lat - eta_y[imj]                             # eq. (6)
-    r_imj = sgn(j) * gamma * Delta_p                       # rolling-radius change f(Delta_p)
+    side = "right" if j == 2 else "left"
+    if PROFILES:                                           # the table's rolling radius of this wheel
+        r_imj = CONTACT.delta_radius(side, Delta_p)
+    else:
+        r_imj = sgn(j) * gamma * Delta_p                   # rolling-radius change f(Delta_p)
     z_p = u_z + r_imj - eta_z[imj]                         # rail deflection under the wheel
     model.element(f"tz_{n}", z_p, stiffness=D_1z, damping=chi * D_1z)     # eqs. (5), (9)
     model.element(f"ty_{n}", y_p[imj], stiffness=D_1y, damping=chi * D_1y)
     eps_x = u_x.diff(t) / V - r_imj / r                    # eq. (10)
     eps_y = lat.diff(t) / V - psi_W[im]
+    if PROFILES:
+        # Kalker's linear creep with the paper's F_0 (Polach's law would make the massless rails'
+        # half-DOF equations nonlinear in their rates); the normal force's lateral part
+        # -(-1)^j Q tan(delta) is the gravitational stiffness and, at 70 degrees, the flange force
+        Q = Q_0 + D_1z * z_p + chi * D_1z * z_p.diff(t)    # the vertical load: static + the tz force
+        fw = CONTACT.wheel_forces(side, Delta_p, Q, eps_x, eps_y, f11=F_0, f22=F_0, mu=mu_wr, law="kalker")
+        model.load(f"X_{n}", along=u_x, force=fw["Fx"])
+        model.load(f"Y_{n}", along=lat, force=fw["Y"])
+        if im == (1, 1):
+            model.output(f"YQ_{n}", fw["YQ"])               # derailment quotient of the leading wheels
+            model.output(f"Yn_{n}", fw["Yn"])
+        continue
     model.load(f"X_{n}", along=u_x, force=-F_0 * eps_x)   # u_x = -(-1)^j b_0 psi_K: spin cancels x
     model.load(f"Y_{n}", along=lat, force=-F_0 * eps_y)
     # flange of wheel imj against its rail: the right wheel (j = 2) when Delta_p > delta_fl, the
@@ -226,9 +264,12 @@ model.output("Delta_psi1", psi_K - psi_b[1])
 model.output("theta_K", theta_K)
 model.output("psi_K", psi_K)
 model.output("S_Bz111", model.force_of("tz_111"))
-for n in ("111", "112"):                                    # flange forces, leading wheelset
-    model.output(f"S_fl{n}", model.force_of(f"fl_{n}"))
-model.output("d_fl111", model.elements["fl_111"].deflection)  # wheel 111 towards its rail (m)
+if not PROFILES:
+    for n in ("111", "112"):                                # flange forces, leading wheelset
+        model.output(f"S_fl{n}", model.force_of(f"fl_{n}"))
+    model.output("d_fl111", model.elements["fl_111"].deflection)  # wheel 111 towards its rail (m)
+else:
+    model.output("d_fl111", -(y_W[(1, 1)] - y_p[(1, 1, 1)] - eta_y[(1, 1, 1)]))  # wheel 111 towards its rail (m)
 car.acceleration_output("acc_z_body", None, "z")
 car.acceleration_output("acc_y_body", None, "y")
 car.acceleration_output("acc_z_body_1", plate[1], "z")      # above bogie 1 (centre plate)

@@ -157,6 +157,8 @@ class _SymengineOps(_SympyOps):
     def rebuild(self, e, args):  # noqa: D102
         if isinstance(e, _se.Piecewise):
             return _se.Piecewise(*zip(args[::2], args[1::2]))
+        if type(e).__name__ == "PyFunction":  # a sympy function symengine wraps (e.g. a contact table)
+            return _se.sympify(e._sympy_().func(*[sp.sympify(a) for a in args]))
         return type(e)(*args)
 
     def is_addmul(self, e) -> bool:  # noqa: D102
