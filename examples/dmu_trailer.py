@@ -64,7 +64,24 @@ def leaf_spring_stiffness(EI: float, L: float, k_ty: float) -> float:
     return 1.0 / ((L ** 3 / 3.0 - L ** 4 * k_ty / (4.0 * (L * k_ty + EI))) / EI)
 
 
-model = Model("dmu_trailer")
+# wheel-rail contact: "conicity" (default: lam and a flange clearance) or "profiles" (S1002 on
+# UIC60 1:40 contact tables, docs/wheel_rail.md); examples/dmu_trailer_profiles.py runs this file
+# with WHEEL_RAIL = "profiles".
+WHEEL_RAIL = globals().get("WHEEL_RAIL", "conicity")
+if WHEEL_RAIL not in ("conicity", "profiles"):
+    raise ValueError(f"WHEEL_RAIL must be 'conicity' or 'profiles', got {WHEEL_RAIL!r}")
+PROFILES = WHEEL_RAIL == "profiles"
+if PROFILES:
+    from lagrange_gen import track
+    from lagrange_gen.track.wheel_rail import data_file
+    from lagrange_gen.track.wheel_rail.model_contact import ProfileContact
+
+    _geo = track.ContactGeometry(track.WheelProfile.read(data_file("MBench_S1002_v3.prw")),
+                                 track.RailProfile.read(data_file("MBench_UIC60_v3.prr")),
+                                 gauge=1.435, gauge_height=0.014, flange_back=1.360, wheel_radius=0.43)
+    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5))
+
+model = Model("dmu_trailer_profiles" if PROFILES else "dmu_trailer")
 t = model.t
 P = model.parameter
 g = P("g", G, unit="m/s**2")
@@ -157,18 +174,33 @@ for j, (ws, bogie) in enumerate(zip(wheelsets, (bogies[0], bogies[0], bogies[1],
     psi = ws.angle("yaw")
     for s, sy in (("l", 1), ("r", -1)):
         cp = ws.point(0, sy * b0, -r0)
-        # penetration: rail top - contact point + cone (larger radius on the side the wheelset moves to)
-        pen = zr[s] - cp.displacement[2] + sy * lam * y_rel
+        side = "left" if s == "l" else "right"
+        # rolling-radius change: the cone (larger radius on the side the wheelset moves to), or the
+        # table's, at the displacement toward the right rail (-y_rel: this model's y points left)
+        dr = CONTACT.delta_radius(side, -y_rel) if PROFILES else sy * lam * y_rel
+        pen = zr[s] - cp.displacement[2] + dr                       # penetration: rail top - contact point
         model.element(f"tz{j}{s}", deflection=pen, stiffness=k_tz, damping=c_tz,
                       force=lambda dd, v: Q0)
-        xi_x = cp.velocity[0] / V - sy * lam * y_rel / r0           # longitudinal creepage
+        xi_x = cp.velocity[0] / V - dr / r0                         # longitudinal creepage
         xi_y = cp.velocity[1] / V - psi                             # lateral creepage
+        if PROFILES:
+            # Polach at the normal load Q / cos(delta); the normal force's lateral part (gravitational
+            # stiffness, flange force) from the contact angle; forces toward the right rail, so -Y here
+            Q = Q0 + k_tz * pen + c_tz * pen.diff(t)
+            fw = CONTACT.wheel_forces(side, -y_rel, Q, xi_x, -xi_y, f11=f11, f22=f22, mu=mu)
+            model.load(f"cx{j}{s}", along=cp.displacement[0], force=fw["Fx"])
+            model.load(f"cy{j}{s}", along=cp.displacement[1], force=-fw["Y"])
+            model.output(f"fy{j}{s}", -fw["Y"])
+            if j == 1:
+                model.output(f"YQ{j}{s}", fw["YQ"])
+            continue
         Fx = polach_force(xi_x, Q0, mu, f11)
         Fy = polach_force(xi_y, Q0, mu, f22)
         model.load(f"cx{j}{s}", along=cp.displacement[0], force=-Fx)
         model.load(f"cy{j}{s}", along=cp.displacement[1], force=-Fy)
         model.output(f"fy{j}{s}", -Fy)
-    model.element(f"flange{j}", deflection=y_rel, force=flange)
+    if not PROFILES:
+        model.element(f"flange{j}", deflection=y_rel, force=flange)
 
 # ---- APU: vertical unbalance force on the car body
 apu = at(car, x_apu, 0, H_C)

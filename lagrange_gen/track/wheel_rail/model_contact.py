@@ -30,6 +30,7 @@ the wheel is ``Y/Q = -s (Y_n + F_y) / Q`` (positive for a flanging wheel; Nadal'
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from typing import Any
 
@@ -139,7 +140,8 @@ class ProfileContact:
             c = np.column_stack([c[:, 1], 2 * c[:, 2], 3 * c[:, 3], np.zeros(len(ps))])
         owner = self
         n = len(ps)
-        tag = f"{abs(hash((quantity, x.tobytes(), c.tobytes()))) % 10**10:010d}"
+        # a name fixed by the data (not Python's per-process hash): the build cache key stays stable
+        tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes()).hexdigest()[:10]
         xs = ", ".join(repr(float(v)) for v in x)
         cs = ", ".join(repr(float(v)) for v in c.ravel())
 
