@@ -3,8 +3,9 @@
 For both versions of ``examples/freight_18_9996.py`` (conicity: the default; profiles:
 ``examples/freight_18_9996_profiles.py``): the build, the linear critical speed (library
 ``critical_speed`` about the static equilibrium), the nonlinear (ramp-down) critical speed, the
-cost of one right-hand-side call at a displaced state, the wall time of the README's 10 s run at
-100 km/h over track, and the leading wheel's largest Y/Q on that run (profiles).
+cost of one right-hand-side call at a displaced state, the wall time and the integrator's step
+counts of the README's 10 s run at 100 km/h over track, and the leading wheel's largest Y/Q on
+that run (profiles).
 
 Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--out FILE]``.
 """
@@ -63,6 +64,7 @@ def one(name: str, ramp: bool) -> dict:
         row = fr.run_speed(system, 100.0, duration=10.0, settle=1.0)
         walls.append(row["wall"])
     out["run10s_wall_s"] = round(min(walls), 3)
+    out["run10s_stats"] = {k: int(row["stats"][k]) for k in ("nsteps", "nrejected", "nfev")}
     if name == "profiles":
         res = row.get("result")
         if res is not None and "YQ_111" in res.outputs:
