@@ -6,6 +6,10 @@ flange back 1360 mm, r0 = 430 mm), Polach's creep at the normal load ``Q / cos(d
 lateral part of the normal force (the gravitational stiffness and the flange force) from the
 contact angle instead of the flange clearance spring.  Outputs ``YQ1l``, ``YQ1r`` (the leading
 wheelset's derailment quotients).  docs/wheel_rail.md.
+
+NOT VALIDATED: its linearisation is unstable already at 36 km/h (a +25 1/s lateral mode of the
+trailing wheelsets and bogies) for a reason not yet found (docs/wheel_rail.md, section 6); do not
+use its results.
 """
 import runpy
 from pathlib import Path
