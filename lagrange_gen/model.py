@@ -9,7 +9,6 @@ mistake is reported at the line of the model file that made it.
 from __future__ import annotations
 
 import keyword
-import math
 import re
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -20,10 +19,11 @@ from sympy.core.function import AppliedUndef
 
 from .errors import ModelError
 from .numbers import check_finite_expr, finite
-from .params import law_requirements
+from .params import law_requirements, warn_negative_damping
+from .params import si_bounds as _si_bounds
 from .quadratic import QuadraticForm, parse_matrix
 from .symbolic import dependence
-from .units import same_dimension, si_factor
+from .units import si_factor
 
 __all__ = ["Model", "Element", "Load", "Parameter", "ElementForce", "check_name", "MAX_MODEL_NAME"]
 
@@ -285,53 +285,13 @@ class Model:
                 except ModelError as exc:
                     raise ModelError(f"parameter {name!r}: {exc}") from None
             val = finite(val * factor, f"parameter {name!r}: default value {value!r} {unit or ''}".rstrip())
-            si_bounds = None if bounds is None else self._si_bounds(name, bounds, unit, factor, val)
+            si_bounds = None if bounds is None else _si_bounds(name, bounds, unit, factor, val)
         except ModelError:
             del self._names[name]
             raise
         sym = sp.Symbol(name)
         self._params[name] = Parameter(sym, val, unit, bool(free), si_bounds, description)
         return sym
-
-    @staticmethod
-    def _si_bounds(name: str, bounds, unit: str | None, factor: float, value: float) -> tuple[float, float]:
-        """Bounds in SI: plain numbers are in the parameter's unit, ``(number, unit)`` pairs in their own."""
-        shape = "two bounds (low, high), each a number in the unit of the value or a pair (number, unit)"
-        if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2:
-            raise ModelError(f"parameter {name!r}: bounds must be two numbers (low, high), got {bounds!r}; give {shape}")
-        out = []
-        for side, b in zip(("low", "high"), bounds):
-            if isinstance(b, tuple):
-                if len(b) != 2 or not isinstance(b[1], str):
-                    raise ModelError(f"parameter {name!r}: {side} bound {b!r} is not a pair (number, unit); give {shape}")
-                num, bunit = b
-                try:
-                    bfactor = si_factor(bunit)
-                except ModelError as exc:
-                    raise ModelError(f"parameter {name!r}, {side} bound: {exc}") from None
-                if unit is not None and not same_dimension(unit, bunit):
-                    raise ModelError(
-                        f"parameter {name!r}: the {side} bound's unit {bunit!r} is not a unit of the same "
-                        f"quantity as the value's unit {unit!r}"
-                    )
-            else:
-                num, bfactor = b, factor
-            try:
-                x = float(num) * bfactor
-            except (TypeError, ValueError):
-                raise ModelError(f"parameter {name!r}: bounds must be two numbers (low, high), got {bounds!r}; give {shape}") from None
-            if math.isnan(x):
-                raise ModelError(f"parameter {name!r}: the {side} bound is NaN")
-            out.append(x)
-        lo, hi = out
-        if not lo < hi:
-            raise ModelError(f"parameter {name!r}: bounds ({lo:g}, {hi:g}) in SI are inverted or empty; give (low, high) with low < high")
-        if not lo <= value <= hi:
-            raise ModelError(
-                f"parameter {name!r}: default {value:g} (SI) lies outside its bounds ({lo:g}, {hi:g}) (SI)"
-                + (f"; bounds given as plain numbers are in the value's unit {unit!r}, like the value" if unit else "")
-            )
-        return (lo, hi)
 
     def parameters(self, **values) -> tuple[sp.Symbol, ...]:
         """Declare several parameters ``name=value`` or ``name=(value, unit)``.
@@ -622,6 +582,8 @@ class Model:
         except ModelError:
             del self._names[name]
             raise
+        if c is not None:
+            warn_negative_damping(name, c, {p.symbol: sp.Float(p.value) for p in self._params.values()})
         self.elements[name] = Element(name, d, k, c, law, args)
         if force is not None:
             self.requirements.extend(needs)

@@ -12,6 +12,7 @@ given as a parameter (``PolachCreep(Q=Q_w)``, :meth:`lagrange_gen.components.For
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -19,8 +20,10 @@ import numpy as np
 
 from .errors import ModelError
 from .numbers import finite
+from .units import same_dimension, si_factor
 
-__all__ = ["parameter_vector", "ParameterRules", "rules_of", "law_requirements", "time_limit_exceeded"]
+__all__ = ["parameter_vector", "ParameterRules", "rules_of", "law_requirements", "time_limit_exceeded", "si_bounds",
+           "warn_negative_damping"]
 
 
 def _key(k: Any) -> str:
@@ -252,3 +255,53 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
     if rules is not None:
         rules.check(names, base, np.array(defaults, dtype=float).reshape(-1), model)
     return base
+
+
+def si_bounds(name: str, bounds, unit: str | None, factor: float, value: float) -> tuple[float, float]:
+    """Bounds in SI: plain numbers are in the parameter's unit, ``(number, unit)`` pairs in their own."""
+    shape = "two bounds (low, high), each a number in the unit of the value or a pair (number, unit)"
+    if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2:
+        raise ModelError(f"parameter {name!r}: bounds must be two numbers (low, high), got {bounds!r}; give {shape}")
+    out = []
+    for side, b in zip(("low", "high"), bounds):
+        if isinstance(b, tuple):
+            if len(b) != 2 or not isinstance(b[1], str):
+                raise ModelError(f"parameter {name!r}: {side} bound {b!r} is not a pair (number, unit); give {shape}")
+            num, bunit = b
+            try:
+                bfactor = si_factor(bunit)
+            except ModelError as exc:
+                raise ModelError(f"parameter {name!r}, {side} bound: {exc}") from None
+            if unit is not None and not same_dimension(unit, bunit):
+                raise ModelError(
+                    f"parameter {name!r}: the {side} bound's unit {bunit!r} is not a unit of the same "
+                    f"quantity as the value's unit {unit!r}"
+                )
+        else:
+            num, bfactor = b, factor
+        try:
+            x = float(num) * bfactor
+        except (TypeError, ValueError):
+            raise ModelError(f"parameter {name!r}: bounds must be two numbers (low, high), got {bounds!r}; give {shape}") from None
+        if math.isnan(x):
+            raise ModelError(f"parameter {name!r}: the {side} bound is NaN")
+        out.append(x)
+    lo, hi = out
+    if not lo < hi:
+        raise ModelError(f"parameter {name!r}: bounds ({lo:g}, {hi:g}) in SI are inverted or empty; give (low, high) with low < high")
+    if not lo <= value <= hi:
+        raise ModelError(
+            f"parameter {name!r}: default {value:g} (SI) lies outside its bounds ({lo:g}, {hi:g}) (SI)"
+            + (f"; bounds given as plain numbers are in the value's unit {unit!r}, like the value" if unit else "")
+        )
+    return (lo, hi)
+
+
+def warn_negative_damping(element: str, damping: Any, defaults: Mapping) -> None:
+    """Warn when an element's linear damping is negative at the parameter defaults (it feeds energy in)."""
+    import warnings
+
+    cv = damping.xreplace(dict(defaults))
+    if cv.is_number and cv.is_real and float(cv) < 0:
+        warnings.warn(f"element {element!r}: the damping {damping} is negative ({float(cv):g} at the parameter "
+                      f"defaults): it feeds energy into the motion instead of dissipating it", stacklevel=3)

@@ -131,3 +131,10 @@ def test_negative_damper_slopes_are_refused_unless_asked():
         lg.components.PiecewiseLinearDamper(**table)
     law = lg.components.PiecewiseLinearDamper(**table, negative_slopes=True)
     assert law.slopes[1] == -1000.0
+
+
+def test_a_negative_element_damping_is_warned_about():
+    m, k, c, x, y = _pair()
+    with pytest.warns(UserWarning, match=r"element 'd': the damping -c is negative \(-2 at the parameter defaults\): "
+                                         r"it feeds energy into the motion"):
+        m.element("d", deflection=x, damping=-c)

@@ -31,6 +31,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelError
+from ..numbers import finite
 from ._validation import TrackError
 from .rail import ModalRail, _param
 
@@ -42,12 +43,10 @@ def linearised_hertz_stiffness(C_H: float, load: float) -> float:
 
     It is the tangent ``dF/d delta`` of ``F = C_H delta^(3/2)`` at ``F = P0``.
     """
-    try:
-        c, p = float(C_H), float(load)
-    except (TypeError, ValueError):
-        raise TrackError(f"linearised_hertz_stiffness: C_H and load must be numbers, got {C_H!r}, {load!r}") from None
-    if not (c > 0 and p > 0 and math.isfinite(c) and math.isfinite(p)):
-        raise TrackError(f"linearised_hertz_stiffness: C_H and load must be finite and > 0, got C_H={c!r}, load={p!r}")
+    c = finite(C_H, "linearised_hertz_stiffness: C_H", TrackError)
+    p = finite(load, "linearised_hertz_stiffness: load", TrackError)
+    if not (c > 0 and p > 0):
+        raise TrackError(f"linearised_hertz_stiffness: C_H and load must be > 0, got C_H={c!r}, load={p!r}")
     return 1.5 * c ** (2.0 / 3.0) * p ** (1.0 / 3.0)
 
 
@@ -62,12 +61,9 @@ class OneSidedLinear:
 
     def __init__(self, k: Any) -> None:
         if not isinstance(k, sp.Basic):
-            try:
-                kv = float(k)
-            except (TypeError, ValueError):
-                raise TrackError(f"OneSidedLinear: k must be a number (N/m), got {k!r}") from None
-            if not (kv > 0 and math.isfinite(kv)):
-                raise TrackError(f"OneSidedLinear: k must be finite and > 0, got {kv!r}")
+            kv = finite(k, "OneSidedLinear: k (N/m)", TrackError)
+            if not kv > 0:
+                raise TrackError(f"OneSidedLinear: k must be > 0, got {kv!r}")
             k = kv
         self.k = k
 
@@ -114,12 +110,9 @@ class MovingContact:
         self.rail = rail
         self.x0 = rail.check_point(x0, f"contact {name!r} start position x0")
         if not isinstance(speed, sp.Basic):
-            try:
-                sv = float(speed)
-            except (TypeError, ValueError):
-                raise TrackError(f"contact {name!r}: speed must be a number (m/s) or a parameter, got {speed!r}") from None
-            if not math.isfinite(sv) or sv < 0:
-                raise TrackError(f"contact {name!r}: speed V must be finite and >= 0 m/s (the vehicle runs towards +x), got {sv!r}")
+            sv = finite(speed, f"contact {name!r}: speed V (m/s, or a parameter)", TrackError)
+            if sv < 0:
+                raise TrackError(f"contact {name!r}: speed V must be >= 0 m/s (the vehicle runs towards +x), got {sv!r}")
             speed = sv
         self.speed = speed
         if law is None or not callable(law):
