@@ -99,8 +99,10 @@ def test_a_damaged_unit_store_is_recomputed_and_bad_units_still_fail(units_store
     path = u._store_path()
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"mm": {"factor": "wrong"}, "kN": {"factor": 1.0}}))
-    assert u.si_factor("mm") == pytest.approx(1e-3)
-    assert u.si_factor("kN") == pytest.approx(1e3)
+    with pytest.warns(UserWarning, match="held a bad record for 'mm'"):   # named, not used (issue 23 item 13)
+        assert u.si_factor("mm") == pytest.approx(1e-3)
+    with pytest.warns(UserWarning, match="held a bad record for 'kN'"):
+        assert u.si_factor("kN") == pytest.approx(1e3)
     path.write_text("{not json")
     u._forget()
     assert u.si_factor("kN/mm") == pytest.approx(1e6)
