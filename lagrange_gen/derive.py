@@ -157,7 +157,8 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
         check_mass = bool(getattr(model, "check_mass", True))
     eom = classify_massless(eom, check_mass=check_mass)
     if not eom.q:
-        gone = ", ".join(getattr(r.coordinate.func, '__name__', str(r.coordinate)) for r in eom.removed if r.reason != "constraint")
+        gone = ", ".join(repr(getattr(r.coordinate.func, '__name__', str(r.coordinate))) for r in eom.removed
+                         if r.reason != "constraint")
         why = ("it has no kinetic energy (model.kinetic_energy is 0) and no damping"
                if model.kinetic_energy == 0 else "no coordinate has inertia or damping")
         raise DerivationError(

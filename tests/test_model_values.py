@@ -101,7 +101,7 @@ def test_a_model_with_elements_and_no_kinetic_energy_is_refused():
     x = m.coordinates("x")
     m.element("s", deflection=x, stiffness=k)
     with pytest.raises(ModelError, match=r"model 'nokin' has no equation of motion left: it has no kinetic energy "
-                                         r"\(model.kinetic_energy is 0\) and no damping, so every coordinate \(x\)"):
+                                         r"\(model.kinetic_energy is 0\) and no damping, so every coordinate \('x'\)"):
         lg.derive(m)
 
 
