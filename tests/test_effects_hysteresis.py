@@ -145,3 +145,27 @@ def test_jenkins_found_at_its_element_and_augmented_file_reproduces_it(base, tmp
     assert ew.mass == eo.mass and list(ew.forcing) == list(eo.forcing) and ew.outputs == eo.outputs
     assert ew.parameter_vector() == pytest.approx(eo.parameter_vector(), rel=1e-12)
     assert math.isclose(written.parameter_info["spring_jenkins_stiffness"].value, rep["effects"][0]["params"]["stiffness"])
+
+
+def test_a_measured_force_has_no_delay_of_its_own(tmp_path):
+    """``input_delay`` acts only where a rig can deliver an input late: a kinematic input, or one the
+    model names in ``model.input_delays``; the force of a force-driven rig is neither (issue 22: a
+    hysteretic force-driven record got an ``input_delay`` of its own)."""
+    from lagrange_gen.identify.effects.superset import delayable_inputs
+
+    assert delayable_inputs(lg.load_model(model_file(tmp_path))) == []
+    assert delayable_inputs(lg.load_model(model_file(tmp_path, delayable=True))) == ["u"]
+    src = '''from lagrange_gen import Model
+model = Model("lg_base_input")
+t = model.t
+m, k = model.parameters(m=1.0, k=100.0)
+x = model.coordinate("x")
+w, f = model.inputs("w f")
+model.kinetic_energy = m*x.diff(t)**2/2
+model.element("spring", deflection=x - w, stiffness=k)
+model.load("push", along=x, force=f)
+model.output("pos", x)
+'''
+    p = tmp_path / "base.py"
+    p.write_text(src)
+    assert delayable_inputs(lg.load_model(p)) == ["w"]

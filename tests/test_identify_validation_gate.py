@@ -1,8 +1,9 @@
 """Candidates judged on validation records (issue 22 item 4): the ``generalises`` gate and partial generalisation.
 
-A load that acted during the training record only (a disturbance that does not repeat: a harmonic
-load of 1.5 N at 7.3 Hz on the force-driven mass) is found without validation records; with a
-validation record that lacks it the refit does not lower the validation error and is rejected.
+A load that acted during the training record only (a disturbance that does not repeat: a constant
+load of 2 N on the force-driven mass, 20 % of the drive's standard deviation) is found without
+validation records; with a validation record that lacks it the refit does not lower the validation
+error and is rejected.
 An effect that lowers the validation error by less than half of its training gain is kept and
 reported as generalising only partly.
 """
@@ -55,16 +56,15 @@ def test_judge_on_validation_records():
     assert judge(nothing) == (True, "")
 
 
-def _record(mp, path, seed, harmonic: float):
+def _record(mp, path, seed, load: float):
     t = np.arange(2000) * 0.005
     rng = np.random.default_rng(seed)
     b, a = butter(2, 2 * 6.0 * 0.005)
     u = lfilter(b, a, rng.standard_normal(t.size))
     u *= 10.0 / np.std(u)
     m = lg.load_model(mp)
-    if harmonic:
-        attach(m, Candidate("harmonic_force", ("x",), {"frequency": 7.3}, label="x_dist"),
-               {"a": 0.0, "b": harmonic, "frequency": 7.3})
+    if load:
+        attach(m, Candidate("constant_force", ("x",), {}, label="x_dist"), {"force": load})
     r = lg.simulate(lg.build(lg.derive(m)), t, {"u": u}, params=TRUE, rtol=1e-9, atol=1e-12)
     cols = {"t": t, "u": u}
     for c in ("pos", "vel"):
@@ -76,14 +76,14 @@ def _record(mp, path, seed, harmonic: float):
 @pytest.mark.slow
 def test_a_load_of_the_training_record_only_is_rejected_on_validation(tmp_path):
     mp = model_file(tmp_path)
-    train = _record(mp, tmp_path / "train.csv", 1, 1.5)
+    train = _record(mp, tmp_path / "train.csv", 1, 2.0)
     test = _record(mp, tmp_path / "test.csv", 2, 0.0)
     o = identify(str(mp), [str(train)], log=lambda m: None, max_effects=1)
-    assert [(s.scored.cand.kind, s.scored.cand.site) for s in o.steps] == [("harmonic_force", "x")]
+    assert [(s.scored.cand.kind, s.scored.cand.site) for s in o.steps] == [("constant_force", "x")]
     o = identify(str(mp), [str(train)], validate=[str(test)], log=lambda m: None, max_effects=1)
     assert not o.steps
     rep = json.loads((write_report(o, tmp_path / "fit") / "report.json").read_text())
     assert rep["effects"] == [] or all(e["kind"] == "intersample" for e in rep["effects"])
-    harm = [s for s in o.ranking if s.cand.kind == "harmonic_force"]
-    gates = harm[0].refit["gates"]
+    load = [s for s in o.ranking if s.cand.kind == "constant_force"]
+    gates = load[0].refit["gates"]
     assert gates[-1][0] == "generalises" and not gates[-1][1], gates

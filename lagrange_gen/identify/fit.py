@@ -25,7 +25,7 @@ from ..derive import derive
 from ..errors import DataError, LagrangeGenError, ModelError
 from ..model import Model
 from .data import Record
-from .effects import Candidate, Superset
+from .effects import KINDS, Candidate, Superset
 from .sim import Simulator, TrialInputs
 
 __all__ = ["Setup", "FitResult", "fit"]
@@ -147,6 +147,46 @@ class Setup:
         b.update(bounds or {})
         return Setup(self.model, self.sim, self.records, self.channels, self.free + new, signs, self.trials,
                      self.scales, self.superset, self.effects + [cand], b)
+
+    def estimated_states(self) -> np.ndarray:
+        """Indices of the state vector whose initial value the fit estimates.
+
+        Every state of the model, except those of the superset's switched-off effects (a flexible
+        mode's coordinate, a hysteresis variable at an element where no effect is on): they do not
+        change the outputs, so their initial values are no estimates, and leaving them out keeps
+        the batch of the Jacobian (one simulation column per estimated quantity) to the live ones.
+        """
+        sim = self.sim
+        if self.superset is None:
+            return np.arange(sim.nx)
+        active = {(c.kind, s) for c in self.effects for s in c.sites}
+        off = {n for n, owner in self.superset.state_coords().items() if owner not in active}
+        if not off:
+            return np.arange(sim.nx)
+        keep = [j for j, n in enumerate(sim.coord_names) if n not in off]
+        keep += [sim.n + i for i, j in enumerate(sim.f_idx) if sim.coord_names[j] not in off]
+        return np.array(keep, dtype=int)
+
+    def neutral_states(self, est: np.ndarray) -> list[tuple[int, int]]:
+        """``(state index, element signal index)`` of the element kinds' internal states not in ``est``.
+
+        Such a state (of an effect switched off) is given its element's deflection at the start of
+        each record: the kinds' force ``a (s - d)`` then starts at zero when the effect is switched on
+        in a refit that starts from this fit (an arbitrary start would be a spurious initial force).
+        """
+        sup = self.superset
+        if sup is None:
+            return []
+        sim, live = self.sim, set(int(i) for i in est)
+        out = []
+        for n, (kind, site) in sup.state_coords().items():
+            if KINDS[kind].acts != "element" or n not in sim.coord_names:
+                continue
+            j = sim.coord_names.index(n)
+            el = f"{sup.prefix}_{site}"
+            if j not in live and el in sim.element_names:
+                out.append((j, sim.element_names.index(el)))
+        return out
 
     def param_values(self, vals: dict) -> dict:
         """All model parameter values: defaults, then ``vals`` (free names), then the active effects."""
@@ -284,8 +324,8 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
     start : dict, optional
         Starting values by name (defaults: the model's).
     estimate_x0 : bool
-        Estimate each record's initial state; otherwise start from the static
-        equilibrium under the first input samples.
+        Estimate each record's initial state (its live part, :meth:`Setup.estimated_states`);
+        otherwise start from the static equilibrium under the first input samples.
     max_nfev : int
         Function evaluation budget of the optimiser.
     x0_start : list of ndarray, optional
@@ -302,7 +342,10 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
     if x0_start is None:
         x0_start = [sim.equilibrium(trial, p0) for trial in setup.trials]
     xsc = []
-    nx = sim.nx if estimate_x0 else 0
+    est = setup.estimated_states() if estimate_x0 else np.zeros(0, dtype=int)
+    nx = int(est.size)  # initial states estimated per record
+    x0_start = [np.array(x, dtype=float) for x in x0_start]
+    neutral = setup.neutral_states(est)
     if estimate_x0:
         for k, trial in enumerate(setup.trials):
             o = sim.simulate_batch(trial, p0[:, None], x0_start[k][:, None])
@@ -311,13 +354,18 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
                 warnings.simplefilter("ignore", RuntimeWarning)
                 s = np.nanstd(st, axis=1)
             s = np.where(np.isfinite(s) & (s > 0), s, 1e-6)
-            xsc.append(s)
+            xsc.append(s[est])
     nt = len(setup.trials)
 
     def unpack(z):
         vals = {n: t.value(zz) for n, t, zz in zip(setup.free, tr, z[:nth])}
         p = setup.vector({**start, **vals})
-        x0s = [x0_start[k] + (xsc[k] * z[nth + k * nx: nth + (k + 1) * nx] if nx else 0.0) for k in range(nt)]
+        x0s = []
+        for k in range(nt):
+            x = np.array(x0_start[k], dtype=float)
+            if nx:
+                x[est] += xsc[k] * z[nth + k * nx: nth + (k + 1) * nx]
+            x0s.append(x)
         return vals, p, x0s
 
     cache: dict = {}
@@ -385,6 +433,11 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
         z = z.copy()
         z[dead] = 0.0
         vals, p, x0s = unpack(z)
+    for k in range(nt):  # a switched-off hysteresis state starts at its element's deflection (no output change)
+        for j, el in neutral:
+            d0 = float(sims[k]["d"][el][0]) if "d" in sims[k] else float("nan")
+            if np.isfinite(d0):
+                x0s[k][j] = d0
     se, unident = _standard_errors(setup.free, tr, z, r, J)
     nr, tot = _nrmse(setup, r)
     allp = dict(zip(sim.param_names, p.tolist()))

@@ -192,7 +192,7 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
     # loads act on the independent coordinates
     sup = Superset({n: e.stiffness is not None for n, e in model.elements.items()},
                    [c.func.__name__ for c in eom.q], names, rate_linear, list(model.outputs),
-                   delayable_inputs(model))
+                   [f.func.__name__ for f in model.u], delayable_inputs(model))
     try:
         sup.attach(model)
     except LagrangeGenError as exc:

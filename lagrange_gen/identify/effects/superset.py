@@ -64,12 +64,18 @@ class Superset:
     outputs : list of str, optional
         The declared outputs (sites of the output kinds).
     inputs : list of str, optional
-        The declared inputs (sites of the input kinds).
+        The declared inputs (each gets a delay parameter, read by the simulator).
+    delayable : list of str, optional
+        The inputs where an input kind is a candidate (default: all; see :func:`delayable_inputs`).
     """
 
     def __init__(self, elements: dict, coords: list[str], taken: set, rate_linear: set | None = None,
-                 outputs: list[str] | None = None, inputs: list[str] | None = None) -> None:
+                 outputs: list[str] | None = None, inputs: list[str] | None = None,
+                 delayable: list[str] | None = None) -> None:
         self.inputs = list(inputs or ())
+        #: the inputs where an input kind is a candidate (:func:`delayable_inputs`); every input keeps its
+        #: delay parameter for the simulator (the comparison of a hold with a delay uses it)
+        self.delayable = list(self.inputs if delayable is None else [i for i in self.inputs if i in delayable])
         self.elements = dict(elements)
         self.rate_linear = set(rate_linear or ())
         self.coords = list(coords)
@@ -84,7 +90,7 @@ class Superset:
         if k.acts == "output":
             return list(self.outputs)
         if k.acts == "input":
-            return list(self.inputs)
+            return list(self.delayable)
         return [e for e, stiff in self.elements.items() if (stiff or not k.needs_stiffness)
                 and not (k.nonlinear_in_rate and e in self.rate_linear)]
 
@@ -154,6 +160,20 @@ class Superset:
         b = SourceBuilder()
         self.place(b)
         return b.lines
+
+    def state_coords(self) -> dict[str, tuple[str, str]]:
+        """``{coordinate name: (kind, site)}`` of the coordinates the superset adds (the kinds' states)."""
+        out = {}
+        for kind, k in KINDS.items():
+            if not k.states:
+                continue
+            for site in self.sites(kind):
+                if k.acts == "element":
+                    out.update({f"{self.prefix}_{k.short}_{site}_s{i}": (kind, site) for i in range(k.states)})
+                elif k.acts == "coordinate":
+                    out.update({f"{self.prefix}_{k.short}{slot}_{site}_z{i}": (kind, site)
+                                for slot in range(k.slots) for i in range(k.states)})
+        return out
 
     def delay_params(self) -> dict[str, str]:
         """``{input: superset parameter}`` of the delay of every input (the input kind's parameter)."""
