@@ -145,4 +145,5 @@ def test_flexible_modes_at_two_coordinates_are_independent():
     assert not set(a) & set(b)
     assert sorted(a.values()) == [0.02, 5.0, 9.0] and sorted(b.values()) == [0.04, 2.0, 11.0]
     src = "\n".join(sup.lines())
-    assert src.count("model.coordinate(") == 2 and all(n in src for n in list(a) + list(b))
+    modes = [ln for ln in sup.lines() if ln.startswith("_lg_z_") and "model.coordinate(" in ln]
+    assert len(modes) == 2 and all(n in src for n in list(a) + list(b))  # one mode coordinate per coordinate

@@ -169,8 +169,8 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
     (:meth:`~.effects.Superset.attach`), and the result derived once more: the superset model
     the search compiles.  ``intersample`` (one mode for every input, or None: the model file's)
     is how the inputs are reconstructed between their samples.  Returns ``(model, free names,
-    records, setup, declared names)``: ``model`` is the superset model object (its declared part
-    unchanged), ``declared names`` the names the declared model defines.
+    records, setup)``: ``model`` is the superset model object (its declared part unchanged); the
+    names the declared model defines are ``setup.superset.declared_names``.
     """
     if model is None:
         model = load_model(model_path)
@@ -197,8 +197,9 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
         sup.attach(model)
     except LagrangeGenError as exc:
         raise ModelError(f"attaching the candidate effects to {model.name!r} failed: {exc}") from None
+    sup.declared_names = frozenset(names)
     setup = Setup.create(model, records, free, backend=backend, superset=sup, intersample=modes)
-    return model, free, records, setup, names
+    return model, free, records, setup
 
 
 def polish(st: SearchState, log) -> None:
@@ -610,8 +611,9 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
     from .holdout import intersample_candidate, validation
 
     t_start = time.perf_counter()
-    model, free, records, setup, names = prepare(model_path, data_paths, free, backend, ignore_unknown=ignore_unknown,
-                                                 log=log, intersample=intersample, model=model)
+    model, free, records, setup = prepare(model_path, data_paths, free, backend, ignore_unknown=ignore_unknown, log=log,
+                                          intersample=intersample, model=model)
+    names = setup.superset.declared_names
     log(f"model {model.name}: {setup.sim.n} coordinates, {len(free)} free parameters, back end {setup.sim.backend}; "
         f"{len(records)} record(s), {setup.n_samples} samples, channels {', '.join(setup.channels)}; "
         f"built with every candidate effect switched off ({time.perf_counter() - t_start:.1f} s)")

@@ -52,6 +52,9 @@ class BoucWen(EffectKind):
     params = (ParamSpec("alpha"), ParamSpec("beta_gamma", "+", False), ParamSpec("beta_delta", "any", False))
     evidence = "the residual follows a hysteresis loop of {site}'s deflection (a restoring force with memory)"
     nonlinear_in_rate = True
+    #: a restoring force with memory lives in a spring element; its force a (s - d) keeps the element's
+    #: stiffness k as the initial one (an element without a stiffness, a guide, has friction kinds instead)
+    needs_stiffness = True
     shared = False
     order = 44
 

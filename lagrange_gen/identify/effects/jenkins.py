@@ -48,6 +48,9 @@ class Jenkins(EffectKind):
     evidence = ("the residual follows an elastoplastic loop of {site}'s deflection (a spring that slips at a "
                 "friction force)")
     nonlinear_in_rate = True
+    #: a restoring force with memory lives in a spring element; its force a (s - d) keeps the element's
+    #: stiffness k as the initial one (an element without a stiffness, a guide, has friction kinds instead)
+    needs_stiffness = True
     shared = False
     order = 46
 

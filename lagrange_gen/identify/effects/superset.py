@@ -81,6 +81,8 @@ class Superset:
         self.coords = list(coords)
         self.outputs = list(outputs or ())
         self.prefix = unique_label("lgs", set(taken))
+        #: the names of the declared model (set by the search: the model object then gains the superset's)
+        self.declared_names = frozenset(taken)
 
     def sites(self, kind: str) -> list[str]:
         """Sites where ``kind`` can act (elements, coordinates for loads, or output channels)."""
