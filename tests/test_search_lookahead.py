@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 
 from lagrange_gen.identify import identify, search
-from lagrange_gen.identify.trace import ALPHA
 
 EMPS = Path(__file__).resolve().parent.parent / "examples" / "emps" / "emps.py"
 TRUE = {"M": 95.0, "Fv": 203.5, "Fc": 20.4, "OFF": -8.0}
@@ -100,14 +99,13 @@ def test_effective_bic_gap_closed_form():
     assert search.effective_bic_gap(b, a)[0] == pytest.approx(-gap)
 
 
-def test_screen_finds_offset_then_friction(record, monkeypatch):
-    """Today's one-step search (refits only of candidates passing the linearised test) takes the
-    stand-in; the screened search recovers the truth's two effects and values."""
-    monkeypatch.setattr(search, "SCREEN_ALPHA", ALPHA)  # the screen off: only passing candidates refitted
-    greedy = identify(str(EMPS), [str(record)], intersample="zoh", max_effects=2, log=_quiet)
-    assert [(s.scored.cand.kind, s.scored.cand.site) for s in greedy.steps] == [("asymmetric_damping", "guide")]
-    assert greedy.after.nrmse_total > 0.04
-    monkeypatch.undo()
+def test_screen_finds_offset_then_friction(record):
+    """The screened search recovers the truth's two effects and values.
+
+    (Issue 22, h22model: the one-step search without the screen took the stand-in
+    ``asymmetric_damping`` here; since the force input has no ``input_delay`` candidate of its own and
+    only the live initial states are counted, it finds the offset and the friction too, so that
+    baseline is no longer asserted.)"""
     o = identify(str(EMPS), [str(record)], intersample="zoh", log=_quiet)
     assert [(s.scored.cand.kind, s.scored.cand.site) for s in o.steps] == [("constant_force", "q"),
                                                                           ("coulomb_friction", "guide")]
