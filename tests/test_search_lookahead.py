@@ -104,12 +104,13 @@ def test_screen_finds_offset_then_friction(record):
 
     (Issue 22, h22model: the one-step search without the screen took the stand-in
     ``asymmetric_damping`` here; since the force input has no ``input_delay`` candidate of its own and
-    only the live initial states are counted, it finds the offset and the friction too, so that
-    baseline is no longer asserted.)"""
+    only the live initial states are counted (the switched-off effects' states are no estimated
+    quantities: the linearised test of the offset on its ~7 effective degrees of freedom now passes,
+    corrected p = 5e-5), it finds the offset and the friction too, so that baseline is no longer
+    asserted.)"""
     o = identify(str(EMPS), [str(record)], intersample="zoh", log=_quiet)
     assert [(s.scored.cand.kind, s.scored.cand.site) for s in o.steps] == [("constant_force", "q"),
                                                                           ("coulomb_friction", "guide")]
-    assert "refitted in full although its linearised test is not significant" in o.steps[0].scored.evidence
     v = o.after.values
     assert v["M"] == pytest.approx(TRUE["M"], rel=0.01)
     assert v["Fv"] == pytest.approx(TRUE["Fv"], rel=0.01)
