@@ -49,14 +49,16 @@ class Event:
     relation: int = -1
 
 
+_NO_INPUTS = (np.zeros(0), np.zeros(0), np.zeros(0))
+
+
 def inputs_at(tb: np.ndarray, cf: np.ndarray, nw: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The inputs and their first two derivatives at ``t`` from the run's spline coefficients."""
     if nw == 0:
-        z = np.zeros(0)
-        return z, z, z
+        return _NO_INPUTS
     nseg = tb.size - 1
-    i = int(np.clip(np.searchsorted(tb, t, side="right") - 1, 0, nseg - 1))
-    c = cf.reshape(nseg, nw, 4)[i]
+    i = min(max(int(tb.searchsorted(t, side="right")) - 1, 0), nseg - 1)
+    c = cf[i * nw * 4:(i + 1) * nw * 4].reshape(nw, 4)
     d = t - tb[i]
     w = ((c[:, 0] * d + c[:, 1]) * d + c[:, 2]) * d + c[:, 3]
     wd = (3.0 * c[:, 0] * d + 2.0 * c[:, 1]) * d + c[:, 2]
@@ -134,16 +136,20 @@ class _Friction:
             g = np.asarray(mod.event_values(t, x, q, w, wd, wdd))
         except ArithmeticError:
             return None
-        h = 1e-7 * max(1.0, abs(t))
-        n = self.sys.n
-        vel = np.zeros_like(x)
-        vel[:n] = xd[:n]
-        vel[n:] = xd[n:][:x.size - n]
-        gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t + h)))
-        gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
+        kz = self.kv[Z]
+        if any(modes):  # a slipping candidate: the rates' accelerations (a central difference along the flow)
+            h = 1e-7 * max(1.0, abs(t))
+            n = self.sys.n
+            vel = np.empty_like(x)
+            vel[:n] = xd[:n]
+            vel[n:] = xd[n:][:x.size - n]
+            gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t + h)))
+            gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
+            acc = (gp[kz] - gm[kz]) / (2 * h)
+        else:
+            acc = np.zeros(len(Z))
         ok = np.zeros(len(Z), dtype=bool)
         lz, fz = np.zeros(len(Z)), np.zeros(len(Z))
-        acc = np.array([(gp[self.kv[c]] - gm[self.kv[c]]) / (2 * h) for c in Z])
         for a, (c, m) in enumerate(zip(Z, modes)):
             if m == 0:
                 lz[a] = lam[c]
@@ -322,10 +328,12 @@ class _Friction:
                                       f"{self.cs[c].name!r}: holding it needs a friction force of {lam:.6g} N, beyond "
                                       f"its static limit {fs:.6g} N")
 
-    def at_rest(self, t: float, x: np.ndarray, p: np.ndarray, vtol: float) -> list:
-        """The contacts stuck or slipping with ``|v| <= vtol`` at (t, x)."""
-        w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
-        g = np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))
+    def at_rest(self, t: float, x: np.ndarray, p: np.ndarray, vtol: float, g: np.ndarray | None = None) -> list:
+        """The contacts stuck or slipping with ``|v| <= vtol`` at (t, x) (``g``: the event functions there,
+        if known; the rates do not depend on the modes)."""
+        if g is None:
+            w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+            g = np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))
         return [c for c in range(len(self.cs)) if self.stuck[c] or abs(g[self.kv[c]]) <= vtol]
 
 
@@ -412,7 +420,7 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             switched.append((k, rel.kind(new)))
         if fr is not None:
             hit = sorted({rels[k].contact for k in flipped if rels[k].role})
-            Z = sorted(set(hit) | set(fr.at_rest(float(t_ev), xe, p, vtol)))
+            Z = sorted(set(hit) | set(fr.at_rest(float(t_ev), xe, p, vtol, ge)))
             # the natural switch of each triggered contact: a slipping one sticks, a stuck one slips
             # the way its force pushes (resolve corrects it if inconsistent)
             lam_now = None
