@@ -116,3 +116,17 @@ def test_sign_law_chatter_is_reported_as_an_event_storm():
     s = lg.build(lg.derive(m))
     with pytest.raises(SimulationError, match=r"event storm.*'belt'.*t = 0\.0"):
         lg.simulate(s, np.linspace(0.0, 1.0, 11), y0=[0.0, 0.0])
+
+
+@pytest.mark.slow
+def test_held_inputs_and_events_rk4_agrees_with_dopri5(stop):
+    # zoh input: the gap's law switches at knots (w changes sign), the stop by the motion; rk4's event
+    # state is interpolated on the step's own input segment (not past the jump at its end knot)
+    t = np.linspace(0.0, 0.2, 41)
+    w = np.where(np.arange(t.size) % 3 == 0, 1.0, -1.0)
+    kw = dict(inputs={"w": w}, y0=[0.0, V0], intersample="zoh")
+    a = lg.simulate(stop, t, method="rk4", dt=2e-5, **kw)
+    b = lg.simulate(stop, t, method="dopri5", rtol=1e-11, atol=1e-13, **kw)
+    assert {e.name for e in a.events} == {"stop", "gap"}
+    assert [(e.name, e.kind) for e in a.events] == [(e.name, e.kind) for e in b.events]
+    np.testing.assert_allclose(a.q[0], b.q[0], atol=2e-8)
