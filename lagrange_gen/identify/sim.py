@@ -436,7 +436,9 @@ class Simulator:
                            h: float | None = None, signals: bool = True) -> dict:
         from .. import simulate
 
-        # fixed-step RK4 on the sample grid: deterministic, so finite differences are clean
+        # fixed-step RK4 on the sample grid: deterministic, so finite differences are clean; the laws'
+        # corners evaluated freely (events=False), as the numpy back end does: both back ends give one run,
+        # and no switch costs a return to Python in the thousands of runs of a fit (issue 26)
         dt = float(np.min(np.diff(trial.t))) / sub if h is None else h
 
         B, N, n = P.shape[1], trial.t.size, self.n
@@ -446,7 +448,7 @@ class Simulator:
             params = dict(zip(self.param_names, P[:, b]))
             try:
                 r = simulate(self.system, trial.t, inputs=trial.inputs, params=params, y0=X0[:, b], method="rk4", dt=dt,
-                             intersample={n: trial.mode(n) for n in self.input_names})
+                             intersample={n: trial.mode(n) for n in self.input_names}, events=False)
             except Exception:  # noqa: BLE001 - a failed run is a NaN run for the optimiser
                 continue
             for i, name in enumerate(self.output_names):
