@@ -148,3 +148,16 @@ def sweep(model_or_path, grid=None, run=None, seeds=None, client=None, **kwargs)
 
 
 __all__.append("sweep")
+
+
+def export_fmu(eom, path, **kwargs):
+    """Write the FMI 2.0 FMU (model exchange and co-simulation) of ``eom`` to ``path``; returns the path.
+
+    See :func:`lagrange_gen.fmu.export.export_fmu` (``docs/fmu.md``).
+    """
+    from .fmu.export import export_fmu as _export_fmu
+
+    return _export_fmu(eom, path, **kwargs)
+
+
+__all__.append("export_fmu")

@@ -33,6 +33,7 @@ LAZY_COMMANDS = {
     "critical-speed": ("lagrange_gen.analysis.cli_critical", "linear (and nonlinear) critical speed"),
     "sweep": ("lagrange_gen.sweep_cli", "run a parameter/seed sweep on Dask"),
     "warm": ("lagrange_gen.warm", "compile the shared Cython modules ahead of first use"),
+    "fmu": ("lagrange_gen.fmu.cli", "export an FMI 2.0 FMU (model exchange and co-simulation)"),
 }
 COMMANDS = ("build", "simulate", *LAZY_COMMANDS)
 

@@ -1,0 +1,16 @@
+"""FMI 2.0 export: :func:`export_fmu` (``python -m lagrange_gen fmu MODEL.py [--out FILE.fmu]``).
+
+- :mod:`.description`: the FMU's variables (parameters, inputs and their companion rates
+  ``u_dot``/``u_ddot``, states ``x = [q, q'_f]``, derivatives, outputs) and ``modelDescription.xml``;
+- :mod:`.export`: the archive (C sources, the binary of this platform), cached by content hash;
+- :mod:`.cli`: the ``fmu`` command.
+
+See ``docs/fmu.md``.
+"""
+from __future__ import annotations
+
+from .description import FmuInterface, interface, model_description, needed_rates
+from .export import FMU_EXTRA, export_fmu, fmi_headers, refuse_unmappable
+
+__all__ = ["export_fmu", "interface", "model_description", "needed_rates", "FmuInterface", "fmi_headers",
+           "refuse_unmappable", "FMU_EXTRA"]

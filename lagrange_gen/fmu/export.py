@@ -1,0 +1,218 @@
+"""Export an EOM as an FMI 2.0 FMU (model exchange and co-simulation in one archive).
+
+The archive holds ``modelDescription.xml`` (:mod:`.description`), ``sources/`` (the plain C of the
+expression bodies as the Cython module compiles them, ``lg_setup.c``, ``lg_rhs.c``, ``lg_post.c``
+and ``lg_data.c`` with linear coupling blocks, their header ``lg_body.h``, the FMI wrapper
+``fmu_wrapper.c`` from ``templates/fmu_wrapper.c.j2`` and the integrator core
+``lg_integrator_core.c`` from ``templates/integrator_core.c.j2``) and the binary of this platform
+(``binaries/linux64/<model>.so``).  The FMI headers are FMPy's (``fmpy/c-code/fmi2*.h``), used at
+compile time and not shipped: an importer has its own.  An archive is kept in the build folder's
+``fmu/`` under the content hash of the equations (:func:`~lagrange_gen.codegen.content_key`, the
+key of the Cython modules) and of this package, so a second export of unchanged equations only
+copies it.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+from .._version import __version__
+from ..errors import BuildError, ModelError
+from .description import interface, model_description
+
+__all__ = ["export_fmu", "fmi_headers", "refuse_unmappable", "platform_folder", "FMU_EXTRA"]
+
+#: The extra that installs what the export compiles against: ``pip install 'lagrange_gen[fmu]'``.
+FMU_EXTRA = "fmu"
+
+
+def fmi_headers() -> Path:
+    """The folder of FMPy's FMI 2.0 headers (``fmi2Functions.h`` ...).
+
+    Raises
+    ------
+    BuildError
+        FMPy is not installed (the message names the ``fmu`` extra).
+    """
+    import importlib.util
+
+    spec = importlib.util.find_spec("fmpy")
+    if spec is None or not spec.origin:
+        raise BuildError("exporting an FMU needs the FMI 2.0 headers of FMPy, which is not installed: "
+                         f"pip install 'lagrange_gen[{FMU_EXTRA}]' (or pip install fmpy)")
+    d = Path(spec.origin).parent / "c-code"
+    if not (d / "fmi2Functions.h").is_file():
+        raise BuildError(f"the installed FMPy has no FMI 2.0 headers in {d}; reinstall it: pip install --force-reinstall fmpy")
+    return d
+
+
+def platform_folder() -> str:
+    """The FMI 2.0 name of this platform's binary folder (``linux64``, ``win64``, ``darwin64`` ...)."""
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    system = {"Linux": "linux", "Windows": "win", "Darwin": "darwin"}.get(platform.system())
+    if system is None:
+        raise BuildError(f"FMI 2.0 has no binary folder for the platform {platform.system()!r}")
+    return system + bits
+
+
+def refuse_unmappable(eom) -> None:
+    """Refuse a model whose FMU this export cannot write correctly (never a silently wrong FMU).
+
+    Raises
+    ------
+    ModelError
+        Implicit constraints (multipliers), events or DryFriction contacts: each named.
+    """
+    if getattr(eom, "constraints", None) is not None:
+        names = ", ".join(getattr(eom.constraints, "names", ()) or ()) or "?"
+        raise ModelError(f"model {eom.name!r}: the FMU export does not map implicit constraints (model.constraint / "
+                         f"model.velocity_constraint: {names}) to FMI yet; use explicit constraints "
+                         "(model.constrain) to export it")
+    if getattr(eom, "contacts", ()):
+        raise ModelError(f"model {eom.name!r}: the FMU export does not map DryFriction stick/slip contacts to FMI "
+                         "events yet; use the element's smoothed-friction option to export it")
+    if getattr(eom, "events", ()):
+        raise ModelError(f"model {eom.name!r}: the FMU export does not map events (model.event) to FMI event "
+                         "indicators yet; remove them to export the smooth model")
+
+
+def _package_digest() -> str:
+    h = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    from ..codegen.key import TEMPLATE_DIR
+
+    for f in sorted(here.glob("*.py")) + sorted(Path(TEMPLATE_DIR).glob("fmu_*.j2")) + [Path(TEMPLATE_DIR) / "integrator_core.c.j2"]:
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _compile(src: Path, units: list[str], so: Path, include: Path, sizes: dict[str, int]) -> None:
+    """Compile ``units`` of ``src`` into the shared library ``so`` (gcc/clang; ``$CC`` if set)."""
+    from ..toolchain import EXTRA_COMPILE_ARGS, O0_BODY_LINES, O1_BODY_LINES, HOT_PARTS
+
+    cc = (os.environ.get("CC") or "cc").split()
+    if shutil.which(cc[0]) is None:
+        raise BuildError(f"no C compiler {cc[0]!r} on PATH: install gcc (or set CC) to export an FMU")
+    objs = []
+    for u in units:
+        lines = sizes[u]
+        part = u[3:-2] if u.startswith("lg_") else ""
+        level = [] if part in HOT_PARTS or not part else ["-O0"] if lines > O0_BODY_LINES else ["-O1"] if lines > O1_BODY_LINES else []
+        obj = src / (u[:-2] + ".o")
+        cmd = cc + ["-c", "-fPIC", "-fvisibility=default", *EXTRA_COMPILE_ARGS, *level, f"-I{include}", f"-I{src}",
+                    str(src / u), "-o", str(obj)]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode:
+            raise BuildError(f"compiling {u} of the FMU failed; compiler output:\n{r.stderr.strip()[-4000:]}")
+        objs.append(str(obj))
+    r = subprocess.run(cc + ["-shared", "-o", str(so), *objs, "-lm"], capture_output=True, text=True)
+    if r.returncode:
+        raise BuildError(f"linking the FMU's binary failed; linker output:\n{r.stderr.strip()[-4000:]}")
+
+
+def _write_archive(eom, dest: Path, key: str) -> None:
+    """Generate, compile and zip the FMU of ``eom`` into ``dest`` (a new file)."""
+    from ..codegen import generate, render
+    from ..codegen.emit import BODY_HEADER
+
+    include = fmi_headers()
+    gen = generate(eom, jacobian=False, key=key)
+    spec = gen.spec
+    fi = interface(eom, tuple(spec.layout.state_names), tuple(float(d) for d in spec.names.defaults))
+    guid = "{" + f"{key[:8]}-{key[8:12]}-{key[12:16]}-{key[16:20]}-{key[20:32]}" + "}"
+    banner = f"generated by lagrange_gen {__version__} for the FMU of model {eom.name}; content hash {key}"
+    common = dict(banner=banner, version=__version__, name=eom.name)
+    sources = {BODY_HEADER: gen.c_sources[BODY_HEADER]}
+    units = [u for u in ("lg_setup.c", "lg_rhs.c", "lg_post.c", "lg_data.c") if u in gen.c_sources]
+    for u in units:
+        sources[u] = gen.c_sources[u]
+    sources["lg_integrator_core.c"] = render(spec, "integrator_core.c.j2", prefix="lg", **common)
+    sources["fmu_wrapper.c"] = render(
+        spec, "fmu_wrapper.c.j2", header=BODY_HEADER, guid=guid, nv=len(fi.variables), nxa=max(spec.nx, 1),
+        nwa=max(spec.nw, 1), nya=spec.ny1, npa=max(spec.np, 1),
+        variables=[dict(kind=v.kind, index=v.index) for v in fi.variables],
+        defaults=[repr(float(d)) for d in spec.names.defaults] or ["0.0"], **common)
+    units.append("fmu_wrapper.c")
+    xml = model_description(fi, guid, __version__, time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), tuple(units))
+    with tempfile.TemporaryDirectory(prefix="lagrange_gen_fmu_") as tmp:
+        src = Path(tmp)
+        for name, text in sources.items():
+            (src / name).write_text(text)
+        so = src / f"{fi.identifier}.so"
+        _compile(src, units, so, include, {u: sources[u].count("\n") for u in units})
+        with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", xml)
+            for name, text in sources.items():
+                z.writestr(f"sources/{name}", text)
+            z.write(so, f"binaries/{platform_folder()}/{fi.identifier}.so")
+
+
+def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dict | None = None) -> Path:
+    """Write the FMI 2.0 FMU (model exchange and co-simulation) of ``eom`` to ``path``.
+
+    The FMU's states are ``x = [q, q'_f]`` with ``x' = [q', q''_f]`` of
+    ``M(q) q'' = f(q, q', u, u', u'', t)`` and ``A(q) q'_h = b`` (half DOF, first-order states).
+
+    Parameters
+    ----------
+    eom : EOM
+        The equations (:func:`lagrange_gen.derive`); implicit constraints, events and DryFriction
+        contacts are refused (:func:`refuse_unmappable`).
+    path : str or path-like
+        The ``.fmu`` file to write (atomically; never a folder, nor a file in ``protected``).
+    build_dir : path, optional
+        The build folder whose ``fmu/`` keeps the archive by content hash (default: that of
+        :func:`lagrange_gen.build`).
+    force : bool
+        Regenerate and recompile even if the archive is cached.
+    protected : dict, optional
+        ``{what: path}`` of files that must survive (the CLI passes the model file and its imports).
+
+    Returns
+    -------
+    Path
+        ``path``, absolute.
+
+    Raises
+    ------
+    ModelError
+        A model the FMI mapping cannot express, or a name FMI importers cannot take.
+    OutputPathError
+        ``path`` is a folder, has another extension than ``.fmu``, or is a protected file.
+    BuildError
+        FMPy (its FMI headers) or a C compiler is missing, or the compilation failed.
+    """
+    from ..build import build_dir as _build_dir, fingerprint
+    from ..codegen import content_key
+    from ..eom import EOM
+    from ..safe_write import check_target, write_atomic
+
+    if not isinstance(eom, EOM):
+        raise BuildError(f"export_fmu() takes the EOM from lagrange_gen.derive, got {type(eom).__name__}")
+    out = check_target(path, option="path" if protected is None else "--out", protected=protected,
+                       suffixes={".fmu": "fmu"}, what="the FMU")
+    refuse_unmappable(eom)
+    # names first (cheap, before generation): the state names are the layout's
+    from ..codegen import StateLayout
+
+    lay = StateLayout.from_eom(eom)
+    interface(eom, tuple(lay.state_names), tuple(float(eom.defaults[p]) for p in eom.params))
+    fmi_headers()
+    key = content_key(eom, cse=True, jacobian=False, fingerprint=f"{fingerprint()}\nfmu={_package_digest()}")
+    cache = Path(_build_dir(build_dir)) / "fmu"
+    cached = cache / f"{eom.name}_{key[:12]}.fmu"
+    if force or not cached.is_file():
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BuildError(f"cannot create the FMU cache folder {cache} ({exc.strerror or exc})") from None
+        write_atomic(cached, lambda tmp: _write_archive(eom, tmp, key))
+    return write_atomic(out, lambda tmp: shutil.copyfile(cached, tmp))
