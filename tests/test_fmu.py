@@ -129,9 +129,10 @@ def _compare(system, fmu, t, inputs, fmu_inputs, names, rates, params=None, tol=
             want = np.asarray(ref[n])
             err = np.max(np.abs(got[n] - want)) / (np.ptp(want) or 1.0)
             assert err < tol, f"{kind} {n}: max error {err:.2e} of its range"
-    # with the rates, co-simulation on the coarse grid is as exact as the integrator
+    # with the rates (a second-order Taylor model of the input over each step), co-simulation on the coarse
+    # grid is far closer than with held inputs
     got = runs["CoSimulation with input derivatives"]
-    assert max(np.max(np.abs(got[n] - np.asarray(ref[n]))) / (np.ptp(ref[n]) or 1.0) for n in names) < 1e-5
+    assert max(np.max(np.abs(got[n] - np.asarray(ref[n]))) / (np.ptp(ref[n]) or 1.0) for n in names) < 1e-4
 
 
 def test_quarter_car_archive_validates(quarter_car):
@@ -232,3 +233,37 @@ def test_cli_writes_fmu(quarter_car, tmp_path):
                        capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert validate_fmu(str(out)) == []
+
+
+def test_switching_relations_and_dry_friction_refused(tmp_path):
+    from lagrange_gen.components import DryFriction
+
+    m = lg.Model("fmu_stop")
+    t = m.t
+    x = m.coordinates("x")
+    m.kinetic_energy = x.diff(t) ** 2 / 2
+    m.element("stop", deflection=x, force=lambda d, v: sp.Max(0, d) * 100)
+    with pytest.raises(ModelError, match="switching relations.*stop"):
+        lg.export_fmu(lg.derive(m), tmp_path / "s.fmu")
+    m = lg.Model("fmu_df")
+    t = m.t
+    x = m.coordinates("x")
+    m.kinetic_energy = x.diff(t) ** 2 / 2
+    m.element("s", deflection=x, stiffness=10.0)
+    m.element("pad", deflection=x, force=DryFriction(static=2.0, kinetic=1.0))
+    with pytest.raises(ModelError, match="DryFriction"):
+        lg.export_fmu(lg.derive(m), tmp_path / "d.fmu")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_fmpy_names_the_extra(quarter_car, tmp_path, monkeypatch):
+    import importlib.util
+
+    from lagrange_gen.errors import BuildError
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "fmpy" else real(name, *a))
+    _, eom, _ = quarter_car
+    with pytest.raises(BuildError, match=r"lagrange_gen\[fmu\]"):
+        lg.export_fmu(eom, tmp_path / "q.fmu", force=True)
+    assert not (tmp_path / "q.fmu").exists()

@@ -80,8 +80,10 @@ def refuse_unmappable(eom) -> None:
         raise ModelError(f"model {eom.name!r}: the FMU export does not map DryFriction stick/slip contacts to FMI "
                          "events yet; use the element's smoothed-friction option to export it")
     if getattr(eom, "events", ()):
-        raise ModelError(f"model {eom.name!r}: the FMU export does not map events (model.event) to FMI event "
-                         "indicators yet; remove them to export the smooth model")
+        where = ", ".join(dict.fromkeys(str(getattr(r, "name", "") or "?") for r in eom.events))
+        raise ModelError(f"model {eom.name!r}: the FMU export does not map switching relations (events of "
+                         f"Max/Min/Piecewise/sign laws, in: {where}) to FMI event indicators yet; the compiled "
+                         "modes would stay frozen, so it is refused: write the law smooth to export it")
 
 
 def _package_digest() -> str:
