@@ -267,3 +267,39 @@ def test_missing_fmpy_names_the_extra(quarter_car, tmp_path, monkeypatch):
     with pytest.raises(BuildError, match=r"lagrange_gen\[fmu\]"):
         lg.export_fmu(eom, tmp_path / "q.fmu", force=True)
     assert not (tmp_path / "q.fmu").exists()
+
+
+def test_free_response_from_start_values_and_rebuild_from_sources(quarter_car, tmp_path):
+    """States set as start values, FMPy's default steps (CS: many communication steps, the step carried
+    over); then the archive rebuilt from its own sources (the docs' command) gives the same run."""
+    import os
+    import shutil
+
+    _, eom, fmu = quarter_car
+    system = lg.build(eom)
+    start = {"z_s": 0.01, "z_u_dot": -0.2}
+    runs = {k: simulate_fmu(str(fmu), fmi_type=k, stop_time=2.0, start_values=start, output=["z_s", "z_u"],
+                            relative_tolerance=1e-8) for k in ("ModelExchange", "CoSimulation")}
+    t = runs["CoSimulation"]["time"]
+    ref = lg.simulate(system, t, inputs={"w": np.zeros_like(t)}, y0=[0.01, 0.0, 0.0, -0.2], rtol=1e-10, atol=1e-13)
+    for k, r in runs.items():
+        for n in ("z_s", "z_u"):
+            got = np.interp(t, r["time"], r[n])
+            assert np.max(np.abs(got - ref[n])) < 1e-5 * np.ptp(ref[n]), (k, n)
+    d = tmp_path / "unz"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(d)
+    shutil.rmtree(d / "binaries")
+    (d / "binaries" / "linux64").mkdir(parents=True)
+    src = [str(d / "sources" / f) for f in ("lg_setup.c", "lg_rhs.c", "lg_post.c", "fmu_wrapper.c")]
+    cc = os.environ.get("CC", "cc").split()
+    subprocess.run(cc + ["-O2", "-shared", "-fPIC", f"-I{Path(fmpy.__file__).parent / 'c-code'}", f"-I{d / 'sources'}",
+                         *src, "-o", str(d / "binaries" / "linux64" / "quarter_car.so"), "-lm"], check=True)
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for f in d.rglob("*"):
+            if f.is_file():
+                z.write(f, f.relative_to(d).as_posix())
+    r = simulate_fmu(str(rebuilt), fmi_type="CoSimulation", stop_time=2.0, start_values=start, output=["z_s"],
+                     relative_tolerance=1e-8)
+    assert np.max(np.abs(r["z_s"] - runs["CoSimulation"]["z_s"])) < 1e-12
