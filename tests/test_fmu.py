@@ -111,7 +111,7 @@ def _cs_with_rates(fmu, t, values, rates, names, params):
     return {n: out[:, j] for j, n in enumerate(names)}
 
 
-def _compare(system, fmu, t, inputs, fmu_inputs, names, rates, params=None, tol=5e-3):
+def _compare(system, fmu, t, inputs, fmu_inputs, names, rates, params=None, tol=5e-3, rate_tol=1e-4):
     """lg.simulate against FMPy's model exchange (CVode), FMPy's co-simulation (the FMU's DOPRI5, inputs held
     over a step) and a co-simulation given the input rates; errors relative to each signal's range."""
     ref = lg.simulate(system, t, inputs=inputs, params=params, rtol=1e-9, atol=1e-11)
@@ -132,7 +132,7 @@ def _compare(system, fmu, t, inputs, fmu_inputs, names, rates, params=None, tol=
     # with the rates (a second-order Taylor model of the input over each step), co-simulation on the coarse
     # grid is far closer than with held inputs
     got = runs["CoSimulation with input derivatives"]
-    assert max(np.max(np.abs(got[n] - np.asarray(ref[n]))) / (np.ptp(ref[n]) or 1.0) for n in names) < 1e-4
+    assert max(np.max(np.abs(got[n] - np.asarray(ref[n]))) / (np.ptp(ref[n]) or 1.0) for n in names) < rate_tol
 
 
 def test_quarter_car_archive_validates(quarter_car):
@@ -235,16 +235,35 @@ def test_cli_writes_fmu(quarter_car, tmp_path):
     assert validate_fmu(str(out)) == []
 
 
-def test_switching_relations_and_dry_friction_refused(tmp_path):
-    from lagrange_gen.components import DryFriction
-
+def test_switching_relations_export_as_event_indicators(tmp_path):
+    """A one-sided bump stop (Max law): exported with its event function as an FMI event indicator, the
+    law evaluated as written; both interfaces follow lg.simulate (which locates the switches)."""
     m = lg.Model("fmu_stop")
     t = m.t
+    mass, k, c, ks = m.parameters(mass=1.0, k=400.0, c=2.0, ks=4.0e4)
     x = m.coordinates("x")
-    m.kinetic_energy = x.diff(t) ** 2 / 2
-    m.element("stop", deflection=x, force=lambda d, v: sp.Max(0, d) * 100)
-    with pytest.raises(ModelError, match="switching relations.*stop"):
-        lg.export_fmu(lg.derive(m), tmp_path / "s.fmu")
+    w = m.input("w")
+    m.kinetic_energy = mass * x.diff(t) ** 2 / 2
+    m.element("spring", deflection=x - w, stiffness=k, damping=c)
+    m.element("stop", deflection=x - 0.01, force=lambda d, v: ks * sp.Max(0, d))
+    m.output("f_stop", m.force_of("stop"))
+    eom = lg.derive(m)
+    fmu = lg.export_fmu(eom, tmp_path / "stop.fmu")
+    md = read_model_description(str(fmu), validate=True)
+    assert md.numberOfEventIndicators == 1
+    assert not any(v.name.startswith("lg_mode") for v in md.modelVariables)  # the modes stay internal
+    assert validate_fmu(str(fmu)) == []
+    tt = np.linspace(0.0, 1.0, 501)
+    om = 2 * np.pi * 3.0
+    wv, wd, wdd = 0.02 * np.sin(om * tt), 0.02 * om * np.cos(om * tt), -0.02 * om**2 * np.sin(om * tt)
+    # the stiff stop (4e4 N/m on 1 kg) magnifies the held-input error of FMPy's runs in f_stop: 3 % of its range
+    _compare(lg.build(eom), fmu, tt, {"w": wv}, {"w": wv, "w_dot": wd}, ["x", "f_stop"], {"w": (wd, wdd)},
+             tol=3e-2, rate_tol=1e-3)  # the DOPRI5 core steps over the kink without locating it
+
+
+def test_dry_friction_refused(tmp_path):
+    from lagrange_gen.components import DryFriction
+
     m = lg.Model("fmu_df")
     t = m.t
     x = m.coordinates("x")

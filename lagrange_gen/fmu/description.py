@@ -26,6 +26,8 @@ __all__ = ["Variable", "FmuInterface", "interface", "model_description", "NAME_R
 NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 #: The kinds of variables, as numbered in the C wrapper (``templates/fmu_wrapper.c.j2``).
 KINDS = ("parameter", "input", "input_dot", "input_ddot", "state", "derivative", "output")
+#: The prefixes of the internal mode parameters of switching relations and DryFriction contacts.
+MODE_PREFIXES = ("lg_mode_", "lg_stick_")
 _BASE = {"mass": "kg", "length": "m", "time": "s", "current": "A", "temperature": "K",
          "amount_of_substance": "mol", "luminous_intensity": "cd"}
 
@@ -54,6 +56,7 @@ class FmuInterface:
     units: dict  # unit name -> {base unit: exponent}
     nx: int
     rates: tuple  # (input name, order) of the companion inputs
+    nev: int = 0  # event indicators: the event functions of the switching relations
 
     def of_kind(self, kind: str) -> list[tuple[int, Variable]]:
         """``(1-based index, variable)`` of every variable of ``kind``."""
@@ -98,7 +101,7 @@ def needed_rates(eom) -> dict[str, int]:
     return out
 
 
-def interface(eom, state_names: tuple, defaults: tuple) -> FmuInterface:
+def interface(eom, state_names: tuple, defaults: tuple, nev: int = 0) -> FmuInterface:
     """The FMU variables of ``eom`` (state named as the compiled module's ``state_names``).
 
     Raises
@@ -112,6 +115,8 @@ def interface(eom, state_names: tuple, defaults: tuple) -> FmuInterface:
     vs: list[Variable] = []
     units: dict = {}
     for i, p in enumerate(eom.params):
+        if p.name.startswith(MODE_PREFIXES):  # the switching relations' modes: internal, kept 0 (free)
+            continue
         pi = info.get(p.name)
         unit, exps = _si_unit(getattr(pi, "unit", None), f"parameter {p.name!r}")
         if unit:
@@ -149,7 +154,7 @@ def interface(eom, state_names: tuple, defaults: tuple) -> FmuInterface:
     if ident is None:
         raise ModelError(f"model name {eom.name!r} is not a valid FMI model identifier (a C name): rename the model")
     doc = getattr(getattr(eom, "model", None), "description", "") or f"lagrange_gen model {eom.name}"
-    return FmuInterface(eom.name, ident, doc, tuple(vs), units, len(state_names), tuple(comp))
+    return FmuInterface(eom.name, ident, doc, tuple(vs), units, len(state_names), tuple(comp), nev)
 
 
 def model_description(fi: FmuInterface, guid: str, version: str, generated: str, sources: tuple) -> str:
@@ -158,7 +163,7 @@ def model_description(fi: FmuInterface, guid: str, version: str, generated: str,
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<fmiModelDescription fmiVersion="2.0" modelName={q(fi.name)} guid={q(guid)} '
              f'description={q(fi.description)} generationTool={q("lagrange_gen " + version)} '
-             f'generationDateAndTime={q(generated)} variableNamingConvention="flat" numberOfEventIndicators="0">',
+             f'generationDateAndTime={q(generated)} variableNamingConvention="flat" numberOfEventIndicators="{fi.nev}">',
              f'  <ModelExchange modelIdentifier={q(fi.identifier)} canNotUseMemoryManagementFunctions="true"'
              ' canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">',
              '    <SourceFiles>', *(f'      <File name="{f}"/>' for f in sources), '    </SourceFiles>',
