@@ -118,10 +118,16 @@ def interface(eom, state_names: tuple, defaults: tuple, nev: int = 0) -> FmuInte
         if p.name.startswith(MODE_PREFIXES):  # the switching relations' modes: internal, kept 0 (free)
             continue
         pi = info.get(p.name)
-        unit, exps = _si_unit(getattr(pi, "unit", None), f"parameter {p.name!r}")
+        declared = getattr(pi, "unit", None)
+        desc = getattr(pi, "description", "") or ""
+        try:
+            unit, exps = _si_unit(declared, f"parameter {p.name!r}")
+        except ModelError:  # a fractional power (N/m**1.5): no FMI unit; the SI unit named in the description
+            unit, exps = None, {}
+            desc = f"{desc} (SI value of {declared}; FMI base units have integer exponents)".strip()
         if unit:
             units[unit] = exps
-        vs.append(Variable(p.name, 0, i, getattr(pi, "description", "") or "", float(defaults[i]), unit))
+        vs.append(Variable(p.name, 0, i, desc, float(defaults[i]), unit))
     inputs = [u.func.__name__ for u in eom.inputs]
     for i, u in enumerate(inputs):
         vs.append(Variable(u, 1, i, f"input {u}", 0.0))
