@@ -69,7 +69,8 @@ def refuse_unmappable(eom) -> None:
     Raises
     ------
     ModelError
-        Implicit constraints (multipliers), events or DryFriction contacts: each named.
+        Implicit constraints (multipliers) or DryFriction contacts, named (switching relations export as
+        FMI event indicators).
     """
     if getattr(eom, "constraints", None) is not None:
         names = ", ".join(getattr(eom.constraints, "names", ()) or ()) or "?"
@@ -164,8 +165,8 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     Parameters
     ----------
     eom : EOM
-        The equations (:func:`lagrange_gen.derive`); implicit constraints, events and DryFriction
-        contacts are refused (:func:`refuse_unmappable`).
+        The equations (:func:`lagrange_gen.derive`); implicit constraints and DryFriction contacts are
+        refused (:func:`refuse_unmappable`); switching relations become FMI event indicators.
     path : str or path-like
         The ``.fmu`` file to write (atomically; never a folder, nor a file in ``protected``).
     build_dir : path, optional
