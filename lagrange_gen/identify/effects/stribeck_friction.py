@@ -9,6 +9,11 @@ V0_FRACTION = 0.05
 VS_FRACTIONS = (0.1, 0.3, 1.0)
 #: the refit's bounds on the Stribeck velocity, as fractions of the RMS rate
 VS_BOUNDS = (0.01, 5.0)
+#: the break-away force may exceed the kinetic (Coulomb) level by at most this factor: measured
+#: Stribeck curves of dry and lubricated contacts break away at a modest multiple of their kinetic
+#: friction; a kinetic level collapsed to ~0 is no Stribeck curve but a bump of force near rest
+#: standing in for something else (on the EMPS record, with Fv doubled to make up the Coulomb level)
+MAX_STATIC_RATIO = 10.0
 
 
 @register
@@ -50,6 +55,17 @@ class StribeckFriction(EffectKind):
         if sv <= 0:
             return {}
         return {"stribeck_velocity": (VS_BOUNDS[0] * sv, VS_BOUNDS[1] * sv)}
+
+    plausibility_rule = (f"a Stribeck friction's break-away force is at most {MAX_STATIC_RATIO:g} times its kinetic "
+                         f"(Coulomb) level")
+
+    def implausible(self, ctx) -> str:
+        f = float(ctx.values.get("force", 0.0))
+        st = f + float(ctx.values.get("dstatic", 0.0))
+        if st > MAX_STATIC_RATIO * max(f, 0.0):
+            return (f"its break-away force {st:.4g} N is {st / max(f, 1e-300):.3g} times its kinetic level {f:.4g} N "
+                    f"(at most {MAX_STATIC_RATIO:g}): no Coulomb level, a bump of force near rest")
+        return ""
 
     def report_params(self, cand: Candidate, values: dict) -> dict:
         f = float(values.get("force", 0.0))
