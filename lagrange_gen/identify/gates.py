@@ -177,8 +177,10 @@ def _plausible_rule() -> str:
 GATES: tuple[Gate, ...] = (
     Gate("physical", "physical: no impossible sign (negative friction, damping, clearance stiffness), and no positive "
          "parameter collapsed to 1e-4 of its start", _physical),
-    Gate("significant", f"significant: its gain passes the same F test as the scoring (on the effective samples of "
-         f"its own residual, Bonferroni-corrected over the round's candidates, alpha = {ALPHA:g})", _significant),
+    Gate("significant", f"significant: its gain passes the same F test as the scoring, in prediction-error form (both "
+         f"residuals whitened by the autoregressive noise model of the refit's residual, on the whitened samples), "
+         f"corrected over the sites of its own kind in the round and its scan width, never over the other kinds "
+         f"(alpha = {ALPHA:g})", _significant),
     Gate("material", f"material against the noise: it removes at least {100 * MIN_SHARE:.0f} % of the residual sum of "
          f"squares beyond the noise (estimated per channel from the residual's second differences), and switching "
          f"it off changes the outputs by at least {MIN_CONTRIBUTION} noise standard deviations (RMS) in some channel",

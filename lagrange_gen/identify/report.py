@@ -253,22 +253,22 @@ def _markdown(o: Outcome, figs: list[str]) -> str:
     refits = [s for s in o.ranking if s.refit]
     if refits:
         L += ["", "### Refits in full (nonlinear simulation)", "",
-              "| kind | site | NRMSE total | BIC | F | corrected p | effective samples | gates |",
+              "| kind | site | NRMSE total | BIC | F | corrected p | whitened samples | gates |",
               "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         for s in refits:
             r = s.refit
             failed = [g for g in r.get("gates", []) if not g[1]]
             verdict = f"failed {failed[0][0]}: {failed[0][2]}" if failed else "all passed"
             L.append(f"| {s.cand.kind} | {s.cand.site} | {r['nrmse_total']:.4f} | {r['bic']:.1f} | {r['F']:.3g} | "
-                     f"{r['p']:.2g} | {r['n_eff']:.0f} | {verdict} |")
+                     f"{r['p']:.2g} | {r.get('n_white', r['n_eff']):.0f} | {verdict} |")
         L.append("\n" + rules_text() + " A fit that stopped on its evaluation budget is continued to convergence "
                  "before the next round.")
     L += ["", "## 3. Effects added", ""]
     if not o.steps and _taken(o):
         L.append("Besides the reconstruction of the inputs above (an `intersample` effect):")
     if not o.steps:
-        L.append("**Nothing found.** No candidate explains the residual better than chance (F test on the effective "
-                 "sample size, Bonferroni-corrected, alpha = 0.001) and passes the acceptance rules in full; the "
+        L.append("**Nothing found.** No candidate explains the residual better than chance (F test on the residual "
+                 "whitened by its noise model, corrected over the sites of the candidate's kind, alpha = 0.001) and passes the acceptance rules in full; the "
                  "declared model is kept and `after` equals `before`.")
         L.append("")
         L.append(rules_text())
