@@ -12,10 +12,11 @@ simulation of a *scoring model* (the fitted model plus all candidates at zero
 amplitude) gives the output sensitivity to each candidate's amplitude; the
 residual is regressed on it together with the sensitivities to the existing
 free parameters and initial states (a missing effect biases them).  The score
-is the fraction of the residual's sum of squares explained.  An F test on an
-effective sample size (from the residual's autocorrelation) with a Bonferroni
-correction over all candidates (and, for harmonic loads, over the frequencies
-scanned) says whether the gain beats chance; a sign that is physically
+is the fraction of the residual's sum of squares explained.  An F test on the
+residual whitened by an autoregressive noise model (prediction error,
+:mod:`.noise`), corrected over the sites of the candidate's own kind (and, for
+harmonic loads and flexible modes, over the frequencies scanned) but never over
+the other kinds, says whether the gain beats chance; a sign that is physically
 impossible (negative friction, damping, clearance stiffness) rejects it.
 """
 from __future__ import annotations
