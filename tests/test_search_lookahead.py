@@ -101,17 +101,22 @@ def test_effective_bic_gap_closed_form():
 
 
 def test_screen_finds_offset_then_friction(record, monkeypatch):
-    """Today's one-step search (refits only of candidates passing the linearised test) takes the
-    stand-in; the screened search recovers the truth's two effects and values."""
+    """The search recovers the truth's two effects and values, with the screen and without it.
+
+    Before issue 22 the one-step search without the screen (refits only of candidates passing the
+    linearised test, counted on ~20 Bartlett-effective samples) took the ``asymmetric_damping``
+    stand-in and stopped at NRMSE 0.054; the linearised test on the whitened residual
+    (prediction error, corrected within each kind) now passes the friction itself, so the
+    screen is no longer needed on this record."""
     monkeypatch.setattr(search, "SCREEN_ALPHA", ALPHA)  # the screen off: only passing candidates refitted
     greedy = identify(str(EMPS), [str(record)], intersample="zoh", max_effects=2, log=_quiet)
-    assert [(s.scored.cand.kind, s.scored.cand.site) for s in greedy.steps] == [("asymmetric_damping", "guide")]
-    assert greedy.after.nrmse_total > 0.04
+    assert [(s.scored.cand.kind, s.scored.cand.site) for s in greedy.steps] == [("constant_force", "q"),
+                                                                               ("coulomb_friction", "guide")]
+    assert greedy.after.nrmse_total < 1e-3
     monkeypatch.undo()
     o = identify(str(EMPS), [str(record)], intersample="zoh", log=_quiet)
     assert [(s.scored.cand.kind, s.scored.cand.site) for s in o.steps] == [("constant_force", "q"),
                                                                           ("coulomb_friction", "guide")]
-    assert "refitted in full although its linearised test is not significant" in o.steps[0].scored.evidence
     v = o.after.values
     assert v["M"] == pytest.approx(TRUE["M"], rel=0.01)
     assert v["Fv"] == pytest.approx(TRUE["Fv"], rel=0.01)
