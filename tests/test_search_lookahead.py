@@ -99,15 +99,20 @@ def test_effective_bic_gap_closed_form():
     assert search.effective_bic_gap(b, a)[0] == pytest.approx(-gap)
 
 
-def test_screen_finds_offset_then_friction(record):
-    """The screened search recovers the truth's two effects and values.
+def test_screen_finds_offset_then_friction(record, monkeypatch):
+    """The search recovers the truth's two effects and values, with the screen and without it.
 
-    (Issue 22, h22model: the one-step search without the screen took the stand-in
-    ``asymmetric_damping`` here; since the force input has no ``input_delay`` candidate of its own and
-    only the live initial states are counted (the switched-off effects' states are no estimated
-    quantities: the linearised test of the offset on its ~7 effective degrees of freedom now passes,
-    corrected p = 5e-5), it finds the offset and the friction too, so that baseline is no longer
-    asserted.)"""
+    Before issue 22 the one-step search without the screen (refits only of candidates passing the
+    linearised test, counted on ~20 Bartlett-effective samples) took the ``asymmetric_damping``
+    stand-in and stopped at NRMSE 0.054; the linearised test on the whitened residual
+    (prediction error, corrected within each kind) now passes the friction itself, so the
+    screen is no longer needed on this record."""
+    monkeypatch.setattr(search, "SCREEN_ALPHA", ALPHA)  # the screen off: only passing candidates refitted
+    greedy = identify(str(EMPS), [str(record)], intersample="zoh", max_effects=2, log=_quiet)
+    assert [(s.scored.cand.kind, s.scored.cand.site) for s in greedy.steps] == [("constant_force", "q"),
+                                                                               ("coulomb_friction", "guide")]
+    assert greedy.after.nrmse_total < 1e-3
+    monkeypatch.undo()
     o = identify(str(EMPS), [str(record)], intersample="zoh", log=_quiet)
     assert [(s.scored.cand.kind, s.scored.cand.site) for s in o.steps] == [("constant_force", "q"),
                                                                           ("coulomb_friction", "guide")]
