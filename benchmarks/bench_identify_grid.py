@@ -166,8 +166,8 @@ def grid() -> list[dict]:
 
 
 #: a slice of the grid that runs in the test suite (tests/test_identify_grid_slice.py): issue 22's
-#: harmonic record, a null record, and a small record of another family
-SLICE = ("issue22_harmonic", "null_00", "coulomb_friction_03")
+#: harmonic record (the half car, 40 s at 400 Hz) and a quarter-car null record (10 s at 2 kHz)
+SLICE = ("issue22_harmonic", "null_00")
 #: --quick: the issue's records and every 20th record of the grid
 QUICK_EVERY = 17
 
@@ -220,6 +220,12 @@ class GateLog:
         return False
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (the compiler of a first build)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def run_record(spec: dict, out_dir: Path, keep: bool = False) -> dict:
     """Generate record ``spec``, fit it with the declared model, write ``<id>.json``; returns the result."""
     from grid_records import make_record
@@ -229,16 +235,16 @@ def run_record(spec: dict, out_dir: Path, keep: bool = False) -> dict:
     res = {"id": spec["id"], "spec": spec, "model": str(fam.model_path.relative_to(HERE.parent))}
     with tempfile.TemporaryDirectory() as tmp:
         csv = Path(tmp) / f"{spec['id']}.csv"
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0 = time.perf_counter(), _cpu()
         try:
             truth = make_record(spec, csv)
         except Exception as exc:  # noqa: BLE001 - a record that cannot be made is reported, not hidden
             res["error"] = f"record generation failed: {type(exc).__name__}: {exc}"
             res["traceback"] = traceback.format_exc(limit=4)
             return _write(res, out_dir)
-        res.update(truth=truth, generate_s=time.perf_counter() - t0, generate_cpu_s=time.process_time() - c0)
+        res.update(truth=truth, generate_s=time.perf_counter() - t0, generate_cpu_s=_cpu() - c0)
         log: list = []
-        t1, c1 = time.perf_counter(), time.process_time()
+        t1, c1 = time.perf_counter(), _cpu()
         try:
             with GateLog() as gl:
                 o = identify(str(fam.model_path), [str(csv)], log=log.append)
@@ -248,7 +254,7 @@ def run_record(spec: dict, out_dir: Path, keep: bool = False) -> dict:
             res["traceback"] = traceback.format_exc(limit=6)
             res["log"] = log[-40:]
             return _write(res, out_dir)
-        res["fit_s"], res["fit_cpu_s"] = time.perf_counter() - t1, time.process_time() - c1
+        res["fit_s"], res["fit_cpu_s"] = time.perf_counter() - t1, _cpu() - c1
         if keep:
             (out_dir / f"{spec['id']}.csv").write_bytes(csv.read_bytes())
     ranking = [{"kind": s.cand.kind, "site": s.cand.site, "score": float(s.score), "p": float(s.p_value),

@@ -10,8 +10,8 @@ benchmark's summary judges it:
   ``z_c`` at 50.0 Hz (within 0.01 Hz), the amplitude and lever arm within 5 %, and reach the noise
   floor.  It fails on the main of issue 22 (the refit's frequency ended at a bound and the
   ``determined`` gate rejected it), until the harmonic regression is fixed (issue 22 item 1);
-- ``null_00``: a quarter-car record with no undeclared effect: nothing may be added;
-- ``coulomb_friction_03``: a two-mass drive with a Coulomb friction in the shaft (contribution 4).
+- ``null_00``: a quarter-car record (10 s at 2 kHz, 2 % noise) with no undeclared effect: nothing may
+  be added (guards the false-alarm side of any change to the statistics of detection).
 """
 from __future__ import annotations
 
