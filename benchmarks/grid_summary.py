@@ -79,14 +79,11 @@ def _gates(r: dict, acc: dict) -> None:
     for e in r.get("gate_log", []):
         is_truth = (e["kind"], e["site"]) in truth
         failed = next((g for g in e["gates"] if not g[1]), None)
-        name = failed[0] if failed else "passed every gate"
-        row = acc.setdefault(name, {"right": 0, "wrong": 0, "wrong_cases": []})
-        if failed is None:
-            row["wrong" if is_truth else "right"] += 0
-            row.setdefault("truth", 0)
-            row.setdefault("other", 0)
+        if failed is None:  # a refit that passed every gate (then chosen or not by the BIC)
+            row = acc.setdefault("passed every gate", {"truth": 0, "other": 0})
             row["truth" if is_truth else "other"] += 1
             continue
+        row = acc.setdefault(failed[0], {"right": 0, "wrong": 0, "wrong_cases": []})
         if is_truth:
             row["wrong"] += 1
             row["wrong_cases"].append(f"{r['id']}: {e['kind']} at {e['site']}: {failed[2][:160]}")
@@ -174,16 +171,19 @@ def summarise(out: Path, specs: list[dict] | None = None) -> dict:
             "measured": f"{sum(1 for x in ratios_all if x is not None and x <= TARGETS['nrmse_ratio'])} of "
                         f"{len(ratios_all)} (median ratio {_med([x for x in ratios_all if x]) or 0:.3f})"},
     }
-    # the whole grid's cost, projected from the measured CPU time per record of each family
+    # the whole grid's cost, projected from the measured CPU time per sample of each family (a record's
+    # cost is about linear in its samples: every fit is a few dozen simulations of the whole record)
     cost: dict = {}
     for r in ok:
-        cost.setdefault(r["spec"]["family"], []).append(r.get("fit_cpu_s", 0.0) + r.get("generate_cpu_s", 0.0))
+        cpu = r.get("fit_cpu_s", 0.0) + r.get("generate_cpu_s", 0.0)
+        cost.setdefault(r["spec"]["family"], []).append((cpu, cpu / max(r["truth"]["samples"], 1)))
     proj = {}
     for s in specs or []:
         f = s["family"]
         if cost.get(f):
-            proj[f] = proj.get(f, 0.0) + _med(cost[f])
-    projection = {"per_family_cpu_s_median": {f: _med(v) for f, v in cost.items()},
+            proj[f] = proj.get(f, 0.0) + _med([x[1] for x in cost[f]]) * s["T"] * s["fs"]
+    projection = {"per_family_cpu_s_median": {f: _med([x[0] for x in v]) for f, v in cost.items()},
+                  "per_family_cpu_ms_per_sample": {f: 1e3 * _med([x[1] for x in v]) for f, v in cost.items()},
                   "grid_records": len(specs or []), "grid_cpu_s": float(sum(proj.values())),
                   "grid_hours_on_2_cores": float(sum(proj.values())) / 7200.0,
                   "families_unmeasured": sorted({s["family"] for s in specs or []} - set(cost))}
@@ -207,7 +207,8 @@ def print_summary(s: dict) -> None:
           f"fitting + {s['generate_cpu_s_total']:.0f} s generating\n")
     pj = s.get("projection", {})
     if pj.get("per_family_cpu_s_median"):
-        per = ", ".join(f"{f} {v:.0f} s" for f, v in pj["per_family_cpu_s_median"].items())
+        per = ", ".join(f"{f} {v:.0f} s ({pj['per_family_cpu_ms_per_sample'][f]:.1f} ms per sample)"
+                        for f, v in pj["per_family_cpu_s_median"].items())
         print(f"CPU time per record (median, generation + fit): {per}; the whole grid ({pj['grid_records']} records) "
               f"projected at {pj['grid_cpu_s']:.0f} CPU s = {pj['grid_hours_on_2_cores']:.2f} h on 2 cores"
               + (f" (families not measured yet: {', '.join(pj['families_unmeasured'])})"
