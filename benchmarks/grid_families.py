@@ -88,7 +88,7 @@ class Family:
     #: coordinates where a constant load is observable through the measured channels
     static_visible: list = field(default_factory=list)
     #: record conditions ``[(length s, sampling Hz)]`` of this family (None: the grid's); the half car
-    #: costs ~5x a small family per sample, so its records hold at most 8,000 samples
+    #: costs ~3-7x a small family per sample, so its records hold at most 6,000 samples
     conditions: list | None = None
 
 
@@ -119,8 +119,8 @@ FAMILIES: dict[str, Family] = {f.name: f for f in [
            ["acc_body_center", "acc_body_b1", "acc_body_b2", "acc_bogie1", "acc_bogie2"], _track,
            ["sec1", "prim1"], ["z_c", "z_b1"], point={"z_c": {"theta_c": -3.0}},
            frequencies={"z_c": (6.0, 10.0), "z_b1": (5.0, 9.0)},
-           conditions=[(10.0, 800.0), (20.0, 400.0), (40.0, 200.0), (80.0, 100.0), (12.0, 500.0), (30.0, 250.0),
-                       (60.0, 125.0), (16.0, 500.0), (10.0, 700.0), (25.0, 300.0)]),
+           conditions=[(10.0, 500.0), (20.0, 300.0), (40.0, 150.0), (60.0, 100.0), (12.0, 400.0), (30.0, 200.0),
+                       (50.0, 100.0), (16.0, 300.0), (10.0, 600.0), (25.0, 200.0)]),
     Family("wheelset", HERE / "grid_models" / "wheelset_lateral.py", {"kpy": 3.2e6, "kpsi": 2.4e6, "csy": 2.5e4},
            ["acc_wheelset", "yaw_rate", "acc_frame"], _alignment, ["prim_lat", "sec_lat"], ["y_b", "y_w"],
            frequencies={"y_b": (3.0, 6.0), "y_w": (4.0, 8.0)}),

@@ -154,7 +154,7 @@ def _backlash_add(model, site, tag, ctx):
     k = _stiffness_expr(model, site)
     # the element's own spring carries nothing inside the dead band |d| < g and k (d -+ g) beyond it:
     # this element takes away k d inside and k g sign(d) outside
-    element_law(model, site, tag, lambda d, v: sp.Piecewise((-k * d, sp.Abs(d) <= g), (-k * g * sp.sign(d), True)))
+    element_law(model, site, tag, lambda d, v: sp.Piecewise((-k * g, d > g), (k * g, d < -g), (-k * d, True)))
 
 
 def _bouc_wen_add(model, site, tag, ctx):
