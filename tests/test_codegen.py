@@ -291,3 +291,23 @@ def test_sympy_elimination_path_matches_symengine(key, eoms):
         direct = np.array([complex(sp.sympify(e).xreplace({s: base[s.name] for s in sp.sympify(e).free_symbols}))
                            for e in eq["groups"][g]])
         np.testing.assert_allclose(a[g], direct, rtol=1e-10, atol=1e-12 * (1 + np.max(np.abs(direct), initial=0)))
+
+
+@pytest.mark.slow
+def test_nested_max_min_force_law_builds_and_matches_the_closed_form():
+    """A saturating spring max(-F, min(F, k d)) (a Piecewise with parameter-only conditions after the
+    derivation): the hoisting of parameter-only temporaries left its (expression, condition) pairs
+    alone (it used to hoist a pair and fail with IndexError), and the compiled force equals the closed
+    form on both plateaus and the linear part."""
+    m = lg.Model("lg_sat_spring")
+    t = m.t
+    k, F = m.parameters(k=100.0, F=1.0)
+    x = m.coordinates("x")
+    m.kinetic_energy = x.diff(t) ** 2 / 2
+    m.element("e", deflection=x, stiffness=k, force=lambda d, v: sp.Max(-F, sp.Min(F, k * d)))
+    system = lg.build(lg.derive(m))
+    p = np.array(system.module.DEFAULTS, dtype=float)
+    z = np.zeros(system.module.NW)
+    for xv in (-0.05, -0.004, 0.0, 0.007, 0.05):
+        xd = system.module.rhs(0.0, np.array([xv, 0.0]), p, z, z, z)
+        assert xd[1] == pytest.approx(-(100.0 * xv + max(-1.0, min(1.0, 100.0 * xv))), rel=1e-12, abs=1e-12)

@@ -199,7 +199,9 @@ class _Hoister:
         return k
 
     def _const(self, e):
-        if not e.args or self._kind(e) == 0:
+        # a Piecewise's (expression, condition) pairs and its conditions stay in place: a pair or a
+        # boolean hoisted into a parameter-only temporary would leave the Piecewise without its structure
+        if not e.args or self._kind(e) == 0 or isinstance(e, _NO_HOIST):
             return e
         s = self.defs.get(e)
         if s is None:
@@ -235,6 +237,9 @@ class _Hoister:
 
 
 _SAME = object()
+
+#: sympy objects never hoisted as parameter-only temporaries (see ``_Hoister._const``)
+_NO_HOIST = (sp.logic.boolalg.Boolean, sp.functions.elementary.piecewise.ExprCondPair)
 
 
 def eliminate(ops: _SympyOps, groups: dict, jac: dict | None, params: list, nf: int, cse: bool) -> "Reduced":
