@@ -16,6 +16,7 @@ import numpy as np
 
 from .gates import rules_text
 from .search import Outcome
+from .stick import dry_friction_comment, stand_ins
 
 __all__ = ["write_report", "report_dict"]
 
@@ -57,6 +58,9 @@ def report_dict(o: Outcome) -> dict:
     extra = {"validation": o.validation} if getattr(o, "validation", None) else {}
     if getattr(o, "notes", None):
         extra["notes"] = list(o.notes)
+    si = _stand_ins(o)
+    if si:  # a smoothed friction standing in for one that sticks (issue 26 item 6): the measures, the sentence
+        extra["stand_ins"] = si
     return _clean({
         "model": o.model_name,
         "samples": o.samples,
@@ -68,6 +72,13 @@ def report_dict(o: Outcome) -> dict:
         "intersample": dict(getattr(o, "intersample", {}) or {}),
         "warnings": list(getattr(o, "warnings", [])),
     } | extra | _ignored_columns(o))
+
+
+def _stand_ins(o: Outcome) -> list[dict]:
+    """:func:`~lagrange_gen.identify.stick.stand_ins` of the outcome, computed once."""
+    if not hasattr(o, "_stand_ins"):
+        o._stand_ins = stand_ins(o)
+    return o._stand_ins
 
 
 def _ignored_columns(o: Outcome) -> dict:
@@ -105,6 +116,7 @@ def augmented_source(o: Outcome) -> str:
         for st in o.steps:
             lines.append(f"# {st.scored.cand.kind} at {st.scored.cand.site}")
         lines += o.lines
+        lines += dry_friction_comment(o, _stand_ins(o))
     else:
         lines.append("# no effect was found in the residual: the declared model is kept")
     if _taken(o):
@@ -279,6 +291,8 @@ def _markdown(o: Outcome, figs: list[str]) -> str:
               f"Fitted: {ps}. BIC {st.bic_before:.1f} -> {st.bic_after:.1f}."]
         if st.alternatives:
             L.append("Other refits: " + "; ".join(f"{k} at {s} (BIC {b:.1f})" for k, s, b in st.alternatives) + ".")
+        L += [f"\n**Stand-in.** {e['sentence']}" for e in _stand_ins(o)
+              if e["looks_like_stick"] and (e["kind"], e["site"]) == (c.kind, c.site)]
         L.append("")
     L += ["## 4. Parameters and errors before and after", "",
           "| parameter | before | after | shift | std. error after |", "| --- | --- | --- | --- | --- |"]
