@@ -4,7 +4,7 @@ Two records of a friction that really sticks (``components.DryFriction``: the el
 exactly zero while the force needed stays within the static limit; stick/slip located as events):
 
 - ``quarter``: the quarter car of the identify tests (``ks`` 1.6e4 N/m, ``cs`` 1000 N s/m) with a
-  friction damper in the suspension, static 300 N, kinetic 250 N; road input low-passed at 3 Hz;
+  friction damper in the suspension, static 255 N, kinetic 250 N (``--static`` changes it); road input low-passed at 3 Hz;
   20 s at 250 Hz, 2 % noise on ``acc_body``, ``acc_wheel``, ``defl``;
 - ``dmu``: the DMU vertical trailer car (``dmu_trailer_vertical.py``, the truth's suspension values
   of ``dmu_fit_demo.py``) with a friction in each secondary suspension (static 3000 N, kinetic
@@ -51,7 +51,7 @@ model.output("acc_body", z_s.diff(t, 2))
 model.output("acc_wheel", z_u.diff(t, 2))
 model.output("defl", z_s - z_u)
 '''
-QC = {"true": {"ks": 1.6e4, "cs": 1000.0}, "static": 300.0, "kinetic": 250.0, "noise": 0.02,
+QC = {"true": {"ks": 1.6e4, "cs": 1000.0}, "static": 255.0, "kinetic": 250.0, "noise": 0.02,
       "channels": ["acc_body", "acc_wheel", "defl"], "site": "susp"}
 DMU_CHANNELS = ["acc_body_center", "acc_body_b1", "acc_body_b2", "acc_bogie1", "acc_bogie2"]
 DMU = {"true": {"ks": 0.9 * 461629.0, "cs": 1.15 * 61375.0, "kp": 1.1 * 1509460.0, "cp": 0.9 * 40800.0},
@@ -86,18 +86,19 @@ def _write(path: Path, t: np.ndarray, inputs: dict, r, channels: list, noise: fl
 
 
 def quarter_record(folder: Path, seconds: float = 20.0, rate: float = 250.0, seed: int = 2,
-                   amp: float = 0.012) -> tuple[Path, Path, dict]:
+                   amp: float = 0.012, static: float | None = None) -> tuple[Path, Path, dict]:
     """The quarter car with a DryFriction in the suspension: (model file, record CSV, record facts).
 
     The declared model file (no friction) is written to ``folder/quarter_car.py``; the truth adds
-    ``DryFriction(static=300, kinetic=250)`` on the suspension's deflection ``z_s - z_u``.
+    ``DryFriction(static=255, kinetic=250)`` (``static`` overrides the static limit) on the
+    suspension's deflection ``z_s - z_u``.
     """
     folder.mkdir(parents=True, exist_ok=True)
     mp = folder / "quarter_car.py"
     mp.write_text(QUARTER_CAR)
     m = lg.load_model(mp)
     m.element("true_fric", deflection=m.elements["susp"].deflection,
-              force=components.DryFriction(static=QC["static"], kinetic=QC["kinetic"]))
+              force=components.DryFriction(static=QC["static"] if static is None else static, kinetic=QC["kinetic"]))
     n = int(round(seconds * rate))
     t = np.arange(n) / rate
     rng = np.random.default_rng(seed)
@@ -138,15 +139,20 @@ def dmu_record(folder: Path, seconds: float = 20.0, rate: float = 200.0, speed: 
     return mp, data, facts
 
 
-def run(case: str, out: Path) -> dict:
+def run(case: str, out: Path, rate: float | None = None, static: float | None = None,
+        max_effects: int | None = None) -> dict:
     """Make the record of ``case``, fit it, write the report to ``out/fit-<case>``; the figures."""
     from lagrange_gen.identify import identify, write_report
 
     cfg = QC if case == "quarter" else DMU
     t0 = time.time()
-    mp, data, facts = (quarter_record if case == "quarter" else dmu_record)(out)
+    kw = {"rate": rate} if rate else {}
+    if case == "quarter" and static:
+        kw["static"] = static
+    mp, data, facts = (quarter_record if case == "quarter" else dmu_record)(out, **kw)
     t1 = time.time()
-    o = identify(str(mp), [str(data)], log=lambda m: None, max_effects=2 if case == "quarter" else 3)
+    o = identify(str(mp), [str(data)], log=lambda m: print(m, file=sys.stderr, flush=True),
+                 max_effects=max_effects or (2 if case == "quarter" else 3))
     rep_dir = write_report(o, out / f"fit-{case}", replace=True)
     rep = json.loads((rep_dir / "report.json").read_text())
     md = (rep_dir / "report.md").read_text()
@@ -170,8 +176,11 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("case", choices=["quarter", "dmu"])
     p.add_argument("--out", default="true-stick-fit")
+    p.add_argument("--rate", type=float, default=None, help="sample rate [Hz] (default 250 quarter, 200 dmu)")
+    p.add_argument("--static", type=float, default=None, help="quarter car: the static limit [N] (default 255)")
+    p.add_argument("--max-effects", type=int, default=None)
     a = p.parse_args()
-    print(json.dumps(run(a.case, Path(a.out)), indent=1))
+    print(json.dumps(run(a.case, Path(a.out), a.rate, a.static, a.max_effects), indent=1))
     return 0
 
 
