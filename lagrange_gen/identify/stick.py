@@ -156,13 +156,12 @@ def dry_friction_comment(o, entries: list[dict]) -> list[str]:
     for e in entries:
         if not e["looks_like_stick"] or e["site"] not in els:
             continue
-        d = els[e["site"]].deflection
         f = abs(e["force"])
         lines += [f"# {e['kind']} at {e['site']} stands in for a friction that sticks (v0 = {e['v0']:.3g} m/s, "
                   f"{e['v0_over_rate']:.3g} of the RMS rate; held {100 * e['held_share']:.0f} % of the record).",
                   "# Its sticking form (true stick, located events; the static limit is not determined by the",
                   "# smoothed fit: at least the kinetic one), in place of the smoothed effect above:",
                   "# from lagrange_gen import components",
-                  f"# model.element({e['site'] + '_dry'!r}, deflection={d}, "
+                  f"# model.element({e['site'] + '_dry'!r}, deflection=model.elements[{e['site']!r}].deflection, "
                   f"force=components.DryFriction(static={f:.6g}, kinetic={f:.6g}))"]
     return lines
