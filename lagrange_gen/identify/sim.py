@@ -61,6 +61,14 @@ MERGE_TOL = 1e-6
 DELAY_CACHE = 6
 
 
+#: most RK4 sub-steps per sample interval.  RK4 is stable for ``h |lambda| < 2.78``: a smoothed
+#: friction ``F tanh(v/v0)`` standing in for one that sticks is the stiff coupling ``F/v0`` at rest,
+#: and a cap of 64 held its ``v0`` above ``~F dt / (2.78 * 64 m)`` (issue 26 item 6: a quarter car on
+#: true stick stalled at 1.3x its noise floor).  Only runs whose fastest rate asks for more than 64
+#: sub-steps take more.
+MAX_SUBSTEPS = 256
+
+
 @dataclass
 class TrialInputs:
     """Sampled inputs of one record, interpolated for the integrator.
@@ -351,7 +359,7 @@ class Simulator:
         with np.errstate(all="ignore"):
             lam = self.max_rate(p)
         if not np.isfinite(lam):
-            return 64
+            return 64  # an unknown rate: the former cap
         dt = float(np.max(np.diff(trial.t)))
         return int(max(1, np.ceil(lam * dt / 0.8)))
 
@@ -388,7 +396,7 @@ class Simulator:
         P = np.asarray(P, dtype=float)
         X0 = np.asarray(X0, dtype=float)
         if sub is None:
-            sub = min(self.substeps(trial, P[:, 0]), 64)
+            sub = min(self.substeps(trial, P[:, 0]), MAX_SUBSTEPS)
         h = float(np.min(np.diff(trial.t))) / sub  # the compiled RK4 step: from the record's own grid
         names = list(self.delays)
         taus = P[[self.delays[n] for n in names]] if names else None
