@@ -36,6 +36,8 @@ STORM_COUNT = 50
 STORM_WINDOW = 1e-6
 #: Switches in one run beyond which it stops (whatever their spacing).
 MAX_EVENTS = 1_000_000
+#: a stuck contact holds while its force is within the static limit times (1 + STICK_RTOL), plus STICK_ATOL N
+STICK_RTOL, STICK_ATOL = 1e-9, 1e-12
 
 
 @dataclass(frozen=True)
@@ -154,7 +156,9 @@ class _Friction:
             if m == 0:
                 lz[a] = lam[c]
                 fz[a] = g[self.ks[c]] + abs(lam[c])
-                ok[a] = abs(lam[c]) <= fz[a]
+                # within round-off of the static limit counts as holding: with static = kinetic the force
+                # needed at the switch is the limit itself, and slip there has no acceleration of either sign
+                ok[a] = abs(lam[c]) <= fz[a] * (1.0 + STICK_RTOL) + STICK_ATOL
             else:
                 ok[a] = m * acc[a] > 0
         self._acc = acc

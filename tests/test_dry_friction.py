@@ -265,3 +265,25 @@ def test_contact_rows_are_the_deflection_gradient_and_its_rate():
     assert sp.simplify(c.gamma - (-r * sp.sin(qt) * ut ** 2 + eom.wdds[0])) == 0
     rate_rel, stick_rel = eom.events[c.rate_relation], eom.events[c.stick_relation]
     assert rate_rel.role == "rate" and rate_rel.frozen and stick_rel.role == "stick" and not stick_rel.frozen
+
+
+@pytest.mark.slow
+def test_equal_static_and_kinetic_limits_run_and_slip_harmonically():
+    """static = kinetic (plain Coulomb friction): at the switch the force needed to stay stuck is the
+    limit itself (held within round-off), never an 'inconsistent stick/slip state'.  The mass, carried
+    by the belt until k x = F, then slips about x_k = F/k with amplitude vb/omega, touching belt speed
+    once a period."""
+    m = lg.Model("df_belt_equal")
+    mass, k, vb = m.parameters(mass=MASS, k=K, vb=VB)
+    x = m.coordinates("x")
+    m.kinetic_energy = mass * x.diff(m.t) ** 2 / 2
+    m.element("spring", deflection=x, stiffness=k)
+    m.element("belt", deflection=x - vb * m.t, force=components.DryFriction(static=FK, kinetic=FK))
+    s = lg.build(lg.derive(m))
+    t = np.linspace(0.0, 3.0, 30001)
+    r = lg.simulate(s, t, y0=[0.0, 0.0], rtol=1e-10, atol=1e-12)
+    w, xk = math.sqrt(K / MASS), FK / K
+    after = t > xk / VB + 1e-3  # past the first stuck stretch
+    assert r.q[0][after].max() == pytest.approx(xk + VB / w, abs=1e-6)
+    assert r.q[0][after].min() == pytest.approx(xk - VB / w, abs=1e-6)
+    assert r.qd[0].max() <= VB + 1e-9
