@@ -25,6 +25,10 @@ from .symbolic import T, SymbolTable
 from .backend import smooth_pieces, to_fast, to_sympy
 from .kinks import on_a_kink, one_sided
 
+#: Names of the mode parameters of switching relations (:mod:`lagrange_gen.nonsmooth`): ``MODE_PREFIX + str(k)``;
+#: mode 0 is the relation as written, which is what the linearisation takes.
+MODE_PREFIX = "lg_mode_"
+
 __all__ = ["EOM", "ElementTerms", "LoadTerms", "Removed"]
 
 
@@ -193,7 +197,8 @@ class EOM:
         zero = self._zero_state()
         zero_in = {s: 0 for s in self.ws + self.wds + self.wdds}
         at0 = {**zero, **zero_in}
-        f = self.forcing
+        # the switching relations in their mode 0 (as written): the linearisation decides them from the state
+        f = self.forcing.xreplace({p: sp.S.Zero for p in self.params if p.name.startswith(MODE_PREFIX)})
         n = self.n
         M = self.mass.xreplace(at0)
         K = sp.zeros(n, n)

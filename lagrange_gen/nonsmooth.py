@@ -28,13 +28,11 @@ import sympy as sp
 from sympy.core.relational import Relational
 
 from .backend import smooth_pieces
-from .eom import EOM
+from .eom import EOM, MODE_PREFIX
 from .errors import ModelError
 
 __all__ = ["Relation", "Contact", "freeze_relations", "friction_symbol", "MODE_PREFIX"]
 
-#: Names of the mode parameters: ``MODE_PREFIX + str(k)``.
-MODE_PREFIX = "lg_mode_"
 
 _NONSMOOTH = (sp.Abs, sp.sign, sp.Heaviside, sp.Max, sp.Min)
 _GT = (sp.StrictGreaterThan, sp.GreaterThan)

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from lagrange_gen.identify import identify, search
+from lagrange_gen.identify.trace import ALPHA
 
 EMPS = Path(__file__).resolve().parent.parent / "examples" / "emps" / "emps.py"
 TRUE = {"M": 95.0, "Fv": 203.5, "Fc": 20.4, "OFF": -8.0}
