@@ -21,11 +21,11 @@ import json, os, sys, time
 root, which = sys.argv[1], sys.argv[2]
 t0 = time.process_time()
 import lagrange_gen as lg
-from lagrange_gen.build import fingerprint
+from lagrange_gen.builder.build import fingerprint
 from lagrange_gen.codegen import content_key, generate
 t1 = time.process_time()
 if which == "freight":
-    from lagrange_gen.loader import load_model
+    from lagrange_gen.definition.loader import load_model
     model = load_model(os.path.join(root, "examples", "freight_18_9996.py"))
 else:
     sys.path.insert(0, os.path.join(root, "benchmarks"))

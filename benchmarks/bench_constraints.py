@@ -113,7 +113,7 @@ def chain_state(n_coords: int = 54, n_constraints: int = 32):
 
 def freight_models():
     """The freight car explicit, and with its constraints implicit; consistent initial states."""
-    from lagrange_gen.implicit import ImplicitConstraint
+    from lagrange_gen.definition.implicit import ImplicitConstraint
 
     path = root / "examples" / "freight_18_9996.py"
     explicit = lg.load_model(path)

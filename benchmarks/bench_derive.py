@@ -1,4 +1,4 @@
-"""Derivation time: lagrange_gen.derive vs sympy.physics.mechanics.LagrangesMethod.
+"""Derivation time: lagrange_gen.derivation.derive vs sympy.physics.mechanics.LagrangesMethod.
 
 Prints one JSON document.  Models: the linear constrained chain of
 ``models.linear_constrained`` (54 coordinates, 32 constraints -> 22 DOF) and the

@@ -17,7 +17,7 @@ from scipy.signal import cont2discrete
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _holds import TRUE, system  # noqa: E402
 
-from lagrange_gen.runtime import input_coefficients  # noqa: E402
+from lagrange_gen.runtime.simulate import input_coefficients  # noqa: E402
 
 
 def main() -> None:

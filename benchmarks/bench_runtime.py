@@ -28,7 +28,7 @@ both reported and checked:
 - ``lg_generate_compile_s_empty_cache``: the build with a new, empty cache of its own (Cython's
   translation and the module's compile included: a first build on a new machine);
 - ``lg_generate_compile_s_installed``: the build (``force=True``) with a cache filled once at the
-  start by ``python -m lagrange_gen warm`` (``lagrange_gen.warm``; its own cost is reported as
+  start by ``python -m lagrange_gen warm`` (``lagrange_gen.builder.warm``; its own cost is reported as
   ``warm``): the figure of an installation that ran ``warm`` once.
 """
 from __future__ import annotations
@@ -49,8 +49,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import lagrange_gen as lg  # noqa: E402
-from lagrange_gen.reduce import numeric_matrix  # noqa: E402
-from lagrange_gen.runtime import spline_coefficients  # noqa: E402
+from lagrange_gen.runtime import lti as _lti  # noqa: E402
+from lagrange_gen.derivation.reduce import numeric_matrix  # noqa: E402
+from lagrange_gen.runtime.simulate import spline_coefficients  # noqa: E402
 
 RTOL, ATOL, T_END = 1e-6, 1e-8, 10.0
 N_EXACT = 20  # best of N cold and N warm runs of method="exact"
@@ -60,7 +61,7 @@ N_EXACT = 20  # best of N cold and N warm runs of method="exact"
 
 def _forget_caches(s) -> None:
     """Drop what the runtime keeps for system ``s`` (input splines, exact-method matrices, scratch)."""
-    from lagrange_gen import lti, runtime
+    from lagrange_gen.runtime import lti, simulate as runtime
 
     runtime.run_cache(s).splines = None
     lti._LTI.clear(s)
@@ -68,7 +69,7 @@ def _forget_caches(s) -> None:
 
 
 def lti_cache(s):
-    from lagrange_gen.lti import lti_cache as _lti_cache
+    from lagrange_gen.runtime.lti import lti_cache as _lti_cache
 
     return _lti_cache(s)
 
@@ -369,10 +370,10 @@ def _bench_exact(s, t, inputs, y0, ref, scale) -> dict:
         t1 = time.perf_counter()
         lg.simulate(s, t, inputs=inputs, y0=y0, method="exact")
         warm.append(time.perf_counter() - t1)
-    L = lg.lti.lti_matrices(s)
+    L = _lti.lti_matrices(s)
     _forget_caches(s)
     t1 = time.perf_counter()
-    lg.lti._lti_step_matrices(L, float(t[1] - t[0]))
+    _lti._lti_step_matrices(L, float(t[1] - t[0]))
     out["lg_exact_expm_s"] = time.perf_counter() - t1
     out["lg_exact_s"] = min(cold)
     out["lg_exact_warm_s"] = min(warm)
@@ -468,7 +469,7 @@ def main(argv=None) -> int:
     os.environ.setdefault("LAGRANGE_GEN_BUILD_DIR", tempfile.mkdtemp(prefix="lg_bench_"))
     warmed, warm_rec = None, None
     if args.cold_translation:
-        from lagrange_gen.warm import warm
+        from lagrange_gen.builder.warm import warm
 
         warmed = tempfile.mkdtemp(prefix="lg_bench_warmed_")
         os.environ["LAGRANGE_GEN_CACHE_DIR"] = warmed

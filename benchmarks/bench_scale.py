@@ -117,7 +117,7 @@ def measure_one(family: str, n: int) -> dict:
     out["derive_s"] = time.perf_counter() - t0
     out["rss_derive_mb"] = _maxrss_mb(resource.RUSAGE_SELF)
     if eom.is_linear():
-        from lagrange_gen.reduce import numeric_matrix
+        from lagrange_gen.derivation.reduce import numeric_matrix
 
         out["nnz_K"] = int(np.count_nonzero(numeric_matrix(eom, eom.K)))
         out["nnz_C"] = int(np.count_nonzero(numeric_matrix(eom, eom.C)))

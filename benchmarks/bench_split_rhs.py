@@ -22,7 +22,7 @@ from lagrange_gen.codegen import sections
 
 def model(which: str):
     if which == "freight":
-        from lagrange_gen.loader import load_model
+        from lagrange_gen.definition.loader import load_model
         return load_model(str(root / "examples" / "freight_18_9996.py"))
     from models import n_link_pendulum
     return n_link_pendulum(int(which))

@@ -98,7 +98,7 @@ def measure_one(family: str, n: int, speeds_kmh: list[float]) -> dict:
     """All stages for one model, in this process (run it in a fresh one)."""
     sys.path.insert(0, str(ROOT))
     import lagrange_gen as lg
-    from lagrange_gen.runtime import static_equilibrium
+    from lagrange_gen.runtime.simulate import static_equilibrium
 
     out: dict = {"family": family, "n": n}
     t0 = time.perf_counter()

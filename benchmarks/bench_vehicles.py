@@ -116,7 +116,7 @@ def bench_one(name: str, duration: float, dt: float, repeat: int) -> dict:
         inputs = extra.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, seed=1, eom=eom)
     y0 = None
     if extra == "static":
-        from lagrange_gen.runtime import static_equilibrium
+        from lagrange_gen.runtime.simulate import static_equilibrium
         q0 = static_equilibrium(system, {k: float(np.asarray(v)[0]) for k, v in inputs.items()}, params=params)
         y0 = np.concatenate([q0, np.zeros_like(q0)])
     out = {"model": model.name, "derive_s": round(t1 - t0, 2), "cold_build_s": round(t2 - t1, 2),

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import lagrange_gen as lg
-from lagrange_gen.evaluators.compiled import CompiledEvaluator
+from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
 
 HERE = Path(__file__).resolve().parent
 MODELS = {"conicity": HERE.parent / "examples" / "dmu_trailer.py",

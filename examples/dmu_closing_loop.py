@@ -37,7 +37,7 @@ import sympy as sp
 
 import lagrange_gen as lg
 from lagrange_gen import track
-from lagrange_gen.runtime import static_equilibrium
+from lagrange_gen.runtime.simulate import static_equilibrium
 
 HERE = Path(__file__).resolve().parent
 CHANNELS = ["acc_body_center", "acc_body_b1", "acc_body_b2", "acc_bogie1", "acc_bogie2"]

@@ -5,7 +5,7 @@ suspension components behavior", Int. J. Mech. Sci. 51 (2009) 222-232.  Document
 table, assumptions and check figures: ``docs/dmu_trailer.md``; checks printed by
 ``python examples/dmu_trailer_run.py``.
 
-Bodies (``lagrange_gen.bodies``, small angles, gravity (0, 0, -g), z up, x forward, y left):
+Bodies (``lagrange_gen.definition.bodies``, small angles, gravity (0, 0, -g), z up, x forward, y left):
 car body ``c``, bogie frames ``b1`` (front, x = +lc), ``b2``, wheelsets ``w1..w4`` (w1 front),
 each with x, y, z, roll phi, pitch, yaw psi: 7 x 6 = 42 DOF (Fig. 9).  The wheelset's pitch slot
 ``beta_w<j>`` is the perturbation of its spin angle (the nominal spin V t / r0 is removed).
@@ -37,8 +37,9 @@ listed in docs/dmu_trailer.md.
 """
 import sympy as sp
 
-from lagrange_gen import Model, components
-from lagrange_gen.bodies import Body, deflection
+from lagrange_gen import Model
+from lagrange_gen import components
+from lagrange_gen.definition.bodies import Body, deflection
 from lagrange_gen.components.polach_creep import polach_force
 
 G = 9.81

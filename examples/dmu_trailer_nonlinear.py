@@ -20,7 +20,8 @@ Haupt-Sedlan branches relax: w_s = x_2 = z, so only Kez is static).
 ASSUMED as in ``dmu_trailer_vertical.py``: lc = 9.5 m, lw = 1.25 m; the two air springs of a bogie
 move together (no roll), both are kept so that every component of the paper is present.
 """
-from lagrange_gen import Model, components
+from lagrange_gen import Model
+from lagrange_gen import components
 
 model = Model("dmu_trailer_nonlinear")
 t = model.t

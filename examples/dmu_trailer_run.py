@@ -38,8 +38,8 @@ from scipy.optimize import brentq
 
 import lagrange_gen as lg
 from lagrange_gen import components
-from lagrange_gen.evaluators.compiled import CompiledEvaluator
-from lagrange_gen.linear import static_equilibrium
+from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
+from lagrange_gen.runtime.linear import static_equilibrium
 from lagrange_gen.track import vehicle_inputs
 
 HERE = Path(__file__).resolve().parent

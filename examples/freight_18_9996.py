@@ -15,7 +15,7 @@
 # longitudinal x, bolster roll and yaw, side frames 5 each, wheelsets 5 each) and the 8 lateral
 # rail displacements; 32 constraints leave q1..q30: 22 DOF with inertia and 8 half DOF
 # (q22..q29: massless, damped rails). T is the sum of 11 small-angle rigid bodies
-# (lagrange_gen.bodies); motions the paper gives no coordinate (bolster translation and pitch,
+# (lagrange_gen.definition.bodies); motions the paper gives no coordinate (bolster translation and pitch,
 # which follow the body; wheelset spin, tied to x by rolling; the body centre of gravity h above
 # the centre plate) enter as expressions in their coordinate slots.
 # All values are SI defaults; the car itself has no figures in the paper (see the doc).
@@ -25,7 +25,7 @@ import sympy as sp
 
 from lagrange_gen import Model
 from lagrange_gen.components import DryFriction, FlangeContact
-from lagrange_gen.bodies import Body
+from lagrange_gen.definition.bodies import Body
 
 # Dry friction of the wedges and of the centre plate in yaw: "smooth" (default, the earlier model:
 # F tanh(v / v_f)) or "true" (components.DryFriction: stick as a constraint, no smoothing velocity;

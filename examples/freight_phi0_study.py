@@ -57,7 +57,7 @@ def study(seeds: Sequence[int], duration: float, workers: int, scheduler: str | 
     out = fs.table_path(out_dir, "freight_phi0")       # CSV when pyarrow is not installed
     df = fs.run_sweep(run, grid=grid, seeds=seeds, out=out, client=scheduler, workers=workers, resume=resume)
     try:
-        from lagrange_gen.sweep import to_xarray
+        from lagrange_gen.sweeps.sweep import to_xarray
 
         to_xarray(df[df["status"] == "ok"]).to_netcdf(out.with_suffix(".nc"))
         print(f"tables: {out}, {out.with_suffix('.nc')}")

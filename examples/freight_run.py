@@ -82,7 +82,7 @@ def load_eom() -> Any:
 
     Returns
     -------
-    lagrange_gen.eom.EOM
+    lagrange_gen.derivation.eom.EOM
         The reduced equations (22 DOF + 8 half DOF).
     """
     return lg.derive(lg.load_model(str(MODEL_FILE)))
@@ -188,7 +188,7 @@ def track_inputs(t: np.ndarray, speed_kmh: float, *, depth: float = 10e-3, sigma
 # ----------------------------------------------------------------------------- linear stability
 def linear_matrices(eom: Any, params: Mapping[str, float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Numeric M, C, K of the linearisation about rest (inputs zero) at ``params``."""
-    from lagrange_gen.linear import linear_matrices as _linear_matrices
+    from lagrange_gen.runtime.linear import linear_matrices as _linear_matrices
 
     pv = param_values(eom, params)
     return _linear_matrices(eom, {p.name: pv[p.name] for p in eom.params})
@@ -197,10 +197,10 @@ def linear_matrices(eom: Any, params: Mapping[str, float] | None = None) -> tupl
 def first_order_matrix(eom: Any, params: Mapping[str, float] | None = None) -> np.ndarray:
     """State matrix A of x' = A x, x = [q (all n), q'_f (coordinates with inertia)].
 
-    :func:`lagrange_gen.linear.first_order_matrix` of :func:`linear_matrices` (the half-DOF rows
+    :func:`lagrange_gen.runtime.linear.first_order_matrix` of :func:`linear_matrices` (the half-DOF rows
     solved for their rates and substituted into the rows with inertia).
     """
-    from lagrange_gen.linear import first_order_matrix as _first_order_matrix
+    from lagrange_gen.runtime.linear import first_order_matrix as _first_order_matrix
 
     M, C, K = linear_matrices(eom, params)
     return _first_order_matrix(M, C, K, [eom.index(c) for c in eom.half_dof])
@@ -392,7 +392,7 @@ def run_speed(system: Any, speed_kmh: float, *, duration: float = 60.0, settle: 
     dict
         ``speed``, ``wall`` (s), ``stats``, ``rms`` and ``peak`` (about the mean, after
         ``settle``) of every output, ``freq`` (dominant frequencies of Delta_cz11, Delta_theta1,
-        Delta_psi1), and ``result`` (the :class:`lagrange_gen.runtime.Result`).
+        Delta_psi1), and ``result`` (the :class:`lagrange_gen.runtime.simulate.Result`).
     """
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     inputs = track_inputs(t, speed_kmh, depth=depth, sigma=sigma, spectrum=spectrum, seed=seed,

@@ -14,7 +14,7 @@ results stay as they were:
 :data:`PAPER` is the parameter set of these studies: the paper's single bevelled wedge
 (``K_cpsi1`` = 500 kN·m/rad, ``K_cpsi2`` = 0, ``F_cpsi`` = 20 kN·m), flange contact at 7 mm with
 ``K_fl`` = 50 MN/m, and the conicity 0.05 that reproduces the paper's hunting wavelength
-(docs/freight_results.md, section 4). Every study is an :func:`lagrange_gen.sweep` (a local Dask
+(docs/freight_results.md, section 4). Every study is an :func:`lagrange_gen.sweeps.sweep` (a local Dask
 cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running cluster):
 
     python examples/freight_studies.py clearance   # 7 vs 9 mm, 5 mm dips, 60-150 km/h, 3 seeds
@@ -147,7 +147,7 @@ def metrics(res: Any, keep: np.ndarray, pv: Mapping[str, float], dt: float, freq
 # ----------------------------------------------------------------------------- sweeps
 def table_path(out_dir: Path, name: str) -> Path:
     """Where a study's table goes: Parquet when pyarrow is installed, else CSV (a plain install)."""
-    from lagrange_gen.safe_write import missing_writer
+    from lagrange_gen.common.safe_write import missing_writer
 
     return out_dir / f"{name}{'.parquet' if missing_writer('parquet') is None else '.csv'}"
 
@@ -155,7 +155,7 @@ def table_path(out_dir: Path, name: str) -> Path:
 def run_sweep(run: TrackRun, *, grid: Mapping[str, Sequence] | None = None,
               cases: Sequence[Mapping] | None = None, seeds: Sequence[int] = (1, 2, 3),
               out: Path | None = None, client: Any = None, workers: int = 2, resume: bool = False) -> Any:
-    """:func:`lagrange_gen.sweep` of ``run`` over the freight model file (local Dask cluster)."""
+    """:func:`lagrange_gen.sweeps.sweep` of ``run`` over the freight model file (local Dask cluster)."""
     import cloudpickle
 
     import lagrange_gen as lg

@@ -47,7 +47,7 @@
 # CG 0.9 m above the secondary springs, these 0.1 m above the bogie CG, primary lateral springs
 # 0.1425 m below it, floor 0.8 m below the car-body CG; Hertz contact C_H = G^-1.5,
 # G = 4.57e-8 R^-0.149 (Zhai), R = 0.4575 m.  Gravity acts on every mass: the runs start from
-# the static equilibrium (lagrange_gen.runtime.static_equilibrium).
+# the static equilibrium (lagrange_gen.runtime.simulate.static_equilibrium).
 from __future__ import annotations
 
 import numpy as np
@@ -260,7 +260,7 @@ def run_speeds(speeds=(15.0, 30.0, 45.0, 60.0), reading: str = "left", track: st
     ``0 <= t <= L / v`` under the leading wheel).
     """
     import lagrange_gen as lg
-    from lagrange_gen.runtime import static_equilibrium
+    from lagrange_gen.runtime.simulate import static_equilibrium
 
     if start not in ("static", "unloaded"):
         raise ValueError(f"start must be 'static' or 'unloaded', got {start!r}")

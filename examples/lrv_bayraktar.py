@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lagrange_gen import Model, components
+from lagrange_gen import Model
+from lagrange_gen import components
 
 V_KMH = 60.0          # paper: V = 60 km/h
 AMPLITUDE = 0.1       # m, the sine irregularity of the paper

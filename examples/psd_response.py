@@ -71,7 +71,8 @@ def check(speed_kmh: float = 100.0, spectrum: str = "german-low", duration: floa
 
     Returns ``{output: (rms frequency domain, rms time domain)}`` (the first 20 s are discarded).
     """
-    from lagrange_gen import ride, track
+    from lagrange_gen.analysis import ride
+    from lagrange_gen import track
 
     eom = lg.derive(lg.load_model(MODEL))
     V = speed_kmh / 3.6

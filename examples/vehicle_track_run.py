@@ -45,9 +45,9 @@ from pathlib import Path
 import numpy as np
 
 import lagrange_gen as lg
-from lagrange_gen.evaluators.compiled import CompiledEvaluator
-from lagrange_gen.linear import state_space
-from lagrange_gen.runtime import static_equilibrium
+from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
+from lagrange_gen.runtime.linear import state_space
+from lagrange_gen.runtime.simulate import static_equilibrium
 from lagrange_gen.track import flat_depth, fra_psd, random_profile, wavelength_band, wheel_flat
 
 HERE = Path(__file__).resolve().parent
@@ -201,7 +201,7 @@ def contact_frf_peak(system, params: dict | None = None, wheel: int = 1, band=(2
 
     The transfer function of the wheel's displacement ``Z_w<wheel>`` to its own defect input
     ``r<wheel>``, ``H(s) = e_w (s I - A)^-1 (B0 + s B1)``, from the compiled model (``A``, ``B0``,
-    ``B1`` by :func:`lagrange_gen.linear.state_space`): the wheel follows the input through the
+    ``B1`` by :func:`lagrange_gen.runtime.linear.state_space`): the wheel follows the input through the
     contact and track springs, ``|H|`` peaks where wheel and track bounce together.  Returns the
     frequency of ``max |H|`` in ``band``, the contact's linearised stiffness (``dF/d delta``, by
     central differences of the output ``F_c<wheel>``) and the static load.
@@ -366,7 +366,7 @@ class ActiveStudy:
         """One run about the static equilibrium: ``{output: samples}`` for the body accelerations and ``u1``.
 
         The model is linear time-invariant: ``dx' = A dx + B0 w + B1 w'`` about the equilibrium,
-        with ``A``, ``B0``, ``B1`` from the compiled model (:func:`lagrange_gen.linear.state_space`)
+        with ``A``, ``B0``, ``B1`` from the compiled model (:func:`lagrange_gen.runtime.linear.state_space`)
         and the response by ``scipy.signal.lsim`` (exact for inputs linear between samples, as
         ``lg.simulate(..., method="exact", intersample="foh")``, without its per-run setup).
         """

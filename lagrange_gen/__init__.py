@@ -1,11 +1,17 @@
 """lagrange_gen: symbolic Lagrangian models to compiled simulation code.
 
-Pipeline, one module per stage: :mod:`~lagrange_gen.model` (definition) ->
-:mod:`~lagrange_gen.derive` (Lagrange's equations) -> :mod:`~lagrange_gen.reduce`
-(constraints, half DOF, decoupling) -> :mod:`~lagrange_gen.codegen` (Cython
-from templates) -> :mod:`~lagrange_gen.build` (compile, cache) ->
-:mod:`~lagrange_gen.runtime` (integration) -> :mod:`~lagrange_gen.identify`
-(fit, residual tracing) -> :mod:`~lagrange_gen.cli`.
+The front door: the public functions of ``../shared/design/python-api.md``.  The package is a
+house of wings, one per stage, importing one way, down the stages (``lagrange_gen._wings``):
+
+    common -> definition -> components -> track -> derivation -> codegen -> builder -> runtime
+    -> fmu -> analysis -> sweeps -> identify -> cli
+
+:mod:`~lagrange_gen.definition.model` (definition) -> :mod:`~lagrange_gen.derivation.derive`
+(Lagrange's equations, constraints, half DOF, decoupling) -> :mod:`~lagrange_gen.codegen` (Cython
+and C from templates) -> :mod:`~lagrange_gen.builder.build` (compile, cache) ->
+:mod:`~lagrange_gen.runtime.simulate` (integration) -> :mod:`~lagrange_gen.analysis`,
+:mod:`~lagrange_gen.identify` (fit, residual tracing) -> :mod:`~lagrange_gen.cli` (commands).
+No stage imports this front door.
 """
 from __future__ import annotations
 
@@ -13,37 +19,36 @@ import importlib as _importlib
 import sys as _sys
 import types as _types
 
-from ._version import __version__
-
-from .errors import (  # noqa: E402
-    BuildError,
-    DataError,
-    DerivationError,
-    LagrangeGenError,
-    ModelError,
-    SimulationError,
-)
+from lagrange_gen._version import __version__
+from lagrange_gen.common.errors import BuildError, DataError, DerivationError, LagrangeGenError, ModelError, SimulationError
 
 # The package imports lazily (PEP 562): ``Model``, ``load_model``, ``derive`` and ``decouple``
 # (sympy) are imported on first use, so that ``import lagrange_gen`` and a cache hit of the
 # command line (``python -m lagrange_gen MODEL.py``) import neither sympy nor Cython nor Jinja2.
-_LAZY = {"Model": ".model", "load_model": ".loader", "derive": ".derive", "decouple": ".reduce"}
+_LAZY = {
+    "Model": "lagrange_gen.definition.model",
+    "load_model": "lagrange_gen.definition.loader",
+    "derive": "lagrange_gen.derivation.derive",
+    "decouple": "lagrange_gen.derivation.reduce",
+}
 
-#: Public functions named like a submodule of the package.  Importing the submodule makes the
-#: import system bind it as an attribute of the package; :class:`_Package` keeps the function.
-_FUNCTIONS_OVER_MODULES = frozenset({"build", "derive", "sweep"})
+#: Modules reached as attributes of the front door (``from lagrange_gen import ride``), by wing.
+_MODULES = {
+    "ride": "lagrange_gen.analysis.ride",
+    "track": "lagrange_gen.track",
+    "components": "lagrange_gen.components",
+    "analysis": "lagrange_gen.analysis",
+    "identify": "lagrange_gen.identify",
+    "codegen": "lagrange_gen.codegen",
+    "fmu": "lagrange_gen.fmu",
+}
 
 
 class _Package(_types.ModuleType):
-    """The package module: setting a name of :data:`_FUNCTIONS_OVER_MODULES` to its submodule is ignored."""
-
-    def __setattr__(self, name, value):
-        if name in _FUNCTIONS_OVER_MODULES and isinstance(value, _types.ModuleType):
-            return  # the function stays; the submodule is reached by ``from lagrange_gen.<name> import ...``
-        super().__setattr__(name, value)
+    """The package module, pickled by name like a plain module: a sweep's ``run`` that uses ``lg.``
+    travels to the workers."""
 
     def __reduce__(self):
-        # pickled by name, like a plain module: a sweep's ``run`` that uses ``lg.`` travels to the workers
         return (_importlib.import_module, (self.__name__,))
 
 
@@ -51,35 +56,32 @@ _sys.modules[__name__].__class__ = _Package
 
 
 def __getattr__(name: str):
-    """The lazily imported public names, and submodules on first attribute access (``lg.lti``)."""
+    """The lazily imported public names and wing modules."""
     if name in _LAZY:
-        value = getattr(_importlib.import_module(_LAZY[name], __name__), name)
+        value = getattr(_importlib.import_module(_LAZY[name]), name)
         globals()[name] = value
         return value
-    if not name.startswith("__"):
-        try:
-            return _importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
+    if name in _MODULES:
+        value = _importlib.import_module(_MODULES[name])
+        globals()[name] = value
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | set(_MODULES))
 
 
-# ``lagrange_gen.build`` is the function (build.py imports sympy, Cython and Jinja2 only when it
-# generates); the submodule is reached by name (``from lagrange_gen.build import build_dir``).
-from .build import build  # noqa: E402
+# ``build`` imports sympy, Cython and Jinja2 only when it generates
+from lagrange_gen.builder.build import build  # noqa: E402
 
 
 def simulate(system, t, inputs=None, params=None, **kwargs):
     """Integrate a built system over the output times ``t``.
 
-    See :func:`lagrange_gen.runtime.simulate`.
+    See :func:`lagrange_gen.runtime.simulate.simulate`.
     """
-    from .runtime import simulate as _simulate
+    from lagrange_gen.runtime.simulate import simulate as _simulate
 
     return _simulate(system, t, inputs=inputs, params=params, **kwargs)
 
@@ -104,9 +106,9 @@ __all__ = [
 def linearize(eom, params=None, **kwargs):
     """The linearisation ``x' = A x`` of ``eom`` about its static equilibrium under zero inputs.
 
-    See :func:`lagrange_gen.linear.linearize` (``lin.A``, ``lin.states``).
+    See :func:`lagrange_gen.runtime.linear.linearize` (``lin.A``, ``lin.states``).
     """
-    from .linear import linearize as _linearize
+    from lagrange_gen.runtime.linear import linearize as _linearize
 
     return _linearize(eom, params, **kwargs)
 
@@ -119,7 +121,7 @@ def modes(eom, params=None, **kwargs):
 
     See :func:`lagrange_gen.analysis.modes.modes`.
     """
-    from .analysis.modes import modes as _modes
+    from lagrange_gen.analysis.modes import modes as _modes
 
     return _modes(eom, params, **kwargs)
 
@@ -129,7 +131,7 @@ def critical_speed(eom, parameter="V", bounds=(1.0, 100.0), params=None, **kwarg
 
     See :func:`lagrange_gen.analysis.stability.critical_speed`.
     """
-    from .analysis.stability import critical_speed as _critical_speed
+    from lagrange_gen.analysis.stability import critical_speed as _critical_speed
 
     return _critical_speed(eom, parameter, bounds, params, **kwargs)
 
@@ -140,9 +142,9 @@ __all__ += ["modes", "critical_speed"]
 def sweep(model_or_path, grid=None, run=None, seeds=None, client=None, **kwargs):
     """One case per grid point (and seed), ``run(system, params, seed) -> {metric: float}`` on Dask.
 
-    See :func:`lagrange_gen.sweep.sweep` (returns a pandas DataFrame, one row per case).
+    See :func:`lagrange_gen.sweeps.sweep.sweep` (returns a pandas DataFrame, one row per case).
     """
-    from .sweep import sweep as _sweep
+    from lagrange_gen.sweeps.sweep import sweep as _sweep
 
     return _sweep(model_or_path, grid=grid, run=run, seeds=seeds, client=client, **kwargs)
 
@@ -155,7 +157,7 @@ def export_fmu(eom, path, **kwargs):
 
     See :func:`lagrange_gen.fmu.export.export_fmu` (``docs/fmu.md``).
     """
-    from .fmu.export import export_fmu as _export_fmu
+    from lagrange_gen.fmu.export import export_fmu as _export_fmu
 
     return _export_fmu(eom, path, **kwargs)
 

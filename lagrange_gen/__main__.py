@@ -1,6 +1,6 @@
-"""``python -m lagrange_gen``: see :mod:`lagrange_gen.cli`."""
+"""``python -m lagrange_gen``: see :mod:`lagrange_gen.cli.main`."""
 import sys
 
-from .cli import main
+from lagrange_gen.cli.main import main
 
 sys.exit(main())

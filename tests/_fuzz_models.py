@@ -270,7 +270,7 @@ def build_model(spec: ModelSpec, name: str = "fz", model: lg.Model | None = None
 def energy_function(model: lg.Model, parts: dict, eom):
     """``E(x)``: kinetic plus potential energy (springs and force laws included) at a reference state.
 
-    The state is that of :class:`lagrange_gen.reference.ReferenceSystem`, ``x = [q, q']`` over the
+    The state is that of :class:`lagrange_gen.runtime.reference.ReferenceSystem`, ``x = [q, q']`` over the
     independent coordinates ``eom.q`` (no half DOF in a conservative model).
     """
     t = model.t

@@ -40,7 +40,7 @@ def model_file(d: Path, intersample: str | None = None, delayable: bool = False)
 
 def system(d: Path):
     """The compiled model (session build cache)."""
-    from lagrange_gen.loader import load_model
+    from lagrange_gen.definition.loader import load_model
 
     return lg.build(lg.derive(load_model(str(model_file(d)))))
 

@@ -17,8 +17,8 @@ import pytest
 
 import lagrange_gen as lg
 from lagrange_gen.analysis import LinearPoint, eigen_sweep
-from lagrange_gen.cli import main as cli_main
-from lagrange_gen.errors import LagrangeGenError, ModelError, SimulationError
+from lagrange_gen.cli.main import main as cli_main
+from lagrange_gen.common.errors import LagrangeGenError, ModelError, SimulationError
 from test_core_vehicle import wheelset
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,4 +1,4 @@
-"""Rigid bodies and markers (lagrange_gen.bodies): kinematics, energies, elements, errors.
+"""Rigid bodies and markers (lagrange_gen.definition.bodies): kinematics, energies, elements, errors.
 
 Closed forms: point kinematics by hand, the z-y-x rotation matrix and its angular velocity,
 a bar on two springs written by hand, a compound pendulum ((I + m L^2) th'' + m g L th = 0),
@@ -12,8 +12,8 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.bodies import Body, Point, angular_velocity, bodies_of, deflection, ground, rotation_matrix
-from lagrange_gen.errors import ModelError
+from lagrange_gen.definition.bodies import Body, Point, angular_velocity, bodies_of, deflection, ground, rotation_matrix
+from lagrange_gen.common.errors import ModelError
 
 t = lg.Model("probe").t
 SLOT_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.build import System, build_dir
+from lagrange_gen.builder.build import System, build_dir
 
 ROOT = Path(__file__).resolve().parent.parent
 TESTS = Path(__file__).resolve().parent

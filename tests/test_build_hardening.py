@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.build import STALE_SECONDS, reap_stale
+from lagrange_gen.builder.build import STALE_SECONDS, reap_stale
 
 ROOT = Path(__file__).resolve().parent.parent
 TESTS = Path(__file__).resolve().parent

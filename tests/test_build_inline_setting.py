@@ -1,12 +1,12 @@
-"""``$LAGRANGE_GEN_INLINE_RHS_LINES`` (``lagrange_gen.toolchain.inline_rhs_lines``): the setting keys the
+"""``$LAGRANGE_GEN_INLINE_RHS_LINES`` (``lagrange_gen.builder.toolchain.inline_rhs_lines``): the setting keys the
 compiled module, so a value that is not a non-negative integer is a clear BuildError naming the
 variable, never silently replaced by the default nor a bare ValueError."""
 from __future__ import annotations
 
 import pytest
 
-from lagrange_gen.errors import BuildError
-from lagrange_gen.toolchain import INLINE_RHS_ENV, INLINE_RHS_LINES, inline_rhs_lines
+from lagrange_gen.common.errors import BuildError
+from lagrange_gen.builder.toolchain import INLINE_RHS_ENV, INLINE_RHS_LINES, inline_rhs_lines
 
 
 @pytest.mark.parametrize("value, expected", [(None, INLINE_RHS_LINES), ("", INLINE_RHS_LINES), ("0", 0),

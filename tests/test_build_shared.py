@@ -1,5 +1,5 @@
 """The Cython module's translation and its compiled object are shared by the models of one feature set,
-whatever their sizes (``lagrange_gen.build``: translation cache), each module keeping its own names,
+whatever their sizes (``lagrange_gen.builder.build``: translation cache), each module keeping its own names,
 sizes and numbers, and a damaged cached object is compiled again, never linked."""
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def _oscillator(name: str, k: float, n: int = 1, pname: str = "k"):
 
 
 def test_models_of_one_feature_set_share_the_compiled_module(tmp_path, monkeypatch):
-    from lagrange_gen.toolchain import INLINE_RHS_ENV
+    from lagrange_gen.builder.toolchain import INLINE_RHS_ENV
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv(INLINE_RHS_ENV, "0")  # these right-hand sides are small: not inlined, shared
@@ -59,7 +59,7 @@ def test_inline_rhs_option_compiles_the_models_own_module(tmp_path, monkeypatch)
     """By default (LAGRANGE_GEN_INLINE_RHS_LINES unset: 1000) a small right-hand side is compiled into
     the module's unit (to be inlined by the integrators); that object is the model's own, never
     another model's.  ``0`` shares it instead, and the setting keys the module."""
-    from lagrange_gen.toolchain import INLINE_RHS_ENV
+    from lagrange_gen.builder.toolchain import INLINE_RHS_ENV
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.delenv(INLINE_RHS_ENV, raising=False)

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lagrange_gen.build import lookup_source, source_key
+from lagrange_gen.builder.build import lookup_source, source_key
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -44,7 +44,7 @@ def test_source_key_hit_and_imported_file_change(tmp_path, lg_build_dir):
     r2 = _run(model, tmp_path)
     assert r2.returncode == 0 and "cache hit on the model's source" in r2.stdout and "derivation" not in r2.stdout
     # the hit imports none of the heavy libraries (lazy package import): it stays a fraction of a second
-    code = ("import sys; from lagrange_gen.cli import main; rc = main([%r]); "
+    code = ("import sys; from lagrange_gen.cli.main import main; rc = main([%r]); "
             "print(rc, sorted(m for m in ('sympy', 'symengine', 'jinja2', 'scipy', 'Cython.Compiler') if m in sys.modules))"
             % str(model))
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=300,
@@ -66,7 +66,7 @@ def test_source_key_hit_and_imported_file_change(tmp_path, lg_build_dir):
 
 
 def test_size_optimise_wraps_only_long_cold_functions():
-    from lagrange_gen.build import size_optimise
+    from lagrange_gen.builder.build import size_optimise
 
     def fn(name, n):
         body = "".join(f'  /* "m.pyx":{i}\n *     v{i} = x[{i}]\n */\n  __pyx_v_v{i} = x[{i}];\n' for i in range(n))

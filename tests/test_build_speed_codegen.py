@@ -14,6 +14,7 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
+from lagrange_gen.definition.symbolic import T as _symT
 from lagrange_gen.codegen import emit
 from lagrange_gen.codegen.printer import CPrinter, FastCPrinter
 
@@ -72,7 +73,7 @@ def test_generated_bodies_use_no_sympy_round_trip(eoms):
     eom = eoms("quarter_car")
     lay = StateLayout.from_eom(eom)
     eq = _equations(eom, lay)
-    syms = [lg.symbolic.T, *eom.qs, *eom.us, *eom.accs, *eom.ws, *eom.wds, *eom.wdds, *eom.params]
+    syms = [_symT, *eom.qs, *eom.us, *eom.accs, *eom.ws, *eom.wds, *eom.wdds, *eom.params]
     rd, fast = reduce_groups(eq["groups"], None, list(eom.params), lay.nf, True, syms)
     assert fast
     assert rd.red["f"] and all(isinstance(e, se.Basic) for e in rd.red["f"])
@@ -82,7 +83,7 @@ def test_generated_bodies_use_no_sympy_round_trip(eoms):
 def test_inertia_strings_are_the_readable_entries(eoms):
     """Each inertia string parses back to the mass-matrix entry in display symbols."""
     from lagrange_gen.codegen.sections import _inertia_entries
-    from lagrange_gen.inspection import readable
+    from lagrange_gen.derivation.inspection import readable
 
     eom = eoms("double_pendulum")
     entries = _inertia_entries(eom)

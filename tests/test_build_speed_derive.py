@@ -15,10 +15,10 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.backend import to_sympy
-from lagrange_gen.symbolic import T, SymbolTable
+from lagrange_gen.derivation.differentiate import to_sympy
+from lagrange_gen.definition.symbolic import T, SymbolTable
 
-R = importlib.import_module("lagrange_gen.reduce")
+R = importlib.import_module("lagrange_gen.derivation.reduce")
 se = pytest.importorskip("symengine")
 
 

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.codegen import generate, sections
+from lagrange_gen.codegen import generate
+from lagrange_gen.codegen import sections
 
 
 def _split(eom, monkeypatch, piece_lines=3):

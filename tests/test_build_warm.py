@@ -1,4 +1,4 @@
-"""``lagrange_gen.warm``: the shared Cython module of a feature set compiled ahead of first use, so that
+"""``lagrange_gen.builder.warm``: the shared Cython module of a feature set compiled ahead of first use, so that
 a first build of a model compiles only its own expression bodies."""
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.errors import BuildError
+from lagrange_gen.common.errors import BuildError
 
 
 def _two_masses(name: str):
@@ -22,9 +22,9 @@ def _two_masses(name: str):
 
 
 def test_warm_then_first_build_compiles_only_the_bodies(tmp_path, monkeypatch):
-    from lagrange_gen.warm import warm
+    from lagrange_gen.builder.warm import warm
 
-    from lagrange_gen.toolchain import INLINE_RHS_ENV
+    from lagrange_gen.builder.toolchain import INLINE_RHS_ENV
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setenv(INLINE_RHS_ENV, "0")  # a small model shares the warmed module only without inlining
@@ -42,7 +42,7 @@ def test_warm_then_first_build_compiles_only_the_bodies(tmp_path, monkeypatch):
 
 
 def test_warm_without_a_writable_cache_is_a_build_error(tmp_path, monkeypatch):
-    from lagrange_gen.warm import warm
+    from lagrange_gen.builder.warm import warm
 
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
@@ -54,8 +54,8 @@ def test_warm_without_a_writable_cache_is_a_build_error(tmp_path, monkeypatch):
 def test_warm_feature_sets_are_checked_and_each_warmed_once(tmp_path, monkeypatch):
     """A feature set that is not an ``(inputs, jacobian)`` pair of bools is a BuildError before anything
     is compiled; one listed twice is warmed once (its row once), not a FileExistsError."""
-    from lagrange_gen import toolchain
-    from lagrange_gen.warm import warm
+    from lagrange_gen.builder import toolchain
+    from lagrange_gen.builder.warm import warm
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / "cache"))
     for bad in ([(True,)], [(False, True, 1)], [("yes", True)], [None]):

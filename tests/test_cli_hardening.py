@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lagrange_gen import cli
-from lagrange_gen.errors import LagrangeGenError
-from lagrange_gen.identify import cli as fit_cli
+from lagrange_gen.cli import main as cli
+from lagrange_gen.common.errors import LagrangeGenError
+from lagrange_gen.cli import fit as fit_cli
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -149,7 +149,7 @@ def test_fit_reports_ignored_columns(work, capsys):  # issue 9 item 11
 
 
 def test_write_report_replace_keyword(tmp_path):  # issue 9 item 1: the Python side
-    from lagrange_gen.outdir import OutputPathError, write_report_dir
+    from lagrange_gen.common.outdir import OutputPathError, write_report_dir
 
     def write(d):
         (d / "a.txt").write_text("a")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import difflib
 import os
 import re
 import subprocess
@@ -13,10 +14,11 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
+from lagrange_gen.definition.symbolic import T as _symT
 from lagrange_gen.codegen import MATRIX_KINDS, TEMPLATE_DIR, CPrinter, CythonPrinter, ModuleSpec, StateLayout, generate
 from lagrange_gen.codegen import key as codegen_key
 from lagrange_gen.codegen.emit import module_meta
-from lagrange_gen.reference import ReferenceSystem
+from lagrange_gen.runtime.reference import ReferenceSystem
 
 GOLDEN = Path(__file__).resolve().parent / "golden"
 ROOT = Path(__file__).resolve().parent.parent
@@ -167,17 +169,28 @@ def test_regeneration_is_byte_identical(eoms):
     assert out.stdout.strip() == a.hash
 
 
+def _without_hash(text: str) -> str:
+    """The emitted text with its model hash blanked: a golden changes only when the emitted code does."""
+    return re.sub(r"content hash: [0-9a-f]{64}", "content hash: <hash>", text)
+
+
 @pytest.mark.parametrize("key", ["oscillator", "half_dof"])
 def test_golden_emitted_code(key, eoms, update_golden):
     g = generate(eoms(key))
     for suffix, src in ((".pyx", g.source), (".body.c", g.body_source)):
         path = GOLDEN / f"{key}{suffix}"
+        src = _without_hash(src)
         if update_golden or not path.exists():
             if not update_golden:
                 pytest.fail(f"golden file {path} is missing; run pytest --update-golden to create it")
             path.write_text(src)
-        expected = path.read_text()
-        assert src == expected, f"emitted code of {key} differs from {path}; if intended, run pytest --update-golden"
+        expected = _without_hash(path.read_text())
+        if src != expected:
+            diff = "".join(difflib.unified_diff(expected.splitlines(True), src.splitlines(True),
+                                                f"{path.name} (golden)", f"{path.name} (emitted now)", n=2))
+            pytest.fail(f"emitted code of {key} differs from {path} (first 60 lines of the diff below); "
+                        f"if intended, run: python -m pytest -n 0 {Path(__file__).name} -k golden --update-golden\n"
+                        + "".join(diff.splitlines(True)[:60]))
 
 
 def test_structure_is_exploited(systems):
@@ -280,7 +293,7 @@ def test_sympy_elimination_path_matches_symengine(key, eoms):
     fast = C.eliminate(C._SymengineOps(), eq["groups"], jac, params, lay.nf, True)
     slow = C.eliminate(C._SympyOps(), eq["groups"], jac, params, lay.nf, True)
     rng = np.random.default_rng(2)
-    syms = [lg.symbolic.T, *eom.qs, *eom.us, *eom.accs, *eom.ws, *eom.wds, *eom.wdds]
+    syms = [_symT, *eom.qs, *eom.us, *eom.accs, *eom.ws, *eom.wds, *eom.wdds]
     base = {s.name: 0.3 * rng.normal() for s in syms}
     base.update({p.name: float(eom.defaults[p]) * (1.0 + 0.1 * rng.random()) for p in params})
     a, b = _evaluate_reduced(fast, base), _evaluate_reduced(slow, base)

@@ -20,9 +20,9 @@ import lagrange_gen as lg
 from lagrange_gen import components as comp
 from lagrange_gen.components.piecewise_linear_damper import TABLE3_PRIMARY, TABLE3_SECONDARY
 from lagrange_gen.components.polynomial_buffer import EQ8_LATERAL_BUFFER
-from lagrange_gen.backend import smooth_pieces
-from lagrange_gen.reference import ReferenceSystem
-from lagrange_gen.runtime import static_equilibrium
+from lagrange_gen.derivation.differentiate import smooth_pieces
+from lagrange_gen.runtime.reference import ReferenceSystem
+from lagrange_gen.runtime.simulate import static_equilibrium
 
 d_, v_ = sp.symbols("d v", real=True)
 

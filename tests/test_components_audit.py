@@ -23,7 +23,7 @@ import sympy as sp
 
 import lagrange_gen as lg
 from lagrange_gen import components as comp
-from lagrange_gen.evaluators import NumpyEvaluator
+from lagrange_gen.runtime.evaluators import NumpyEvaluator
 
 
 def _rig(component, name: str = "as"):

@@ -220,9 +220,9 @@ def test_dmu_nonlinear_static_preload_is_a_quarter_of_the_body_weight():
     less), the rest, 11.7 N, comes from a 0.025 mm sag on Kez."""
     from pathlib import Path
 
-    from lagrange_gen.evaluators import NumpyEvaluator
-    from lagrange_gen.linear import static_equilibrium
-    from lagrange_gen.loader import load_model
+    from lagrange_gen.runtime.evaluators import NumpyEvaluator
+    from lagrange_gen.runtime.linear import static_equilibrium
+    from lagrange_gen.definition.loader import load_model
 
     model = load_model(Path(__file__).resolve().parent.parent / "examples" / "dmu_trailer_nonlinear.py")
     eom = lg.derive(model)

@@ -8,13 +8,13 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.errors import ModelError, SimulationError
+from lagrange_gen.common.errors import ModelError, SimulationError
 
 from _constrained_models import FOUR_BAR_Q0, FOUR_BAR_U0, four_bar, four_bar_reference, pendulum
 
 
 def _numpy(eom):
-    from lagrange_gen.evaluators import NumpyEvaluator
+    from lagrange_gen.runtime.evaluators import NumpyEvaluator
 
     return NumpyEvaluator(eom)
 

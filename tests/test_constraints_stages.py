@@ -9,7 +9,7 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.errors import ModelError, SimulationError
+from lagrange_gen.common.errors import ModelError, SimulationError
 
 from _constrained_models import EXAMPLES, four_bar, pendulum
 from conftest import double_pendulum_model
@@ -56,7 +56,7 @@ def test_pendulum_linearised_on_its_circle():
 
 
 def test_inspect_lists_the_implicit_constraints(capsys):
-    from lagrange_gen.inspection import to_json, to_latex, to_text
+    from lagrange_gen.derivation.inspection import to_json, to_latex, to_text
 
     eom = lg.derive(four_bar())
     text = to_text(eom)
@@ -133,7 +133,7 @@ def test_sweep_of_a_constrained_model():
 
 @pytest.mark.slow
 def test_simulate_command_line_y0_and_project(tmp_path, capsys):
-    from lagrange_gen.cli import main
+    from lagrange_gen.cli.main import main
 
     fb = str(EXAMPLES / "four_bar_implicit.py")
     out = tmp_path / "o.csv"

@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.errors import ModelError, SimulationError
+from lagrange_gen.common.errors import ModelError, SimulationError
 
 from _constrained_models import rolling_disc, rolling_disc_reference, sleigh, sleigh_reference
 

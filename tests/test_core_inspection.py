@@ -6,7 +6,7 @@ import json
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.inspection import to_json, to_latex, to_text
+from lagrange_gen.derivation.inspection import to_json, to_latex, to_text
 
 
 def model() -> lg.Model:

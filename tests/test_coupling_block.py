@@ -10,7 +10,7 @@ import lagrange_gen as lg
 from lagrange_gen import components
 from lagrange_gen.codegen import blocks as B
 from lagrange_gen.codegen import generate
-from lagrange_gen.reference import ReferenceSystem
+from lagrange_gen.runtime.reference import ReferenceSystem
 from lagrange_gen.track import DiscreteSupports, EulerBernoulliRail, MovingContact, uniform_positions
 
 N_MODES, LENGTH = 16, 12.0

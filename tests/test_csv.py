@@ -11,8 +11,8 @@ import re
 import numpy as np
 import pytest
 
-from lagrange_gen import cli
-from lagrange_gen.errors import DataError
+from lagrange_gen.cli import main as cli
+from lagrange_gen.common.errors import DataError
 from lagrange_gen.identify.data import check_against
 
 MODEL = '''"""One mass on a spring over a base input."""
@@ -168,7 +168,7 @@ def test_missing_input_column_suggests_the_close_name(tmp_path, capsys, lg_build
 def test_long_files_take_the_fast_path_with_the_same_answers(tmp_path, monkeypatch):  # issue 15 item 4
     """A long complete file is read by numpy's parser: the same table as the careful path; a long
     file with a bad cell falls back and gets the careful path's message (its line and column)."""
-    import lagrange_gen.csvio as csvio
+    import lagrange_gen.common.csvio as csvio
 
     n = csvio.FAST_ROWS + 10
     rng = np.random.default_rng(0)

@@ -19,7 +19,7 @@ import sympy as sp
 
 import lagrange_gen as lg
 from lagrange_gen import components
-from lagrange_gen.errors import ModelError, SimulationError
+from lagrange_gen.common.errors import ModelError, SimulationError
 
 MASS, K, VB, FS, FK = 1.0, 100.0, 0.1, 6.0, 4.0
 

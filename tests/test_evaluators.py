@@ -1,6 +1,6 @@
-"""The Evaluator protocol: a contract test over every evaluator of lagrange_gen.evaluators.
+"""The Evaluator protocol: a contract test over every evaluator of lagrange_gen.runtime.evaluators.
 
-Adding an evaluator is one module in lagrange_gen/evaluators/ defining ``EVALUATOR`` (a class
+Adding an evaluator is one module in lagrange_gen/runtime/evaluators/ defining ``EVALUATOR`` (a class
 with ``from_eom(eom)``): it is then found by ``available()`` and checked here against the numpy
 evaluator on every model below, with no change to this file.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lagrange_gen.evaluators import Evaluator, NumpyEvaluator, available
+from lagrange_gen.runtime.evaluators import Evaluator, NumpyEvaluator, available
 
 KINDS = sorted(available())
 MODELS = ["oscillator", "quarter_car", "double_pendulum", "half_dof"]
@@ -78,7 +78,7 @@ def test_numpy_evaluator_batches_states_and_parameter_sets(eoms):
 # ------------------------------------------------------------------ issue 10 seam 4: one check, one builder
 def test_one_input_check_for_compiled_and_reference(systems, eoms):
     import lagrange_gen as lg
-    from lagrange_gen.reference import ReferenceSystem
+    from lagrange_gen.runtime.reference import ReferenceSystem
 
     s, eom = systems("oscillator"), eoms("oscillator")
     t = np.linspace(0.0, 1.0, 11)

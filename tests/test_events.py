@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.errors import SimulationError
+from lagrange_gen.common.errors import SimulationError
 
 M, K, KS, G0, V0 = 1.0, 100.0, 1.0e5, 0.01, 0.5
 

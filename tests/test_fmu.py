@@ -12,8 +12,8 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.errors import ModelError
-from lagrange_gen.outdir import OutputPathError
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.common.outdir import OutputPathError
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description, simulate_fmu  # noqa: E402
@@ -278,7 +278,7 @@ def test_dry_friction_refused(tmp_path):
 def test_missing_fmpy_names_the_extra(quarter_car, tmp_path, monkeypatch):
     import importlib.util
 
-    from lagrange_gen.errors import BuildError
+    from lagrange_gen.common.errors import BuildError
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "fmpy" else real(name, *a))

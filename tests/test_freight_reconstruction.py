@@ -165,7 +165,7 @@ def test_pair_elimination_n14_n15():
 def api():
     lg = pytest.importorskip("lagrange_gen")
     if not hasattr(lg, "derive") or not hasattr(lg, "decouple"):
-        pytest.skip("lagrange_gen.derive/decouple not available yet")
+        pytest.skip("lagrange_gen.derivation.derive/decouple not available yet")
     model = lg.load_model(str(EXAMPLE))
     eom = lg.derive(model)
     return lg, model, eom

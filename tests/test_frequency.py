@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen import ride, track
+from lagrange_gen.analysis import ride
+from lagrange_gen import track
 from lagrange_gen.analysis import frequency as fq
-from lagrange_gen.errors import DataError, LagrangeGenError, ModelError
+from lagrange_gen.common.errors import DataError, LagrangeGenError, ModelError
 
 MASS, K, C = 2.0, 800.0, 3.0          # the 1-DOF oscillator
 V, L = 20.0, 2.5                      # speed (m/s) and wheelbase (m) of the pitch-plane model
@@ -176,7 +177,7 @@ def test_response_rms_matches_time_domain_simulation(pitch_eom, excitation):
     inputs = track.vehicle_inputs(t, V, [0.0, L], names, vertical_psd="german-low", seed=3)
     r = lg.simulate(system, t, inputs=inputs, method="exact")
     # the compiled evaluator (point-by-point path) gives the same linear model as the numpy one
-    from lagrange_gen.evaluators import CompiledEvaluator
+    from lagrange_gen.runtime.evaluators import CompiledEvaluator
     ss_c = fq.state_space_model(pitch_eom, outputs, evaluator=CompiledEvaluator(system))
     ss_n = fq.state_space_model(pitch_eom, outputs)
     for a, b in ((ss_c.A, ss_n.A), (ss_c.B, ss_n.B), (ss_c.C, ss_n.C), (ss_c.D, ss_n.D)):

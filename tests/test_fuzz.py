@@ -2,7 +2,7 @@
 
 Part 1, random small models (tests/_fuzz_models.py draws them through the public model-file API):
   * compiled: a few models are built, and the compiled right-hand side and outputs must equal the
-    numpy reference evaluator (lagrange_gen.reference) at many random states and parameter sets;
+    numpy reference evaluator (lagrange_gen.runtime.reference) at many random states and parameter sets;
   * derive only (no compiler, so many models): the mass matrix is symmetric and positive definite,
     the linearised K and C are symmetric (no circulatory or gyroscopic forces are drawn), and the
     reference evaluator conserves the energy of a conservative model.
@@ -32,10 +32,10 @@ from hypothesis.errors import InvalidArgument
 from hypothesis import strategies as st
 
 import lagrange_gen as lg
-from lagrange_gen import cli
-from lagrange_gen.errors import LagrangeGenError
+from lagrange_gen.cli import main as cli
+from lagrange_gen.common.errors import LagrangeGenError
 from lagrange_gen.identify.data import check_against
-from lagrange_gen.reference import ReferenceSystem
+from lagrange_gen.runtime.reference import ReferenceSystem
 
 from conftest import quarter_car_model
 from _fuzz_models import (ERROR, Table, bad_model_files, build_model, energy_function, expectation, model_specs, random_spec,
@@ -505,6 +505,6 @@ def test_model_files_with_nonfinite_numbers_or_odd_units(tmp_path_factory, case)
         assert np.all(np.isfinite(X)), (slot, value, name, X)
     assert np.all(np.isfinite(list(eom.defaults.values())))
     if slot == "U":
-        from lagrange_gen.units import si_factor
+        from lagrange_gen.definition.units import si_factor
 
         assert model.parameter_info["ks"].value == pytest.approx(16.0 * si_factor(eval(value)))

@@ -1,6 +1,6 @@
 """Issue 23 (hardening round 3), the file-safety, sweep and command-line items.
 
-Every file the tool writes goes through one guard (lagrange_gen.safe_write): no model file, no
+Every file the tool writes goes through one guard (lagrange_gen.common.safe_write): no model file, no
 module it imports, no input, no symlink to these; the target and the writer checked before the
 work; a late failure keeps the table elsewhere and names it; the umask followed.  Clean-up by
 marker.  One parser for ranges, counts and units.  Dask faults fail only their own case.
@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.cli import main as cli_main
-from lagrange_gen.errors import DataError
+from lagrange_gen.cli.main import main as cli_main
+from lagrange_gen.common.errors import DataError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -132,8 +132,8 @@ class Counting:
 
 
 def test_sweep_out_is_checked_before_any_case_runs(osc, tmp_path, monkeypatch):
-    from lagrange_gen import safe_write
-    from lagrange_gen.sweep import SweepError
+    from lagrange_gen.common import safe_write
+    from lagrange_gen.sweeps.sweep import SweepError
 
     marks = tmp_path / "marks"
     marks.mkdir()
@@ -163,7 +163,7 @@ def test_sweep_out_is_checked_before_any_case_runs(osc, tmp_path, monkeypatch):
 def test_a_late_write_failure_keeps_the_table_and_names_it(osc, tmp_path, monkeypatch):
     import importlib
 
-    sweep_mod = importlib.import_module("lagrange_gen.sweep")
+    sweep_mod = importlib.import_module("lagrange_gen.sweeps.sweep")
 
     def broken(df, out):
         raise OSError(28, "No space left on device")
@@ -181,7 +181,8 @@ def test_a_late_write_failure_keeps_the_table_and_names_it(osc, tmp_path, monkey
 
 
 def test_simulate_out_checked_before_and_rescued_after(qc, capsys, monkeypatch):
-    from lagrange_gen import cli, safe_write
+    from lagrange_gen.cli import main as cli
+    from lagrange_gen.common import safe_write
 
     ro = qc / "ro"
     ro.mkdir()
@@ -201,7 +202,7 @@ def test_simulate_out_checked_before_and_rescued_after(qc, capsys, monkeypatch):
 
 
 def test_files_follow_the_umask(tmp_path):
-    from lagrange_gen.sweep import _frame, save_table
+    from lagrange_gen.sweeps.sweep import _frame, save_table
 
     df = _frame([{"case": 0, "k": 1.0, "seed": None, "m": 2.0, "status": "ok", "error": "", "elapsed": 0.1}], ["k"])
     old = os.umask(0o022)
@@ -218,8 +219,8 @@ def test_files_follow_the_umask(tmp_path):
 
 # ----------------------------------------------------------------------------- item 3: clean-up by marker
 def test_only_what_a_marker_shows_lagrange_gen_wrote_is_deleted(tmp_path):
-    from lagrange_gen.build import STALE_SECONDS, reap_stale
-    from lagrange_gen.toolchain import TMP_DIR, mark_dir, prune_cache, _store_file
+    from lagrange_gen.builder.build import STALE_SECONDS, reap_stale
+    from lagrange_gen.builder.toolchain import TMP_DIR, mark_dir, prune_cache, _store_file
 
     dead = 2 ** 22 + 12345          # above the default pid_max: no such process
     old = time.time() - STALE_SECONDS - 60
@@ -266,7 +267,7 @@ def test_only_what_a_marker_shows_lagrange_gen_wrote_is_deleted(tmp_path):
     ("ks=1e306,2@kN/m", "overflows in SI"),
 ])
 def test_ranges_and_units_are_refused_with_the_option(spec, message):
-    from lagrange_gen.ranges import parse_axis
+    from lagrange_gen.cli.ranges import parse_axis
 
     with pytest.raises(DataError, match="^--grid '.*'") as info:
         parse_axis(spec, "--grid", {"V": "m/s", "ks": "kN/m"})
@@ -274,7 +275,7 @@ def test_ranges_and_units_are_refused_with_the_option(spec, message):
 
 
 def test_counts_and_caps_are_the_same_everywhere(qc, capsys):
-    from lagrange_gen.sweep import SweepError, make_cases
+    from lagrange_gen.sweeps.sweep import SweepError, make_cases
 
     assert cli_main(["sweep", "qc.py", "--grid", "V=1,2", "--metric", "rms:acc_body", "--seeds",
                      "99999999999999999999999"]) == 1
@@ -302,7 +303,7 @@ def test_sweep_params_and_speed_param_are_checked_against_the_model(qc, capsys):
 
 
 def test_sweep_params_reach_the_run(osc, capsys, tmp_path):
-    from lagrange_gen.sweep import load_table
+    from lagrange_gen.sweeps.sweep import load_table
 
     common = ["sweep", str(osc), "--grid", "c=1,4", "--metric", "rms:acc", "--t-end", "0.3", "--method", "rk4",
               "--track", "paper", "--sigma", "1e-3", "--speed", "20", "--serial"]
@@ -329,7 +330,7 @@ def test_a_non_finite_metric_is_a_failure_rerun_by_resume(osc, tmp_path):
     assert df["error"].iloc[1] == "run returned a non-finite metric: m = nan"
     df2 = lg.sweep(osc, grid={"k": [1.0, 2.0, 3.0]}, run=NanAt(None), client="serial", out=out, resume=True)
     assert df2["status"].tolist() == ["ok"] * 3 and df2["m"].tolist() == [1.0, 2.0, 3.0]
-    from lagrange_gen.sweep_cli import summary
+    from lagrange_gen.cli.sweep import summary
 
     rows = summary(df, ["k"], ["m"]).splitlines()[1:]
     assert [r.split()[0] for r in rows] == ["1", "3"]       # the NaN case is not in the means
@@ -338,7 +339,7 @@ def test_a_non_finite_metric_is_a_failure_rerun_by_resume(osc, tmp_path):
 def test_bad_workers_client_and_run_are_refused_at_once(osc):
     import threading
 
-    from lagrange_gen.sweep import SweepError
+    from lagrange_gen.sweeps.sweep import SweepError
 
     class Unpicklable:
         def __init__(self):
@@ -360,7 +361,7 @@ def test_bad_workers_client_and_run_are_refused_at_once(osc):
 def test_a_sweep_leaves_no_model_folder_and_warns_of_inputs_it_cannot_vary(osc, capsys, tmp_path):
     import tempfile
 
-    from lagrange_gen.sweep import _SYSTEMS, model_payload
+    from lagrange_gen.sweeps.sweep import _SYSTEMS, model_payload
 
     key = model_payload(osc).key
     _SYSTEMS.pop(key, None)
@@ -468,7 +469,7 @@ if __name__ == "__main__":
 def test_ctrl_c_saves_the_table_without_worker_tracebacks(osc, tmp_path):
     import signal
 
-    from lagrange_gen.sweep import load_table
+    from lagrange_gen.sweeps.sweep import load_table
 
     script, marks, out = tmp_path / "study.py", tmp_path / "marks", tmp_path / "t.csv"
     script.write_text(SLOW_STUDY)

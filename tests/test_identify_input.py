@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from lagrange_gen.identify import cli
+from lagrange_gen.cli import fit as cli
 from lagrange_gen.identify.data import check_against
-from lagrange_gen.errors import DataError
+from lagrange_gen.common.errors import DataError
 
 MODEL = '''"""One mass on a spring driven by a force."""
 from lagrange_gen import Model

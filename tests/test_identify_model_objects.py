@@ -15,8 +15,8 @@ import pytest
 
 import lagrange_gen.identify.fit as fit_mod
 import lagrange_gen.identify.search as search_mod
-import lagrange_gen.loader as loader_mod
-from lagrange_gen.identify import cli
+import lagrange_gen.definition.loader as loader_mod
+from lagrange_gen.cli import fit as cli
 from lagrange_gen.identify.effects import Candidate, Superset, attach, source_lines
 
 from _holds import model_file, record, system
@@ -59,7 +59,7 @@ def test_one_load_and_one_derivation_per_model(tmp_path, monkeypatch):
 def test_superset_attaches_objects_and_writes_the_same_placement(tmp_path):
     """The superset's objects (what fit compiles) and its source lines name the same parameters,
     coordinates, elements and loads."""
-    from lagrange_gen.loader import load_model
+    from lagrange_gen.definition.loader import load_model
 
     m = load_model(model_file(tmp_path))
     before = set(m.names)
@@ -75,8 +75,8 @@ def test_superset_attaches_objects_and_writes_the_same_placement(tmp_path):
 
 
 def test_attach_refuses_a_name_in_use(tmp_path):
-    from lagrange_gen.errors import ModelError
-    from lagrange_gen.loader import load_model
+    from lagrange_gen.common.errors import ModelError
+    from lagrange_gen.definition.loader import load_model
 
     m = load_model(model_file(tmp_path))
     c = Candidate("coulomb_friction", ("spring",), {"v0": 0.1}, label="spring_friction")

@@ -24,7 +24,8 @@ import sympy as sp
 from scipy.signal import butter, lfilter
 
 import lagrange_gen as lg
-from lagrange_gen.identify import cli, identify, write_report
+from lagrange_gen.identify import identify, write_report
+from lagrange_gen.cli import fit as cli
 
 from _records import QUARTER_CAR_SOURCE
 
@@ -107,5 +108,5 @@ def test_empty_free_list_is_refused(tmp_path, capsys):
         err = capsys.readouterr().err
         assert rc == 1 and "--free" in err and "names no parameter" in err, err  # issue 9 item 21
         assert not out.exists()
-    with pytest.raises(lg.errors.ModelError if hasattr(lg, "errors") else Exception, match="names no parameter"):
+    with pytest.raises(lg.ModelError, match="names no parameter"):
         identify(str(mp), [str(data)], free=[], log=lambda m: None)

@@ -63,8 +63,8 @@ def test_loading_the_freight_model_imports_no_optional_modules_nor_sympy_physics
 
 @pytest.fixture
 def units_store(tmp_path, monkeypatch):
-    """lagrange_gen.units with an empty store in ``tmp_path`` and cleared memos."""
-    from lagrange_gen import units
+    """lagrange_gen.definition.units with an empty store in ``tmp_path`` and cleared memos."""
+    from lagrange_gen.definition import units
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path))
 
@@ -93,7 +93,7 @@ def test_stored_unit_records_equal_a_fresh_parse(units_store):
 
 
 def test_a_damaged_unit_store_is_recomputed_and_bad_units_still_fail(units_store):
-    from lagrange_gen.errors import ModelError
+    from lagrange_gen.common.errors import ModelError
 
     u = units_store
     path = u._store_path()
@@ -116,8 +116,8 @@ def test_a_damaged_unit_store_is_recomputed_and_bad_units_still_fail(units_store
 def test_point_rates_equal_the_matrix_derivative():
     """The element-wise velocity and acceleration equal sympy's Matrix.diff (finite angles)."""
     from lagrange_gen import Model
-    from lagrange_gen.bodies import Body
-    from lagrange_gen.model import T
+    from lagrange_gen.definition.bodies import Body
+    from lagrange_gen.definition.model import T
 
     m = Model("rates")
     x, phi, psi = m.coordinates("x phi psi")
@@ -140,8 +140,8 @@ def test_point_rates_equal_the_matrix_derivative():
 def test_point_memos_follow_the_position_and_are_copies():
     """Displacement, velocity and acceleration are kept per point, recomputed when the position changes."""
     from lagrange_gen import Model
-    from lagrange_gen.bodies import Point
-    from lagrange_gen.model import T
+    from lagrange_gen.definition.bodies import Point
+    from lagrange_gen.definition.model import T
 
     m = Model("memo")
     x, y = m.coordinates("x y")
@@ -158,7 +158,7 @@ def test_point_memos_follow_the_position_and_are_copies():
 
 def test_unit_store_follows_the_cache_setting(tmp_path, monkeypatch):
     """The store is where LAGRANGE_GEN_CACHE_DIR points at the time of the parse, not at the first one."""
-    from lagrange_gen import units
+    from lagrange_gen.definition import units
 
     for name in ("a", "b"):
         monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path / name))

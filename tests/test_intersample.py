@@ -16,8 +16,9 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import cont2discrete
 
 import lagrange_gen as lg
-from lagrange_gen.errors import DataError, ModelError, SimulationError
-from lagrange_gen.identify import cli, identify, write_report
+from lagrange_gen.common.errors import DataError, ModelError, SimulationError
+from lagrange_gen.identify import identify, write_report
+from lagrange_gen.cli import fit as cli
 from lagrange_gen.identify.sim import Simulator, TrialInputs
 
 from _holds import TRUE, model_file, record, system
@@ -100,7 +101,7 @@ def test_numpy_fit_path_uses_the_same_hold(msd):
 
 
 def test_model_file_keyword_is_the_default_of_a_run(msd, tmp_path):
-    from lagrange_gen.loader import load_model
+    from lagrange_gen.definition.loader import load_model
 
     m = load_model(str(model_file(tmp_path, "zoh")))
     assert m.intersample == {"u": "zoh"}
@@ -125,14 +126,14 @@ def test_bad_intersample_names(msd, tmp_path):
 
 
 def cli_parser():
-    from lagrange_gen.cli import make_parser
+    from lagrange_gen.cli.main import make_parser
 
     return make_parser("fit")
 
 
 def test_simulate_cli_intersample(msd, tmp_path):
     """``simulate --inputs F.csv --intersample zoh --method exact`` writes the c2d solution."""
-    from lagrange_gen.cli import main
+    from lagrange_gen.cli.main import main
 
     t, U = _u(50)
     inp = tmp_path / "in.csv"
@@ -160,7 +161,7 @@ def test_empty_input_cell_is_refused(tmp_path):
     one.write_text("\n".join(["t,u,pos"] + [f"{k * H},{'' if k else 1.0},{0.001 * k}" for k in range(20)]) + "\n")
     with pytest.raises(DataError, match=r"input column\(s\) 'u' \(1\) have fewer than 2 samples"):
         check_against(one, ["u"], ["pos", "vel"])
-    from lagrange_gen.csvio import read_table
+    from lagrange_gen.common.csvio import read_table
 
     with pytest.raises(DataError, match="empty cell"):
         read_table(p)

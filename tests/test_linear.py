@@ -1,4 +1,4 @@
-"""lagrange_gen.linear: the first-order state matrix, the static equilibrium and the linearisation."""
+"""lagrange_gen.runtime.linear: the first-order state matrix, the static equilibrium and the linearisation."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,8 +6,8 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.evaluators import CompiledEvaluator, NumpyEvaluator
-from lagrange_gen.linear import first_order_matrix, linear_matrices, linearize, state_space, static_equilibrium
+from lagrange_gen.runtime.evaluators import CompiledEvaluator, NumpyEvaluator
+from lagrange_gen.runtime.linear import first_order_matrix, linear_matrices, linearize, state_space, static_equilibrium
 
 
 @pytest.mark.parametrize("key", ["oscillator", "quarter_car", "chain", "half_dof"])
@@ -85,7 +85,7 @@ def test_linearize_at_rest_uses_the_exact_matrices(eoms, systems):
 
 
 def test_freight_first_order_matrix_is_the_shared_one():
-    """examples/freight_run.py builds its state matrix through lagrange_gen.linear (one copy)."""
+    """examples/freight_run.py builds its state matrix through lagrange_gen.runtime.linear (one copy)."""
     import importlib.util
     from pathlib import Path
 

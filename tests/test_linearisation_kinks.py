@@ -64,5 +64,5 @@ def test_a_symbolic_kink_stays_symbolic():
     m.element("fl", deflection=y, force=lg.components.FlangeContact(k=kf, clearance=0.0))
     eom = lg.derive(m)
     assert sp.simplify(eom.K[0, 0] - kf) == 0
-    A = lg.linear.linear_matrices(eom, {"kf": 2e7})[2]
+    A = __import__("lagrange_gen.runtime.linear", fromlist=["x"]).linear_matrices(eom, {"kf": 2e7})[2]
     assert A[0, 0] == pytest.approx(2e7)

@@ -13,7 +13,7 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.errors import DerivationError, ModelError
+from lagrange_gen.common.errors import DerivationError, ModelError
 
 
 def _series_quarter_car(name: str = "lg_series_qc") -> lg.Model:
@@ -259,7 +259,7 @@ def test_one_name_rule_for_model_and_symbols(define):
 
 def test_model_name_follows_the_same_rule_as_symbol_names():
     # issue 9 item 20: the rule is the shared check_name
-    from lagrange_gen.model import check_name
+    from lagrange_gen.definition.model import check_name
 
     for bad in ("_hidden", "1st", "a b", "abc\n", "class"):
         with pytest.raises(ModelError):
@@ -284,7 +284,7 @@ def test_spherical_pendulum_is_a_coordinate_singularity_not_an_error():
     # issue 9 item 23: singular only at theta = 0, which the motion never visits
     with pytest.warns(UserWarning, match=r"singular at q = 0 but regular at generic configurations: a coordinate singularity"):
         eom = lg.derive(_spherical_pendulum())
-    from lagrange_gen.reference import ReferenceSystem
+    from lagrange_gen.runtime.reference import ReferenceSystem
 
     ref = ReferenceSystem(eom)
     t = np.linspace(0.0, 2.0, 201)
@@ -297,7 +297,7 @@ def test_spherical_pendulum_is_a_coordinate_singularity_not_an_error():
 
 def test_mass_check_switch_and_state_check():
     # issue 9 item 23: check_mass is reachable from a model file; a given state is checked
-    from lagrange_gen.reduce import check_mass_matrix
+    from lagrange_gen.derivation.reduce import check_mass_matrix
 
     m = _spherical_pendulum()
     m.check_mass = False
@@ -386,7 +386,7 @@ model.potential_energy = mp*g*z
 
 def test_inspect_no_check_mass_flag(tmp_path, capsys):
     # issue 9 item 23: the mass check can be switched off from the command line (inspect)
-    from lagrange_gen.cli import main
+    from lagrange_gen.cli.main import main
 
     path = tmp_path / "spherical.py"
     path.write_text(_SPHERICAL_SRC)
@@ -413,7 +413,7 @@ def test_generic_mass_check_skips_points_outside_the_domain():
 
 def test_coupled_half_dof_accelerations_match_finite_differences():
     # issue 9 item 5: two coupled half DOF (the A u_h = b system solved as a whole)
-    from lagrange_gen.reference import ReferenceSystem
+    from lagrange_gen.runtime.reference import ReferenceSystem
 
     m = lg.Model("lg_two_half_dof")
     t = m.t
@@ -444,7 +444,7 @@ def test_force_law_using_other_coordinates_is_converted():
     internal symbols (it kept the user's y(t) before: a raw TypeError with half DOF, junk otherwise)."""
     import numpy as np
 
-    from lagrange_gen.reference import ReferenceSystem
+    from lagrange_gen.runtime.reference import ReferenceSystem
 
     m = lg.Model("lg_law_coords")
     t = m.t

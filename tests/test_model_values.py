@@ -1,5 +1,5 @@
 """Numbers in a model: every NaN or infinity refused where it is written (one check,
-:mod:`lagrange_gen.numbers`), shapes that are not numbers named, and the degenerate models
+:mod:`lagrange_gen.common.numbers`), shapes that are not numbers named, and the degenerate models
 (no kinetic energy, an element between a point and itself, a negative damper slope) refused or
 warned.  Quick: nothing here compiles.
 """
@@ -13,8 +13,8 @@ import sympy as sp
 
 import lagrange_gen as lg
 from lagrange_gen import Model
-from lagrange_gen.bodies import Body
-from lagrange_gen.errors import ModelError
+from lagrange_gen.definition.bodies import Body
+from lagrange_gen.common.errors import ModelError
 
 NAN, INF = float("nan"), float("inf")
 

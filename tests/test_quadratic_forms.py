@@ -10,10 +10,10 @@ import sympy as sp
 
 import lagrange_gen as lg
 from lagrange_gen import components
-from lagrange_gen.errors import ModelError
-from lagrange_gen.linear import linear_matrices
-from lagrange_gen.quadratic import _canonical_sum, _term
-from lagrange_gen.reference import ReferenceSystem
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.runtime.linear import linear_matrices
+from lagrange_gen.definition.quadratic import _canonical_sum, _term
+from lagrange_gen.runtime.reference import ReferenceSystem
 from lagrange_gen.track import DiscreteSupports, EulerBernoulliRail, MovingContact, uniform_positions
 
 C_CHAIN = np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
@@ -152,7 +152,7 @@ def test_track_pad_matrix_simulates_as_the_energy_form():
     for pm in (True, False):
         m, _, _ = _track(pm, 2, gravity=True, name="_sim")
         s = lg.build(lg.derive(m), jacobian=False)
-        from lagrange_gen.runtime import static_equilibrium
+        from lagrange_gen.runtime.simulate import static_equilibrium
 
         guess = np.zeros(s.n)
         guess[list(s.coordinates).index("z_w")] = 1e-3

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.errors import DataError, ModelError, SimulationError
+from lagrange_gen.common.errors import DataError, ModelError, SimulationError
 from lagrange_gen.identify.data import check_against
-from lagrange_gen.units import si_factor
+from lagrange_gen.definition.units import si_factor
 
 ROOT = Path(__file__).resolve().parent.parent
 

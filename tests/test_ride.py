@@ -1,4 +1,4 @@
-"""Tests of lagrange_gen.ride: weightings, Sperling, N_MV, a_w, Y/Q, Nadal.
+"""Tests of lagrange_gen.analysis.ride: weightings, Sperling, N_MV, a_w, Y/Q, Nadal.
 
 Issue 11 item 5 (ride and safety indices), item 8 (weighting filters against the
 standards' defining transfer functions; Sperling and N_MV against hand-computed
@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from lagrange_gen import ride
-from lagrange_gen.errors import DataError, LagrangeGenError, ModelError
+from lagrange_gen.analysis import ride
+from lagrange_gen.common.errors import DataError, LagrangeGenError, ModelError
 
 INF = math.inf
 
 
 # ----------------------------------------------------------------------------
 # the standards' defining transfer functions, transcribed here independently of
-# lagrange_gen.ride (ISO 2631-1:1997 Annex A notation, p = j 2 pi f)
+# lagrange_gen.analysis.ride (ISO 2631-1:1997 Annex A notation, p = j 2 pi f)
 # ----------------------------------------------------------------------------
 # name: f1, f2, f3, f4, Q4, f5, Q5, f6, Q6, K  (ISO 2631-1 Table A.2, ISO 8041 Table)
 ISO_FORM = {

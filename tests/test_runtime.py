@@ -6,9 +6,10 @@ import pytest
 import scipy.linalg as sl
 
 import lagrange_gen as lg
-from lagrange_gen.reduce import numeric_matrix
-from lagrange_gen.reference import ReferenceSystem
-from lagrange_gen.runtime import simulate_many, static_equilibrium
+from lagrange_gen.runtime import lti as _lti
+from lagrange_gen.derivation.reduce import numeric_matrix
+from lagrange_gen.runtime.reference import ReferenceSystem
+from lagrange_gen.runtime.simulate import simulate_many, static_equilibrium
 from conftest import half_dof_model
 
 
@@ -157,7 +158,7 @@ def test_params_change_results_and_splines_are_reused(systems):
     t = np.linspace(0.0, 0.5, 501)
     w = {"w": 0.01 * np.sin(10 * t)}
     runs = simulate_many(s, t, [{"ks": 1.0e4}, {"ks": 4.0e4}, {"ks": 1.0e4}], inputs=w)
-    from lagrange_gen.runtime import run_cache
+    from lagrange_gen.runtime.simulate import run_cache
 
     cached = run_cache(s).splines
     assert cached is not None and np.array_equal(cached.t, t)
@@ -238,7 +239,7 @@ def test_exact_half_dof_with_input_rates_and_two_spacings(maxwell):
     assert np.max(np.abs(ex.x - ref.x)) <= 1e-9 * np.max(np.abs(ref.x))
     assert np.max(np.abs(ex.qd - ref.qd)) <= 1e-9 * np.max(np.abs(ref.qd))  # half-DOF rate too
     assert np.max(np.abs(ex.outputs["acc"] - ref.outputs["acc"])) <= 1e-8 * np.max(np.abs(ref.outputs["acc"]))
-    L = lg.lti.lti_matrices(s)
+    L = _lti.lti_matrices(s)
     assert np.any(L["B1"] != 0.0)  # the orifice damper to the base: w' enters
     with pytest.raises(lg.SimulationError, match="distinct steps.*method='dopri5'"):
         tr = np.cumsum(np.random.default_rng(0).uniform(1e-3, 2e-3, 300))
@@ -250,7 +251,7 @@ def test_exact_refuses_models_that_are_not_lti(systems, eoms):
     t = np.linspace(0.0, 1.0, 11)
     with pytest.raises(lg.SimulationError, match=r"needs a linear time-invariant model.*not linear.*method='dopri5'"):
         lg.simulate(s, t, inputs={"w": np.zeros_like(t)}, method="exact")
-    from lagrange_gen.lti import _lti_reason
+    from lagrange_gen.runtime.lti import _lti_reason
 
     eom = eoms("chain")
     k1 = next(p for p in eom.params if p.name == "k1")
@@ -259,7 +260,7 @@ def test_exact_refuses_models_that_are_not_lti(systems, eoms):
 
 
 def test_exact_modal_recursion_agrees_with_dense_and_falls_back(systems, eoms, monkeypatch):
-    from lagrange_gen import lti as rt
+    from lagrange_gen.runtime import lti as rt
 
     s = systems("oscillator")
     t = np.linspace(0.0, 3.0, 1501)
@@ -285,7 +286,7 @@ def test_exact_modal_recursion_agrees_with_dense_and_falls_back(systems, eoms, m
 def test_accelerations_on_demand_for_a_model_without_outputs():
     """No outputs, no half DOF: rates come from the state, accelerations only when asked."""
     import lagrange_gen as lg
-    from lagrange_gen.reference import ReferenceSystem
+    from lagrange_gen.runtime.reference import ReferenceSystem
 
     m = lg.Model("lazy_qdd")
     t = m.t
@@ -334,7 +335,7 @@ def two_bases():
 def test_compiled_spline_fit_equals_scipy_not_a_knot(spacing, two_bases):
     from scipy.interpolate import CubicSpline
 
-    from lagrange_gen.runtime import spline_coefficients
+    from lagrange_gen.runtime.simulate import spline_coefficients
 
     rng = np.random.default_rng(4)
     if spacing == "uniform":
@@ -364,7 +365,7 @@ def test_exact_two_inputs_gravity_two_spacings_against_dopri5(two_bases):
     w = {"w1": 0.01 * np.sin(2 * np.pi * 3.0 * t), "w2": 0.004 * np.sin(2 * np.pi * 11.0 * t + 0.4)}
     ref = lg.simulate(s, t, inputs=w, y0=[0.0, 0.01, 0.0, 0.0], rtol=1e-13, atol=1e-15)
     ex = lg.simulate(s, t, inputs=w, y0=[0.0, 0.01, 0.0, 0.0], method="exact")
-    assert np.any(lg.lti.lti_matrices(s)["b0"] != 0.0)  # gravity: a constant forcing term
+    assert np.any(_lti.lti_matrices(s)["b0"] != 0.0)  # gravity: a constant forcing term
     assert np.max(np.abs(ex.x - ref.x)) <= 1e-9 * np.max(np.abs(ref.x))
     assert np.max(np.abs(ex.outputs["acc1"] - ref.outputs["acc1"])) <= 1e-8 * np.max(np.abs(ref.outputs["acc1"]))
     np.testing.assert_allclose(ex.forces["link"], ref.forces["link"], rtol=0, atol=1e-8 * np.max(np.abs(ref.forces["link"])))

@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 import lagrange_gen as lg
-from lagrange_gen.reference import ReferenceSystem
+from lagrange_gen.runtime.reference import ReferenceSystem
 
 
 # ------------------------------------------------------------------ issue 9 item 18: tolerances
@@ -173,7 +173,7 @@ def test_domain_check_catches_a_touch_between_samples_and_a_crossing():  # issue
     """The post-run check on a given trajectory: q2 = sin(w t) touches L = 1 between two output
     times (the parabola through the samples finds it); a trajectory past q2 = L (NaN) is caught;
     one that stays at 0.9 L is not."""
-    from lagrange_gen.constraints import check_constraint_domains
+    from lagrange_gen.derivation.constraints import check_constraint_domains
 
     eom = lg.derive(sqrt_pendulum())
     p = np.array(eom.parameter_vector())
@@ -193,7 +193,7 @@ def test_domain_check_catches_a_touch_between_samples_and_a_crossing():  # issue
 @pytest.mark.parametrize("power, watched", [(sp.Rational(1, 2), True), (0.5, True), (1.5, True), (2.0, False),
                                             (sp.Rational(1, 3), False), (3, False)])
 def test_float_and_rational_roots_are_watched(power, watched):  # issue 9 item 22: `**0.5` is a square root too
-    from lagrange_gen.constraints import _conditions_of
+    from lagrange_gen.derivation.constraints import _conditions_of
 
     x, L = sp.symbols("x L")
     conds = _conditions_of("q1", (L ** 2 - x ** 2) ** power)

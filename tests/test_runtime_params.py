@@ -1,4 +1,4 @@
-"""Run-time parameters are held to the rules of the defaults (:mod:`lagrange_gen.params`):
+"""Run-time parameters are held to the rules of the defaults (:mod:`lagrange_gen.definition.params`):
 finite, inside the declared bounds, > 0 for a mass or inertia and for a component quantity
 declared > 0 (also when given as a model parameter, e.g. a symbolic Polach ``Q``).
 """
@@ -9,7 +9,7 @@ import pytest
 
 import lagrange_gen as lg
 from lagrange_gen import Model
-from lagrange_gen.errors import ModelError
+from lagrange_gen.common.errors import ModelError
 
 MASS = r"parameter 'mass' = -2 must be > 0: it is a mass or inertia \(of coordinate z in the mass matrix\)"
 

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lagrange_gen.identify import identify, search
+from lagrange_gen.identify import identify
+from lagrange_gen.identify import search
 from lagrange_gen.identify.trace import ALPHA
 
 EMPS = Path(__file__).resolve().parent.parent / "examples" / "emps" / "emps.py"

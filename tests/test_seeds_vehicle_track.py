@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.evaluators.numpy_eval import NumpyEvaluator
-from lagrange_gen.linear import static_equilibrium as eq_numpy
-from lagrange_gen.runtime import static_equilibrium
+from lagrange_gen.runtime.evaluators.numpy_eval import NumpyEvaluator
+from lagrange_gen.runtime.linear import static_equilibrium as eq_numpy
+from lagrange_gen.runtime.simulate import static_equilibrium
 from lagrange_gen.track import wheel_flat
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

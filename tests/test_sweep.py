@@ -21,9 +21,8 @@ pytest.importorskip("distributed")
 pd = pytest.importorskip("pandas")
 
 import lagrange_gen as lg  # noqa: E402
-from lagrange_gen.sweep import (  # noqa: E402
-    SweepError, load_table, make_cases, model_payload, save_table, to_xarray)
-from lagrange_gen.sweep_cli import MetricRun, parse_grid, track_inputs  # noqa: E402
+from lagrange_gen.sweeps.sweep import SweepError, load_table, make_cases, model_payload, save_table, to_xarray
+from lagrange_gen.cli.sweep import MetricRun, parse_grid, track_inputs  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -113,7 +112,7 @@ def test_two_worker_processes_equal_the_serial_loop_exactly(model_file, client):
     pids = client.run(os.getpid)
     assert len(set(pids.values())) == 2 and os.getpid() not in pids.values()
     key = model_payload(model_file).key
-    built = client.run(lambda: list(__import__("lagrange_gen.sweep", fromlist=["_SYSTEMS"])._SYSTEMS))
+    built = client.run(lambda: list(__import__("lagrange_gen.sweeps.sweep", fromlist=["_SYSTEMS"])._SYSTEMS))
     assert all(v == [key] for v in built.values())
     # seeds give different inputs; the same seed the same input at every grid point
     assert df["rms_acc"].nunique() == 12
@@ -158,7 +157,7 @@ def test_resume_runs_only_the_missing_cases(model_file, client, tmp_path):
 
 
 def _table():
-    from lagrange_gen.sweep import _frame
+    from lagrange_gen.sweeps.sweep import _frame
 
     recs = []
     for i, (k, s) in enumerate((k, s) for k in (1.0, 2.0, 3.0) for s in (0, 5)):
@@ -239,7 +238,7 @@ def test_cli_on_a_scheduler_and_worker_started_as_processes(model_file, tmp_path
             c.wait_for_workers(1, timeout=60)
         t1 = time.perf_counter()
         out, png = tmp_path / "s.nc", tmp_path / "s.png"
-        from lagrange_gen.cli import main as cli_main
+        from lagrange_gen.cli.main import main as cli_main
         rc = cli_main(["sweep", str(model_file), "--grid", "k=500:900:400", "--seeds", "2", "--metric", "rms:acc",
                           "--metric", "p2p:z", "--t-end", "0.5", "--method", "rk4", "--track", "paper",
                           "--sigma", "1e-3", "--speed", "20", "--scheduler", addr, "--out", str(out),

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import lagrange_gen as lg
-from lagrange_gen.errors import SimulationError
+from lagrange_gen.common.errors import SimulationError
 from lagrange_gen.track import EulerBernoulliRail, MovingContact, OneSidedLinear, wheel_flat
 from lagrange_gen.track._validation import TrackError
 

@@ -19,12 +19,10 @@ import sympy as sp
 
 import lagrange_gen as lg
 from lagrange_gen import components
-from lagrange_gen.evaluators.numpy_eval import NumpyEvaluator
-from lagrange_gen.linear import linear_matrices
-from lagrange_gen.runtime import static_equilibrium
-from lagrange_gen.track import (DiscreteSupports, EulerBernoulliRail, MovingContact, OneSidedLinear, TimoshenkoRail,
-                                TrackError, bump, flat_depth, linearised_hertz_stiffness, uniform_positions, wheel_flat,
-                                dipped_joint, axle_delays)
+from lagrange_gen.runtime.evaluators.numpy_eval import NumpyEvaluator
+from lagrange_gen.runtime.linear import linear_matrices
+from lagrange_gen.runtime.simulate import static_equilibrium
+from lagrange_gen.track import DiscreteSupports, EulerBernoulliRail, MovingContact, OneSidedLinear, TimoshenkoRail, TrackError, bump, flat_depth, linearised_hertz_stiffness, uniform_positions, wheel_flat, dipped_joint, axle_delays
 
 EI, MR = 6.625e6, 60.64  # UIC60 rail: bending stiffness (N m^2), mass per length (kg/m)
 
@@ -250,7 +248,7 @@ def test_shared_contact_force_rows_equal_plain_derivation(monkeypatch):
     """derive's shared-force path (a force acting on > 16 coordinates) gives the same equations."""
     import importlib
 
-    derive_mod = importlib.import_module("lagrange_gen.derive")  # the module, not lg.derive
+    derive_mod = importlib.import_module("lagrange_gen.derivation.derive")  # the module, not lg.derive
 
     def build(threshold):
         monkeypatch.setattr(derive_mod, "_SHARED_FORCE_ROWS", threshold)
@@ -323,7 +321,7 @@ def test_ballast_shear_couples_neighbouring_blocks():
 def test_shared_force_levers_read_off_the_deflection():
     """derive's levers -dd/dq_i of a large element, read off the terms of d: the derivative where d is
     linear in q_i, None (the backend's derivative is used) where it is not or the coefficient is non-smooth."""
-    from lagrange_gen.derive import _linear_levers, _put_in
+    from lagrange_gen.derivation.derive import _linear_levers, _put_in
 
     a, b, c, x, y, z, V, t = sp.symbols("a b c x y z V t")
     d = 3 * x - sp.sin(0.5 * V * t + 1.0) * y + c + sp.Abs(a) * b + z ** 2

@@ -14,7 +14,7 @@ from lagrange_gen import Model
 
 @pytest.fixture
 def store(tmp_path, monkeypatch):
-    from lagrange_gen import units
+    from lagrange_gen.definition import units
 
     monkeypatch.setenv("LAGRANGE_GEN_CACHE_DIR", str(tmp_path))
     units._forget()

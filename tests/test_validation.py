@@ -12,8 +12,9 @@ import json
 import numpy as np
 import pytest
 
-from lagrange_gen.errors import DataError
-from lagrange_gen.identify import cli, identify, write_report
+from lagrange_gen.common.errors import DataError
+from lagrange_gen.identify import identify, write_report
+from lagrange_gen.cli import fit as cli
 from lagrange_gen.identify.data import check_against
 
 from _holds import TRUE, model_file, record, system

@@ -12,8 +12,7 @@ from lagrange_gen import track
 from lagrange_gen.components.polach_creep import polach_force
 from lagrange_gen.track import TrackError
 from lagrange_gen.track.wheel_rail import data_file
-from lagrange_gen.track.wheel_rail.tangential import (STEEL, fastsim, hertz_at, hertz_ellipse,
-                                                      kalker_coefficients)
+from lagrange_gen.track.wheel_rail.tangential import STEEL, fastsim, hertz_at, hertz_ellipse, kalker_coefficients
 
 R0, D = 0.46, 0.75
 E, NU = STEEL

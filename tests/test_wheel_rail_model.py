@@ -88,5 +88,5 @@ def test_compiled_model_with_a_table_matches_numpy(pc):
     ref = solve_ivp(lambda _t, s: [s[1], -2.0e4 * pc.evaluate("delta_r", s[0]) / 10.0], (0, 0.5), [0.004, 0.0],
                     t_eval=t, rtol=1e-11, atol=1e-14, max_step=1e-3)
     assert np.max(np.abs(res.q[0] - ref.y[0])) < 2e-7
-    with pytest.raises(lg.errors.SimulationError):
+    with pytest.raises(lg.SimulationError):
         lg.simulate(system, t, y0=[0.02, 0.0])                   # beyond the table: NaN, not extrapolated

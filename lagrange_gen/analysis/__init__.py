@@ -14,12 +14,10 @@
 """
 from __future__ import annotations
 
-from .friction import equivalent_smoothing, friction_params
-from .frequency import (ResponsePSD, StateSpaceModel, TrackExcitation, frf, response_psd, ride_indices,
-                        state_space_model, transmissibility, vehicle_excitations, wheel_excitation)
-from .modes import LinearPoint, Mode, mode_table, modes, modes_of
-from .stability import (CriticalSpeed, EigenSweep, RampDown, critical_speed, eigen_sweep,
-                        nonlinear_critical_speed)
+from lagrange_gen.analysis.friction import equivalent_smoothing, friction_params
+from lagrange_gen.analysis.frequency import ResponsePSD, StateSpaceModel, TrackExcitation, frf, response_psd, ride_indices, state_space_model, transmissibility, vehicle_excitations, wheel_excitation
+from lagrange_gen.analysis.modes import LinearPoint, Mode, mode_table, modes, modes_of
+from lagrange_gen.analysis.stability import CriticalSpeed, EigenSweep, RampDown, critical_speed, eigen_sweep, nonlinear_critical_speed
 
 __all__ = ["Mode", "modes", "modes_of", "mode_table", "LinearPoint", "EigenSweep", "eigen_sweep",
            "CriticalSpeed", "critical_speed", "RampDown", "nonlinear_critical_speed", "equivalent_smoothing",

@@ -2,7 +2,7 @@
 PSD and RMS under track spectra, ride indices from the PSD.
 
 The model is linearised about its static equilibrium under zero inputs
-(:func:`lagrange_gen.linear.linearize`) into
+(:func:`lagrange_gen.runtime.linear.linearize`) into
 
     x' = A x + B0 w + B1 w' + B2 w''          (x = [q, q'_f], half DOF included)
     y  = C x + D0 w + D1 w' + D2 w''
@@ -36,7 +36,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import DataError, ModelError
+from lagrange_gen.common.errors import DataError, ModelError
 
 __all__ = ["StateSpaceModel", "state_space_model", "frf", "transmissibility", "TrackExcitation",
            "wheel_excitation", "vehicle_excitations", "input_psd", "ResponsePSD", "response_psd", "response_rms", "rms_vs_speed",
@@ -209,13 +209,13 @@ def state_space_model(eom, outputs=None, params: Mapping | np.ndarray | None = N
     """The linear input-output model of ``eom`` about its static equilibrium under zero inputs.
 
     ``x' = A x + B0 w + B1 w' + B2 w''``, ``y = C x + D0 w + D1 w' + D2 w''``: ``A`` from
-    :func:`lagrange_gen.linear.linearize`, the input and output matrices by central differences
+    :func:`lagrange_gen.runtime.linear.linearize`, the input and output matrices by central differences
     (step ``1e-6 (1 + |value|)``) of the evaluator at the equilibrium.
 
     Parameters
     ----------
     eom : EOM or Model
-        From :func:`lagrange_gen.derive` (a Model is derived here).
+        From :func:`lagrange_gen.derivation.derive` (a Model is derived here).
     outputs : str or sequence of str, optional
         Declared output names, coordinate names (the displacement) or element names (the
         element force). Default: every declared output (the coordinates if there is none).
@@ -224,22 +224,22 @@ def state_space_model(eom, outputs=None, params: Mapping | np.ndarray | None = N
     q0 : array, optional
         Starting point of the equilibrium search.
     evaluator : Evaluator, optional
-        Default: :class:`~lagrange_gen.evaluators.NumpyEvaluator` of ``eom``.
+        Default: :class:`~lagrange_gen.runtime.evaluators.NumpyEvaluator` of ``eom``.
 
     Raises
     ------
     ModelError
         Unknown output name or parameter.
     SimulationError
-        No static equilibrium found (from :func:`lagrange_gen.linear.linearize`).
+        No static equilibrium found (from :func:`lagrange_gen.runtime.linear.linearize`).
     """
-    from ..eom import EOM
-    from ..evaluators import NumpyEvaluator
-    from ..linear import linearize
-    from ..model import Model
+    from lagrange_gen.derivation.eom import EOM
+    from lagrange_gen.runtime.evaluators import NumpyEvaluator
+    from lagrange_gen.runtime.linear import linearize
+    from lagrange_gen.definition.model import Model
 
     if isinstance(eom, Model):
-        from ..derive import derive
+        from lagrange_gen.derivation.derive import derive
 
         eom = derive(eom)
     if not isinstance(eom, EOM):
@@ -370,7 +370,7 @@ class TrackExcitation:
     channels: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        from ..track import track_psd
+        from lagrange_gen.track import track_psd
 
         object.__setattr__(self, "spectrum", track_psd(self.spectrum))
         if not isinstance(self.inputs, Mapping) or not self.inputs:
@@ -393,7 +393,7 @@ class TrackExcitation:
             ch.append((str(nm), xi, gain, int(k)))
         object.__setattr__(self, "channels", tuple(ch))
         if self.band is not None:
-            from ..track.spectra import _resolve_band
+            from lagrange_gen.track.spectra import _resolve_band
 
             object.__setattr__(self, "band", _resolve_band(self.band, self.spectrum))
         if self.name is None:
@@ -443,8 +443,8 @@ def vehicle_excitations(wheel_positions: Sequence[float], names=None, *, vertica
     -------
     list of TrackExcitation
     """
-    from ..track import track_psd
-    from ..track.vehicle import _name_resolver
+    from lagrange_gen.track import track_psd
+    from lagrange_gen.track.vehicle import _name_resolver
 
     xi = [float(x) for x in np.atleast_1d(np.asarray(wheel_positions, dtype=float))]
     if not xi or not all(math.isfinite(x) for x in xi):
@@ -691,11 +691,11 @@ def ride_indices(eom, output: str, speed: float, excitation, f=None, direction: 
     """Ride indices of an acceleration output (m/s^2) from its response PSD under a track spectrum.
 
     * ``rms``: unweighted RMS, m/s^2;
-    * ``a_w``: ISO 2631-1 weighted RMS ``sqrt(int |W|^2 G df)`` (:func:`lagrange_gen.ride.weighted_rms_psd`),
+    * ``a_w``: ISO 2631-1 weighted RMS ``sqrt(int |W|^2 G df)`` (:func:`lagrange_gen.analysis.ride.weighted_rms_psd`),
       weighting ``Wk`` vertical, ``Wd`` lateral unless ``weighting`` names another
       (``"Wb"`` for EN 12299's vertical comfort weighting);
     * ``sperling``: Sperling's ``Wz = (2 int (100 |B|)^2 G df)^0.15``
-      (:func:`lagrange_gen.ride.sperling_psd`, vertical or lateral ``B``), on 0.5..30 Hz
+      (:func:`lagrange_gen.analysis.ride.sperling_psd`, vertical or lateral ``B``), on 0.5..30 Hz
       where the grid covers it.
 
     Parameters
@@ -712,7 +712,7 @@ def ride_indices(eom, output: str, speed: float, excitation, f=None, direction: 
     dict
         ``{"rms", "a_w", "weighting", "sperling", "psd": ResponsePSD}``.
     """
-    from .. import ride
+    from lagrange_gen.analysis import ride
 
     if not isinstance(output, str):
         raise ModelError(f"ride_indices takes one output name, got {output!r}")

@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ModelError
+from lagrange_gen.common.errors import ModelError
 
 __all__ = ["equivalent_smoothing", "friction_params"]
 

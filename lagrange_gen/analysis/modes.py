@@ -1,7 +1,7 @@
 """Modes of the linearisation about the static equilibrium.
 
 The state matrix ``A`` of ``x' = A x``, ``x = [q (all n coordinates, half DOF included),
-q'_f (the coordinates with inertia)]`` comes from :func:`lagrange_gen.linear.linearize` (or, in
+q'_f (the coordinates with inertia)]`` comes from :func:`lagrange_gen.runtime.linear.linearize` (or, in
 sweeps, from :class:`LinearPoint`, which lambdifies ``M, C, K`` once).  Its eigenvalues
 ``lambda`` give the modes:
 
@@ -27,7 +27,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ModelError, SimulationError
+from lagrange_gen.common.errors import ModelError, SimulationError
 
 __all__ = ["Mode", "modes", "modes_of", "LinearPoint", "mode_table"]
 
@@ -168,9 +168,9 @@ def modes_of(A: np.ndarray, M_ff: np.ndarray, coordinates: Sequence[str], full_i
 class LinearPoint:
     """Fast linearisations of one EOM at many parameter sets (sweeps, critical speeds).
 
-    ``M, C, K`` are lambdified once (:func:`lagrange_gen.linear.linear_matrices`); at each
+    ``M, C, K`` are lambdified once (:func:`lagrange_gen.runtime.linear.linear_matrices`); at each
     parameter set the static equilibrium is checked with one right-hand-side evaluation: when
-    ``q = 0`` is at rest the state matrix is :func:`~lagrange_gen.linear.first_order_matrix` of the
+    ``q = 0`` is at rest the state matrix is :func:`~lagrange_gen.runtime.linear.first_order_matrix` of the
     numeric ``M, C, K`` (no sympy in the loop), otherwise Newton finds the equilibrium and ``A``
     is the evaluator's Jacobian there.
 
@@ -225,14 +225,14 @@ class LinearPoint:
     def ev(self):
         """The evaluator (the numpy one of the EOM unless given), created on first use."""
         if self._ev is None:
-            from ..evaluators import NumpyEvaluator
+            from lagrange_gen.runtime.evaluators import NumpyEvaluator
 
             self._ev = NumpyEvaluator(self.eom)
         return self._ev
 
     def param_vector(self, params: Mapping | None = None) -> np.ndarray:
         """Defaults overridden by ``params`` (validated: unknown names raise :class:`ModelError`)."""
-        from ..params import parameter_vector, rules_of
+        from lagrange_gen.definition.params import parameter_vector, rules_of
 
         return parameter_vector(self.names, self._defaults, params, self.eom.name, rules=rules_of(self.eom))
 
@@ -253,7 +253,7 @@ class LinearPoint:
                              f"{', '.join(self.names) or 'none'}")
 
     def _matrices(self, p: np.ndarray):
-        from ..linear import linear_matrices
+        from lagrange_gen.runtime.linear import linear_matrices
 
         if self.constrained:  # only M enters (energy shares): q = 0 need not be a rest state
             import warnings
@@ -265,7 +265,7 @@ class LinearPoint:
 
     def state_matrix(self, over: Mapping | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A, M_ff, q_eq)`` at the base parameters overridden by ``over``."""
-        from ..linear import first_order_matrix, static_equilibrium
+        from lagrange_gen.runtime.linear import first_order_matrix, static_equilibrium
 
         p = self.param_vector({**self.base, **(over or {})})
         with np.errstate(all="ignore"):
@@ -304,8 +304,8 @@ class LinearPoint:
                 x = np.zeros(nx)
                 x[:n] = q
                 A = np.asarray(ev.jacobian(0.0, x, p, w, z, z), dtype=float)
-            if self.constrained:  # the linearisation on the constraint manifold (lagrange_gen.linear.on_manifold)
-                from ..linear import on_manifold
+            if self.constrained:  # the linearisation on the constraint manifold (lagrange_gen.runtime.linear.on_manifold)
+                from lagrange_gen.runtime.linear import on_manifold
 
                 A = on_manifold(self.eom, A, q, p, w)[0]
         fi = list(self.full_index)
@@ -331,7 +331,7 @@ def modes(eom, params: Mapping | None = None, labels: Mapping[str, str] | None =
     Parameters
     ----------
     eom : EOM
-        From :func:`lagrange_gen.derive`.
+        From :func:`lagrange_gen.derivation.derive`.
     params : dict, optional
         Parameter values by name (others keep their defaults).
     labels : dict, optional

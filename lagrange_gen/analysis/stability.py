@@ -19,8 +19,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ModelError
-from .modes import RIGID_TOL, LinearPoint, Mode, modes_of, rigid_threshold
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.analysis.modes import RIGID_TOL, LinearPoint, Mode, modes_of, rigid_threshold
 
 __all__ = ["EigenSweep", "eigen_sweep", "CriticalSpeed", "critical_speed", "max_real_part",
            "RampDown", "nonlinear_critical_speed", "plot_sweep", "plot_ramp", "STABILITY_RTOL", "stability_threshold"]
@@ -283,7 +283,7 @@ def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, 
     Parameters
     ----------
     system : System
-        From :func:`lagrange_gen.build`; its model has a parameter ``parameter`` (m/s).
+        From :func:`lagrange_gen.builder.build`; its model has a parameter ``parameter`` (m/s).
     parameter : str
         The speed parameter.
     start, stop : float
@@ -302,7 +302,7 @@ def nonlinear_critical_speed(system, parameter: str, start: float, stop: float, 
     ModelError
         Unknown parameter or coordinate, or ``start <= stop``.
     """
-    from ..runtime import simulate
+    from lagrange_gen.runtime.simulate import simulate
 
     if parameter not in system.params:
         raise ModelError(f"model {system.name!r} has no parameter {parameter!r}; its parameters: "

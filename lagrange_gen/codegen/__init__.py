@@ -1,4 +1,4 @@
-"""Code generation: a Cython module and the plain C of its expression bodies for an :class:`~lagrange_gen.eom.EOM`, from Jinja2 templates.
+"""Code generation: a Cython module and the plain C of its expression bodies for an :class:`~lagrange_gen.derivation.eom.EOM`, from Jinja2 templates.
 
 The emitted module evaluates the first-order system of
 
@@ -42,12 +42,12 @@ The package:
 """
 from __future__ import annotations
 
-from .emit import Generated, generate, render
-from .key import TEMPLATE_DIR, content_key, generator_fingerprint
-from .layout import StateLayout
-from .printer import MAX_PRODUCT_POWER, CPrinter, CythonPrinter
-from .sections import module_spec
-from .spec import MATRIX_KINDS, ModuleSpec
+from lagrange_gen.codegen.emit import Generated, generate, render
+from lagrange_gen.codegen.key import TEMPLATE_DIR, content_key, generator_fingerprint
+from lagrange_gen.codegen.layout import StateLayout
+from lagrange_gen.codegen.printer import MAX_PRODUCT_POWER, CPrinter, CythonPrinter
+from lagrange_gen.codegen.sections import module_spec
+from lagrange_gen.codegen.spec import MATRIX_KINDS, ModuleSpec
 
 __all__ = ["Generated", "generate", "render", "content_key", "generator_fingerprint", "CythonPrinter", "CPrinter",
            "MAX_PRODUCT_POWER", "TEMPLATE_DIR", "StateLayout", "ModuleSpec", "MATRIX_KINDS", "module_spec"]

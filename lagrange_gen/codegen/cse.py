@@ -6,7 +6,7 @@ subexpression elimination run in symengine (C++; :func:`symengine.cse`) through
 in sympy (:func:`sympy.cse`) through :class:`_SympyOps`.  :func:`eliminate` runs them and returns
 the reduced expressions in the backend that reduced them: symengine's are printed from
 symengine (:class:`~.printer.FastCPrinter`), without a conversion back to sympy.  (Not to be confused with
-:mod:`lagrange_gen.reduce`, which reduces the *equations*: constraints, half DOF.)
+:mod:`lagrange_gen.derivation.reduce`, which reduces the *equations*: constraints, half DOF.)
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from typing import Iterable
 
 import sympy as sp
 
-from ..backend import HAVE_SYMENGINE, to_fast, to_sympy
+from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE, to_fast, to_sympy
 
 if HAVE_SYMENGINE:
     import symengine as _se

@@ -6,10 +6,10 @@ import json
 import time
 from dataclasses import dataclass, field
 
-from ..eom import EOM
-from .key import TEMPLATE_DIR, content_key
-from .sections import module_spec, split_rhs
-from .spec import ModuleSpec
+from lagrange_gen.derivation.eom import EOM
+from lagrange_gen.codegen.key import TEMPLATE_DIR, content_key
+from lagrange_gen.codegen.sections import module_spec, split_rhs
+from lagrange_gen.codegen.spec import ModuleSpec
 
 __all__ = ["Generated", "generate", "render", "render_module", "render_bodies", "module_meta", "BODY_HEADER",
            "BODY_PARTS", "WRAPPER_NAME", "WRAPPER_HEADER", "SIZES", "render_wrapper_header"]
@@ -179,17 +179,12 @@ def _environment():
     if _ENV is None:
         import jinja2
 
-        from ..toolchain import translation_cache_dir
+        from lagrange_gen.common.cache import cache_dir
 
         bcc = None
-        tdir = translation_cache_dir()
-        if tdir is not None:
-            jdir = tdir.parent / "jinja"
-            try:
-                jdir.mkdir(exist_ok=True)
-                bcc = jinja2.FileSystemBytecodeCache(str(jdir))
-            except OSError:  # an unwritable cache: compile the templates in memory
-                bcc = None
+        jdir = cache_dir("jinja")
+        if jdir is not None:  # else an unwritable cache: compile the templates in memory
+            bcc = jinja2.FileSystemBytecodeCache(str(jdir))
         _ENV = jinja2.Environment(
             loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
             undefined=jinja2.StrictUndefined,

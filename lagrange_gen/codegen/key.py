@@ -3,7 +3,7 @@
 :func:`content_key` hashes a canonical serialisation of the equations; :func:`generator_fingerprint`
 hashes everything else the emitted text depends on: every file of the code generator package
 (``lagrange_gen/codegen/``, found by a glob, so a new or split file is covered), the expression
-backend it calls (``lagrange_gen/backend.py``), every template, and the versions of the libraries
+backend it calls (``lagrange_gen/derivation/differentiate.py``), every template, and the versions of the libraries
 that print and eliminate.
 """
 from __future__ import annotations
@@ -13,10 +13,10 @@ from pathlib import Path
 
 import sympy as sp
 
-from .._version import __version__
-from ..backend import HAVE_SYMENGINE
-from ..eom import EOM
-from . import blocks as _blocks
+from lagrange_gen._version import __version__
+from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE
+from lagrange_gen.derivation.eom import EOM
+from lagrange_gen.codegen import blocks as _blocks
 
 __all__ = ["content_key", "generator_fingerprint", "generator_files", "TEMPLATE_DIR"]
 
@@ -28,7 +28,7 @@ if not TEMPLATE_DIR.is_dir():  # installed package: templates shipped inside it
 
 def generator_files() -> list[Path]:
     """The files the emitted text depends on: the codegen package, the backend, the templates."""
-    files = sorted(_PACKAGE.rglob("*.py")) + [_PACKAGE.parent / "backend.py"]
+    files = sorted(_PACKAGE.rglob("*.py")) + [_PACKAGE.parent / "derivation" / "differentiate.py"]
     return files + sorted(p for p in TEMPLATE_DIR.rglob("*") if p.is_file() and p.suffix == ".j2")
 
 

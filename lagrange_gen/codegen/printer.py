@@ -5,7 +5,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
-from ..errors import BuildError
+from lagrange_gen.common.errors import BuildError
 
 __all__ = ["CythonPrinter", "CPrinter", "MAX_PRODUCT_POWER"]
 

@@ -13,18 +13,17 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .._version import __version__
-from ..eom import EOM
-from ..errors import BuildError
-from ..symbolic import T
-from . import blocks as _blocks
-from .blocks import LinearBlock, find_blocks
-from .cse import Reduced, reduce_groups
-from .layout import StateLayout
-from ..backend import HAVE_SYMENGINE
-from .printer import CPrinter, FastCPrinter
-from .spec import (ArraySpec, BlockSpec, ConstraintSpec, ContactSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec,
-                   NamesSpec, PostSpec, RhsSpec, SetupSpec)
+from lagrange_gen._version import __version__
+from lagrange_gen.derivation.eom import EOM
+from lagrange_gen.common.errors import BuildError
+from lagrange_gen.definition.symbolic import T
+from lagrange_gen.codegen import blocks as _blocks
+from lagrange_gen.codegen.blocks import LinearBlock, find_blocks
+from lagrange_gen.codegen.cse import Reduced, reduce_groups
+from lagrange_gen.codegen.layout import StateLayout
+from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE
+from lagrange_gen.codegen.printer import CPrinter, FastCPrinter
+from lagrange_gen.codegen.spec import ArraySpec, BlockSpec, ConstraintSpec, ContactSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
 __all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
            "RHS_PIECE_LINES"]
@@ -58,7 +57,7 @@ def _inertia_entries(eom: EOM) -> tuple:
     The expression is sympy's string of the entry in display symbols (``q``, ``q'``), its terms in
     sympy's argument order (``order="none"``: sorting the terms of every sum for display took
     most of the generation time of a 20-link pendulum's entries)."""
-    from ..inspection import display_symbols
+    from lagrange_gen.derivation.inspection import display_symbols
 
     names = [c.func.__name__ for c in eom.q]
     disp = display_symbols(eom.table)
@@ -207,7 +206,7 @@ def _equations(eom: EOM, lay: StateLayout) -> dict:
         raise BuildError("code generation: the forcing or mass matrix contains accelerations (internal error)")
     cons = getattr(eom, "constraints", None)
     if cons is not None and cons.m:
-        # the augmented system [M -G^T; G 0] [q''_f; lambda] = [f; gamma] (lagrange_gen.multipliers)
+        # the augmented system [M -G^T; G 0] [q''_f; lambda] = [f; gamma] (lagrange_gen.derivation.multipliers)
         m = cons.m  # (the constraints involve no half DOF: derive checks it; their rates are solved before)
         G = cons.G.extract(list(range(m)), fidx)
         M = M.row_join(-G.T).col_join(G.row_join(sp.zeros(m, m)))

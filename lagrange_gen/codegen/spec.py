@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from .layout import StateLayout
+from lagrange_gen.codegen.layout import StateLayout
 
 __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
            "BlockSpec", "ConstraintSpec", "EventSpec", "ContactSpec", "ModuleSpec"]
@@ -132,7 +132,7 @@ class PostSpec:
 
 @dataclass(frozen=True)
 class EventSpec:
-    """``lg_events``: the event functions ``g`` of the switching relations (:mod:`lagrange_gen.nonsmooth`),
+    """``lg_events``: the event functions ``g`` of the switching relations (:mod:`lagrange_gen.derivation.nonsmooth`),
     evaluated after ``lg_rhs`` at the same point: declarations, the temporaries they need, ``g[k] = ...``."""
 
     decl: tuple = ()
@@ -142,7 +142,7 @@ class EventSpec:
 
 @dataclass(frozen=True)
 class ContactSpec:
-    """The stuck rows of the DryFriction contacts (:class:`lagrange_gen.nonsmooth.Contact`), solved in
+    """The stuck rows of the DryFriction contacts (:class:`lagrange_gen.derivation.nonsmooth.Contact`), solved in
     ``_rhs`` after ``M q''_0 = f``: ``(G_S M^-1 G_S^T) lam_S = G_S q''_0 - gamma_S`` over the stuck set
     ``S`` and ``q'' = q''_0 - M^-1 G_S^T lam_S`` (``lam`` into ``c->lam``, the friction forces).
 
@@ -221,7 +221,7 @@ class BlockSpec:
 
 @dataclass(frozen=True)
 class ConstraintSpec:
-    """The implicit constraints of a module (:mod:`lagrange_gen.multipliers`): ``_rhs`` fills the local
+    """The implicit constraints of a module (:mod:`lagrange_gen.derivation.multipliers`): ``_rhs`` fills the local
     ``vec[size]`` with ``[f; gamma]``, the mass matrix spec solves the augmented system
     ``[M -G^T; G 0] [q''_f; lambda] = [f; gamma]`` in it, and ``copy`` moves ``q''_f`` into ``xd``;
     the multipliers stay in ``vec[nf + k]`` for the outputs.

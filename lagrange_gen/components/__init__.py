@@ -13,7 +13,7 @@ to *reduce* ``d`` (generalised force ``Q_i = -F dd/dq_i``)::
 
 Parameter values
     A plain number is in SI.  A tuple ``(value, "unit")`` is converted to SI once, at
-    construction, through :func:`lagrange_gen.units.si_factor`, after checking that the unit
+    construction, through :func:`lagrange_gen.definition.units.si_factor`, after checking that the unit
     has the dimension the parameter needs (``N/mm`` for a ``N/m**(3/2)`` parameter is refused).
     A sympy expression (typically a model parameter, e.g. one declared ``free=True`` for
     ``fit``) is used as it is and must hold an SI value.  Tabulated laws take the table in the
@@ -37,9 +37,9 @@ from typing import Any, ClassVar
 
 import sympy as sp
 
-from ..errors import ModelError
-from ..numbers import check_finite_expr, finite
-from ..units import dimension as _unit_dimension, si_factor
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.common.numbers import check_finite_expr, finite
+from lagrange_gen.definition.units import dimension as _unit_dimension, si_factor
 
 __all__ = ["ForceLaw", "register", "available", "get", "quantity", "table_factor", "number", "numbers",
            "Component", "register_component", "available_components", "get_component"]
@@ -92,7 +92,7 @@ class ForceLaw:
 
         A number is checked when the law is made; a sympy expression (a model parameter) has no
         value yet, so :meth:`lagrange_gen.Model.element` checks it at the model's defaults and
-        the run-time parameter check (:mod:`lagrange_gen.params`) at every run-time value.
+        the run-time parameter check (:mod:`lagrange_gen.definition.params`) at every run-time value.
         """
         return getattr(self, "_positive", ())
 
@@ -354,7 +354,7 @@ def _discover() -> None:
     for info in pkgutil.iter_modules(__path__):
         if not info.name.startswith("_"):
             importlib.import_module(f"{__name__}.{info.name}")
-    from . import stateful  # noqa: F401 - components with internal coordinates, one file each
+    from lagrange_gen.components import stateful  # noqa: F401 - components with internal coordinates, one file each
 
     for cls in list(_REGISTRY.values()) + list(_COMPONENTS.values()):
         globals()[cls.__name__] = cls
@@ -366,6 +366,6 @@ _discover()
 
 # dry friction with true stick is a constraint while stuck, not a plain F(d, v) law: exported
 # beside the registered laws, outside the force-law contract (see _dry_friction.py)
-from ._dry_friction import DryFriction, StickSlip  # noqa: E402
+from lagrange_gen.components._dry_friction import DryFriction, StickSlip  # noqa: E402
 
 __all__ += ["DryFriction", "StickSlip"]

@@ -7,7 +7,7 @@ from typing import Any
 
 import sympy as sp
 
-from ..errors import ModelError
+from lagrange_gen.common.errors import ModelError
 
 __all__ = ["DryFriction", "StickSlip"]
 
@@ -16,8 +16,8 @@ class StickSlip(sp.Function):
     """The force of a :class:`DryFriction` element before its modes are known: ``StickSlip(v, F_s, F_k)``.
 
     ``v`` the element's rate, ``F_s`` and ``F_k`` its static and kinetic limits (N, non-negative
-    expressions).  The derivation (:func:`lagrange_gen.derive.derive`) replaces it by the friction
-    force of the element's mode (:mod:`lagrange_gen.nonsmooth`): ``F_k`` against the rate while
+    expressions).  The derivation (:func:`lagrange_gen.derivation.derive.derive`) replaces it by the friction
+    force of the element's mode (:mod:`lagrange_gen.derivation.nonsmooth`): ``F_k`` against the rate while
     slipping, the multiplier of the stuck rate while stuck.  It never reaches generated code.
     """
 
@@ -68,7 +68,7 @@ class DryFriction:
     (``[M G^T; G 0]``).  Stick ends when ``|F|`` would exceed ``F_s``; slip ends when ``v`` crosses
     zero and the force needed to stay stuck is within ``F_s`` (otherwise the rate reverses).
     ``model.force_of(name)`` is ``F`` in both modes.  Several contacts switching at once are
-    resolved together (:mod:`lagrange_gen.eventloop`).
+    resolved together (:mod:`lagrange_gen.runtime.eventloop`).
 
     Parameters
     ----------

@@ -6,7 +6,7 @@ from typing import Any, ClassVar
 
 import sympy as sp
 
-from . import ForceLaw, quantity, register
+from lagrange_gen.components import ForceLaw, quantity, register
 
 __all__ = ["FlangeContact"]
 
@@ -56,7 +56,7 @@ class FlangeContact(ForceLaw):
         self.k = quantity(self.k, "N/m", "FlangeContact k", positive=True)
         self.clearance = quantity(self.clearance, "m", "FlangeContact clearance")
         self.smoothing = quantity(self.smoothing, "m", "FlangeContact smoothing")
-        from ..errors import ModelError
+        from lagrange_gen.common.errors import ModelError
         for what in ("clearance", "smoothing"):
             val = getattr(self, what)
             if not isinstance(val, sp.Basic) and val < 0:

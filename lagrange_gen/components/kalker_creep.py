@@ -6,7 +6,7 @@ from typing import Any, ClassVar
 
 import sympy as sp
 
-from . import ForceLaw, quantity, register
+from lagrange_gen.components import ForceLaw, quantity, register
 
 __all__ = ["KalkerCreep", "kalker_linear"]
 

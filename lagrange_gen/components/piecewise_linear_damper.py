@@ -6,8 +6,8 @@ from typing import ClassVar, Sequence
 
 import sympy as sp
 
-from ..errors import ModelError
-from . import ForceLaw, numbers, register, table_factor
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.components import ForceLaw, numbers, register, table_factor
 
 __all__ = ["PiecewiseLinearDamper", "TABLE3_PRIMARY", "TABLE3_SECONDARY"]
 

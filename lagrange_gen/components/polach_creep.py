@@ -6,8 +6,8 @@ from typing import Any, ClassVar
 
 import sympy as sp
 
-from ..errors import ModelError
-from . import ForceLaw, number, quantity, register
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.components import ForceLaw, number, quantity, register
 
 __all__ = ["PolachCreep", "polach_force"]
 

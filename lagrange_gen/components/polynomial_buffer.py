@@ -6,8 +6,8 @@ from typing import Any, ClassVar, Sequence
 
 import sympy as sp
 
-from ..errors import ModelError
-from . import ForceLaw, number, register, table_factor
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.components import ForceLaw, number, register, table_factor
 
 __all__ = ["PolynomialBuffer", "EQ8_LATERAL_BUFFER"]
 

@@ -17,7 +17,7 @@ import re
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
-from ..errors import ModelError
+from lagrange_gen.common.errors import ModelError
 
 __all__ = ["Variable", "FmuInterface", "interface", "model_description", "NAME_RE", "KINDS"]
 
@@ -68,7 +68,7 @@ def _si_unit(unit: str | None, where: str) -> tuple[str | None, dict]:
     """The SI unit (name and base-unit exponents) of a parameter declared with ``unit``."""
     if not unit:
         return None, {}
-    from ..units import dimension
+    from lagrange_gen.definition.units import dimension
 
     dims = dimension(unit)
     exps = {}

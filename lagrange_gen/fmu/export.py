@@ -24,9 +24,9 @@ import time
 import zipfile
 from pathlib import Path
 
-from .._version import __version__
-from ..errors import BuildError, ModelError
-from .description import interface, model_description
+from lagrange_gen._version import __version__
+from lagrange_gen.common.errors import BuildError, ModelError
+from lagrange_gen.fmu.description import interface, model_description
 
 __all__ = ["export_fmu", "fmi_headers", "refuse_unmappable", "platform_folder", "FMU_EXTRA"]
 
@@ -88,7 +88,7 @@ def refuse_unmappable(eom) -> None:
 def _package_digest() -> str:
     h = hashlib.sha256()
     here = Path(__file__).resolve().parent
-    from ..codegen.key import TEMPLATE_DIR
+    from lagrange_gen.codegen.key import TEMPLATE_DIR
 
     for f in sorted(here.glob("*.py")) + sorted(Path(TEMPLATE_DIR).glob("fmu_*.j2")) + [Path(TEMPLATE_DIR) / "integrator_core.c.j2"]:
         h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
@@ -97,7 +97,7 @@ def _package_digest() -> str:
 
 def _compile(src: Path, units: list[str], so: Path, include: Path, sizes: dict[str, int]) -> None:
     """Compile ``units`` of ``src`` into the shared library ``so`` (gcc/clang; ``$CC`` if set)."""
-    from ..toolchain import EXTRA_COMPILE_ARGS, O0_BODY_LINES, O1_BODY_LINES, HOT_PARTS
+    from lagrange_gen.builder.toolchain import EXTRA_COMPILE_ARGS, O0_BODY_LINES, O1_BODY_LINES, HOT_PARTS
 
     cc = (os.environ.get("CC") or "cc").split()
     if shutil.which(cc[0]) is None:
@@ -121,8 +121,8 @@ def _compile(src: Path, units: list[str], so: Path, include: Path, sizes: dict[s
 
 def _write_archive(eom, dest: Path, key: str) -> None:
     """Generate, compile and zip the FMU of ``eom`` into ``dest`` (a new file)."""
-    from ..codegen import generate, render
-    from ..codegen.emit import BODY_HEADER
+    from lagrange_gen.codegen import generate, render
+    from lagrange_gen.codegen.emit import BODY_HEADER
 
     include = fmi_headers()
     gen = generate(eom, jacobian=False, key=key)
@@ -165,13 +165,13 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     Parameters
     ----------
     eom : EOM
-        The equations (:func:`lagrange_gen.derive`); implicit constraints and DryFriction contacts are
+        The equations (:func:`lagrange_gen.derivation.derive`); implicit constraints and DryFriction contacts are
         refused (:func:`refuse_unmappable`); switching relations become FMI event indicators.
     path : str or path-like
         The ``.fmu`` file to write (atomically; never a folder, nor a file in ``protected``).
     build_dir : path, optional
         The build folder whose ``fmu/`` keeps the archive by content hash (default: that of
-        :func:`lagrange_gen.build`).
+        :func:`lagrange_gen.builder.build`).
     force : bool
         Regenerate and recompile even if the archive is cached.
     protected : dict, optional
@@ -191,18 +191,18 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     BuildError
         FMPy (its FMI headers) or a C compiler is missing, or the compilation failed.
     """
-    from ..build import build_dir as _build_dir, fingerprint
-    from ..codegen import content_key
-    from ..eom import EOM
-    from ..safe_write import check_target, write_atomic
+    from lagrange_gen.builder.build import build_dir as _build_dir, fingerprint
+    from lagrange_gen.codegen import content_key
+    from lagrange_gen.derivation.eom import EOM
+    from lagrange_gen.common.safe_write import check_target, write_atomic
 
     if not isinstance(eom, EOM):
-        raise BuildError(f"export_fmu() takes the EOM from lagrange_gen.derive, got {type(eom).__name__}")
+        raise BuildError(f"export_fmu() takes the EOM from lagrange_gen.derivation.derive, got {type(eom).__name__}")
     out = check_target(path, option="path" if protected is None else "--out", protected=protected,
                        suffixes={".fmu": "fmu"}, what="the FMU")
     refuse_unmappable(eom)
     # names first (cheap, before generation): the state names are the layout's
-    from ..codegen import StateLayout
+    from lagrange_gen.codegen import StateLayout
 
     lay = StateLayout.from_eom(eom)
     interface(eom, tuple(lay.state_names), tuple(float(eom.defaults[p]) for p in eom.params))

@@ -10,7 +10,7 @@ folder), :mod:`.cli`.
 """
 from __future__ import annotations
 
-from .search import Outcome, identify
-from .report import report_dict, write_report
+from lagrange_gen.identify.search import Outcome, identify
+from lagrange_gen.identify.report import report_dict, write_report
 
 __all__ = ["identify", "write_report", "report_dict", "Outcome"]

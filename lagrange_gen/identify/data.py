@@ -6,7 +6,7 @@ one column per model input (all of them) and one column per measured output
 cells where a channel has no sample (multi-rate: inputs and outputs alike).  Other columns are ignored and
 reported (:attr:`Record.ignored`, and a log line), except one that looks like a misspelled input or
 output name, which is refused unless asked to be ignored.  The file is read by the one CSV reader,
-:func:`lagrange_gen.csvio.read_table`.  Every problem raises :class:`~lagrange_gen.errors.DataError` with a
+:func:`lagrange_gen.common.csvio.read_table`.  Every problem raises :class:`~lagrange_gen.common.errors.DataError` with a
 message naming the file, the column and, where it helps, the row.
 """
 from __future__ import annotations
@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..csvio import close_match, read_table, require_inputs
-from ..errors import DataError
+from lagrange_gen.common.csvio import close_match, read_table, require_inputs
+from lagrange_gen.common.errors import DataError
 
 __all__ = ["Record", "check_against"]
 
@@ -72,7 +72,7 @@ def _unknown_columns(path: str, header: list[str], input_names: list[str], outpu
 
 def check_against(path: str | os.PathLike, input_names: list[str], output_names: list[str],
                   min_samples: int = 10, *, ignore_unknown: bool = False, log=None) -> Record:
-    """Load ``path`` (with :func:`lagrange_gen.csvio.read_table`) and validate it for a model.
+    """Load ``path`` (with :func:`lagrange_gen.common.csvio.read_table`) and validate it for a model.
 
     Multi-rate records: any input or output column may have empty cells (NaN in the record: no
     sample at that time).  An output is compared at its own samples only; an input is

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from .fit import FitResult, Setup
+from lagrange_gen.identify.fit import FitResult, Setup
 
 __all__ = ["modal_rates", "record_warnings", "time_scale_warnings", "fit_warnings", "MIN_OBS_PER_ESTIMATE"]
 
@@ -26,7 +26,7 @@ def modal_rates(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> np.ndarray:
     eigenvalues, which are dropped; so are rigid-body zeros).
 
     Note: a small local helper (``eom.M/C/K`` via ``scipy.linalg.eig``); once
-    ``lagrange_gen.linear`` owns the first-order matrix, route this through it.
+    ``lagrange_gen.runtime.linear`` owns the first-order matrix, route this through it.
     """
     n = M.shape[0]
     if n == 0 or not (np.all(np.isfinite(M)) and np.all(np.isfinite(C)) and np.all(np.isfinite(K))):

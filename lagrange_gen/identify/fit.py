@@ -21,12 +21,12 @@ import warnings
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..derive import derive
-from ..errors import DataError, LagrangeGenError, ModelError
-from ..model import Model
-from .data import Record
-from .effects import KINDS, Candidate, Superset
-from .sim import Simulator, TrialInputs
+from lagrange_gen.derivation.derive import derive
+from lagrange_gen.common.errors import DataError, LagrangeGenError, ModelError
+from lagrange_gen.definition.model import Model
+from lagrange_gen.identify.data import Record
+from lagrange_gen.identify.effects import KINDS, Candidate, Superset
+from lagrange_gen.identify.sim import Simulator, TrialInputs
 
 __all__ = ["Setup", "FitResult", "fit"]
 

@@ -13,9 +13,9 @@ from typing import Callable
 
 import numpy as np
 
-from .effects import KINDS, Candidate
-from .fit import FitResult, Setup
-from .trace import ALPHA
+from lagrange_gen.identify.effects import KINDS, Candidate
+from lagrange_gen.identify.fit import FitResult, Setup
+from lagrange_gen.identify.trace import ALPHA
 
 __all__ = ["GateResult", "Gate", "RefitContext", "GATES", "ROUND_RULE", "rules_text", "evaluate",
            "MIN_SHARE", "MIN_CONTRIBUTION", "MIN_SIGNAL", "BOUND_TOL"]
@@ -172,7 +172,7 @@ def _plausible(ctx: RefitContext) -> GateResult:
 
 
 def _generalises(ctx: RefitContext) -> GateResult:
-    from .generalise import judge
+    from lagrange_gen.identify.generalise import judge
 
     ok, why = judge(ctx)
     return GateResult(ok, "generalises", why)

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..errors import DataError
-from .data import check_against
+from lagrange_gen.common.errors import DataError
+from lagrange_gen.identify.data import check_against
 
 __all__ = ["ValidationSet", "load_validation", "judge", "PARTLY"]
 
@@ -34,7 +34,7 @@ class ValidationSet:
         """NRMSE total of ``setup`` at the values of fit ``res`` on the validation records (initial states estimated)."""
         key = id(res)
         if key not in self.cache:
-            from .holdout import _eval
+            from lagrange_gen.identify.holdout import _eval
 
             self.cache[key] = (res, float(_eval(setup, res, self.records, dict(setup.trials[0].intersample))
                                           ["nrmse_total"]))

@@ -13,12 +13,12 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import DataError
-from ..inputs import INTERSAMPLE
-from .data import check_against
-from .effects import KINDS, Candidate, unique_label
-from .fit import FitResult, Setup, fit
-from .sim import TrialInputs
+from lagrange_gen.common.errors import DataError
+from lagrange_gen.definition.inputs import INTERSAMPLE
+from lagrange_gen.identify.data import check_against
+from lagrange_gen.identify.effects import KINDS, Candidate, unique_label
+from lagrange_gen.identify.fit import FitResult, Setup, fit
+from lagrange_gen.identify.sim import TrialInputs
 
 __all__ = ["HOLD_BIC", "intersample_candidate", "validation"]
 
@@ -35,7 +35,7 @@ def intersample_candidate(st, log) -> dict | None:
     """Refit ``st.current`` with every other reconstruction of the inputs; switch ``st`` to the best
     one when it explains the records better (BIC lower by more than :data:`HOLD_BIC`, NRMSE lower).
 
-    The alternatives are every mode of :data:`~lagrange_gen.inputs.INTERSAMPLE` (``zoh``, ``foh``,
+    The alternatives are every mode of :data:`~lagrange_gen.definition.inputs.INTERSAMPLE` (``zoh``, ``foh``,
     ``spline``) for all inputs at once, except the declared reconstruction itself.  Returns the
     best alternative as ``{"modes", "declared", "accepted", "score", "nrmse_total", "bic_change",
     "evidence", "result", "alternatives"}`` (``alternatives``: the same keys, but ``result``, of
@@ -134,7 +134,7 @@ def validation(o, paths: list[str], ignore_unknown: bool = False, log=None) -> d
             raise DataError(f"validation record {r.path!r} measures {', '.join(r.channels)}; the training records "
                             f"measure {', '.join(setup0.channels)}")
     # the training records' checks: ignored columns named, time scales (a 't' in ms) warned about
-    from .diagnostics import time_scale_warnings
+    from lagrange_gen.identify.diagnostics import time_scale_warnings
 
     warns = [f"validation record {r.path!r}: column(s) {', '.join(map(repr, r.ignored))} are neither t, an input "
              f"nor an output of the model: ignored" for r in recs if r.ignored]

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .gates import rules_text
-from .search import Outcome
-from .stick import dry_friction_comment, stand_ins
+from lagrange_gen.identify.gates import rules_text
+from lagrange_gen.identify.search import Outcome
+from lagrange_gen.identify.stick import dry_friction_comment, stand_ins
 
 __all__ = ["write_report", "report_dict"]
 
@@ -110,7 +110,7 @@ def augmented_source(o: Outcome) -> str:
         lines.append(f"model.parameter_info[{n!r}].value = {float(after.values[n])!r}  # declared default "
                      f"{float(o.before_setup.model.parameter_info[n].value)!r}")
     if o.steps:
-        from .effects import PREAMBLE
+        from lagrange_gen.identify.effects import PREAMBLE
         lines.append("# effects found in the residual, with their fitted values as defaults")
         lines += PREAMBLE
         for st in o.steps:
@@ -314,7 +314,7 @@ def _markdown(o: Outcome, figs: list[str]) -> str:
 
 
 def write_report(o: Outcome, out_dir: str | os.PathLike, replace: bool = False) -> Path:
-    """Write the report folder safely (see :mod:`lagrange_gen.outdir`).
+    """Write the report folder safely (see :mod:`lagrange_gen.common.outdir`).
 
     Parameters
     ----------
@@ -333,11 +333,11 @@ def write_report(o: Outcome, out_dir: str | os.PathLike, replace: bool = False) 
 
     Raises
     ------
-    lagrange_gen.outdir.OutputPathError
+    lagrange_gen.common.outdir.OutputPathError
         ``out_dir`` may not receive the report; nothing was changed.
     """
-    from .. import __version__
-    from ..outdir import write_report_dir
+    from lagrange_gen._version import __version__
+    from lagrange_gen.common.outdir import write_report_dir
 
     def write(tmp: Path) -> None:
         (tmp / "report.json").write_text(json.dumps(report_dict(o), indent=2), encoding="utf-8")

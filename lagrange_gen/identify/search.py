@@ -20,19 +20,19 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
-from ..derive import derive
-from ..errors import DataError, LagrangeGenError, ModelError
-from ..inputs import intersample_modes
-from ..loader import load_model
-from ..model import Model
-from .data import Record, check_against
-from .diagnostics import fit_warnings, record_warnings
-from .effects import Superset, source_lines
-from .effects.superset import delayable_inputs
-from .fit import FitResult, Setup, fit
-from .sim import TrialInputs
-from .gates import RefitContext, contribution, evaluate
-from .trace import Scored, analyse, family_sizes, noise_rss, refit_test, score_candidates
+from lagrange_gen.derivation.derive import derive
+from lagrange_gen.common.errors import DataError, LagrangeGenError, ModelError
+from lagrange_gen.definition.inputs import intersample_modes
+from lagrange_gen.definition.loader import load_model
+from lagrange_gen.definition.model import Model
+from lagrange_gen.identify.data import Record, check_against
+from lagrange_gen.identify.diagnostics import fit_warnings, record_warnings
+from lagrange_gen.identify.effects import Superset, source_lines
+from lagrange_gen.identify.effects.superset import delayable_inputs
+from lagrange_gen.identify.fit import FitResult, Setup, fit
+from lagrange_gen.identify.sim import TrialInputs
+from lagrange_gen.identify.gates import RefitContext, contribution, evaluate
+from lagrange_gen.identify.trace import Scored, analyse, family_sizes, noise_rss, refit_test, score_candidates
 
 __all__ = ["identify", "Outcome", "Step", "prepare", "search_round", "round_trials", "refit_candidate", "select",
            "accept", "look_ahead", "effective_bic_gap"]
@@ -276,7 +276,7 @@ def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tupl
     s.refit = dict(ctx.stats, gates=[(g.gate, g.passed, g.reason) for g in verdicts])
     why = f" -- rejected: {failed[0].reason}" if failed else ""
     if not failed and (ctx.stats.get("validation") or {}).get("partly"):
-        from .generalise import partly_sentence
+        from lagrange_gen.identify.generalise import partly_sentence
         if "generalises only partly" not in s.evidence:
             s.evidence += "; " + partly_sentence(ctx.stats["validation"])
     log(f"refit {c.kind} at {c.site}: NRMSE {res2.nrmse_total:.4f}, BIC {res2.bic():.1f} "
@@ -614,7 +614,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
         The model already loaded from ``model_path`` (the file is then not loaded again); it
         becomes the search's superset model (the effects are attached to it).
     """
-    from .holdout import intersample_candidate, validation
+    from lagrange_gen.identify.holdout import intersample_candidate, validation
 
     t_start = time.perf_counter()
     model, free, records, setup = prepare(model_path, data_paths, free, backend, ignore_unknown=ignore_unknown, log=log,
@@ -639,7 +639,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
     st = SearchState(search_setup, before, before, free, declared, set(names),
                      min(float(r.t[-1] - r.t[0]) for r in search_setup.records))
     if validate:  # the refits are judged on them too (the generalises gate)
-        from .generalise import load_validation
+        from lagrange_gen.identify.generalise import load_validation
         st.validation = load_validation(list(validate), setup, ignore_unknown=ignore_unknown, log=log)
     t_search = time.perf_counter()
     hold = intersample_candidate(st, log)  # the other reconstructions of the inputs, before any effect
@@ -660,7 +660,7 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
     for step in st.steps:
         v = (step.scored.refit or {}).get("validation") or {}
         if v.get("partly"):
-            from .generalise import partly_sentence
+            from lagrange_gen.identify.generalise import partly_sentence
             notes.append(f"{step.scored.cand.kind} at {step.scored.cand.site}: {partly_sentence(v)}")
     for step in st.steps:
         c = step.scored.cand

@@ -4,7 +4,7 @@ The fit's hot loop needs many simulations of one model with different
 parameter sets and initial states.  :class:`Simulator` offers exactly that,
 ``simulate_batch(trial, P, X0)``, on top of one of two back ends:
 
-* ``compiled``: :func:`lagrange_gen.build` / :func:`lagrange_gen.simulate`
+* ``compiled``: :func:`lagrange_gen.builder.build` / :func:`lagrange_gen.simulate`
   (the Cython path), one call per parameter set;
 * ``numpy``: a batched fixed-step Runge-Kutta 4 integrator over
   :func:`sympy.lambdify` code, vectorised across the parameter sets.  It
@@ -13,9 +13,9 @@ parameter sets and initial states.  :class:`Simulator` offers exactly that,
 
 ``backend="numpy"`` or ``"compiled"`` picks a back end; with ``"auto"`` (the
 default) ``LAGRANGE_GEN_FIT_BACKEND=numpy|compiled`` picks it, else the compiled
-one is used when :mod:`lagrange_gen.runtime` imports and builds the model (with
+one is used when :mod:`lagrange_gen.runtime.simulate` imports and builds the model (with
 a warning when it does not), the numpy one otherwise.  The equations come from
-one :class:`~lagrange_gen.evaluators.numpy_eval.NumpyEvaluator`.
+one :class:`~lagrange_gen.runtime.evaluators.numpy_eval.NumpyEvaluator`.
 """
 from __future__ import annotations
 
@@ -26,11 +26,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..eom import EOM
-from ..errors import SimulationError
-from ..evaluators.numpy_eval import NumpyEvaluator
-from ..inputs import hold_coefficients, piecewise_eval
-from ..linear import first_order_matrix, linear_matrices, static_equilibrium
+from lagrange_gen.derivation.eom import EOM
+from lagrange_gen.common.errors import SimulationError
+from lagrange_gen.runtime.evaluators.numpy_eval import NumpyEvaluator
+from lagrange_gen.definition.inputs import hold_coefficients, piecewise_eval
+from lagrange_gen.runtime.linear import first_order_matrix, linear_matrices, static_equilibrium
 
 __all__ = ["Simulator", "TrialInputs"]
 
@@ -151,7 +151,7 @@ class TrialInputs:
         return any(m != "spline" for m in self.intersample.values())
 
     def _piecewise(self, name: str) -> np.ndarray:
-        """Cubic-layout coefficients ``(N-1, 4)`` of input ``name`` (:func:`~lagrange_gen.inputs.hold_coefficients`
+        """Cubic-layout coefficients ``(N-1, 4)`` of input ``name`` (:func:`~lagrange_gen.definition.inputs.hold_coefficients`
         for a hold, the not-a-knot spline otherwise)."""
         key = ("coef", name, self.mode(name))
         if key not in self._cache:
@@ -270,8 +270,8 @@ class Simulator:
         self._project = {"project": True} if self.constrained else {}
         if backend in ("auto", "compiled"):
             try:
-                import lagrange_gen.runtime  # noqa: F401
-                from .. import build
+                import lagrange_gen.runtime.simulate  # noqa: F401
+                from lagrange_gen.builder import build
 
                 self.system = build(eom)
                 self.backend = "compiled"
@@ -318,7 +318,7 @@ class Simulator:
         if self.constrained:  # start on the implicit constraints (as the compiled runs do)
             from types import SimpleNamespace
 
-            from ..constrained_run import project_state
+            from lagrange_gen.runtime.constrained_run import project_state
 
             view = SimpleNamespace(eom=self.eom, n=self.n, name=self.eom.name)
             for b in range(B):
@@ -454,7 +454,7 @@ class Simulator:
 
     def _simulate_compiled(self, trial: TrialInputs, P: np.ndarray, X0: np.ndarray, sub: int,
                            h: float | None = None, signals: bool = True) -> dict:
-        from .. import simulate
+        from lagrange_gen.runtime.simulate import simulate
 
         # fixed-step RK4 on the sample grid: deterministic, so finite differences are clean; the laws'
         # corners evaluated freely (events=False), as the numpy back end does: both back ends give one run,
@@ -487,7 +487,7 @@ class Simulator:
     def equilibrium(self, trial: TrialInputs, p: np.ndarray) -> np.ndarray:
         """Static equilibrium state (q' = 0) under the first input samples, ``x0`` of length nx.
 
-        :func:`lagrange_gen.linear.static_equilibrium` on the numpy evaluator; a model without a
+        :func:`lagrange_gen.runtime.linear.static_equilibrium` on the numpy evaluator; a model without a
         reachable equilibrium starts from rest at ``q = 0``.
         """
         w, _, _ = trial.on_samples(self.input_names)

@@ -26,10 +26,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal, stats
 
-from .effects import KINDS, Candidate, SiteStats, unique_label
-from .effects.harmonic_force import line_ratio
-from .fit import FitResult, Setup
-from .noise import NoiseModel, f_test
+from lagrange_gen.identify.effects import KINDS, Candidate, SiteStats, unique_label
+from lagrange_gen.identify.effects.harmonic_force import line_ratio
+from lagrange_gen.identify.fit import FitResult, Setup
+from lagrange_gen.identify.noise import NoiseModel, f_test
 
 __all__ = ["analyse", "Scored", "score_candidates", "effective_samples", "residual_peak", "refit_test",
            "noise_variance", "noise_rss", "line_ratio",

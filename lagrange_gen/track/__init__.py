@@ -47,50 +47,17 @@ EN 15302 conicity, FASTSIM; ``docs/wheel_rail.md``).
 """
 from __future__ import annotations
 
-from ._validation import TWO_PI, ArrayLike, Band, SeedLike, TrackError
-from .profiles import (
-    GridProfile,
-    HarmonicProfile,
-    JointDipProfile,
-    Profile,
-    ScaledProfile,
-    SumProfile,
-    ZeroProfile,
-    deterministic_irregularity,
-)
-from .spectra import (
-    FRA_PARAMETERS,
-    GERMAN_PARAMETERS,
-    FRAPSD,
-    CallablePSD,
-    GermanPSD,
-    PaperPSD,
-    ScaledPSD,
-    TrackPSD,
-    fra_psd,
-    frequency_band,
-    german_psd,
-    paper_psd,
-    track_psd,
-    wavelength_band,
-)
-from .synthesis import random_irregularity, random_profile
-from .rail import GRAVITY, EulerBernoulliRail, ModalRail, TimoshenkoRail
-from .supports import DiscreteSupports, uniform_positions
-from .contact import MovingContact, OneSidedLinear, linearised_hertz_stiffness
-from .defects import axle_delays, bump, dipped_joint, flat_depth, wheel_flat
-from .wheel_rail import ContactGeometry, ContactState, RailProfile, WheelProfile
-from .wheel_rail.table import ContactTable
-from .vehicle import (
-    DEFAULT_NAME_TEMPLATE,
-    DIRECTIONS,
-    SIDES,
-    NamesSpec,
-    ProfileKey,
-    vehicle_inputs,
-    vehicle_profiles,
-    wheel_inputs,
-)
+from lagrange_gen.track._validation import TWO_PI, ArrayLike, Band, SeedLike, TrackError
+from lagrange_gen.track.profiles import GridProfile, HarmonicProfile, JointDipProfile, Profile, ScaledProfile, SumProfile, ZeroProfile, deterministic_irregularity
+from lagrange_gen.track.spectra import FRA_PARAMETERS, GERMAN_PARAMETERS, FRAPSD, CallablePSD, GermanPSD, PaperPSD, ScaledPSD, TrackPSD, fra_psd, frequency_band, german_psd, paper_psd, track_psd, wavelength_band
+from lagrange_gen.track.synthesis import random_irregularity, random_profile
+from lagrange_gen.track.rail import GRAVITY, EulerBernoulliRail, ModalRail, TimoshenkoRail
+from lagrange_gen.track.supports import DiscreteSupports, uniform_positions
+from lagrange_gen.track.contact import MovingContact, OneSidedLinear, linearised_hertz_stiffness
+from lagrange_gen.track.defects import axle_delays, bump, dipped_joint, flat_depth, wheel_flat
+from lagrange_gen.track.wheel_rail import ContactGeometry, ContactState, RailProfile, WheelProfile
+from lagrange_gen.track.wheel_rail.table import ContactTable
+from lagrange_gen.track.vehicle import DEFAULT_NAME_TEMPLATE, DIRECTIONS, SIDES, NamesSpec, ProfileKey, vehicle_inputs, vehicle_profiles, wheel_inputs
 
 __all__ = [
     "TrackError",

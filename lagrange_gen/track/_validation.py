@@ -6,8 +6,8 @@ from typing import Sequence, Tuple, Union
 
 import numpy as np
 
-from ..errors import LagrangeGenError
-from ..numbers import finite
+from lagrange_gen.common.errors import LagrangeGenError
+from lagrange_gen.common.numbers import finite
 
 __all__ = ["TrackError"]
 
@@ -15,7 +15,7 @@ __all__ = ["TrackError"]
 class TrackError(LagrangeGenError, ValueError):
     """A track-irregularity argument is invalid (bad band, spectrum, seed, profile...).
 
-    A :class:`~lagrange_gen.errors.LagrangeGenError` like every error lagrange_gen raises on
+    A :class:`~lagrange_gen.common.errors.LagrangeGenError` like every error lagrange_gen raises on
     purpose, and a :class:`ValueError` as before, so existing ``except ValueError`` keeps working.
     """
 

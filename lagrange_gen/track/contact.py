@@ -13,7 +13,7 @@ the wheel ``-F dδ/dz_w = -F`` (pushes it up), on rail mode ``k`` ``+F sin(k pi 
 the rail down at the contact).  With :class:`lagrange_gen.components.Hertz`,
 ``F = C_H max(0, delta)^(3/2)``: the wheel leaves the rail when ``delta < 0``.
 
-The shape functions depend on time explicitly; :func:`lagrange_gen.derive` forms the
+The shape functions depend on time explicitly; :func:`lagrange_gen.derivation.derive` forms the
 penetration rate with the partial time derivative
 ``delta' = z_w' - sum_k [q_k' sin(k pi x_c/L) + q_k (k pi V/L) cos(k pi x_c/L)] - r'``, used by
 rate-dependent laws and contact damping.
@@ -30,10 +30,10 @@ from typing import Any, Callable
 import numpy as np
 import sympy as sp
 
-from ..errors import ModelError
-from ..numbers import finite
-from ._validation import TrackError
-from .rail import ModalRail, _param
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.common.numbers import finite
+from lagrange_gen.track._validation import TrackError
+from lagrange_gen.track.rail import ModalRail, _param
 
 __all__ = ["MovingContact", "linearised_hertz_stiffness", "OneSidedLinear"]
 

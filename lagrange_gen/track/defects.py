@@ -27,8 +27,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..numbers import finite
-from ._validation import TrackError
+from lagrange_gen.common.numbers import finite
+from lagrange_gen.track._validation import TrackError
 
 __all__ = ["flat_depth", "wheel_flat", "dipped_joint", "bump", "axle_delays"]
 

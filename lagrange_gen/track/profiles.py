@@ -6,7 +6,7 @@ from typing import Iterable, Optional
 import numpy as np
 from scipy.fft import irfft, rfft
 
-from ._validation import TWO_PI, ArrayLike, TrackError, _finite_scalar, _nonnegative, _positive
+from lagrange_gen.track._validation import TWO_PI, ArrayLike, TrackError, _finite_scalar, _nonnegative, _positive
 
 class Profile:
     """A spatial irregularity profile ``z(x)`` (m) of the track coordinate ``x`` (m).

@@ -37,7 +37,7 @@ derivation (Lagrange's equations with explicit time) handles the time-varying sh
     import numpy as np
     import lagrange_gen as lg
     from lagrange_gen import components
-    from lagrange_gen.runtime import static_equilibrium
+    from lagrange_gen.runtime.simulate import static_equilibrium
     from lagrange_gen.track import EulerBernoulliRail, DiscreteSupports, MovingContact
 
     model = lg.Model("wheel_on_track")
@@ -56,7 +56,7 @@ derivation (Lagrange's equations with explicit time) handles the time-varying sh
     contact.check_run(0.5)                             # TrackError if the wheel would leave the rail
     guess = np.zeros(system.n)
     guess[list(system.coordinates).index("z_w")] = 1e-3   # start Newton in contact (Hertz has a tangent)
-    q0 = static_equilibrium(system, q0=guess)          # from lagrange_gen.runtime
+    q0 = static_equilibrium(system, q0=guess)          # from lagrange_gen.runtime.simulate
     res = lg.simulate(system, np.linspace(0, 0.5, 2001), y0=np.concatenate([q0, 0 * q0]))
     w = rail.deflection_from(res, [3.0, 7.2])          # (2, nt), any points after the run
 
@@ -72,9 +72,9 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ..errors import ModelError
-from ..numbers import finite
-from ._validation import TrackError
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.common.numbers import finite
+from lagrange_gen.track._validation import TrackError
 
 __all__ = ["ModalRail", "EulerBernoulliRail", "TimoshenkoRail", "GRAVITY"]
 
@@ -87,7 +87,7 @@ def _value(name: str, value, *, positive: bool = True, allow_zero: bool = False)
     if isinstance(value, tuple):
         if len(value) != 2 or not isinstance(value[1], str):
             raise TrackError(f"{name}: give a number or (number, unit), got {value!r}")
-        from ..units import si_factor
+        from lagrange_gen.definition.units import si_factor
         try:
             factor = si_factor(value[1])
         except ModelError as exc:
@@ -207,7 +207,7 @@ class ModalRail:
 
         Parameters
         ----------
-        result : lagrange_gen.runtime.Result
+        result : lagrange_gen.runtime.simulate.Result
             A run of a model holding this rail.
         x : float or array
             Points on the rail (m).

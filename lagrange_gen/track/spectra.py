@@ -9,7 +9,7 @@ from typing import Callable, Iterable, Mapping, Optional, Tuple
 import numpy as np
 from scipy import integrate
 
-from ._validation import TWO_PI, ArrayLike, Band, TrackError, _nonnegative, _positive
+from lagrange_gen.track._validation import TWO_PI, ArrayLike, Band, TrackError, _nonnegative, _positive
 
 _PSD_DIR_ALIASES = {
     "vertical": "vertical", "z": "vertical", "v": "vertical", "profile": "vertical",

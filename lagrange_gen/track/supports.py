@@ -34,9 +34,9 @@ from typing import Any, Sequence
 import numpy as np
 import sympy as sp
 
-from ..errors import ModelError
-from ._validation import TrackError
-from .rail import GRAVITY, ModalRail, _param, _value
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.track._validation import TrackError
+from lagrange_gen.track.rail import GRAVITY, ModalRail, _param, _value
 
 __all__ = ["DiscreteSupports", "uniform_positions"]
 

@@ -7,20 +7,9 @@ from typing import Optional, Tuple
 import numpy as np
 from scipy.fft import irfft, next_fast_len
 
-from ._validation import (
-    TWO_PI,
-    ArrayLike,
-    Band,
-    SeedLike,
-    _as_1d,
-    _finite_scalar,
-    _nonnegative,
-    _positive,
-    TrackError,
-    _rng,
-)
-from .profiles import GridProfile, HarmonicProfile, Profile
-from .spectra import TrackPSD, _resolve_band, track_psd
+from lagrange_gen.track._validation import TWO_PI, ArrayLike, Band, SeedLike, _as_1d, _finite_scalar, _nonnegative, _positive, TrackError, _rng
+from lagrange_gen.track.profiles import GridProfile, HarmonicProfile, Profile
+from lagrange_gen.track.spectra import TrackPSD, _resolve_band, track_psd
 
 _MAX_GRID = 1 << 27  # 134 M nodes: beyond this the FFT grid is refused
 

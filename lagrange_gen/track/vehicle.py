@@ -6,21 +6,10 @@ from typing import Callable, Literal, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
-from ._validation import (
-    ArrayLike,
-    Band,
-    SeedLike,
-    _as_1d,
-    _check_time,
-    _child_rngs,
-    _finite_scalar,
-    _nonnegative,
-    TrackError,
-    _positive,
-)
-from .profiles import JointDipProfile, Profile, ZeroProfile
-from .spectra import TrackPSD, track_psd
-from .synthesis import random_profile
+from lagrange_gen.track._validation import ArrayLike, Band, SeedLike, _as_1d, _check_time, _child_rngs, _finite_scalar, _nonnegative, TrackError, _positive
+from lagrange_gen.track.profiles import JointDipProfile, Profile, ZeroProfile
+from lagrange_gen.track.spectra import TrackPSD, track_psd
+from lagrange_gen.track.synthesis import random_profile
 
 #: Rail sides, in the order used for seeding (left = side 1, right = side 2).
 SIDES: Tuple[str, str] = ("left", "right")

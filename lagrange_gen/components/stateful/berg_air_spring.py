@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 
 import sympy as sp
 
-from .. import Component, number, quantity, register_component
+from lagrange_gen.components import Component, number, quantity, register_component
 
 __all__ = ["BergAirSpring", "presthus", "SEED000_TABLE2", "P_ATM"]
 
@@ -168,7 +168,7 @@ class BergAirSpring(Component):
             setattr(self, f, quantity(getattr(self, f), self.units[f], f"{w} {f}", positive=True))
         self.beta = number(self.beta, f"{w} beta")
         if not 1.0 <= self.beta <= 3.0:
-            from ...errors import ModelError
+            from lagrange_gen.common.errors import ModelError
             raise ModelError(f"{w} beta: expected an exponent in [1, 3], got {self.beta}")
         self.C_beta = quantity(self.C_beta, "1", f"{w} C_beta (SI number, N (s/m)^beta)", positive=True) \
             if not isinstance(self.C_beta, sp.Basic) else self.C_beta

@@ -6,7 +6,7 @@ from typing import Any, ClassVar
 
 import sympy as sp
 
-from .. import Component, quantity, register_component
+from lagrange_gen.components import Component, quantity, register_component
 
 __all__ = ["HauptSedlanBush", "BergShearAirSpring", "haupt_sedlan_branch"]
 

@@ -12,9 +12,8 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from .base import (ACTS, KINDS, PREAMBLE, At, Candidate, EffectKind, ParamSpec, SiteStats, attach, register,
-                   source_lines, unique_label)
-from .superset import Superset
+from lagrange_gen.identify.effects.base import ACTS, KINDS, PREAMBLE, At, Candidate, EffectKind, ParamSpec, SiteStats, attach, register, source_lines, unique_label
+from lagrange_gen.identify.effects.superset import Superset
 
 __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "Superset", "register", "source_lines",
            "unique_label", "PREAMBLE", "ACTS", "At", "attach"]

@@ -1,4 +1,4 @@
-"""Placing effects: one description, two targets (a :class:`~lagrange_gen.model.Model` object, or model-file source).
+"""Placing effects: one description, two targets (a :class:`~lagrange_gen.definition.model.Model` object, or model-file source).
 
 A kind's law is a function of sympy objects (:class:`At`: the element's deflection ``d`` and rate
 ``v``, the site coordinate ``x``, the output ``y``, ...) returning a sympy expression.  The placing
@@ -142,7 +142,7 @@ def _sym(src: str) -> sp.Symbol:
 
 
 class ObjectBuilder:
-    """Places effects on a :class:`~lagrange_gen.model.Model` object (what ``fit`` compiles)."""
+    """Places effects on a :class:`~lagrange_gen.definition.model.Model` object (what ``fit`` compiles)."""
 
     source = False
 

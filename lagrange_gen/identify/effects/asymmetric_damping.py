@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 
 def _element_damping(ctx, el: str) -> float:

@@ -3,7 +3,7 @@
 An :class:`EffectKind` says where it acts (``acts``: an element's deflection, a load on a
 coordinate, or an output channel), which parameters it has (:class:`ParamSpec`), its force
 (or, on an output, its additive term) as a sympy expression (:meth:`EffectKind.law`), which
-:func:`attach` declares on a :class:`~lagrange_gen.model.Model` object as components do and
+:func:`attach` declares on a :class:`~lagrange_gen.definition.model.Model` object as components do and
 :func:`source_lines` writes as model-file source (the same placement, :mod:`._place`),
 and carries the hooks the scorer, the refit, the plausibility gate and the report call:
 :meth:`~EffectKind.variants`, :meth:`~EffectKind.init_values`, :meth:`~EffectKind.refit_bounds`,
@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ._place import PREAMBLE, At, ObjectBuilder, SourceBuilder
+from lagrange_gen.identify.effects._place import PREAMBLE, At, ObjectBuilder, SourceBuilder
 
 __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "register", "source_lines",
            "unique_label", "PREAMBLE", "ACTS", "fmt", "attach", "place", "At", "coordinate_law"]
@@ -354,7 +354,7 @@ def coordinate_law(b, kind: EffectKind, var: dict, aux: dict, site: str, stem: s
 
 
 def attach(model, c: Candidate, values: dict[str, float], free: bool = False) -> None:
-    """Add candidate ``c`` to the :class:`~lagrange_gen.model.Model` object ``model``, ``values`` (by key) as defaults.
+    """Add candidate ``c`` to the :class:`~lagrange_gen.definition.model.Model` object ``model``, ``values`` (by key) as defaults.
 
     As components attach: parameters, elements, loads, coordinates and output terms are declared
     on the object (:class:`~._place.ObjectBuilder`); nothing is written or executed.

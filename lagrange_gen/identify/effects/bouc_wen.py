@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, parallel_start, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, parallel_start, register
 
 #: the scored settings ``(beta_gamma, beta_delta)`` in units of 1 / the RMS deflection of the current fit:
 #: softening loops (``beta_gamma + beta_delta > 0``) and stiffening ones (``beta_gamma + beta_delta < 0``)

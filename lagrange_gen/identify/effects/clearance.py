@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: the gaps scored, as multiples of the element's RMS deflection in the current fit
 GAP_FRACTIONS = (0.5, 1.0, 1.5, 2.0)

@@ -1,7 +1,7 @@
 """A constant load on a coordinate."""
 from __future__ import annotations
 
-from .base import EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import EffectKind, ParamSpec, SiteStats, register
 
 
 @register

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: smoothing velocities of the candidates, as fractions of the RMS deflection rate of the current fit:
 #: from practically sign(v) to a friction that saturates only at the larger rates.  Each is scored;

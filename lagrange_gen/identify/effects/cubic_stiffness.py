@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from .base import EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import EffectKind, ParamSpec, SiteStats, register
 
 
 @register

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: the mode's frequencies scored, as multiples of the residual's spectral peak
 F_FACTORS = (0.9, 1.0, 1.1)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: a harmonic load needs at least this many periods in the shortest record (fewer cannot be told from
 #: slow model error)

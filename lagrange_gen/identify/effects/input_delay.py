@@ -1,7 +1,7 @@
 """A transport delay on an input channel (actuator or sensor latency): the model is driven by ``w(t - tau)``."""
 from __future__ import annotations
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 #: the scoring's step of the delay, in sample intervals (a secant: a held input is not differentiable
 #: in its delay at zero)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, parallel_start, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, parallel_start, register
 
 #: the sharpness of the slider's transition from stick to slip (an odd exponent: ``|s|^(N-1) = s^(N-1)``)
 N = 5

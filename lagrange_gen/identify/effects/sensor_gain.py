@@ -1,7 +1,7 @@
 """A gain error of an output channel (a sensor's sensitivity error): ``gain*y``."""
 from __future__ import annotations
 
-from .base import Candidate, EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
 
 @register

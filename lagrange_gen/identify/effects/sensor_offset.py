@@ -1,7 +1,7 @@
 """A constant offset of an output channel (a sensor's zero error): ``y + offset``."""
 from __future__ import annotations
 
-from .base import EffectKind, ParamSpec, SiteStats, register
+from lagrange_gen.identify.effects.base import EffectKind, ParamSpec, SiteStats, register
 
 
 @register

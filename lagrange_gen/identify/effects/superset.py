@@ -5,8 +5,8 @@ import dataclasses
 
 import sympy as sp
 
-from ._place import ObjectBuilder, SourceBuilder
-from .base import KINDS, Candidate, coordinate_law, unique_label
+from lagrange_gen.identify.effects._place import ObjectBuilder, SourceBuilder
+from lagrange_gen.identify.effects.base import KINDS, Candidate, coordinate_law, unique_label
 
 __all__ = ["Superset", "delayable_inputs"]
 
@@ -154,7 +154,7 @@ class Superset:
             par(name, True)
 
     def attach(self, model) -> None:
-        """Add every effect at every site (switched off) to the :class:`~lagrange_gen.model.Model` object ``model``."""
+        """Add every effect at every site (switched off) to the :class:`~lagrange_gen.definition.model.Model` object ``model``."""
         self.place(ObjectBuilder(model))
 
     def lines(self) -> list[str]:

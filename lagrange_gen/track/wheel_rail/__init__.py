@@ -7,8 +7,8 @@ Modules: :mod:`.profiles_io` (SIMPACK/MiniProf/table readers, checks, smoothing)
 """
 from __future__ import annotations
 
-from .profiles_io import DATA_DIR, Profile, RailProfile, WheelProfile, data_file, read_points
-from .geometry import ContactGeometry, ContactPoint, ContactState, SideContact, parse_cant
+from lagrange_gen.track.wheel_rail.profiles_io import DATA_DIR, Profile, RailProfile, WheelProfile, data_file, read_points
+from lagrange_gen.track.wheel_rail.geometry import ContactGeometry, ContactPoint, ContactState, SideContact, parse_cant
 
 __all__ = ["Profile", "WheelProfile", "RailProfile", "read_points", "DATA_DIR", "data_file",
            "ContactGeometry", "ContactState", "SideContact", "ContactPoint", "parse_cant"]

@@ -45,8 +45,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import TrackError
-from .profiles_io import RailProfile, WheelProfile
+from lagrange_gen.track._validation import TrackError
+from lagrange_gen.track.wheel_rail.profiles_io import RailProfile, WheelProfile
 
 __all__ = ["ContactGeometry", "ContactState", "SideContact", "ContactPoint", "parse_cant"]
 
@@ -519,7 +519,7 @@ class ContactGeometry:
 
     def table(self, y_max: float = 0.015, step: float = 5.0e-5) -> "ContactTable":
         """The contact over ``-y_max..y_max`` at ``step`` (m), with splines: see :class:`ContactTable`."""
-        from .table import ContactTable
+        from lagrange_gen.track.wheel_rail.table import ContactTable
 
         return ContactTable(self, y_max, step)
 

@@ -37,8 +37,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .._validation import TrackError
-from .table import ContactTable
+from lagrange_gen.track._validation import TrackError
+from lagrange_gen.track.wheel_rail.table import ContactTable
 
 __all__ = ["ProfileContact", "nadal_limit"]
 
@@ -212,7 +212,7 @@ class ProfileContact:
         cos = 1 / sp.sqrt(1 + tan ** 2)
         N = Q / cos
         if law == "polach":
-            from ...components.polach_creep import polach_force
+            from lagrange_gen.components.polach_creep import polach_force
 
             Fx = -polach_force(xi_x, N, mu, f11)
             Fc = -polach_force(xi_y, N, mu, f22)

@@ -38,7 +38,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .._validation import TrackError
+from lagrange_gen.track._validation import TrackError
 
 __all__ = ["Profile", "WheelProfile", "RailProfile", "read_points", "DATA_DIR", "data_file"]
 

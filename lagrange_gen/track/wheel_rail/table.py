@@ -32,7 +32,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .._validation import TrackError
+from lagrange_gen.track._validation import TrackError
 
 __all__ = ["ContactTable", "QUANTITIES"]
 

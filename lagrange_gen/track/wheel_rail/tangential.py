@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import TrackError
+from lagrange_gen.track._validation import TrackError
 
 __all__ = ["kalker_coefficients", "HertzEllipse", "hertz_ellipse", "hertz_at", "fastsim", "STEEL"]
 

@@ -1,0 +1,1 @@
+"""Stage 7, the command line: one module per command (python -m lagrange_gen ...)."""

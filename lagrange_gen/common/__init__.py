@@ -1,0 +1,1 @@
+"""Shared helpers every stage may use: errors, finite-number checks, CSV reading, the file-write guard."""

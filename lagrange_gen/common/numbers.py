@@ -1,0 +1,109 @@
+"""The one finite-number check of the package: numbers, arrays and the numbers inside expressions.
+
+Every place that takes a number from a user (a parameter default or a run-time value, a component
+parameter, a matrix entry, a track generator's argument) or an expression (an energy, an element,
+a load, a body's mass, a point) checks it here, so that one rule gives one message everywhere:
+a NaN or an infinity is refused, naming where it is.  A NaN literal inside a sympy expression is
+worse than a wrong number: ``nan * z`` and ``k + nan`` are ``nan``, so the terms around it vanish,
+and with them matrix rows or whole coordinates.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from lagrange_gen.common.errors import ModelError
+
+__all__ = ["finite", "finite_array", "nonfinite_in", "check_finite_expr"]
+
+_INFINITE = (sp.nan, sp.oo, sp.S.NegativeInfinity, sp.zoo)
+
+
+def finite(value: Any, where: str, error: type[Exception] = ModelError, *, what: str = "number") -> float:
+    """``float(value)``, refusing what is not a number and NaN or infinite values.
+
+    Parameters
+    ----------
+    value : object
+        A number (int, float, numpy scalar, sympy number, numeric string).
+    where : str
+        What the value is, for the message (``"parameter 'ks'"``).
+    error : exception class
+        Raised on a bad value (:class:`~lagrange_gen.common.errors.ModelError` by default; the track
+        generators pass their ``TrackError``, the CLI a ``DataError``).
+    what : str
+        The noun in "is not a <what>".
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    error
+        ``"<where>: <value> is not a number"`` or ``"<where> must be finite, got nan"``.
+    """
+    if isinstance(value, (bool, np.bool_)):
+        raise error(f"{where}: {value!r} is a boolean, not a {what}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise error(f"{where}: {value!r} is not a {what}") from None
+    if not math.isfinite(v):
+        raise error(f"{where} must be finite, got {v}")
+    return v
+
+
+def finite_array(values: Any, where: str, error: type[Exception] = ModelError) -> np.ndarray:
+    """``values`` as a float array, refusing non-numbers and non-finite entries (naming the first)."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise error(f"{where} must be an array of real numbers") from None
+    bad = np.flatnonzero(~np.isfinite(arr.reshape(-1)))
+    if bad.size:
+        i = int(bad[0])
+        at = np.unravel_index(i, arr.shape) if arr.ndim > 1 else (i,)
+        idx = ", ".join(map(str, at)) if arr.ndim else ""
+        raise error(f"{where} must be finite; {where}[{idx}] = {arr.reshape(-1)[i]!r}" if arr.ndim
+                    else f"{where} must be finite, got {float(arr)!r}")
+    return arr
+
+
+def _beyond_double(a: sp.Basic) -> bool:
+    """True for a sympy number that is not finite, or too large for a double (``1e308 * 10``)."""
+    if a.is_finite is not True:
+        return True
+    try:
+        return not math.isfinite(float(a))
+    except (OverflowError, TypeError, ValueError):
+        return True
+
+
+def nonfinite_in(expr: sp.Basic) -> list[sp.Basic]:
+    """The NaN and infinite numbers (``nan``, ``oo``, ``-oo``, ``zoo``) inside a sympy expression, and
+    the numbers beyond the range of a double (sympy keeps ``1e308 * 10`` as a finite Float; the
+    generated code would compute ``inf``)."""
+    if isinstance(expr, sp.Number) or expr in _INFINITE:
+        atoms = {expr}
+    else:
+        atoms = expr.atoms(sp.Number, type(sp.zoo))
+    return sorted((a for a in atoms if _beyond_double(a)), key=str)
+
+
+def check_finite_expr(expr: sp.Basic, where: str, error: type[Exception] = ModelError) -> sp.Basic:
+    """Refuse a sympy expression that holds a NaN or an infinite number; return it unchanged.
+
+    A NaN absorbs what it multiplies or is added to (``nan*z'**2 + m*y'**2`` is ``nan``), so the
+    message says that the whole expression is lost rather than naming a term.
+    """
+    bad = nonfinite_in(expr)
+    if bad:
+        whole = (" (a NaN absorbs every term it multiplies or is added to: the whole expression is lost)"
+                 if expr is sp.nan else "")
+        huge = " (beyond the largest double, 1.8e308)" if any(a.is_finite for a in bad) else ""
+        raise error(f"{where} holds the non-finite number {', '.join(map(str, bad))}{whole}{huge}; give a finite value")
+    return expr

@@ -1,0 +1,468 @@
+"""Event-driven runs: the compiled integrators stopped at each located switch, restarted in the new mode.
+
+A model with switching relations (:mod:`lagrange_gen.derivation.nonsmooth`) is integrated in segments of
+constant mode.  The compiled integrator (any of ``rk4``, ``dopri5``, ``rosenbrock``, ``rosw``)
+checks the event functions ``g_k(t, x)`` after every accepted step; the first step on which one
+leaves its side is cut at the sign change, located by bisection on the step's interpolant
+(Dormand-Prince's dense output, or the cubic Hermite interpolant of the step's ends) to
+:data:`EVENT_TOL` of the run's length, and the run returns here with the state there.  The mode
+of the relation is flipped (a parameter of the compiled module), the event recorded
+(:class:`Event`), and the integrator restarted from the event.  Between events every step
+integrates one smooth mode, so neither the error control nor the dense output ever straddles a
+kink.
+
+An event storm (chattering, Zeno behaviour: a relation switching :data:`STORM_COUNT` times
+within :data:`STORM_WINDOW` of the run's length) stops the run with a :class:`SimulationError`
+naming the element and the time, instead of an endless run of ever smaller segments.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from lagrange_gen.common.errors import SimulationError
+from lagrange_gen.builder.system import System
+
+__all__ = ["Event", "EVENT_TOL", "STORM_COUNT", "STORM_WINDOW", "MAX_EVENTS", "run_segments", "initial_modes",
+           "inputs_at"]
+
+#: Time resolution of an event's location, relative to the run's length (and at least 8 ulps of t).
+EVENT_TOL = 1e-13
+#: An event storm: this many switches of one relation ...
+STORM_COUNT = 50
+#: ... within this fraction of the run's length (and at most 1 ms).
+STORM_WINDOW = 1e-6
+#: Switches in one run beyond which it stops (whatever their spacing).
+MAX_EVENTS = 1_000_000
+#: a stuck contact holds while its force is within the static limit times (1 + STICK_RTOL), plus STICK_ATOL N
+STICK_RTOL, STICK_ATOL = 1e-9, 1e-12
+
+
+@dataclass(frozen=True)
+class Event:
+    """One switch of a run: time ``t`` (s), the element or relation ``name``, ``kind`` ("close"/"open",
+    "stick"/"slip"), and ``relation``, its index in ``eom.events``."""
+
+    t: float
+    name: str
+    kind: str
+    relation: int = -1
+
+
+_NO_INPUTS = (np.zeros(0), np.zeros(0), np.zeros(0))
+
+
+def inputs_at(tb: np.ndarray, cf: np.ndarray, nw: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The inputs and their first two derivatives at ``t`` from the run's spline coefficients."""
+    if nw == 0:
+        return _NO_INPUTS
+    nseg = tb.size - 1
+    i = min(max(int(tb.searchsorted(t, side="right")) - 1, 0), nseg - 1)
+    c = cf[i * nw * 4:(i + 1) * nw * 4].reshape(nw, 4)
+    d = t - tb[i]
+    w = ((c[:, 0] * d + c[:, 1]) * d + c[:, 2]) * d + c[:, 3]
+    wd = (3.0 * c[:, 0] * d + 2.0 * c[:, 1]) * d + c[:, 2]
+    wdd = 6.0 * c[:, 0] * d + 2.0 * c[:, 1]
+    return w, wd, wdd
+
+
+def _mode_index(system: System) -> np.ndarray:
+    """Positions of the mode parameters of ``system``'s relations in its parameter vector."""
+    idx = system.module.PARAM_INDEX
+    return np.array([idx[r.mode.name] for r in system.eom.events], dtype=int)
+
+
+def initial_modes(system: System, t: float, x: np.ndarray, p: np.ndarray, tb, cf) -> np.ndarray:
+    """The side (+1/-1) of every relation at the start: the sign of ``g``; on ``g = 0`` exactly, the
+    sign ``g`` takes a moment later along the rates, else the relation's open side."""
+    mod = system.module
+    w, wd, wdd = inputs_at(tb, cf, system.module.NW, t)
+    g = np.asarray(mod.event_values(t, x, p, w, wd, wdd))
+    side = np.sign(g)
+    if np.any(side == 0):
+        xd = np.asarray(mod.rhs(t, x, p, w, wd, wdd))
+        h = 1e-9 * max(1.0, abs(t))
+        x1 = x + h * np.concatenate([xd[:system.n], xd[system.n:]])[:x.size]
+        w1, wd1, wdd1 = inputs_at(tb, cf, system.module.NW, t + h)
+        g1 = np.asarray(mod.event_values(t + h, x1, p, w1, wd1, wdd1))
+        for k in np.flatnonzero(side == 0):
+            rel = system.eom.events[k]
+            side[k] = np.sign(g1[k]) if g1[k] != 0 else -rel.close
+    return side
+
+
+class _Friction:
+    """The stick/slip state of a run's DryFriction contacts and its resolution at a switch.
+
+    ``stuck[c]`` and ``dirn[c]`` (the slip direction, +1/-1) per contact; :meth:`resolve` sets the
+    modes of the contacts at rest together, consistently (stuck: ``|lam| <= F_s``; slipping with
+    direction s under the kinetic force: ``s v' > 0``), every contact judged on the same trial
+    evaluation, so that the result does not depend on the order of the contacts.
+    """
+
+    def __init__(self, system: System, p: np.ndarray, tb, cf) -> None:
+        self.sys, self.mod = system, system.module
+        self.cs = system.eom.contacts
+        idx = self.mod.PARAM_INDEX
+        self.ist = np.array([idx[c.stick.name] for c in self.cs], dtype=int)
+        self.idir = np.array([idx[system.eom.events[c.rate_relation].mode.name] for c in self.cs], dtype=int)
+        self.kv = np.array([c.rate_relation for c in self.cs], dtype=int)
+        self.iel = np.array([list(self.mod.ELEMENTS).index(c.name) for c in self.cs], dtype=int)
+        self.ks = np.array([c.stick_relation for c in self.cs], dtype=int)
+        self.stuck = np.zeros(len(self.cs), dtype=bool)
+        self.dirn = np.ones(len(self.cs))
+        self.tb, self.cf, self.nw = tb, cf, system.module.NW
+
+    def apply(self, p: np.ndarray, sg: np.ndarray) -> None:
+        """Write the modes into the parameters and the watched sides."""
+        p[self.ist] = self.stuck.astype(float)
+        p[self.idir] = self.dirn
+        sg[self.kv] = np.where(self.stuck, 0.0, self.dirn)
+        sg[self.ks] = np.where(self.stuck, 1.0, 0.0)
+
+    def _trial(self, t: float, x: np.ndarray, p: np.ndarray, Z, modes) -> tuple | None:
+        """Per contact of ``Z`` under ``modes`` (0 stuck, +1/-1 slipping that way): (consistent flags,
+        lam, F_s); None if the stuck rows are singular."""
+        mod = self.mod
+        q = p.copy()
+        for c, m in zip(Z, modes):
+            q[self.ist[c]] = 1.0 if m == 0 else 0.0
+            if m:
+                q[self.idir[c]] = float(m)
+        w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+        try:
+            xd = np.asarray(mod.rhs(t, x, q, w, wd, wdd))
+            lam = np.asarray(mod.contact_forces(t, x, q, w, wd, wdd))
+            g = np.asarray(mod.event_values(t, x, q, w, wd, wdd))
+        except ArithmeticError:
+            return None
+        kz = self.kv[Z]
+        if any(modes):  # a slipping candidate: the rates' accelerations (a central difference along the flow)
+            h = 1e-7 * max(1.0, abs(t))
+            n = self.sys.n
+            vel = np.empty_like(x)
+            vel[:n] = xd[:n]
+            vel[n:] = xd[n:][:x.size - n]
+            gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t + h)))
+            gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
+            acc = (gp[kz] - gm[kz]) / (2 * h)
+        else:
+            acc = np.zeros(len(Z))
+        ok = np.zeros(len(Z), dtype=bool)
+        lz, fz = np.zeros(len(Z)), np.zeros(len(Z))
+        for a, (c, m) in enumerate(zip(Z, modes)):
+            if m == 0:
+                lz[a] = lam[c]
+                fz[a] = g[self.ks[c]] + abs(lam[c])
+                # within round-off of the static limit counts as holding: with static = kinetic the force
+                # needed at the switch is the limit itself, and slip there has no acceleration of either sign
+                ok[a] = abs(lam[c]) <= fz[a] * (1.0 + STICK_RTOL) + STICK_ATOL
+            else:
+                ok[a] = m * acc[a] > 0
+        self._acc = acc
+        return ok, lz, fz
+
+    def _box(self, t: float, x: np.ndarray, p: np.ndarray, Z: list) -> list | None:
+        """The modes of ``Z`` from the friction forces that keep as many at rest as the static limits allow:
+        ``a = b - W F`` (the contacts' accelerations, affine in their forces; ``W = G M^-1 G^T`` probed by
+        flipping each contact's kinetic force), ``F`` = argmin 1/2 F W F - b F over ``|F| <= F_s`` (a box QP,
+        strictly convex: one solution, whatever the order of the contacts; projected Gauss-Seidel).
+        Stuck where ``|F| < F_s``, else slipping the way ``F`` points.  None if it cannot be probed."""
+        n = len(Z)
+        base = [1] * n
+        r = self._trial(t, x, p, Z, base)
+        if r is None:
+            return None
+        a0 = self._acc.copy()
+        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        g = np.asarray(self.mod.event_values(t, x, p, w_, wd_, wdd_))
+        q = p.copy()
+        q[self.ist[Z]] = 1.0
+        lam = np.asarray(self.mod.contact_forces(t, x, q, w_, wd_, wdd_))
+        fs = np.array([max(0.0, g[self.ks[c]] + abs(lam[c])) for c in Z])
+        fk = np.array([self._kinetic(t, x, p, c) for c in Z])
+        if np.any(fk <= 0):
+            return None
+        W = np.empty((n, n))
+        for j in range(n):
+            m = list(base)
+            m[j] = -1
+            if self._trial(t, x, p, Z, m) is None:
+                return None
+            W[:, j] = (self._acc - a0) / (2 * fk[j])
+        W = (W + W.T) / 2
+        b = a0 + W @ fk
+        F = np.zeros(n)
+        d = np.diag(W).copy()
+        if np.any(d <= 0):
+            return None
+        for _ in range(2000):
+            old = F.copy()
+            for j in range(n):
+                F[j] = np.clip(F[j] + (b[j] - W[j] @ F) / d[j], -fs[j], fs[j])
+            if np.max(np.abs(F - old)) <= 1e-13 * max(1.0, np.max(np.abs(F))):
+                break
+        acc = b - W @ F
+        modes = []
+        for j in range(n):
+            if abs(F[j]) < fs[j] * (1 - 1e-9) or (fs[j] == 0 and acc[j] == 0):
+                modes.append(0)
+            else:
+                modes.append(1 if (F[j] > 0 or (F[j] == 0 and acc[j] > 0)) else -1)
+        return modes
+
+    def _kinetic(self, t: float, x: np.ndarray, p: np.ndarray, c: int) -> float:
+        """The kinetic limit of contact ``c`` at (t, x): its slipping force's magnitude."""
+        q = p.copy()
+        q[self.ist[c]] = 0.0
+        q[self.idir[c]] = 1.0
+        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        fr = np.asarray(self.mod.element_forces(t, x, q, w_, wd_, wdd_))
+        return abs(float(fr[self.iel[c]]))
+
+    def resolve(self, t: float, x: np.ndarray, p: np.ndarray, Z: list, where: str, start: dict | None = None) -> list:
+        """Set the modes of the contacts ``Z`` (at rest, or just switched) consistently at (t, x);
+        returns the contacts whose state changed.
+
+        First the natural assignment (``start``: contact -> mode; the others keep theirs, stuck when
+        at rest): every contact found inconsistent is changed at once (a stuck one beyond F_s slips
+        in the direction of its force, a slipping one that does not leave rest sticks, then
+        reverses), until all are consistent. If that does not settle, every assignment is tried
+        (at most 8 contacts) and the one with the most contacts stuck, then the smallest sum of
+        ``|lam| / F_s``, is taken; with more contacts the box QP of :meth:`_box` decides. All are
+        independent of the order of the contacts."""
+        import itertools
+
+        if not Z:
+            return []
+        names = ", ".join(repr(self.cs[c].name) for c in Z)
+        start = start or {}
+        modes = [start.get(c, 0 if self.stuck[c] else int(self.dirn[c])) for c in Z]
+        tried: set = set()
+        best, singular = None, 0
+        for _ in range(3 * len(Z) + 2):
+            key = tuple(modes)
+            if key in tried:
+                break
+            tried.add(key)
+            r = self._trial(t, x, p, Z, modes)
+            if r is None:
+                singular += 1
+                break
+            ok, lz, _ = r
+            if ok.all():
+                best = key
+                break
+            new = list(modes)
+            for a in np.flatnonzero(~ok):
+                m = modes[a]
+                if m == 0:
+                    new[a] = 1 if lz[a] > 0 else -1
+                elif not any(k[a] == 0 for k in tried):
+                    new[a] = 0
+                else:
+                    new[a] = -m
+            modes = new
+        if best is None and len(Z) > 8:
+            box = self._box(t, x, p, Z)
+            if box is not None:
+                best = tuple(box)
+        if best is None and len(Z) <= 8:
+            score = None
+            for cand in itertools.product((0, 1, -1), repeat=len(Z)):
+                r = self._trial(t, x, p, Z, cand)
+                if r is None:
+                    singular += 1
+                    continue
+                ok, lz, fz = r
+                if ok.all():
+                    sc = (sum(1 for m in cand if m == 0), -float(np.sum(np.abs(lz) / np.where(fz > 0, fz, 1.0))))
+                    if score is None or sc > score:
+                        best, score = cand, sc
+        if best is None:
+            if len(Z) > 8 and not singular:
+                why = (f"the {len(Z)} contacts at rest did not settle on a consistent state (natural switches, "
+                       f"then the box QP of their forces)")
+            elif singular:
+                why = "their stuck rows are redundant (G M^-1 G^T singular)"
+            else:
+                why = "no assignment of stick and slip is consistent (Painleve-type indeterminacy)"
+            raise SimulationError(f"{where}: the DryFriction contacts {names} have no consistent stick/slip state at "
+                                  f"t = {t:.9g} s: {why}")
+        changed = []
+        for c, m in zip(Z, best):
+            new_stuck, new_dir = m == 0, (self.dirn[c] if m == 0 else float(m))
+            if new_stuck != self.stuck[c] or (not new_stuck and new_dir != self.dirn[c]):
+                changed.append(c)
+            self.stuck[c], self.dirn[c] = new_stuck, new_dir
+        return changed
+
+    def required(self, t: float, x: np.ndarray, p: np.ndarray, names, vtol: float, rest: list) -> list:
+        """The contacts ``names`` that must start stuck, checked at rest (rate within ``vtol``)."""
+        if isinstance(names, str):
+            names = (names,)
+        byname = {c.name: i for i, c in enumerate(self.cs)}
+        out = []
+        for n in names:
+            if n not in byname:
+                raise SimulationError(f"stuck={n!r}: {self.sys.name!r} has no DryFriction element {n!r}; its "
+                                      f"DryFriction elements: {', '.join(byname) or 'none'}")
+            c = byname[n]
+            if c not in rest:
+                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                v = float(np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))[self.kv[c]])
+                raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
+                                      f"{n!r}: its rate is {v:.6g} (a stuck contact's rate is 0, within atol "
+                                      f"{vtol:g}); set y0 so that its deflection rate is zero")
+            out.append(c)
+        return out
+
+    def check_required(self, t: float, x: np.ndarray, p: np.ndarray, must: list) -> None:
+        """After the initial resolution: each required contact stuck, else an error with its force."""
+        for c in must:
+            if not self.stuck[c]:
+                q = p.copy()
+                q[self.ist[c]] = 1.0
+                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                lam = float(np.asarray(self.mod.contact_forces(t, x, q, w, wd, wdd))[c])
+                fs = float(np.asarray(self.mod.event_values(t, x, q, w, wd, wdd))[self.ks[c]]) + abs(lam)
+                raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
+                                      f"{self.cs[c].name!r}: holding it needs a friction force of {lam:.6g} N, beyond "
+                                      f"its static limit {fs:.6g} N")
+
+    def at_rest(self, t: float, x: np.ndarray, p: np.ndarray, vtol: float, g: np.ndarray | None = None) -> list:
+        """The contacts stuck or slipping with ``|v| <= vtol`` at (t, x) (``g``: the event functions there,
+        if known; the rates do not depend on the modes)."""
+        if g is None:
+            w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+            g = np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))
+        return [c for c in range(len(self.cs)) if self.stuck[c] or abs(g[self.kv[c]]) <= vtol]
+
+
+def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p: np.ndarray, tb, cf,
+                 rtol: float, atol: float, steps: dict, max_steps: int, lim: np.ndarray, X: np.ndarray,
+                 held: int, jac_every: int, jac_tol: float, t0: float, stuck: tuple = ()) -> tuple:
+    """Integrate ``system`` over ``ts`` in segments of constant mode (module docstring) into ``X`` (nt x nx).
+
+    Returns ``(status, t_fail, i_fail, v_fail, nsteps, nfev, njev, nrej, events, segments)``:
+    the integrator's status and statistics summed over the segments, the :class:`Event` list (times
+    in the user's clock, ``ts + t0``), and ``segments``, ``(first row, end row, parameter vector)`` of
+    the output rows each mode produced (for the outputs and element forces).  ``stuck``: names of
+    DryFriction contacts that must start stuck (their rates at most ``atol``, their forces within
+    the static limits), else a SimulationError naming the contact and the residual.
+    """
+    mod = system.module
+    rels = system.eom.events
+    nev, nx, nt = len(rels), system.nx, ts.size
+    span = float(ts[-1] - ts[0])
+    p = np.array(p, dtype=float)
+    mi = _mode_index(system)
+    frozen = np.array([r.frozen for r in rels], dtype=bool)
+    sg = initial_modes(system, float(ts[0]), x0, p, tb, cf).astype(float)
+    p[mi[frozen]] = sg[frozen]
+    fr = _Friction(system, p, tb, cf) if system.eom.contacts else None
+    vtol = max(atol, 1e-12)
+    if fr is not None:
+        fr.dirn[:] = np.where(sg[fr.kv] < 0, -1.0, 1.0)
+        fr.apply(p, sg)
+        rest = fr.at_rest(float(ts[0]), x0, p, vtol)
+        must = fr.required(float(ts[0]), x0, p, stuck, vtol, rest)
+        fr.resolve(float(ts[0]), x0, p, rest, f"the initial state of {system.name!r}", {c: 0 for c in rest})
+        fr.check_required(float(ts[0]), x0, p, must)
+        fr.apply(p, sg)
+    tol = max(EVENT_TOL * span, 8 * np.finfo(float).eps * float(max(abs(ts[0]), abs(ts[-1]))))
+    window = min(1e-3, STORM_WINDOW * span)
+    recent: dict = {}  # element name -> its recent switch times
+    events: list[Event] = []
+    segments: list = []
+    xe, ge = np.empty(nx), np.empty(nev)
+    tot = np.zeros(4, dtype=np.int64)
+    X[0] = x0
+    row = 0          # the next global row to fill (row 0 is x0)
+    t_start, x_start = float(ts[0]), np.array(x0, dtype=float)
+    while True:
+        first = row == 0
+        jn = 0 if first else int(np.searchsorted(ts, t_start, side="right"))
+        if jn >= nt:
+            break
+        tout = np.ascontiguousarray(ts[jn:] if first else np.concatenate([[t_start], ts[jn:]]))
+        Xs = np.empty((tout.size, nx))
+        Xs[0] = x_start
+        status, t_fail, i_fail, v_fail, ns, nf, nj, nr, t_ev, j_ev = mod.integrate(
+            method, tout, x_start, p, tb, cf, rtol, atol, steps["first_step"], steps["max_step"], steps["dt"],
+            max(1, max_steps - int(tot[0])), lim, Xs, held, jac_every, jac_tol, sg, xe, ge, tol)
+        tot += (ns, nf, nj, nr)
+        off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
+        if status not in (0, 9):
+            done = max(0, row)
+            return (status, t_fail, i_fail, v_fail, *tot, events, segments + [(0, 0, p.copy())], done)
+        last = nt if status == 0 else jn + j_ev - off
+        if first:
+            X[:last] = Xs[:last]
+        elif last > jn:
+            X[jn:last] = Xs[off:off + last - jn]
+        if last > row:
+            segments.append((row, last, p.copy()))
+            row = last
+        if status == 0:
+            break
+        flipped = np.flatnonzero(sg * ge < 0)
+        if flipped.size == 0:  # located on a relation that is back on its side: treat as a switch of the nearest
+            watched = np.flatnonzero(sg != 0)
+            flipped = watched[[int(np.argmin(np.abs(ge[watched])))]]
+        switched = []
+        for k in flipped:
+            rel = rels[k]
+            if rel.role:
+                continue
+            new = np.sign(ge[k]) if ge[k] != 0 else -sg[k]
+            sg[k] = new
+            if frozen[k]:
+                p[mi[k]] = new
+            switched.append((k, rel.kind(new)))
+        if fr is not None:
+            hit = sorted({rels[k].contact for k in flipped if rels[k].role})
+            Z = sorted(set(hit) | set(fr.at_rest(float(t_ev), xe, p, vtol, ge)))
+            # the natural switch of each triggered contact: a slipping one sticks, a stuck one slips
+            # the way its force pushes (resolve corrects it if inconsistent)
+            lam_now = None
+            start = {}
+            for c in hit:
+                if fr.stuck[c]:
+                    if lam_now is None:
+                        w_, wd_, wdd_ = inputs_at(tb, cf, mod.NW, float(t_ev))
+                        lam_now = np.asarray(mod.contact_forces(float(t_ev), xe, p, w_, wd_, wdd_))
+                    start[c] = 1 if lam_now[c] > 0 else -1
+                else:
+                    start[c] = 0
+            for c in fr.resolve(float(t_ev), xe, p, Z, f"simulation of {system.name!r}", start):
+                k = int(fr.ks[c] if fr.stuck[c] else fr.kv[c])
+                switched.append((k, "stick" if fr.stuck[c] else "slip"))
+            fr.apply(p, sg)
+            if not switched and hit:  # a contact located at its switch but kept in its mode: count it as chattering
+                switched = [(int(fr.kv[c]), "slip") for c in hit]
+        for k, kind in switched:
+            rel = rels[k]
+            events.append(Event(float(t_ev) + t0, rel.name, kind, int(k)))
+            q = recent.setdefault(rel.name, deque())
+            q.append(float(t_ev))
+            while q and q[0] < t_ev - window:
+                q.popleft()
+            if len(q) >= STORM_COUNT:
+                raise SimulationError(
+                    f"event storm in {system.name!r}: {rel.name!r} (relation {k}: g = {rel.g}) switched {len(q)} times "
+                    f"within {float(t_ev) - q[0]:.3g} s up to t = {float(t_ev) + t0:.9g} s (chattering or Zeno "
+                    f"behaviour: its law switches back as soon as it has switched); smooth the law, or model the "
+                    f"stuck state (components.DryFriction)")
+        if len(events) > MAX_EVENTS:
+            raise SimulationError(f"simulation of {system.name!r} stopped at t = {float(t_ev) + t0:.9g} s: more than "
+                                  f"{MAX_EVENTS} events")
+        t_start, x_start = float(t_ev), xe.copy()
+        if t_start >= ts[-1]:
+            X[row:] = x_start
+            if row < nt:
+                segments.append((row, nt, p.copy()))
+            break
+    return (0, 0.0, -1, 0.0, *tot, events, segments, nt)
