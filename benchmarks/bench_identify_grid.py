@@ -165,7 +165,7 @@ def grid() -> list[dict]:
     return recs
 
 
-#: a slice of the grid that runs in the test suite (tests/test_identify_grid_slice.py): issue 22's
+#: a slice of the grid that runs in the test suite (tests/identify/test_detection_benchmark_slice.py): issue 22's
 #: harmonic record (the half car, 40 s at 400 Hz) and a quarter-car null record (10 s at 2 kHz)
 SLICE = ("issue22_harmonic", "null_00")
 #: --quick: the issue's records and every 20th record of the grid

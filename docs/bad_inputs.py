@@ -61,11 +61,11 @@ CASES: list[Case] = [
     # ---------------------------------------------------------------- data lost
     Case("1", "`fit --out .` in a folder holding the user's files",
          ["fit", "qc.py", "d.csv", "--out", "."], files={"qc.py": QUARTER, "d.csv": GOOD_CSV, "notes.txt": "mine"},
-         tests="test_cli_hardening.py"),
+         tests="cli/test_file_safety_and_option_values.py"),
     Case("1", "`fit --out` naming an existing file", ["fit", "qc.py", "d.csv", "--out", "notes.txt"],
-         files={"qc.py": QUARTER, "d.csv": GOOD_CSV, "notes.txt": "mine"}, tests="test_cli_hardening.py"),
+         files={"qc.py": QUARTER, "d.csv": GOOD_CSV, "notes.txt": "mine"}, tests="cli/test_file_safety_and_option_values.py"),
     Case("2", "`simulate --inputs in.csv --out in.csv`", ["simulate", "qc.py", "--inputs", "in.csv", "--out", "in.csv"],
-         files={"qc.py": QUARTER, "in.csv": "t,w\n0,0\n0.01,0\n0.02,0\n"}, tests="test_cli_hardening.py"),
+         files={"qc.py": QUARTER, "in.csv": "t,w\n0,0\n0.01,0\n0.02,0\n"}, tests="cli/test_file_safety_and_option_values.py"),
     # ---------------------------------------------------------------- crashes
     Case("3", "a truncated cached module, then `build` again",
          py="import glob, os, pathlib, subprocess, sys\n"
@@ -73,7 +73,7 @@ CASES: list[Case] = [
             "run()\nso = [pathlib.Path(p) for p in glob.glob(os.environ['LAGRANGE_GEN_BUILD_DIR'] + '/qc_*.so')]\n"
             "for p in so: p.write_bytes(p.read_bytes()[:1000])\n"
             "r = run()\nprint('second build: exit', r.returncode, '|', r.stdout.strip().splitlines()[0])",
-         files={"qc.py": QUARTER}, tests="test_build_hardening.py"),
+         files={"qc.py": QUARTER}, tests="builder/test_cache_under_bad_conditions.py"),
     # ---------------------------------------------------------------- silent wrong results
     Case("5", "an output `y.diff(t, 2)` of a half-DOF coordinate", py=(
         "import lagrange_gen as lg, numpy as np\nm = lg.load_model('hd.py'); e = lg.derive(m)\n"
@@ -89,29 +89,29 @@ CASES: list[Case] = [
             model.element("damper", deflection=y - w, damping=c)
             model.element("main", deflection=z - w, stiffness=k)
             model.output("acc_y", y.diff(t, 2))
-        ''')}, tests="test_model_hardening.py"),
+        ''')}, tests="definition/test_model_checks.py"),
     Case("6", "a potential energy with a rate term", py=(
         "from lagrange_gen import Model\nm = Model('v'); t = m.t; z = m.coordinates('z')\n"
-        "m.kinetic_energy = z.diff(t)**2/2\nm.potential_energy = z**2/2 + z*z.diff(t)"), tests="test_model_hardening.py"),
+        "m.kinetic_energy = z.diff(t)**2/2\nm.potential_energy = z**2/2 + z*z.diff(t)"), tests="definition/test_model_checks.py"),
     Case("6", "a dissipation function without a rate", py=(
         "from lagrange_gen import Model\nm = Model('v'); t = m.t; z = m.coordinates('z')\n"
-        "m.kinetic_energy = z.diff(t)**2/2\nm.dissipation = 3*z**2"), tests="test_model_hardening.py"),
+        "m.kinetic_energy = z.diff(t)**2/2\nm.dissipation = 3*z**2"), tests="definition/test_model_checks.py"),
     Case("7", "bounds given in SI on a parameter with a unit", py=(
         "from lagrange_gen import Model\nm = Model('b')\nm.parameter('ks', 20.0, unit='kN/m', bounds=(1e4, 3e4))"),
-        tests="test_model_hardening.py"),
+        tests="definition/test_model_checks.py"),
     Case("7", "inverted bounds", py="from lagrange_gen import Model\nModel('b').parameter('ks', 2.0, bounds=(3.0, 1.0))",
-         tests="test_model_hardening.py"),
+         tests="definition/test_model_checks.py"),
     Case("8", "an element with no stiffness, damping or force", py=(
         "from lagrange_gen import Model\nm = Model('e'); z = m.coordinates('z')\nm.element('nothing', deflection=z)"),
-        tests="test_model_hardening.py"),
+        tests="definition/test_model_checks.py"),
     Case("10", "an output named like a generated column (`z_s_dot`)", py=(
         "from lagrange_gen import Model\nm = Model('o'); t = m.t; zs = m.coordinates('z_s')\n"
-        "m.output('z_s_dot', zs.diff(t))"), tests="test_model_hardening.py"),
+        "m.output('z_s_dot', zs.diff(t))"), tests="definition/test_model_checks.py"),
     Case("11", "a misspelled output column (`acc_Body`) in the fit data", ["fit", "qc.py", "d.csv", "--out", "r"],
-         files={"qc.py": QUARTER, "d.csv": GOOD_CSV.replace("acc_body", "acc_Body", 1)}, tests="test_cli_hardening.py"),
+         files={"qc.py": QUARTER, "d.csv": GOOD_CSV.replace("acc_body", "acc_Body", 1)}, tests="cli/test_file_safety_and_option_values.py"),
     # ---------------------------------------------------------------- CSV (one reader for fit and simulate)
     *[Case("12", f"{what} (`fit`)", ["fit", "qc.py", "d.csv", "--out", "r"], files={"qc.py": QUARTER, "d.csv": data},
-           tests="test_csv.py, test_fuzz.py")
+           tests="common/test_csv_reader.py, fuzz/test_random_models_and_records.py")
       for what, data in (
           ("a `;`-separated CSV with a decimal comma", GOOD_CSV.replace(",", ";").replace(".", ",")),
           ("a header-only CSV", "t,w,acc_body\n"),
@@ -124,71 +124,71 @@ CASES: list[Case] = [
       )],
     Case("12", "a UTF-8 BOM (Excel) and `;` separators (`simulate --inputs`)",
          ["simulate", "qc.py", "--inputs", "in.csv", "--dt", "0.01"],
-         files={"qc.py": QUARTER, "in.csv": "\ufefft;w\n0;0\n0.01;0.001\n0.02;0\n0.03;0\n"}, tests="test_csv.py"),
+         files={"qc.py": QUARTER, "in.csv": "\ufefft;w\n0;0\n0.01;0.001\n0.02;0\n0.03;0\n"}, tests="common/test_csv_reader.py"),
     Case("12", "binary garbage as `--inputs`", ["simulate", "qc.py", "--inputs", "in.csv"],
-         files={"qc.py": QUARTER, "in.csv": b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR"}, tests="test_fuzz.py"),
+         files={"qc.py": QUARTER, "in.csv": b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR"}, tests="fuzz/test_random_models_and_records.py"),
     # ---------------------------------------------------------------- unclear errors
     Case("13", "a negative mass", py=(
         "import lagrange_gen as lg\nm = lg.Model('n'); t = m.t; ms, = m.parameters(ms=-250.0); z = m.coordinates('z_s')\n"
         "m.kinetic_energy = ms*z.diff(t)**2/2\nm.element('k', deflection=z, stiffness=1e4)\nlg.derive(m)"),
-        tests="test_model_hardening.py"),
+        tests="definition/test_model_checks.py"),
     Case("14", "a model name too long for a file name", py="from lagrange_gen import Model\nModel('x' * 300)",
-         tests="test_model_hardening.py"),
+         tests="definition/test_model_checks.py"),
     Case("15", "an element deflection containing a rate", py=(
         "from lagrange_gen import Model\nm = Model('r'); t = m.t; z = m.coordinates('z')\n"
-        "m.element('bad', deflection=z + z.diff(t), stiffness=1.0)"), tests="test_model_hardening.py"),
+        "m.element('bad', deflection=z + z.diff(t), stiffness=1.0)"), tests="definition/test_model_checks.py"),
     Case("16", "a read-only build folder", ["qc.py"], files={"qc.py": QUARTER},
-         env={"LAGRANGE_GEN_BUILD_DIR": "/sys/kernel/lg_build"}, tests="test_build_hardening.py"),
+         env={"LAGRANGE_GEN_BUILD_DIR": "/sys/kernel/lg_build"}, tests="builder/test_cache_under_bad_conditions.py"),
     Case("17", "no C compiler on PATH, new model", ["nocc.py"],
          files={"nocc.py": QUARTER.replace('Model("qc")', 'Model("nocc")')}, env={"PATH": "/nonexistent"},
-         tests="test_build_hardening.py"),
+         tests="builder/test_cache_under_bad_conditions.py"),
     Case("18", "`rtol=10`", py=(
         "import lagrange_gen as lg, numpy as np\ns = lg.build(lg.derive(lg.load_model('qc.py')))\n"
         "t = np.linspace(0, 1, 101)\nlg.simulate(s, t, inputs={'w': 0*t}, rtol=10)"), files={"qc.py": QUARTER},
-         tests="test_runtime_hardening.py"),
+         tests="runtime/test_run_time_checks.py"),
     Case("18", "`rtol=1e-300`", py=(
         "import lagrange_gen as lg, numpy as np\ns = lg.build(lg.derive(lg.load_model('qc.py')))\n"
         "t = np.linspace(0, 1, 101)\nlg.simulate(s, t, inputs={'w': 0*t}, rtol=1e-300)"), files={"qc.py": QUARTER},
-         tests="test_runtime_hardening.py"),
+         tests="runtime/test_run_time_checks.py"),
     Case("18", "epoch times (t ~ 1.7e9 s), dopri5 and rosenbrock", py=(
         "import lagrange_gen as lg, numpy as np\ns = lg.build(lg.derive(lg.load_model('qc.py')))\n"
         "t = 1.7e9 + np.linspace(0, 1, 101); w = 0.01*np.sin(20*(t - t[0]))\n"
         "zs = [float(abs(lg.simulate(s, t, inputs={'w': w}, method=m).q[0]).max()) for m in ('dopri5', 'rosenbrock')]\n"
         "print('dopri5 and rosenbrock run; max |z_s| =', ['%.6g' % z for z in zs])"), files={"qc.py": QUARTER},
-         tests="test_runtime_hardening.py"),
+         tests="runtime/test_run_time_checks.py"),
     Case("19", "`--dt` longer than the record", ["simulate", "qc.py", "--inputs", "in.csv", "--dt", "5"],
-         files={"qc.py": QUARTER, "in.csv": "t,w\n0,0\n0.01,0\n0.02,0\n"}, tests="test_cli_hardening.py"),
+         files={"qc.py": QUARTER, "in.csv": "t,w\n0,0\n0.01,0\n0.02,0\n"}, tests="cli/test_file_safety_and_option_values.py"),
     Case("19", "`--free ks,ks`", ["fit", "qc.py", "d.csv", "--free", "ks,ks", "--out", "r"],
-         files={"qc.py": QUARTER, "d.csv": GOOD_CSV}, tests="test_cli_hardening.py"),
+         files={"qc.py": QUARTER, "d.csv": GOOD_CSV}, tests="cli/test_file_safety_and_option_values.py"),
     Case("19", "`--max-effects -1`", ["fit", "qc.py", "d.csv", "--max-effects", "-1", "--out", "r"],
-         files={"qc.py": QUARTER, "d.csv": GOOD_CSV}, tests="test_cli_hardening.py"),
+         files={"qc.py": QUARTER, "d.csv": GOOD_CSV}, tests="cli/test_file_safety_and_option_values.py"),
     Case("19", "a negative `max_step`", py=(
         "import lagrange_gen as lg, numpy as np\ns = lg.build(lg.derive(lg.load_model('qc.py')))\n"
         "t = np.linspace(0, 1, 101)\nlg.simulate(s, t, inputs={'w': 0*t}, max_step=-1e-3)"), files={"qc.py": QUARTER},
-         tests="test_runtime_hardening.py"),
-    Case("20", "a unicode model name", py="from lagrange_gen import Model\nModel('wagen_ä')", tests="test_model_hardening.py"),
+         tests="runtime/test_run_time_checks.py"),
+    Case("20", "a unicode model name", py="from lagrange_gen import Model\nModel('wagen_ä')", tests="definition/test_model_checks.py"),
     Case("21", "a bad value to a track generator", py=(
-        "from lagrange_gen import track\ntrack.random_profile('paper', (0.0, -1.0))"), tests="test_cli_hardening.py"),
+        "from lagrange_gen import track\ntrack.random_profile('paper', (0.0, -1.0))"), tests="cli/test_file_safety_and_option_values.py"),
     # ---------------------------------------------------------------- against sympy.physics.mechanics
     Case("22", "`constrain(q1, sqrt(L**2 - q2**2))` driven past q2 = L", py=(
         "import lagrange_gen as lg, numpy as np\nm = lg.Model('sq'); t = m.t\n"
         "L, g, mm = m.parameters(L=1.0, g=9.81, m=1.0)\nq1, q2 = m.coordinates('q1 q2')\n"
         "m.kinetic_energy = mm*(q1.diff(t)**2 + q2.diff(t)**2)/2\nm.potential_energy = -mm*g*q1\n"
         "m.constrain(q1, (L**2 - q2**2)**0.5)\ns = lg.build(lg.derive(m))\n"
-        "tt = np.linspace(0, 3, 301)\nlg.simulate(s, tt, y0=([0.0], [6.0]))"), tests="test_runtime_hardening.py"),
+        "tt = np.linspace(0, 3, 301)\nlg.simulate(s, tt, y0=([0.0], [6.0]))"), tests="runtime/test_run_time_checks.py"),
     Case("23", "a spherical pendulum (mass matrix singular at q = 0 only)", py=(
         "import lagrange_gen as lg, sympy as sp\nm = lg.Model('sph'); t = m.t\nth, ph = m.coordinates('th ph')\n"
         "m.kinetic_energy = (th.diff(t)**2 + sp.sin(th)**2*ph.diff(t)**2)/2\n"
-        "m.potential_energy = -9.81*sp.cos(th)\ne = lg.derive(m)\nprint('derived:', e)"), tests="test_model_hardening.py"),
+        "m.potential_energy = -9.81*sp.cos(th)\ne = lg.derive(m)\nprint('derived:', e)"), tests="definition/test_model_checks.py"),
     Case("24", "a cart pendulum lying horizontal (q = 0 not an equilibrium), reading `eom.K`", py=(
         "import lagrange_gen as lg, sympy as sp\nm = lg.Model('cp'); t = m.t\nx, th = m.coordinates('x th')\n"
         "mc, mp, l, g = m.parameters(mc=1.0, mp=0.5, l=1.0, g=9.81)\n"
         "m.kinetic_energy = (mc+mp)*x.diff(t)**2/2 + mp*l*x.diff(t)*th.diff(t)*sp.cos(th) + mp*l**2*th.diff(t)**2/2\n"
         "m.potential_energy = mp*g*l*sp.sin(th)\ne = lg.derive(m)\nprint('K =', e.K.tolist())"),
-        tests="test_model_hardening.py"),
+        tests="definition/test_model_checks.py"),
     # ---------------------------------------------------------------- named in the brief
     Case("brief", "a model file using an undefined symbol", ["bad.py"],
-         files={"bad.py": QUARTER.replace("kt = model", "kt = undefined_thing * model")}, tests="test_core_bad_input.py"),
+         files={"bad.py": QUARTER.replace("kt = model", "kt = undefined_thing * model")}, tests="definition/test_bad_model_input.py"),
     Case("brief", "a singular mass matrix (a coordinate with no inertia, no damping)", ["sing.py"],
          files={"sing.py": _model('''
             model = Model("sing")
@@ -197,10 +197,10 @@ CASES: list[Case] = [
             model.kinetic_energy = z.diff(t)**2 / 2
             model.element("k", deflection=z - y, stiffness=1.0)
             model.element("k2", deflection=y**3, stiffness=1.0)
-        ''')}, tests="test_core_bad_input.py"),
+        ''')}, tests="definition/test_bad_model_input.py"),
     Case("brief", "a failing compiler (`CC=false`)", ["cc.py"],
          files={"cc.py": QUARTER.replace('Model("qc")', 'Model("ccfail")')}, env={"CC": "false"},
-         tests="test_build.py"),
+         tests="builder/test_build_cache.py"),
 ]
 
 
@@ -260,23 +260,23 @@ def main() -> int:
             "| item | input | what the user gets | tests |", "| --- | --- | --- | --- |",
             "| 4 | Ctrl-C or SIGKILL during a build | the build's `.build_*` folder is removed on Ctrl-C; a killed build's "
             "folder is reaped by the next build once its process is gone and it is older than 5 min | "
-            "test_build_hardening.py |",
+            "builder/test_cache_under_bad_conditions.py |",
             "| 9 | two model files in different folders, each importing its own `vehicle_params` | each gets its own "
-            "values | test_model_hardening.py |",
+            "values | definition/test_model_checks.py |",
             "| 11 | noise-free data from the exact model | nothing added (an effect must change some channel by 0.1 % of "
-            "its standard deviation) | test_fit_hardening.py |",
+            "its standard deviation) | identify/test_fit_refuses_unjudgeable_records.py |",
             "| 11 | a free parameter that does not affect the outputs | standard error `inf` (null in JSON), listed as "
-            "unidentifiable, with a warning | test_fit_hardening.py |",
+            "unidentifiable, with a warning | identify/test_fit_refuses_unjudgeable_records.py |",
             "| 11 | a 12-row record; a parameter ending at its bound | warnings in report.json, report.md and on "
-            "stderr | test_fit_hardening.py |",
+            "stderr | identify/test_fit_refuses_unjudgeable_records.py |",
             "| 11 | t in milliseconds | a warning that the record is shorter than the slowest time constant, or sampled "
-            "slower than the fastest mode | test_fit_hardening.py |",
-            "| 11 | extra columns | named in a warning and in report.json `ignored_columns` | test_cli_hardening.py |",
-            "| 17 | no C compiler, module already cached | a cache hit | test_build_hardening.py |",
+            "slower than the fastest mode | identify/test_fit_refuses_unjudgeable_records.py |",
+            "| 11 | extra columns | named in a warning and in report.json `ignored_columns` | cli/test_file_safety_and_option_values.py |",
+            "| 17 | no C compiler, module already cached | a cache hit | builder/test_cache_under_bad_conditions.py |",
             "| 22 | a four-bar linkage through its dead centre (atan2/acos) | SimulationError naming the constraint, "
-            "the time and the state | test_runtime_hardening.py |",
+            "the time and the state | runtime/test_run_time_checks.py |",
             "| fuzz | random small models; random corruptions of a CSV | compiled = reference; a clear error or the "
-            "right data, never a traceback | test_fuzz.py |", ""]
+            "right data, never a traceback | fuzz/test_random_models_and_records.py |", ""]
     target = ROOT / "docs" / "bad_inputs.md"
     kept = ""
     if target.exists():  # the hand-written sections of other issues (each starts with this marker)

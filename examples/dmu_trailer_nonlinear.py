@@ -13,7 +13,7 @@ springs and dampers:
 * the primary coil + leaf springs of Table 5 (linear, 2 coil + 2 leaf per axle box);
 * gravity: the car body hangs on the air springs' preload, the bogies on the primary springs.
 
-Check (tests/test_components_more.py): at the static equilibrium each air spring carries a
+Check (tests/components/test_internal_coordinates.py): at the static equilibrium each air spring carries a
 quarter of the body weight, 33 142 kg * 9.81 / 4 = 81.28 kN, which its preload (81.27 kN) almost
 equals, so the springs sag only (81.28 - 81.27) kN / Kez = 0.025 mm (at rest the Kvz and
 Haupt-Sedlan branches relax: w_s = x_2 = z, so only Kez is static).

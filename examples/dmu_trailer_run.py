@@ -5,7 +5,7 @@ to print the check figures of ``docs/dmu_trailer.md``; ``--json`` prints them as
 ``--quick`` runs only dopri5 (rosenbrock takes ~100 times longer on this 116-state model: its
 Jacobian costs more than the explicit steps it saves).
 
-Functions (used by ``tests/test_seed_dmu_full.py`` and ``benchmarks/bench_vehicles.py``):
+Functions (used by ``tests/seeds/test_dmu_full.py`` and ``benchmarks/bench_vehicles.py``):
 
 * :func:`namespace`, :func:`eom` -- the model file's namespace and its equations (once per process);
 * :func:`build` -- the compiled system (cached by the project's build cache);

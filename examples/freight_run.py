@@ -16,7 +16,7 @@ What this script does (issue 4, items 5 and 7):
   eigenvalues of the first-order system built from ``eom.M``, ``eom.C``, ``eom.K``. The 8 half
   DOF (massless rails, zero rows of M) are kept as first-order states: their rows
   ``C_hf q'_f + C_hh q'_h + K_h q = 0`` are solved for ``q'_h``; the state is ``[q, q'_f]``, the
-  same as the compiled module's (its Jacobian at rest agrees, see ``tests/test_freight_run.py``).
+  same as the compiled module's (its Jacobian at rest agrees, see ``tests/seeds/test_freight_on_track.py``).
   The eigenvalues, modes, sweeps and the critical speed are the library's (``lg.modes``,
   ``lg.critical_speed``, :func:`lagrange_gen.analysis.eigen_sweep`); :data:`LABELS` names the
   coordinates in the mode names.

@@ -1,4 +1,4 @@
-"""Test helper for tests/test_fuzz.py: random small models and random corruptions of a CSV record.
+"""Test helper for tests/fuzz/test_random_models_and_records.py: random small models and random corruptions of a CSV record.
 
 Part 1 (issue 9, the fuzz net): :func:`model_specs` is a hypothesis strategy of :class:`ModelSpec`,
 a plain description of a small lumped-parameter model (1-4 coordinates with positive masses, cart

@@ -1,4 +1,4 @@
-"""Shared by test_intersample.py and test_validation.py: a mass-spring-damper driven by a force
+"""Shared by runtime/test_intersample_inputs.py and identify/test_validation_multirate.py: a mass-spring-damper driven by a force
 input, and records generated from it with the exact discretisation of a held input."""
 from __future__ import annotations
 

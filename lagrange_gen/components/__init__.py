@@ -23,7 +23,7 @@ Adding a law
     Write one module in this package (``lagrange_gen/components/<law>.py``) holding a dataclass
     that derives from :class:`ForceLaw`, decorated with :func:`register`, with a numpydoc
     docstring stating the equation, units and source, and the methods ``force`` and
-    ``example``; add its tests to ``tests/test_components.py``.  Nothing else changes: the package imports every module in
+    ``example``; add its tests to ``tests/components/test_force_laws.py``.  Nothing else changes: the package imports every module in
     it (:func:`available` lists the laws) and exports each law class under its own name.
 """
 from __future__ import annotations

@@ -13,7 +13,7 @@ code (:func:`~.base.attach`, :class:`~.superset.Superset`) talks to a *builder*:
   ``model_augmented.py`` that reproduces the fitted model.
 
 Because both run the same placing code and the same law, the written file derives to the
-equations of the in-memory model (``tests/test_identify_model_objects.py`` checks it).
+equations of the in-memory model (``tests/identify/test_effects_on_model_objects.py`` checks it).
 """
 from __future__ import annotations
 

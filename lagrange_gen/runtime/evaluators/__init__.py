@@ -12,7 +12,7 @@ module.  Implementations, one module each in this package:
   integrator and the yardstick the compiled modules are tested against).
 
 To add one, add a module here that defines a class following :class:`Evaluator`, with a
-classmethod ``from_eom(eom)``, and names it ``EVALUATOR``: :func:`available` finds it, and the contract test (``tests/test_evaluators.py``)
+classmethod ``from_eom(eom)``, and names it ``EVALUATOR``: :func:`available` finds it, and the contract test (``tests/runtime/test_evaluator_contract.py``)
 checks it against the others.  Everything that consumes equations numerically
 (:mod:`lagrange_gen.runtime.linear`, :mod:`lagrange_gen.runtime.reference`) takes any evaluator.
 """

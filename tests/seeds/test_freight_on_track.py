@@ -1,0 +1,156 @@
+"""The Malik et al. freight car on track: input wiring, linear stability, a short compiled run.
+
+Uses examples/freight_run.py (track inputs, first-order linear system, reductions) and the
+compiled module of examples/freight_18_9996.py (built once per session by lg.build into the
+session's build directory, see conftest.py).
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lagrange_gen as lg
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN_FILE = ROOT / "examples" / "freight_run.py"
+
+#: the documented linear critical speed (docs/freight_results.md): 100.3 km/h at 1.17 Hz
+VCRIT_RANGE = (95.0, 106.0)
+FCRIT_RANGE = (1.0, 1.35)
+
+
+@pytest.fixture(scope="module")
+def fr():
+    """The examples/freight_run.py module."""
+    spec = importlib.util.spec_from_file_location("freight_run", RUN_FILE)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def eom(fr):
+    return fr.load_eom()
+
+
+@pytest.fixture(scope="module")
+def system(eom):
+    return lg.build(eom)
+
+
+@pytest.fixture(scope="module")
+def run100(fr, system):
+    """1.5 s at 100 km/h over 10 mm joint dips plus 1 mm random vertical and lateral irregularity."""
+    return fr.run_speed(system, 100.0, duration=1.5, settle=0.0, dt=2e-3, depth=10e-3, sigma=1e-3,
+                        seed=3)
+
+
+def test_input_wiring_and_delays(fr, eom):
+    """16 inputs with the model's names; each wheel sees its rail delayed by xi / C."""
+    speed = 100.0
+    C = speed / 3.6
+    dt = 1e-3
+    t = np.arange(0.0, 2.0, dt)
+    inp = fr.track_inputs(t, speed, depth=10e-3, sigma=1e-3, seed=5, eom=eom)
+    assert set(inp) == {f.func.__name__ for f in eom.inputs}
+    xi = fr.wheel_positions(eom)
+    pv = fr.param_values(eom)
+    assert xi == pytest.approx([0.0, 2 * pv["l1"], 2 * pv["l"], 2 * (pv["l"] + pv["l1"])])
+    order = ["11", "12", "21", "22"]
+    for d in ("z", "y"):
+        for j in (1, 2):
+            lead = inp[f"eta_{d}11{j}"]
+            for w, im in enumerate(order[1:], start=1):
+                k = int(round(xi[w] / C / dt))
+                later = inp[f"eta_{d}{im}{j}"]
+                # the same rail profile, arriving k samples later (1 sample of rounding allowed)
+                err = min(np.abs(later[k + s:] - lead[:lead.size - k - s]).max() for s in (-1, 0, 1))
+                assert err < 0.1 * np.abs(lead).max()
+    # the two rails' random parts are independent (the dips are common)
+    assert not np.allclose(inp["eta_y111"], inp["eta_y112"])
+    # the deterministic dips alone: depth 10 mm, non-negative (positive down)
+    dips = fr.track_inputs(t, speed, depth=10e-3, spectrum="none", eom=eom)
+    assert dips["eta_z111"].max() == pytest.approx(10e-3, rel=2e-3)
+    assert dips["eta_z111"].min() >= -1e-12 and np.all(dips["eta_y221"] == 0)
+
+
+def test_first_order_system_matches_compiled_jacobian(fr, eom, system):
+    """The descriptor reduction of eom.M, C, K equals the compiled Jacobian at rest."""
+    params = fr.speed_params(100.0)
+    A = fr.first_order_matrix(eom, params)
+    z = np.zeros(len(system.inputs))
+    J = system.module.jacobian(0.0, np.zeros(system.nx), system.param_vector(params), z, z, z)
+    assert A.shape == J.shape == (52, 52)
+    assert np.abs(A - J).max() <= 1e-9 * np.abs(J).max()
+
+
+def test_linear_critical_speed(fr, eom):
+    """Stable at 80 km/h, unstable at 120 km/h; the crossing lies where the docs say."""
+    assert fr.leading(eom, 80.0)[0] < 0
+    assert fr.leading(eom, 120.0)[0] > 0
+    vc, fc = fr.critical_speed(eom, lo=80.0, hi=120.0)
+    assert VCRIT_RANGE[0] <= vc <= VCRIT_RANGE[1]
+    assert FCRIT_RANGE[0] <= fc <= FCRIT_RANGE[1]
+    # the unstable mode is body sway/yaw on the kinematic motion of the bogies
+    shares = fr.grouped_shares(fr.energy_shares(eom, vc + 1.0))
+    assert shares["body lateral/roll/yaw (q3-q5)"] > 0.8
+
+
+def test_short_run_bounded_and_consistent(fr, eom, system, run100):
+    """Finite, bounded responses; outputs agree with the coordinates they are defined from."""
+    res = run100["result"]
+    assert np.all(np.isfinite(res.x))
+    o = res.outputs
+    assert np.abs(o["Delta_cz11"]).max() < 0.03          # m: well inside the spring travel
+    assert np.abs(o["Delta_psi1"]).max() < 0.02          # rad
+    assert np.abs(o["theta_K"]).max() < 0.02             # rad
+    assert 1e3 < np.abs(o["S_cz11"]).max() < 2e5        # N: dips do load the suspension
+    assert 0.05 < run100["rms"]["acc_z_box111"] < 50     # m/s^2
+    # the axle box is shaken harder than the body (the suspension filters)
+    assert run100["rms"]["acc_z_box111"] > run100["rms"]["acc_z_body"]
+    q = {c: res.q[k] for k, c in enumerate(system.coordinates)}
+    qd = {c: res.qd[k] for k, c in enumerate(system.coordinates)}
+    qdd = {c: res.qdd[k] for k, c in enumerate(system.coordinates)}
+    pv = fr.param_values(eom)
+    np.testing.assert_allclose(o["theta_K"], q["q3"], atol=1e-12)
+    np.testing.assert_allclose(o["Delta_theta1"], q["q3"] - q["q6"], atol=1e-12)
+    np.testing.assert_allclose(o["Delta_psi1"], q["q5"] - q["q10"], atol=1e-12)
+    # Delta_cz11 from the eliminated side-frame coordinate z_b11 = (z_111 + z_121) / 2
+    b2, l, b = pv["b_2"], pv["l"], pv["b"]
+    z_b11 = 0.5 * ((q["q14"] - b2 * q["q18"]) + (q["q15"] - b2 * q["q19"]))
+    dcz = q["q1"] - l * q["q2"] - b * q["q6"] - z_b11
+    np.testing.assert_allclose(o["Delta_cz11"], dcz, atol=1e-12)
+    # S_cz11 = K_cz Delta + F_cz tanh(Delta' / v_f), F_cz = phi_0 m g / 4
+    zd_b11 = 0.5 * ((qd["q14"] - b2 * qd["q18"]) + (qd["q15"] - b2 * qd["q19"]))
+    dczd = qd["q1"] - l * qd["q2"] - b * qd["q6"] - zd_b11
+    F = pv["phi_0"] * pv["m"] * pv["g"] / 4
+    S = pv["K_cz"] * dcz + F * np.tanh(dczd / pv["v_f"])
+    np.testing.assert_allclose(o["S_cz11"], S, rtol=1e-9, atol=1e-6 * F)
+    # accelerations outputs are second derivatives of the coordinates
+    np.testing.assert_allclose(o["acc_y_bogie1"], qdd["q12"], rtol=1e-9, atol=1e-9)
+    # the massless rails stay small: their deflection is a creep force over D_1y
+    rails = np.array([q[f"q{n}"] for n in range(22, 30)])
+    assert np.abs(rails).max() < 5e-3
+
+
+def test_library_modes_name_the_hunting_mode(fr, eom):
+    """freight_run uses lg.critical_speed: the mode it returns is named by its dominant coordinates."""
+    cs = fr.critical(eom, lo=80.0, hi=120.0)
+    assert cs is not None and cs.speed * 3.6 == pytest.approx(fr.critical_speed(eom, lo=80.0, hi=120.0)[0])
+    assert cs.mode.name.startswith("body lateral")
+    assert sum(cs.mode.energy.values()) == pytest.approx(1.0, abs=1e-9)
+    assert abs(cs.mode.damping_ratio) < 1e-4
+
+
+def test_ramp_down_nonlinear_critical_speed(fr, eom, system):
+    """Ramp-down on smooth track: the hunting cycle started at 120 km/h dies below the linear
+    critical speed (the stuck friction breaks loose at large amplitude) but above the speed at
+    which the car is unstable with sliding friction (55.9 km/h, docs/freight_results.md)."""
+    ramp = fr.ramp_down(system, start_kmh=120.0, stop_kmh=50.0, step_kmh=4.0, segment=2.0, settle=8.0)
+    assert ramp.start_amplitude > 1e-3                    # a cycle of millimetres at the start
+    assert ramp.speed is not None
+    assert 56.0 < ramp.speed * 3.6 < VCRIT_RANGE[0]
+    assert ramp.amplitudes[-1] < 0.1 * ramp.amplitudes.max()
