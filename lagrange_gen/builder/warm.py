@@ -36,7 +36,7 @@ FEATURE_SETS = ((False, True), (True, True), (False, False), (True, False))
 
 def _oscillator(with_input: bool):
     """The smallest model of a feature set: one mass on a spring (over a base input)."""
-    from lagrange_gen.derivation import derive
+    from lagrange_gen.derivation.derive import derive
     from lagrange_gen.definition.model import Model
 
     m = Model("lg_warm_" + ("input" if with_input else "free"))

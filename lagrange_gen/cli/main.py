@@ -116,7 +116,7 @@ def _cmd_build(args) -> int:
         print(f"  import it: sys.path.insert(0, {str(Path(meta['module_path']).parent)!r}); import {meta['module_name']}")
         return 0
     from lagrange_gen.definition.loader import load_model
-    from lagrange_gen.derivation import derive
+    from lagrange_gen.derivation.derive import derive
     from lagrange_gen.builder.build import build as _build
 
     model = load_model(args.model)
@@ -207,7 +207,7 @@ def _sim_times(args, tin: np.ndarray | None) -> np.ndarray:
 
 def _cmd_simulate(args) -> int:
     from lagrange_gen.definition.loader import load_model
-    from lagrange_gen.derivation import derive
+    from lagrange_gen.derivation.derive import derive
     from lagrange_gen.builder.build import build as _build
     from lagrange_gen.common.csvio import read_table, require_inputs
     from lagrange_gen.runtime.simulate import simulate

@@ -67,7 +67,7 @@ def parse_sweep(text: str, units=None) -> tuple[str, np.ndarray]:
 def load_eom(path: str):
     """Load and derive a model file."""
     from lagrange_gen.definition.loader import load_model
-    from lagrange_gen.derivation import derive
+    from lagrange_gen.derivation.derive import derive
 
     return derive(load_model(path))
 

@@ -271,7 +271,7 @@ class Simulator:
         if backend in ("auto", "compiled"):
             try:
                 import lagrange_gen.runtime.simulate  # noqa: F401
-                from lagrange_gen.builder import build
+                from lagrange_gen.builder.build import build
 
                 self.system = build(eom)
                 self.backend = "compiled"

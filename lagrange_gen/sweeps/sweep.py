@@ -272,7 +272,7 @@ def system_for(payload: ModelPayload):
     if sysm is not None:
         return sysm
     from lagrange_gen.definition.loader import load_model
-    from lagrange_gen.derivation import derive
+    from lagrange_gen.derivation.derive import derive
     from lagrange_gen.builder.build import build
     from lagrange_gen.derivation.eom import EOM
 

@@ -197,7 +197,7 @@ def test_auto_backend_warns_when_the_build_fails(eoms, monkeypatch):
         raise lg.BuildError("simulated build failure 17")
 
     monkeypatch.delenv("LAGRANGE_GEN_FIT_BACKEND", raising=False)
-    monkeypatch.setattr(lg, "build", failing_build)
+    monkeypatch.setattr("lagrange_gen.builder.build.build", failing_build)
     with pytest.warns(RuntimeWarning, match="simulated build failure 17"):
         sim = Simulator(eoms("oscillator"), backend="auto")
     assert sim.backend == "numpy"
