@@ -37,7 +37,7 @@ Options: ``--chain 10 30 100 300 --pendulum 10 20 30 [--track 10 30 100 300] --t
 [--freight]``; ``--freight`` adds the freight car's CLI cold build and cache hit (wall and CPU
 seconds of the whole process); ``--markdown`` prints the table of ``docs/benchmarks.md``
 instead of the JSON; ``--from FILE`` re-renders a saved JSON document (table, figure, targets).
-Prints one JSON document (``docs/benchmarks.json`` keeps one under
+Prints one JSON document (``docs/results/benchmarks.json`` keeps one under
 ``"scale"``).
 """
 from __future__ import annotations

@@ -21,7 +21,7 @@ Usage (one command; the report lands in ``--out``)::
                                         [--rate 1000] [--noise 0.02] [--track-scale 1]
                                         [--out fit-dmu-loop]
 
-What was found and what the effect vocabulary cannot express: ``docs/closing_the_loop_dmu.md``.
+What was found and what the effect vocabulary cannot express: ``docs/studies/closing_the_loop_dmu.md``.
 """
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ HERE = Path(__file__).resolve().parent
 CHANNELS = ["acc_body_center", "acc_body_b1", "acc_body_b2", "acc_bogie1", "acc_bogie2"]
 LC, LW = 9.5, 1.25                        # ASSUMED semi bogie-centre distance, semi wheelbase (m)
 WHEELSETS = (0.0, 2 * LW, 2 * LC, 2 * LC + 2 * LW)   # distance behind the first wheelset (m)
-APU = {"me": 0.02, "f": 50.0, "x": -3.0}  # kg m, Hz, m (docs/seed_models.md, ASSUMED)
+APU = {"me": 0.02, "f": 50.0, "x": -3.0}  # kg m, Hz, m (docs/studies/seed_models.md, ASSUMED)
 
 
 #: The full model's channels (examples/dmu_trailer.py) under the vertical model's names.

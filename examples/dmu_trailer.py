@@ -2,7 +2,7 @@
 
 Seed 000: H. Sayyaadi, N. Shokouhi, "A new model in rail-vehicles dynamics considering nonlinear
 suspension components behavior", Int. J. Mech. Sci. 51 (2009) 222-232.  Documentation, DOF
-table, assumptions and check figures: ``docs/dmu_trailer.md``; checks printed by
+table, assumptions and check figures: ``docs/studies/dmu_trailer.md``; checks printed by
 ``python examples/dmu_trailer_run.py``.
 
 Bodies (``lagrange_gen.definition.bodies``, small angles, gravity (0, 0, -g), z up, x forward, y left):
@@ -33,7 +33,7 @@ positive: ``vehicle_inputs(..., positive_down=False)``) ``eta_z_<j>_<l|r>`` and 
 ``eta_y_<j>_<l|r>`` under wheelset j = 1..4 (at 0, 2 lw, 2 lc, 2 lc + 2 lw behind wheelset 1).
 
 ASSUMED values (the paper gives no geometry and no track/contact values) are marked below and
-listed in docs/dmu_trailer.md.
+listed in docs/studies/dmu_trailer.md.
 """
 import sympy as sp
 

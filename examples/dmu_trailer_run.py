@@ -1,7 +1,7 @@
 """Checks of the full seed-000 model (``examples/dmu_trailer.py``): preload, air-spring dynamic stiffness, modes, APU line, 10 s runs.
 
 Run ``python examples/dmu_trailer_run.py`` (add ``--quick`` to skip the integrator comparison)
-to print the check figures of ``docs/dmu_trailer.md``; ``--json`` prints them as JSON.
+to print the check figures of ``docs/studies/dmu_trailer.md``; ``--json`` prints them as JSON.
 ``--quick`` runs only dopri5 (rosenbrock takes ~100 times longer on this 116-state model: its
 Jacobian costs more than the explicit steps it saves).
 
@@ -311,7 +311,7 @@ def run_10s(speed_kmh: float = 100.0, method: str = "dopri5", duration: float = 
 
 
 def report(compare: bool = True) -> dict:
-    """All check figures (see ``docs/dmu_trailer.md``)."""
+    """All check figures (see ``docs/studies/dmu_trailer.md``)."""
     system = build()
     out: dict = {"build_s": _BUILD_SECONDS.get("build"), "n_coordinates": system.n, "n_half_dof": system.nh,
                  "n_states": system.nx}

@@ -3,7 +3,7 @@
 # "Dynamics of an Innovative Railway Bogie: Modeling and Experimental Validation",
 # Appl. Sci. 2026, 16, 4702, section 2. The full reconstruction (every constraint, the
 # kinetic energy (4), the inertial coefficients, the forces, the parameter sources and every
-# departure from the printed text) is written down in docs/freight_18_9996.md.
+# departure from the printed text) is written down in docs/studies/freight_18_9996.md.
 #
 # Axes (right-handed, as the paper's constraint equations imply): x forward, y to the right,
 # z DOWN. Roll theta about x (right side goes down), pitch phi about y (front goes up),

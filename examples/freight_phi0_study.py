@@ -22,7 +22,7 @@ Both see the same seeds (common random numbers). The sweep runs on a local Dask 
 
 Writes ``<out-dir>/freight_phi0.parquet`` and ``.nc`` (dims phi_0, K_cz, planar, seed), the figure
 ``docs/figures/freight_phi0_qg.png`` (Q_g contours, the optimum phi_0 per stiffness) and prints
-the tables recorded in docs/freight_results.md (section 9).
+the tables recorded in docs/studies/freight_results.md (section 9).
 """
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ import freight_studies as fs  # noqa: E402
 PHI0 = (0.03, 0.06, 0.09, 0.12, 0.15)                  #: relative friction coefficients
 K2 = (4000.0, 8000.0, 12000.0, 16000.0, 20800.0)       #: 2 K_cz (kN/m), the bogie's spring stiffness
 SPEED_KMH = 100.0
-#: the reference car of the model: 2 K_cz = 8000 kN/m, phi_0 = 12 % (docs/freight_18_9996.md)
+#: the reference car of the model: 2 K_cz = 8000 kN/m, phi_0 = 12 % (docs/studies/freight_18_9996.md)
 REFERENCE = (0.12, 8000.0)
 
 

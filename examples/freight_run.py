@@ -114,7 +114,7 @@ def speed_params(speed_kmh: float, params: Mapping[str, float] | None = None) ->
 def wheel_positions(eom: Any, params: Mapping[str, float] | None = None) -> list[float]:
     """Distances xi (m) of the wheelsets behind the leading one, in the model's order.
 
-    Bogie 1 is at x = +l and wheelset 1 of a bogie at +l1 (docs/freight_18_9996.md, section 1),
+    Bogie 1 is at x = +l and wheelset 1 of a bogie at +l1 (docs/studies/freight_18_9996.md, section 1),
     so the order (1,1), (1,2), (2,1), (2,2) lies at 0, 2 l1, 2 l, 2 l + 2 l1.
     """
     pv = param_values(eom, params)
@@ -206,7 +206,7 @@ def first_order_matrix(eom: Any, params: Mapping[str, float] | None = None) -> n
     return _first_order_matrix(M, C, K, [eom.index(c) for c in eom.half_dof])
 
 
-#: readable names of the freight car's coordinates (docs/freight_18_9996.md, section 1)
+#: readable names of the freight car's coordinates (docs/studies/freight_18_9996.md, section 1)
 LABELS = {"q1": "body bounce", "q2": "body pitch", "q3": "body roll", "q4": "body lateral", "q5": "body yaw",
           "q6": "bolster 1 roll", "q7": "bolster 2 roll", "q8": "bogie 1 yaw", "q9": "bogie 2 yaw",
           "q10": "side frame 1 yaw", "q11": "side frame 2 yaw", "q12": "side frame 1 lateral",

@@ -14,7 +14,7 @@ results stay as they were:
 :data:`PAPER` is the parameter set of these studies: the paper's single bevelled wedge
 (``K_cpsi1`` = 500 kN·m/rad, ``K_cpsi2`` = 0, ``F_cpsi`` = 20 kN·m), flange contact at 7 mm with
 ``K_fl`` = 50 MN/m, and the conicity 0.05 that reproduces the paper's hunting wavelength
-(docs/freight_results.md, section 4). Every study is an :func:`lagrange_gen.sweeps.sweep` (a local Dask
+(docs/studies/freight_results.md, section 4). Every study is an :func:`lagrange_gen.sweeps.sweep` (a local Dask
 cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running cluster):
 
     python examples/freight_studies.py clearance   # 7 vs 9 mm, 5 mm dips, 60-150 km/h, 3 seeds
@@ -25,7 +25,7 @@ cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running clust
     python examples/freight_studies.py all
 
 Each writes its table (Parquet; CSV when pyarrow is not installed) to ``--out-dir`` (default ``freight_studies_out``), prints the
-Markdown tables recorded in docs/freight_results.md (section 8) and a figure
+Markdown tables recorded in docs/studies/freight_results.md (section 8) and a figure
 ``docs/figures/freight_<study>.png``.
 """
 from __future__ import annotations

@@ -12,7 +12,7 @@ b1 under the front of g1, b3 under the rear of g2; wheelsets t1..t6 (two per bog
 linearised Hertz springs kh over the track inputs w1..w6.  z up, x forward, a body point at x moves
 by z + x theta.
 
-Reconstructed / ASSUMED (see docs/seed_models.md, section 004):
+Reconstructed / ASSUMED (see docs/studies/seed_models.md, section 004):
 * Geometry: the table gives L = 3.2 m and La = 0.9 m only; read as the semi-distance from a section's
   centre to its bogie / articulation and the semi wheelbase.  Bogie centres are then 2L = 6.4 m apart.
 * ka: printed "8.10°N/m", the exponent lost in the extraction; ASSUMED 8e6 N/m (a stiff vertical

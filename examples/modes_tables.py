@@ -25,7 +25,7 @@ HERE = Path(__file__).resolve().parent
 SEEDS = ("freight_18_9996", "dmu_trailer_vertical", "dmu_trailer_vertical_apu", "air_spring_bayraktar",
          "lateral_35dof")
 # vehicle_track_talebitooti (seed 002) is left out: its one-sided Hertz contacts are open at q = 0, and its
-# 90 coordinates are mostly rail modes; docs/vehicle_track.md reports that model.
+# 90 coordinates are mostly rail modes; docs/studies/vehicle_track.md reports that model.
 FMAX = 40.0        #: Hz: higher modes (wheel/track) are summarised by their count
 #: the freight friction linearisations: F tanh(v / v_f) -> F / v_f; the describing function of
 #: Coulomb friction at velocity amplitude U is 4 F / (pi U), i.e. v_f = pi U / 4
@@ -91,7 +91,7 @@ def freight_section(fr) -> list[str]:
             "are the lateral/yaw ones at 0.97 and 1.17 Hz (the second is the hunting mode that goes unstable "
             "at 100 km/h), within 20 % of Table 3's roll and yaw frequencies (0.87-0.98 Hz). At larger "
             "amplitudes (describing function) bounce and pitch are overdamped; with sliding friction the body "
-            "bounces on the springs at 2.1 Hz, well above Table 3's 1.02 Hz, which docs/freight_results.md "
+            "bounces on the springs at 2.1 Hz, well above Table 3's 1.02 Hz, which docs/studies/freight_results.md "
             "traces to the dip-passing frequency V/L_B = 1.11 Hz at 100 km/h rather than to a body mode.", ""]
     cs = fr.critical(eom)
     out += ["", "Nonlinear critical speed: `python examples/freight_run.py ramp` runs the ramp-down method "

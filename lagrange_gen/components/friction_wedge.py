@@ -39,7 +39,7 @@ class FrictionWedge(ForceLaw):
     Notes
     -----
     Source: the central suspension of the 18-9996 freight car (seed 001 as rebuilt in
-    ``examples/freight_18_9996.py``, docs/freight_18_9996.md: ``S_cz = K_cz D + F_cz
+    ``examples/freight_18_9996.py``, docs/studies/freight_18_9996.md: ``S_cz = K_cz D + F_cz
     tanh(D'/v_f)``, ``F_cz = phi0 P_K / 4``); issue 12, section 2.
     """
 

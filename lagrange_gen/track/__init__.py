@@ -37,7 +37,7 @@ a PDF and its formulas are garbled) and all assumptions are documented in
 :mod:`.vehicle` (layer 3); this package re-exports their public API.
 
 A fourth layer models the flexible track itself (vehicle–track interaction,
-``docs/vehicle_track.md``): modal rails (:mod:`.rail`), discrete sleeper supports
+``docs/studies/vehicle_track.md``): modal rails (:mod:`.rail`), discrete sleeper supports
 (:mod:`.supports`), moving Hertz contacts (:mod:`.contact`) and wheel/rail defects as contact
 inputs (:mod:`.defects`).  These build :class:`lagrange_gen.Model` parts and import sympy.
 
@@ -94,7 +94,7 @@ __all__ = [
     "vehicle_profiles",
     "wheel_inputs",
     "vehicle_inputs",
-    # flexible track (vehicle-track interaction, docs/vehicle_track.md)
+    # flexible track (vehicle-track interaction, docs/studies/vehicle_track.md)
     "ModalRail",
     "EulerBernoulliRail",
     "TimoshenkoRail",

@@ -62,7 +62,7 @@ derivation (Lagrange's equations with explicit time) handles the time-varying sh
 
 Large models: keep ``DiscreteSupports(pad_elements=False)`` (the default: the pads as matrix forms),
 build with ``jacobian=False``, and take ``N >= 3 L / a`` modes when the sleeper-passing
-excitation matters (``docs/vehicle_track.md``).
+excitation matters (``docs/studies/vehicle_track.md``).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The 'determined' gate: an effect whose fitted parameter ended at a bound of its refit is refused.
 
 A flexible mode's damping ratio at the lower bound of its refit (0.002) means the data did not
-determine it: a lightly damped resonance fitted to a line of a periodic input (EMPS, docs/emps.md).
+determine it: a lightly damped resonance fitted to a line of a periodic input (EMPS, docs/studies/emps.md).
 No simulation: the gates see a synthetic refit context.
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """examples/dmu_closing_loop.py: the data it fits come from the nonlinear DMU car with the APU load.
 
-The fit itself (minutes) is left to the script (``docs/closing_the_loop_dmu.md``).  Here, one
+The fit itself (minutes) is left to the script (``docs/studies/closing_the_loop_dmu.md``).  Here, one
 compiled module and a 2.5 s run check what the record holds, against the mass line: at 50 Hz the
 car body (bounce 1.1 Hz, pitch 2.3 Hz, air-mass resonance 6.7 Hz) responds as a free rigid body,
 so the APU unbalance F0 = m e (2 pi 50)^2 = 1974 N at x = -3 m gives the 50 Hz acceleration

@@ -144,7 +144,7 @@ def test_body_bounce_mode_and_stability(run_module, system):
     """The car-body bounce mode against the closed form sqrt(k/mc)/2pi with, per bogie, two air
     springs at their locked-Haupt-Sedlan stiffness Kez + k_h (the air mass follows below its
     6.7 Hz resonance) in series with four axle boxes kpz: 1.20 Hz.  No mode is unstable at
-    100 km/h (the linear critical speed is 269 km/h, docs/dmu_trailer.md)."""
+    100 km/h (the linear critical speed is 269 km/h, docs/studies/dmu_trailer.md)."""
     ms = run_module.body_modes(system, f_max=30.0)
     bounce = max(ms, key=lambda m: dict(m["main"]).get("z_c", 0.0))
     a = comp.BergAirSpring.seed000()

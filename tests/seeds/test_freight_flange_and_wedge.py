@@ -3,7 +3,7 @@
 The laws are checked against their closed forms on the model's own elements
 (examples/freight_18_9996.py), the flange once more through the compiled module (the session's
 build of the car, shared with tests/seeds/test_freight_on_track.py), and the gamma = 0.05 car at 150 km/h,
-which diverges without flange contact (docs/freight_results.md, section 8.2), is run briefly with it.
+which diverges without flange contact (docs/studies/freight_results.md, section 8.2), is run briefly with it.
 """
 from __future__ import annotations
 

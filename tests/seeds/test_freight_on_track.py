@@ -17,7 +17,7 @@ import lagrange_gen as lg
 ROOT = Path(__file__).resolve().parents[2]
 RUN_FILE = ROOT / "examples" / "freight_run.py"
 
-#: the documented linear critical speed (docs/freight_results.md): 100.3 km/h at 1.17 Hz
+#: the documented linear critical speed (docs/studies/freight_results.md): 100.3 km/h at 1.17 Hz
 VCRIT_RANGE = (95.0, 106.0)
 FCRIT_RANGE = (1.0, 1.35)
 
@@ -148,7 +148,7 @@ def test_library_modes_name_the_hunting_mode(fr, eom):
 def test_ramp_down_nonlinear_critical_speed(fr, eom, system):
     """Ramp-down on smooth track: the hunting cycle started at 120 km/h dies below the linear
     critical speed (the stuck friction breaks loose at large amplitude) but above the speed at
-    which the car is unstable with sliding friction (55.9 km/h, docs/freight_results.md)."""
+    which the car is unstable with sliding friction (55.9 km/h, docs/studies/freight_results.md)."""
     ramp = fr.ramp_down(system, start_kmh=120.0, stop_kmh=50.0, step_kmh=4.0, segment=2.0, settle=8.0)
     assert ramp.start_amplitude > 1e-3                    # a cycle of millimetres at the start
     assert ramp.speed is not None
