@@ -9,8 +9,9 @@
   friction (:func:`friction_params`: parameter overrides for the linear tools);
 * :mod:`~lagrange_gen.analysis.frequency`: :func:`frf`, :func:`transmissibility`, :func:`response_psd`
   (output PSD and RMS under track spectra with the wheel delays) and :func:`ride_indices`;
-* command lines ``python -m lagrange_gen modes`` (:mod:`.cli`) and ``critical-speed``
-  (:mod:`.cli_critical`).
+* :mod:`~lagrange_gen.analysis.ride`: ride-comfort and running-safety indices (``lg.ride``);
+* the command lines ``python -m lagrange_gen modes`` and ``critical-speed`` live in the cli wing
+  (:mod:`lagrange_gen.cli.modes`, :mod:`lagrange_gen.cli.critical_speed`).
 """
 from __future__ import annotations
 

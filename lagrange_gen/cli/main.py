@@ -1,10 +1,10 @@
-"""Command line: ``python -m lagrange_gen [build|simulate|inspect|fit] ...``.
+"""Command line: ``python -m lagrange_gen [build|simulate|inspect|fit|modes|critical-speed|sweep|warm|fmu] ...``.
 
 ``python -m lagrange_gen MODEL.py [--out DIR] [--no-cse]`` (a path first, no subcommand) builds:
 it derives the equations, generates and compiles the module and prints a summary.
 ``simulate`` runs a model from the command line (inputs from a CSV with a ``t`` column, outputs
-to a CSV).  ``inspect`` and ``fit`` are provided by :mod:`lagrange_gen.derivation.inspection` and
-:mod:`lagrange_gen.cli.fit` (imported only when used).  Errors are one line on stderr and a
+to a CSV).  Every other command lives in its own module, named in :data:`LAZY_COMMANDS` and
+imported only when that command runs.  Errors are one line on stderr and a
 non-zero exit code: 1 for every error lagrange_gen detects (bad model, bad data, bad option value, a
 failed build), 2 only for a command line argparse cannot parse (its usage message).
 """
@@ -55,7 +55,7 @@ def _add_check_mass(p: argparse.ArgumentParser) -> None:
 def make_parser(active: str | None = None) -> argparse.ArgumentParser:
     """The argument parser with its subcommands.
 
-    The ``inspect`` and ``fit`` modules are imported only when ``active`` names them.
+    A command module of :data:`LAZY_COMMANDS` is imported only when ``active`` names its command.
     """
     parser = argparse.ArgumentParser(
         prog="python -m lagrange_gen",

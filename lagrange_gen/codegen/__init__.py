@@ -17,8 +17,9 @@ Every parameter-only subexpression is hoisted out of the right-hand side into a 
 constants computed once per parameter set; the remaining expressions (rates, accelerations,
 outputs, element forces and the pieces of the Jacobian) share one common-subexpression
 elimination.  Differentiation, hoisting and elimination run in symengine (C++; :func:`symengine.cse`),
-and only the reduced expressions are converted back to sympy for printing; a model with a
-function symengine cannot hold goes through the same steps in sympy (:func:`sympy.cse`).
+and the reduced expressions are printed from symengine (:class:`~.printer.FastCPrinter`), without a
+conversion back to sympy; a model with a function symengine cannot hold goes through the same
+steps in sympy (:func:`sympy.cse`) and sympy's printer.
 The content hash written into the header is computed from the equations (:func:`content_key`),
 so a build can look up its cache without generating.  The Jacobian of the right-hand side is
 assembled numerically:
@@ -34,7 +35,8 @@ The package:
 
 - :mod:`.layout`: :class:`StateLayout`, the state ``x = [q, q'_f]`` (shared with the evaluators);
 - :mod:`.cse`: differentiation, hoisting and elimination (:func:`~.cse.eliminate`);
-- :mod:`.printer`: :class:`CPrinter` (the expression bodies, plain C) and :class:`CythonPrinter`, sympy to C;
+- :mod:`.printer`: :class:`FastCPrinter` (symengine to plain C), :class:`CPrinter` (sympy to plain C, its
+  fallback) and :class:`CythonPrinter`;
 - :mod:`.spec` and :mod:`.sections`: the :class:`ModuleSpec` and how it is built from an EOM;
 - :mod:`.key`: :func:`content_key` and :func:`generator_fingerprint` (over this whole package and
   every template);
