@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from lagrange_gen.common.choices import FIT_BACKENDS, INTERSAMPLE_MODES, cli_choices, cli_help
 from lagrange_gen.common.errors import DataError, LagrangeGenError
 
 __all__ = ["add_arguments", "main", "parse_free"]
@@ -25,13 +26,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--free", metavar="NAME,...", default=None,
                         help="parameters to estimate (default: those declared free=True)")
     parser.add_argument("--max-effects", type=int, default=3, help="most effects added (default 3; 0 = fit only)")
-    parser.add_argument("--backend", choices=["auto", "compiled", "numpy"], default="auto",
-                        help="simulator for the fit (default: compiled when it builds)")
+    parser.add_argument("--backend", choices=cli_choices(FIT_BACKENDS), default="auto",
+                        help=cli_help("simulator for the fit", FIT_BACKENDS))
     parser.add_argument("--ignore-columns", action="store_true",
                         help="leave out data columns that look like misspelled output names instead of refusing")
-    parser.add_argument("--intersample", choices=["zoh", "foh", "spline"], default=None,
-                        help="how every input is reconstructed between its samples (default: the model file's "
-                             "model.inputs(..., intersample=...), else spline); the other two are scored as candidates")
+    parser.add_argument("--intersample", choices=cli_choices(INTERSAMPLE_MODES), default=None,
+                        help=cli_help("how every input is reconstructed between its samples (default: the model "
+                                      "file's model.inputs(..., intersample=...), else spline); the other two are "
+                                      "scored as candidates", INTERSAMPLE_MODES))
     parser.add_argument("--validate", metavar="TEST.csv", nargs="+", default=None,
                         help="record(s) the fit does not see: NRMSE before and after on them (report.json 'validation')")
     parser.add_argument("--quiet", action="store_true", help="no progress messages")

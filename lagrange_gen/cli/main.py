@@ -20,6 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
+from lagrange_gen.common.choices import INTEGRATORS, INTERSAMPLE_MODES, cli_choices, cli_help
 from lagrange_gen.common.errors import DataError, LagrangeGenError
 
 __all__ = ["main", "make_parser"]
@@ -74,7 +75,8 @@ def make_parser(active: str | None = None) -> argparse.ArgumentParser:
                    help="output spacing in s (default: the --inputs file's own times, else 1e-3)")
     s.add_argument("--inputs", metavar="CSV", help="CSV with a column t and one column per model input")
     s.add_argument("--params", default="", help="parameter overrides: name=value,name=value")
-    s.add_argument("--method", default="dopri5", choices=["dopri5", "rk4", "rosenbrock", "rosw", "exact"], help="integrator")
+    s.add_argument("--method", default="dopri5", choices=cli_choices(INTEGRATORS),
+                   help=cli_help("integrator", INTEGRATORS))
     s.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (adaptive methods)")
     s.add_argument("--atol", type=float, default=1e-8, help="absolute tolerance (adaptive methods)")
     s.add_argument("--out", metavar="CSV", help="result CSV (default: print a summary only)")
@@ -82,8 +84,9 @@ def make_parser(active: str | None = None) -> argparse.ArgumentParser:
                    help="initial state: every coordinate, then every rate, comma-separated (default: rest at q = 0)")
     s.add_argument("--project", action="store_true",
                    help="project the initial state onto the model's implicit constraints (docs/constraints.md)")
-    s.add_argument("--intersample", choices=["zoh", "foh", "spline"], default=None,
-                   help="how every input is joined between its samples (default: the model file's, else spline)")
+    s.add_argument("--intersample", choices=cli_choices(INTERSAMPLE_MODES), default=None,
+                   help=cli_help("how every input is joined between its samples (default: the model file's, else "
+                                 "spline)", INTERSAMPLE_MODES))
     s.add_argument("--build-dir", metavar="DIR", help="build directory")
     _add_check_mass(s)
     for name, (modname, helptext) in LAZY_COMMANDS.items():

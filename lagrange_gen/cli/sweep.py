@@ -18,6 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
+from lagrange_gen.common.choices import INTEGRATORS, cli_choices, cli_help
 from lagrange_gen.common.errors import DataError
 
 __all__ = ["add_arguments", "main", "MetricRun", "parse_grid", "track_inputs", "STATISTICS"]
@@ -164,7 +165,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"a metric, KIND one of {', '.join(STATISTICS)}, NAME an output or coordinate; repeatable")
     p.add_argument("--t-end", type=float, default=5.0, help="simulated time per case in s (default 5)")
     p.add_argument("--dt", type=float, default=1e-3, help="output spacing in s (default 1e-3)")
-    p.add_argument("--method", default="dopri5", choices=["dopri5", "rk4", "rosenbrock", "rosw", "exact"], help="integrator")
+    p.add_argument("--method", default="dopri5", choices=cli_choices(INTEGRATORS),
+                   help=cli_help("integrator", INTEGRATORS))
     p.add_argument("--params", default="", help="fixed parameter overrides for every case: name=value,...")
     p.add_argument("--inputs", default="zero", choices=["zero", "track"],
                    help="model inputs: zero (default) or random track irregularities (see --track)")

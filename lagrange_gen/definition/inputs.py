@@ -10,6 +10,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from lagrange_gen.common.choices import INTERSAMPLE  # noqa: F401  (the modes' table; re-exported)
 from lagrange_gen.common.errors import LagrangeGenError, SimulationError
 
 __all__ = ["input_samples", "INTERSAMPLE", "DEFAULT_INTERSAMPLE", "check_intersample", "intersample_modes",
@@ -72,10 +73,9 @@ def input_samples(names: Sequence[str], t: np.ndarray, inputs: Mapping[str, Any]
     return Y
 
 
-#: Inter-sample behaviours of a sampled input (MATLAB iddata's InterSample): ``zoh`` holds each
-#: sample until the next one, ``foh`` joins the samples by straight lines, ``spline`` by a not-a-knot
-#: cubic spline (the default).
-INTERSAMPLE = ("zoh", "foh", "spline")
+#: The inter-sample behaviour of a sampled input when none is given (MATLAB iddata's InterSample;
+#: the modes are :data:`lagrange_gen.common.choices.INTERSAMPLE_MODES`: ``zoh`` holds each sample
+#: until the next one, ``foh`` joins the samples by straight lines, ``spline`` by a not-a-knot cubic spline).
 DEFAULT_INTERSAMPLE = "spline"
 
 

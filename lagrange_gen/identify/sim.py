@@ -27,6 +27,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from lagrange_gen.derivation.eom import EOM
+from lagrange_gen.common.choices import BACKENDS  # noqa: F401  (the back ends' table; re-exported)
 from lagrange_gen.common.errors import SimulationError
 from lagrange_gen.runtime.evaluators.numpy_eval import NumpyEvaluator
 from lagrange_gen.definition.inputs import hold_coefficients, piecewise_eval
@@ -215,8 +216,6 @@ class TrialInputs:
         return self._cache[key]
 
 
-#: Back-end names :class:`Simulator` accepts.
-BACKENDS = ("auto", "numpy", "compiled")
 
 
 def _backend_choice(backend: str | None) -> str:

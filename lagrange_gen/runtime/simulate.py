@@ -58,6 +58,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from lagrange_gen.derivation.constraints import check_constraint_domains
+from lagrange_gen.common.choices import INTEGRATORS, integrator, method_names
 from lagrange_gen.common.errors import SimulationError
 from lagrange_gen.definition.inputs import hold_coefficients, input_samples, intersample_modes
 from lagrange_gen.definition.params import time_limit_exceeded
@@ -68,11 +69,14 @@ __all__ = ["Result", "simulate", "simulate_many", "static_equilibrium", "spline_
            "run_modes", "lti_matrices",
            "check_lti", "METHODS", "STIFF_METHODS", "BLOWUP_FACTOR", "RTOL_MIN", "RunCache", "run_cache"]
 
-METHODS = {"rk4": 0, "dopri5": 1, "rk45": 1, "rosenbrock": 2, "rodas4": 2, "stiff": 2, "exact": 3, "lti": 3,
-           "rosw": 4, "ros34pw2": 4}
+#: Every accepted method name (aliases included) -> the code ``integrate`` of the compiled module
+#: dispatches on: from the one table :data:`lagrange_gen.common.choices.INTEGRATORS`.
+METHODS = method_names()
 
 #: The methods that use the compiled Jacobian (for messages: "too stiff for ...").
-STIFF_METHODS = ("rosenbrock", "rodas4", "stiff", "rosw", "ros34pw2")
+STIFF_METHODS = tuple(n for r in INTEGRATORS if r.needs_jacobian for n in r.names)
+#: The code of the exact discretisation (run in Python, not by the compiled ``integrate``).
+_EXACT = next(r.code for r in INTEGRATORS if not r.function)
 
 #: Defaults of the Jacobian reuse of ``"rosw"``: re-evaluated at least every JAC_EVERY steps, and
 #: when it mispredicts the change of F over a step by more than JAC_TOL (relative).
@@ -405,7 +409,8 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         Error tolerances of the adaptive methods (unused by ``"exact"``): positive and finite,
         ``RTOL_MIN <= rtol < 1``.
     method : {"dopri5", "rk4", "rosenbrock", "rosw", "exact"}
-        Integrator (see the module docstring).  ``"exact"`` (alias ``"lti"``) needs a linear
+        Integrator (see the module docstring; the names, aliases and options are the rows of
+        :data:`lagrange_gen.common.choices.INTEGRATORS`).  ``"exact"`` (alias ``"lti"``) needs a linear
         time-invariant model (:func:`check_lti`) and output times with at most 16 distinct
         spacings (uniform ``t`` is the intended use).
     max_step : float, optional
@@ -505,13 +510,13 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         raise SimulationError(f"stuck={stuck!r}: {system.name!r} has no DryFriction elements")
     evlist: list = []
     segments = None
-    if METHODS[key] == 3 and rels:
+    if METHODS[key] == _EXACT and rels:
         names = sorted({r.name for r in rels})
         raise SimulationError(f"method={method!r} needs a linear time-invariant model; {system.name!r} has "
                               f"{len(rels)} switching relation(s) (in {', '.join(map(repr, names[:6]))}"
                               f"{' ...' if len(names) > 6 else ''}): use an event-driven method (dopri5, rk4, "
                               f"rosenbrock, rosw)")
-    if METHODS[key] == 3:
+    if METHODS[key] == _EXACT:
         status, t_fail, i_fail, v_fail, nsteps, nfev, njev = _exact(system, ts, p, cf, x0, lim, xT)
         nrej = 0
     elif rels and events:
@@ -541,7 +546,7 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
     if status:
         raise SimulationError(_fail_message(system, key, status, float(t_fail) + t0, i_fail, v_fail, lim, max_steps))
     stats = {"nsteps": int(nsteps), "nfev": int(nfev), "njev": int(njev), "nrejected": int(nrej), "method": key}
-    if rels and events and METHODS[key] != 3:
+    if rels and events and METHODS[key] != _EXACT:
         stats["nevents"] = len(evlist)
     res = _result(system, tt, ts, buf, p, tb, cf, stats, segments)
     res.events = evlist
@@ -603,7 +608,7 @@ def _step_option(name: str, value) -> float:
 def _jacobian_reuse(method: str, jac_every, jac_tol) -> tuple[int, float]:
     """``jac_every`` and ``jac_tol`` of ``"rosw"`` (defaults filled in), refused for other methods or
     unless positive."""
-    if METHODS[method] != 4:
+    if not integrator(method).reuses_jacobian:
         given = [n for n, v in (("jac_every", jac_every), ("jac_tol", jac_tol)) if v is not None]
         if given:
             raise SimulationError(f"{' and '.join(given)} set the Jacobian reuse of method='rosw'; "
