@@ -6,13 +6,14 @@ import json
 import time
 from dataclasses import dataclass, field
 
+from lagrange_gen.common.choices import compiled_integrators
 from lagrange_gen.derivation.eom import EOM
 from lagrange_gen.codegen.key import TEMPLATE_DIR, content_key
 from lagrange_gen.codegen.sections import module_spec, split_rhs
 from lagrange_gen.codegen.spec import ModuleSpec
 
 __all__ = ["Generated", "generate", "render", "render_module", "render_bodies", "module_meta", "BODY_HEADER",
-           "BODY_PARTS", "WRAPPER_NAME", "WRAPPER_HEADER", "SIZES", "render_wrapper_header"]
+           "BODY_PARTS", "WRAPPER_NAME", "WRAPPER_HEADER", "SIZES", "render_wrapper_header", "integrator_dispatch"]
 
 #: The header of the expression bodies (sizes, parameter context, LU), included by their translation units.
 BODY_HEADER = "lg_body.h"
@@ -201,9 +202,23 @@ def render(spec: ModuleSpec, template: str = "module.pyx.j2", **context) -> str:
     return _environment().get_template(template).render(spec=spec, **context)
 
 
+def integrator_dispatch() -> dict:
+    """What the dispatch of ``integrate(method, ...)`` (``templates/integrators.pyx.j2``) is rendered
+    from: ``integrators``, one dict per compiled row of :data:`lagrange_gen.common.choices.INTEGRATORS`
+    (its ``code``, ``name``, ``description``, C ``call``, and the ``keyword`` of its branch, ``if``
+    then ``elif``), ``integrator_codes``, the Python tuple of their codes, and ``integrator_names``,
+    ``"code name"`` of each for the error message."""
+    rows = compiled_integrators()
+    return dict(integrators=[dict(keyword="elif" if i else "if", code=r.code, name=r.name, description=r.description,
+                                  call=r.call) for i, r in enumerate(rows)],
+                integrator_codes=repr(tuple(r.code for r in rows)),
+                integrator_names=", ".join(f"{r.code} {r.name}" for r in rows))
+
+
 def render_module(spec: ModuleSpec) -> str:
-    """The ``.pyx`` text of the Cython module: the sizes as the macros ``LG_<NAME>`` of :data:`BODY_HEADER`."""
-    return render(_WrapperSpec(spec))  # type: ignore[arg-type]
+    """The ``.pyx`` text of the Cython module: the sizes as the macros ``LG_<NAME>`` of :data:`BODY_HEADER`;
+    the integrators' dispatch from :func:`integrator_dispatch`."""
+    return render(_WrapperSpec(spec), **integrator_dispatch())  # type: ignore[arg-type]
 
 
 def module_doc(spec: ModuleSpec) -> str:
