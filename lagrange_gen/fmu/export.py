@@ -4,8 +4,8 @@ The archive holds ``modelDescription.xml`` (:mod:`.description`), ``sources/`` (
 expression bodies as the Cython module compiles them, ``lg_setup.c``, ``lg_rhs.c``, ``lg_post.c``
 and ``lg_data.c`` with linear coupling blocks, their header ``lg_body.h``, the FMI wrapper
 ``fmu_wrapper.c`` from ``templates/fmu_wrapper.c.j2`` and the integrator core
-``lg_integrator_core.c`` from ``templates/integrator_core.c.j2``) and the binary of this platform
-(``binaries/linux64/<model>.so``).  The FMI headers are FMPy's (``fmpy/c-code/fmi2*.h``), used at
+``lg_integrator_core.h`` from ``templates/integrator_core.c.j2``, the explicit integrators of the
+Python module) and the binary of this platform (``binaries/linux64/<model>.so``).  The FMI headers are FMPy's (``fmpy/c-code/fmi2*.h``), used at
 compile time and not shipped: an importer has its own.  An archive is kept in the build folder's
 ``fmu/`` under the content hash of the equations (:func:`~lagrange_gen.codegen.content_key`, the
 key of the Cython modules) and of this package, so a second export of unchanged equations only
@@ -135,7 +135,7 @@ def _write_archive(eom, dest: Path, key: str) -> None:
     units = [u for u in ("lg_setup.c", "lg_rhs.c", "lg_post.c", "lg_data.c") if u in gen.c_sources]
     for u in units:
         sources[u] = gen.c_sources[u]
-    sources["lg_integrator_core.c"] = render(spec, "integrator_core.c.j2", prefix="lg", **common)
+    sources["lg_integrator_core.h"] = render(spec, "integrator_core.c.j2")  # the Python module's integrators
     sources["fmu_wrapper.c"] = render(
         spec, "fmu_wrapper.c.j2", header=BODY_HEADER, guid=guid, nv=len(fi.variables), nxa=max(spec.nx, 1),
         nwa=max(spec.nw, 1), nya=spec.ny1, npa=max(spec.np, 1), nev=spec.nev,

@@ -149,7 +149,7 @@ def test_quarter_car_archive_validates(quarter_car):
     assert [v.variable.name for v in md.outputs] == ["acc_body", "f_susp"]
     assert [v.variable.name for v in md.derivatives] == ["der(z_s)", "der(z_u)", "der(z_s_dot)", "der(z_u_dot)"]
     names = set(zipfile.ZipFile(fmu).namelist())
-    assert {"sources/lg_rhs.c", "sources/fmu_wrapper.c", "sources/lg_integrator_core.c",
+    assert {"sources/lg_rhs.c", "sources/fmu_wrapper.c", "sources/lg_integrator_core.h",
             "binaries/linux64/quarter_car.so"} <= names
     assert not any(n.endswith("fmi2Functions.h") for n in names)  # FMPy's headers are not shipped
 
