@@ -27,8 +27,10 @@ if not TEMPLATE_DIR.is_dir():  # installed package: templates shipped inside it
 
 
 def generator_files() -> list[Path]:
-    """The files the emitted text depends on: the codegen package, the backend, the templates."""
-    files = sorted(_PACKAGE.rglob("*.py")) + [_PACKAGE.parent / "derivation" / "differentiate.py"]
+    """The files the emitted text depends on: the codegen package, the differentiation, the choice
+    tables (the integrators' dispatch is rendered from them), the templates."""
+    files = sorted(_PACKAGE.rglob("*.py")) + [_PACKAGE.parent / "derivation" / "differentiate.py",
+                                               _PACKAGE.parent / "common" / "choices.py"]
     return files + sorted(p for p in TEMPLATE_DIR.rglob("*") if p.is_file() and p.suffix == ".j2")
 
 
