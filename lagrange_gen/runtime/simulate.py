@@ -77,6 +77,10 @@ METHODS = method_names()
 STIFF_METHODS = tuple(n for r in INTEGRATORS if r.needs_jacobian for n in r.names)
 #: The code of the exact discretisation (run in Python, not by the compiled ``integrate``).
 _EXACT = next(r.code for r in INTEGRATORS if not r.function)
+#: For messages: the methods a stiff model is pointed to, and the event-driven (compiled) ones,
+#: default first.
+_IMPLICIT = tuple(r.name for r in INTEGRATORS if r.implicit)
+_EVENT_DRIVEN = tuple(sorted((r.name for r in INTEGRATORS if r.function), key=lambda n: n != "dopri5"))
 
 #: Defaults of the Jacobian reuse of ``"rosw"``: re-evaluated at least every JAC_EVERY steps, and
 #: when it mispredicts the change of F over a step by more than JAC_TOL (relative).
@@ -378,7 +382,8 @@ def _fail_message(system: System, method: str, status: int, t_fail: float, i_fai
            f"(set blowup= to change it)",
     }.get(status, system.module.STATUS.get(status, f"status {status}"))
     if status == 4 and method not in STIFF_METHODS:
-        reason += "; try method='rosenbrock' (or 'rosw') for a stiff model"
+        reason += (f"; try method={_IMPLICIT[0]!r} (or {', '.join(map(repr, _IMPLICIT[1:]))}) "
+                   f"for a stiff model")
     return f"simulation of {system.name!r} failed at t = {t_fail:.9g} s: {reason}"
 
 
@@ -514,8 +519,8 @@ def simulate(system: System, t, inputs: Mapping[str, Any] | None = None, params:
         names = sorted({r.name for r in rels})
         raise SimulationError(f"method={method!r} needs a linear time-invariant model; {system.name!r} has "
                               f"{len(rels)} switching relation(s) (in {', '.join(map(repr, names[:6]))}"
-                              f"{' ...' if len(names) > 6 else ''}): use an event-driven method (dopri5, rk4, "
-                              f"rosenbrock, rosw)")
+                              f"{' ...' if len(names) > 6 else ''}): use an event-driven method "
+                              f"({', '.join(_EVENT_DRIVEN)})")
     if METHODS[key] == _EXACT:
         status, t_fail, i_fail, v_fail, nsteps, nfev, njev = _exact(system, ts, p, cf, x0, lim, xT)
         nrej = 0
@@ -611,7 +616,8 @@ def _jacobian_reuse(method: str, jac_every, jac_tol) -> tuple[int, float]:
     if not integrator(method).reuses_jacobian:
         given = [n for n, v in (("jac_every", jac_every), ("jac_tol", jac_tol)) if v is not None]
         if given:
-            raise SimulationError(f"{' and '.join(given)} set the Jacobian reuse of method='rosw'; "
+            reusing = " or ".join(f"method={r.name!r}" for r in INTEGRATORS if r.reuses_jacobian)
+            raise SimulationError(f"{' and '.join(given)} set the Jacobian reuse of {reusing}; "
                                   f"method={method!r} does not reuse a Jacobian")
         return JAC_EVERY, JAC_TOL
     every = JAC_EVERY if jac_every is None else jac_every
