@@ -49,6 +49,7 @@ import numpy as np
 
 import lagrange_gen as lg
 from lagrange_gen import track
+from lagrange_gen.common.choices import INTEGRATORS, cli_choices, cli_help
 from lagrange_gen.analysis import friction_params
 
 HERE = Path(__file__).resolve().parent
@@ -643,7 +644,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--depth", type=float, default=10e-3, help="joint dip depth eta_B0 (m)")
     ap.add_argument("--sigma", type=float, default=1e-3, help="random level delta_eta (m)")
     ap.add_argument("--spectrum", default="paper", help="paper, fra1..fra6, german-low, german-high, none")
-    ap.add_argument("--method", default="dopri5")
+    ap.add_argument("--method", default="dopri5", choices=cli_choices(INTEGRATORS), help=cli_help("integrator", INTEGRATORS))
     ap.add_argument("--figures", type=Path, default=FIG_DIR)
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="override a model parameter (SI), e.g. --param gamma=0.05; repeatable")
