@@ -94,6 +94,7 @@ def test_table_rows_are_consistent():
         choices.integrator("euler")
 
 
+@pytest.mark.slow  # compiles a model
 def test_every_name_and_alias_runs_its_row(systems):
     s = systems("oscillator")
     t = np.linspace(0.0, 1.0, 51)
@@ -108,6 +109,7 @@ def test_every_name_and_alias_runs_its_row(systems):
         lg.simulate(s, t, inputs={"w": 0 * t}, method="euler")
 
 
+@pytest.mark.slow  # compiles a model
 def test_compiled_integrate_refuses_a_code_outside_the_table(systems):
     s = systems("oscillator")
     t = np.linspace(0.0, 1.0, 5)

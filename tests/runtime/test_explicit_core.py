@@ -10,6 +10,8 @@ import pytest
 
 from lagrange_gen.runtime.simulate import spline_coefficients
 
+pytestmark = pytest.mark.slow  # compiles two models
+
 A = [[], [0.2], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 / 9],
      [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
      [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]]
