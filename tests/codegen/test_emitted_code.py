@@ -250,10 +250,7 @@ def test_generator_fingerprint_covers_every_generator_file(tmp_path, monkeypatch
     files = set(codegen_key.generator_files())
     assert set(pkg.rglob("*.py")) <= files and set(TEMPLATE_DIR.glob("*.j2")) <= files
     assert pkg.parent / "derivation" / "differentiate.py" in files
-<<<<<<< HEAD
-=======
     assert pkg.parent / "common" / "choices.py" in files  # the integrators' dispatch is rendered from its table
->>>>>>> h24tables
     # a template added later (found by the glob, not a list) changes the fingerprint
     tdir = tmp_path / "templates"
     tdir.mkdir()
