@@ -29,9 +29,7 @@ Adding a law
 from __future__ import annotations
 
 import functools
-import importlib
 from contextvars import ContextVar
-import pkgutil
 from dataclasses import fields, is_dataclass
 from typing import Any, ClassVar
 
@@ -39,15 +37,14 @@ import sympy as sp
 
 from lagrange_gen.common.errors import ModelError
 from lagrange_gen.common.numbers import check_finite_expr, finite
+from lagrange_gen.common.registry import Registry
 from lagrange_gen.definition.units import dimension as _unit_dimension, si_factor
 
-__all__ = ["ForceLaw", "register", "available", "get", "quantity", "table_factor", "number", "numbers",
+__all__ = ["ForceLaw", "LAWS", "COMPONENTS", "register", "available", "get", "quantity", "table_factor", "number", "numbers",
            "Component", "register_component", "available_components", "get_component"]
 
-_REGISTRY: dict[str, type["ForceLaw"]] = {}
 _POSITIVE: ContextVar[list | None] = ContextVar("lagrange_gen_positive_quantities", default=None)
 """While a law is constructed: the symbolic quantities it asked to be > 0 (``(where, expr)``)."""
-_COMPONENTS: dict[str, type["Component"]] = {}
 
 
 class ForceLaw:
@@ -118,8 +115,23 @@ class ForceLaw:
         return float(out) if out.ndim == 0 else out
 
 
+def _check_law(cls: type[ForceLaw]) -> None:
+    """Refuse a force-law class without a docstring, ``force`` and ``example``, or not a dataclass."""
+    if not (cls.__doc__ or "").strip():
+        raise ModelError(f"force law {cls.__name__} needs a docstring stating its equation, units and source")
+    if cls.example.__func__ is ForceLaw.example.__func__ or cls.force is ForceLaw.force:
+        raise ModelError(f"force law {cls.__name__} must define force(d, v) and the classmethod example()")
+    if not is_dataclass(cls):
+        raise ModelError(f"force law {cls.__name__} must be a dataclass (its fields are its parameters)")
+
+
+#: The force laws by name (:class:`~lagrange_gen.common.registry.Registry`, sorted by name).
+LAWS: Registry[type[ForceLaw]] = Registry("force law", check=_check_law, order=lambda name, cls: name,
+                                          identifier=True)
+
+
 def register(cls: type[ForceLaw]) -> type[ForceLaw]:
-    """Class decorator: add a :class:`ForceLaw` subclass to the registry under ``cls.name``.
+    """Class decorator: add a :class:`ForceLaw` subclass to :data:`LAWS` under ``cls.name``.
 
     Raises
     ------
@@ -129,18 +141,7 @@ def register(cls: type[ForceLaw]) -> type[ForceLaw]:
     """
     if not (isinstance(cls, type) and issubclass(cls, ForceLaw)):
         raise ModelError(f"register() takes a ForceLaw subclass, got {cls!r}")
-    key = cls.name
-    if not (isinstance(key, str) and key.isidentifier() and key == key.lower()):
-        raise ModelError(f"force law {cls.__name__}: 'name' must be a lower-case identifier, got {key!r}")
-    if key in _REGISTRY and _REGISTRY[key] is not cls:
-        raise ModelError(f"force law name {key!r} is used twice ({_REGISTRY[key].__name__}, {cls.__name__})")
-    if not (cls.__doc__ or "").strip():
-        raise ModelError(f"force law {cls.__name__} needs a docstring stating its equation, units and source")
-    if cls.example.__func__ is ForceLaw.example.__func__ or cls.force is ForceLaw.force:
-        raise ModelError(f"force law {cls.__name__} must define force(d, v) and the classmethod example()")
-    if not is_dataclass(cls):
-        raise ModelError(f"force law {cls.__name__} must be a dataclass (its fields are its parameters)")
-    _REGISTRY[key] = cls
+    LAWS.register(cls)
     if getattr(cls, "__post_init__", None) is not None:
         cls.__post_init__ = _collecting(cls.__post_init__)
     return cls
@@ -167,7 +168,7 @@ def _collecting(post):
 
 def available() -> tuple[str, ...]:
     """Names of the registered force laws, sorted."""
-    return tuple(sorted(_REGISTRY))
+    return LAWS.names()
 
 
 def get(name: str) -> type[ForceLaw]:
@@ -176,12 +177,9 @@ def get(name: str) -> type[ForceLaw]:
     Raises
     ------
     ModelError
-        For an unknown name (the message lists the available ones).
+        For an unknown name (the message lists the available ones and the closest).
     """
-    try:
-        return _REGISTRY[name]
-    except (KeyError, TypeError):
-        raise ModelError(f"unknown force law {name!r}; available: {', '.join(available())}") from None
+    return LAWS.get(name)
 
 
 # ------------------------------------------------------------------ components with states
@@ -234,8 +232,21 @@ class Component:
         model.kinetic_energy = (current if current is not None else sp.S.Zero) + expr
 
 
+def _check_component(cls: type[Component]) -> None:
+    """Refuse a component class that is not a documented dataclass with ``attach`` and ``example``."""
+    if not (cls.__doc__ or "").strip() or not is_dataclass(cls):
+        raise ModelError(f"component {cls.__name__} must be a documented dataclass")
+    if cls.attach is Component.attach or cls.example.__func__ is Component.example.__func__:
+        raise ModelError(f"component {cls.__name__} must define attach(model, name, deflection) and example()")
+
+
+#: The components with internal states by name (sorted); their names may not be force laws' names.
+COMPONENTS: Registry[type[Component]] = Registry("component", check=_check_component,
+                                                 order=lambda name, cls: name, identifier=True, exclusive=(LAWS,))
+
+
 def register_component(cls: type[Component]) -> type[Component]:
-    """Class decorator: add a :class:`Component` dataclass to the component registry.
+    """Class decorator: add a :class:`Component` dataclass to :data:`COMPONENTS`.
 
     Raises
     ------
@@ -245,30 +256,17 @@ def register_component(cls: type[Component]) -> type[Component]:
     """
     if not (isinstance(cls, type) and issubclass(cls, Component)):
         raise ModelError(f"register_component() takes a Component subclass, got {cls!r}")
-    key = cls.name
-    if not (isinstance(key, str) and key.isidentifier() and key == key.lower()):
-        raise ModelError(f"component {cls.__name__}: 'name' must be a lower-case identifier, got {key!r}")
-    if (key in _COMPONENTS and _COMPONENTS[key] is not cls) or key in _REGISTRY:
-        raise ModelError(f"component name {key!r} is already used")
-    if not (cls.__doc__ or "").strip() or not is_dataclass(cls):
-        raise ModelError(f"component {cls.__name__} must be a documented dataclass")
-    if cls.attach is Component.attach or cls.example.__func__ is Component.example.__func__:
-        raise ModelError(f"component {cls.__name__} must define attach(model, name, deflection) and example()")
-    _COMPONENTS[key] = cls
-    return cls
+    return COMPONENTS.register(cls)
 
 
 def available_components() -> tuple[str, ...]:
     """Names of the registered components with internal states, sorted."""
-    return tuple(sorted(_COMPONENTS))
+    return COMPONENTS.names()
 
 
 def get_component(name: str) -> type[Component]:
     """The component class registered as ``name`` (ModelError listing the others if unknown)."""
-    try:
-        return _COMPONENTS[name]
-    except (KeyError, TypeError):
-        raise ModelError(f"unknown component {name!r}; available: {', '.join(available_components())}") from None
+    return COMPONENTS.get(name)
 
 
 # ------------------------------------------------------------------ units
@@ -351,12 +349,12 @@ def numbers(values, where: str) -> tuple[float, ...]:
 # ------------------------------------------------------------------ discovery
 def _discover() -> None:
     """Import every law module of this package and export each law class by its name."""
-    for info in pkgutil.iter_modules(__path__):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{__name__}.{info.name}")
-    from lagrange_gen.components import stateful  # noqa: F401 - components with internal coordinates, one file each
+    LAWS.discover(__name__, __path__)
+    from lagrange_gen.components import stateful  # components with internal coordinates, one file each
 
-    for cls in list(_REGISTRY.values()) + list(_COMPONENTS.values()):
+    COMPONENTS.discover(stateful.__name__, stateful.__path__)
+
+    for cls in list(LAWS.values()) + list(COMPONENTS.values()):
         globals()[cls.__name__] = cls
         if cls.__name__ not in __all__:
             __all__.append(cls.__name__)

@@ -104,7 +104,7 @@ def test_a_new_law_is_one_file(tmp_path):
         assert law.evaluate(0.01) == pytest.approx(20.0)
     finally:
         comp.__path__.remove(str(tmp_path))
-        comp._REGISTRY.pop("linear_test_spring", None)
+        comp.LAWS.pop("linear_test_spring", None)
         sys.modules.pop("lagrange_gen.components.linear_test_spring", None)
         vars(comp).pop("LinearTestSpring", None)
         if "LinearTestSpring" in comp.__all__:

@@ -1,16 +1,9 @@
 """Components with internal coordinates (:class:`lagrange_gen.components.Component`), one file each.
 
-Every module here is imported by :mod:`lagrange_gen.components` at import time; its component
+Every module here is imported by :mod:`lagrange_gen.components` when it is imported
+(:meth:`~lagrange_gen.common.registry.Registry.discover` of its :data:`~lagrange_gen.components.COMPONENTS`); its component
 classes register themselves with :func:`~lagrange_gen.components.register_component` and are
 exported as ``lagrange_gen.components.<ClassName>``.  They live in this subpackage, not next to
 the force laws, because the force-law contract (``element(force=...)`` of one mass) does not
 apply to them: they add coordinates to the model.
 """
-from __future__ import annotations
-
-import importlib
-import pkgutil
-
-for _info in pkgutil.iter_modules(__path__):
-    if not _info.name.startswith("_"):
-        importlib.import_module(f"{__name__}.{_info.name}")

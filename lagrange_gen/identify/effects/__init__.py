@@ -9,25 +9,10 @@ it with ``@register``) and its test; nothing else changes.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
-
 from lagrange_gen.identify.effects.base import ACTS, KINDS, PREAMBLE, At, Candidate, EffectKind, ParamSpec, SiteStats, attach, register, source_lines, unique_label
 from lagrange_gen.identify.effects.superset import Superset
 
 __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "Superset", "register", "source_lines",
            "unique_label", "PREAMBLE", "ACTS", "At", "attach"]
 
-_INFRA = {"base", "superset"}
-
-
-def _load_kinds() -> None:
-    for mod in sorted(m.name for m in pkgutil.iter_modules(__path__)):
-        if mod not in _INFRA and not mod.startswith("_"):
-            importlib.import_module(f"{__name__}.{mod}")
-    ordered = sorted(KINDS.values(), key=lambda k: (k.order, k.name))
-    KINDS.clear()
-    KINDS.update({k.name: k for k in ordered})
-
-
-_load_kinds()
+KINDS.discover(__name__, __path__, skip=("base", "superset"))

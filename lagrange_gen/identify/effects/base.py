@@ -18,6 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from lagrange_gen.common.errors import ModelError
+from lagrange_gen.common.registry import Registry
 from lagrange_gen.identify.effects._place import PREAMBLE, At, ObjectBuilder, SourceBuilder
 
 __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "register", "source_lines",
@@ -27,8 +29,19 @@ __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "regist
 #: channel (its timing: the simulator reads the kind's parameter, see :attr:`EffectKind.acts`)
 ACTS = ("element", "coordinate", "output", "input")
 
-#: every registered kind by name, in registration order (see :func:`register`)
-KINDS: dict[str, "EffectKind"] = {}
+def _check_kind(cls: type) -> None:
+    """Refuse an effect-kind class without name, short, acts and params, or whose short name is taken."""
+    if not (isinstance(cls, type) and issubclass(cls, EffectKind)):
+        raise TypeError(f"register() takes an EffectKind subclass, got {cls!r}")
+    if not cls.name or not cls.short or cls.acts not in ACTS or not cls.params:
+        raise TypeError(f"effect kind {cls.__name__}: name, short, acts (one of {ACTS}) and params are required")
+    if any(o.short == cls.short for o in KINDS.values()):
+        raise TypeError(f"effect kind {cls.name!r}: short name {cls.short!r} is taken")
+
+
+#: every registered kind (an instance) by name, ordered by ``(order, name)`` (see :func:`register`)
+KINDS: Registry["EffectKind"] = Registry("effect kind", error=TypeError, unknown=ModelError, check=_check_kind, make=lambda cls: cls(),
+                                         order=lambda name, k: (k.order, k.name))
 
 
 def fmt(x: float) -> str:
@@ -232,15 +245,7 @@ class EffectKind:
 
 def register(cls: type) -> type:
     """Class decorator: add an instance of the :class:`EffectKind` subclass ``cls`` to :data:`KINDS`."""
-    k = cls()
-    if not k.name or not k.short or k.acts not in ACTS or not k.params:
-        raise TypeError(f"effect kind {cls.__name__}: name, short, acts (one of {ACTS}) and params are required")
-    if k.name in KINDS:
-        raise TypeError(f"effect kind {k.name!r} registered twice")
-    if any(o.short == k.short for o in KINDS.values()):
-        raise TypeError(f"effect kind {k.name!r}: short name {k.short!r} is taken")
-    KINDS[k.name] = k
-    return cls
+    return KINDS.register(cls)
 
 
 @dataclass

@@ -12,22 +12,22 @@ module.  Implementations, one module each in this package:
   integrator and the yardstick the compiled modules are tested against).
 
 To add one, add a module here that defines a class following :class:`Evaluator`, with a
-classmethod ``from_eom(eom)``, and names it ``EVALUATOR``: :func:`available` finds it, and the contract test (``tests/runtime/test_evaluator_contract.py``)
+classmethod ``from_eom(eom)``, and names it ``EVALUATOR``: :data:`EVALUATORS` (:func:`available`) finds it, and the contract test (``tests/runtime/test_evaluator_contract.py``)
 checks it against the others.  Everything that consumes equations numerically
 (:mod:`lagrange_gen.runtime.linear`, :mod:`lagrange_gen.runtime.reference`) takes any evaluator.
 """
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from typing import Any, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
+from lagrange_gen.common.errors import SimulationError
+from lagrange_gen.common.registry import Registry
 from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
 from lagrange_gen.runtime.evaluators.numpy_eval import NumpyEvaluator
 
-__all__ = ["Evaluator", "CompiledEvaluator", "NumpyEvaluator", "available"]
+__all__ = ["Evaluator", "CompiledEvaluator", "NumpyEvaluator", "EVALUATORS", "available"]
 
 
 @runtime_checkable
@@ -85,12 +85,13 @@ class Evaluator(Protocol):
         """The element forces (ordered as ``elements``)."""
 
 
+#: Every evaluator class of this package, by module name (the modules that define ``EVALUATOR``).
+EVALUATORS: Registry[type] = Registry("evaluator", error=SimulationError)
+
+
 def available() -> dict[str, type]:
     """Every evaluator class of this package, by module name (modules defining ``EVALUATOR``)."""
-    out: dict[str, type] = {}
-    for info in pkgutil.iter_modules(__path__):
-        mod = importlib.import_module(f"{__name__}.{info.name}")
-        cls = getattr(mod, "EVALUATOR", None)
-        if cls is not None:
-            out[info.name] = cls
-    return out
+    return dict(EVALUATORS.items())
+
+
+EVALUATORS.discover(__name__, __path__, attribute="EVALUATOR")
