@@ -22,7 +22,7 @@ import numpy as np
 from lagrange_gen.common.errors import ModelError
 from lagrange_gen.analysis.modes import RIGID_TOL, LinearPoint, Mode, modes_of, rigid_threshold
 
-__all__ = ["EigenSweep", "eigen_sweep", "CriticalSpeed", "critical_speed", "max_real_part",
+__all__ = ["EigenSweep", "eigen_sweep", "CriticalSpeed", "critical_speed",
            "RampDown", "nonlinear_critical_speed", "plot_sweep", "plot_ramp", "STABILITY_RTOL", "stability_threshold"]
 
 
@@ -110,11 +110,6 @@ MIN_SAMPLES = 4
 def stability_threshold(w: np.ndarray) -> float:
     """The round-off scale of the real parts of eigenvalues ``w``: ``STABILITY_RTOL * max |lambda|``."""
     return STABILITY_RTOL * float(np.abs(w).max()) if w.size else 0.0
-
-
-def max_real_part(lp: LinearPoint, parameter: str, value: float, rigid_tol: float = RIGID_TOL) -> float:
-    """``g = max Re lambda`` of the non-rigid eigenvalues at ``parameter = value``."""
-    return _growth(lp, parameter, value, rigid_tol)[0]
 
 
 def _growth(lp: LinearPoint, parameter: str, value: float, rigid_tol: float) -> tuple[float, float]:

@@ -342,10 +342,6 @@ class ModuleSpec:
         return max(1, self.nh)
 
     @property
-    def nk1(self) -> int:  # noqa: D102
-        return max(1, self.nk)
-
-    @property
     def nk_cap(self) -> int:
         """Room for the hoisted constants in the parameter context: ``nk`` rounded up to a power of two
         (kept from when the module's object was shared only by models of one size; the context is now

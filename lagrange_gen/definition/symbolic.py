@@ -46,11 +46,6 @@ class Dependence:
     input_rates: frozenset
     time: bool
 
-    @property
-    def state_free(self) -> bool:
-        """True when no coordinate, rate or acceleration appears."""
-        return not (self.coordinates or self.rates or self.accelerations)
-
 
 def dependence(expr: sp.Expr, coords, inputs) -> Dependence:
     """Classify the time-dependent quantities a user expression depends on.

@@ -263,15 +263,6 @@ class EulerBernoulliRail(ModalRail):
         self.gravity = bool(gravity)
         self.symbols: dict[str, sp.Expr] = {}
 
-    def modal_mass(self) -> float:
-        """``m L / 2`` (numeric defaults)."""
-        return float(self.mass) * self.length / 2
-
-    def modal_stiffness(self) -> np.ndarray:
-        """``EI (k pi/L)^4 L/2`` for ``k = 1..N`` (numeric defaults)."""
-        ei = float(self.EI)
-        return ei * self.wavenumbers() ** 4 * self.length / 2
-
     def add_to(self, model) -> "EulerBernoulliRail":
         """Declare the modal coordinates, parameters and energies in ``model``; returns ``self``."""
         if self.coordinates:
