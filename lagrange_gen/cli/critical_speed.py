@@ -21,6 +21,7 @@ import json
 import numpy as np
 
 from lagrange_gen.common.errors import DataError, ModelError
+from lagrange_gen.common.numbers import finite
 from lagrange_gen.cli.modes import positive_hz
 
 __all__ = ["add_arguments", "main", "parse_range"]
@@ -69,18 +70,18 @@ def _check_ramp(args: argparse.Namespace) -> None:
     if args.steps < 1:
         raise DataError(f"--steps must be >= 1, got {args.steps}")
     for opt, val in (("--segment", args.segment), ("--settle", args.settle)):
-        if not (np.isfinite(val) and val >= MIN_SAMPLES * RAMP_DT):
+        if not finite(val, opt, DataError, what="time") >= MIN_SAMPLES * RAMP_DT:
             raise DataError(f"{opt} {val:g} s is shorter than {MIN_SAMPLES} steps of the ramp's {RAMP_DT:g} s sampling: "
                             f"an amplitude needs several periods; give {opt} of a few seconds (default "
                             f"{'2' if opt == '--segment' else '10'})")
-    if not (np.isfinite(args.kick) and args.kick != 0):
+    if finite(args.kick, "--kick", DataError, what="displacement") == 0:
         raise DataError(f"--kick must be a non-zero finite displacement of {args.nonlinear}, got {args.kick:g}: a "
                         f"limit cycle needs a start")
 
 
 def main(args: argparse.Namespace) -> int:
     """Print the critical speed (or that there is none in the range); 0 on success."""
-    from lagrange_gen.cli.main import _parse_params
+    from lagrange_gen.cli.options import parse_params
     from lagrange_gen.cli.modes import load_eom
     from lagrange_gen.analysis.modes import LinearPoint
     from lagrange_gen.analysis.stability import critical_speed, eigen_sweep, plot_sweep
@@ -89,7 +90,7 @@ def main(args: argparse.Namespace) -> int:
     from lagrange_gen.common.safe_write import FIGURE_SUFFIXES, check_target, model_files
     from lagrange_gen.cli.modes import _save
 
-    params = _parse_params(args.params)
+    params = parse_params(args.params)
     lo, hi = parse_range(args.range_)
     args.grid = parse_count(args.grid, "--grid", low=2)
     args.steps = parse_count(args.steps, "--steps")

@@ -20,7 +20,9 @@ from typing import Sequence
 
 import numpy as np
 
+from lagrange_gen.cli.options import parse_params
 from lagrange_gen.common.errors import DataError, LagrangeGenError
+from lagrange_gen.common.numbers import finite, positive
 
 __all__ = ["main", "make_parser"]
 
@@ -131,29 +133,6 @@ def _cmd_build(args) -> int:
     return 0
 
 
-def _parse_params(text: str) -> dict:
-    """``name=value,name=value`` to a dict; a message naming the bad item otherwise."""
-    out: dict = {}
-    for item in (s.strip() for s in text.split(",")):
-        if not item:
-            continue
-        if "=" not in item:
-            raise DataError(f"--params: {item!r} is not name=value")
-        k, v = (x.strip() for x in item.split("=", 1))
-        if not k:
-            raise DataError(f"--params: {item!r} has no parameter name before '='")
-        if k in out:
-            raise DataError(f"--params: {k!r} is given more than once")
-        try:
-            val = float(v)
-        except ValueError:
-            raise DataError(f"--params: the value of {k!r} ({v!r}) is not a number") from None
-        if not np.isfinite(val):
-            raise DataError(f"--params: the value of {k!r} ({v!r}) is not a finite number")
-        out[k] = val
-    return out
-
-
 #: Most output samples ``simulate`` writes (100 million rows is about 10 GB of CSV).
 MAX_SAMPLES = 1e8
 
@@ -173,9 +152,7 @@ def _samples(t0: float, t_end: float, dt: float, what: str) -> np.ndarray:
 def _sim_times(args, tin: np.ndarray | None) -> np.ndarray:
     """The output times: the --inputs file's own (up to --t-end) unless --dt is given, else a grid of --dt."""
     if args.dt is None and tin is not None:
-        t_end = args.t_end if args.t_end is not None else float(tin[-1])
-        if not np.isfinite(t_end):
-            raise DataError(f"--t-end must be a finite time, got {args.t_end}")
+        t_end = finite(args.t_end, "--t-end", DataError, what="time") if args.t_end is not None else float(tin[-1])
         if t_end <= tin[0]:
             raise DataError(f"--t-end {t_end} must be after the first input time {tin[0]}")
         if t_end > tin[-1] * (1 + 1e-12) + 1e-12:
@@ -186,10 +163,9 @@ def _sim_times(args, tin: np.ndarray | None) -> np.ndarray:
         return t
     if args.dt is None:
         args.dt = 1e-3
-    if not (args.dt > 0 and np.isfinite(args.dt)):
-        raise DataError(f"--dt must be a positive time step, got {args.dt}")
-    if args.t_end is not None and not np.isfinite(args.t_end):
-        raise DataError(f"--t-end must be a finite time, got {args.t_end}")
+    positive(args.dt, "--dt", DataError, what="time step")
+    if args.t_end is not None:
+        finite(args.t_end, "--t-end", DataError, what="time")
     if tin is None:
         if args.t_end is None:
             raise DataError("give --t-end (or --inputs)")
@@ -213,7 +189,7 @@ def _cmd_simulate(args) -> int:
     from lagrange_gen.runtime.simulate import simulate
     from lagrange_gen.common.safe_write import check_target, model_files
 
-    params = _parse_params(args.params)
+    params = parse_params(args.params)
     protected = {"the --inputs file": args.inputs, **model_files(args.model)}
     if args.out:
         check_target(args.out, option="--out", protected=protected, what="the result CSV")
@@ -233,8 +209,7 @@ def _cmd_simulate(args) -> int:
             inputs = {n: tab.column(n)[:t.size] for n in system.inputs}
             t = tin[:t.size]
         else:  # resample the inputs on the output times (cubic, or as --intersample holds them)
-            from scipy.interpolate import CubicSpline
-
+            from lagrange_gen.definition.inputs import resample
             from lagrange_gen.runtime.simulate import run_modes
 
             modes = dict(zip(system.inputs, run_modes(system, args.intersample)))
@@ -242,12 +217,7 @@ def _cmd_simulate(args) -> int:
             for n in system.inputs:
                 with np.errstate(over="ignore", invalid="ignore"):
                     try:
-                        if modes[n] == "zoh":
-                            v = tab.column(n)[np.clip(np.searchsorted(tin, t, side="right") - 1, 0, tin.size - 1)]
-                        elif modes[n] == "foh":
-                            v = np.interp(t, tin, tab.column(n))
-                        else:
-                            v = CubicSpline(tin, tab.column(n))(t)
+                        v = resample(tin, tab.column(n), modes[n], t)
                     except ValueError as exc:
                         v, why = None, str(exc)
                     else:

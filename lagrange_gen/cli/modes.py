@@ -116,13 +116,13 @@ def _save(target: str, draw) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Print the modes (or the sweep); 0 on success."""
-    from lagrange_gen.cli.main import _parse_params
+    from lagrange_gen.cli.options import parse_params
     from lagrange_gen.analysis.modes import LinearPoint, mode_table
     from lagrange_gen.analysis.stability import STABILITY_RTOL, eigen_sweep, plot_sweep
 
     from lagrange_gen.common.safe_write import FIGURE_SUFFIXES, check_target, model_files
 
-    params = _parse_params(args.params)
+    params = parse_params(args.params)
     if args.plot:
         check_target(args.plot, option="--plot", protected=model_files(args.model), suffixes=FIGURE_SUFFIXES,
                      what="the figure")

@@ -26,6 +26,7 @@ from typing import Mapping
 import numpy as np
 
 from lagrange_gen.common.errors import DataError
+from lagrange_gen.common.numbers import finite, parse_finite
 
 __all__ = ["MAX_POINTS", "parse_number", "parse_count", "range_values", "parse_values", "unit_factor",
            "parse_axis"]
@@ -37,16 +38,9 @@ _NAME = r"[A-Za-z_][A-Za-z_0-9]*"
 
 
 def parse_number(text: str, option: str, what: str = "value") -> float:
-    """A finite float from ``text``; a :class:`DataError` naming ``option`` otherwise."""
-    s = str(text).strip()
-    try:
-        v = float(s)
-    except ValueError:
-        raise DataError(f"{option}: the {what} {s!r} is not a number") from None
-    if not math.isfinite(v):
-        raise DataError(f"{option}: the {what} {s!r} is not a finite number (a double holds at most "
-                        f"{sys.float_info.max:.4g})")
-    return v
+    """A finite float from ``text``; a :class:`DataError` naming ``option`` otherwise
+    (:func:`lagrange_gen.common.numbers.parse_finite`)."""
+    return parse_finite(text, option, DataError, what=what)
 
 
 def parse_count(value, option: str, low: int = 1, high: int = MAX_POINTS) -> int:
@@ -74,8 +68,7 @@ def range_values(lo: float, hi: float, step: float, option: str, spec: str = "",
     """``lo, lo + step, ...`` up to ``hi`` (included when on the step), checked as the module says."""
     what = f"{option} {spec!r}" if spec else option
     for v, n in ((lo, "LO"), (hi, "HI"), (step, "STEP")):
-        if not math.isfinite(v):
-            raise DataError(f"{what}: {n} is not a finite number")
+        finite(v, f"{what}: {n}", DataError)
     if not step > 0:
         raise DataError(f"{what}: STEP must be positive, got {step:g}")
     if hi < lo:

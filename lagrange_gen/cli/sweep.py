@@ -19,6 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from lagrange_gen.common.errors import DataError
+from lagrange_gen.common.numbers import positive
 
 __all__ = ["add_arguments", "main", "MetricRun", "parse_grid", "track_inputs", "STATISTICS"]
 
@@ -94,8 +95,7 @@ def track_inputs(system, t: np.ndarray, speed: float, seed, spectrum: str, sigma
                 raise DataError(f"track_layout[{name!r}]: wheel position {xi!r} is not a parameter of the model")
             xi = pv[xi]
         chans[name] = (str(rail), str(direction), float(xi))
-    if not (speed > 0 and math.isfinite(speed)):
-        raise DataError(f"--track needs a positive running speed, got {speed!r} m/s")
+    positive(speed, "--track: the running speed", DataError, what="speed in m/s")
     keys = sorted({(r, d) for r, d, _ in chans.values()})
     xis = [x for _, _, x in chans.values()] or [0.0]
     x_range = (speed * t[0] - max(xis) - 1.0, speed * t[-1] - min(xis) + 1.0)
@@ -232,10 +232,10 @@ def plot(df, axes: list[str], metrics: list[str], path: str) -> None:
 
 def _check_options(args, info: Mapping, grid: Mapping[str, list]) -> dict:
     """The checks of ``--params``, ``--speed-param``, ``--seeds`` and ``--inputs`` against the model (before the work)."""
-    from lagrange_gen.cli.main import _parse_params
+    from lagrange_gen.cli.options import parse_params
     from lagrange_gen.definition.units import same_dimension
 
-    fixed = _parse_params(args.params)
+    fixed = parse_params(args.params)
     unknown = [k for k in fixed if k not in info]
     if unknown:
         from lagrange_gen.common.csvio import close_match
@@ -256,8 +256,8 @@ def _check_options(args, info: Mapping, grid: Mapping[str, list]) -> dict:
         if not ok:
             raise DataError(f"--speed-param {sp_name}: {sp_name!r} is in {unit!r}, not a speed; name the parameter "
                             f"(or grid axis) that is the running speed in m/s")
-    if args.speed is not None and not (args.speed > 0 and math.isfinite(args.speed)):
-        raise DataError(f"--speed must be a positive running speed in m/s, got {args.speed}")
+    if args.speed is not None:
+        positive(args.speed, "--speed", DataError, what="running speed in m/s")
     return fixed
 
 
@@ -292,8 +292,10 @@ def main(args) -> int:
         raise DataError("sweep: give at least one --grid NAME=lo:hi:step")
     if not args.metric:
         raise DataError("sweep: give at least one --metric KIND:NAME (e.g. rms:acc)")
-    if not (args.t_end > 0 and math.isfinite(args.t_end)) or not (args.dt > 0 and args.dt < args.t_end):
-        raise DataError(f"--t-end ({args.t_end}) and --dt ({args.dt}) must be positive with --dt < --t-end")
+    positive(args.t_end, "--t-end", DataError, what="time")
+    positive(args.dt, "--dt", DataError, what="time step")
+    if not args.dt < args.t_end:
+        raise DataError(f"--dt ({args.dt:g} s) must be shorter than --t-end ({args.t_end:g} s)")
     if args.t_end / args.dt > 1e8:
         raise DataError(f"--t-end {args.t_end:g} s at --dt {args.dt:g} s is more than 1e8 samples per case")
     if args.workers is not None and not 1 <= args.workers <= 4096:

@@ -13,7 +13,7 @@ import numpy as np
 from lagrange_gen.common.errors import LagrangeGenError, SimulationError
 
 __all__ = ["input_samples", "INTERSAMPLE", "DEFAULT_INTERSAMPLE", "check_intersample", "intersample_modes",
-           "hold_coefficients", "piecewise_eval"]
+           "resample", "hold_coefficients", "piecewise_eval"]
 
 
 def input_samples(names: Sequence[str], t: np.ndarray, inputs: Mapping[str, Any] | None,
@@ -104,6 +104,47 @@ def intersample_modes(names: Sequence[str], declared: Mapping[str, str] | None =
         return modes
     mode = check_intersample(override)
     return {n: mode for n in names}
+
+
+def resample(t: np.ndarray, y: np.ndarray, mode: str, s: np.ndarray) -> np.ndarray:
+    """The input sampled as ``y`` on ``t`` (NaN: no sample there), reconstructed as ``mode``, at times ``s``.
+
+    The one input resampler: ``simulate --inputs`` on output times other than the file's and the
+    fit's multi-rate and delayed inputs (:class:`lagrange_gen.identify.sim.TrialInputs`) both call it.
+    From the input's own samples ``(t_i, y_i)`` (the finite ones): ``zoh`` the last sample at or
+    before ``s``, ``w(s) = y_k`` for ``t_k <= s < t_{k+1}``; ``foh`` straight lines between the
+    samples, ``w(s) = y_k + (y_{k+1} - y_k) (s - t_k) / (t_{k+1} - t_k)``; ``spline`` the
+    not-a-knot cubic spline through them (straight lines for two samples).  Before the first own
+    sample the input holds its first value, after the last one its last value.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        Sample times, strictly increasing.
+    y : ndarray (n,)
+        Samples; NaN where the input has no sample.
+    mode : {"zoh", "foh", "spline"}
+        The inter-sample behaviour (:data:`INTERSAMPLE`).
+    s : ndarray
+        Times to evaluate the reconstruction at.
+
+    Returns
+    -------
+    ndarray
+        The reconstruction at ``s`` (same shape).  Values too large to interpolate give
+        infinities: callers check the result (and scipy's ``ValueError`` for unusable times).
+    """
+    from scipy.interpolate import CubicSpline  # scipy only when a spline is asked for
+
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(y)
+    tt, yy = np.asarray(t, dtype=float)[ok], y[ok]
+    s = np.asarray(s, dtype=float)
+    if mode == "zoh":
+        return yy[np.clip(np.searchsorted(tt, s, side="right") - 1, 0, None)]
+    if mode == "foh" or tt.size < 3:
+        return np.interp(s, tt, yy)
+    return CubicSpline(tt, yy)(np.clip(s, tt[0], tt[-1]))
 
 
 def hold_coefficients(t: np.ndarray, y: np.ndarray, mode: str) -> np.ndarray:

@@ -19,7 +19,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from lagrange_gen.common.errors import ModelError
-from lagrange_gen.common.numbers import finite
+from lagrange_gen.common.numbers import finite, finite_array
 from lagrange_gen.definition.units import same_dimension, si_factor
 
 __all__ = ["parameter_vector", "ParameterRules", "rules_of", "law_requirements", "time_limit_exceeded", "si_bounds",
@@ -247,9 +247,7 @@ def parameter_vector(names: Sequence[str], defaults: Sequence[float] | np.ndarra
             p = np.concatenate([p, base[p.size:]])
         if p.size != len(names):
             raise ModelError(f"a parameter vector for {model!r} needs {len(names)} values, got {p.size}")
-        bad = [names[i] for i in np.flatnonzero(~np.isfinite(p))]
-        if bad:
-            raise ModelError(f"parameter(s) {', '.join(bad)} are not finite")
+        finite_array(p, "parameter vector", names=names)
         if rules is not None:
             rules.check(names, p, base, model)
         return p.copy()

@@ -29,29 +29,10 @@ from scipy.interpolate import CubicSpline
 from lagrange_gen.derivation.eom import EOM
 from lagrange_gen.common.errors import SimulationError
 from lagrange_gen.runtime.evaluators.numpy_eval import NumpyEvaluator
-from lagrange_gen.definition.inputs import hold_coefficients, piecewise_eval
+from lagrange_gen.definition.inputs import hold_coefficients, piecewise_eval, resample
 from lagrange_gen.runtime.linear import first_order_matrix, linear_matrices, static_equilibrium
 
 __all__ = ["Simulator", "TrialInputs"]
-
-
-def resample(t: np.ndarray, y: np.ndarray, mode: str, s: np.ndarray) -> np.ndarray:
-    """The input sampled as ``y`` on ``t`` (NaN: no sample there), reconstructed as ``mode``, at times ``s``.
-
-    From the input's own samples ``(t_i, y_i)`` (the finite ones): ``zoh`` the last sample at or
-    before ``s``, ``foh`` straight lines between the samples, ``spline`` the not-a-knot cubic spline
-    through them (straight lines for two samples).  Before the first own sample the input holds
-    its first value, after the last one its last value.
-    """
-    y = np.asarray(y, dtype=float)
-    ok = np.isfinite(y)
-    tt, yy = np.asarray(t, dtype=float)[ok], y[ok]
-    s = np.asarray(s, dtype=float)
-    if mode == "zoh":
-        return yy[np.clip(np.searchsorted(tt, s, side="right") - 1, 0, None)]
-    if mode == "foh" or tt.size < 3:
-        return np.interp(s, tt, yy)
-    return CubicSpline(tt, yy)(np.clip(s, tt[0], tt[-1]))
 
 
 #: a delayed input's shifted sample times closer than this fraction of the smallest sample interval to

@@ -58,6 +58,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from lagrange_gen.common.errors import LagrangeGenError
+from lagrange_gen.common.numbers import finite
 from lagrange_gen.sweeps.table import STATUS_ERROR, STATUS_OK, SweepError, _TAIL, _frame, _kind, _message, _need_writer, csv_text, load_table, save_table, to_xarray
 
 __all__ = ["sweep", "make_cases", "ModelPayload", "model_payload", "to_xarray", "save_table", "load_table", "csv_text",
@@ -87,9 +88,9 @@ def _check_values(name: str, values) -> list:
     vals = list(values.tolist() if isinstance(values, np.ndarray) else values)
     if not vals:
         raise SweepError(f"grid[{name!r}] is empty")
-    for v in vals:
-        if isinstance(v, (float, np.floating)) and not math.isfinite(v):
-            raise SweepError(f"grid[{name!r}] holds the non-finite value {v!r}")
+    for i, v in enumerate(vals):
+        if isinstance(v, (float, np.floating)):
+            finite(v, f"grid[{name!r}][{i}]", SweepError)
     if len(set(map(repr, vals))) != len(vals):
         raise SweepError(f"grid[{name!r}] holds a value more than once")
     return [v.item() if isinstance(v, np.generic) else v for v in vals]
