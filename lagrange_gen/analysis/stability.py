@@ -20,6 +20,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from lagrange_gen.common.errors import ModelError
+from lagrange_gen.common.safe_write import save_figure
 from lagrange_gen.analysis.modes import RIGID_TOL, LinearPoint, Mode, modes_of, rigid_threshold
 
 __all__ = ["EigenSweep", "eigen_sweep", "CriticalSpeed", "critical_speed",
@@ -403,8 +404,10 @@ def plot_sweep(sw: EigenSweep, path, critical: CriticalSpeed | None = None, fmax
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        save_figure(fig, path)  # the guard of every output file (lagrange_gen.common.safe_write)
+    finally:
+        plt.close(fig)
 
 
 def plot_ramp(ramp: RampDown, path, linear: float | None = None, scale: float = 1.0, unit: str = "m/s") -> None:
@@ -421,5 +424,7 @@ def plot_ramp(ramp: RampDown, path, linear: float | None = None, scale: float = 
     ax.invert_xaxis()
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        save_figure(fig, path)  # the guard of every output file (lagrange_gen.common.safe_write)
+    finally:
+        plt.close(fig)

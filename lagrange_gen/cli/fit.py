@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from lagrange_gen.common.errors import DataError, LagrangeGenError
 
@@ -59,7 +60,7 @@ def main(args: argparse.Namespace) -> int:
     """Run the fit; 0 when it ran (effect found or not), 1 with a message on bad input."""
     from lagrange_gen.definition.loader import load_model
     from lagrange_gen.common.outdir import check_report_dir
-    from lagrange_gen.identify.report import write_report
+    from lagrange_gen.identify.report import fit_inputs, write_report
     from lagrange_gen.identify.search import identify
 
     log = (lambda m: None) if getattr(args, "quiet", False) else (lambda m: print(f"fit: {m}", file=sys.stderr))
@@ -69,13 +70,16 @@ def main(args: argparse.Namespace) -> int:
         max_effects = getattr(args, "max_effects", 3)
         if max_effects < 0:
             raise DataError(f"--max-effects must be 0 or more, got {max_effects}")
+        protected = fit_inputs(args.model, list(args.data), getattr(args, "validate", None) or ())
         model = load_model(args.model)  # loaded once: it names the default folder and is the fit's model
+        for f in getattr(model, "local_sources", ()) or ():  # the modules it imported as it ran
+            protected.setdefault(f"the module {Path(f).name!r} that the model file imports", f)
         out = args.out or _default_out(model)
-        check_report_dir(out, replace=replace)  # refuse a bad --out before the fit runs, not after
+        check_report_dir(out, replace=replace, protected=protected)  # refuse a bad --out before the fit runs
         o = identify(args.model, list(args.data), free=free, backend=getattr(args, "backend", "auto"), model=model,
                      max_effects=max_effects, log=log, ignore_unknown=bool(getattr(args, "ignore_columns", False)),
                      intersample=getattr(args, "intersample", None), validate=getattr(args, "validate", None))
-        path = write_report(o, out, replace=replace)
+        path = write_report(o, out, replace=replace, protected=protected)
     except LagrangeGenError as exc:
         print(f"lagrange_gen fit: error: {exc}", file=sys.stderr)
         return 1

@@ -24,7 +24,6 @@ def main(args: argparse.Namespace) -> int:
 
     protected = model_files(args.model)
     if args.out is not None:  # before the derivation: a bad --out costs nothing
-        check_target(args.out, option="--out", protected=protected, what="the FMU")  # the model file named first
         check_target(args.out, option="--out", protected=protected, suffixes={".fmu": "fmu"}, what="the FMU")
     eom = derive(load_model(args.model))
     out = args.out if args.out is not None else str(Path.cwd() / f"{eom.name}.fmu")

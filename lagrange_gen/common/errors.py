@@ -29,3 +29,7 @@ class SimulationError(LagrangeGenError, RuntimeError):
 
 class DataError(LagrangeGenError, ValueError):
     """Measured data is unusable (unreadable, NaN, missing column, ...)."""
+
+
+class OutputPathError(LagrangeGenError, ValueError):
+    """An output path would overwrite or delete a file that lagrange_gen did not write."""

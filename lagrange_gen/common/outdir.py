@@ -7,8 +7,11 @@ holding only the files the marker lists, none of them changed since) and replaci
 for.  Replacing deletes only the files the marker lists.  Anything else is refused with
 :class:`OutputPathError` before any work is done.
 
-:func:`check_output_file` guards a single output file (``simulate --out``): it must not be one
-of the command's own input files, nor a folder.
+The files of a report go through the guard of every output file
+(:mod:`lagrange_gen.common.safe_write`): none may be, or replace or delete, a protected file (the
+model file, a module it imports, the command's input files, or a link to one of them), and the
+marker is written atomically with the user's umask.  Single output files (``simulate --out``,
+figures, tables, FMUs) use :func:`lagrange_gen.common.safe_write.check_target` directly.
 """
 from __future__ import annotations
 
@@ -19,21 +22,17 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Callable, Iterable
+from typing import Callable, Iterable, Mapping
 
-from lagrange_gen.common.errors import LagrangeGenError
+from lagrange_gen.common.errors import OutputPathError
+from lagrange_gen.common.safe_write import protected_by, write_atomic
 
-__all__ = ["MARKER", "OutputPathError", "ReportDir", "check_report_dir", "write_report_dir", "check_output_file",
-           "write_text_atomic"]
+__all__ = ["MARKER", "OutputPathError", "ReportDir", "check_report_dir", "write_report_dir"]
 
 #: name of the marker file of a report folder
 MARKER = ".lagrange_gen_report"
 _TMP = ".lagrange_gen_tmp."
 _SHOWN = 5
-
-
-class OutputPathError(LagrangeGenError, ValueError):
-    """An output path would overwrite or delete a file that lagrange_gen did not write."""
 
 
 @dataclass
@@ -115,7 +114,17 @@ def _writable(d: Path, out) -> None:
         raise OutputPathError(f"--out {os.fspath(out)!r}: the folder {str(d)!r} is not writable")
 
 
-def check_report_dir(out: str | os.PathLike, replace: bool = False, flag: str = "--force") -> ReportDir:
+def _refuse_protected(d: Path, out, names: Iterable[str], protected: Mapping[str, object] | None, doing: str) -> None:
+    """Refuse to ``doing`` (replace, delete) a file of the report folder that is a protected file."""
+    for f in names:
+        hit = protected_by(d / f, protected)
+        if hit is not None:
+            raise OutputPathError(f"--out {os.fspath(out)!r}: the report file {f!r} is {hit[0]} "
+                                  f"({os.fspath(hit[1])!r}); writing the report would {doing} it: give another folder")
+
+
+def check_report_dir(out: str | os.PathLike, replace: bool = False, flag: str = "--force",
+                     protected: Mapping[str, object] | None = None) -> ReportDir:
     """Check that the folder ``out`` may receive a report, without changing anything.
 
     Parameters
@@ -126,14 +135,22 @@ def check_report_dir(out: str | os.PathLike, replace: bool = False, flag: str = 
         Whether an earlier report there may be replaced.
     flag : str
         How the user asks for ``replace`` (named in the message).
+    protected : dict, optional
+        ``{what: path}`` of files that must survive (the model file, its imports, the records):
+        ``out`` may not be one, and an earlier report's files (replaced or deleted) may not be one.
 
     Raises
     ------
     OutputPathError
-        ``out`` is a file; or a folder that holds files other than an earlier report's; or an
-        earlier report that was changed since, or that ``replace`` does not allow to replace.
+        ``out`` is a file (a protected one named as such); or a folder that holds files other than
+        an earlier report's; or an earlier report that was changed since, that ``replace`` does not
+        allow to replace, or one of whose files is a protected file.
     """
     d = Path(os.path.abspath(os.fspath(out)))
+    hit = protected_by(d, protected)
+    if hit is not None:
+        raise OutputPathError(f"--out {os.fspath(out)!r} is {hit[0]} ({os.fspath(hit[1])!r}); writing the report "
+                              f"there would destroy it: give a new or empty folder")
     if not d.exists() and not d.is_symlink():
         base = next(a for a in d.parents if a.exists())
         if not base.is_dir():
@@ -164,6 +181,7 @@ def check_report_dir(out: str | os.PathLike, replace: bool = False, flag: str = 
         raise OutputPathError(
             f"--out {os.fspath(out)!r} holds an earlier report whose file(s) {_names(changed)} were changed "
             f"since lagrange_gen wrote them; lagrange_gen does not delete them: move them, or give another folder")
+    _refuse_protected(d, out, [f for f in listed if f in found], protected, "replace or delete")
     if not replace:
         raise OutputPathError(
             f"--out {os.fspath(out)!r} holds an earlier report (model {doc.get('model', '?')!r}); pass {flag} "
@@ -172,7 +190,7 @@ def check_report_dir(out: str | os.PathLike, replace: bool = False, flag: str = 
 
 
 def write_report_dir(out: str | os.PathLike, write: Callable[[Path], None], *, model: str, replace: bool = False,
-                     version: str = "", flag: str = "--force") -> Path:
+                     version: str = "", flag: str = "--force", protected: Mapping[str, object] | None = None) -> Path:
     """Write a report folder safely.
 
     ``write(tmp)`` writes the report's files into a temporary folder inside the target; they are then
@@ -193,13 +211,16 @@ def write_report_dir(out: str | os.PathLike, write: Callable[[Path], None], *, m
         The lagrange_gen version, recorded in the marker.
     flag : str
         How the user asks for ``replace``.
+    protected : dict, optional
+        ``{what: path}`` of files that must survive (see :func:`check_report_dir`); each new
+        report file is checked against them too before it is moved into place.
 
     Returns
     -------
     Path
         The report folder (absolute).
     """
-    rd = check_report_dir(out, replace=replace, flag=flag)
+    rd = check_report_dir(out, replace=replace, flag=flag, protected=protected)
     d = rd.path
     created = not rd.exists
     try:
@@ -212,6 +233,7 @@ def write_report_dir(out: str | os.PathLike, write: Callable[[Path], None], *, m
         new = {p.relative_to(tmp).as_posix(): _sha256(p) for p in sorted(tmp.rglob("*")) if p.is_file()}
         if MARKER in new:
             raise OutputPathError(f"a report file may not be named {MARKER}")
+        _refuse_protected(d, out, new, protected, "overwrite")
         # first list every file of ours that can be in the folder, so an interruption leaves a report
         # folder that the next run still recognises
         both = {f: sorted(set(rd.old_files.get(f, [])) | ({new[f]} if f in new else set())) for f in {*rd.old_files, *new}}
@@ -251,64 +273,5 @@ def _remove_empty_dirs(d: Path) -> None:
 
 def _write_marker(d: Path, files: dict, model: str, version: str) -> None:
     doc = {"written_by": "lagrange_gen fit", "version": version, "model": model, "files": files}
-    write_text_atomic(d / MARKER, json.dumps(doc, indent=2) + "\n")
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file beside it, so a failure leaves the old file."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.chmod(tmp, p.stat().st_mode & 0o7777 if p.exists() else 0o666 & ~_umask())
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def check_output_file(out: str | os.PathLike, protected: dict, option: str = "--out") -> Path:
-    """Check that the output file ``out`` is none of the ``protected`` files and not a folder.
-
-    Parameters
-    ----------
-    out : str or path-like
-        The output file.
-    protected : dict
-        ``{what: path}`` of the command's own input files (``{"--inputs": "in.csv", "the model file": "m.py"}``).
-    option : str
-        The option that names ``out``, for the message.
-
-    Returns
-    -------
-    Path
-        ``out``, absolute.
-
-    Raises
-    ------
-    OutputPathError
-        ``out`` is a folder, its folder does not exist, or it is one of the protected files.
-    """
-    p = Path(os.path.abspath(os.fspath(out)))
-    if p.is_dir():
-        raise OutputPathError(f"{option} {os.fspath(out)!r} is a folder; give a file name for the result CSV")
-    if not p.parent.is_dir():
-        raise OutputPathError(f"{option} {os.fspath(out)!r}: the folder {str(p.parent)!r} does not exist")
-    for what, q in protected.items():
-        if q is None:
-            continue
-        qp = Path(os.path.abspath(os.fspath(q)))
-        same = qp == p or p.resolve() == qp.resolve()
-        if not same and p.exists() and qp.exists():
-            same = os.path.samefile(p, qp)
-        if same:
-            raise OutputPathError(f"{option} {os.fspath(out)!r} is {what} ({os.fspath(q)!r}); writing the result "
-                                  f"there would destroy it: give another file name")
-    return p
+    text = json.dumps(doc, indent=2) + "\n"
+    write_atomic(d / MARKER, lambda tmp: tmp.write_text(text, encoding="utf-8", newline=""))

@@ -19,8 +19,11 @@ and through :func:`write_atomic` when it is written:
 * **A late failure** (disk full, the folder made read-only meanwhile): :func:`rescue` writes the
   result (CSV text) to a file in the temporary directory and the error names it.
 
-Issue 24 asks the FMU export to use the same guard: :func:`check_target` with
-``suffixes={".fmu": "fmu"}`` and :func:`write_atomic`.
+The FMU export (:func:`lagrange_gen.fmu.export.export_fmu`: ``suffixes={".fmu": "fmu"}``, the
+model file of the EOM protected) and the unit store use the same two calls; the report folder of
+``fit --out`` (:func:`lagrange_gen.common.outdir.write_report_dir`) keeps its own folder rule, and
+each file it replaces or deletes is checked with :func:`protected_by` against the same protected
+files.
 """
 from __future__ import annotations
 
@@ -31,9 +34,10 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from lagrange_gen.common.outdir import OutputPathError
+from lagrange_gen.common.errors import OutputPathError
 
-__all__ = ["OutputPathError", "check_target", "model_files", "write_atomic", "rescue", "file_mode",
+__all__ = ["OutputPathError", "check_target", "model_files", "protected_by", "write_atomic", "save_figure", "rescue",
+           "file_mode",
            "FIGURE_SUFFIXES", "TABLE_SUFFIXES", "missing_writer", "EXTRA", "check_all"]
 
 #: The extra that installs every optional writer: ``pip install 'lagrange_gen[sweep]'``.
@@ -64,10 +68,26 @@ def _importable(name: str) -> bool:
         return False
 
 
-def model_files(model: str | os.PathLike | None) -> dict[str, Path]:
-    """``{what: path}`` of the model file and the modules of its folder it imports (read statically)."""
+def model_files(model) -> dict[str, Path]:
+    """``{what: path}`` of the model file and the modules of its folder it imports.
+
+    ``model`` is the model file's path (its imports read statically,
+    :func:`~lagrange_gen.common.source_files.folder_imports`), or a model loaded from a file (a
+    :class:`~lagrange_gen.definition.model.Model`, or the EOM derived from one): its ``source``
+    and the modules it imported as it ran (``local_sources``).  A model built in Python, not
+    from a file, has none; None gives none.
+    """
     if model is None:
         return {}
+    if not isinstance(model, (str, os.PathLike)):
+        obj = getattr(model, "model", model)  # an EOM carries its Model
+        src = getattr(obj, "source", None)
+        if not src:
+            return {}
+        out = model_files(src)
+        for f in getattr(obj, "local_sources", ()) or ():
+            out.setdefault(f"the module {Path(f).name!r} that the model file imports", Path(f))
+        return out
     from lagrange_gen.common.source_files import folder_imports
 
     p = Path(model)
@@ -76,6 +96,14 @@ def model_files(model: str | os.PathLike | None) -> dict[str, Path]:
         for q in folder_imports(p):
             out[f"the module {q.name!r} that the model file imports"] = q
     return out
+
+
+def protected_by(p: Path, protected: Mapping[str, object] | None) -> tuple[str, object] | None:
+    """``(what, path)`` of the file of ``protected`` that ``p`` is (the same path, a link to it), else None."""
+    for what_p, q in (protected or {}).items():
+        if q is not None and _same(Path(os.path.abspath(os.fspath(p))), Path(os.fspath(q))):
+            return what_p, q
+    return None
 
 
 def _same(p: Path, q: Path) -> bool:
@@ -125,6 +153,10 @@ def check_target(out: str | os.PathLike, *, option: str = "--out", protected: Ma
     p = Path(os.path.abspath(given))
     if p.is_dir():
         raise OutputPathError(f"{option} {given!r} is a folder; give a file name for {what}")
+    hit = protected_by(p, protected)
+    if hit is not None:
+        raise OutputPathError(f"{option} {given!r} is {hit[0]} ({os.fspath(hit[1])!r}); writing {what} there would "
+                              f"destroy it: give another file name")
     if suffixes is not None:
         kind = suffixes.get(p.suffix.lower())
         if kind is None:
@@ -136,10 +168,6 @@ def check_target(out: str | os.PathLike, *, option: str = "--out", protected: Ma
             raise OutputPathError(
                 f"{option} {given!r}: writing {kind} needs the package {lack}, which is not installed: "
                 f"pip install 'lagrange_gen[{EXTRA}]' (or pip install {lack}), or write a .csv file")
-    for what_p, q in (protected or {}).items():
-        if q is not None and _same(p, Path(os.fspath(q))):
-            raise OutputPathError(f"{option} {given!r} is {what_p} ({os.fspath(q)!r}); writing {what} there would "
-                                  f"destroy it: give another file name")
     if not p.parent.is_dir():
         raise OutputPathError(f"{option} {given!r}: the folder {str(p.parent)!r} does not exist")
     if not os.access(p.parent, os.W_OK | os.X_OK):
@@ -193,6 +221,25 @@ def write_atomic(out: str | os.PathLike, write: Callable[[Path], None]) -> Path:
         t.unlink(missing_ok=True)
         raise
     return p
+
+
+def save_figure(fig, path: str | os.PathLike, *, option: str = "path", protected: Mapping[str, object] | None = None,
+                dpi: int = 110) -> Path:
+    """Save a matplotlib figure through the guard: :func:`check_target` (a figure extension), then
+    :func:`write_atomic`.
+
+    Returns
+    -------
+    Path
+        ``path``, absolute.
+
+    Raises
+    ------
+    OutputPathError
+        ``path`` is a folder, a protected file, has no figure extension, or cannot be written.
+    """
+    check_target(path, option=option, protected=protected, suffixes=FIGURE_SUFFIXES, what="the figure")
+    return write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi))
 
 
 def rescue(text: str, name: str) -> Path:

@@ -11,7 +11,6 @@ import functools
 import hashlib
 import json
 import math
-import os
 import warnings
 import re
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import sympy as sp
 
 from lagrange_gen.common.errors import ModelError
+from lagrange_gen.common.safe_write import write_atomic
 
 _NAME_RE = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 
@@ -147,9 +147,8 @@ def _keep(unit: str, record: dict) -> None:
         return
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(_stored(), sort_keys=True))
-        os.replace(tmp, path)
+        text = json.dumps(_stored(), sort_keys=True)
+        write_atomic(path, lambda tmp: tmp.write_text(text))  # the guard of every file written
     except OSError:
         pass
 

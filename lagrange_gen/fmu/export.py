@@ -168,14 +168,16 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
         The equations (:func:`lagrange_gen.derivation.derive`); implicit constraints and DryFriction contacts are
         refused (:func:`refuse_unmappable`); switching relations become FMI event indicators.
     path : str or path-like
-        The ``.fmu`` file to write (atomically; never a folder, nor a file in ``protected``).
+        The ``.fmu`` file to write (atomically; never a folder, nor a file in ``protected``, nor a
+        link to one).
     build_dir : path, optional
         The build folder whose ``fmu/`` keeps the archive by content hash (default: that of
         :func:`lagrange_gen.builder.build`).
     force : bool
         Regenerate and recompile even if the archive is cached.
     protected : dict, optional
-        ``{what: path}`` of files that must survive (the CLI passes the model file and its imports).
+        ``{what: path}`` of files that must survive; default: the model file ``eom`` was loaded
+        from and the modules it imported (:func:`lagrange_gen.common.safe_write.model_files`).
 
     Returns
     -------
@@ -194,12 +196,14 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     from lagrange_gen.builder.build import build_dir as _build_dir, fingerprint
     from lagrange_gen.codegen import content_key
     from lagrange_gen.derivation.eom import EOM
-    from lagrange_gen.common.safe_write import check_target, write_atomic
+    from lagrange_gen.common.safe_write import check_target, model_files, write_atomic
 
     if not isinstance(eom, EOM):
         raise BuildError(f"export_fmu() takes the EOM from lagrange_gen.derivation.derive, got {type(eom).__name__}")
-    out = check_target(path, option="path" if protected is None else "--out", protected=protected,
-                       suffixes={".fmu": "fmu"}, what="the FMU")
+    option = "path" if protected is None else "--out"
+    if protected is None:  # the model file the EOM was loaded from, and the modules it imported
+        protected = model_files(eom)
+    out = check_target(path, option=option, protected=protected, suffixes={".fmu": "fmu"}, what="the FMU")
     refuse_unmappable(eom)
     # names first (cheap, before generation): the state names are the layout's
     from lagrange_gen.codegen import StateLayout

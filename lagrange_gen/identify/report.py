@@ -313,7 +313,20 @@ def _markdown(o: Outcome, figs: list[str]) -> str:
     return "\n".join(L) + "\n"
 
 
-def write_report(o: Outcome, out_dir: str | os.PathLike, replace: bool = False) -> Path:
+def fit_inputs(model_path: str | None, records, validation=()) -> dict:
+    """``{what: path}`` of the files a fit reads: the model file, the modules it imports, the records."""
+    from lagrange_gen.common.safe_write import model_files
+
+    out: dict = dict(model_files(model_path))
+    for i, r in enumerate(records or ()):
+        out[f"the fit's record {i + 1}"] = r
+    for i, r in enumerate(validation or ()):
+        out[f"the fit's validation record {i + 1}"] = r
+    return out
+
+
+def write_report(o: Outcome, out_dir: str | os.PathLike, replace: bool = False,
+                 protected: dict | None = None) -> Path:
     """Write the report folder safely (see :mod:`lagrange_gen.common.outdir`).
 
     Parameters
@@ -325,6 +338,9 @@ def write_report(o: Outcome, out_dir: str | os.PathLike, replace: bool = False) 
         A folder holding anything else, or an existing file, is refused.
     replace : bool
         Replace an earlier report there (only the files its marker lists are deleted).
+    protected : dict, optional
+        ``{what: path}`` of files no report file may be or replace (default: the model file of
+        ``o``, the modules it imports, and its records).
 
     Returns
     -------
@@ -339,10 +355,14 @@ def write_report(o: Outcome, out_dir: str | os.PathLike, replace: bool = False) 
     from lagrange_gen._version import __version__
     from lagrange_gen.common.outdir import write_report_dir
 
+    if protected is None:
+        protected = fit_inputs(o.model_path or None, [str(x) for x in o.data_paths])
+
     def write(tmp: Path) -> None:
         (tmp / "report.json").write_text(json.dumps(report_dict(o), indent=2), encoding="utf-8")
         (tmp / "model_augmented.py").write_text(augmented_source(o), encoding="utf-8")
         figs = _figures(o, tmp)
         (tmp / "report.md").write_text(_markdown(o, figs), encoding="utf-8")
 
-    return write_report_dir(out_dir, write, model=o.model_name, replace=replace, version=__version__)
+    return write_report_dir(out_dir, write, model=o.model_name, replace=replace, version=__version__,
+                            protected=protected)

@@ -100,7 +100,7 @@ def test_fit_out_user_folder_and_file_are_refused(work, capsys):  # issue 9 item
     assert _fit(["one.py", "d.csv", "--out", "results", "--force"]) == 1  # --force does not help
     assert "old_plot.png" in capsys.readouterr().err
     assert _fit(["one.py", "d.csv", "--out", "d.csv"]) == 1
-    assert "is an existing file" in capsys.readouterr().err
+    assert "--out 'd.csv' is the fit's record 1 ('d.csv')" in capsys.readouterr().err
     assert _snapshot(work) == before
 
 
@@ -202,7 +202,7 @@ def test_simulate_out_is_not_an_input(tmp_path, capsys):  # issue 9 item 2
     (["--params", "k=1,m"], "'m' is not name=value"),
     (["--params", "k=1,=3"], "'=3' has no parameter name"),
     (["--params", "k=1,k=2"], "'k' is given more than once"),
-    (["--params", "k=abc"], r"the value of 'k' \('abc'\) is not a number"),
+    (["--params", "k=abc"], r"--params: the value of k 'abc' is not a number"),
     (["--params", "k=nan"], "not a finite number"),
 ])
 def test_simulate_bad_option_values(tmp_path, capsys, args, msg):  # issue 9 item 19
