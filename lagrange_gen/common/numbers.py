@@ -129,7 +129,7 @@ def finite_array(values: Any, where: str, error: type[Exception] = ModelError,
         i = int(bad[0])
         at = np.unravel_index(i, arr.shape) if arr.ndim > 1 else (i,)
         idx = ", ".join(map(str, at)) if arr.ndim else ""
-        raise error(f"{where} must be finite; {where}[{idx}] = {arr.reshape(-1)[i]!r}" if arr.ndim
+        raise error(f"{where} must be finite; {where}[{idx}] = {float(arr.reshape(-1)[i])!r}" if arr.ndim
                     else f"{where} must be finite, got {float(arr)!r}")
     return arr
 

@@ -40,8 +40,8 @@ from lagrange_gen.common.numbers import check_finite_expr, finite
 from lagrange_gen.common.registry import Registry
 from lagrange_gen.definition.units import dimension as _unit_dimension, si_factor
 
-__all__ = ["ForceLaw", "LAWS", "COMPONENTS", "register", "available", "get", "quantity", "table_factor", "number", "numbers",
-           "Component", "register_component", "available_components", "get_component"]
+__all__ = ["ForceLaw", "LAWS", "COMPONENTS", "register", "available", "get", "quantity", "table_factor", "number",
+           "numbers", "Component", "register_component", "available_components", "get_component"]
 
 _POSITIVE: ContextVar[list | None] = ContextVar("lagrange_gen_positive_quantities", default=None)
 """While a law is constructed: the symbolic quantities it asked to be > 0 (``(where, expr)``)."""
