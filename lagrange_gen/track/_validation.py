@@ -7,7 +7,7 @@ from typing import Sequence, Tuple, Union
 import numpy as np
 
 from lagrange_gen.common.errors import LagrangeGenError
-from lagrange_gen.common.numbers import finite
+from lagrange_gen.common.numbers import finite, finite_array
 
 __all__ = ["TrackError"]
 
@@ -56,10 +56,7 @@ def _as_1d(name: str, value, *, min_len: int = 1) -> np.ndarray:
         raise TrackError(f"{name} must be 1-D, got an array of shape {arr.shape}")
     if arr.size < min_len:
         raise TrackError(f"{name} must have at least {min_len} element(s), got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        bad = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise TrackError(f"{name} must be finite; {name}[{bad}] = {arr[bad]!r}")
-    return arr
+    return finite_array(arr, name, TrackError)
 
 
 def _check_time(t) -> np.ndarray:
