@@ -39,6 +39,7 @@ def test_there_is_one_resampler():
     assert "CubicSpline" not in src and "np.interp" not in src and "searchsorted" not in src
 
 
+@pytest.mark.slow  # builds the mass-spring-damper (cached with tests/runtime/test_intersample_inputs.py)
 @pytest.mark.parametrize("mode", ["zoh", "foh", "spline"])
 def test_simulate_inputs_on_other_times_equal_the_api_run_on_the_shared_resampler(msd, tmp_path, mode):
     d, sys_ = msd
