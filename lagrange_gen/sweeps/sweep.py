@@ -674,9 +674,8 @@ def _check_out(outp: Path, model_or_path) -> None:
 
     kind = _kind(outp)
     _need_writer(outp, kind)
-    model = model_or_path if isinstance(model_or_path, (str, os.PathLike)) else None
-    try:
-        check_target(outp, option="out=", protected=model_files(model), what="the sweep table")
+    try:  # a path, or a Model / EOM loaded from a file (model_files reads its source)
+        check_target(outp, option="out=", protected=model_files(model_or_path), what="the sweep table")
     except OutputPathError as exc:
         raise SweepError(str(exc)) from None
 

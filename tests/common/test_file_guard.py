@@ -132,3 +132,15 @@ def test_figures_go_through_the_guard(work):
     assert save_figure(fig, work / "ok.png") == work / "ok.png" and (work / "ok.png").read_bytes()[:4] == b"\x89PNG"
     plt.close(fig)
     assert _intact(work) == before
+
+
+def test_sweep_out_protects_the_file_of_a_loaded_model(work):
+    from lagrange_gen.sweeps.sweep import _check_out
+    from lagrange_gen.sweeps.table import SweepError
+
+    (work / "table.csv").symlink_to(work / "one.py")
+    before = _intact(work)
+    with pytest.raises(SweepError, match="out= '.*table.csv' is the model file"):
+        _check_out(work / "table.csv", load_model(work / "one.py"))  # a Model, not a path
+    _check_out(work / "fresh.csv", lg.Model("in_python"))  # a model built in Python protects nothing
+    assert _intact(work) == before
