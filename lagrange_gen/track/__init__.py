@@ -37,7 +37,7 @@ a PDF and its formulas are garbled) and all assumptions are documented in
 :mod:`.vehicle` (layer 3); this package re-exports their public API.
 
 A fourth layer models the flexible track itself (vehicle–track interaction,
-``docs/vehicle_track.md``): modal rails (:mod:`.rail`), discrete sleeper supports
+``docs/vehicle_track.md``): modal rails (:mod:`.rail`), a finite-element rail (:mod:`.fe_rail`), discrete sleeper supports
 (:mod:`.supports`), moving Hertz contacts (:mod:`.contact`) and wheel/rail defects as contact
 inputs (:mod:`.defects`).  These build :class:`lagrange_gen.Model` parts and import sympy.
 
@@ -52,6 +52,7 @@ from lagrange_gen.track.profiles import GridProfile, HarmonicProfile, JointDipPr
 from lagrange_gen.track.spectra import FRA_PARAMETERS, GERMAN_PARAMETERS, FRAPSD, CallablePSD, GermanPSD, PaperPSD, ScaledPSD, TrackPSD, fra_psd, frequency_band, german_psd, paper_psd, track_psd, wavelength_band
 from lagrange_gen.track.synthesis import random_irregularity, random_profile
 from lagrange_gen.track.rail import GRAVITY, EulerBernoulliRail, ModalRail, TimoshenkoRail
+from lagrange_gen.track.fe_rail import FiniteElementRail
 from lagrange_gen.track.supports import DiscreteSupports, uniform_positions
 from lagrange_gen.track.contact import MovingContact, OneSidedLinear, linearised_hertz_stiffness
 from lagrange_gen.track.defects import axle_delays, bump, dipped_joint, flat_depth, wheel_flat
@@ -98,6 +99,7 @@ __all__ = [
     "ModalRail",
     "EulerBernoulliRail",
     "TimoshenkoRail",
+    "FiniteElementRail",
     "GRAVITY",
     "DiscreteSupports",
     "uniform_positions",

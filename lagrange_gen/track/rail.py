@@ -182,6 +182,10 @@ class ModalRail:
             self.check_point(xv)
         return np.sin(np.outer(xs, self.wavenumbers()))
 
+    def support_allowed(self, x: float) -> bool:
+        """Whether a discrete support may sit at ``x``: strictly inside (the ends are nodes of every mode)."""
+        return 0.0 < x < self.length
+
     def _require(self) -> None:
         if not self.coordinates:
             raise TrackError(f"rail {self.prefix!r} is not in a model yet: call rail.add_to(model) first")

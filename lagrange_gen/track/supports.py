@@ -238,11 +238,11 @@ class DiscreteSupports:
         if self.rail is not None:
             raise TrackError(f"supports {self.prefix!r} are already in a model")
         if not isinstance(rail, ModalRail) or not rail.coordinates:
-            raise TrackError("supports.add_to(model, rail): rail must be a modal rail already added to the model (rail.add_to(model))")
+            raise TrackError("supports.add_to(model, rail): rail must be a modal or finite-element rail already added to the model (rail.add_to(model))")
         for j, x in enumerate(self.positions):
-            if not 0.0 < x < rail.length:
+            if not rail.support_allowed(float(x)):
                 raise TrackError(f"support {j} at x = {x:g} m lies outside rail {rail.prefix!r} (0 < x < L = {rail.length:g} m; "
-                                 f"a support at an end would act on a node of every mode)")
+                                 f"a support at a pinned or clamped end would act on a fixed node)")
         p, t, n = self.prefix, model.t, self.positions.size
         kp = _param(model, f"{p}_kp", self.k_pad, "rail-pad stiffness (N/m)")
         cp = _param(model, f"{p}_cp", self.c_pad, "rail-pad damping (N s/m)")
