@@ -110,12 +110,14 @@ def dominant_period(t: np.ndarray, f: np.ndarray, f_min: float = 30.0) -> float:
 
 
 def flat_run(n_sleepers: int = 40, speed: float = 20.0, t_end: float = 0.15, fs: float = 50_000.0,
-             params: dict | None = None) -> dict:
+             params: dict | None = None, rail: str = "modal") -> dict:
     """The wheel-flat run (see the module docstring); returns the figures and the force history.
 
-    ``params`` overrides model parameters (e.g. ``{"Mw": 200.0}`` or the track's ``s_kp``, ``s_kb``).
+    ``params`` overrides model parameters (e.g. ``{"Mw": 200.0}`` or the track's ``s_kp``, ``s_kb``);
+    ``rail="fe"``: the finite-element rail (44 nodes for 40 sleepers, the same node spacing otherwise).
     """
-    model, system = system_for(n_sleepers=n_sleepers)
+    extra = {} if rail == "modal" else {"rail": rail, "n_nodes": VT.fe_nodes(n_sleepers)}
+    model, system = system_for(n_sleepers=n_sleepers, **extra)
     params = dict(params or {})
     t = np.arange(0.0, t_end + 0.5 / fs, 1.0 / fs)
     for c in model.contacts:

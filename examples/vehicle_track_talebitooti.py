@@ -49,7 +49,7 @@ import sympy as sp
 
 from lagrange_gen import Model
 from lagrange_gen.components import Hertz
-from lagrange_gen.track import DiscreteSupports, EulerBernoulliRail, MovingContact, OneSidedLinear
+from lagrange_gen.track import DiscreteSupports, EulerBernoulliRail, FiniteElementRail, MovingContact, OneSidedLinear
 
 G_ACC = 9.81
 # ---- assumed data (plain floats, SI)
@@ -80,6 +80,11 @@ def rail_length(n_sleepers: int) -> float:
     return (n_sleepers + 1) * TRACK["a"]
 
 
+def fe_nodes(n_sleepers: int) -> int:
+    """Nodes of the finite-element rail: the paper's 44 for 40 sleepers, the same spacing (24.6/43 m) otherwise."""
+    return int(round((n_sleepers + 1) * 43 / 41)) + 1
+
+
 def vehicle_start(n_sleepers: int, x_centre: float | None = None) -> float:
     """Body-centre position at t = 0 (default: 1.5 m behind mid-rail)."""
     return rail_length(n_sleepers) / 2 - 1.5 if x_centre is None else x_centre
@@ -87,7 +92,8 @@ def vehicle_start(n_sleepers: int, x_centre: float | None = None) -> float:
 
 def build_model(n_sleepers: int = 40, n_modes: int | None = None, contact: str = "hertz",
                 active: bool = False, x_centre: float | None = None, moving: bool = True,
-                name: str | None = None) -> Model:
+                name: str | None = None, rail: str = "modal", n_nodes: int = 44,
+                per_actuator: bool = False) -> Model:
     """The vehicle-track model (coordinates positive down).
 
     Parameters
@@ -95,7 +101,7 @@ def build_model(n_sleepers: int = 40, n_modes: int | None = None, contact: str =
     n_sleepers : int
         Number N of sleeper supports (rail length (N + 1) a).
     n_modes : int, optional
-        Rail modes (default N).
+        Rail modes (default N; ``rail="modal"`` only).
     contact : {"hertz", "linear", "bilateral"}
         One-sided Hertz ``C_H max(0, d)^(3/2)``, Zhai's linearised spring ``k_H max(0, d)``, or
         the same spring bilateral ``k_H d`` (never separates; LTI at ``V = 0``).
@@ -107,6 +113,15 @@ def build_model(n_sleepers: int = 40, n_modes: int | None = None, contact: str =
         True: contacts at ``x0 + V t``.  False: the moving-irregularity model, the contacts
         stay at ``x0`` on the rail while the irregularity inputs pass at the vehicle speed
         (no sleeper-passing excitation; any run length; LTI with the bilateral contact).
+    rail : {"modal", "fe"}
+        The simply supported modal Euler-Bernoulli rail (``n_modes`` sine modes), or the paper's
+        finite-element rail: ``n_nodes`` equally spaced nodes (Hermite cubic elements, pinned
+        ends, the sleepers interpolated on the elements they fall on).
+    n_nodes : int
+        Nodes of the finite-element rail (default 44, the paper's NJ).
+    per_actuator : bool
+        With ``active``: separate gains ``Kp1, Ki1, Kd1`` and ``Kp2, Ki2, Kd2`` for the two
+        actuators (the paper tunes each by its own GA); default one shared set ``Kp, Ki, Kd``.
 
     Returns
     -------
@@ -115,8 +130,12 @@ def build_model(n_sleepers: int = 40, n_modes: int | None = None, contact: str =
     """
     if contact not in ("hertz", "linear", "bilateral"):
         raise ValueError(f"contact must be 'hertz', 'linear' or 'bilateral', got {contact!r}")
+    if rail not in ("modal", "fe"):
+        raise ValueError(f"rail must be 'modal' or 'fe', got {rail!r}")
     n_modes = n_sleepers if n_modes is None else int(n_modes)
-    tag = f"{n_sleepers}s{n_modes}m_{contact}{'_pid' if active else ''}{'' if moving else '_fixed'}"
+    track = f"{n_modes}m" if rail == "modal" else f"{n_nodes}n"
+    pid = ("_pid2" if per_actuator else "_pid") if active else ""
+    tag = f"{n_sleepers}s{track}_{contact}{pid}{'' if moving else '_fixed'}"
     model = Model(name or f"vt_talebitooti_{tag}")
     t = model.t
     v, tr = VEHICLE, TRACK
@@ -128,7 +147,10 @@ def build_model(n_sleepers: int = 40, n_modes: int | None = None, contact: str =
     g = model.parameter("g", G_ACC, unit="m/s**2")
     V = model.parameter("V", 20.0, unit="m/s")                       # vehicle speed
     L = rail_length(n_sleepers)
-    rail = EulerBernoulliRail(L, n_modes, EI=tr["EI"], mass=tr["mr"], gravity=True).add_to(model)
+    if rail == "modal":
+        rail = EulerBernoulliRail(L, n_modes, EI=tr["EI"], mass=tr["mr"], gravity=True).add_to(model)
+    else:
+        rail = FiniteElementRail(L, n_nodes - 1, EI=tr["EI"], mass=tr["mr"], gravity=True).add_to(model)
     sup = DiscreteSupports([j * tr["a"] for j in range(1, n_sleepers + 1)], k_pad=tr["kp"], c_pad=tr["cp"],
                            sleeper_mass=tr["ms"], k_ballast=tr["kb"], c_ballast=tr["cb"], gravity=True)
     sup.add_to(model, rail)
@@ -159,7 +181,7 @@ def build_model(n_sleepers: int = 40, n_modes: int | None = None, contact: str =
         c = MovingContact(f"c{i + 1}", rail, wheel=Zw[i], x0=xc0 + WHEEL_X[i], speed=V if moving else sp.S.Zero, law=law, irregularity=r[i])
         contacts.append(c.add_to(model))
     if active:
-        _add_pid(model, Zc, thc, Zb1, Zb2, l1)
+        _add_pid(model, Zc, thc, Zb1, Zb2, l1, per_actuator)
     model.output("acc_body", Zc.diff(t, 2))
     model.output("acc_body_pitch", thc.diff(t, 2))
     model.output("acc_bogie1", Zb1.diff(t, 2))
@@ -167,7 +189,7 @@ def build_model(n_sleepers: int = 40, n_modes: int | None = None, contact: str =
     return model
 
 
-def _add_pid(model: Model, Zc, thc, Zb1, Zb2, l1) -> None:
+def _add_pid(model: Model, Zc, thc, Zb1, Zb2, l1, per_actuator: bool = False) -> None:
     """Two PID actuators across the secondary suspensions, with their integral states as half DOF.
 
     Error of actuator j: the downward displacement of the body point above bogie j from its
@@ -175,10 +197,15 @@ def _add_pid(model: Model, Zc, thc, Zb1, Zb2, l1) -> None:
     ``u_j = Kp e_j + Ki s_j + Kd e_j'`` with ``s_j' = e_j``.  The integral ``s_j`` is a massless
     coordinate with the damper ``tau_s s_j'`` and the load ``pid_on tau_s e_j`` along it, so its
     equation is the first-order ``tau_s (s_j' - pid_on e_j) = 0``: a half DOF (``eom.half_dof``).
-    ``pid_on = 0`` (for the static equilibrium only) freezes the integrators.
+    ``pid_on = 0`` (for the static equilibrium only) freezes the integrators.  ``per_actuator``:
+    gains ``Kp<j>, Ki<j>, Kd<j>`` of their own for actuator ``j``.
     """
     t = model.t
-    Kp, Ki, Kd = model.parameters(Kp=(0.0, "N/m"), Ki=(0.0, "N/(m*s)"), Kd=(0.0, "N*s/m"))
+    if per_actuator:
+        gains = [model.parameters(**{f"Kp{j}": (0.0, "N/m"), f"Ki{j}": (0.0, "N/(m*s)"), f"Kd{j}": (0.0, "N*s/m")})
+                 for j in (1, 2)]
+    else:
+        gains = [model.parameters(Kp=(0.0, "N/m"), Ki=(0.0, "N/(m*s)"), Kd=(0.0, "N*s/m"))] * 2
     tau = model.parameter("tau_s", 1.0, unit="N*s/m")     # scale of the integrator equation (any > 0)
     # pid_on = 0 freezes the integrators (s' = 0): the static equilibrium of the passive vehicle
     # is then found with s = 0, and zref set from it (at rest s' = e would pin the body at zref)
@@ -190,6 +217,7 @@ def _add_pid(model: Model, Zc, thc, Zb1, Zb2, l1) -> None:
         e = zbody - zref[j]
         model.element(f"int{j + 1}", deflection=s[j], damping=tau)
         model.load(f"int_in{j + 1}", along=s[j], force=on * tau * e)
+        Kp, Ki, Kd = gains[j]
         u = Kp * e + Ki * s[j] + Kd * e.diff(t)
         model.load(f"act{j + 1}", along=zb - zbody, force=u)      # up on the body, down on the bogie
         model.output(f"u{j + 1}", u)

@@ -18,6 +18,10 @@ penetration rate with the partial time derivative
 ``delta' = z_w' - sum_k [q_k' sin(k pi x_c/L) + q_k (k pi V/L) cos(k pi x_c/L)] - r'``, used by
 rate-dependent laws and contact damping.
 
+On a :class:`.FiniteElementRail` the contact is one element ``<name>_e<k>`` per rail element
+``k``, each acting only while the wheel is on that element (:meth:`.FiniteElementRail.element_pieces`);
+``F_<name>`` is their sum.
+
 Outputs declared by :meth:`MovingContact.add_to` (``name`` is the contact's name):
 ``F_<name>`` (contact force, N), ``w_<name>`` (rail deflection under the wheel, m, positive
 down), ``delta_<name>`` (penetration, m) and ``x_<name>`` (contact position, m).
@@ -175,8 +179,19 @@ class MovingContact:
                                       f"contact {n!r} leaves rail {self.rail.prefix!r} (x0 = {self.x0:g} m, "
                                       f"L = {self.rail.length:g} m, V = {speed})"))
         try:
-            model.element(n, deflection=delta, force=self.law)
-            model.output(f"F_{n}", model.force_of(n))
+            pieces = getattr(self.rail, "element_pieces", None)
+            if pieces is None or not x_c.free_symbols:   # a modal rail, or a contact that stays put
+                model.element(n, deflection=delta, force=self.law)
+                force = model.force_of(n)
+            else:   # a finite-element rail: one contact per element ahead of x0, acting while the wheel is on it
+                r = self.irregularity if self.irregularity is not None else sp.S.Zero
+                forces = []
+                for e, on, w_e in pieces(x_c, start=self.x0):
+                    model.element(f"{n}_e{e}", deflection=self.wheel - w_e - r,
+                                  force=lambda d, v, on=on: sp.Piecewise((self.law(d, v), on), (sp.S.Zero, True)))
+                    forces.append(model.force_of(f"{n}_e{e}"))
+                force = sp.Add(*forces)
+            model.output(f"F_{n}", force)
             model.output(f"w_{n}", w)
             model.output(f"delta_{n}", delta)
             model.output(f"x_{n}", x_c)

@@ -49,10 +49,13 @@ Supports (:class:`.DiscreteSupports`) and moving wheels (:class:`.MovingContact`
 through its interpolation: a fixed point ``x_j`` gives the constant row ``N(x_j)`` (a support at a
 node couples that node's deflection alone; anywhere else, the four values of its element).  A
 moving point ``x_c(t) = x0 + V t`` gives, for every coordinate, a ``Piecewise`` over the two
-elements that coordinate belongs to, the branch chosen by ``x_c(t) < x_i``.  The derivation
-turns each such condition into a located event (:mod:`lagrange_gen.derivation.nonsmooth`): the
-integrators stop at the instant a wheel passes a node and continue on the next element, so the
-element switch is located, not sampled.  Usage::
+elements that coordinate belongs to, the branch chosen by ``x_c(t) < x_i`` (:meth:`shape`, used
+by loads and outputs).  A moving contact instead gets one contact element per rail element
+(:meth:`element_pieces`): element ``e``'s force is ``law(delta_e)`` while ``x_e <= x_c < x_{e+1}``
+and zero otherwise, with ``delta_e`` the penetration on that element's polynomial interpolation.
+The derivation turns each condition ``x_c(t) - x_i`` into a located event
+(:mod:`lagrange_gen.derivation.nonsmooth`): the integrators stop at the instant a wheel passes a
+node and continue on the next element, so the element switch is located, not sampled.  Usage::
 
     from lagrange_gen.track import DiscreteSupports, FiniteElementRail, MovingContact
     rail = FiniteElementRail(length=24.6, n_elements=43, EI=6.625e6, mass=60.64).add_to(model)
@@ -289,6 +292,34 @@ class FiniteElementRail(ModalRail):
                 pieces.append((_cubic(N[a], xis[e]), below[node + 1]))
             pieces.append((sp.S.Zero, True))
             out[c] = sp.Piecewise(*pieces)
+        return out
+
+    def element_pieces(self, x: sp.Expr, start: float = 0.0) -> list[tuple]:
+        """For a moving point ``x``: ``[(e, on_e, w_e), ...]``, one per element ``e`` it can reach from ``start``.
+
+        ``on_e`` is the condition ``x_e <= x < x_{e+1}`` (``x <= L`` on the last element) and
+        ``w_e`` the element's interpolation ``sum_a N_a(xi_e) d_a`` (a polynomial in ``x``, no
+        ``Piecewise``).  :class:`.MovingContact` gives each element a contact of its own, acting
+        only while ``on_e`` holds, so that a one-sided law ``max(0, delta)`` never wraps a
+        ``Piecewise`` of the whole rail (whose folding grows exponentially with the elements).
+        A point moving towards ``+x`` from ``start`` never reaches the elements behind it: they
+        are left out (the first element kept has no lower bound).
+        """
+        self._require()
+        le, ne = self.element_length, self.n_elements
+        N, _ = _local_shapes(le, self.shear_parameter())
+        nodes = self.node_positions()
+        first = self._locate(self.check_point(start, "moving point start"))[0]
+        out = []
+        for e in range(first, ne):
+            xi = sp.Float(1.0 / le) * (x - sp.Float(nodes[e]))
+            terms = []
+            for a, k in enumerate(range(2 * e, 2 * e + 4)):
+                if self._dof[k] >= 0:
+                    terms.append(_cubic(N[a], xi) * self.coordinates[self._dof[k]])
+            upper = x <= sp.Float(self.length) if e == ne - 1 else x < sp.Float(nodes[e + 1])
+            cond = upper if e == first else sp.And(x >= sp.Float(nodes[e]), upper)
+            out.append((e, cond, sp.Add(*terms)))
         return out
 
     def deflection(self, x) -> sp.Expr:
