@@ -20,10 +20,13 @@ and are interpolated on their elements).
   Hertz: linear time-invariant, ``scipy.signal.lsim``).
 * ``ga``: the two PID actuators with gains of their own (``per_actuator=True``), tuned by a
   genetic algorithm with the paper's Table 1 settings: 3 variables per actuator, population 20,
-  100 generations, crossover fraction 0.8 for u1 and 0.4 for u2; each generation's population
-  is evaluated by ``lg.sweep`` on a local Dask cluster.  Cost: RMS car-body acceleration over
-  1-4 s of the 12 m harmonic irregularity at 10 m/s, relative to the passive vehicle.  Then the
-  reduction at every speed under the harmonic and the random input.
+  100 generations, crossover fraction 0.8 for u1 and 0.4 for u2.  Cost: RMS car-body
+  acceleration under the 12 m harmonic irregularity at 10 m/s, relative to the passive vehicle:
+  by default its steady state (``--evaluator steady``, a complex solve per individual, the gains
+  entering the linear model linearly), or the 4 s time-domain run over 1-4 s with each
+  generation's population spread by ``lg.sweep`` on a local Dask cluster (``--evaluator sweep``;
+  about 3 s per evaluation on the shared machine).  Then the time-domain reduction at every speed
+  under the harmonic and the random input.
 
 ASSUMED (the paper's GA description is garbled; the reading): the two actuators are tuned one
 after the other, u1 first with u2 passive (crossover 0.8), then u2 with u1 at its tuned gains
@@ -142,6 +145,58 @@ class LTIRun:
         return {"cost": a / self.passive if math.isfinite(a) else 10.0}
 
 
+class SteadyHarmonicCost:
+    """The GA's fast cost: the steady-state RMS car-body acceleration under the harmonic input, relative to passive.
+
+    Once faded in, ``harmonic_inputs`` is the single frequency ``omega = 2 pi V / lambda`` with
+    the phasor ``a exp(2 pi i x_i / lambda)`` under wheel ``i``; the steady response is
+    ``x = (i omega I - A)^-1 sum_i (B0_i + i omega B1_i) u_i`` and the acceleration
+    ``A_v x + B_v u``.  The gains enter the equations linearly, so ``A(g) = A_0 + sum_k g_k (A_k - A_0)``
+    with ``A_k`` the matrix at unit gain ``k``: ``state_space`` runs once per gain, then one
+    evaluation is a complex linear solve.
+    """
+
+    def __init__(self, system, run: LTIRun, speed: float, gain_names: list,
+                 wavelength: float = RUN.COSINE_DIP["wavelength"], amplitude: float = 0.5 * RUN.COSINE_DIP["depth"]) -> None:
+        from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
+        from lagrange_gen.runtime.linear import state_space
+
+        ev = CompiledEvaluator(system)
+        base = dict(run.base, **{g: 0.0 for g in gain_names})
+        ss0 = state_space(ev, system.param_vector(base), x=run.xe)
+        self.A0 = ss0["A"]
+        self.dA = {}
+        for g in gain_names:
+            Ag = state_space(ev, system.param_vector(dict(base, **{g: 1.0})), x=run.xe)["A"]
+            self.dA[g] = Ag - self.A0
+        self.omega = 2 * math.pi * speed / wavelength
+        ins = list(system.inputs)
+        u = np.array([amplitude * np.exp(2j * math.pi * VT.WHEEL_X[i] / wavelength) for i in range(4)])
+        cols = [ins.index(f"r{i + 1}") for i in range(4)]
+        self.b = (ss0["B0"][:, cols] + 1j * self.omega * ss0["B1"][:, cols]) @ u
+        self.iv = system.n + ev.full_index.index(run.names.index("Z_c"))
+        self.passive = 1.0
+        self.passive = self.rms({})
+        self.evaluations = 0
+
+    def rms(self, gains: dict) -> float:
+        """Steady RMS car-body acceleration (m/s^2) with the gains ``gains`` (the others zero)."""
+        A = self.A0 + sum(v * self.dA[k] for k, v in gains.items())
+        x = np.linalg.solve(1j * self.omega * np.eye(A.shape[0]) - A, self.b)
+        acc = A[self.iv] @ x + self.b[self.iv]
+        return float(abs(acc) / math.sqrt(2.0))
+
+    def stable(self, gains: dict) -> bool:
+        A = self.A0 + sum(v * self.dA[k] for k, v in gains.items())
+        return bool(np.linalg.eigvals(A).real.max() < 1e-9)
+
+    def __call__(self, gains: dict) -> float:
+        self.evaluations += 1
+        if not self.stable(gains):
+            return 10.0
+        return self.rms(gains) / self.passive
+
+
 # --------------------------------------------------------------------------- genetic algorithm
 def genetic_algorithm(evaluate, bounds, population: int = 20, generations: int = 100, crossover: float = 0.8,
                       elite: int = 1, seed: int = 0) -> dict:
@@ -187,22 +242,37 @@ def genetic_algorithm(evaluate, bounds, population: int = 20, generations: int =
 
 
 def tune_per_actuator(args) -> dict:
-    """Both actuators' gains by the GA (module docstring), evaluated by ``lg.sweep`` on Dask."""
-    from distributed import Client, LocalCluster
+    """Both actuators' gains by the GA (module docstring).
 
+    ``args.evaluator``: ``"steady"`` (:class:`SteadyHarmonicCost`, in this process: the full
+    budget in seconds) or ``"sweep"`` (the 4 s time-domain run of :class:`LTIRun` for each
+    individual, every generation's population spread by ``lg.sweep`` over a local Dask cluster of
+    ``args.workers`` processes: about 3 s per evaluation on the shared 2-core machine, so only a
+    reduced budget fits).
+    """
     kw = dict(n_sleepers=40, rail="fe", contact="bilateral", active=True, moving=False, per_actuator=True)
     model, eom, system = built(**kw)
     cost = LTIRun(system, "harmonic", args.tune_speed)
     cost.passive = cost.rms(cost.response(system, {})["acc_body"])
     names = [[f"Kp{j}", f"Ki{j}", f"Kd{j}"] for j in (1, 2)]
     fixed: dict = {}
-    out: dict = {"passive_rms_acc": cost.passive, "tuned_at_m_s": args.tune_speed, "stages": []}
-    cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True)
-    client = Client(cluster)
+    out: dict = {"passive_rms_acc": cost.passive, "tuned_at_m_s": args.tune_speed, "evaluator": args.evaluator,
+                 "stages": []}
+    client = cluster = None
+    if args.evaluator == "sweep":
+        from distributed import Client, LocalCluster
+
+        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True)
+        client = Client(cluster)
+    else:
+        steady = SteadyHarmonicCost(system, cost, args.tune_speed, names[0] + names[1])
+        out["passive_steady_rms_acc"] = steady.passive
     try:
         for j, cx in ((0, 0.8), (1, 0.4)):
             def evaluate(X, j=j):
                 cases = [dict(fixed, **dict(zip(names[j], map(float, x)))) for x in X]
+                if client is None:
+                    return np.array([steady(c) for c in cases])
                 df = lg.sweep(eom, cases=cases, run=cost, client=client, progress=False, batch=5,
                               build_options={"jacobian": False})
                 return df.sort_values("case")["cost"].fillna(10.0).to_numpy()
@@ -215,9 +285,13 @@ def tune_per_actuator(args) -> dict:
                                   "gains": dict(zip(names[j], r["x"])), "best_by_generation": r["history"],
                                   "wall_s": time.perf_counter() - t0})
     finally:
-        client.close()
-        cluster.close()
+        if client is not None:
+            client.close()
+            cluster.close()
     out["gains"] = fixed
+    run_active = cost.rms(cost.response(system, fixed)["acc_body"])
+    out["time_domain_check"] = {"rms_acc_passive": cost.passive, "rms_acc_active": run_active,
+                                "cost": run_active / cost.passive}
     return out
 
 
@@ -271,6 +345,7 @@ def main(argv=None) -> int:
     g = sub.add_parser("ga")
     g.add_argument("--generations", type=int, default=100)
     g.add_argument("--workers", type=int, default=2)
+    g.add_argument("--evaluator", choices=("steady", "sweep"), default="steady")
     g.add_argument("--tune-speed", type=float, default=10.0)
     g.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
     for p in (f, s, g):

@@ -200,3 +200,28 @@ def test_bad_inputs_raise_track_error():
     free = FiniteElementRail(length=10.0, n_elements=4, EI=EI, mass=MR, ends="free", prefix="f")
     free.add_to(m)
     DiscreteSupports([0.0, 10.0], k_pad=1e7, prefix="t").add_to(m, free)   # free ends: pads at the ends are fine
+
+
+def test_moving_hertz_contact_forces_follow_the_element_under_the_wheel():
+    """One contact element per rail element: the generalised forces are F N(x_c(t)) on the rail, -F on the wheel."""
+    from lagrange_gen import components
+
+    L, ne, C_H, x0, V, pen = 3.0, 4, 8.7e10, 0.2, 1.0, 1.0e-4
+    m = lg.Model("fe_hertz")
+    rail = FiniteElementRail(length=L, n_elements=ne, EI=EI, mass=MR).add_to(m)
+    zw = m.coordinate("z_w")
+    m.kinetic_energy += 450.0 * zw.diff(m.t) ** 2
+    MovingContact("c1", rail, wheel=zw, x0=x0, speed=V, law=components.Hertz(C_H=C_H)).add_to(m)
+    assert sum(name.startswith("c1_e") for name in m.elements) == ne   # x0 on the first element: all ahead
+    eom = lg.derive(m)
+    Mm, _, _ = linear_matrices(eom)
+    ev = NumpyEvaluator(eom)
+    iw = [str(q.func.__name__) for q in eom.q].index("z_w")
+    F = C_H * pen ** 1.5
+    for t in (0.3, 0.9, 1.3, 2.2, 2.7):       # elements 0, 1, 2, 3, 3
+        x = np.zeros(ev.nx)
+        x[iw] = pen                            # rail undeformed: the penetration is z_w
+        f = Mm @ ev.rhs(t, x, ev.param_vector(), np.zeros(0), np.zeros(0), np.zeros(0))[ev.n:]
+        rows = [i for i in range(ev.n) if i != iw]
+        np.testing.assert_allclose(f[rows], F * rail.mode_values(x0 + V * t)[0], rtol=1e-9, atol=1e-9 * F)
+        assert f[iw] == pytest.approx(-F, rel=1e-9)
