@@ -7,7 +7,8 @@ half vehicle) builds in under 30 s cold, and a 1 s run at 30 m/s takes under 5 s
 The 24.6 m rail of the paper's 40 sleepers carries the 6.2 m wheel span for at most
 (24.6 - 6.2 - margins) / V: 0.55 s at 30 m/s with the body centre started at x = 3.2 m.  So the
 moving-contact run is ``--t-end`` (default 0.55 s) long and ``run_per_s`` is its wall time per
-simulated second; the 1 s run at 30 m/s itself is the moving-irregularity variant of the same
+simulated second; each run is timed with the node crossings located as events (the default) and integrated through
+them (``events=False``).  The 1 s run at 30 m/s itself is the moving-irregularity variant of the same
 44-node model (``moving=False``: the contacts stay put, the irregularity passes at 30 m/s,
 Hertz contact; no sleeper passing), which has no length limit.  Both from the static
 equilibrium, over the FRA class-4 random profile of ``examples/vehicle_track_run.py``.
@@ -69,8 +70,16 @@ def measure(moving: bool, t_end: float, speed: float = 30.0) -> dict:
     qe = static_equilibrium(system, params=params, q0=q0)
     t = np.arange(0.0, t_end + 1e-9, 1e-3)
     w = run.irregularity_inputs(t, speed)
-    res, row["run_s"], row["run_cpu_s"] = _timed(lg.simulate, system, t, inputs=w, params=params,
-                                                 y0=np.concatenate([qe, 0 * qe]))
+    y0 = np.concatenate([qe, 0 * qe])
+    res, row["run_s"], row["run_cpu_s"] = _timed(lg.simulate, system, t, inputs=w, params=params, y0=y0)
+    row["events_located"] = len(res.events)
+    # the same run integrated through the switches (laws evaluated freely: the Hermite interpolation
+    # is C1 along the rail, so the contact force stays C1 in time across a node)
+    free, row["run_free_s"], row["run_free_cpu_s"] = _timed(lg.simulate, system, t, inputs=w, params=params, y0=y0,
+                                                          events=False)
+    row["free_vs_located_max_dF_N"] = float(max(np.abs(free.outputs[f"F_c{i}"] - res.outputs[f"F_c{i}"]).max()
+                                                for i in range(1, 5)))
+    row["run_free_cpu_per_s"] = row["run_free_cpu_s"] / t_end
     row.update(t_end_s=t_end, run_per_s=row["run_s"] / t_end, run_cpu_per_s=row["run_cpu_s"] / t_end,
                min_contact_force_kN=float(min(res.outputs[f"F_c{i}"].min() for i in range(1, 5))) / 1e3,
                rms_acc_body=float(np.sqrt(np.mean(res.outputs["acc_body"] ** 2))))
