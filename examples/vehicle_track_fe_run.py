@@ -36,10 +36,18 @@ crossover, Gaussian mutation shrinking linearly to zero over the generations, bo
 """
 from __future__ import annotations
 
+import os
+
+# one BLAS thread: the GA's thousands of 274 x 274 eigenvalue problems are ten times slower with
+# a multithreaded BLAS on a shared machine (set before numpy is imported; an explicit setting wins)
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
 import argparse
 import importlib.util
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -199,7 +207,7 @@ class SteadyHarmonicCost:
 
 # --------------------------------------------------------------------------- genetic algorithm
 def genetic_algorithm(evaluate, bounds, population: int = 20, generations: int = 100, crossover: float = 0.8,
-                      elite: int = 1, seed: int = 0) -> dict:
+                      elite: int = 1, seed: int = 0, progress: bool = False) -> dict:
     """Minimise ``evaluate(X) -> costs`` (a whole population at once) over the box ``bounds``.
 
     Each generation keeps ``elite`` best, makes ``round(crossover (P - elite))`` children by
@@ -237,6 +245,8 @@ def genetic_algorithm(evaluate, bounds, population: int = 20, generations: int =
         nev += len(K)
         X, F = np.vstack([keep_x, K]), np.concatenate([keep_f, FK])
         hist.append(float(F.min()))
+        if progress:
+            print(f"generation {g + 1}/{generations}: best {hist[-1]:.5g}", file=sys.stderr, flush=True)
     i = int(np.argmin(F))
     return {"x": [float(v) for v in X[i]], "cost": float(F[i]), "history": hist, "evaluations": nev}
 
@@ -278,7 +288,7 @@ def tune_per_actuator(args) -> dict:
                 return df.sort_values("case")["cost"].fillna(10.0).to_numpy()
             t0 = time.perf_counter()
             r = genetic_algorithm(evaluate, RUN.GAIN_BOUNDS, population=20, generations=args.generations,
-                                  crossover=cx, seed=j)
+                                  crossover=cx, seed=j, progress=True)
             fixed.update(dict(zip(names[j], r["x"])))
             out["stages"].append({"actuator": j + 1, "crossover_fraction": cx, "generations": args.generations,
                                   "population": 20, "evaluations": r["evaluations"], "cost": r["cost"],
