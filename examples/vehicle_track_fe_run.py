@@ -164,7 +164,7 @@ class SteadyHarmonicCost:
     evaluation is a complex linear solve.
     """
 
-    def __init__(self, system, run: LTIRun, speed: float, gain_names: list,
+    def __init__(self, system, run: LTIRun, speed, gain_names: list,
                  wavelength: float = RUN.COSINE_DIP["wavelength"], amplitude: float = 0.5 * RUN.COSINE_DIP["depth"]) -> None:
         from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
         from lagrange_gen.runtime.linear import state_space
@@ -177,22 +177,25 @@ class SteadyHarmonicCost:
         for g in gain_names:
             Ag = state_space(ev, system.param_vector(dict(base, **{g: 1.0})), x=run.xe)["A"]
             self.dA[g] = Ag - self.A0
-        self.omega = 2 * math.pi * speed / wavelength
+        speeds = np.atleast_1d(np.asarray(speed, dtype=float))
+        self.omegas = 2 * math.pi * speeds / wavelength
         ins = list(system.inputs)
         u = np.array([amplitude * np.exp(2j * math.pi * VT.WHEEL_X[i] / wavelength) for i in range(4)])
         cols = [ins.index(f"r{i + 1}") for i in range(4)]
-        self.b = (ss0["B0"][:, cols] + 1j * self.omega * ss0["B1"][:, cols]) @ u
+        self.bs = [(ss0["B0"][:, cols] + 1j * w * ss0["B1"][:, cols]) @ u for w in self.omegas]
         self.iv = system.n + ev.full_index.index(run.names.index("Z_c"))
-        self.passive = 1.0
+        self.passive = np.ones(len(self.omegas))
         self.passive = self.rms({})
         self.evaluations = 0
 
-    def rms(self, gains: dict) -> float:
-        """Steady RMS car-body acceleration (m/s^2) with the gains ``gains`` (the others zero)."""
+    def rms(self, gains: dict) -> np.ndarray:
+        """Steady RMS car-body acceleration (m/s^2) at each speed with the gains ``gains`` (the others zero)."""
         A = self.A0 + sum(v * self.dA[k] for k, v in gains.items())
-        x = np.linalg.solve(1j * self.omega * np.eye(A.shape[0]) - A, self.b)
-        acc = A[self.iv] @ x + self.b[self.iv]
-        return float(abs(acc) / math.sqrt(2.0))
+        out = []
+        for w, b in zip(self.omegas, self.bs):
+            x = np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, b)
+            out.append(abs(A[self.iv] @ x + b[self.iv]) / math.sqrt(2.0))
+        return np.array(out)
 
     def stable(self, gains: dict) -> bool:
         A = self.A0 + sum(v * self.dA[k] for k, v in gains.items())
@@ -202,7 +205,7 @@ class SteadyHarmonicCost:
         self.evaluations += 1
         if not self.stable(gains):
             return 10.0
-        return self.rms(gains) / self.passive
+        return float(np.mean(self.rms(gains) / self.passive))
 
 
 # --------------------------------------------------------------------------- genetic algorithm
@@ -275,8 +278,10 @@ def tune_per_actuator(args) -> dict:
         cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True)
         client = Client(cluster)
     else:
-        steady = SteadyHarmonicCost(system, cost, args.tune_speed, names[0] + names[1])
-        out["passive_steady_rms_acc"] = steady.passive
+        speeds = args.tune_speeds or [args.tune_speed]
+        steady = SteadyHarmonicCost(system, cost, speeds, names[0] + names[1])
+        out["passive_steady_rms_acc"] = dict(zip(map(str, speeds), steady.passive.tolist()))
+        out["steady_cost_speeds_m_s"] = speeds
     try:
         for j, cx in ((0, 0.8), (1, 0.4)):
             def evaluate(X, j=j):
@@ -357,6 +362,8 @@ def main(argv=None) -> int:
     g.add_argument("--workers", type=int, default=2)
     g.add_argument("--evaluator", choices=("steady", "sweep"), default="steady")
     g.add_argument("--tune-speed", type=float, default=10.0)
+    g.add_argument("--tune-speeds", type=float, nargs="+", default=None,
+                   help="steady cost: the mean of the active/passive ratios at these speeds (default: --tune-speed)")
     g.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
     for p in (f, s, g):
         p.add_argument("--out", default=None)
@@ -364,8 +371,8 @@ def main(argv=None) -> int:
     if a.cmd == "flat":
         doc = cmd_flat(a)
     elif a.cmd == "sleepers":
-        if any(n < 12 for n in a.counts):
-            ap.error("--counts: at least 12 sleepers (the 6.2 m wheel span must fit on the rail)")
+        if any(n < 15 for n in a.counts):
+            ap.error("--counts: at least 15 sleepers (the 6.2 m wheel span, 1.5 m behind mid-rail, must fit on the rail)")
         doc = sleeper_study(a.counts, a.rail)
     else:
         if a.generations < 1 or a.workers < 1:

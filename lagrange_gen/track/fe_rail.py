@@ -54,8 +54,11 @@ by loads and outputs).  A moving contact instead gets one contact element per ra
 (:meth:`element_pieces`): element ``e``'s force is ``law(delta_e)`` while ``x_e <= x_c < x_{e+1}``
 and zero otherwise, with ``delta_e`` the penetration on that element's polynomial interpolation.
 The derivation turns each condition ``x_c(t) - x_i`` into a located event
-(:mod:`lagrange_gen.derivation.nonsmooth`): the integrators stop at the instant a wheel passes a
-node and continue on the next element, so the element switch is located, not sampled.  Usage::
+(:mod:`lagrange_gen.derivation.nonsmooth`): the element switch is located, not sampled.  With a
+law that can be frozen (no fractional power) the integrators stop at the crossing and continue
+on the next element; a Hertz law's relations are located but not frozen (issue 26), and its
+force, C1 across a node, is evaluated freely through the crossing (``events=False`` then gives
+the same run, faster).  Usage::
 
     from lagrange_gen.track import DiscreteSupports, FiniteElementRail, MovingContact
     rail = FiniteElementRail(length=24.6, n_elements=43, EI=6.625e6, mass=60.64).add_to(model)

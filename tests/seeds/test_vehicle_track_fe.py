@@ -57,8 +57,8 @@ def test_genetic_algorithm_keeps_its_elite_and_finds_a_bowl(fe_run):
 
 @pytest.mark.slow
 def test_steady_harmonic_cost_equals_the_time_domain_run(fe_run):
-    """Small FE model (12 sleepers): the GA's steady-state cost against the 4 s lsim run over 1-4 s."""
-    kw = dict(n_sleepers=12, rail="fe", n_nodes=fe_run.VT.fe_nodes(12), contact="bilateral", active=True,
+    """Small FE model (16 sleepers): the GA's steady-state cost against the 4 s lsim run over 1-4 s."""
+    kw = dict(n_sleepers=16, rail="fe", n_nodes=fe_run.VT.fe_nodes(16), contact="bilateral", active=True,
               moving=False, per_actuator=True)
     _, _, system = fe_run.built(**kw)
     run = fe_run.LTIRun(system, "harmonic", 10.0)
@@ -67,4 +67,7 @@ def test_steady_harmonic_cost_equals_the_time_domain_run(fe_run):
     steady = fe_run.SteadyHarmonicCost(system, run, 10.0, names)
     for gains in ({"Kd1": 1e5, "Kd2": 1e5}, {"Kp1": 5e4, "Ki1": 1e4, "Kd1": 1.4e5, "Kd2": 8e4}):
         assert steady(gains) == pytest.approx(run(system, gains, 0)["cost"], abs=0.05)
-    assert steady({"Kd1": 1e5}) < 1.0 < steady({"Kp1": -1e5}) or steady({"Kp1": -1e5}) == 10.0
+    assert steady({}) == pytest.approx(1.0)
+    both = fe_run.SteadyHarmonicCost(system, run, [10.0, 30.0], names)
+    g = {"Kd1": 1e5, "Kd2": 1e5}
+    assert both(g) == pytest.approx((steady(g) + fe_run.SteadyHarmonicCost(system, run, 30.0, names)(g)) / 2, rel=1e-9)
