@@ -282,8 +282,12 @@ def tune_per_actuator(args) -> dict:
         steady = SteadyHarmonicCost(system, cost, speeds, names[0] + names[1])
         out["passive_steady_rms_acc"] = dict(zip(map(str, speeds), steady.passive.tolist()))
         out["steady_cost_speeds_m_s"] = speeds
+    if args.joint:   # one GA over both actuators' six gains (crossover 0.8)
+        names = [names[0] + names[1]]
+    stages = ((0, 0.8),) if args.joint else ((0, 0.8), (1, 0.4))
+    bounds = RUN.GAIN_BOUNDS * (2 if args.joint else 1)
     try:
-        for j, cx in ((0, 0.8), (1, 0.4)):
+        for j, cx in stages:
             def evaluate(X, j=j):
                 cases = [dict(fixed, **dict(zip(names[j], map(float, x)))) for x in X]
                 if client is None:
@@ -292,10 +296,10 @@ def tune_per_actuator(args) -> dict:
                               build_options={"jacobian": False})
                 return df.sort_values("case")["cost"].fillna(10.0).to_numpy()
             t0 = time.perf_counter()
-            r = genetic_algorithm(evaluate, RUN.GAIN_BOUNDS, population=20, generations=args.generations,
+            r = genetic_algorithm(evaluate, bounds, population=20, generations=args.generations,
                                   crossover=cx, seed=j, progress=True)
             fixed.update(dict(zip(names[j], r["x"])))
-            out["stages"].append({"actuator": j + 1, "crossover_fraction": cx, "generations": args.generations,
+            out["stages"].append({"actuator": "both" if args.joint else j + 1, "crossover_fraction": cx, "generations": args.generations,
                                   "population": 20, "evaluations": r["evaluations"], "cost": r["cost"],
                                   "gains": dict(zip(names[j], r["x"])), "best_by_generation": r["history"],
                                   "wall_s": time.perf_counter() - t0})
@@ -361,6 +365,8 @@ def main(argv=None) -> int:
     g.add_argument("--generations", type=int, default=100)
     g.add_argument("--workers", type=int, default=2)
     g.add_argument("--evaluator", choices=("steady", "sweep"), default="steady")
+    g.add_argument("--joint", action="store_true",
+                   help="one GA over both actuators' six gains instead of one GA per actuator in turn")
     g.add_argument("--tune-speed", type=float, default=10.0)
     g.add_argument("--tune-speeds", type=float, nargs="+", default=None,
                    help="steady cost: the mean of the active/passive ratios at these speeds (default: --tune-speed)")
