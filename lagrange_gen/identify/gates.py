@@ -8,6 +8,7 @@ report cannot drift from the code.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -18,7 +19,7 @@ from lagrange_gen.identify.fit import FitResult, Setup
 from lagrange_gen.identify.trace import ALPHA
 
 __all__ = ["GateResult", "Gate", "RefitContext", "GATES", "ROUND_RULE", "rules_text", "evaluate",
-           "MIN_SHARE", "MIN_CONTRIBUTION", "MIN_SIGNAL", "BOUND_TOL"]
+           "MIN_SHARE", "MIN_CONTRIBUTION", "MIN_SIGNAL", "BOUND_TOL", "COLLAPSE", "earlier"]
 
 #: an effect must remove at least this share of the residual sum of squares beyond the noise estimate
 #: (second differences of the residual, :func:`~.trace.noise_variance`)
@@ -72,6 +73,8 @@ class RefitContext:
     #: the validation records (``--validate``, :class:`~.generalise.ValidationSet`), or None
     validation: object = None
     bounds: dict = field(default_factory=dict)
+    #: the effects already in the model, at the refit's values: ``[(candidate, values by key)]`` (:func:`earlier`)
+    others: list = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,34 @@ class Gate:
     check: Callable[[RefitContext], GateResult]
 
 
+#: a positive parameter of an effect already in the model that a refit shrinks below this fraction of its
+#: value in the current fit has collapsed: the new effect re-describes the old one instead of adding to it
+COLLAPSE = 1e-4
+
+
+def earlier(ctx: RefitContext) -> list[tuple[Candidate, dict]]:
+    """The effects already in the model (``ctx.setup.effects``), each with its values (by key) in the refit."""
+    out = []
+    for c in getattr(ctx.setup, "effects", None) or []:
+        names = c.param_names()
+        out.append((c, {k: ctx.refit.values.get(n, c.init.get(k)) for k, n in names.items()}))
+    return out
+
+
+def _collapsed(ctx: RefitContext) -> str:
+    """An effect already in the model whose positive amplitude the refit collapsed, in words ('' if none)."""
+    for c, vals in earlier(ctx):
+        names = c.param_names()
+        for s in c.spec.params:
+            was = ctx.current.values.get(names[s.key])
+            now = vals.get(s.key)
+            if s.sign == "+" and s.amplitude and was is not None and now is not None and was > 0 \
+                    and now < COLLAPSE * was:
+                return (f"the refit collapses {c.kind} at {c.site}, already in the model ({s.key} {was:.4g} -> "
+                        f"{now:.3g}): the new effect re-describes that one instead of adding to it")
+    return ""
+
+
 def _physical(ctx: RefitContext) -> GateResult:
     c = ctx.cand
     for s in c.spec.params:
@@ -90,7 +121,8 @@ def _physical(ctx: RefitContext) -> GateResult:
         if s.sign == "+" and v is not None:
             if not v > 0 or v < 1e-4 * abs(c.init.get(s.key, v) or 1.0):
                 return GateResult(False, "physical", f"non-physical value {s.key} = {v:.3g} (it must be positive)")
-    return GateResult(True, "physical", "")
+    bad = _collapsed(ctx)
+    return GateResult(not bad, "physical", bad)
 
 
 def _significant(ctx: RefitContext) -> GateResult:
@@ -167,7 +199,7 @@ def _determined(ctx: RefitContext) -> GateResult:
 
 
 def _plausible(ctx: RefitContext) -> GateResult:
-    bad = ctx.cand.spec.implausible(ctx)
+    bad = ctx.cand.spec.implausible(dataclasses.replace(ctx, others=earlier(ctx)))
     return GateResult(not bad, "plausible", f"not physically plausible ({bad})" if bad else "")
 
 
@@ -184,8 +216,9 @@ def _plausible_rule() -> str:
 
 
 GATES: tuple[Gate, ...] = (
-    Gate("physical", "physical: no impossible sign (negative friction, damping, clearance stiffness), and no positive "
-         "parameter collapsed to 1e-4 of its start", _physical),
+    Gate("physical", f"physical: no impossible sign (negative friction, damping, clearance stiffness), no positive "
+         f"parameter collapsed to 1e-4 of its start, and no positive amplitude of an effect already in the model "
+         f"collapsed to {COLLAPSE:g} of its current value (the new effect would re-describe it)", _physical),
     Gate("significant", f"significant: its gain passes the same F test as the scoring, in prediction-error form (both "
          f"residuals whitened by the autoregressive noise model of the refit's residual, on the whitened samples), "
          f"corrected over the sites of its own kind in the round and its scan width, never over the other kinds "

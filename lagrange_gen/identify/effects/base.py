@@ -21,7 +21,8 @@ from typing import Any
 from lagrange_gen.identify.effects._place import PREAMBLE, At, ObjectBuilder, SourceBuilder
 
 __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "register", "source_lines",
-           "unique_label", "PREAMBLE", "ACTS", "fmt", "attach", "place", "At", "coordinate_law"]
+           "unique_label", "PREAMBLE", "ACTS", "fmt", "attach", "place", "At", "coordinate_law",
+           "loop_within_friction"]
 
 #: where a kind can act: an element's deflection, a load on a coordinate, an output channel, an input
 #: channel (its timing: the simulator reads the kind's parameter, see :attr:`EffectKind.acts`)
@@ -219,6 +220,15 @@ class EffectKind:
         """Why the fitted effect is not physically plausible ('' when it is); see ``search.RefitContext``."""
         return ""
 
+    def friction_level(self, cand: "Candidate", values: dict) -> float:
+        """A friction kind's kinetic level [N]: the force its law tends to at large rates; 0 for other kinds."""
+        return 0.0
+
+    def loop_force(self, cand: "Candidate", values: dict) -> float:
+        """A hysteretic kind's loop force [N]: the force its state saturates to (a softening loop's asymptote,
+        a slider's slip force), ``inf`` for a loop that does not saturate (a stiffening one); 0 for other kinds."""
+        return 0.0
+
     # ------------------------------------------------------------------ report
     def finalise(self, cand: "Candidate", setup, result) -> None:
         """Refresh what :meth:`report_params` reads besides the effect's own values (``cand.aux``)
@@ -412,3 +422,27 @@ def parallel_start(cand: Candidate, setup: Any, values: dict, amplitude: str) ->
         if name in values and name in setup.free and a > 0:
             out.append({name: float(values[name]) + a})
     return out[:1]
+
+
+def loop_within_friction(cand: "Candidate", values: dict, others: list) -> str:
+    """Why the hysteresis loop ``cand`` (fitted ``values``) re-describes a friction at its element ('' if not).
+
+    A loop whose state saturates, ``F_h = a (s - d)`` with ``|a s| -> F_loop``, is a friction with
+    a pre-sliding stiffness ``a``: the Bouc-Wen law at exponent 1 with ``beta_delta = 0`` is Dahl's
+    friction model, a Jenkins element a spring in series with a Coulomb slider.  At an element that
+    already carries a friction (``others``: ``[(candidate, values)]`` of the effects already in the
+    model) of kinetic level ``F_c >= F_loop``, the loop adds a pre-sliding transition of at most
+    half the combined level to that friction's reversals: the shape of the friction law, which the
+    smoothing of a friction kind also describes, not a restoring force with memory of its own.
+    """
+    f_loop = cand.spec.loop_force(cand, values)
+    if not f_loop > 0:
+        return ""
+    for c, vals in others:
+        if set(c.sites) & set(cand.sites):
+            f_c = c.spec.friction_level(c, vals)
+            if f_c > 0 and f_loop <= f_c:
+                return (f"its loop force {f_loop:.4g} N is within the {c.kind} of {f_c:.4g} N already at "
+                        f"{c.site}: a saturating loop is a friction with a pre-sliding stiffness (Dahl's model), "
+                        f"so it re-describes that friction's shape, not a restoring force with memory")
+    return ""

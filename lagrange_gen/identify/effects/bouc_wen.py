@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, parallel_start, register
+from lagrange_gen.identify.effects.base import (Candidate, EffectKind, ParamSpec, SiteStats, loop_within_friction,
+                                                 parallel_start, register)
 
 #: the scored settings ``(beta_gamma, beta_delta)`` in units of 1 / the RMS deflection of the current fit:
 #: softening loops (``beta_gamma + beta_delta > 0``) and stiffening ones (``beta_gamma + beta_delta < 0``)
@@ -85,6 +86,17 @@ class BoucWen(EffectKind):
 
     def refit_starts(self, cand: Candidate, setup, values: dict) -> list[dict]:
         return parallel_start(cand, setup, values, "alpha")
+
+    plausibility_rule = ("a softening Bouc-Wen loop's saturation force exceeds the kinetic level of a friction "
+                         "already at its element (a smaller saturating loop is that friction's pre-sliding shape)")
+
+    def implausible(self, ctx) -> str:
+        return loop_within_friction(ctx.cand, ctx.values, getattr(ctx, "others", []))
+
+    def loop_force(self, cand: Candidate, values: dict) -> float:
+        g = float(values.get("beta_gamma", cand.aux.get("beta_gamma", 0.0)))
+        b = float(values.get("beta_delta", cand.aux.get("beta_delta", 0.0)))
+        return abs(float(values.get("alpha", 0.0))) / (g + b) if g + b > 0 else float("inf")
 
     # ------------------------------------------------------------------ report
     def report_params(self, cand: Candidate, values: dict) -> dict:

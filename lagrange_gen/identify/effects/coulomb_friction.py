@@ -46,3 +46,6 @@ class CoulombFriction(EffectKind):
             return {}
         sv = float(cand.aux.get("rate_rms", cand.init["v0"] / V0_FRACTIONS[0]))
         return {"v0": (V0_BOUNDS[0] * sv, V0_BOUNDS[1] * sv)}
+
+    def friction_level(self, cand: Candidate, values: dict) -> float:
+        return max(float(values.get("force", 0.0)), 0.0)

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, parallel_start, register
+from lagrange_gen.identify.effects.base import (Candidate, EffectKind, ParamSpec, SiteStats, loop_within_friction,
+                                                 parallel_start, register)
 
 #: the sharpness of the slider's transition from stick to slip (an odd exponent: ``|s|^(N-1) = s^(N-1)``)
 N = 5
@@ -78,6 +79,16 @@ class Jenkins(EffectKind):
 
     def refit_starts(self, cand: Candidate, setup, values: dict) -> list[dict]:
         return parallel_start(cand, setup, values, "stiffness")
+
+    plausibility_rule = ("a Jenkins element's slip force exceeds the kinetic level of a friction already at "
+                         "its element (a smaller saturating loop is that friction's pre-sliding shape)")
+
+    def implausible(self, ctx) -> str:
+        return loop_within_friction(ctx.cand, ctx.values, getattr(ctx, "others", []))
+
+    def loop_force(self, cand: Candidate, values: dict) -> float:
+        dl = float(values.get("slip_deflection", cand.aux.get("slip_deflection", 0.0)))
+        return abs(float(values.get("stiffness", 0.0))) * dl
 
     # ------------------------------------------------------------------ report
     def report_params(self, cand: Candidate, values: dict) -> dict:

@@ -5,8 +5,12 @@ import sympy as sp
 
 from lagrange_gen.identify.effects.base import Candidate, EffectKind, ParamSpec, SiteStats, register
 
-#: smoothing velocity of the sign, as a fraction of the RMS deflection rate of the current fit
+#: smoothing velocity of the sign at the start of the refit, as a fraction of the RMS deflection rate of the
+#: current fit (the refit fits it, as the Coulomb kind's: fixed, a sharper truth's kinetic level was left to a
+#: second, Coulomb effect at the same element, the Stribeck's own kinetic level collapsing to ~0)
 V0_FRACTION = 0.05
+#: the refit's bounds on the smoothing velocity, as fractions of the RMS rate (those of the Coulomb kind)
+V0_BOUNDS = (1e-3, 5.0)
 #: Stribeck velocities scored, as fractions of the RMS deflection rate of the current fit
 VS_FRACTIONS = (0.1, 0.3, 1.0)
 #: the refit's bounds on the Stribeck velocity, as fractions of the RMS rate
@@ -24,7 +28,8 @@ class StribeckFriction(EffectKind):
 
     ``force`` [N] is the kinetic (Coulomb) level, ``static_force = force + dstatic`` [N] the
     break-away force at rest, ``stribeck_velocity = vs`` [m/s] the rate over which the friction
-    falls from one to the other; ``v0`` [m/s] (fixed) smooths the sign.  Both amplitudes are
+    falls from one to the other; ``v0`` [m/s] smooths the sign (fitted, within the Coulomb kind's
+    bounds; at its lower bound the law is ``sign(v)``, a limit, not an undetermined value).  Both amplitudes are
     positive: a friction that rises with the rate is damping, not a Stribeck curve.
     """
 
@@ -32,11 +37,12 @@ class StribeckFriction(EffectKind):
     short = "stribeck"
     acts = "element"
     params = (ParamSpec("force"), ParamSpec("dstatic"), ParamSpec("stribeck_velocity", "+", False),
-              ParamSpec("v0", "+", False, False))
+              ParamSpec("v0", "+", False))
     evidence = "the residual follows the sign of {site}'s deflection rate, stronger near rest (break-away)"
     nonlinear_in_rate = True
-    #: a Stribeck velocity at its lower bound is an abrupt drop from static to kinetic friction (a limit law)
-    limit_bounds = (("stribeck_velocity", "lower"),)
+    #: a Stribeck velocity at its lower bound is an abrupt drop from static to kinetic friction, a smoothing
+    #: at its lower bound the ideal sign(v) (limit laws)
+    limit_bounds = (("stribeck_velocity", "lower"), ("v0", "lower"))
     order = 12
 
     def law(self, p: dict, aux: dict, at):
@@ -55,7 +61,7 @@ class StribeckFriction(EffectKind):
         sv = float(cand.aux.get("rate_rms", 0.0))
         if sv <= 0:
             return {}
-        return {"stribeck_velocity": (VS_BOUNDS[0] * sv, VS_BOUNDS[1] * sv)}
+        return {"stribeck_velocity": (VS_BOUNDS[0] * sv, VS_BOUNDS[1] * sv), "v0": (V0_BOUNDS[0] * sv, V0_BOUNDS[1] * sv)}
 
     plausibility_rule = (f"a Stribeck friction's break-away force is at most {MAX_STATIC_RATIO:g} times its kinetic "
                          f"(Coulomb) level")
@@ -67,6 +73,9 @@ class StribeckFriction(EffectKind):
             return (f"its break-away force {st:.4g} N is {st / max(f, 1e-300):.3g} times its kinetic level {f:.4g} N "
                     f"(at most {MAX_STATIC_RATIO:g}): no Coulomb level, a bump of force near rest")
         return ""
+
+    def friction_level(self, cand: Candidate, values: dict) -> float:
+        return max(float(values.get("force", 0.0)), 0.0)
 
     def report_params(self, cand: Candidate, values: dict) -> dict:
         f = float(values.get("force", 0.0))
