@@ -77,7 +77,8 @@ def fit_model(name: str, start: dict, folder: Path, train: Path, val: Path | Non
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--mat", default=str(HERE.parents[2] / "shared" / "data" / "emps" / "nlid_emps_sim_data_training.mat"))
+    mat = HERE.parents[2] / "shared" / "data" / "emps" / "nlid_emps_sim_data_training.mat"
+    p.add_argument("--mat", default=str(mat), help="the EMPS training record (.mat)")
     a = p.parse_args()
     res: dict = {}
     with tempfile.TemporaryDirectory() as tmp:

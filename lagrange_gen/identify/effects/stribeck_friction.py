@@ -29,8 +29,8 @@ class StribeckFriction(EffectKind):
     ``force`` [N] is the kinetic (Coulomb) level, ``static_force = force + dstatic`` [N] the
     break-away force at rest, ``stribeck_velocity = vs`` [m/s] the rate over which the friction
     falls from one to the other; ``v0`` [m/s] smooths the sign (fitted, within the Coulomb kind's
-    bounds; at its lower bound the law is ``sign(v)``, a limit, not an undetermined value).  Both amplitudes are
-    positive: a friction that rises with the rate is damping, not a Stribeck curve.
+    bounds; at its lower bound the law is ``sign(v)``, a limit, not an undetermined value).  Both
+    amplitudes are positive: a friction that rises with the rate is damping, not a Stribeck curve.
     """
 
     name = "stribeck_friction"
@@ -61,7 +61,8 @@ class StribeckFriction(EffectKind):
         sv = float(cand.aux.get("rate_rms", 0.0))
         if sv <= 0:
             return {}
-        return {"stribeck_velocity": (VS_BOUNDS[0] * sv, VS_BOUNDS[1] * sv), "v0": (V0_BOUNDS[0] * sv, V0_BOUNDS[1] * sv)}
+        return {"stribeck_velocity": (VS_BOUNDS[0] * sv, VS_BOUNDS[1] * sv),
+                "v0": (V0_BOUNDS[0] * sv, V0_BOUNDS[1] * sv)}
 
     plausibility_rule = (f"a Stribeck friction's break-away force is at most {MAX_STATIC_RATIO:g} times its kinetic "
                          f"(Coulomb) level")
