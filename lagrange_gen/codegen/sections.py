@@ -354,7 +354,7 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     clines = tuple(f"lg_G[{k}] = {cp(e)}" for k, e in enumerate(red["gc"]) if e != 0)
     clines += tuple(f"lg_gam[{k}] = {cp(e)}" for k, e in enumerate(red["gam"]))
     contacts = ContactSpec(n=nc, stick=tuple(pidx[c.stick] for c in getattr(eom, "contacts", ())), lines=clines,
-                           vec=mass.vec)
+                           vec=mass.vec, size=cons.size if cons else max(1, lay.nf))
     ev_need = cp.needed(red["ev"])
     events = EventSpec(decl=cp.decl(ev_need), tmp=cp.assigns(ev_need),
                        g=tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"])))

@@ -142,18 +142,27 @@ class EventSpec:
 
 @dataclass(frozen=True)
 class ContactSpec:
-    """The stuck rows of the DryFriction contacts (:class:`lagrange_gen.derivation.nonsmooth.Contact`), solved in
-    ``_rhs`` after ``M q''_0 = f``: ``(G_S M^-1 G_S^T) lam_S = G_S q''_0 - gamma_S`` over the stuck set
-    ``S`` and ``q'' = q''_0 - M^-1 G_S^T lam_S`` (``lam`` into ``c->lam``, the friction forces).
+    """The stuck rows of the DryFriction contacts (:class:`lagrange_gen.derivation.nonsmooth.Contact`): more
+    rows ``G_S q'' = gamma_S`` of the one linear system of ``_rhs``,
+
+        [ K      -B_S^T ] [ z     ]   [ r       ]
+        [ B_S     0     ] [ lam_S ] = [ gamma_S ],   B_S = [G_S 0],
+
+    with ``K z = r`` the system already solved there (``K = M``, ``z = q''``; with implicit
+    constraints ``K = [M -G^T; G 0]``, ``z = [q''; lambda]``).  It is solved by block elimination on
+    the factored ``K``: ``Y = K^-1 B_S^T``, ``(G_S Y_q) lam_S = G_S z_0 - gamma_S`` over the stuck set
+    ``S``, ``z = z_0 - Y lam_S`` (``lam`` into ``c->lam``, the friction forces; the implicit
+    multipliers in ``z`` include the stuck contacts' share).
 
     ``stick`` holds the parameter index of each contact's stick flag; ``lines`` fill ``lg_G``
-    (row-major, ``n x nf``) and ``lg_gam``; ``decl`` and ``tmp`` their temporaries (in ``_rhs``'s
-    own elimination); ``vec`` the accelerations solved by the mass matrix."""
+    (row-major, ``n x nf``) and ``lg_gam``; ``vec`` the vector ``z`` solved by ``K`` and ``size``
+    its length (``nf``, or ``nf + m``)."""
 
     n: int = 0
     stick: tuple = ()
     lines: tuple = ()
     vec: str = ""
+    size: int = 1
 
 
 @dataclass(frozen=True)

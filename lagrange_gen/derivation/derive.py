@@ -175,12 +175,7 @@ def derive(model: Model, *, check_mass: bool | None = None) -> EOM:
             f"as massless and static. Give the kinetic energy (model.kinetic_energy = ..., or Body objects) or "
             f"damping to the coordinates that move"
         )
-    eom = freeze_relations(eom)
-    if rows is not None and getattr(eom, "contacts", ()):
-        raise ModelError(
-            f"model {model.name!r}: DryFriction elements ({', '.join(c.name for c in eom.contacts)}) in a model with "
-            f"implicit or velocity constraints (model.constraint / model.velocity_constraint) are not supported yet; "
-            f"write the constraints explicitly with model.constrain, or use the smoothed friction law")
+    eom = freeze_relations(eom)  # stuck DryFriction contacts: more rows of the constraints' solve (codegen.spec.ContactSpec)
     eom.notes = eom.notes + (f"derived in {time.perf_counter() - t0:.3f} s",)
     return eom
 
