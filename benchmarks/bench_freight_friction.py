@@ -5,7 +5,9 @@ centre plate's yaw friction on ``components.DryFriction``), runs the demo's case
 over joint dips and random track, DOPRI5 at rtol 1e-5) and reports, per model: CPU seconds of the
 run (best of 3), steps, right-hand sides, events, the key outputs' RMS (after 1 s), and their
 relative error against a tight-tolerance run (rtol 1e-8) of the same model; and the ratio of the
-smoothed model's CPU time to the true one's.
+smoothed model's CPU time to the true one's.  Then the true model at 80, 120 and 140 km/h (seeds 1-3,
+10 s, the same track): whether each run completes (an event storm or an inconsistent stick/slip
+state is reported with its message), with CPU, events and right-hand sides.
 
 Run: ``python benchmarks/bench_freight_friction.py`` (prints one JSON document).
 """
@@ -54,6 +56,24 @@ def case(system, fr, rtol: float, repeat: int = 3) -> dict:
             "events": len(res.events), "rms": rms(res, t)}
 
 
+def others(system, fr, speeds=(80.0, 120.0, 140.0), seeds=(1, 2, 3)) -> list:
+    """The true-friction model at other speeds and seeds: completed or not (the error's first line)."""
+    t = np.arange(0.0, 10.0 + 0.0025, 5e-3)
+    rows = []
+    for kmh in speeds:
+        for seed in seeds:
+            inputs = fr.track_inputs(t, kmh, depth=10e-3, sigma=1e-3, spectrum="paper", seed=seed, eom=system.eom,
+                                     params=None)
+            c0 = time.process_time()
+            try:
+                res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(kmh, None), rtol=1e-5, atol=1e-7)
+                row = {"ok": True, "events": len(res.events), "nfev": int(res.stats["nfev"])}
+            except lg.SimulationError as exc:
+                row = {"ok": False, "error": str(exc).splitlines()[0][:300]}
+            rows.append({"kmh": kmh, "seed": seed, "cpu_s": time.process_time() - c0, **row})
+    return rows
+
+
 def main() -> int:
     fr = importlib.import_module("freight_run")
     out = {"load_avg_start": os.getloadavg()}
@@ -65,6 +85,7 @@ def main() -> int:
         out[friction] = {**run, "tight_rms": tight["rms"], "key_output_error_vs_tight": err,
                          "realtime_factor_cpu": 10.0 / run["cpu_s"]}
     out["speedup_true_over_smooth_cpu"] = out["smooth"]["cpu_s"] / out["true"]["cpu_s"]
+    out["true_other_speeds"] = others(system, fr)
     out["load_avg_end"] = os.getloadavg()
     print(json.dumps(out, indent=1))
     return 0

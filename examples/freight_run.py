@@ -71,6 +71,8 @@ TABLE3 = {
 REPORTED = (("S_cz11", 1e-3, "kN"), ("S_cy11", 1e-3, "kN"), ("Delta_cz11", 1e3, "mm"),
             ("Delta_theta1", 1e3, "mrad"), ("Delta_psi1", 1e3, "mrad"), ("theta_K", 1e3, "mrad"),
             ("psi_K", 1e3, "mrad"))
+#: the outputs whose RMS the demo checks against a tight-tolerance run (as benchmarks/bench_freight_friction.py)
+KEY_OUTPUTS = ("S_cz11", "S_cy11", "Delta_cz11", "Delta_psi1", "acc_z_body", "acc_y_body", "acc_y_axle11")
 ACCELERATIONS = ("acc_z_body", "acc_y_body", "acc_z_body_1", "acc_y_body_1", "acc_z_frame11",
                  "acc_y_bogie1", "acc_z_box111", "acc_y_axle11")
 
@@ -585,7 +587,9 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
 
     Prints the build summary, the critical speed and frequency of the linearisation, and the
     RMS response of a ``duration`` s run at ``speed_kmh`` over the paper's track (eq. 11 joint
-    dips of 10 mm plus random irregularities at sigma = 1 mm), with the real-time factor.
+    dips of 10 mm plus random irregularities at sigma = 1 mm), with the real-time factor, and the
+    key outputs' largest relative RMS difference against a run of the same model at rtol 1e-8
+    (``key-output error against a tight-tolerance run: X``, issue 26 item 5).
     """
     m = eom.model
     print(f"model {eom.name}: {len(m.q)} declared coordinates, {len(m.constraints)} constraints -> "
@@ -605,6 +609,10 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
     for name in ACCELERATIONS:
         print(f"  {name:<14} {row['rms'][name]:10.3f} m/s^2")
     print(f"simulated {duration:g} s in {row['wall']:.3f} s wall: {duration / row['wall']:.0f}x faster than real time")
+    tight = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over, rtol=1e-8, atol=1e-10)
+    err = max(abs(row["rms"][k] - tight["rms"][k]) / abs(tight["rms"][k]) for k in KEY_OUTPUTS)
+    print(f"key-output error against a tight-tolerance run: {err:.2g} (largest relative RMS difference of "
+          f"{', '.join(KEY_OUTPUTS)}; rtol 1e-5 against 1e-8)")
     return 0
 
 

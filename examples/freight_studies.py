@@ -31,6 +31,7 @@ Markdown tables recorded in docs/freight_results.md (section 8) and a figure
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -55,6 +56,7 @@ OUTPUTS = ("S_cz11", "S_cz21", "S_cy11", "Delta_cz11", "Delta_theta1", "Delta_ps
 DIVERGED = 0.05
 KMH = 3.6
 RESUME = [False]        #: set by --resume: each sweep reads its table and runs only the missing cases
+SUFFIX = [""]           #: "_true" with --friction true: the tables and figures of the true-friction runs
 
 
 # ----------------------------------------------------------------------------- one case
@@ -149,7 +151,12 @@ def table_path(out_dir: Path, name: str) -> Path:
     """Where a study's table goes: Parquet when pyarrow is installed, else CSV (a plain install)."""
     from lagrange_gen.common.safe_write import missing_writer
 
-    return out_dir / f"{name}{'.parquet' if missing_writer('parquet') is None else '.csv'}"
+    return out_dir / f"{name}{SUFFIX[0]}{'.parquet' if missing_writer('parquet') is None else '.csv'}"
+
+
+def figure_path(path: Path) -> Path:
+    """A figure's file, ``_true`` appended to its name for the true-friction runs (``--friction true``)."""
+    return path.with_name(f"{path.stem}{SUFFIX[0]}{path.suffix}")
 
 
 def run_sweep(run: TrackRun, *, grid: Mapping[str, Sequence] | None = None,
@@ -267,6 +274,7 @@ def plot_lines(st: Any, key: str, labels: Mapping[Any, str], path: Path, title: 
     axs[0].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
+    path = figure_path(path)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     print(f"figure: {path}")
@@ -382,6 +390,7 @@ def plot_table3(ok: Any, speeds: Sequence[float], path: Path) -> None:
     axs[0].plot([], [], "r^", label="paper, experiment")
     axs[0].legend(fontsize=7)
     fig.tight_layout()
+    path = figure_path(path)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     print(f"figure: {path}")
@@ -401,8 +410,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
     ap.add_argument("--out-dir", type=Path, default=Path("freight_studies_out"))
     ap.add_argument("--resume", action="store_true", help="run only the cases missing from --out-dir's tables")
+    ap.add_argument("--friction", choices=("smooth", "true"), default="smooth",
+                    help="the model's dry friction: smoothed F tanh(v/v_f) (default) or true stick (DryFriction: "
+                         "wedges and centre plate; tables and figures get the suffix _true)")
     a = ap.parse_args(argv)
     RESUME[0] = a.resume
+    os.environ["LAGRANGE_GEN_FREIGHT_FRICTION"] = a.friction  # read by the model file, in this process and the workers
+    SUFFIX[0] = "_true" if a.friction == "true" else ""
     a.out_dir.mkdir(parents=True, exist_ok=True)
     FIG_DIR.mkdir(parents=True, exist_ok=True)
     for name in (STUDIES if a.what == "all" else (a.what,)):

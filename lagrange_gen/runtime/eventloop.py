@@ -68,6 +68,33 @@ def inputs_at(tb: np.ndarray, cf: np.ndarray, nw: int, t: float) -> tuple[np.nda
     return w, wd, wdd
 
 
+class _InputSplines:
+    """:func:`inputs_at` of one run, its coefficients reshaped once and the last few times remembered
+    (a switch evaluates the inputs at the same time for every trial of the contacts' modes)."""
+
+    def __init__(self, tb: np.ndarray, cf: np.ndarray, nw: int) -> None:
+        self.tb, self.nw = np.asarray(tb, dtype=float), nw
+        self.nseg = max(self.tb.size - 1, 1)
+        self.c = np.asarray(cf, dtype=float)[:self.nseg * nw * 4].reshape(self.nseg, nw, 4) if nw else None
+        self.memo: dict = {}
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.nw == 0:
+            return _NO_INPUTS
+        hit = self.memo.get(t)
+        if hit is not None:
+            return hit
+        i = min(max(int(self.tb.searchsorted(t, side="right")) - 1, 0), self.nseg - 1)
+        c = self.c[i]
+        d = t - self.tb[i]
+        a, b, e = c[:, 0], c[:, 1], c[:, 2]
+        out = (((a * d + b) * d + e) * d + c[:, 3], (3.0 * a * d + 2.0 * b) * d + e, 6.0 * a * d + 2.0 * b)
+        if len(self.memo) > 8:
+            self.memo.clear()
+        self.memo[t] = out
+        return out
+
+
 def _mode_index(system: System) -> np.ndarray:
     """Positions of the mode parameters of ``system``'s relations in its parameter vector."""
     idx = system.module.PARAM_INDEX
@@ -113,7 +140,9 @@ class _Friction:
         self.ks = np.array([c.stick_relation for c in self.cs], dtype=int)
         self.stuck = np.zeros(len(self.cs), dtype=bool)
         self.dirn = np.ones(len(self.cs))
+        self.armed: set = set()
         self.tb, self.cf, self.nw = tb, cf, system.module.NW
+        self.inp = _InputSplines(tb, cf, system.module.NW)
 
     def apply(self, p: np.ndarray, sg: np.ndarray) -> None:
         """Write the modes into the parameters and the watched sides."""
@@ -121,6 +150,21 @@ class _Friction:
         p[self.idir] = self.dirn
         sg[self.kv] = np.where(self.stuck, 0.0, self.dirn)
         sg[self.ks] = np.where(self.stuck, 1.0, 0.0)
+
+    def arm(self, sg: np.ndarray, g: np.ndarray, vtol: float) -> None:
+        """Watch the rate of each contact of ``Z`` that slips from rest with its rate still a round-off
+        on the other side of zero (``dirn v < 0``, ``|v| <= vtol``: a located stick leaves the rate just
+        past zero, and a stuck rate is held there) from the side it is on: its crossing to the slip side
+        is then a crossing of the relation, not an immediate "switch" at the restart (which, with the
+        slip acceleration near zero, as with equal static and kinetic limits, repeats at every restart:
+        an event storm).  That crossing is not recorded (:attr:`armed`: the contacts watched so)."""
+        self.armed = set()
+        for c in range(len(self.cs)):
+            if not self.stuck[c]:
+                v = g[self.kv[c]]
+                if self.dirn[c] * v < 0 and abs(v) <= vtol:
+                    sg[self.kv[c]] = -self.dirn[c]
+                    self.armed.add(c)
 
     def _trial(self, t: float, x: np.ndarray, p: np.ndarray, Z, modes) -> tuple | None:
         """Per contact of ``Z`` under ``modes`` (0 stuck, +1/-1 slipping that way): (consistent flags,
@@ -131,22 +175,23 @@ class _Friction:
             q[self.ist[c]] = 1.0 if m == 0 else 0.0
             if m:
                 q[self.idir[c]] = float(m)
-        w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+        w, wd, wdd = self.inp(t)
+        slipping = any(modes)
         try:
-            xd = np.asarray(mod.rhs(t, x, q, w, wd, wdd))
+            xd = np.asarray(mod.rhs(t, x, q, w, wd, wdd)) if slipping else None
             lam = np.asarray(mod.contact_forces(t, x, q, w, wd, wdd))
             g = np.asarray(mod.event_values(t, x, q, w, wd, wdd))
         except ArithmeticError:
             return None
         kz = self.kv[Z]
-        if any(modes):  # a slipping candidate: the rates' accelerations (a central difference along the flow)
+        if slipping:  # a slipping candidate: the rates' accelerations (a central difference along the flow)
             h = 1e-7 * max(1.0, abs(t))
             n = self.sys.n
             vel = np.empty_like(x)
             vel[:n] = xd[:n]
             vel[n:] = xd[n:][:x.size - n]
-            gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t + h)))
-            gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
+            gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *self.inp(t + h)))
+            gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *self.inp(t - h)))
             acc = (gp[kz] - gm[kz]) / (2 * h)
         else:
             acc = np.zeros(len(Z))
@@ -176,7 +221,7 @@ class _Friction:
         if r is None:
             return None
         a0 = self._acc.copy()
-        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        w_, wd_, wdd_ = self.inp(t)
         g = np.asarray(self.mod.event_values(t, x, p, w_, wd_, wdd_))
         q = p.copy()
         q[self.ist[Z]] = 1.0
@@ -218,7 +263,7 @@ class _Friction:
         q = p.copy()
         q[self.ist[c]] = 0.0
         q[self.idir[c]] = 1.0
-        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        w_, wd_, wdd_ = self.inp(t)
         fr = np.asarray(self.mod.element_forces(t, x, q, w_, wd_, wdd_))
         return abs(float(fr[self.iel[c]]))
 
@@ -231,13 +276,14 @@ class _Friction:
         in the direction of its force, a slipping one that does not leave rest sticks, then
         reverses), until all are consistent. If that does not settle, every assignment is tried
         (at most 8 contacts) and the one with the most contacts stuck, then the smallest sum of
-        ``|lam| / F_s``, is taken; with more contacts the box QP of :meth:`_box` decides. All are
-        independent of the order of the contacts."""
+        ``|lam| / F_s``, is taken; with more contacts, or when no assignment is consistent (contacts
+        with equal static and kinetic limits at their limit are stuck and slipping at once within
+        round-off), the box QP of :meth:`_box` decides. All are independent of the order of the
+        contacts."""
         import itertools
 
         if not Z:
             return []
-        names = ", ".join(repr(self.cs[c].name) for c in Z)
         start = start or {}
         modes = [start.get(c, 0 if self.stuck[c] else int(self.dirn[c])) for c in Z]
         tried: set = set()
@@ -281,6 +327,12 @@ class _Friction:
                     sc = (sum(1 for m in cand if m == 0), -float(np.sum(np.abs(lz) / np.where(fz > 0, fz, 1.0))))
                     if score is None or sc > score:
                         best, score = cand, sc
+        if best is None and len(Z) <= 8:
+            # none strictly consistent: contacts at their limit with equal static and kinetic limits are
+            # stuck and slipping within round-off at once; the box QP's forces decide (one solution)
+            box = self._box(t, x, p, Z)
+            if box is not None:
+                best = tuple(box)
         if best is None:
             if len(Z) > 8 and not singular:
                 why = (f"the {len(Z)} contacts at rest did not settle on a consistent state (natural switches, "
@@ -289,6 +341,7 @@ class _Friction:
                 why = "their stuck rows are redundant (G M^-1 G^T singular)"
             else:
                 why = "no assignment of stick and slip is consistent (Painleve-type indeterminacy)"
+            names = ", ".join(repr(self.cs[c].name) for c in Z)
             raise SimulationError(f"{where}: the DryFriction contacts {names} have no consistent stick/slip state at "
                                   f"t = {t:.9g} s: {why}")
         changed = []
@@ -311,7 +364,7 @@ class _Friction:
                                       f"DryFriction elements: {', '.join(byname) or 'none'}")
             c = byname[n]
             if c not in rest:
-                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                w, wd, wdd = self.inp(t)
                 v = float(np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))[self.kv[c]])
                 raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
                                       f"{n!r}: its rate is {v:.6g} (a stuck contact's rate is 0, within atol "
@@ -325,7 +378,7 @@ class _Friction:
             if not self.stuck[c]:
                 q = p.copy()
                 q[self.ist[c]] = 1.0
-                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                w, wd, wdd = self.inp(t)
                 lam = float(np.asarray(self.mod.contact_forces(t, x, q, w, wd, wdd))[c])
                 fs = float(np.asarray(self.mod.event_values(t, x, q, w, wd, wdd))[self.ks[c]]) + abs(lam)
                 raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
@@ -336,7 +389,7 @@ class _Friction:
         """The contacts stuck or slipping with ``|v| <= vtol`` at (t, x) (``g``: the event functions there,
         if known; the rates do not depend on the modes)."""
         if g is None:
-            w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+            w, wd, wdd = self.inp(t)
             g = np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))
         return [c for c in range(len(self.cs)) if self.stuck[c] or abs(g[self.kv[c]]) <= vtol]
 
@@ -372,6 +425,7 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         fr.resolve(float(ts[0]), x0, p, rest, f"the initial state of {system.name!r}", {c: 0 for c in rest})
         fr.check_required(float(ts[0]), x0, p, must)
         fr.apply(p, sg)
+        fr.arm(sg, np.asarray(mod.event_values(float(ts[0]), x0, p, *fr.inp(float(ts[0])))), vtol)
     tol = max(EVENT_TOL * span, 8 * np.finfo(float).eps * float(max(abs(ts[0]), abs(ts[-1]))))
     window = min(1e-3, STORM_WINDOW * span)
     recent: dict = {}  # element name -> its recent switch times
@@ -380,34 +434,47 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
     xe, ge = np.empty(nx), np.empty(nev)
     tot = np.zeros(4, dtype=np.int64)
     X[0] = x0
+    # a restart at t_e (between output rows jn - 1 and jn) integrates over [t_e, ts[jn:]] straight into the
+    # rows jn - 1 ... of X (row jn - 1 kept aside and put back: it is the output at ts[jn - 1]); tbuf holds
+    # ts with the restart time in slot jn - 1: no per-restart copies of the output times or the rows
+    tbuf = np.array(ts, dtype=float)
     row = 0          # the next global row to fill (row 0 is x0)
     t_start, x_start = float(ts[0]), np.array(x0, dtype=float)
+    h_hint = steps["first_step"]
     while True:
         first = row == 0
         jn = 0 if first else int(np.searchsorted(ts, t_start, side="right"))
         if jn >= nt:
             break
-        tout = np.ascontiguousarray(ts[jn:] if first else np.concatenate([[t_start], ts[jn:]]))
-        Xs = np.empty((tout.size, nx))
-        Xs[0] = x_start
+        if first:
+            tout, Xs = ts, X
+        else:
+            keep = X[jn - 1].copy()
+            tbuf[jn - 1] = t_start
+            tout, Xs = tbuf[jn - 1:], X[jn - 1:]
+            Xs[0] = x_start
         status, t_fail, i_fail, v_fail, ns, nf, nj, nr, t_ev, j_ev = mod.integrate(
-            method, tout, x_start, p, tb, cf, rtol, atol, steps["first_step"], steps["max_step"], steps["dt"],
+            method, tout, x_start, p, tb, cf, rtol, atol, h_hint, steps["max_step"], steps["dt"],
             max(1, max_steps - int(tot[0])), lim, Xs, held, jac_every, jac_tol, sg, xe, ge, tol)
+        if not first:
+            X[jn - 1] = keep
         tot += (ns, nf, nj, nr)
-        off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
         if status not in (0, 9):
             done = max(0, row)
             return (status, t_fail, i_fail, v_fail, *tot, events, segments + [(0, 0, p.copy())], done)
+        off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
         last = nt if status == 0 else jn + j_ev - off
-        if first:
-            X[:last] = Xs[:last]
-        elif last > jn:
-            X[jn:last] = Xs[off:off + last - jn]
         if last > row:
             segments.append((row, last, p.copy()))
             row = last
         if status == 0:
             break
+        if not steps["first_step"]:
+            # the next stretch starts with the mean step of this one (the integrator still caps it at the
+            # watched event functions' reach): no starting-step search and ramp-up after every switch;
+            # after a stretch of a few location tolerances (switches in a row), the integrator's own choice
+            hm = (float(t_ev) - t_start) / ns if ns else 0.0
+            h_hint = hm if hm > 1e3 * tol else 0.0
         flipped = np.flatnonzero(sg * ge < 0)
         if flipped.size == 0:  # located on a relation that is back on its side: treat as a switch of the nearest
             watched = np.flatnonzero(sg != 0)
@@ -429,10 +496,13 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             # the way its force pushes (resolve corrects it if inconsistent)
             lam_now = None
             start = {}
+            crossed = {c for c in hit if c in fr.armed and not fr.stuck[c]}  # an armed rate now on its slip side
             for c in hit:
-                if fr.stuck[c]:
+                if c in crossed:
+                    start[c] = int(fr.dirn[c])  # leaving rest the way it slips: it keeps slipping
+                elif fr.stuck[c]:
                     if lam_now is None:
-                        w_, wd_, wdd_ = inputs_at(tb, cf, mod.NW, float(t_ev))
+                        w_, wd_, wdd_ = fr.inp(float(t_ev))
                         lam_now = np.asarray(mod.contact_forces(float(t_ev), xe, p, w_, wd_, wdd_))
                     start[c] = 1 if lam_now[c] > 0 else -1
                 else:
@@ -441,8 +511,10 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
                 k = int(fr.ks[c] if fr.stuck[c] else fr.kv[c])
                 switched.append((k, "stick" if fr.stuck[c] else "slip"))
             fr.apply(p, sg)
-            if not switched and hit:  # a contact located at its switch but kept in its mode: count it as chattering
-                switched = [(int(fr.kv[c]), "slip") for c in hit]
+            fr.arm(sg, ge, vtol)
+            kept = [c for c in hit if c not in crossed]
+            if not switched and kept:  # a contact located at its switch but kept in its mode: count it as chattering
+                switched = [(int(fr.kv[c]), "slip") for c in kept]
         for k, kind in switched:
             rel = rels[k]
             events.append(Event(float(t_ev) + t0, rel.name, kind, int(k)))
