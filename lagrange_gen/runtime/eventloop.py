@@ -95,6 +95,31 @@ class _InputSplines:
         return out
 
 
+_RATE_ROWS: dict = {}
+
+
+def _rate_rows(eom, t: float, x: np.ndarray, inputs: tuple, p: np.ndarray) -> list:
+    """``G = dv/dq'_f`` of every DryFriction contact at ``(t, x)`` (lambdified once per EOM)."""
+    import weakref
+
+    import sympy as sp
+
+    hit = _RATE_ROWS.get(id(eom))
+    if hit is None or hit[0]() is not eom:
+        fn = sp.lambdify([eom.t, list(eom.qs), list(eom.us), list(eom.ws), list(eom.wds), list(eom.params)],
+                         [list(c.G) for c in eom.contacts], modules="numpy")
+        hit = (weakref.ref(eom, lambda _r, k=id(eom): _RATE_ROWS.pop(k, None)), fn)
+        _RATE_ROWS[id(eom)] = hit
+    n = len(eom.q)
+    half = set(eom.half_dof)
+    full = [i for i, c in enumerate(eom.q) if c not in half]
+    u = np.zeros(n)
+    u[full] = x[n:n + len(full)]
+    w, wd, _ = inputs
+    vals = hit[1](float(t), list(x[:n]), list(u), list(w), list(wd), list(p))
+    return [np.array([float(v) for v in row]) for row in vals]
+
+
 def _mode_index(system: System) -> np.ndarray:
     """Positions of the mode parameters of ``system``'s relations in its parameter vector."""
     idx = system.module.PARAM_INDEX
@@ -140,7 +165,6 @@ class _Friction:
         self.ks = np.array([c.stick_relation for c in self.cs], dtype=int)
         self.stuck = np.zeros(len(self.cs), dtype=bool)
         self.dirn = np.ones(len(self.cs))
-        self.armed: set = set()
         self.tb, self.cf, self.nw = tb, cf, system.module.NW
         self.inp = _InputSplines(tb, cf, system.module.NW)
 
@@ -151,20 +175,31 @@ class _Friction:
         sg[self.kv] = np.where(self.stuck, 0.0, self.dirn)
         sg[self.ks] = np.where(self.stuck, 1.0, 0.0)
 
-    def arm(self, sg: np.ndarray, g: np.ndarray, vtol: float) -> None:
-        """Watch the rate of each contact of ``Z`` that slips from rest with its rate still a round-off
-        on the other side of zero (``dirn v < 0``, ``|v| <= vtol``: a located stick leaves the rate just
-        past zero, and a stuck rate is held there) from the side it is on: its crossing to the slip side
-        is then a crossing of the relation, not an immediate "switch" at the restart (which, with the
-        slip acceleration near zero, as with equal static and kinetic limits, repeats at every restart:
-        an event storm).  That crossing is not recorded (:attr:`armed`: the contacts watched so)."""
-        self.armed = set()
+    def settle(self, t: float, x: np.ndarray, g: np.ndarray, vtol: float) -> None:
+        """Put the rate of each contact that slips from rest with its rate a round-off on the far side of
+        zero (``dirn v < 0``, ``|v| <= vtol``: a located stick leaves the rate just past zero, and a stuck
+        rate is held there) just on its slip side, in place in ``x``: the rate of the coordinate with the
+        largest coefficient in ``v = G q' + b`` is moved by ``(dirn e - v) / G_k``, ``e`` a few hundred
+        round-offs of ``v`` (at most ``vtol``).  Otherwise the restart would see the relation already
+        switched: with a slip acceleration near zero (equal static and kinetic limits) that repeats at
+        every restart, 1e-12 s apart, an event storm."""
+        n = self.sys.n
+        rows = None
         for c in range(len(self.cs)):
-            if not self.stuck[c]:
-                v = g[self.kv[c]]
-                if self.dirn[c] * v < 0 and abs(v) <= vtol:
-                    sg[self.kv[c]] = -self.dirn[c]
-                    self.armed.add(c)
+            if self.stuck[c]:
+                continue
+            v = g[self.kv[c]]
+            if not (self.dirn[c] * v < 0 and abs(v) <= vtol):
+                continue
+            if rows is None:
+                rows = _rate_rows(self.sys.eom, t, x, self.inp(t), self.p)
+            G = rows[c]
+            k = int(np.argmax(np.abs(G)))
+            if G[k] == 0:
+                continue
+            scale = float(np.sum(np.abs(G * x[n:n + G.size]))) + abs(v)
+            e = min(vtol, max(512 * np.finfo(float).eps * scale, 1e-300))
+            x[n + k] += (self.dirn[c] * e - v) / G[k]
 
     def _trial(self, t: float, x: np.ndarray, p: np.ndarray, Z, modes) -> tuple | None:
         """Per contact of ``Z`` under ``modes`` (0 stuck, +1/-1 slipping that way): (consistent flags,
@@ -425,7 +460,6 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         fr.resolve(float(ts[0]), x0, p, rest, f"the initial state of {system.name!r}", {c: 0 for c in rest})
         fr.check_required(float(ts[0]), x0, p, must)
         fr.apply(p, sg)
-        fr.arm(sg, np.asarray(mod.event_values(float(ts[0]), x0, p, *fr.inp(float(ts[0])))), vtol)
     tol = max(EVENT_TOL * span, 8 * np.finfo(float).eps * float(max(abs(ts[0]), abs(ts[-1]))))
     window = min(1e-3, STORM_WINDOW * span)
     recent: dict = {}  # element name -> its recent switch times
@@ -496,11 +530,8 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             # the way its force pushes (resolve corrects it if inconsistent)
             lam_now = None
             start = {}
-            crossed = {c for c in hit if c in fr.armed and not fr.stuck[c]}  # an armed rate now on its slip side
             for c in hit:
-                if c in crossed:
-                    start[c] = int(fr.dirn[c])  # leaving rest the way it slips: it keeps slipping
-                elif fr.stuck[c]:
+                if fr.stuck[c]:
                     if lam_now is None:
                         w_, wd_, wdd_ = fr.inp(float(t_ev))
                         lam_now = np.asarray(mod.contact_forces(float(t_ev), xe, p, w_, wd_, wdd_))
@@ -511,10 +542,8 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
                 k = int(fr.ks[c] if fr.stuck[c] else fr.kv[c])
                 switched.append((k, "stick" if fr.stuck[c] else "slip"))
             fr.apply(p, sg)
-            fr.arm(sg, ge, vtol)
-            kept = [c for c in hit if c not in crossed]
-            if not switched and kept:  # a contact located at its switch but kept in its mode: count it as chattering
-                switched = [(int(fr.kv[c]), "slip") for c in kept]
+            if not switched and hit:  # a contact located at its switch but kept in its mode: count it as chattering
+                switched = [(int(fr.kv[c]), "slip") for c in hit]
         for k, kind in switched:
             rel = rels[k]
             events.append(Event(float(t_ev) + t0, rel.name, kind, int(k)))
@@ -532,6 +561,9 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             raise SimulationError(f"simulation of {system.name!r} stopped at t = {float(t_ev) + t0:.9g} s: more than "
                                   f"{MAX_EVENTS} events")
         t_start, x_start = float(t_ev), xe.copy()
+        if fr is not None:
+            fr.p = p
+            fr.settle(t_start, x_start, ge, vtol)
         if t_start >= ts[-1]:
             X[row:] = x_start
             if row < nt:
