@@ -287,3 +287,34 @@ def test_equal_static_and_kinetic_limits_run_and_slip_harmonically():
     assert r.q[0][after].max() == pytest.approx(xk + VB / w, abs=1e-6)
     assert r.q[0][after].min() == pytest.approx(xk - VB / w, abs=1e-6)
     assert r.qd[0].max() <= VB + 1e-9
+
+
+@pytest.mark.slow
+def test_a_rate_a_roundoff_past_zero_is_put_on_the_slip_side_before_a_restart():
+    """A contact slipping from rest (direction s) whose rate is still a round-off on the other side of
+    zero (a located stick leaves it just past zero) gets it moved just onto the slip side, by far less
+    than atol: otherwise the restart sees the relation already switched, and with a near-zero slip
+    acceleration that repeats at every restart (the freight car's lateral-wedge event storm)."""
+    from lagrange_gen.runtime.eventloop import _Friction
+
+    s = lg.build(lg.derive(belt_model()))
+    mod = s.module
+    p = np.array([float(s.eom.defaults[q]) for q in s.eom.params])
+    fr = _Friction(s, p, np.zeros(0), np.zeros(0))
+    fr.p = p
+    (c,) = range(len(fr.cs))
+    for dirn, v0 in ((-1.0, 3e-13), (1.0, -2e-12)):
+        fr.stuck[c], fr.dirn[c] = False, dirn
+        x = np.array([0.03, VB + v0])  # x' - vb = v0: the belt contact's rate
+        g = np.asarray(mod.event_values(0.0, x, p, *fr.inp(0.0)))
+        assert g[fr.kv[c]] == pytest.approx(v0, abs=1e-15)
+        fr.settle(0.0, x, g, vtol=1e-9)
+        v = x[1] - VB
+        assert dirn * v > 0 and abs(v) < 1e-12  # on the slip side, within round-off of zero
+    # a rate on its slip side, or beyond vtol, is left alone
+    fr.dirn[c] = 1.0
+    for v0 in (2e-13, -5e-9):
+        x = np.array([0.03, VB + v0])
+        g = np.asarray(mod.event_values(0.0, x, p, *fr.inp(0.0)))
+        fr.settle(0.0, x, g, vtol=1e-9)
+        assert x[1] == VB + v0
