@@ -68,6 +68,58 @@ def inputs_at(tb: np.ndarray, cf: np.ndarray, nw: int, t: float) -> tuple[np.nda
     return w, wd, wdd
 
 
+class _InputSplines:
+    """:func:`inputs_at` of one run, its coefficients reshaped once and the last few times remembered
+    (a switch evaluates the inputs at the same time for every trial of the contacts' modes)."""
+
+    def __init__(self, tb: np.ndarray, cf: np.ndarray, nw: int) -> None:
+        self.tb, self.nw = np.asarray(tb, dtype=float), nw
+        self.nseg = max(self.tb.size - 1, 1)
+        self.c = np.asarray(cf, dtype=float)[:self.nseg * nw * 4].reshape(self.nseg, nw, 4) if nw else None
+        self.memo: dict = {}
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.nw == 0:
+            return _NO_INPUTS
+        hit = self.memo.get(t)
+        if hit is not None:
+            return hit
+        i = min(max(int(self.tb.searchsorted(t, side="right")) - 1, 0), self.nseg - 1)
+        c = self.c[i]
+        d = t - self.tb[i]
+        a, b, e = c[:, 0], c[:, 1], c[:, 2]
+        out = (((a * d + b) * d + e) * d + c[:, 3], (3.0 * a * d + 2.0 * b) * d + e, 6.0 * a * d + 2.0 * b)
+        if len(self.memo) > 8:
+            self.memo.clear()
+        self.memo[t] = out
+        return out
+
+
+_RATE_ROWS: dict = {}
+
+
+def _rate_rows(eom, t: float, x: np.ndarray, inputs: tuple, p: np.ndarray) -> list:
+    """``G = dv/dq'_f`` of every DryFriction contact at ``(t, x)`` (lambdified once per EOM)."""
+    import weakref
+
+    import sympy as sp
+
+    hit = _RATE_ROWS.get(id(eom))
+    if hit is None or hit[0]() is not eom:
+        fn = sp.lambdify([eom.t, list(eom.qs), list(eom.us), list(eom.ws), list(eom.wds), list(eom.params)],
+                         [list(c.G) for c in eom.contacts], modules="numpy")
+        hit = (weakref.ref(eom, lambda _r, k=id(eom): _RATE_ROWS.pop(k, None)), fn)
+        _RATE_ROWS[id(eom)] = hit
+    n = len(eom.q)
+    half = set(eom.half_dof)
+    full = [i for i, c in enumerate(eom.q) if c not in half]
+    u = np.zeros(n)
+    u[full] = x[n:n + len(full)]
+    w, wd, _ = inputs
+    vals = hit[1](float(t), list(x[:n]), list(u), list(w), list(wd), list(p))
+    return [np.array([float(v) for v in row]) for row in vals]
+
+
 def _mode_index(system: System) -> np.ndarray:
     """Positions of the mode parameters of ``system``'s relations in its parameter vector."""
     idx = system.module.PARAM_INDEX
@@ -114,6 +166,7 @@ class _Friction:
         self.stuck = np.zeros(len(self.cs), dtype=bool)
         self.dirn = np.ones(len(self.cs))
         self.tb, self.cf, self.nw = tb, cf, system.module.NW
+        self.inp = _InputSplines(tb, cf, system.module.NW)
 
     def apply(self, p: np.ndarray, sg: np.ndarray) -> None:
         """Write the modes into the parameters and the watched sides."""
@@ -121,6 +174,32 @@ class _Friction:
         p[self.idir] = self.dirn
         sg[self.kv] = np.where(self.stuck, 0.0, self.dirn)
         sg[self.ks] = np.where(self.stuck, 1.0, 0.0)
+
+    def settle(self, t: float, x: np.ndarray, g: np.ndarray, vtol: float) -> None:
+        """Put the rate of each contact that slips from rest with its rate a round-off on the far side of
+        zero (``dirn v < 0``, ``|v| <= vtol``: a located stick leaves the rate just past zero, and a stuck
+        rate is held there) just on its slip side, in place in ``x``: the rate of the coordinate with the
+        largest coefficient in ``v = G q' + b`` is moved by ``(dirn e - v) / G_k``, ``e`` a few hundred
+        round-offs of ``v`` (at most ``vtol``).  Otherwise the restart would see the relation already
+        switched: with a slip acceleration near zero (equal static and kinetic limits) that repeats at
+        every restart, 1e-12 s apart, an event storm."""
+        n = self.sys.n
+        rows = None
+        for c in range(len(self.cs)):
+            if self.stuck[c]:
+                continue
+            v = g[self.kv[c]]
+            if not (self.dirn[c] * v < 0 and abs(v) <= vtol):
+                continue
+            if rows is None:
+                rows = _rate_rows(self.sys.eom, t, x, self.inp(t), self.p)
+            G = rows[c]
+            k = int(np.argmax(np.abs(G)))
+            if G[k] == 0:
+                continue
+            scale = float(np.sum(np.abs(G * x[n:n + G.size]))) + abs(v)
+            e = min(vtol, max(512 * np.finfo(float).eps * scale, 1e-300))
+            x[n + k] += (self.dirn[c] * e - v) / G[k]
 
     def _trial(self, t: float, x: np.ndarray, p: np.ndarray, Z, modes) -> tuple | None:
         """Per contact of ``Z`` under ``modes`` (0 stuck, +1/-1 slipping that way): (consistent flags,
@@ -131,22 +210,23 @@ class _Friction:
             q[self.ist[c]] = 1.0 if m == 0 else 0.0
             if m:
                 q[self.idir[c]] = float(m)
-        w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+        w, wd, wdd = self.inp(t)
+        slipping = any(modes)
         try:
-            xd = np.asarray(mod.rhs(t, x, q, w, wd, wdd))
+            xd = np.asarray(mod.rhs(t, x, q, w, wd, wdd)) if slipping else None
             lam = np.asarray(mod.contact_forces(t, x, q, w, wd, wdd))
             g = np.asarray(mod.event_values(t, x, q, w, wd, wdd))
         except ArithmeticError:
             return None
         kz = self.kv[Z]
-        if any(modes):  # a slipping candidate: the rates' accelerations (a central difference along the flow)
+        if slipping:  # a slipping candidate: the rates' accelerations (a central difference along the flow)
             h = 1e-7 * max(1.0, abs(t))
             n = self.sys.n
             vel = np.empty_like(x)
             vel[:n] = xd[:n]
             vel[n:] = xd[n:][:x.size - n]
-            gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t + h)))
-            gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *inputs_at(self.tb, self.cf, self.nw, t - h)))
+            gp = np.asarray(mod.event_values(t + h, x + h * vel, q, *self.inp(t + h)))
+            gm = np.asarray(mod.event_values(t - h, x - h * vel, q, *self.inp(t - h)))
             acc = (gp[kz] - gm[kz]) / (2 * h)
         else:
             acc = np.zeros(len(Z))
@@ -176,7 +256,7 @@ class _Friction:
         if r is None:
             return None
         a0 = self._acc.copy()
-        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        w_, wd_, wdd_ = self.inp(t)
         g = np.asarray(self.mod.event_values(t, x, p, w_, wd_, wdd_))
         q = p.copy()
         q[self.ist[Z]] = 1.0
@@ -218,7 +298,7 @@ class _Friction:
         q = p.copy()
         q[self.ist[c]] = 0.0
         q[self.idir[c]] = 1.0
-        w_, wd_, wdd_ = inputs_at(self.tb, self.cf, self.nw, t)
+        w_, wd_, wdd_ = self.inp(t)
         fr = np.asarray(self.mod.element_forces(t, x, q, w_, wd_, wdd_))
         return abs(float(fr[self.iel[c]]))
 
@@ -231,13 +311,14 @@ class _Friction:
         in the direction of its force, a slipping one that does not leave rest sticks, then
         reverses), until all are consistent. If that does not settle, every assignment is tried
         (at most 8 contacts) and the one with the most contacts stuck, then the smallest sum of
-        ``|lam| / F_s``, is taken; with more contacts the box QP of :meth:`_box` decides. All are
-        independent of the order of the contacts."""
+        ``|lam| / F_s``, is taken; with more contacts, or when no assignment is consistent (contacts
+        with equal static and kinetic limits at their limit are stuck and slipping at once within
+        round-off), the box QP of :meth:`_box` decides. All are independent of the order of the
+        contacts."""
         import itertools
 
         if not Z:
             return []
-        names = ", ".join(repr(self.cs[c].name) for c in Z)
         start = start or {}
         modes = [start.get(c, 0 if self.stuck[c] else int(self.dirn[c])) for c in Z]
         tried: set = set()
@@ -281,6 +362,12 @@ class _Friction:
                     sc = (sum(1 for m in cand if m == 0), -float(np.sum(np.abs(lz) / np.where(fz > 0, fz, 1.0))))
                     if score is None or sc > score:
                         best, score = cand, sc
+        if best is None and len(Z) <= 8:
+            # none strictly consistent: contacts at their limit with equal static and kinetic limits are
+            # stuck and slipping within round-off at once; the box QP's forces decide (one solution)
+            box = self._box(t, x, p, Z)
+            if box is not None:
+                best = tuple(box)
         if best is None:
             if len(Z) > 8 and not singular:
                 why = (f"the {len(Z)} contacts at rest did not settle on a consistent state (natural switches, "
@@ -289,6 +376,7 @@ class _Friction:
                 why = "their stuck rows are redundant (G M^-1 G^T singular)"
             else:
                 why = "no assignment of stick and slip is consistent (Painleve-type indeterminacy)"
+            names = ", ".join(repr(self.cs[c].name) for c in Z)
             raise SimulationError(f"{where}: the DryFriction contacts {names} have no consistent stick/slip state at "
                                   f"t = {t:.9g} s: {why}")
         changed = []
@@ -311,7 +399,7 @@ class _Friction:
                                       f"DryFriction elements: {', '.join(byname) or 'none'}")
             c = byname[n]
             if c not in rest:
-                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                w, wd, wdd = self.inp(t)
                 v = float(np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))[self.kv[c]])
                 raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
                                       f"{n!r}: its rate is {v:.6g} (a stuck contact's rate is 0, within atol "
@@ -325,7 +413,7 @@ class _Friction:
             if not self.stuck[c]:
                 q = p.copy()
                 q[self.ist[c]] = 1.0
-                w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+                w, wd, wdd = self.inp(t)
                 lam = float(np.asarray(self.mod.contact_forces(t, x, q, w, wd, wdd))[c])
                 fs = float(np.asarray(self.mod.event_values(t, x, q, w, wd, wdd))[self.ks[c]]) + abs(lam)
                 raise SimulationError(f"the initial state of {self.sys.name!r} is inconsistent with the stuck contact "
@@ -336,7 +424,7 @@ class _Friction:
         """The contacts stuck or slipping with ``|v| <= vtol`` at (t, x) (``g``: the event functions there,
         if known; the rates do not depend on the modes)."""
         if g is None:
-            w, wd, wdd = inputs_at(self.tb, self.cf, self.nw, t)
+            w, wd, wdd = self.inp(t)
             g = np.asarray(self.mod.event_values(t, x, p, w, wd, wdd))
         return [c for c in range(len(self.cs)) if self.stuck[c] or abs(g[self.kv[c]]) <= vtol]
 
@@ -380,34 +468,47 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
     xe, ge = np.empty(nx), np.empty(nev)
     tot = np.zeros(4, dtype=np.int64)
     X[0] = x0
+    # a restart at t_e (between output rows jn - 1 and jn) integrates over [t_e, ts[jn:]] straight into the
+    # rows jn - 1 ... of X (row jn - 1 kept aside and put back: it is the output at ts[jn - 1]); tbuf holds
+    # ts with the restart time in slot jn - 1: no per-restart copies of the output times or the rows
+    tbuf = np.array(ts, dtype=float)
     row = 0          # the next global row to fill (row 0 is x0)
     t_start, x_start = float(ts[0]), np.array(x0, dtype=float)
+    h_hint = steps["first_step"]
     while True:
         first = row == 0
         jn = 0 if first else int(np.searchsorted(ts, t_start, side="right"))
         if jn >= nt:
             break
-        tout = np.ascontiguousarray(ts[jn:] if first else np.concatenate([[t_start], ts[jn:]]))
-        Xs = np.empty((tout.size, nx))
-        Xs[0] = x_start
+        if first:
+            tout, Xs = ts, X
+        else:
+            keep = X[jn - 1].copy()
+            tbuf[jn - 1] = t_start
+            tout, Xs = tbuf[jn - 1:], X[jn - 1:]
+            Xs[0] = x_start
         status, t_fail, i_fail, v_fail, ns, nf, nj, nr, t_ev, j_ev = mod.integrate(
-            method, tout, x_start, p, tb, cf, rtol, atol, steps["first_step"], steps["max_step"], steps["dt"],
+            method, tout, x_start, p, tb, cf, rtol, atol, h_hint, steps["max_step"], steps["dt"],
             max(1, max_steps - int(tot[0])), lim, Xs, held, jac_every, jac_tol, sg, xe, ge, tol)
+        if not first:
+            X[jn - 1] = keep
         tot += (ns, nf, nj, nr)
-        off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
         if status not in (0, 9):
             done = max(0, row)
             return (status, t_fail, i_fail, v_fail, *tot, events, segments + [(0, 0, p.copy())], done)
+        off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
         last = nt if status == 0 else jn + j_ev - off
-        if first:
-            X[:last] = Xs[:last]
-        elif last > jn:
-            X[jn:last] = Xs[off:off + last - jn]
         if last > row:
             segments.append((row, last, p.copy()))
             row = last
         if status == 0:
             break
+        if not steps["first_step"]:
+            # the next stretch starts with the mean step of this one (the integrator still caps it at the
+            # watched event functions' reach): no starting-step search and ramp-up after every switch;
+            # after a stretch of a few location tolerances (switches in a row), the integrator's own choice
+            hm = (float(t_ev) - t_start) / ns if ns else 0.0
+            h_hint = hm if hm > 1e3 * tol else 0.0
         flipped = np.flatnonzero(sg * ge < 0)
         if flipped.size == 0:  # located on a relation that is back on its side: treat as a switch of the nearest
             watched = np.flatnonzero(sg != 0)
@@ -432,7 +533,7 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             for c in hit:
                 if fr.stuck[c]:
                     if lam_now is None:
-                        w_, wd_, wdd_ = inputs_at(tb, cf, mod.NW, float(t_ev))
+                        w_, wd_, wdd_ = fr.inp(float(t_ev))
                         lam_now = np.asarray(mod.contact_forces(float(t_ev), xe, p, w_, wd_, wdd_))
                     start[c] = 1 if lam_now[c] > 0 else -1
                 else:
@@ -460,6 +561,9 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             raise SimulationError(f"simulation of {system.name!r} stopped at t = {float(t_ev) + t0:.9g} s: more than "
                                   f"{MAX_EVENTS} events")
         t_start, x_start = float(t_ev), xe.copy()
+        if fr is not None:
+            fr.p = p
+            fr.settle(t_start, x_start, ge, vtol)
         if t_start >= ts[-1]:
             X[row:] = x_start
             if row < nt:
