@@ -120,11 +120,15 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 
 def wing_of(mod: str, wings: list[tuple[str, tuple[str, ...]]]) -> tuple[int, str]:
-    """``(floor, wing)`` of a module: the longest prefix listed in ``wings``."""
+    """``(floor, wing)`` of a module: the longest prefix listed in ``wings``.
+
+    The package itself (``lagrange_gen``) names only its ``__init__``, never its submodules: a
+    module at the top level that no wing lists is in no wing (``(-1, "")``).
+    """
     best = (-1, "", "")
     for floor, (wing, prefixes) in enumerate(wings):
         for p in prefixes:
-            if mod == p or mod.startswith(p + "."):
+            if mod == p or (p != PKG and mod.startswith(p + ".")):
                 if len(p) > len(best[2]):
                     best = (floor, wing, p)
     return best[0], best[1]
