@@ -13,10 +13,14 @@ import numpy as np
 import pytest
 import sympy as sp
 
+import _constrained_models as _cm
 import lagrange_gen as lg
+from lagrange_gen import components
 from lagrange_gen.definition.symbolic import T as _symT
 from lagrange_gen.codegen import MATRIX_KINDS, TEMPLATE_DIR, CPrinter, CythonPrinter, ModuleSpec, StateLayout, generate
 from lagrange_gen.codegen import key as codegen_key
+from lagrange_gen.codegen import blocks as codegen_blocks
+from lagrange_gen.codegen import sections
 from lagrange_gen.codegen.emit import module_meta
 from lagrange_gen.runtime.reference import ReferenceSystem
 
@@ -169,28 +173,165 @@ def test_regeneration_is_byte_identical(eoms):
     assert out.stdout.strip() == a.hash
 
 
+def _spec_json(spec: ModuleSpec) -> str:
+    """The spec as JSON, the content hash masked (it changes with every edit of the generator)."""
+    d = spec.to_dict()
+    d["hash"] = "<content hash>"
+    d["header"] = [line.replace(spec.hash, "<content hash>") for line in d["header"]]
+    return json.dumps(d, indent=1, sort_keys=True) + "\n"
+
+
 def _without_hash(text: str) -> str:
     """The emitted text with its model hash blanked: a golden changes only when the emitted code does."""
     return re.sub(r"content hash: [0-9a-f]{64}", "content hash: <hash>", text)
 
 
-@pytest.mark.parametrize("key", ["oscillator", "half_dof"])
-def test_golden_emitted_code(key, eoms, update_golden):
-    g = generate(eoms(key))
-    for suffix, src in ((".pyx", g.source), (".body.c", g.body_source)):
-        path = GOLDEN / f"{key}{suffix}"
-        src = _without_hash(src)
-        if update_golden or not path.exists():
-            if not update_golden:
-                pytest.fail(f"golden file {path} is missing; run pytest --update-golden to create it")
-            path.write_text(src)
-        expected = _without_hash(path.read_text())
-        if src != expected:
-            diff = "".join(difflib.unified_diff(expected.splitlines(True), src.splitlines(True),
-                                                f"{path.name} (golden)", f"{path.name} (emitted now)", n=2))
-            pytest.fail(f"emitted code of {key} differs from {path} (first 60 lines of the diff below); "
-                        f"if intended, run: python -m pytest -n 0 {Path(__file__).name} -k golden --update-golden\n"
-                        + "".join(diff.splitlines(True)[:60]))
+def _dry_friction_belt() -> lg.Model:
+    """A mass on a spring, dragged by a belt through Coulomb friction with true stick (events, contacts)."""
+    m = lg.Model("lg_belt")
+    mass, k, vb = m.parameters(mass=1.0, k=100.0, vb=0.1)
+    x = m.coordinates("x")
+    m.kinetic_energy = mass * x.diff(m.t) ** 2 / 2
+    m.element("spring", deflection=x, stiffness=k)
+    m.element("belt", deflection=x - vb * m.t, force=components.DryFriction(static=6.0, kinetic=4.0))
+    m.output("f_belt", m.force_of("belt"))
+    return m
+
+
+def _coupled_ring() -> lg.Model:
+    """Four masses, every pair coupled by one stiffness k (a dense 4 x 4 factor of k), neighbours damped
+    by one c (a tridiagonal factor of c, sparse), each grounded by k0 (diagonal: stays straight-line)."""
+    m = lg.Model("lg_coupled_ring")
+    mass, k, c, k0 = m.parameters(mass=1.0, k=50.0, c=0.4, k0=10.0)
+    zs = m.coordinates("z1 z2 z3 z4")
+    m.kinetic_energy = sum(mass * z.diff(m.t) ** 2 for z in zs) / 2
+    for i, z in enumerate(zs):
+        m.element(f"ground{i}", deflection=z, stiffness=k0)
+    for i in range(4):
+        for j in range(i + 1, 4):
+            m.element(f"e{i}{j}", deflection=zs[j] - zs[i], stiffness=k, damping=c if j == i + 1 else None)
+    return m
+
+
+_golden_eoms: dict = {}
+
+
+def _golden_eom(key: str, eoms):
+    """The EOM of a golden case (the fixture models by their key, the structural ones derived once)."""
+    builders = {"pendulum_constraint": _cm.pendulum, "sleigh_velocity_constraint": _cm.sleigh,
+                "dry_friction_belt": _dry_friction_belt, "coupling_blocks": _coupled_ring}
+    if key in builders:
+        if key not in _golden_eoms:
+            _golden_eoms[key] = lg.derive(builders[key]())
+        return _golden_eoms[key]
+    return eoms({"split_rhs": "quarter_car"}.get(key, key))
+
+
+def _force_split(monkeypatch):
+    """Split the right-hand side of a small model: no threshold, pieces of three statements."""
+    monkeypatch.setattr(sections, "SPLIT_RHS_LINES", 0)
+    monkeypatch.setattr(sections, "RHS_PIECE_LINES", 3)
+
+
+def _force_blocks(monkeypatch):
+    """Take a factor as a coupling block from 8 non-zeros and 2 per row (the defaults suit large models)."""
+    monkeypatch.setattr(codegen_blocks, "BLOCK_MIN_NNZ", 8)
+    monkeypatch.setattr(codegen_blocks, "BLOCK_MIN_ROW_NNZ", 2.0)
+
+
+def _has_half_dof(g):
+    return g.spec.nh == 1 and g.spec.half.kind == "diag_state"
+
+
+def _has_constraint(names):
+    return lambda g: g.spec.cons is not None and g.spec.cons.names == names
+
+
+def _has_split(g):
+    pieces = sections.split_rhs(g.spec)
+    return pieces is not None and len(pieces.pieces) >= 2 and "lg_rhs_piece" in g.c_sources["lg_rhs.c"]
+
+
+def _has_blocks(g):
+    return sorted(b["dense"] for b in g.info["linear_blocks"]) == [False, True] and "lg_data.c" in g.c_sources
+
+
+def _has_stick_contact(g):
+    return g.spec.contacts.n == 1 and len(g.spec.events.g) >= 1
+
+
+#: golden case -> (settings forced on the generator, the structure it must exercise, goldens kept):
+#: ``.body.c`` (the C of the expression bodies) and ``.spec.json`` for every case, the Cython
+#: module ``.pyx`` once per feature set (inputs or none, analytic Jacobian or none, events:
+#: models of one feature set share its text; :data:`PYX_SHARED_WITH`)
+GOLDEN_CASES = {
+    "oscillator": (None, lambda g: g.spec.nw == 1 and g.spec.cons is None, (".pyx", ".body.c", ".spec.json")),
+    "half_dof": (None, _has_half_dof, (".pyx", ".body.c", ".spec.json")),
+    "pendulum_constraint": (None, _has_constraint(("rod",)), (".pyx", ".body.c", ".spec.json")),
+    "sleigh_velocity_constraint": (None, _has_constraint(("blade",)), (".body.c", ".spec.json")),
+    "split_rhs": (_force_split, _has_split, (".body.c", ".spec.json")),
+    "coupling_blocks": (_force_blocks, _has_blocks, (".pyx", ".body.c", ".spec.json")),
+    "dry_friction_belt": (None, _has_stick_contact, (".pyx", ".body.c", ".spec.json")),
+}
+
+
+def _golden_generated(key: str, eoms, monkeypatch):
+    """The emitted module of a golden case, its structure checked."""
+    force, has, _ = GOLDEN_CASES[key]
+    if force is not None:
+        force(monkeypatch)
+    g = generate(_golden_eom(key, eoms))
+    assert has(g), f"golden case {key} no longer exercises the structure it is named after"
+    return g
+
+
+def _golden_texts(key: str, eoms, monkeypatch) -> dict:
+    """Suffix -> emitted text of a golden case (hash masked)."""
+    g = _golden_generated(key, eoms, monkeypatch)
+    texts = {".pyx": _without_hash(g.source), ".body.c": _without_hash(g.body_source), ".spec.json": _spec_json(g.spec)}
+    return {s: texts[s] for s in GOLDEN_CASES[key][2]}
+
+
+def _check_golden(path: Path, text: str, update: bool, key: str) -> None:
+    if update or not path.exists():
+        if not update:
+            pytest.fail(f"golden file {path} is missing; run pytest --update-golden to create it")
+        path.write_text(text)
+    expected = path.read_text()
+    if path.suffix != ".json":
+        expected = _without_hash(expected)
+    if text != expected:
+        diff = "".join(difflib.unified_diff(expected.splitlines(True), text.splitlines(True),
+                                            f"{path.name} (golden)", f"{path.name} (emitted now)", n=2))
+        pytest.fail(f"emitted code of {key} differs from {path} (first 60 lines of the diff below); "
+                    f"if intended, run: python -m pytest -n 0 {Path(__file__).name} -k golden --update-golden\n"
+                    + "".join(diff.splitlines(True)[:60]))
+
+
+@pytest.mark.parametrize("key", list(GOLDEN_CASES))
+def test_golden_emitted_code(key, eoms, update_golden, monkeypatch):
+    """The emitted Cython module, C bodies and ModuleSpec of each case equal tests/golden/ (hash masked)."""
+    for suffix, text in _golden_texts(key, eoms, monkeypatch).items():
+        _check_golden(GOLDEN / f"{key}{suffix}", text, update_golden, key)
+
+
+#: golden case kept without a .pyx -> the case of its feature set, whose .pyx golden covers it
+PYX_SHARED_WITH = {"sleigh_velocity_constraint": "pendulum_constraint", "split_rhs": "oscillator"}
+
+
+@pytest.mark.parametrize("key", list(PYX_SHARED_WITH))
+def test_golden_case_without_pyx_emits_the_cython_text_of_its_feature_set(key, eoms, monkeypatch):
+    """The Cython text after the header equals that of a case whose .pyx is kept."""
+    assert ".pyx" not in GOLDEN_CASES[key][2] and ".pyx" in GOLDEN_CASES[PYX_SHARED_WITH[key]][2]
+
+    def body(k):
+        with monkeypatch.context() as mp:
+            g = _golden_generated(k, eoms, mp)
+        return g.source.split("\n", len(g.spec.header))[-1]
+
+    assert body(key) == body(PYX_SHARED_WITH[key])
+    without = {k for k, v in GOLDEN_CASES.items() if ".pyx" not in v[2]}
+    assert without == set(PYX_SHARED_WITH)
 
 
 def test_structure_is_exploited(systems):
@@ -202,27 +343,6 @@ def test_structure_is_exploited(systems):
     body = hd.source_path.with_name(f"{hd.module_name}_body.c").read_text()
     rhs_src = body.split("\nint lg_rhs(Ctx* c")[1].split("\nint lg_rhs_post(Ctx* c")[0]
     assert "lg_lu(" not in rhs_src and "c->minv[" in rhs_src
-
-
-def _spec_json(spec: ModuleSpec) -> str:
-    """The spec as JSON, the content hash masked (it changes with every edit of the generator)."""
-    d = spec.to_dict()
-    d["hash"] = "<content hash>"
-    d["header"] = [line.replace(spec.hash, "<content hash>") for line in d["header"]]
-    return json.dumps(d, indent=1, sort_keys=True) + "\n"
-
-
-@pytest.mark.parametrize("key", ["oscillator", "half_dof"])
-def test_golden_module_spec(key, eoms, update_golden):
-    g = generate(eoms(key))
-    assert isinstance(g.spec, ModuleSpec)
-    text = _spec_json(g.spec)
-    path = GOLDEN / f"{key}.spec.json"
-    if update_golden or not path.exists():
-        if not update_golden:
-            pytest.fail(f"golden file {path} is missing; run pytest --update-golden to create it")
-        path.write_text(text)
-    assert text == path.read_text(), f"the ModuleSpec of {key} differs from {path}; if intended, run pytest --update-golden"
 
 
 def test_state_layout(eoms):
@@ -249,7 +369,7 @@ def test_generator_fingerprint_covers_every_generator_file(tmp_path, monkeypatch
     pkg = Path(codegen_key.__file__).resolve().parent
     files = set(codegen_key.generator_files())
     assert set(pkg.rglob("*.py")) <= files and set(TEMPLATE_DIR.glob("*.j2")) <= files
-    assert pkg.parent / "backend.py" in files
+    assert pkg.parent / "derivation" / "differentiate.py" in files
     # a template added later (found by the glob, not a list) changes the fingerprint
     tdir = tmp_path / "templates"
     tdir.mkdir()
