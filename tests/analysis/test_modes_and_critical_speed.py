@@ -19,7 +19,7 @@ import lagrange_gen as lg
 from lagrange_gen.analysis import LinearPoint, eigen_sweep
 from lagrange_gen.cli.main import main as cli_main
 from lagrange_gen.common.errors import LagrangeGenError, ModelError, SimulationError
-from test_core_vehicle import wheelset
+from _vehicle_models import wheelset
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -38,7 +38,7 @@ model.element("sc", x1 - x2, stiffness=kc, damping=beta * kc)
 WHEELSET_FILE = '''
 import sys
 sys.path.insert(0, {tests!r})
-from test_core_vehicle import wheelset
+from _vehicle_models import wheelset
 model = wheelset()
 '''
 

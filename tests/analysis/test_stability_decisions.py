@@ -15,7 +15,7 @@ import pytest
 import lagrange_gen as lg
 from lagrange_gen.analysis import LinearPoint
 from lagrange_gen.analysis.stability import STABILITY_RTOL, critical_speed
-from test_analysis import WHEELSET_FILE, ROOT, _cli
+from test_modes_and_critical_speed import WHEELSET_FILE, ROOT, _cli
 
 UNDAMPED = '''
 from lagrange_gen import Model
@@ -69,7 +69,7 @@ def test_an_undamped_model_is_marginally_stable_not_unstable(files):
 
 def test_a_real_instability_is_still_found(files):
     """The wheelset's Routh-Hurwitz critical speed is unchanged by the round-off threshold."""
-    from test_analysis import _routh_hurwitz_speed
+    from test_modes_and_critical_speed import _routh_hurwitz_speed
 
     r = _cli("critical-speed", str(files / "ws.py"), "--range", "1,500", "--json")
     assert r.returncode == 0, r.stderr

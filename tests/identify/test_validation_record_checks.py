@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from _records import write_record
-from test_fit_hardening import TRUE_ONE, _one_record, _run
+from test_fit_refuses_unjudgeable_records import TRUE_ONE, _one_record, _run
 
 
 @pytest.mark.slow
