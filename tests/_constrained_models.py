@@ -1,4 +1,4 @@
-"""Small models with implicit constraints (issue 25) and their sympy.physics.mechanics references."""
+"""Small models with implicit constraints and their sympy.physics.mechanics references."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,6 +1,6 @@
 """Test helper for tests/fuzz/test_random_models_and_records.py: random small models and random corruptions of a CSV record.
 
-Part 1 (issue 9, the fuzz net): :func:`model_specs` is a hypothesis strategy of :class:`ModelSpec`,
+Part 1: :func:`model_specs` is a hypothesis strategy of :class:`ModelSpec`,
 a plain description of a small lumped-parameter model (1-4 coordinates with positive masses, cart
 or fixed pendulums, linear and nonlinear elements, an optional input, load, constraint, Rayleigh
 dissipation and half DOF).  :func:`build_model` turns a spec into a :class:`lagrange_gen.Model`
@@ -395,7 +395,7 @@ def expectation(tab: Table, inputs: list, outputs: list | None, min_rows: int):
 
 
 # ====================================================================== bad values in model files
-#: A model file with one slot: ``{site}`` lines are swapped for the drawn value (issue 23).
+#: A model file with one slot: ``{site}`` lines are swapped for the drawn value (non-finite numbers, unit strings).
 MODEL_FILE = '''"""Quarter car with one drawn value (fuzz)."""
 import math
 import numpy as np

@@ -1,8 +1,8 @@
 """Tests of lagrange_gen.analysis.ride: weightings, Sperling, N_MV, a_w, Y/Q, Nadal.
 
-Issue 11 item 5 (ride and safety indices), item 8 (weighting filters against the
-standards' defining transfer functions; Sperling and N_MV against hand-computed
-cases) and item 9 (sampling rate too low for a weighting's band).
+Ride and safety indices; weighting filters against the standards' defining transfer
+functions; Sperling and N_MV against hand-computed cases; a sampling rate too low for a
+weighting's band.
 """
 from __future__ import annotations
 
@@ -75,21 +75,21 @@ def steady_amplitude(y, fs, seconds):
 
 
 # ----------------------------------------------------------------------------
-# weightings in the frequency domain (issue 11 item 8)
+# weightings in the frequency domain
 # ----------------------------------------------------------------------------
 @pytest.mark.parametrize("name", sorted(ISO_FORM))
-def test_iso_weightings_match_defining_transfer_function(name):  # issue 11 item 8
+def test_iso_weightings_match_defining_transfer_function(name):
     assert ride.weighting(name, FREQS) == pytest.approx(
         iso_response(FREQS, *ISO_FORM[name]), rel=1e-10)
 
 
 @pytest.mark.parametrize("name", sorted(EN_FORM))
-def test_en12299_weightings_match_defining_transfer_function(name):  # issue 11 item 8
+def test_en12299_weightings_match_defining_transfer_function(name):
     assert ride.weighting(name, FREQS) == pytest.approx(
         en12299_response(FREQS, *EN_FORM[name]), rel=1e-10)
 
 
-def test_en12299_wb_differs_from_bs6841_wb():  # issue 11 item 8
+def test_en12299_wb_differs_from_bs6841_wb():
     # same corners, different Q4/Q5/Q6: a few per cent apart around the step
     f = np.array([4.0, 16.0, 31.5])
     ratio = np.abs(ride.weighting("Wb", f)) / np.abs(ride.weighting("Wb_iso2631_4", f))
@@ -107,7 +107,7 @@ ISO_TABLE_WD = {0.5: 853, 1.0: 1011, 2.0: 890, 4.0: 512, 8.0: 253, 16.0: 125, 31
 
 
 @pytest.mark.parametrize("name,table", [("Wk", ISO_TABLE_WK), ("Wd", ISO_TABLE_WD)])
-def test_weighting_magnitude_at_tabulated_frequencies(name, table):  # issue 11 item 8
+def test_weighting_magnitude_at_tabulated_frequencies(name, table):
     f = np.array(list(table))
     got = np.abs(ride.weighting(name, f)) * 1000
     # the table is rounded to three figures: within 1.5 units of the last one
@@ -132,7 +132,7 @@ def test_weighting_shape_and_case_insensitive():
 # ----------------------------------------------------------------------------
 @pytest.mark.parametrize("name", ["Wk", "Wd", "Wb", "Wc", "Wp", "Wb_iso2631_4"])
 @pytest.mark.parametrize("f", [1.0, 4.0, 8.0, 16.0])
-def test_filtered_sine_amplitude_equals_weighting(name, f):  # issue 11 item 5
+def test_filtered_sine_amplitude_equals_weighting(name, f):
     fs = 1000.0
     t = np.arange(0, 30, 1 / fs)
     y = ride.apply_weighting(name, np.sin(2 * np.pi * f * t), fs)
@@ -159,7 +159,7 @@ def test_prewarp_is_more_accurate_than_plain_bilinear():
 
 
 @pytest.mark.parametrize("fs", [100.0, 150.0, 200.0])
-def test_sampling_rate_too_low_for_band(fs):  # issue 11 item 9
+def test_sampling_rate_too_low_for_band(fs):
     x = np.zeros(1000)
     with pytest.raises(DataError, match=r"too low for weighting Wk.*f2 = 100"):
         ride.apply_weighting("Wk", x, fs)
@@ -169,12 +169,12 @@ def test_sampling_rate_too_low_for_band(fs):  # issue 11 item 9
         ride.nmv(x, x, x, fs)
 
 
-def test_sampling_rate_just_above_band_is_accepted():  # issue 11 item 9
+def test_sampling_rate_just_above_band_is_accepted():
     y = ride.apply_weighting("Wk", np.ones(500), 201.0)
     assert y.shape == (500,) and np.all(np.isfinite(y))
 
 
-def test_wf_band_is_its_own():  # issue 11 item 9: Wf's f2 is 0.63 Hz, not 100 Hz
+def test_wf_band_is_its_own():  # Wf's f2 is 0.63 Hz, not 100 Hz
     assert np.all(np.isfinite(ride.apply_weighting("Wf", np.ones(100), 10.0)))
     with pytest.raises(DataError, match="f2 = 0.63"):
         ride.apply_weighting("Wf", np.ones(100), 1.0)
@@ -231,7 +231,7 @@ def noise():
     return x, fs, f, g
 
 
-def test_weighted_rms_of_sine_by_hand():  # issue 11 item 5
+def test_weighted_rms_of_sine_by_hand():
     fs, f, amp = 500.0, 4.0, 0.7
     t = np.arange(0, 40, 1 / fs)
     expect = amp / math.sqrt(2) * abs(iso_response(f, *ISO_FORM["Wk"]))
@@ -240,7 +240,7 @@ def test_weighted_rms_of_sine_by_hand():  # issue 11 item 5
 
 
 @pytest.mark.parametrize("name", ["Wk", "Wd", "Wb"])
-def test_weighted_rms_time_and_psd_agree(noise, name):  # issue 11 item 5
+def test_weighted_rms_time_and_psd_agree(noise, name):
     x, fs, f, g = noise
     assert ride.weighted_rms(name, x, fs, settle=10) == pytest.approx(
         ride.weighted_rms_psd(name, f, g), rel=0.01)
@@ -286,7 +286,7 @@ def test_bad_psd_is_rejected(f, g, match):
 
 
 # ----------------------------------------------------------------------------
-# Sperling (issue 11 items 5 and 8)
+# Sperling
 # ----------------------------------------------------------------------------
 def sperling_b(f, lateral=False):
     """Sperling's weighting magnitude as usually tabulated (0.588; lateral x 1.25)."""
@@ -296,7 +296,7 @@ def sperling_b(f, lateral=False):
 
 
 @pytest.mark.parametrize("direction,lateral", [("vertical", False), ("lateral", True)])
-def test_sperling_pure_sine_by_hand(direction, lateral):  # issue 11 item 8
+def test_sperling_pure_sine_by_hand(direction, lateral):
     fs, f, amp = 500.0, 4.0, 0.4          # 0.4 m/s^2 = 40 cm/s^2 at 4 Hz
     t = np.arange(0, 40, 1 / fs)
     expect = (40.0 * sperling_b(f, lateral)) ** 0.3        # Wz = (A_cm B)^0.3
@@ -333,14 +333,14 @@ def test_sperling_agrees_with_classic_correction_factor_form(direction):
 
 
 @pytest.mark.parametrize("direction", ["vertical", "lateral"])
-def test_sperling_time_and_psd_routes_agree(noise, direction):  # issue 11 item 5
+def test_sperling_time_and_psd_routes_agree(noise, direction):
     x, fs, f, g = noise
     assert ride.sperling(x, fs, direction, settle=10) == pytest.approx(
         ride.sperling_psd(f, g, direction), rel=3e-3)
 
 
 def test_sperling_bad_input():
-    with pytest.raises(DataError, match="too low for Sperling"):  # issue 11 item 9
+    with pytest.raises(DataError, match="too low for Sperling"):
         ride.sperling(np.zeros(100), 50.0)
     with pytest.raises(ModelError, match="vertical"):
         ride.sperling(np.zeros(100), 500.0, "sideways")
@@ -351,9 +351,9 @@ def test_sperling_bad_input():
 
 
 # ----------------------------------------------------------------------------
-# EN 12299 N_MV (issue 11 items 5 and 8)
+# EN 12299 N_MV
 # ----------------------------------------------------------------------------
-def test_nmv_constant_amplitude_sines_by_hand():  # issue 11 item 8
+def test_nmv_constant_amplitude_sines_by_hand():
     fs = 500.0
     t = np.arange(0, 300, 1 / fs)                          # 5 min, 60 blocks of 5 s
     (ax, fx), (ay, fy), (az, fz) = (0.3, 1.0), (0.2, 2.0), (0.5, 4.0)

@@ -1,4 +1,4 @@
-"""Issue 16 target 2: ``import lagrange_gen`` and loading a model file stay light.
+"""``import lagrange_gen`` and loading a model file stay light.
 
 Each check runs in a fresh interpreter and looks at ``sys.modules``: the package import must not
 pull in sympy or any heavy optional dependency, and loading a model file must not import the
@@ -99,7 +99,7 @@ def test_a_damaged_unit_store_is_recomputed_and_bad_units_still_fail(units_store
     path = u._store_path()
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"mm": {"factor": "wrong"}, "kN": {"factor": 1.0}}))
-    with pytest.warns(UserWarning, match="held a bad record for 'mm'"):   # named, not used (issue 23 item 13)
+    with pytest.warns(UserWarning, match="held a bad record for 'mm'"):   # named, not used
         assert u.si_factor("mm") == pytest.approx(1e-3)
     with pytest.warns(UserWarning, match="held a bad record for 'kN'"):
         assert u.si_factor("kN") == pytest.approx(1e3)

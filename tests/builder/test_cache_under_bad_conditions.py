@@ -1,5 +1,5 @@
-"""The build cache under bad conditions (issue 9): corrupt modules, interrupted builds, a read-only
-build folder, no compiler, and the compiled back end of the fit failing."""
+"""The build cache under bad conditions: corrupt modules, interrupted builds, a read-only
+build folder, no compiler, and the compiled back end of the fit failing (rows of docs/bad_inputs.md)."""
 from __future__ import annotations
 
 import json
@@ -63,7 +63,7 @@ def _copy_module(system, dest: Path) -> Path:
     return dest / system.module_path.name
 
 
-# issue 9 item 3: a truncated or empty cached module is detected by its recorded size and
+# a truncated or empty cached module is detected by its recorded size and
 # SHA-256 and rebuilt, not imported (a bus error) or reported as a raw ImportError
 @pytest.mark.parametrize("size", ["half", "zero"])
 def test_corrupt_cached_module_is_rebuilt(size, systems, tmp_path):
@@ -91,7 +91,7 @@ def _wait_for(pred, timeout: float = 120.0) -> None:
     raise AssertionError("timed out")
 
 
-# issue 9 item 4: an interrupted build (Ctrl-C) removes its .build_* folder; a killed one
+# an interrupted build (Ctrl-C) removes its .build_* folder; a killed one
 # (SIGKILL) leaves it, and the next build in the folder reaps it once its process is gone
 def test_interrupted_builds_leave_no_build_folders(tmp_path):
     marker = tmp_path / "cc_started"
@@ -157,7 +157,7 @@ def _readonly_folder(tmp_path: Path) -> Path:
     return d
 
 
-# issue 9 item 16: a read-only build folder is a BuildError naming the folder and LAGRANGE_GEN_BUILD_DIR
+# a read-only build folder is a BuildError naming the folder and LAGRANGE_GEN_BUILD_DIR
 def test_readonly_build_folder_is_a_build_error(tmp_path, eoms, monkeypatch):
     d = _readonly_folder(tmp_path)
     try:
@@ -171,7 +171,7 @@ def test_readonly_build_folder_is_a_build_error(tmp_path, eoms, monkeypatch):
             d.chmod(0o755)
 
 
-# issue 9 item 17: without a C compiler on PATH, a cached module is still a cache hit, and a
+# without a C compiler on PATH, a cached module is still a cache hit, and a
 # model that is not cached yet says plainly that a C compiler is needed
 def test_no_compiler_on_path(systems, tmp_path, lg_build_dir):
     systems("oscillator")  # cached in the session build folder
@@ -189,7 +189,7 @@ def test_no_compiler_on_path(systems, tmp_path, lg_build_dir):
     assert "needs a C compiler" in r.stdout and "PATH" in r.stdout and "Traceback" not in r.stderr
 
 
-# issue 9 item 21: backend="auto" says why it falls back to numpy
+# backend="auto" says why it falls back to numpy
 def test_auto_backend_warns_when_the_build_fails(eoms, monkeypatch):
     from lagrange_gen.identify.sim import Simulator
 
@@ -203,7 +203,7 @@ def test_auto_backend_warns_when_the_build_fails(eoms, monkeypatch):
     assert sim.backend == "numpy"
 
 
-# issue 9 item 21: the integrator's docstring names the Rosenbrock method it runs
+# the integrator's docstring names the Rosenbrock method it runs
 def test_integrator_docstring_names_rodas4(eoms):
     from lagrange_gen.codegen import generate
 

@@ -1,4 +1,4 @@
-"""Issue 23 (hardening round 3), the file-safety, sweep and command-line items.
+"""File safety, sweeps and command-line options (rows of docs/bad_inputs.md).
 
 Every file the tool writes goes through one guard (lagrange_gen.common.safe_write): no model file, no
 module it imports, no input, no symlink to these; the target and the writer checked before the
@@ -80,7 +80,7 @@ def _snapshot(d: Path) -> dict:
     return {p.name: p.read_bytes() for p in d.iterdir() if p.is_file() and not p.is_symlink()}
 
 
-# ----------------------------------------------------------------------------- items 1, 2: one guard
+# ----------------------------------------------------------------------------- one guard for every file written
 @pytest.mark.parametrize("cmd", [["modes", "qc.py"], ["critical-speed", "qc.py", "--range", "1,50"],
                                  ["sweep", "qc.py", "--grid", "V=1,2", "--metric", "rms:acc_body", "--serial"]])
 def test_a_plot_symlinked_to_the_model_or_its_import_is_refused(qc, capsys, cmd):
@@ -119,7 +119,7 @@ def test_plot_names_are_checked_and_name_plot(qc, capsys, plot, message):
         assert message in err and "--out" not in err, err
 
 
-# ----------------------------------------------------------------------------- item 4: before the work
+# ----------------------------------------------------------------------------- the target checked before the work
 class Counting:
     """A sweep run that counts its calls in a file (0 calls: refused before the work)."""
 
@@ -217,7 +217,7 @@ def test_files_follow_the_umask(tmp_path):
         os.umask(old)
 
 
-# ----------------------------------------------------------------------------- item 3: clean-up by marker
+# ----------------------------------------------------------------------------- clean-up by marker
 def test_only_what_a_marker_shows_lagrange_gen_wrote_is_deleted(tmp_path):
     from lagrange_gen.builder.build import STALE_SECONDS, reap_stale
     from lagrange_gen.builder.toolchain import TMP_DIR, mark_dir, prune_cache, _store_file
@@ -255,7 +255,7 @@ def test_only_what_a_marker_shows_lagrange_gen_wrote_is_deleted(tmp_path):
     assert (cache / f"{3:064x}.c").read_bytes() == b"text 3"
 
 
-# ----------------------------------------------------------------------------- items 5, 10: one parser
+# ----------------------------------------------------------------------------- one parser for ranges, counts and units
 @pytest.mark.parametrize("spec, message", [
     ("V=0:1e400:1", "HI '1e400' is not a finite number"),
     ("V=0:1:1e-320", "denormal"),
@@ -314,7 +314,7 @@ def test_sweep_params_reach_the_run(osc, capsys, tmp_path):
     assert np.all(np.abs(b["rms:acc"].to_numpy() / a["rms:acc"].to_numpy() - 1) > 0.05)
 
 
-# ----------------------------------------------------------------------------- items 17, 18, 19 (serial)
+# ----------------------------------------------------------------------------- failing cases of a serial sweep
 class NanAt:
     def __init__(self, k_bad):
         self.k_bad = k_bad
@@ -374,7 +374,7 @@ def test_a_sweep_leaves_no_model_folder_and_warns_of_inputs_it_cannot_vary(osc, 
     assert key in _SYSTEMS and set(Path(tempfile.gettempdir()).glob(f"lg_sweep_{key[:12]}_*")) == before
 
 
-# ----------------------------------------------------------------------------- item 7: the __main__ guard
+# ----------------------------------------------------------------------------- the __main__ guard
 def test_an_unguarded_script_gets_one_line(osc, tmp_path):
     script = tmp_path / "study.py"
     script.write_text(f"import lagrange_gen as lg\n\ndef run(system, params, seed):\n    return {{}}\n\n"
@@ -388,7 +388,7 @@ def test_an_unguarded_script_gets_one_line(osc, tmp_path):
     assert 'if __name__ == "__main__":' in lines[0]
 
 
-# ----------------------------------------------------------------------------- item 6: Dask faults
+# ----------------------------------------------------------------------------- Dask faults fail only their own case
 class Faulty:
     """Case k=2 calls sys.exit, k=3 raises KeyboardInterrupt, k=4 calls os._exit (every time), k=5
     SIGKILLs its worker the first time only (a marker file), the others return k."""
@@ -429,7 +429,7 @@ def test_dask_faults_fail_only_their_own_case(osc, tmp_path):
     assert df.loc[df["k"] == 5.0, "m"].item() == 5.0 and (tmp_path / "killed_once").exists()
 
 
-# ----------------------------------------------------------------------------- items 20, 21
+# ----------------------------------------------------------------------------- optional writers, result times, Ctrl-C
 def test_freight_studies_write_csv_without_pyarrow(monkeypatch):
     sys.path.insert(0, str(ROOT / "examples"))
     try:

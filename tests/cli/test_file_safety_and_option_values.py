@@ -1,9 +1,9 @@
 """Files and the command line: no user file lost, bad option values refused, one exit-code rule.
 
-issue 9 items 1 (fit --out never deletes a user's files), 2 (simulate --out never overwrites its
-inputs), 19 (bad --dt, --free, --max-effects, --t-end, --params), 21 (fit exits 1 like the other
-commands; track errors are lagrange_gen errors; python-api.md cites files that exist), 23 (CLI
-part: --no-check-mass).
+fit --out never deletes a user's files, simulate --out never overwrites its inputs; bad --dt,
+--free, --max-effects, --t-end, --params are refused; fit exits 1 like the other commands; track
+errors are lagrange_gen errors; python-api.md cites files that exist; --no-check-mass (rows of
+docs/bad_inputs.md).
 """
 from __future__ import annotations
 
@@ -83,7 +83,7 @@ def work(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_fit_out_dot_keeps_the_working_folder(work, capsys):  # issue 9 item 1
+def test_fit_out_dot_keeps_the_working_folder(work, capsys):
     before = _snapshot(work)
     rc = _fit(["one.py", "d.csv", "--out", "."])
     err = capsys.readouterr().err
@@ -92,7 +92,7 @@ def test_fit_out_dot_keeps_the_working_folder(work, capsys):  # issue 9 item 1
     assert _snapshot(work) == before
 
 
-def test_fit_out_user_folder_and_file_are_refused(work, capsys):  # issue 9 item 1
+def test_fit_out_user_folder_and_file_are_refused(work, capsys):
     user = work / "results"
     user.mkdir()
     (user / "old_plot.png").write_bytes(b"png")
@@ -104,7 +104,7 @@ def test_fit_out_user_folder_and_file_are_refused(work, capsys):  # issue 9 item
     assert _snapshot(work) == before
 
 
-def test_fit_replaces_an_earlier_report_only_when_asked(work, capsys):  # issue 9 item 1
+def test_fit_replaces_an_earlier_report_only_when_asked(work, capsys):
     (work / "empty").mkdir()
     assert _fit(["one.py", "d.csv", "--out", "empty"]) == 0  # an empty folder is fine
     assert _fit(["one.py", "d.csv", "--out", "rep"]) == 0
@@ -133,7 +133,7 @@ def test_fit_replaces_an_earlier_report_only_when_asked(work, capsys):  # issue 
     assert not [p for p in work.rglob(".lagrange_gen_tmp*")]
 
 
-def test_fit_reports_ignored_columns(work, capsys):  # issue 9 item 11
+def test_fit_reports_ignored_columns(work, capsys):
     lines = GOOD.splitlines()
     (work / "x.csv").write_text("\n".join([lines[0] + ",temperature"] + [r + ",21.5" for r in lines[1:]]) + "\n")
     p = argparse.ArgumentParser()
@@ -148,7 +148,7 @@ def test_fit_reports_ignored_columns(work, capsys):  # issue 9 item 11
     assert "no measured output" in capsys.readouterr().err
 
 
-def test_write_report_replace_keyword(tmp_path):  # issue 9 item 1: the Python side
+def test_write_report_replace_keyword(tmp_path):  # the Python side
     from lagrange_gen.common.outdir import OutputPathError, write_report_dir
 
     def write(d):
@@ -176,7 +176,7 @@ def _simulate(argv, capsys) -> tuple[int, str]:
     return rc, capsys.readouterr().err
 
 
-def test_simulate_out_is_not_an_input(tmp_path, capsys):  # issue 9 item 2
+def test_simulate_out_is_not_an_input(tmp_path, capsys):
     mp = tmp_path / "osc.py"
     mp.write_text(SIM_MODEL)
     t = np.linspace(0, 1, 101)
@@ -205,7 +205,7 @@ def test_simulate_out_is_not_an_input(tmp_path, capsys):  # issue 9 item 2
     (["--params", "k=abc"], r"the value of 'k' \('abc'\) is not a number"),
     (["--params", "k=nan"], "not a finite number"),
 ])
-def test_simulate_bad_option_values(tmp_path, capsys, args, msg):  # issue 9 item 19
+def test_simulate_bad_option_values(tmp_path, capsys, args, msg):
     mp = tmp_path / "osc.py"
     mp.write_text(SIM_MODEL)
     t = np.linspace(0, 1, 101)
@@ -215,7 +215,7 @@ def test_simulate_bad_option_values(tmp_path, capsys, args, msg):  # issue 9 ite
     assert len(err.strip().splitlines()) == 1
 
 
-def test_simulate_dt_longer_than_t_end_without_inputs(tmp_path, capsys):  # issue 9 item 19
+def test_simulate_dt_longer_than_t_end_without_inputs(tmp_path, capsys):
     mp = tmp_path / "free.py"
     mp.write_text(SIM_MODEL.replace('w = model.input("w")', "w = 0"))
     rc, err = _simulate([mp, "--t-end", "0.001", "--dt", "0.01"], capsys)
@@ -227,7 +227,7 @@ def test_simulate_dt_longer_than_t_end_without_inputs(tmp_path, capsys):  # issu
     (["--free", " , "], "names no parameter"),
     (["--max-effects", "-1"], "--max-effects must be 0 or more"),
 ])
-def test_fit_bad_option_values(work, capsys, args, msg):  # issue 9 item 19; exit 1 is item 21
+def test_fit_bad_option_values(work, capsys, args, msg):  # each exits 1
     p = argparse.ArgumentParser()
     fit_cli.add_arguments(p)
     rc = fit_cli.main(p.parse_args(["one.py", "d.csv", "--out", "o", "--quiet", *args]))
@@ -236,7 +236,7 @@ def test_fit_bad_option_values(work, capsys, args, msg):  # issue 9 item 19; exi
     assert not (work / "o").exists()
 
 
-def test_fit_exits_1_on_bad_input_like_every_command(work, capsys):  # issue 9 item 21
+def test_fit_exits_1_on_bad_input_like_every_command(work, capsys):
     (work / "bad.csv").write_text("t,f,pos\n0,1\n")
     codes = {
         "fit": cli.main(["fit", "one.py", "bad.csv", "--out", "o", "--quiet"]),
@@ -251,7 +251,7 @@ def test_fit_exits_1_on_bad_input_like_every_command(work, capsys):  # issue 9 i
     assert ei.value.code == 2
 
 
-def test_track_raises_lagrange_gen_errors():  # issue 9 item 21
+def test_track_raises_lagrange_gen_errors():
     from lagrange_gen import track
 
     for call in (lambda: track.track_psd("nonsense", "vertical"),
@@ -262,7 +262,7 @@ def test_track_raises_lagrange_gen_errors():  # issue 9 item 21
         assert isinstance(ei.value, ValueError)  # still a ValueError for existing callers
 
 
-def test_python_api_doc_cites_files_that_exist():  # issue 9 item 21
+def test_python_api_doc_cites_files_that_exist():
     text = (ROOT / "docs" / "python-api.md").read_text()
     cited = set(re.findall(r"\(([\w.-]+\.md)\)", text)) | set(re.findall(r"\b([\w-]+\.md)\b", text))
     assert cited
@@ -270,12 +270,12 @@ def test_python_api_doc_cites_files_that_exist():  # issue 9 item 21
         assert (ROOT / "docs" / name).exists(), name
 
 
-def test_no_check_mass_reaches_derive(tmp_path, capsys):  # issue 9 item 23 (CLI part)
+def test_no_check_mass_reaches_derive(tmp_path, capsys):
     mp = tmp_path / "sph.py"
     mp.write_text(SPHERICAL)
     import warnings
 
-    # singular only at q = 0: derived, with a warning naming the coordinate singularity (item 23)
+    # singular only at q = 0: derived, with a warning naming the coordinate singularity
     with pytest.warns(UserWarning, match="coordinate singularity"):
         assert cli.main(["inspect", str(mp)]) == 0
     capsys.readouterr()

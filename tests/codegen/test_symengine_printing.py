@@ -1,4 +1,4 @@
-"""Issue 16, build speed of generation: printing from symengine, the inertia strings, the template cache.
+"""Generation through symengine (its build speed): printing from symengine, the inertia strings, the template cache.
 
 The emitted code changes only in form (term order); what it computes must not.  The printers are
 checked by evaluating their C text (no conditionals in these cases, so it is also Python) against

@@ -1,8 +1,8 @@
 """One CSV reader for ``fit`` and ``simulate --inputs``: the same messages and line numbers.
 
-issue 9 item 12 (one reader; ``;``, BOM, header-only, ragged rows, empty and non-numeric cells,
-duplicate names, non-increasing time) and item 11 (a misspelled output column is refused unless
-ignored; extra columns are reported).
+One reader (``;``, BOM, header-only, ragged rows, empty and non-numeric cells, duplicate names,
+non-increasing time); a misspelled output column is refused unless ignored; extra columns are
+reported (rows of docs/bad_inputs.md).
 """
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def _same(fit_msg: str, sim_msg: str) -> None:
     assert " ".join(fit_msg.split()) in sim_msg, (fit_msg, sim_msg)
 
 
-# issue 9 item 12: each corruption gives the same message, with the line it is on, in fit and simulate
+# each corruption gives the same message, with the line it is on, in fit and simulate
 @pytest.mark.parametrize("name, text, needle", [
     ("header_only", "t,w,acc_body\n", r"header row \(t, w, acc_body\) but no data rows"),
     ("empty", "\n  \n", "is empty"),
@@ -78,14 +78,14 @@ def test_one_reader_same_messages(tmp_path, capsys, name, text, needle):
     _same(fit_msg, _simulate_error(tmp_path, p, capsys))
 
 
-def test_blank_lines_keep_editor_line_numbers(tmp_path):  # issue 9 item 12
+def test_blank_lines_keep_editor_line_numbers(tmp_path):
     p = tmp_path / "blank.csv"
     p.write_text(_text().replace("\n0.02,", "\n\n\n0.02,", 1).replace("\n0.05,0.0,", "\n0.05,x,", 1))
     assert "line 9, column 'w': 'x' is not a number" in _fit_error(p)
 
 
 @pytest.mark.parametrize("sep", [";", "\t", " "])
-def test_other_separators_with_decimal_point_are_read(tmp_path, sep):  # issue 9 item 12
+def test_other_separators_with_decimal_point_are_read(tmp_path, sep):
     p = tmp_path / "semi.csv"
     p.write_text(_text(sep))
     rec = check_against(p, ["w"], ["acc_body"])
@@ -93,7 +93,7 @@ def test_other_separators_with_decimal_point_are_read(tmp_path, sep):  # issue 9
     assert np.allclose(rec.inputs["w"], [r[1] for r in ROWS])
 
 
-def test_trailing_separators_and_leading_blank_lines(tmp_path):  # issue 9 item 12
+def test_trailing_separators_and_leading_blank_lines(tmp_path):
     p = tmp_path / "trail.csv"
     p.write_text("\n" + _text(";").replace("\n", ";\n"))
     rec = check_against(p, ["w"], ["acc_body"])
@@ -103,7 +103,7 @@ def test_trailing_separators_and_leading_blank_lines(tmp_path):  # issue 9 item 
     assert "line 2: column(s) 4 of the header have no name" in _fit_error(q)  # a value under no name
 
 
-def test_excel_byte_order_mark(tmp_path):  # issue 9 item 12: "no time column 't' (columns: \ufefft, ...)" on main
+def test_excel_byte_order_mark(tmp_path):  # was "no time column 't' (columns: \ufefft, ...)"
     p = tmp_path / "excel.csv"
     p.write_bytes(b"\xef\xbb\xbf" + _text(";").replace("\n", "\r\n").encode())
     rec = check_against(p, ["w"], ["acc_body"])
@@ -113,7 +113,7 @@ def test_excel_byte_order_mark(tmp_path):  # issue 9 item 12: "no time column 't
     assert "UTF-16" in _fit_error(utf16)
 
 
-def test_simulate_reads_what_fit_reads(tmp_path, capsys):  # issue 9 item 12
+def test_simulate_reads_what_fit_reads(tmp_path, capsys):
     """A ';'-separated input file with a BOM simulates as the ','-separated one does."""
     mp = tmp_path / "osc.py"
     mp.write_text(MODEL)
@@ -129,7 +129,7 @@ def test_simulate_reads_what_fit_reads(tmp_path, capsys):  # issue 9 item 12
     assert outs[0].dtype.names == outs[1].dtype.names and np.array_equal(outs[0]["z"], outs[1]["z"])
 
 
-def test_misspelled_output_column_is_refused(tmp_path):  # issue 9 item 11
+def test_misspelled_output_column_is_refused(tmp_path):
     p = tmp_path / "typo.csv"
     p.write_text(_text(header=("t", "w", "acc_Body")))
     msg = _fit_error(p)
@@ -140,7 +140,7 @@ def test_misspelled_output_column_is_refused(tmp_path):  # issue 9 item 11
     assert check_against(both, ["w"], ["acc_body"]).ignored == ["acc_bdy"]
 
 
-def test_ignore_unknown_and_extra_columns_are_reported(tmp_path):  # issue 9 item 11
+def test_ignore_unknown_and_extra_columns_are_reported(tmp_path):
     rows = [r + (r[2], 20.0 + r[0]) for r in ROWS]
     p = tmp_path / "extra.csv"
     p.write_text(_text(header=("t", "w", "acc_body", "acc_Wheel", "temperature"), rows=rows))
@@ -157,7 +157,7 @@ def test_ignore_unknown_and_extra_columns_are_reported(tmp_path):  # issue 9 ite
     assert rec.ignored == ["gps", "temperature"] and "gps" in said[0]
 
 
-def test_missing_input_column_suggests_the_close_name(tmp_path, capsys, lg_build_dir):  # issue 9 item 12
+def test_missing_input_column_suggests_the_close_name(tmp_path, capsys, lg_build_dir):
     p = tmp_path / "inp.csv"
     p.write_text(_text(header=("t", "W", "acc_body")))
     msg = _fit_error(p)
@@ -165,7 +165,7 @@ def test_missing_input_column_suggests_the_close_name(tmp_path, capsys, lg_build
     _same(msg, _simulate_error(tmp_path, p, capsys))  # simulate says it in the same words (after the build)
 
 
-def test_long_files_take_the_fast_path_with_the_same_answers(tmp_path, monkeypatch):  # issue 15 item 4
+def test_long_files_take_the_fast_path_with_the_same_answers(tmp_path, monkeypatch):
     """A long complete file is read by numpy's parser: the same table as the careful path; a long
     file with a bad cell falls back and gets the careful path's message (its line and column)."""
     import lagrange_gen.common.csvio as csvio

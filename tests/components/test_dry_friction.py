@@ -1,4 +1,4 @@
-"""DryFriction with true stick (issue 26, items 1, 3, 7): closed forms and bad input.
+"""DryFriction with true stick: closed forms and bad input.
 
 - the stick-slip oscillator (mass, spring, belt at vb, static > kinetic): period, stuck share and
   amplitude of its limit cycle;

@@ -1,7 +1,7 @@
 """Force-law library lagrange_gen.components: registry, closed forms, seed-000 numbers, and two
 compiled end-to-end runs (a mass dropped on a Hertz contact; a mass hitting a preloaded two-sided
-polynomial buffer through a Table-3 damper).  Issue 10 ("adding an element force law touches one
-file plus its test") and issue 12 section 2."""
+polynomial buffer through a Table-3 damper).  Adding an element force law touches one file plus
+its test."""
 from __future__ import annotations
 
 import inspect

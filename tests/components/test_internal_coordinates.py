@@ -1,4 +1,4 @@
-"""Issue 12 section 2, second part: components with internal coordinates (Component.attach:
+"""Components with internal coordinates (Component.attach:
 Berg air spring with Haupt-Sedlan, Nishimura air spring) and the wheel-rail, flange, wedge and
 tabulated-stop force laws, against the papers' numbers or closed forms."""
 from __future__ import annotations

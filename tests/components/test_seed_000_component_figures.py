@@ -1,6 +1,6 @@
-"""Issue 12 audit: the items of sections 2 and 4 that no other test pinned to the paper's numbers.
+"""Seed-000 components pinned to the paper's figures: the air springs, shear spring, buffer and dampers.
 
-The other items are shown by ``tests/components/test_force_laws.py``, ``tests/components/test_internal_coordinates.py``,
+The paper's other components are checked by ``tests/components/test_force_laws.py``, ``tests/components/test_internal_coordinates.py``,
 ``tests/definition/test_bodies.py`` and ``tests/seeds/test_lrv_bayraktar.py`` (the map is in ``docs/components.md``).
 Here, without compiling anything (numpy evaluator on the derived equations):
 

@@ -1,4 +1,4 @@
-"""Bad input found in review: each gives a one-line lagrange_gen error, never a deep Python traceback."""
+"""Bad model, build and run input: each gives a one-line lagrange_gen error, never a deep Python traceback."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -94,7 +94,7 @@ def test_a_model_without_nonfinite_numbers_derives_as_before():
     assert np.allclose(np.array(eom.K.subs({k: 1.0}), dtype=float), [[1, -1], [-1, 4]])
 
 
-# ------------------------------------------------------------------ degenerate models (item 14)
+# ------------------------------------------------------------------ degenerate models
 def test_a_model_with_elements_and_no_kinetic_energy_is_refused():
     m = Model("nokin")
     k = m.parameter("k", 1.0)

@@ -1,7 +1,7 @@
-"""Model definition and derivation hardening (issue 9 items 5-10, 13-15, 20, 23, 24; issue 10 seam 4).
+"""Model definition and derivation checks: half-DOF outputs, energies, bounds, imports, names, masses, linearisation.
 
 Each test fails on the code before the fix: a silent wrong answer, an unclear message or a
-wrong refusal.  Item numbers are those of issue 9.
+wrong refusal (rows of docs/bad_inputs.md).
 """
 from __future__ import annotations
 
@@ -37,9 +37,9 @@ def _series_quarter_car(name: str = "lg_series_qc") -> lg.Model:
     return m
 
 
-# ---------------------------------------------------------------- item 5
+# ---------------------------------------------------------------- accelerations of half DOF
 def test_half_dof_acceleration_output_closed_form():
-    # issue 9 item 5: y'' of a half DOF was left as a symbol the generated code sets to 0
+    # y'' of a half DOF was left as a symbol the generated code sets to 0
     eom = lg.derive(_series_quarter_car())
     assert [c.func.__name__ for c in eom.half_dof] == ["y"]
     tab = eom.table
@@ -53,7 +53,7 @@ def test_half_dof_acceleration_output_closed_form():
 
 
 def test_half_dof_acceleration_output_matches_finite_differences():
-    # issue 9 item 5: the compiled output equals d/dt of the simulated half-DOF rate
+    # the compiled output equals d/dt of the simulated half-DOF rate
     system = lg.build(lg.derive(_series_quarter_car()))
     t = np.linspace(0.0, 1.0, 4001)
     w = 0.01 * np.sin(2 * np.pi * 3.0 * t)
@@ -65,9 +65,8 @@ def test_half_dof_acceleration_output_matches_finite_differences():
     assert np.max(np.abs(acc[5:-5] - fd[5:-5])) < 1e-3 * np.max(np.abs(acc))
 
 
-# ---------------------------------------------------------------- item 6
+# ---------------------------------------------------------------- rates in the potential, none in the dissipation
 def test_potential_energy_with_a_rate_is_refused_naming_the_term():
-    # issue 9 item 6
     m = lg.Model("lg_v_rate")
     t = m.t
     k, c = m.parameters(k=10.0, c=2.0)
@@ -78,7 +77,6 @@ def test_potential_energy_with_a_rate_is_refused_naming_the_term():
 
 
 def test_dissipation_without_a_rate_is_refused_naming_the_term():
-    # issue 9 item 6
     m = lg.Model("lg_d_norate")
     t = m.t
     k, c = m.parameters(k=10.0, c=2.0)
@@ -94,9 +92,9 @@ def test_dissipation_without_a_rate_is_refused_naming_the_term():
     m.dissipation = c * (z.diff(t) - w.diff(t)) ** 2 / 2  # its c w'^2/2 part is free of q and q': harmless
 
 
-# ---------------------------------------------------------------- item 7
+# ---------------------------------------------------------------- units of bounds
 def test_bounds_are_in_the_value_unit_or_per_bound_pairs():
-    # issue 9 item 7: one definition of the unit of bounds, two spellings
+    # one definition of the unit of bounds, two spellings
     m = lg.Model("lg_bounds_units")
     m.parameter("ka", 20.0, unit="kN/m", free=True, bounds=(10.0, 30.0))
     m.parameter("kb", 20.0, unit="kN/m", free=True, bounds=((1e4, "N/m"), (30.0, "kN/m")))
@@ -108,7 +106,7 @@ def test_bounds_are_in_the_value_unit_or_per_bound_pairs():
 
 
 def test_bounds_given_in_si_with_a_unit_default_is_refused_not_rescaled():
-    # issue 9 item 7: bounds in SI with unit="kN/m" became (1e7, 3e7) and pinned the fit
+    # bounds in SI with unit="kN/m" became (1e7, 3e7) and pinned the fit
     m = lg.Model("lg_bounds_si")
     with pytest.raises(ModelError, match=r"default 20000 \(SI\) lies outside its bounds .*in the value's unit 'kN/m'"):
         m.parameter("ks", 20.0, unit="kN/m", free=True, bounds=(1e4, 3e4))
@@ -125,15 +123,14 @@ def test_bounds_given_in_si_with_a_unit_default_is_refused_not_rescaled():
     ((1.0, 2.0, 3.0), "bounds must be two numbers"),
 ])
 def test_bad_bounds_are_errors(bounds, msg):
-    # issue 9 item 7: a default outside its bounds, or inverted bounds, is an error
+    # a default outside its bounds, or inverted bounds, is an error
     m = lg.Model("lg_bad_bounds")
     with pytest.raises(ModelError, match=msg):
         m.parameter("k", 1.0, unit="N/m", bounds=bounds)
 
 
-# ---------------------------------------------------------------- item 8
+# ---------------------------------------------------------------- an element without a force law
 def test_element_without_a_force_law_is_refused():
-    # issue 9 item 8
     m = lg.Model("lg_empty_element")
     z = m.coordinates("z")
     with pytest.raises(ModelError, match=r"element 'gap' has no stiffness, damping or force"):
@@ -141,7 +138,7 @@ def test_element_without_a_force_law_is_refused():
     assert m.name_kind("gap") is None
 
 
-# ---------------------------------------------------------------- item 9
+# ---------------------------------------------------------------- modules imported by model files
 _MODEL_SRC = '''
 import vehicle_params
 from lagrange_gen import Model
@@ -151,7 +148,6 @@ k = model.parameter("k", vehicle_params.K)
 
 
 def test_model_files_in_different_folders_get_their_own_imports(tmp_path):
-    # issue 9 item 9
     paths = {}
     for tag, value in (("a", 100.0), ("b", 200.0)):
         d = tmp_path / tag
@@ -167,7 +163,7 @@ def test_model_files_in_different_folders_get_their_own_imports(tmp_path):
 
 
 def test_a_module_imported_elsewhere_does_not_shadow_the_model_folder(tmp_path, monkeypatch):
-    # issue 9 item 9: a same-named module already in sys.modules is set aside, then put back
+    # a same-named module already in sys.modules is set aside, then put back
     import sys
     import types
 
@@ -182,7 +178,7 @@ def test_a_module_imported_elsewhere_does_not_shadow_the_model_folder(tmp_path, 
 
 
 def test_standard_library_names_in_the_model_folder_are_not_set_aside(tmp_path):
-    # issue 9 item 9: a helper named like a stdlib module must not replace it for everyone
+    # a helper named like a stdlib module must not replace it for everyone
     import random
     import sys
 
@@ -193,9 +189,9 @@ def test_standard_library_names_in_the_model_folder_are_not_set_aside(tmp_path):
     assert sys.modules["random"] is random
 
 
-# ---------------------------------------------------------------- item 10
+# ---------------------------------------------------------------- output names against result columns
 def test_output_names_may_not_repeat_result_columns():
-    # issue 9 item 10: simulate --out names its columns t, q..., <q>_dot..., outputs...
+    # simulate --out names its columns t, q..., <q>_dot..., outputs...
     m = lg.Model("lg_columns")
     t = m.t
     zs = m.coordinates("z_s")
@@ -209,9 +205,9 @@ def test_output_names_may_not_repeat_result_columns():
         m.coordinates("z_s_dot")
 
 
-# ---------------------------------------------------------------- item 13
+# ---------------------------------------------------------------- negative masses
 def test_negative_mass_names_the_parameter_and_the_sign():
-    # issue 9 item 13: was "the combination of z_s carries no inertia"
+    # the message was "the combination of z_s carries no inertia"
     m = lg.Model("lg_negative_mass")
     t = m.t
     ms, k = m.parameters(ms=-250.0, k=1000.0)
@@ -222,17 +218,17 @@ def test_negative_mass_names_the_parameter_and_the_sign():
         lg.derive(m)
 
 
-# ---------------------------------------------------------------- item 14
+# ---------------------------------------------------------------- model names too long
 def test_model_name_too_long_for_a_file_name_is_refused_at_definition():
-    # issue 9 item 14: failed with an OSError after the derivation
+    # it failed with an OSError after the derivation
     with pytest.raises(ModelError, match=r"is 300 characters long; at most 64"):
         lg.Model("m" * 300)
     assert lg.Model("m" * 64).name == "m" * 64
 
 
-# ---------------------------------------------------------------- item 15
+# ---------------------------------------------------------------- rates in deflections
 def test_deflection_with_a_rate_names_the_element():
-    # issue 9 item 15: reported "contains accelerations (internal error)" at build time
+    # it reported "contains accelerations (internal error)" at build time
     m = lg.Model("lg_rate_deflection")
     t = m.t
     c = m.parameter("c", 5.0)
@@ -244,7 +240,7 @@ def test_deflection_with_a_rate_names_the_element():
         m.load("push", along=z.diff(t), force=c)
 
 
-# ---------------------------------------------------------------- item 20
+# ---------------------------------------------------------------- unicode names
 @pytest.mark.parametrize("define", [
     lambda: lg.Model("größe"),
     lambda: lg.Model("lg_uni").coordinates("θ"),
@@ -252,13 +248,13 @@ def test_deflection_with_a_rate_names_the_element():
     lambda: lg.Model("lg_uni").output("ä", 1),
 ])
 def test_one_name_rule_for_model_and_symbols(define):
-    # issue 9 item 20: a unicode model name was accepted while unicode coordinates were refused
+    # a unicode model name was accepted while unicode coordinates were refused
     with pytest.raises(ModelError, match=r"non-ASCII characters: names become C and Python identifiers and file names"):
         define()
 
 
 def test_model_name_follows_the_same_rule_as_symbol_names():
-    # issue 9 item 20: the rule is the shared check_name
+    # the rule is the shared check_name
     from lagrange_gen.definition.model import check_name
 
     for bad in ("_hidden", "1st", "a b", "abc\n", "class"):
@@ -268,7 +264,7 @@ def test_model_name_follows_the_same_rule_as_symbol_names():
             check_name(bad, "coordinate")
 
 
-# ---------------------------------------------------------------- item 23
+# ---------------------------------------------------------------- singular mass matrices
 def _spherical_pendulum() -> lg.Model:
     m = lg.Model("lg_spherical_pendulum")
     t = m.t
@@ -281,7 +277,7 @@ def _spherical_pendulum() -> lg.Model:
 
 
 def test_spherical_pendulum_is_a_coordinate_singularity_not_an_error():
-    # issue 9 item 23: singular only at theta = 0, which the motion never visits
+    # singular only at theta = 0, which the motion never visits
     with pytest.warns(UserWarning, match=r"singular at q = 0 but regular at generic configurations: a coordinate singularity"):
         eom = lg.derive(_spherical_pendulum())
     from lagrange_gen.runtime.reference import ReferenceSystem
@@ -296,7 +292,7 @@ def test_spherical_pendulum_is_a_coordinate_singularity_not_an_error():
 
 
 def test_mass_check_switch_and_state_check():
-    # issue 9 item 23: check_mass is reachable from a model file; a given state is checked
+    # check_mass is reachable from a model file; a given state is checked
     from lagrange_gen.derivation.reduce import check_mass_matrix
 
     m = _spherical_pendulum()
@@ -310,7 +306,7 @@ def test_mass_check_switch_and_state_check():
 
 
 def test_missing_inertia_is_still_an_error():
-    # issue 9 item 23: singular everywhere (not only at q = 0) is a missing inertia
+    # singular everywhere (not only at q = 0) is a missing inertia
     m = lg.Model("lg_missing_inertia")
     t = m.t
     mm = m.parameter("mm", 2.0)
@@ -320,9 +316,9 @@ def test_missing_inertia_is_still_an_error():
         lg.derive(m)
 
 
-# ---------------------------------------------------------------- item 24
+# ---------------------------------------------------------------- linearisation away from equilibrium
 def test_linearisation_about_a_non_equilibrium_warns():
-    # issue 9 item 24: a cart pendulum lying horizontal: K silently zero
+    # a cart pendulum lying horizontal: K silently zero
     m = lg.Model("lg_cart_pendulum_flat")
     t = m.t
     mc, mp, ln, g = m.parameters(mc=2.0, mp=0.5, l=1.0, g=9.81)
@@ -336,7 +332,7 @@ def test_linearisation_about_a_non_equilibrium_warns():
 
 
 def test_linear_model_with_constant_load_does_not_warn():
-    # issue 9 item 24: a constant load on a linear model only shifts the rest point
+    # a constant load on a linear model only shifts the rest point
     m = lg.Model("lg_hanging_mass")
     t = m.t
     mass, k, g = m.parameters(mass=1.0, k=100.0, g=9.81)
@@ -350,7 +346,7 @@ def test_linear_model_with_constant_load_does_not_warn():
         assert eom.K[0, 0] == sp.Symbol("k")
 
 
-# ----------------------------------------------------- issue 10 seam 4
+# ----------------------------------------------------- the public, read-only names of a model
 def test_model_names_is_a_public_read_only_view():
     m = lg.Model("lg_names_view")
     m.coordinates("z")
@@ -385,7 +381,7 @@ model.potential_energy = mp*g*z
 
 
 def test_inspect_no_check_mass_flag(tmp_path, capsys):
-    # issue 9 item 23: the mass check can be switched off from the command line (inspect)
+    # the mass check can be switched off from the command line (inspect)
     from lagrange_gen.cli.main import main
 
     path = tmp_path / "spherical.py"
@@ -399,7 +395,7 @@ def test_inspect_no_check_mass_flag(tmp_path, capsys):
 
 
 def test_generic_mass_check_skips_points_outside_the_domain():
-    # issue 9 item 23: a generic point where sqrt(L^2 - y^2) is not real gives no information
+    # a generic point where sqrt(L^2 - y^2) is not real gives no information
     m = lg.Model("lg_domain")
     t = m.t
     mm, L = m.parameters(mm=1.0, L=0.02)
@@ -412,7 +408,7 @@ def test_generic_mass_check_skips_points_outside_the_domain():
 
 
 def test_coupled_half_dof_accelerations_match_finite_differences():
-    # issue 9 item 5: two coupled half DOF (the A u_h = b system solved as a whole)
+    # two coupled half DOF (the A u_h = b system solved as a whole)
     from lagrange_gen.runtime.reference import ReferenceSystem
 
     m = lg.Model("lg_two_half_dof")

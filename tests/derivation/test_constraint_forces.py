@@ -1,4 +1,4 @@
-"""Constraint forces as outputs (issue 25, item 3): model.output(name, model.constraint_force(c))."""
+"""Constraint forces as outputs: model.output(name, model.constraint_force(c))."""
 from __future__ import annotations
 
 import numpy as np

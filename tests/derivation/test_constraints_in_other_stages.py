@@ -1,4 +1,4 @@
-"""Models with implicit constraints in the other stages (issue 25, item 5): linearize/modes, inspect,
+"""Models with implicit constraints in the other stages: linearize/modes, inspect,
 fit with free parameters, sweep; and the explicit path untouched."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Implicit holonomic constraints held by multipliers (issue 25, item 1), against sympy.physics.mechanics."""
+"""Implicit holonomic constraints held by multipliers, against sympy.physics.mechanics."""
 from __future__ import annotations
 
 import warnings

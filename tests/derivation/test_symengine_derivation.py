@@ -1,4 +1,4 @@
-"""Issue 16, build speed of the derivation: the symengine paths give what the sympy paths gave.
+"""The derivation through symengine (its build speed): the symengine paths give what the sympy paths gave.
 
 - the mass check evaluates ``M`` by symengine (``_FastMatrix``): the same numbers as the sympy
   substitution, ``None`` where an entry is complex, and the same errors;

@@ -1,4 +1,4 @@
-"""Nonholonomic (velocity) constraints held by multipliers (issue 25, item 2)."""
+"""Nonholonomic (velocity) constraints held by multipliers."""
 from __future__ import annotations
 
 import numpy as np

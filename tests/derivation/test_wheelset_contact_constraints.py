@@ -1,4 +1,4 @@
-"""A wheelset held on its rails by two implicit contact constraints (issue 25, item 4): Q and Y/Q."""
+"""A wheelset held on its rails by two implicit contact constraints: Q and Y/Q."""
 from __future__ import annotations
 
 import numpy as np

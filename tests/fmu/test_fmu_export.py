@@ -1,4 +1,4 @@
-"""FMU export (issue 27): the archive passes FMPy's validation, and FMPy's simulation of it in both
+"""FMU export: the archive passes FMPy's validation, and FMPy's simulation of it in both
 interfaces equals lg.simulate; bad input gets a clear error and no file is overwritten."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Issue 9, "a net for what no list names": a fuzz test of random models and of corrupted CSV records.
+"""A net for what no list of bad inputs names: a fuzz test of random models and of corrupted CSV records.
 
 Part 1, random small models (tests/_fuzz_models.py draws them through the public model-file API):
   * compiled: a few models are built, and the compiled right-hand side and outputs must equal the
@@ -8,7 +8,8 @@ Part 1, random small models (tests/_fuzz_models.py draws them through the public
     reference evaluator conserves the energy of a conservative model.
 Part 2, random corruptions of a valid measured record, fed to the data loading of ``fit`` and to
 ``simulate --inputs``: the answer is a clear error (a LagrangeGenError naming the file; on the
-command line a non-zero exit and one ``error:`` line, no traceback) or the correct data.
+command line a non-zero exit and one ``error:`` line, no traceback) or the correct data (the
+corruptions it found are rows of docs/bad_inputs.md).
 
 Everything is deterministic (hypothesis with ``derandomize=True``, no example database, no
 shrinking, so a failure costs no extra compilations); the file runs in well under 90 s.
@@ -86,7 +87,7 @@ COMPILED = {
 }
 
 
-# issue 9, the fuzz net: compiled right-hand side == reference evaluator
+# compiled right-hand side == reference evaluator
 @pytest.mark.parametrize("group", list(COMPILED))
 def test_compiled_rhs_equals_reference_on_random_models(group):
     model = lg.Model(f"fz_{group}")
@@ -118,7 +119,7 @@ def _mass_function(eom):
     return sp.lambdify([eom.qs, list(eom.params)], M, modules="numpy"), full
 
 
-# issue 9, the fuzz net: invariants of the derived equations
+# invariants of the derived equations
 @_fuzz_settings(80)
 @given(spec=model_specs())
 def test_derived_invariants_of_random_models(spec):
@@ -146,7 +147,7 @@ def test_derived_invariants_of_random_models(spec):
         assert np.allclose(A, A.T, rtol=0, atol=tol), (spec, name, A)
 
 
-# issue 9, the fuzz net: the reference evaluator conserves energy without damping
+# the reference evaluator conserves energy without damping
 @_fuzz_settings(25)
 @given(spec=model_specs(max_coords=3, conservative=True))
 def test_reference_conserves_energy_of_random_conservative_models(spec):
@@ -292,7 +293,7 @@ def _check_message(msg: str, fname: str, must_name_file: bool, what: str, locate
         assert re.search(r"\b(line|row)s? \d+", msg), f"{what}: the message does not say which line: {msg!r}"
 
 
-# issue 9, the fuzz net (and item 12): fit's data loading on corrupted records
+# fit's data loading on corrupted records
 @pytest.mark.parametrize("kind", KINDS)
 @_fuzz_settings(25)
 @given(data=st.data())
@@ -372,7 +373,7 @@ def _simulate_expected(record, want: dict) -> tuple[int, str | None]:
     return cache[key]
 
 
-# issue 9, the fuzz net (and item 12): `simulate --inputs` on corrupted records
+# `simulate --inputs` on corrupted records
 @pytest.mark.parametrize("kind", KINDS)
 @_fuzz_settings(6)
 @given(data=st.data())
@@ -397,7 +398,7 @@ def _check_simulate(record, kind: str, tab: Table) -> None:
     assert text == text0, f"{what}: the result differs from that of the same data in a clean file"
 
 
-# issue 9, the fuzz net: `fit MODEL DATA` (in this process) on records it must refuse
+# `fit MODEL DATA` (in this process) on records it must refuse
 @_fuzz_settings(12)
 @given(data=st.data())
 def test_fit_command_on_corrupted_csv(record, data):
@@ -428,7 +429,7 @@ def _rename(column: str, new: str):
 
 
 # Corruptions that the random draws may or may not hit, each found by this fuzz test on the code
-# of issue 9 (simulate: a traceback, a raw ValueError, an input column read from the wrong column).
+# before the one CSV reader (simulate: a traceback, a raw ValueError, an input column read from the wrong column).
 KNOWN = {
     "t_last_1e308": _set_cell(-1, "t", "1e308"),
     "input_value_1e308": _set_cell(5, "w", "1e308"),
@@ -438,7 +439,7 @@ KNOWN = {
 }
 
 
-# issue 9, the fuzz net (and item 12): known corruptions, on both paths
+# known corruptions, on both paths
 @pytest.mark.parametrize("path", ["fit", "simulate"])
 @pytest.mark.parametrize("kind", list(KNOWN))
 def test_known_corruptions(record, kind, path):
@@ -458,7 +459,7 @@ def test_clean_record_reads_back_exactly(record):
     assert text == _simulate_expected(record, want)[1]
 
 
-# issue 9, the fuzz net: a few real command-line runs (a separate process: no traceback, one line)
+# a few real command-line runs (a separate process: no traceback, one line)
 @pytest.mark.parametrize("command, kind", [("simulate", "binary_garbage"), ("fit", "bad_cell")])
 def test_command_line_on_corrupted_csv(record, command, kind):
     @_fuzz_settings(1)
@@ -479,7 +480,7 @@ def test_command_line_on_corrupted_csv(record, command, kind):
     one()
 
 
-# issue 23: non-finite numbers and unit strings in model files
+# non-finite numbers and unit strings in model files
 @_fuzz_settings(60)
 @given(case=bad_model_files())
 def test_model_files_with_nonfinite_numbers_or_odd_units(tmp_path_factory, case):

@@ -84,7 +84,7 @@ def test_friction_in_suspension(tmp_path):
     assert abs(rep["after"]["params"]["k1"] - 3.5e4) < 0.05 * 3.5e4  # bias removed
     assert rep["before"]["nrmse_total"] > 5 * rep["after"]["nrmse_total"]
     _near_floor(rep)
-    # issue 15: the inputs' reconstruction (design doc); issue 26: "stand_ins" when a smoothed friction
+    # the inputs' reconstruction (design doc); "stand_ins" when a smoothed friction
     # stands in for a sticking one (this record's friction is smoothed with a small velocity)
     assert set(rep) - {"stand_ins"} == {"model", "samples", "channels", "before", "effects", "after", "candidates",
                                         "warnings", "intersample"}

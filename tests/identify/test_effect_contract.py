@@ -1,4 +1,4 @@
-"""The contract every effect kind of ``lagrange_gen.identify.effects`` keeps (issue 10, seam 3).
+"""The contract every effect kind of ``lagrange_gen.identify.effects`` keeps.
 
 Parametrised over every registered kind, so a new kind (one module of the package) is checked
 without editing this file: the superset with every kind at every site compiles, the kind's

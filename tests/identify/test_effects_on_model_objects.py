@@ -1,4 +1,4 @@
-"""Effects attach to a ``Model`` object (issue 22 item 5): one load and one derivation per model per fit.
+"""Effects attach to a ``Model`` object: one load and one derivation per model per fit.
 
 ``fit`` loads the model file once (the command line's default folder name comes from that same
 object), derives it once as declared (its sites), attaches every candidate effect to that object

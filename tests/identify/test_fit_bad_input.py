@@ -94,7 +94,7 @@ def test_model_that_does_not_derive(tmp_path, capsys):
     data = tmp_path / "d.csv"
     data.write_text(GOOD)
     out = tmp_path / "out"
-    assert cli.main(_args(mp, data, out)) == 1  # issue 9 item 21: bad input exits 1 in every command
+    assert cli.main(_args(mp, data, out)) == 1  # bad input exits 1 in every command
     err = capsys.readouterr().err
     assert "error" in err and "'x'" in err
     assert not out.exists()

@@ -1,4 +1,5 @@
-"""``fit`` does not give a silent wrong answer on records it cannot judge (issue 9 item 11).
+"""``fit`` does not give a silent wrong answer on records it cannot judge
+(rows of docs/bad_inputs.md).
 
 Noise-free data from the exact model adds no effect (materiality against the signal, not only
 against a noise estimate that is ~0 there); a parameter the outputs do not determine is called
@@ -63,7 +64,7 @@ def _run(tmp: Path, mp: Path, data: Path, free=None, **kw):
 
 
 def test_noise_free_exact_model_adds_nothing(tmp_path):
-    # issue 9 item 11: before, a cubic stiffness (k3 ~ 1e5, forces of ~1e-4 N) and a 6 mN friction were added
+    # before, a cubic stiffness (k3 ~ 1e5, forces of ~1e-4 N) and a 6 mN friction were added
     mp = tmp_path / "quarter_car.py"
     mp.write_text(QUARTER_CAR)
     n, dt = 3000, 0.002
@@ -97,7 +98,7 @@ def test_gates_return_their_reasons():
 
 
 def test_parameter_that_does_not_change_the_outputs_is_unidentifiable(tmp_path):
-    # issue 9 item 11: before, g_out got a standard error of 0
+    # before, g_out got a standard error of 0
     mp, data = _one_record(tmp_path)
     o, rep, md, msgs = _run(tmp_path, mp, data, max_effects=1)
     assert o.before.unidentifiable == ["g_out"]
@@ -113,7 +114,7 @@ def test_parameter_that_does_not_change_the_outputs_is_unidentifiable(tmp_path):
 
 
 def test_too_few_samples_are_warned_about(tmp_path):
-    # issue 9 item 11: a 12-row record fitted without a word
+    # a 12-row record fitted without a word
     mp, data = _one_record(tmp_path, n=12)
     o, rep, md, msgs = _run(tmp_path, mp, data, free=["k", "c"], max_effects=1)
     assert any(w.startswith("too few samples for the free parameters: 12 sample(s)") for w in rep["warnings"]), rep["warnings"]
@@ -122,7 +123,7 @@ def test_too_few_samples_are_warned_about(tmp_path):
 
 
 def test_time_in_milliseconds_is_warned_about(tmp_path):
-    # issue 9 item 11: t in ms gave NRMSE 1.0 without a word
+    # t in ms gave NRMSE 1.0 without a word
     # no search on the mis-scaled record: the warning comes from the record and the declared fit alone
     # (an effect search over a 3000 s record of 7 Hz dynamics was most of the suite's slowest test)
     # (200 samples: a 400 s record of 7 Hz dynamics in the fit's simulations)
@@ -137,14 +138,14 @@ def test_time_in_milliseconds_is_warned_about(tmp_path):
 
 
 def test_record_shorter_than_the_slowest_time_constant_is_warned_about(tmp_path):
-    # issue 9 item 11: t in kiloseconds (a record 1000x too short) is the other direction
+    # t in kiloseconds (a record 1000x too short) is the other direction
     mp, data = _one_record(tmp_path, t_scale=1e-3, name="k.csv")
     o, rep, md, msgs = _run(tmp_path, mp, data, free=["k", "c"], max_effects=1)
     assert any("shorter than the model's slowest time constant" in w for w in rep["warnings"]), rep["warnings"]
 
 
 def test_parameter_ending_at_a_bound_is_warned_about(tmp_path):
-    # issue 9 item 11: a parameter pinned at its bound was reported as an estimate without a word
+    # a parameter pinned at its bound was reported as an estimate without a word
     mp, data = _one_record(tmp_path)
     mp.write_text(ONE.replace('model.parameter("k", 800.0, free=True)',
                               'model.parameter("k", 400.0, free=True, bounds=(100.0, 500.0))'))

@@ -1,4 +1,4 @@
-"""Issue 22, items 1-2: a harmonic load is found at its frequency wherever its line lies, and the
+"""A harmonic load is found at its frequency wherever its line lies, and the
 false-alarm control does not raise the bar for one kind when others are added.
 
 * The spectral-line estimator (:func:`~lagrange_gen.identify.trace.strongest_line`) on and off the

@@ -1,4 +1,4 @@
-"""Hysteresis kinds with an internal state (issue 22 item 4): ``bouc_wen`` and ``jenkins``.
+"""Hysteresis kinds with an internal state: ``bouc_wen`` and ``jenkins``.
 
 Records are simulated (adaptive DOPRI5, tight tolerances) from the force-driven mass on a spring
 and damper of ``tests/_holds.py`` with the effect attached to the model object at the spring
@@ -149,8 +149,8 @@ def test_jenkins_found_at_its_element_and_augmented_file_reproduces_it(base, tmp
 
 def test_a_measured_force_has_no_delay_of_its_own(tmp_path):
     """``input_delay`` acts only where a rig can deliver an input late: a kinematic input, or one the
-    model names in ``model.input_delays``; the force of a force-driven rig is neither (issue 22: a
-    hysteretic force-driven record got an ``input_delay`` of its own)."""
+    model names in ``model.input_delays``; the force of a force-driven rig is neither (a hysteretic
+    force-driven record used to get an ``input_delay`` of its own)."""
     from lagrange_gen.identify.effects.superset import delayable_inputs
 
     assert delayable_inputs(lg.load_model(model_file(tmp_path))) == []

@@ -1,4 +1,4 @@
-"""The input delay effect kind (issue 15 item 2): a transport delay of 1.5 samples on a zoh record.
+"""The input delay effect kind: a transport delay of 1.5 samples on a zoh record.
 
 Closed form of the record: the delayed zero-order hold ``u(t - 1.5 h)`` is itself a zero-order
 hold on the grid of half samples (``u_floor((j - 3)/2)`` on ``[j h/2, (j+1) h/2)``), so its

@@ -83,7 +83,7 @@ def test_smooth_friction_in_a_quarter_car(tmp_path, v0):
     lg.derive(aug)
 
 
-@pytest.mark.xfail(strict=True, reason="known regression of this revision (issue 22, open): after the tanh friction the atan shape misfit buys a bouc_wen at the same element (11 % of the residual, saturation force 1.7 N, its alpha degenerate with the free ks); the per-kind correction no longer holds it back. strict: the marker must go when fixed")
+@pytest.mark.xfail(strict=True, reason="known regression of this revision (open): after the tanh friction the atan shape misfit buys a bouc_wen at the same element (11 % of the residual, saturation force 1.7 N, its alpha degenerate with the free ks); the per-kind correction no longer holds it back. strict: the marker must go when fixed")
 def test_other_smooth_friction_law_and_wrong_parameters_add_only_the_friction(tmp_path):
     """Friction as 2/pi*atan (not the library's tanh): the shape misfit must not buy a second effect."""
     rep, _ = _run(tmp_path, lambda d, v: FC * 2 / sp.pi * sp.atan(v / 0.005), seed=5)
@@ -106,7 +106,7 @@ def test_empty_free_list_is_refused(tmp_path, capsys):
     for free in ("", " , "):
         rc = cli.main(p.parse_args([str(mp), str(data), "--out", str(out), "--quiet", "--free", free]))
         err = capsys.readouterr().err
-        assert rc == 1 and "--free" in err and "names no parameter" in err, err  # issue 9 item 21
+        assert rc == 1 and "--free" in err and "names no parameter" in err, err
         assert not out.exists()
     with pytest.raises(lg.ModelError, match="names no parameter"):
         identify(str(mp), [str(data)], free=[], log=lambda m: None)

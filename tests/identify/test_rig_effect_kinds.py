@@ -1,4 +1,4 @@
-"""Closed-form checks of the effect kinds added with the real-rig work (issue 15).
+"""Closed-form checks of the effect kinds of real rigs (input reconstructions, delays, rig effects).
 
 The recovery of every kind at its site is in ``tests/identify/test_effect_contract.py``; here the laws
 themselves are checked against closed forms, through the model source ``model_augmented.py``

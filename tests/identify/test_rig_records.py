@@ -1,4 +1,4 @@
-"""Rig records (issue 15 items 1 and 4): the other input reconstructions as candidates, multi-rate inputs.
+"""Rig records: the other input reconstructions as candidates, multi-rate inputs.
 
 A record made with first-order-hold inputs (the triangle hold of the textbook c2d) and fitted with
 ``zoh`` declared: of the alternatives scored (``foh``, ``spline``) the ``foh`` one explains the

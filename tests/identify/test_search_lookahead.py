@@ -1,4 +1,4 @@
-"""The search beyond one greedy step (issue 15, item 5 on EMPS): the linearised screen and the lookahead.
+"""The search beyond one greedy step (on EMPS): the linearised screen and the lookahead.
 
 The record is EMPS-like and generated: a slow carriage (M = 95 kg, viscous Fv = 203.5 N s/m) with a
 Coulomb friction (Fc = 20.4 N, smoothed tanh(v/1 mm/s)) and a constant load (OFF = -8 N on the
@@ -104,7 +104,7 @@ def test_effective_bic_gap_closed_form():
 def test_screen_finds_offset_then_friction(record, monkeypatch):
     """The search recovers the truth's two effects and values, with the screen and without it.
 
-    Before issue 22 the one-step search without the screen (refits only of candidates passing the
+    Before the whitened linearised test, the one-step search without the screen (refits only of candidates passing the
     linearised test, counted on ~20 Bartlett-effective samples) took the ``asymmetric_damping``
     stand-in and stopped at NRMSE 0.054; the linearised test on the whitened residual
     (prediction error, corrected within each kind) now passes the friction itself, so the

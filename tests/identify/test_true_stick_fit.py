@@ -1,4 +1,4 @@
-"""Closing the loop on a record simulated with true stick (issue 26, item 6).
+"""Closing the loop on a record simulated with true stick.
 
 The quarter car's suspension carries a ``components.DryFriction`` (static 300 N, kinetic 250 N:
 the suspension really sticks, its rate exactly zero over located stick/slip events); the record is

@@ -1,4 +1,4 @@
-"""Candidates judged on validation records (issue 22 item 4): the ``generalises`` gate and partial generalisation.
+"""Candidates judged on validation records: the ``generalises`` gate and partial generalisation.
 
 A load that acted during the training record only (a disturbance that does not repeat: a constant
 load of 2 N on the force-driven mass, 20 % of the drive's standard deviation) is found without

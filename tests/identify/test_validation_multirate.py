@@ -1,4 +1,4 @@
-"""Validation on records the fit did not see, and multi-rate records (issue 15 items 3 and 4).
+"""Validation on records the fit did not see, and multi-rate records.
 
 The validation NRMSE is the model fitted on the training records, simulated on the validation
 record with its parameters held and only that record's initial state estimated: on a record of the

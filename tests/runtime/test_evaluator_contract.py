@@ -75,7 +75,7 @@ def test_numpy_evaluator_batches_states_and_parameter_sets(eoms):
         np.testing.assert_allclose(np.concatenate([u[:, b], a[:, b]]), ev.rhs(0.2, X[:, b], P[:, b], w, z, z))
 
 
-# ------------------------------------------------------------------ issue 10 seam 4: one check, one builder
+# ------------------------------------------------------------------ one input check, one builder
 def test_one_input_check_for_compiled_and_reference(systems, eoms):
     import lagrange_gen as lg
     from lagrange_gen.runtime.reference import ReferenceSystem

@@ -1,4 +1,4 @@
-"""Events in the compiled integrators (issue 26, item 2): switching relations located, restarted in the new mode.
+"""Events in the compiled integrators: switching relations located, restarted in the new mode.
 
 A mass on a spring hits a one-sided stop (``k_s max(0, x - g0)``): contact onset and release
 against the closed forms, with every method; a sign-law friction chatters (event storm

@@ -1,4 +1,4 @@
-"""Inputs as applied (issue 15 item 1): zero-order hold, first-order hold and spline inputs.
+"""Inputs as applied: zero-order hold, first-order hold and spline inputs.
 
 Closed forms: the exact discretisation of a held input is the textbook c2d (scipy's
 ``cont2discrete``: ``zoh`` Phi = e^{Ah}, Gamma = int_0^h e^{As} ds B; ``foh`` the triangle hold,

@@ -1,6 +1,6 @@
-"""Runtime hardening (issue 9 items 18, 19, 21, 22): impossible tolerances, epoch times, negative
+"""Run-time checks: impossible tolerances, epoch times, negative
 steps, an environment variable against an explicit argument, and explicit constraints driven
-through a singular configuration."""
+through a singular configuration (rows of docs/bad_inputs.md)."""
 from __future__ import annotations
 
 import warnings
@@ -13,9 +13,9 @@ import lagrange_gen as lg
 from lagrange_gen.runtime.reference import ReferenceSystem
 
 
-# ------------------------------------------------------------------ issue 9 item 18: tolerances
+# ------------------------------------------------------------------ tolerances and epoch times
 @pytest.mark.parametrize("rtol", [10.0, 1.0, 1e-300, 0.0, float("nan"), float("inf")])
-def test_impossible_rtol_is_refused(systems, rtol):  # issue 9 item 18
+def test_impossible_rtol_is_refused(systems, rtol):
     s = systems("oscillator")
     t = np.linspace(0.0, 1.0, 101)
     with pytest.raises(lg.SimulationError, match="rtol"):
@@ -23,7 +23,7 @@ def test_impossible_rtol_is_refused(systems, rtol):  # issue 9 item 18
 
 
 @pytest.mark.parametrize("atol", [0.0, -1e-8, float("nan"), float("inf")])
-def test_bad_atol_is_refused(systems, atol):  # issue 9 item 18
+def test_bad_atol_is_refused(systems, atol):
     s = systems("oscillator")
     t = np.linspace(0.0, 1.0, 101)
     with pytest.raises(lg.SimulationError, match="atol"):
@@ -31,7 +31,7 @@ def test_bad_atol_is_refused(systems, atol):  # issue 9 item 18
 
 
 @pytest.mark.parametrize("method", ["dopri5", "rosenbrock", "rk4", "exact"])
-def test_epoch_times_integrate_in_t_minus_t0(systems, method):  # issue 9 item 18
+def test_epoch_times_integrate_in_t_minus_t0(systems, method):
     """t ~ 1.7e9 s (a Unix time stamp): the run equals the same run from t = 0, at the user's times."""
     s = systems("oscillator")
     rel = np.linspace(0.0, 2.0, 2001)
@@ -46,7 +46,7 @@ def test_epoch_times_integrate_in_t_minus_t0(systems, method):  # issue 9 item 1
     assert np.max(np.abs(epoch.outputs["acc"] - ref.outputs["acc"])) <= 2e-3 * np.max(np.abs(ref.outputs["acc"]))
 
 
-def test_explicit_time_model_is_not_shifted():  # issue 9 item 18: t itself in the equations
+def test_explicit_time_model_is_not_shifted():  # t itself in the equations
     m = lg.Model("lg_forced_t")
     t = m.t
     mass, k = m.parameters(mass=1.0, k=100.0)
@@ -62,10 +62,10 @@ def test_explicit_time_model_is_not_shifted():  # issue 9 item 18: t itself in t
     assert np.max(np.abs(r.q - ref)) <= 1e-7
 
 
-# ------------------------------------------------------------------ issue 9 item 19: steps
+# ------------------------------------------------------------------ step options
 @pytest.mark.parametrize("option", ["max_step", "first_step", "dt"])
 @pytest.mark.parametrize("value", [-1e-3, 0.0, float("nan")])
-def test_negative_step_options_are_refused(systems, option, value):  # issue 9 item 19
+def test_negative_step_options_are_refused(systems, option, value):
     s = systems("oscillator")
     t = np.linspace(0.0, 1.0, 101)
     with pytest.raises(lg.SimulationError, match=option):
@@ -73,15 +73,15 @@ def test_negative_step_options_are_refused(systems, option, value):  # issue 9 i
                     **{option: value})
 
 
-def test_max_steps_must_be_positive(systems):  # issue 9 item 19
+def test_max_steps_must_be_positive(systems):
     s = systems("oscillator")
     t = np.linspace(0.0, 1.0, 101)
     with pytest.raises(lg.SimulationError, match="max_steps"):
         lg.simulate(s, t, inputs={"w": np.zeros(t.size)}, max_steps=-5)
 
 
-# ------------------------------------------------------------------ issue 9 item 21: explicit wins
-def test_explicit_backend_wins_over_the_environment(monkeypatch, eoms):  # issue 9 item 21
+# ------------------------------------------------------------------ an explicit argument wins over the environment
+def test_explicit_backend_wins_over_the_environment(monkeypatch, eoms):
     from lagrange_gen.identify.sim import Simulator
 
     monkeypatch.setenv("LAGRANGE_GEN_FIT_BACKEND", "compiled")
@@ -95,7 +95,7 @@ def test_explicit_backend_wins_over_the_environment(monkeypatch, eoms):  # issue
         Simulator(eoms("oscillator"), backend="gpu")
 
 
-# ------------------------------------------------------------------ issue 9 item 22: singular constraints
+# ------------------------------------------------------------------ explicit constraints through a singular configuration
 def sqrt_pendulum() -> lg.Model:
     """A pendulum written as constrain(q1, sqrt(L**2 - q2**2)): q1 the depth below the pivot."""
     m = lg.Model("lg_sqrt_pendulum")
@@ -128,7 +128,7 @@ def singular_systems():
 
 
 @pytest.mark.parametrize("method", ["dopri5", "rosenbrock", "rk4"])
-def test_sqrt_pendulum_over_the_top_is_stopped(singular_systems, method):  # issue 9 item 22
+def test_sqrt_pendulum_over_the_top_is_stopped(singular_systems, method):
     """Fast enough to swing past horizontal: the sqrt branch bounces off q2 = L; the run is stopped."""
     s = singular_systems["sqrt"]
     t = np.linspace(0.0, 3.0, 3001)
@@ -136,7 +136,7 @@ def test_sqrt_pendulum_over_the_top_is_stopped(singular_systems, method):  # iss
         lg.simulate(s, t, y0=[0.0, 6.0], method=method)
 
 
-def test_sqrt_pendulum_below_horizontal_runs(singular_systems):  # issue 9 item 22: no false alarm
+def test_sqrt_pendulum_below_horizontal_runs(singular_systems):  # no false alarm
     s = singular_systems["sqrt"]
     t = np.linspace(0.0, 3.0, 3001)
     r = lg.simulate(s, t, y0=[0.95, 0.0])
@@ -144,7 +144,7 @@ def test_sqrt_pendulum_below_horizontal_runs(singular_systems):  # issue 9 item 
 
 
 @pytest.mark.parametrize("method", ["dopri5", "rosenbrock"])
-def test_four_bar_at_dead_centre_is_stopped(singular_systems, method):  # issue 9 item 22
+def test_four_bar_at_dead_centre_is_stopped(singular_systems, method):
     """Driven into the dead centre, the acos branch stalls the crank; the run is stopped there."""
     s = singular_systems["four_bar"]
     t = np.linspace(0.0, 5.0, 2001)
@@ -152,7 +152,7 @@ def test_four_bar_at_dead_centre_is_stopped(singular_systems, method):  # issue 
         lg.simulate(s, t, y0=[0.0, 2.0], method=method)
 
 
-def test_four_bar_short_of_dead_centre_runs(singular_systems):  # issue 9 item 22: no false alarm
+def test_four_bar_short_of_dead_centre_runs(singular_systems):  # no false alarm
     s = singular_systems["four_bar"]
     t = np.linspace(0.0, 5.0, 2001)
     r = lg.simulate(s, t, y0=[0.0, 0.3])
@@ -160,7 +160,7 @@ def test_four_bar_short_of_dead_centre_runs(singular_systems):  # issue 9 item 2
 
 
 @pytest.mark.parametrize("key, y0, where", [("sqrt", [0.0, 6.0], "q1"), ("four_bar", [0.0, 2.0], "psi")])
-def test_numpy_reference_stops_too(singular_systems, key, y0, where):  # issue 9 item 22
+def test_numpy_reference_stops_too(singular_systems, key, y0, where):
     eom = singular_systems[key].eom
     t = np.linspace(0.0, 3.0, 1501)
     with warnings.catch_warnings():
@@ -169,7 +169,7 @@ def test_numpy_reference_stops_too(singular_systems, key, y0, where):  # issue 9
             ReferenceSystem(eom).simulate(t, y0=y0)
 
 
-def test_domain_check_catches_a_touch_between_samples_and_a_crossing():  # issue 9 item 22
+def test_domain_check_catches_a_touch_between_samples_and_a_crossing():
     """The post-run check on a given trajectory: q2 = sin(w t) touches L = 1 between two output
     times (the parabola through the samples finds it); a trajectory past q2 = L (NaN) is caught;
     one that stays at 0.9 L is not."""
@@ -192,7 +192,7 @@ def test_domain_check_catches_a_touch_between_samples_and_a_crossing():  # issue
 
 @pytest.mark.parametrize("power, watched", [(sp.Rational(1, 2), True), (0.5, True), (1.5, True), (2.0, False),
                                             (sp.Rational(1, 3), False), (3, False)])
-def test_float_and_rational_roots_are_watched(power, watched):  # issue 9 item 22: `**0.5` is a square root too
+def test_float_and_rational_roots_are_watched(power, watched):  # `**0.5` is a square root too
     from lagrange_gen.derivation.constraints import _conditions_of
 
     x, L = sp.symbols("x L")

@@ -1,4 +1,4 @@
-"""Freight car fidelity (issue 14): flange contact and the bevelled-wedge yaw characteristic.
+"""Freight car fidelity: flange contact and the bevelled-wedge yaw characteristic.
 
 The laws are checked against their closed forms on the model's own elements
 (examples/freight_18_9996.py), the flange once more through the compiled module (the session's
@@ -111,7 +111,7 @@ def test_bevelled_wedge_yaw_characteristic(model):
     # the friction moment: F_cpsi tanh(v / w_f), an odd function of the rate
     assert f(0.0, 5 * w) == pytest.approx(F * np.tanh(5.0), rel=1e-9)
     assert f(0.0, -w) == pytest.approx(-F * np.tanh(1.0), rel=1e-9)
-    # defaults K_cpsi1 = K_cpsi2 = 0: only the friction moment, as before issue 14
+    # defaults K_cpsi1 = K_cpsi2 = 0: only the friction moment, as without the bevelled wedge
     assert _law(model, "cpsi_1", {})(5e-3, 0.0) == pytest.approx(0.0, abs=1e-12)
 
 

@@ -216,7 +216,7 @@ def test_api_track_half_dof_terms(api):
     p = {s.name: s for s in model.defaults}
     k = eom.index("q22")
     D_1y, D_1z, chi, gamma, F_0, V = (p[n] for n in ("D_1y", "D_1z", "chi", "gamma", "F_0", "V"))
-    # the flange contact (issue 14) adds K_fl * [delta_fl < 0] to this entry: zero for any
+    # the flange contact adds K_fl * [delta_fl < 0] to this entry: zero for any
     # non-negative track clearance, so delta_fl is taken positive before comparing with eq. (5)
     pos = {p["delta_fl"]: sp.Symbol("delta_fl", positive=True)}
     assert sp.simplify(eom.K[k, k].subs(pos) - (D_1y + D_1z * gamma**2)) == 0

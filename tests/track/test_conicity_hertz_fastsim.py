@@ -1,4 +1,4 @@
-"""Equivalent conicity (EN 15302), Hertz ellipse and FASTSIM (issue 29, items 3, 5, 6)."""
+"""Equivalent conicity (EN 15302), Hertz ellipse and FASTSIM."""
 from __future__ import annotations
 
 import math

@@ -1,4 +1,4 @@
-"""Rigid wheel-rail contact geometry (issue 29, items 2, 6, 8): closed forms, symmetry, S1002/UIC60, bad input."""
+"""Rigid wheel-rail contact geometry: closed forms, symmetry, S1002/UIC60, bad input."""
 from __future__ import annotations
 
 import math

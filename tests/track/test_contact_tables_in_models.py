@@ -1,4 +1,4 @@
-"""Contact tables in models (issue 29, item 4): sympy table functions, their C form, wheel forces."""
+"""Contact tables in models: sympy table functions, their C form, wheel forces."""
 from __future__ import annotations
 
 import math

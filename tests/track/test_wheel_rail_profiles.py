@@ -1,4 +1,4 @@
-"""Wheel and rail profiles (issue 29, item 1): readers, header options, checks, smoothing, shipped data."""
+"""Wheel and rail profiles: readers, header options, checks, smoothing, shipped data."""
 from __future__ import annotations
 
 import re
