@@ -166,6 +166,7 @@ def test_wheelbase_filter_nulls(pitch_eom, excitation):
 
 
 # ----------------------------------------------------------------------------- PSD vs time domain
+@pytest.mark.slow
 def test_response_rms_matches_time_domain_simulation(pitch_eom, excitation):
     outputs = ["acc", "acc_front", "defl_front", "front", "theta"]
     res = fq.response_psd(pitch_eom, outputs, excitation, V)

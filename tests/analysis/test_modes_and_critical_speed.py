@@ -329,6 +329,7 @@ model.element("flange", y, force=lambda d, v: 4.0e9 * d**3)
 '''
 
 
+@pytest.mark.slow
 def test_cli_nonlinear_ramp_down(model_files, tmp_path):
     """A wheelset with a hardening lateral spring (supercritical Hopf): the ramp-down cycle dies
     at the linear critical speed (within the ramp's resolution); figure and JSON written."""

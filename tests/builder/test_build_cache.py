@@ -76,6 +76,7 @@ print(s.module_name, s.cache_hit, float(s.module.rhs(0.0, np.array([0.1, 0.0]), 
 """
 
 
+@pytest.mark.slow
 def test_concurrent_builds_do_not_corrupt(tmp_path):
     import time
 

@@ -65,6 +65,7 @@ def _copy_module(system, dest: Path) -> Path:
 
 # a truncated or empty cached module is detected by its recorded size and
 # SHA-256 and rebuilt, not imported (a bus error) or reported as a raw ImportError
+@pytest.mark.slow
 @pytest.mark.parametrize("size", ["half", "zero"])
 def test_corrupt_cached_module_is_rebuilt(size, systems, tmp_path):
     s = systems("oscillator")
@@ -93,6 +94,7 @@ def _wait_for(pred, timeout: float = 120.0) -> None:
 
 # an interrupted build (Ctrl-C) removes its .build_* folder; a killed one
 # (SIGKILL) leaves it, and the next build in the folder reaps it once its process is gone
+@pytest.mark.slow
 def test_interrupted_builds_leave_no_build_folders(tmp_path):
     marker = tmp_path / "cc_started"
     cc = tmp_path / "slowcc"
@@ -173,6 +175,7 @@ def test_readonly_build_folder_is_a_build_error(tmp_path, eoms, monkeypatch):
 
 # without a C compiler on PATH, a cached module is still a cache hit, and a
 # model that is not cached yet says plainly that a C compiler is needed
+@pytest.mark.slow
 def test_no_compiler_on_path(systems, tmp_path, lg_build_dir):
     systems("oscillator")  # cached in the session build folder
     empty = tmp_path / "empty_path"

@@ -3,9 +3,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import sympy as sp
 
 import lagrange_gen as lg
+
+pytestmark = pytest.mark.slow  # compiles the freight car's module
 
 ROOT = Path(__file__).resolve().parents[2]
 

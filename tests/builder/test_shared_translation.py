@@ -8,6 +8,8 @@ import pytest
 
 import lagrange_gen as lg
 
+pytestmark = pytest.mark.slow  # every test compiles modules of its own
+
 
 def _oscillator(name: str, k: float, n: int = 1, pname: str = "k"):
     """n unit masses, each on its own spring of stiffness ``pname``."""

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from lagrange_gen.builder.build import lookup_source, source_key
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -30,6 +32,7 @@ def _run(model, cwd):
                           cwd=cwd, env=env, timeout=300)
 
 
+@pytest.mark.slow
 def test_source_key_hit_and_imported_file_change(tmp_path, lg_build_dir):
     params = tmp_path / "src_key_params.py"
     params.write_text(PARAMS)

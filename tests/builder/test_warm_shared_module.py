@@ -21,6 +21,7 @@ def _two_masses(name: str):
     return lg.derive(m)
 
 
+@pytest.mark.slow
 def test_warm_then_first_build_compiles_only_the_bodies(tmp_path, monkeypatch):
     from lagrange_gen.builder.warm import warm
 

@@ -7,6 +7,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
+
+pytestmark = pytest.mark.slow  # every test builds and simulates through the command line
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -160,6 +160,7 @@ def test_sweep_out_is_checked_before_any_case_runs(osc, tmp_path, monkeypatch):
     assert not list(marks.iterdir())
 
 
+@pytest.mark.slow
 def test_a_late_write_failure_keeps_the_table_and_names_it(osc, tmp_path, monkeypatch):
     import importlib
 
@@ -441,6 +442,7 @@ def test_freight_studies_write_csv_without_pyarrow(monkeypatch):
     assert fs.table_path(Path("o"), "freight_x") == Path("o/freight_x.csv")
 
 
+@pytest.mark.slow
 def test_simulate_writes_on_the_input_files_own_times(qc, capsys):
     t = [0.0, 0.013, 0.05, 0.0501, 0.1]
     (qc / "in.csv").write_text("t,w\n" + "".join(f"{x!r},{1e-3 * i}\n" for i, x in enumerate(t)))

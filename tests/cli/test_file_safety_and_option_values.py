@@ -104,6 +104,7 @@ def test_fit_out_user_folder_and_file_are_refused(work, capsys):
     assert _snapshot(work) == before
 
 
+@pytest.mark.slow
 def test_fit_replaces_an_earlier_report_only_when_asked(work, capsys):
     (work / "empty").mkdir()
     assert _fit(["one.py", "d.csv", "--out", "empty"]) == 0  # an empty folder is fine
@@ -133,6 +134,7 @@ def test_fit_replaces_an_earlier_report_only_when_asked(work, capsys):
     assert not [p for p in work.rglob(".lagrange_gen_tmp*")]
 
 
+@pytest.mark.slow
 def test_fit_reports_ignored_columns(work, capsys):
     lines = GOOD.splitlines()
     (work / "x.csv").write_text("\n".join([lines[0] + ",temperature"] + [r + ",21.5" for r in lines[1:]]) + "\n")

@@ -89,6 +89,7 @@ def test_block_found_and_code_smaller(track_eom, monkeypatch):
     assert on.ops_after < off.ops_after - 2 * nb
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dense", [False, True])
 def test_compiled_rhs_and_jacobian_with_blocks_match_reference(track_eom, dense, monkeypatch):
     if dense:

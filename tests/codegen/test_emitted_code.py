@@ -42,6 +42,7 @@ def _close(a, b, rel=1e-12):
     assert np.all(np.abs(a - b) <= rel * np.maximum(np.abs(b), 1e-3 * scale)), (a, b)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ALL)
 def test_rhs_matches_reference(key, systems, eoms):
     s = systems(key)
@@ -87,6 +88,7 @@ def test_jacobian_matches_differences(key, systems):
         assert np.max(np.abs(J - Jc)) <= 1e-6 * np.max(np.abs(J)), key
 
 
+@pytest.mark.slow
 def test_cse_on_and_off_give_the_same_numbers(systems):
     on, off = systems("double_pendulum"), systems("double_pendulum", cse=False)
     assert on.module_name != off.module_name

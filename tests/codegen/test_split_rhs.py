@@ -57,6 +57,7 @@ def _xd(system, n=5):
     return np.array(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key, inline", [("double_pendulum", None), ("half_dof", "0")])
 def test_split_body_gives_the_same_rhs(eoms, monkeypatch, tmp_path, key, inline):
     eom = eoms(key)

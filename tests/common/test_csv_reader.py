@@ -113,6 +113,7 @@ def test_excel_byte_order_mark(tmp_path):  # was "no time column 't' (columns: \
     assert "UTF-16" in _fit_error(utf16)
 
 
+@pytest.mark.slow
 def test_simulate_reads_what_fit_reads(tmp_path, capsys):
     """A ';'-separated input file with a BOM simulates as the ','-separated one does."""
     mp = tmp_path / "osc.py"

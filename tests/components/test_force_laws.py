@@ -38,6 +38,7 @@ def test_available_lists_every_law_module():
         comp.get("herz")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", comp.available())
 def test_law_contract(name):
     """Every registered law: documented (equation, parameters, source), SI units of real fields,
@@ -313,6 +314,7 @@ def hertz_drop(hertz_eom):
     return lg.build(hertz_eom)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["dopri5", "rosenbrock"])
 def test_hertz_drop_bounces_and_loses_contact(hertz_drop, hertz_eom, method):
     h, mg, ch = 0.05, 2.0 * 9.81, 1.0e8
@@ -386,6 +388,7 @@ def lateral_stop():
     return lg.build(lg.derive(m))
 
 
+@pytest.mark.slow
 def test_buffer_and_damper_end_to_end(lateral_stop):
     t = np.linspace(0.0, 1.5, 3001)
     r = lg.simulate(lateral_stop, t, y0=[0.0, V0], method="dopri5", rtol=1e-10, atol=1e-13)

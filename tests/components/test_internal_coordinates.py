@@ -95,6 +95,7 @@ def _dynamic_stiffness(system, spring, f, amp=1e-3, periods=14):
     return np.hypot(fc, fs) / amp, np.degrees(np.arctan2(fc, fs))
 
 
+@pytest.mark.slow
 def test_berg_dynamic_stiffness_peaks_between_air_mass_resonance_and_8hz(berg_rig):
     """Fig. 15: at +-1 mm the dynamic stiffness peaks between 6.7 and 8 Hz (air-mass resonance
     sqrt(Kvz/M)/2pi = 6.70 Hz); Fig. 14: the loss angle is small far from it, large near it.

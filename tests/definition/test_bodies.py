@@ -43,6 +43,7 @@ def test_small_angle_point_matches_hand_formula():
     assert p.translation["z"] == sp.expand(z + th * b - ph * a)
 
 
+@pytest.mark.slow
 def test_finite_rotation_is_z_y_x_and_omega_is_axial_of_RtRdot():
     model, body, (x, y, z, th, ph, ps), _ = six_dof("finite_pt", small=False)
     c, s = sp.cos, sp.sin

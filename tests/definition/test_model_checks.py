@@ -52,6 +52,7 @@ def test_half_dof_acceleration_output_closed_form():
     assert sp.simplify(acc - expected) == 0
 
 
+@pytest.mark.slow
 def test_half_dof_acceleration_output_matches_finite_differences():
     # the compiled output equals d/dt of the simulated half-DOF rate
     system = lg.build(lg.derive(_series_quarter_car()))

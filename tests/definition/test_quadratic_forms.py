@@ -69,6 +69,7 @@ def test_matrix_forms_give_the_energy_forms_equations(chains, form):
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_matrix_form_simulates_as_the_energy_form(chains):
     t = np.linspace(0.0, 0.5, 501)
     u = np.sin(40.0 * t)
@@ -117,6 +118,7 @@ def _track(pad_matrix: bool, layers: int = 2, gravity: bool = False, name: str =
     return m, rail, sup
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:q = q. = 0 is not an equilibrium")  # a gravity-loaded track: expected
 @pytest.mark.parametrize("layers", [1, 2, 3])
 def test_track_pad_matrix_matches_the_supports_energy_form(layers):
@@ -145,6 +147,7 @@ def test_track_pad_matrix_matches_the_supports_energy_form(layers):
         np.testing.assert_array_equal(A[-n:, -n:], np.eye(n))
 
 
+@pytest.mark.slow
 def test_track_pad_matrix_simulates_as_the_energy_form():
     """A compiled 0.05 s run of the wheel on the sleeper track: matrix and energy pads give the same contact force."""
     t = np.linspace(0.0, 0.05, 201)

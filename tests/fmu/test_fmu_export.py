@@ -154,6 +154,7 @@ def test_quarter_car_archive_validates(quarter_car):
     assert not any(n.endswith("fmi2Functions.h") for n in names)  # FMPy's headers are not shipped
 
 
+@pytest.mark.slow
 def test_quarter_car_simulates_as_lg(quarter_car):
     _, eom, fmu = quarter_car
     system = lg.build(eom)
@@ -165,6 +166,7 @@ def test_quarter_car_simulates_as_lg(quarter_car):
     _compare(system, fmu, t, {"w": w}, {"w": w}, ["z_s", "acc_body"], {"w": (wd, wdd)}, params={"ks": 30000.0})
 
 
+@pytest.mark.slow
 def test_half_dof_with_input_rate(half_dof):
     eom, fmu = half_dof
     md = read_model_description(str(fmu), validate=True)
@@ -235,6 +237,7 @@ def test_cli_writes_fmu(quarter_car, tmp_path):
     assert validate_fmu(str(out)) == []
 
 
+@pytest.mark.slow
 def test_switching_relations_export_as_event_indicators(tmp_path):
     """A one-sided bump stop (Max law): exported with its event function as an FMI event indicator, the
     law evaluated as written; both interfaces follow lg.simulate (which locates the switches)."""

@@ -88,6 +88,7 @@ COMPILED = {
 
 
 # compiled right-hand side == reference evaluator
+@pytest.mark.slow
 @pytest.mark.parametrize("group", list(COMPILED))
 def test_compiled_rhs_equals_reference_on_random_models(group):
     model = lg.Model(f"fz_{group}")
@@ -120,6 +121,7 @@ def _mass_function(eom):
 
 
 # invariants of the derived equations
+@pytest.mark.slow
 @_fuzz_settings(80)
 @given(spec=model_specs())
 def test_derived_invariants_of_random_models(spec):
@@ -148,6 +150,7 @@ def test_derived_invariants_of_random_models(spec):
 
 
 # the reference evaluator conserves energy without damping
+@pytest.mark.slow
 @_fuzz_settings(25)
 @given(spec=model_specs(max_coords=3, conservative=True))
 def test_reference_conserves_energy_of_random_conservative_models(spec):
@@ -374,6 +377,7 @@ def _simulate_expected(record, want: dict) -> tuple[int, str | None]:
 
 
 # `simulate --inputs` on corrupted records
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 @_fuzz_settings(6)
 @given(data=st.data())
@@ -460,6 +464,7 @@ def test_clean_record_reads_back_exactly(record):
 
 
 # a few real command-line runs (a separate process: no traceback, one line)
+@pytest.mark.slow
 @pytest.mark.parametrize("command, kind", [("simulate", "binary_garbage"), ("fit", "bad_cell")])
 def test_command_line_on_corrupted_csv(record, command, kind):
     @_fuzz_settings(1)

@@ -11,12 +11,15 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import sympy as sp
 from scipy.signal import butter, lfilter
 
 import lagrange_gen as lg
 from _records import write_record
 from lagrange_gen.identify import identify, write_report
+
+pytestmark = pytest.mark.slow  # every test is a fit
 
 MODEL = '''"""Two masses on a base input: body on a suspension, wheel on a tyre."""
 from lagrange_gen import Model

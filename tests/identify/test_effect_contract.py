@@ -117,6 +117,7 @@ def test_registry_is_complete_and_consistent():
         assert set(VOCAB.get(k.name, ())) or k.name in VOCAB, f"add {k.name!r} and its vocabulary to VOCAB"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_superset_holds_the_kind_at_its_site(superset, kind):
     setup = superset["setup"]
@@ -180,6 +181,7 @@ def test_written_source_derives_to_the_attached_objects(superset, kind, tmp_path
     assert written.parameter_vector() == pytest.approx(attached.parameter_vector())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_recovered_from_simulated_data(superset, kind, tmp_path):
     k = KINDS[kind]

@@ -40,6 +40,7 @@ def _counting(monkeypatch):
     return calls
 
 
+@pytest.mark.slow
 def test_one_load_and_one_derivation_per_model(tmp_path, monkeypatch):
     sys_ = system(tmp_path)
     rec = record(sys_, tmp_path / "d.csv", 0.01, 3.0, 1)

@@ -9,10 +9,13 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 import lagrange_gen as lg
 from _records import write_record
 from lagrange_gen.identify import identify, write_report
+
+pytestmark = pytest.mark.slow  # a fit
 
 MODEL = '''"""Mass on a spring (through a constrained coordinate) and a Maxwell branch (half DOF y)."""
 from lagrange_gen import Model

@@ -63,6 +63,7 @@ def _run(tmp: Path, mp: Path, data: Path, free=None, **kw):
     return o, json.loads((out / "report.json").read_text()), (out / "report.md").read_text(), msgs
 
 
+@pytest.mark.slow
 def test_noise_free_exact_model_adds_nothing(tmp_path):
     # before, a cubic stiffness (k3 ~ 1e5, forces of ~1e-4 N) and a 6 mN friction were added
     mp = tmp_path / "quarter_car.py"
@@ -97,6 +98,7 @@ def test_gates_return_their_reasons():
     assert len(got) == 1 and not got[0].passed and "force = -5" in got[0].reason
 
 
+@pytest.mark.slow
 def test_parameter_that_does_not_change_the_outputs_is_unidentifiable(tmp_path):
     # before, g_out got a standard error of 0
     mp, data = _one_record(tmp_path)
@@ -122,6 +124,7 @@ def test_too_few_samples_are_warned_about(tmp_path):
     assert any("too few samples" in m for m in msgs)
 
 
+@pytest.mark.slow
 def test_time_in_milliseconds_is_warned_about(tmp_path):
     # t in ms gave NRMSE 1.0 without a word
     # no search on the mis-scaled record: the warning comes from the record and the declared fit alone
@@ -137,6 +140,7 @@ def test_time_in_milliseconds_is_warned_about(tmp_path):
     assert rep["warnings"] == [], rep["warnings"]
 
 
+@pytest.mark.slow
 def test_record_shorter_than_the_slowest_time_constant_is_warned_about(tmp_path):
     # t in kiloseconds (a record 1000x too short) is the other direction
     mp, data = _one_record(tmp_path, t_scale=1e-3, name="k.csv")
@@ -144,6 +148,7 @@ def test_record_shorter_than_the_slowest_time_constant_is_warned_about(tmp_path)
     assert any("shorter than the model's slowest time constant" in w for w in rep["warnings"]), rep["warnings"]
 
 
+@pytest.mark.slow
 def test_parameter_ending_at_a_bound_is_warned_about(tmp_path):
     # a parameter pinned at its bound was reported as an estimate without a word
     mp, data = _one_record(tmp_path)

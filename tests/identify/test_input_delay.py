@@ -54,6 +54,7 @@ def test_delayed_trial_is_the_shifted_hold():
     assert np.allclose(tf.inputs["u"], np.interp(tf.t - DELAY * H, t, u))
 
 
+@pytest.mark.slow
 def test_input_delay_of_one_and_a_half_samples_on_a_zoh_record(msd, tmp_path):
     t, u, y = _delayed_record(msd, 400, 7)
     rec = write_record(tmp_path / "d.csv", {"t": t, "u": u, "pos": y})

@@ -61,6 +61,7 @@ def _run(tmp: Path, law, **kw):
     return json.loads((out / "report.json").read_text()), out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("v0", [0.001, 0.01])
 def test_smooth_friction_in_a_quarter_car(tmp_path, v0):
     rep, out = _run(tmp_path, lambda d, v: FC * sp.tanh(v / v0))
@@ -83,6 +84,7 @@ def test_smooth_friction_in_a_quarter_car(tmp_path, v0):
     lg.derive(aug)
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="known regression of this revision (open): after the tanh friction the atan shape misfit buys a bouc_wen at the same element (11 % of the residual, saturation force 1.7 N, its alpha degenerate with the free ks); the per-kind correction no longer holds it back. strict: the marker must go when fixed")
 def test_other_smooth_friction_law_and_wrong_parameters_add_only_the_friction(tmp_path):
     """Friction as 2/pi*atan (not the library's tanh): the shape misfit must not buy a second effect."""

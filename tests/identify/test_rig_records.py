@@ -24,6 +24,7 @@ def msd(tmp_path_factory):
     return system(tmp_path_factory.mktemp("msd_rigs"))
 
 
+@pytest.mark.slow
 def test_foh_record_fitted_under_zoh_takes_the_foh_candidate(msd, tmp_path):
     rec = record(msd, tmp_path / "foh.csv", 0.01, 3.0, 51, mode="foh")
     o = identify(str(model_file(tmp_path, "zoh")), [str(rec)], log=lambda m: None, max_effects=0)
@@ -50,6 +51,7 @@ def test_multi_rate_input_is_held_from_its_own_samples():
     assert np.isnan(tr.raw["u"]).sum() == 2
 
 
+@pytest.mark.slow
 def test_multi_rate_input_record_is_fitted(msd, tmp_path):
     """pos at 200 Hz, the force u at 100 Hz (held: empty cells at every other row)."""
     rng = np.random.default_rng(61)
@@ -69,6 +71,7 @@ def test_multi_rate_input_record_is_fitted(msd, tmp_path):
     assert o.before.nrmse["pos"] == pytest.approx(0.01, rel=0.3)
 
 
+@pytest.mark.slow
 def test_long_record_search_window(msd, tmp_path, monkeypatch):
     """A record above SEARCH_SAMPLES is searched on a window (the first part of every record, at the
     whole records' channel scales) and refitted on the whole record: the same truth, and a note."""

@@ -101,6 +101,7 @@ def test_effective_bic_gap_closed_form():
     assert search.effective_bic_gap(b, a)[0] == pytest.approx(-gap)
 
 
+@pytest.mark.slow
 def test_screen_finds_offset_then_friction(record, monkeypatch):
     """The search recovers the truth's two effects and values, with the screen and without it.
 
@@ -126,6 +127,7 @@ def test_screen_finds_offset_then_friction(record, monkeypatch):
     assert o.after.nrmse_total < 1e-3
 
 
+@pytest.mark.slow
 def test_lookahead_replaces_the_greedy_choice(record):
     """Two refits of round 1 looked ahead, the greedy (worse-pair) one first: the pair decides.
 
@@ -151,6 +153,7 @@ def test_lookahead_replaces_the_greedy_choice(record):
     assert st.steps == [] and st.current is before  # the search state itself is untouched
 
 
+@pytest.mark.slow
 def test_close_call_in_the_search(record, monkeypatch):
     """With every round-1 pair a close call, the search looks ahead, keeps the greedy offset (its pair
     with the friction has the lower BIC), says so in the evidence and reuses the branch's next round."""

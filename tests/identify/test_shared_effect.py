@@ -12,12 +12,15 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import sympy as sp
 from scipy.signal import butter, lfilter
 
 import lagrange_gen as lg
 from _records import write_record
 from lagrange_gen.identify import identify, write_report
+
+pytestmark = pytest.mark.slow  # a fit
 
 MODEL = '''"""A car body (bounce, pitch) on two secondary suspensions that share their parameters."""
 from lagrange_gen import Model

@@ -25,6 +25,7 @@ def msd(tmp_path_factory):
     return system(tmp_path_factory.mktemp("msd_v"))
 
 
+@pytest.mark.slow
 def test_validation_keys_and_numbers(msd, tmp_path):
     """Two training records (different rates and lengths), one validation record, all zoh; fitted
     with splines declared: the intersample effect is taken and generalises."""
@@ -123,6 +124,7 @@ def _friction_records(d, n_records: int, seeds, n: int = 400, h: float = 0.01):
     return mf, out, truth
 
 
+@pytest.mark.slow
 def test_friction_found_on_training_generalises_to_validation(tmp_path):
     """Training record with a friction effect; the validation record (another input) shows that the
     friction found generalises: it lowers the validation NRMSE to the noise floor."""

@@ -229,6 +229,7 @@ def test_exact_forced_oscillator_against_dopri5(systems):
     np.testing.assert_allclose(ex.outputs["acc"], ref.outputs["acc"], rtol=0, atol=1e-8 * np.max(np.abs(ref.outputs["acc"])))
 
 
+@pytest.mark.slow
 def test_exact_half_dof_with_input_rates_and_two_spacings(maxwell):
     s = maxwell
     assert s.nh == 1 and s.nx == 3
@@ -283,6 +284,7 @@ def test_exact_modal_recursion_agrees_with_dense_and_falls_back(systems, eoms, m
     assert np.allclose(W @ Wi, np.eye(2)) and list(pj) == [1.0, 0.0] and lam[0].imag > 0
 
 
+@pytest.mark.slow
 def test_accelerations_on_demand_for_a_model_without_outputs():
     """No outputs, no half DOF: rates come from the state, accelerations only when asked."""
     import lagrange_gen as lg
@@ -331,6 +333,7 @@ def two_bases():
     return lg.build(lg.derive(_two_bases_model()))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spacing", ["uniform", "irregular"])
 def test_compiled_spline_fit_equals_scipy_not_a_knot(spacing, two_bases):
     from scipy.interpolate import CubicSpline

@@ -168,6 +168,7 @@ def test_empty_input_cell_is_refused(tmp_path):
     assert mf.is_file()
 
 
+@pytest.mark.slow
 def test_null_case_zoh_inputs_nothing_added(msd, tmp_path):
     """zoh data, zoh declared, no effect: nothing added, the spline candidate is not taken."""
     rec = record(msd, tmp_path / "a.csv", H, 4.0, 11)
@@ -183,6 +184,7 @@ def test_null_case_zoh_inputs_nothing_added(msd, tmp_path):
         assert d["after"]["params"][n] == pytest.approx(v, rel=0.01)
 
 
+@pytest.mark.slow
 def test_zoh_record_fitted_with_splines_gets_the_intersample_effect(msd, tmp_path):
     rec = record(msd, tmp_path / "a.csv", H, 4.0, 12)
     o = identify(str(model_file(tmp_path)), [str(rec)], log=lambda m: None)

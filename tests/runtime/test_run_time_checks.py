@@ -46,6 +46,7 @@ def test_epoch_times_integrate_in_t_minus_t0(systems, method):
     assert np.max(np.abs(epoch.outputs["acc"] - ref.outputs["acc"])) <= 2e-3 * np.max(np.abs(ref.outputs["acc"]))
 
 
+@pytest.mark.slow
 def test_explicit_time_model_is_not_shifted():  # t itself in the equations
     m = lg.Model("lg_forced_t")
     t = m.t
@@ -127,6 +128,7 @@ def singular_systems():
     return {"sqrt": lg.build(lg.derive(sqrt_pendulum())), "four_bar": lg.build(lg.derive(four_bar()))}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["dopri5", "rosenbrock", "rk4"])
 def test_sqrt_pendulum_over_the_top_is_stopped(singular_systems, method):
     """Fast enough to swing past horizontal: the sqrt branch bounces off q2 = L; the run is stopped."""

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # builds and runs the DMU example
+
 FILE = Path(__file__).resolve().parents[2] / "examples" / "dmu_closing_loop.py"
 
 

@@ -46,6 +46,7 @@ def eom(run_module):
     return run_module.eom()
 
 
+@pytest.mark.slow
 def test_dof_count_is_the_papers_42_plus_28(eom):
     """7 bodies x 6 DOF (Fig. 9) and Table 6's 28 internal states: per air spring ws, x2 (vertical),
     u, x2 (lateral), u, x2 (longitudinal); per connection link the bush's x2."""
@@ -124,6 +125,7 @@ def system(run_module):
     return run_module.build()
 
 
+@pytest.mark.slow
 def test_static_preload_is_a_quarter_of_the_body_weight(run_module, system):
     """At rest each air spring carries mc g / 4 = 81.28 kN; its preload (p0 - pa) Ae = 81.27 kN
     (0.014 % less), the 11.7 N left sag the body by (W/4 - F0)/Kez = 0.025 mm."""

@@ -87,6 +87,7 @@ def test_first_order_system_matches_compiled_jacobian(fr, eom, system):
     assert np.abs(A - J).max() <= 1e-9 * np.abs(J).max()
 
 
+@pytest.mark.slow
 def test_linear_critical_speed(fr, eom):
     """Stable at 80 km/h, unstable at 120 km/h; the crossing lies where the docs say."""
     assert fr.leading(eom, 80.0)[0] < 0

@@ -224,6 +224,7 @@ def test_api_track_half_dof_terms(api):
     assert all(eom.M[k, j] == 0 for j in range(eom.n))
 
 
+@pytest.mark.slow
 def test_api_linear_critical_speed_near_paper(api):
     """The linearisation is stable at 80 km/h and has lost stability by 140 km/h (paper: ~100)."""
     np = pytest.importorskip("numpy")

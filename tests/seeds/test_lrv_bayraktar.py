@@ -40,6 +40,7 @@ def _amplitude(r, name, after=6.0):
     return (y.max() - y.min()) / 2
 
 
+@pytest.mark.slow
 def test_lrv_structure(lrv, runs):
     e_s, e_n = runs["simple"][0], runs["nishimura"][0]
     assert len(e_s.q) == 16 and e_s.half_dof == ()

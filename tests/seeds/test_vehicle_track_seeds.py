@@ -95,6 +95,7 @@ def small_002(vt):
     return model, eom, system, qe
 
 
+@pytest.mark.slow
 def test_seed002_static_wheel_load(vt, small_002):
     model, eom, system, qe = small_002
     assert {q.func.__name__ for q in eom.half_dof} == {"s_1", "s_2"}
@@ -232,6 +233,7 @@ def test_seed002_active_reduction_shrinks_with_excitation_frequency(vtrun, small
     assert by_v[40.0] == pytest.approx(st.reduction_spectrum(gains, 40.0, np.array([40.0 / 12.0]))[0], abs=0.1)
 
 
+@pytest.mark.slow
 def test_seed003_unloaded_start_drops_onto_the_track(coach):
     """The paper's start: unloaded, gravity acting: body acceleration -g at t = 0, and the drop
 

@@ -102,6 +102,7 @@ def test_payload_ships_the_model_and_its_local_imports(model_file):
     assert model_payload(model_file).key == p.key
 
 
+@pytest.mark.slow
 def test_two_worker_processes_equal_the_serial_loop_exactly(model_file, client):
     df = lg.sweep(model_file, grid=GRID, run=run_osc, seeds=3, client=client)
     ref = serial_loop(model_file, run_osc, GRID, range(3))
@@ -214,6 +215,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_cli_on_a_scheduler_and_worker_started_as_processes(model_file, tmp_path, capsys, lg_build_dir):
     """`dask scheduler` + `dask worker` subprocesses on loopback; the model reaches the worker as text.
 

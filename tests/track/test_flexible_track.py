@@ -42,6 +42,7 @@ def _static_point_load(n_modes: int, spacing: float, k_found: float, L: float = 
     return float(rail.static_deflection_from(q, L / 2)[0])
 
 
+@pytest.mark.slow
 def test_static_deflection_converges_to_beam_on_elastic_foundation():
     k, P = 1.0e8, 1.0e5  # foundation modulus (N/m^2), load (N)
     beta = (k / (4 * EI)) ** 0.25
@@ -156,6 +157,7 @@ def _passing_amplitude(res) -> float:
     return float(2 * abs(np.mean((F - F.mean()) * np.exp(-2j * np.pi * SPEED / SPACING * res.t[keep]))))
 
 
+@pytest.mark.slow
 def test_sleeper_passing_frequency_in_contact_force(runs):
     res, rail, contact = runs[90]
     F = res.outputs["F_c1"]
