@@ -47,6 +47,7 @@ def test_import_lagrange_gen_imports_no_sympy_nor_optional_modules(tmp_path):
     assert _top(mods, HEAVY + ("sympy",)) == []
 
 
+@pytest.mark.slow
 def test_loading_the_freight_model_imports_no_optional_modules_nor_sympy_physics(tmp_path):
     model = str(ROOT / "examples" / "freight_18_9996.py")
     first = _probe(tmp_path, model)["after_load"]

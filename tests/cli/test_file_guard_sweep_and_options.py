@@ -303,6 +303,7 @@ def test_sweep_params_and_speed_param_are_checked_against_the_model(qc, capsys):
     assert "does not measure the same quantity as a 'm/s'" in _err(capsys)
 
 
+@pytest.mark.slow
 def test_sweep_params_reach_the_run(osc, capsys, tmp_path):
     from lagrange_gen.sweeps.sweep import load_table
 

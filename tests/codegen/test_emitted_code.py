@@ -71,6 +71,7 @@ def test_element_forces_and_accelerations(systems, eoms):
         _close(forces, F(t, x[:2], u, w, wd, wdd, s.defaults))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["quarter_car", "double_pendulum", "half_dof", "contact"])
 def test_jacobian_matches_differences(key, systems):
     s = systems(key)

@@ -158,6 +158,7 @@ def test_ignore_unknown_and_extra_columns_are_reported(tmp_path):
     assert rec.ignored == ["gps", "temperature"] and "gps" in said[0]
 
 
+@pytest.mark.slow
 def test_missing_input_column_suggests_the_close_name(tmp_path, capsys, lg_build_dir):
     p = tmp_path / "inp.csv"
     p.write_text(_text(header=("t", "W", "acc_body")))

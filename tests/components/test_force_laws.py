@@ -343,6 +343,7 @@ def test_hertz_drop_bounces_and_loses_contact(hertz_drop, hertz_eom, method):
         np.testing.assert_allclose(outs["f_contact"], f, atol=1e-3 * f.max())
 
 
+@pytest.mark.slow
 def test_hertz_drop_comes_to_rest_at_the_static_deflection(hertz_drop):
     law = comp.Hertz(C_H=1.0e8)
     delta_s = law.static_deflection(2.0 * 9.81)  # (m g / C_H)^(2/3)
@@ -404,6 +405,7 @@ def test_buffer_and_damper_end_to_end(lateral_stop):
     np.testing.assert_allclose(y, ref.y[0], atol=1e-7)
 
 
+@pytest.mark.slow
 def test_buffer_static_deflection_under_a_load(lateral_stop):
     P = 2.0e4  # beyond spring + preload: k y + F_eq8(y) = P, in the polynomial range
     y_hand = brentq(lambda y: K_LAT * y + buffer_hand(y) - P, 0.0171, 0.040)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 import sympy as sp
 
 import lagrange_gen as lg
@@ -49,6 +50,7 @@ def test_latex_has_one_block_per_matrix():
     assert "a_{1,3}" in tex
 
 
+@pytest.mark.slow
 def test_inspect_command_line(tmp_path):
     import subprocess
     import sys

@@ -291,6 +291,7 @@ def test_missing_fmpy_names_the_extra(quarter_car, tmp_path, monkeypatch):
     assert not (tmp_path / "q.fmu").exists()
 
 
+@pytest.mark.slow
 def test_free_response_from_start_values_and_rebuild_from_sources(quarter_car, tmp_path):
     """States set as start values, FMPy's default steps (CS: many communication steps, the step carried
     over); then the archive rebuilt from its own sources (the docs' command) gives the same run."""

@@ -444,6 +444,7 @@ KNOWN = {
 
 
 # known corruptions, on both paths
+@pytest.mark.slow
 @pytest.mark.parametrize("path", ["fit", "simulate"])
 @pytest.mark.parametrize("kind", list(KNOWN))
 def test_known_corruptions(record, kind, path):

@@ -129,6 +129,7 @@ def test_superset_holds_the_kind_at_its_site(superset, kind):
     assert set(sup.expand(cand, {})) <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_names_round_trip(superset, kind):
     k = KINDS[kind]
@@ -146,6 +147,7 @@ def test_names_round_trip(superset, kind):
             assert truth[s.key] in on.values()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_appended_source_reloads(superset, kind, tmp_path):
     k = KINDS[kind]
@@ -161,6 +163,7 @@ def test_appended_source_reloads(superset, kind, tmp_path):
     lg.derive(aug)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_written_source_derives_to_the_attached_objects(superset, kind, tmp_path):
     """The model-file lines of a placed effect (``model_augmented.py``) and the same effect attached

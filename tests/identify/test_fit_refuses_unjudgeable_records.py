@@ -115,6 +115,7 @@ def test_parameter_that_does_not_change_the_outputs_is_unidentifiable(tmp_path):
     assert not any("'k'" in w for w in rep["warnings"])
 
 
+@pytest.mark.slow
 def test_too_few_samples_are_warned_about(tmp_path):
     # a 12-row record fitted without a word
     mp, data = _one_record(tmp_path, n=12)

@@ -48,6 +48,7 @@ def test_validation_keys_and_numbers(msd, tmp_path):
     assert d["samples"] == 300 + 400
 
 
+@pytest.mark.slow
 def test_validation_cli_and_mismatched_channels(msd, tmp_path, capsys):
     a = record(msd, tmp_path / "a.csv", 0.01, 2.0, 31)
     v = record(msd, tmp_path / "v.csv", 0.01, 2.0, 32, every_vel=1)  # measures vel too

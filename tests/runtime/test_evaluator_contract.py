@@ -31,6 +31,7 @@ def _points(ev, rng, k=3):
                0.1 * rng.standard_normal(nw), rng.standard_normal(nw))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("key", MODELS)
 def test_evaluator_contract(kind, key, systems, eoms):

@@ -362,6 +362,7 @@ def test_compiled_spline_fit_equals_scipy_not_a_knot(spacing, two_bases):
     assert cf3.size == 2 * 2 * 4
 
 
+@pytest.mark.slow
 def test_exact_two_inputs_gravity_two_spacings_against_dopri5(two_bases):
     s = two_bases
     t = np.concatenate([np.linspace(0.0, 1.0, 501), np.linspace(1.0, 2.5, 1001)[1:]])

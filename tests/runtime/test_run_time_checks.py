@@ -138,6 +138,7 @@ def test_sqrt_pendulum_over_the_top_is_stopped(singular_systems, method):
         lg.simulate(s, t, y0=[0.0, 6.0], method=method)
 
 
+@pytest.mark.slow
 def test_sqrt_pendulum_below_horizontal_runs(singular_systems):  # no false alarm
     s = singular_systems["sqrt"]
     t = np.linspace(0.0, 3.0, 3001)

@@ -142,6 +142,7 @@ def test_static_preload_is_a_quarter_of_the_body_weight(run_module, system):
         assert abs(q[k]) < 1e-10
 
 
+@pytest.mark.slow
 def test_body_bounce_mode_and_stability(run_module, system):
     """The car-body bounce mode against the closed form sqrt(k/mc)/2pi with, per bogie, two air
     springs at their locked-Haupt-Sedlan stiffness Kez + k_h (the air mass follows below its

@@ -73,6 +73,7 @@ def test_flange_acts_on_the_wheel_moving_towards_its_rail(model):
         assert sp.simplify(sp.diff(d, y11) - sign) == 0
 
 
+@pytest.mark.slow
 def test_flange_force_in_the_compiled_car(system):
     """Wheelset 11 displaced 10 mm right: the right flange carries K_fl (10 - 7) mm, the left none;
     at 5 mm (inside the 7 mm clearance) neither."""

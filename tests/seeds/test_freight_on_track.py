@@ -137,6 +137,7 @@ def test_short_run_bounded_and_consistent(fr, eom, system, run100):
     assert np.abs(rails).max() < 5e-3
 
 
+@pytest.mark.slow
 def test_library_modes_name_the_hunting_mode(fr, eom):
     """freight_run uses lg.critical_speed: the mode it returns is named by its dominant coordinates."""
     cs = fr.critical(eom, lo=80.0, hi=120.0)

@@ -51,6 +51,7 @@ def test_lrv_structure(lrv, runs):
         lrv.build_model("vampire")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["simple", "nishimura"])
 def test_lrv_body_moves_about_5cm(runs, variant):
     """Paper: 'the displacements of car bodies are about 0.05 m for the sinus function input ...

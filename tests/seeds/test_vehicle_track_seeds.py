@@ -111,6 +111,7 @@ def test_seed002_static_wheel_load(vt, small_002):
         assert res.outputs[f"F_c{i}"][0] == pytest.approx(P0, rel=0.02)
 
 
+@pytest.mark.slow
 def test_seed002_flat_separation_then_impact(vt, small_002):
     model, eom, system, qe = small_002
     V, fs, t_first = 20.0, 50_000.0, 0.005

@@ -119,6 +119,7 @@ def test_two_worker_processes_equal_the_serial_loop_exactly(model_file, client):
     assert df["rms_acc"].nunique() == 12
 
 
+@pytest.mark.slow
 def test_a_failing_case_is_reported_and_the_others_finish(model_file, client):
     df = lg.sweep(model_file, grid={"k": [500.0, -1.0, 800.0], "c": [2.0]}, run=run_osc, seeds=[7], client=client)
     bad = df[df["status"] == "error"]

@@ -171,6 +171,7 @@ def test_sleeper_passing_frequency_in_contact_force(runs):
     np.testing.assert_allclose(res.outputs["w_c1"], contact.rail_deflection_from(res), atol=1e-12)
 
 
+@pytest.mark.slow
 def test_contact_force_converges_with_modes(runs):
     """The force history converges as N grows; the sleeper-passing part needs N > 2 L / a."""
     keep = runs[90][0].t >= 0.04
