@@ -325,6 +325,7 @@ class NanAt:
         return {"m": float("nan") if params["k"] == self.k_bad else params["k"], "n": 1.0}
 
 
+@pytest.mark.slow
 def test_a_non_finite_metric_is_a_failure_rerun_by_resume(osc, tmp_path):
     out = tmp_path / "t.csv"
     df = lg.sweep(osc, grid={"k": [1.0, 2.0, 3.0]}, run=NanAt(2.0), client="serial", out=out)

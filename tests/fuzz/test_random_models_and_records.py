@@ -452,6 +452,7 @@ def test_known_corruptions(record, kind, path):
     (_check_fit_loader if path == "fit" else _check_simulate)(record, kind, tab)
 
 
+@pytest.mark.slow
 def test_clean_record_reads_back_exactly(record):
     """The control: the uncorrupted record is read exactly by both paths (so the fuzz tests can pass)."""
     path = record["dir"] / "clean.csv"

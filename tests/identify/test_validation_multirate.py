@@ -62,6 +62,7 @@ def test_validation_cli_and_mismatched_channels(msd, tmp_path, capsys):
     assert "validation record" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_multi_rate_record(msd, tmp_path):
     """pos at every sample, vel at every 4th only (empty cells between): the fit uses each channel
     at its own sample times and recovers the truth; NRMSE per channel over its own samples."""

@@ -103,6 +103,7 @@ def test_rosenbrock_is_fourth_order(systems, eoms):
     assert errs[0] < 1e-5 and errs[1] < 1e-9
 
 
+@pytest.mark.slow
 def test_stiff_contact_rosenbrock(systems):
     s = systems("contact")
     t = np.linspace(0.0, 1.0, 1001)

@@ -146,6 +146,7 @@ def test_sqrt_pendulum_below_horizontal_runs(singular_systems):  # no false alar
     assert np.max(np.abs(r.q[0])) == pytest.approx(0.95, rel=1e-4)  # energy kept, swings to +-0.95
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["dopri5", "rosenbrock"])
 def test_four_bar_at_dead_centre_is_stopped(singular_systems, method):
     """Driven into the dead centre, the acos branch stalls the crank; the run is stopped there."""
@@ -155,6 +156,7 @@ def test_four_bar_at_dead_centre_is_stopped(singular_systems, method):
         lg.simulate(s, t, y0=[0.0, 2.0], method=method)
 
 
+@pytest.mark.slow
 def test_four_bar_short_of_dead_centre_runs(singular_systems):  # no false alarm
     s = singular_systems["four_bar"]
     t = np.linspace(0.0, 5.0, 2001)
@@ -162,6 +164,7 @@ def test_four_bar_short_of_dead_centre_runs(singular_systems):  # no false alarm
     assert np.all(np.isfinite(r.q)) and r.q[0].max() < 1.8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key, y0, where", [("sqrt", [0.0, 6.0], "q1"), ("four_bar", [0.0, 2.0], "psi")])
 def test_numpy_reference_stops_too(singular_systems, key, y0, where):
     eom = singular_systems[key].eom

@@ -158,6 +158,7 @@ def test_body_bounce_mode_and_stability(run_module, system):
     assert all(m["zeta"] > 0 for m in ms)
 
 
+@pytest.mark.slow
 def test_nonlinear_run_shows_the_apu_line(run_module, system):
     """4 s over a random track (German low spectra, per-axle delays) with dopri5: the car-body
     vertical acceleration has its 50 Hz line, of amplitude F0 / mc (the body is mass-like far
@@ -171,6 +172,7 @@ def test_nonlinear_run_shows_the_apu_line(run_module, system):
     assert np.all(np.isfinite(r["result"].x))
 
 
+@pytest.mark.slow
 def test_lateral_load_engages_the_buffers(run_module, system):
     """A steady lateral load mc * 1 m/s^2 on the car body (16.57 kN per bogie): the air springs alone
     (2 Kew = 308 kN/m static, their Berg and Haupt-Sedlan branches relaxed) would shear 54 mm, so

@@ -116,6 +116,7 @@ def test_bevelled_wedge_yaw_characteristic(model):
     assert _law(model, "cpsi_1", {})(5e-3, 0.0) == pytest.approx(0.0, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_gamma005_at_150_kmh_bounded_with_flange(fr, system):
     """gamma = 0.05, 150 km/h over 10 mm dips + 1 mm random track, the issue-14 set: the flanges
     take up the hunting (forces of tens of kN) and the wheel stays within the clearance plus the

@@ -65,6 +65,7 @@ def test_lrv_body_moves_about_5cm(runs, variant):
     assert _amplitude(r, "disp_b1") == pytest.approx(0.1 * np.cos(np.pi * 1.8 / 20), rel=0.03)
 
 
+@pytest.mark.slow
 def test_lrv_nishimura_has_the_higher_frequencies(runs):
     """Paper: comparing Figs. 6 and 8 'the frequencies have increased'.  The body modes (damped
     frequencies below 20 Hz) of the Nishimura variant lie above those of the simple one

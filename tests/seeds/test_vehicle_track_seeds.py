@@ -134,6 +134,7 @@ def test_seed002_flat_separation_then_impact(vt, small_002):
     assert np.all(np.abs(F[t < t_first] / vt.static_wheel_load() - 1) < 0.1)
 
 
+@pytest.mark.slow
 def test_pid_integral_state_is_integral_of_error(small_002):
     """s_1' = e_1: the half DOF integrates the error output; the actuator force is Kp e + Ki s + Kd e'."""
     model, eom, system, qe = small_002
@@ -193,6 +194,7 @@ def _flat_period(vt, vtrun, model, system, params: dict) -> float:
     return vtrun.dominant_period(t[win], F[win])
 
 
+@pytest.mark.slow
 def test_seed002_flat_period_is_the_p2_resonance(vt, vtrun, small_002):
     """The ringing after the flat impact is the wheel-on-track (P2-type) resonance of the linearised
 
@@ -211,6 +213,7 @@ def test_seed002_flat_period_is_the_p2_resonance(vt, vtrun, small_002):
     assert 1e3 * periods["stiff"][1] == pytest.approx(10.0, abs=1.5)
 
 
+@pytest.mark.slow
 def test_seed002_active_reduction_shrinks_with_excitation_frequency(vtrun, small_002):
     """The body-referenced PID cuts the body acceleration near the body modes (> 60 % at 1 Hz) but
 
