@@ -77,6 +77,7 @@ def test_input_wiring_and_delays(fr, eom):
     assert dips["eta_z111"].min() >= -1e-12 and np.all(dips["eta_y221"] == 0)
 
 
+@pytest.mark.slow
 def test_first_order_system_matches_compiled_jacobian(fr, eom, system):
     """The descriptor reduction of eom.M, C, K equals the compiled Jacobian at rest."""
     params = fr.speed_params(100.0)
@@ -100,6 +101,7 @@ def test_linear_critical_speed(fr, eom):
     assert shares["body lateral/roll/yaw (q3-q5)"] > 0.8
 
 
+@pytest.mark.slow
 def test_short_run_bounded_and_consistent(fr, eom, system, run100):
     """Finite, bounded responses; outputs agree with the coordinates they are defined from."""
     res = run100["result"]
@@ -147,6 +149,7 @@ def test_library_modes_name_the_hunting_mode(fr, eom):
     assert abs(cs.mode.damping_ratio) < 1e-4
 
 
+@pytest.mark.slow
 def test_ramp_down_nonlinear_critical_speed(fr, eom, system):
     """Ramp-down on smooth track: the hunting cycle started at 120 km/h dies below the linear
     critical speed (the stuck friction breaks loose at large amplitude) but above the speed at
