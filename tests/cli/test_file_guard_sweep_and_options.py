@@ -361,6 +361,7 @@ def test_bad_workers_client_and_run_are_refused_at_once(osc):
     assert time.perf_counter() - t0 < 5        # no cluster was started
 
 
+@pytest.mark.slow
 def test_a_sweep_leaves_no_model_folder_and_warns_of_inputs_it_cannot_vary(osc, capsys, tmp_path):
     import tempfile
 

@@ -22,6 +22,7 @@ def _pendulum_energy(s, r):
     return T + V
 
 
+@pytest.mark.slow
 def test_double_pendulum_keeps_energy_over_100_periods(systems):
     s = systems("double_pendulum")
     period = 2 * np.pi * np.sqrt(1.0 / 9.81)
@@ -169,6 +170,7 @@ def test_params_change_results_and_splines_are_reused(systems):
     np.testing.assert_array_equal(runs[0].q, runs[2].q)
 
 
+@pytest.mark.slow
 def test_static_equilibrium(systems):
     q = static_equilibrium(systems("contact"), q0=[-1e-6])
     np.testing.assert_allclose(q, [-9.81 / 1.0e9], rtol=1e-9)
