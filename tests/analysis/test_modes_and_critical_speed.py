@@ -19,7 +19,7 @@ import lagrange_gen as lg
 from lagrange_gen.analysis import LinearPoint, eigen_sweep
 from lagrange_gen.cli.main import main as cli_main
 from lagrange_gen.common.errors import LagrangeGenError, ModelError, SimulationError
-from derivation.test_vehicle_checks import wheelset
+from _vehicle_models import wheelset
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -38,7 +38,7 @@ model.element("sc", x1 - x2, stiffness=kc, damping=beta * kc)
 WHEELSET_FILE = '''
 import sys
 sys.path.insert(0, {tests!r})
-from derivation.test_vehicle_checks import wheelset
+from _vehicle_models import wheelset
 model = wheelset()
 '''
 
@@ -329,6 +329,7 @@ model.element("flange", y, force=lambda d, v: 4.0e9 * d**3)
 '''
 
 
+@pytest.mark.slow
 def test_cli_nonlinear_ramp_down(model_files, tmp_path):
     """A wheelset with a hardening lateral spring (supercritical Hopf): the ramp-down cycle dies
     at the linear critical speed (within the ramp's resolution); figure and JSON written."""

@@ -1,4 +1,4 @@
-"""Issue 23 (hardening round 3), the file-safety, sweep and command-line items.
+"""File safety, sweeps and command-line options (rows of docs/bad_inputs.md).
 
 Every file the tool writes goes through one guard (lagrange_gen.common.safe_write): no model file, no
 module it imports, no input, no symlink to these; the target and the writer checked before the
@@ -80,7 +80,7 @@ def _snapshot(d: Path) -> dict:
     return {p.name: p.read_bytes() for p in d.iterdir() if p.is_file() and not p.is_symlink()}
 
 
-# ----------------------------------------------------------------------------- items 1, 2: one guard
+# ----------------------------------------------------------------------------- one guard for every file written
 @pytest.mark.parametrize("cmd", [["modes", "qc.py"], ["critical-speed", "qc.py", "--range", "1,50"],
                                  ["sweep", "qc.py", "--grid", "V=1,2", "--metric", "rms:acc_body", "--serial"]])
 def test_a_plot_symlinked_to_the_model_or_its_import_is_refused(qc, capsys, cmd):
@@ -119,7 +119,7 @@ def test_plot_names_are_checked_and_name_plot(qc, capsys, plot, message):
         assert message in err and "--out" not in err, err
 
 
-# ----------------------------------------------------------------------------- item 4: before the work
+# ----------------------------------------------------------------------------- the target checked before the work
 class Counting:
     """A sweep run that counts its calls in a file (0 calls: refused before the work)."""
 
@@ -160,6 +160,7 @@ def test_sweep_out_is_checked_before_any_case_runs(osc, tmp_path, monkeypatch):
     assert not list(marks.iterdir())
 
 
+@pytest.mark.slow
 def test_a_late_write_failure_keeps_the_table_and_names_it(osc, tmp_path, monkeypatch):
     import importlib
 
@@ -217,7 +218,7 @@ def test_files_follow_the_umask(tmp_path):
         os.umask(old)
 
 
-# ----------------------------------------------------------------------------- item 3: clean-up by marker
+# ----------------------------------------------------------------------------- clean-up by marker
 def test_only_what_a_marker_shows_lagrange_gen_wrote_is_deleted(tmp_path):
     from lagrange_gen.builder.build import STALE_SECONDS, reap_stale
     from lagrange_gen.builder.toolchain import TMP_DIR, mark_dir, prune_cache, _store_file
@@ -255,7 +256,7 @@ def test_only_what_a_marker_shows_lagrange_gen_wrote_is_deleted(tmp_path):
     assert (cache / f"{3:064x}.c").read_bytes() == b"text 3"
 
 
-# ----------------------------------------------------------------------------- items 5, 10: one parser
+# ----------------------------------------------------------------------------- one parser for ranges, counts and units
 @pytest.mark.parametrize("spec, message", [
     ("V=0:1e400:1", "HI '1e400' is not a finite number"),
     ("V=0:1:1e-320", "denormal"),
@@ -302,6 +303,7 @@ def test_sweep_params_and_speed_param_are_checked_against_the_model(qc, capsys):
     assert "does not measure the same quantity as a 'm/s'" in _err(capsys)
 
 
+@pytest.mark.slow
 def test_sweep_params_reach_the_run(osc, capsys, tmp_path):
     from lagrange_gen.sweeps.sweep import load_table
 
@@ -314,7 +316,7 @@ def test_sweep_params_reach_the_run(osc, capsys, tmp_path):
     assert np.all(np.abs(b["rms:acc"].to_numpy() / a["rms:acc"].to_numpy() - 1) > 0.05)
 
 
-# ----------------------------------------------------------------------------- items 17, 18, 19 (serial)
+# ----------------------------------------------------------------------------- failing cases of a serial sweep
 class NanAt:
     def __init__(self, k_bad):
         self.k_bad = k_bad
@@ -323,6 +325,7 @@ class NanAt:
         return {"m": float("nan") if params["k"] == self.k_bad else params["k"], "n": 1.0}
 
 
+@pytest.mark.slow
 def test_a_non_finite_metric_is_a_failure_rerun_by_resume(osc, tmp_path):
     out = tmp_path / "t.csv"
     df = lg.sweep(osc, grid={"k": [1.0, 2.0, 3.0]}, run=NanAt(2.0), client="serial", out=out)
@@ -358,6 +361,7 @@ def test_bad_workers_client_and_run_are_refused_at_once(osc):
     assert time.perf_counter() - t0 < 5        # no cluster was started
 
 
+@pytest.mark.slow
 def test_a_sweep_leaves_no_model_folder_and_warns_of_inputs_it_cannot_vary(osc, capsys, tmp_path):
     import tempfile
 
@@ -374,7 +378,7 @@ def test_a_sweep_leaves_no_model_folder_and_warns_of_inputs_it_cannot_vary(osc, 
     assert key in _SYSTEMS and set(Path(tempfile.gettempdir()).glob(f"lg_sweep_{key[:12]}_*")) == before
 
 
-# ----------------------------------------------------------------------------- item 7: the __main__ guard
+# ----------------------------------------------------------------------------- the __main__ guard
 def test_an_unguarded_script_gets_one_line(osc, tmp_path):
     script = tmp_path / "study.py"
     script.write_text(f"import lagrange_gen as lg\n\ndef run(system, params, seed):\n    return {{}}\n\n"
@@ -388,7 +392,7 @@ def test_an_unguarded_script_gets_one_line(osc, tmp_path):
     assert 'if __name__ == "__main__":' in lines[0]
 
 
-# ----------------------------------------------------------------------------- item 6: Dask faults
+# ----------------------------------------------------------------------------- Dask faults fail only their own case
 class Faulty:
     """Case k=2 calls sys.exit, k=3 raises KeyboardInterrupt, k=4 calls os._exit (every time), k=5
     SIGKILLs its worker the first time only (a marker file), the others return k."""
@@ -429,7 +433,7 @@ def test_dask_faults_fail_only_their_own_case(osc, tmp_path):
     assert df.loc[df["k"] == 5.0, "m"].item() == 5.0 and (tmp_path / "killed_once").exists()
 
 
-# ----------------------------------------------------------------------------- items 20, 21
+# ----------------------------------------------------------------------------- optional writers, result times, Ctrl-C
 def test_freight_studies_write_csv_without_pyarrow(monkeypatch):
     sys.path.insert(0, str(ROOT / "examples"))
     try:
@@ -441,6 +445,7 @@ def test_freight_studies_write_csv_without_pyarrow(monkeypatch):
     assert fs.table_path(Path("o"), "freight_x") == Path("o/freight_x.csv")
 
 
+@pytest.mark.slow
 def test_simulate_writes_on_the_input_files_own_times(qc, capsys):
     t = [0.0, 0.013, 0.05, 0.0501, 0.1]
     (qc / "in.csv").write_text("t,w\n" + "".join(f"{x!r},{1e-3 * i}\n" for i, x in enumerate(t)))

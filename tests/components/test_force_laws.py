@@ -1,7 +1,7 @@
 """Force-law library lagrange_gen.components: registry, closed forms, seed-000 numbers, and two
 compiled end-to-end runs (a mass dropped on a Hertz contact; a mass hitting a preloaded two-sided
-polynomial buffer through a Table-3 damper).  Issue 10 ("adding an element force law touches one
-file plus its test") and issue 12 section 2."""
+polynomial buffer through a Table-3 damper).  Adding an element force law touches one file plus
+its test."""
 from __future__ import annotations
 
 import inspect
@@ -38,6 +38,7 @@ def test_available_lists_every_law_module():
         comp.get("herz")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", comp.available())
 def test_law_contract(name):
     """Every registered law: documented (equation, parameters, source), SI units of real fields,
@@ -313,6 +314,7 @@ def hertz_drop(hertz_eom):
     return lg.build(hertz_eom)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["dopri5", "rosenbrock"])
 def test_hertz_drop_bounces_and_loses_contact(hertz_drop, hertz_eom, method):
     h, mg, ch = 0.05, 2.0 * 9.81, 1.0e8
@@ -341,6 +343,7 @@ def test_hertz_drop_bounces_and_loses_contact(hertz_drop, hertz_eom, method):
         np.testing.assert_allclose(outs["f_contact"], f, atol=1e-3 * f.max())
 
 
+@pytest.mark.slow
 def test_hertz_drop_comes_to_rest_at_the_static_deflection(hertz_drop):
     law = comp.Hertz(C_H=1.0e8)
     delta_s = law.static_deflection(2.0 * 9.81)  # (m g / C_H)^(2/3)
@@ -386,6 +389,7 @@ def lateral_stop():
     return lg.build(lg.derive(m))
 
 
+@pytest.mark.slow
 def test_buffer_and_damper_end_to_end(lateral_stop):
     t = np.linspace(0.0, 1.5, 3001)
     r = lg.simulate(lateral_stop, t, y0=[0.0, V0], method="dopri5", rtol=1e-10, atol=1e-13)
@@ -401,6 +405,7 @@ def test_buffer_and_damper_end_to_end(lateral_stop):
     np.testing.assert_allclose(y, ref.y[0], atol=1e-7)
 
 
+@pytest.mark.slow
 def test_buffer_static_deflection_under_a_load(lateral_stop):
     P = 2.0e4  # beyond spring + preload: k y + F_eq8(y) = P, in the polynomial range
     y_hand = brentq(lambda y: K_LAT * y + buffer_hand(y) - P, 0.0171, 0.040)

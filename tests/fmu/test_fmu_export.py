@@ -1,4 +1,4 @@
-"""FMU export (issue 27): the archive passes FMPy's validation, and FMPy's simulation of it in both
+"""FMU export: the archive passes FMPy's validation, and FMPy's simulation of it in both
 interfaces equals lg.simulate; bad input gets a clear error and no file is overwritten."""
 from __future__ import annotations
 
@@ -154,6 +154,7 @@ def test_quarter_car_archive_validates(quarter_car):
     assert not any(n.endswith("fmi2Functions.h") for n in names)  # FMPy's headers are not shipped
 
 
+@pytest.mark.slow
 def test_quarter_car_simulates_as_lg(quarter_car):
     _, eom, fmu = quarter_car
     system = lg.build(eom)
@@ -165,6 +166,7 @@ def test_quarter_car_simulates_as_lg(quarter_car):
     _compare(system, fmu, t, {"w": w}, {"w": w}, ["z_s", "acc_body"], {"w": (wd, wdd)}, params={"ks": 30000.0})
 
 
+@pytest.mark.slow
 def test_half_dof_with_input_rate(half_dof):
     eom, fmu = half_dof
     md = read_model_description(str(fmu), validate=True)
@@ -235,6 +237,7 @@ def test_cli_writes_fmu(quarter_car, tmp_path):
     assert validate_fmu(str(out)) == []
 
 
+@pytest.mark.slow
 def test_switching_relations_export_as_event_indicators(tmp_path):
     """A one-sided bump stop (Max law): exported with its event function as an FMI event indicator, the
     law evaluated as written; both interfaces follow lg.simulate (which locates the switches)."""
@@ -288,6 +291,7 @@ def test_missing_fmpy_names_the_extra(quarter_car, tmp_path, monkeypatch):
     assert not (tmp_path / "q.fmu").exists()
 
 
+@pytest.mark.slow
 def test_free_response_from_start_values_and_rebuild_from_sources(quarter_car, tmp_path):
     """States set as start values, FMPy's default steps (CS: many communication steps, the step carried
     over); then the archive rebuilt from its own sources (the docs' command) gives the same run."""

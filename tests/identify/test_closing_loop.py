@@ -11,12 +11,15 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import sympy as sp
 from scipy.signal import butter, lfilter
 
 import lagrange_gen as lg
 from _records import write_record
 from lagrange_gen.identify import identify, write_report
+
+pytestmark = pytest.mark.slow  # every test is a fit
 
 MODEL = '''"""Two masses on a base input: body on a suspension, wheel on a tyre."""
 from lagrange_gen import Model
@@ -84,7 +87,7 @@ def test_friction_in_suspension(tmp_path):
     assert abs(rep["after"]["params"]["k1"] - 3.5e4) < 0.05 * 3.5e4  # bias removed
     assert rep["before"]["nrmse_total"] > 5 * rep["after"]["nrmse_total"]
     _near_floor(rep)
-    # issue 15: the inputs' reconstruction (design doc); issue 26: "stand_ins" when a smoothed friction
+    # the inputs' reconstruction (design doc); "stand_ins" when a smoothed friction
     # stands in for a sticking one (this record's friction is smoothed with a small velocity)
     assert set(rep) - {"stand_ins"} == {"model", "samples", "channels", "before", "effects", "after", "candidates",
                                         "warnings", "intersample"}

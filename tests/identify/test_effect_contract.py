@@ -1,4 +1,4 @@
-"""The contract every effect kind of ``lagrange_gen.identify.effects`` keeps (issue 10, seam 3).
+"""The contract every effect kind of ``lagrange_gen.identify.effects`` keeps.
 
 Parametrised over every registered kind, so a new kind (one module of the package) is checked
 without editing this file: the superset with every kind at every site compiles, the kind's
@@ -117,6 +117,7 @@ def test_registry_is_complete_and_consistent():
         assert set(VOCAB.get(k.name, ())) or k.name in VOCAB, f"add {k.name!r} and its vocabulary to VOCAB"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_superset_holds_the_kind_at_its_site(superset, kind):
     setup = superset["setup"]
@@ -128,6 +129,7 @@ def test_superset_holds_the_kind_at_its_site(superset, kind):
     assert set(sup.expand(cand, {})) <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_names_round_trip(superset, kind):
     k = KINDS[kind]
@@ -145,6 +147,7 @@ def test_names_round_trip(superset, kind):
             assert truth[s.key] in on.values()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_appended_source_reloads(superset, kind, tmp_path):
     k = KINDS[kind]
@@ -160,6 +163,7 @@ def test_appended_source_reloads(superset, kind, tmp_path):
     lg.derive(aug)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_written_source_derives_to_the_attached_objects(superset, kind, tmp_path):
     """The model-file lines of a placed effect (``model_augmented.py``) and the same effect attached
@@ -180,6 +184,7 @@ def test_written_source_derives_to_the_attached_objects(superset, kind, tmp_path
     assert written.parameter_vector() == pytest.approx(attached.parameter_vector())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_recovered_from_simulated_data(superset, kind, tmp_path):
     k = KINDS[kind]

@@ -1,4 +1,4 @@
-"""Effects attach to a ``Model`` object (issue 22 item 5): one load and one derivation per model per fit.
+"""Effects attach to a ``Model`` object: one load and one derivation per model per fit.
 
 ``fit`` loads the model file once (the command line's default folder name comes from that same
 object), derives it once as declared (its sites), attaches every candidate effect to that object
@@ -40,6 +40,7 @@ def _counting(monkeypatch):
     return calls
 
 
+@pytest.mark.slow
 def test_one_load_and_one_derivation_per_model(tmp_path, monkeypatch):
     sys_ = system(tmp_path)
     rec = record(sys_, tmp_path / "d.csv", 0.01, 3.0, 1)

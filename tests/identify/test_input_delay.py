@@ -1,4 +1,4 @@
-"""The input delay effect kind (issue 15 item 2): a transport delay of 1.5 samples on a zoh record.
+"""The input delay effect kind: a transport delay of 1.5 samples on a zoh record.
 
 Closed form of the record: the delayed zero-order hold ``u(t - 1.5 h)`` is itself a zero-order
 hold on the grid of half samples (``u_floor((j - 3)/2)`` on ``[j h/2, (j+1) h/2)``), so its
@@ -54,6 +54,7 @@ def test_delayed_trial_is_the_shifted_hold():
     assert np.allclose(tf.inputs["u"], np.interp(tf.t - DELAY * H, t, u))
 
 
+@pytest.mark.slow
 def test_input_delay_of_one_and_a_half_samples_on_a_zoh_record(msd, tmp_path):
     t, u, y = _delayed_record(msd, 400, 7)
     rec = write_record(tmp_path / "d.csv", {"t": t, "u": u, "pos": y})

@@ -1,4 +1,4 @@
-"""Validation on records the fit did not see, and multi-rate records (issue 15 items 3 and 4).
+"""Validation on records the fit did not see, and multi-rate records.
 
 The validation NRMSE is the model fitted on the training records, simulated on the validation
 record with its parameters held and only that record's initial state estimated: on a record of the
@@ -25,6 +25,7 @@ def msd(tmp_path_factory):
     return system(tmp_path_factory.mktemp("msd_v"))
 
 
+@pytest.mark.slow
 def test_validation_keys_and_numbers(msd, tmp_path):
     """Two training records (different rates and lengths), one validation record, all zoh; fitted
     with splines declared: the intersample effect is taken and generalises."""
@@ -47,6 +48,7 @@ def test_validation_keys_and_numbers(msd, tmp_path):
     assert d["samples"] == 300 + 400
 
 
+@pytest.mark.slow
 def test_validation_cli_and_mismatched_channels(msd, tmp_path, capsys):
     a = record(msd, tmp_path / "a.csv", 0.01, 2.0, 31)
     v = record(msd, tmp_path / "v.csv", 0.01, 2.0, 32, every_vel=1)  # measures vel too
@@ -60,6 +62,7 @@ def test_validation_cli_and_mismatched_channels(msd, tmp_path, capsys):
     assert "validation record" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_multi_rate_record(msd, tmp_path):
     """pos at every sample, vel at every 4th only (empty cells between): the fit uses each channel
     at its own sample times and recovers the truth; NRMSE per channel over its own samples."""
@@ -123,6 +126,7 @@ def _friction_records(d, n_records: int, seeds, n: int = 400, h: float = 0.01):
     return mf, out, truth
 
 
+@pytest.mark.slow
 def test_friction_found_on_training_generalises_to_validation(tmp_path):
     """Training record with a friction effect; the validation record (another input) shows that the
     friction found generalises: it lowers the validation NRMSE to the noise floor."""

@@ -31,6 +31,7 @@ def _points(ev, rng, k=3):
                0.1 * rng.standard_normal(nw), rng.standard_normal(nw))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("key", MODELS)
 def test_evaluator_contract(kind, key, systems, eoms):
@@ -75,7 +76,7 @@ def test_numpy_evaluator_batches_states_and_parameter_sets(eoms):
         np.testing.assert_allclose(np.concatenate([u[:, b], a[:, b]]), ev.rhs(0.2, X[:, b], P[:, b], w, z, z))
 
 
-# ------------------------------------------------------------------ issue 10 seam 4: one check, one builder
+# ------------------------------------------------------------------ one input check, one builder
 def test_one_input_check_for_compiled_and_reference(systems, eoms):
     import lagrange_gen as lg
     from lagrange_gen.runtime.reference import ReferenceSystem

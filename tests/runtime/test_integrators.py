@@ -22,6 +22,7 @@ def _pendulum_energy(s, r):
     return T + V
 
 
+@pytest.mark.slow
 def test_double_pendulum_keeps_energy_over_100_periods(systems):
     s = systems("double_pendulum")
     period = 2 * np.pi * np.sqrt(1.0 / 9.81)
@@ -103,6 +104,7 @@ def test_rosenbrock_is_fourth_order(systems, eoms):
     assert errs[0] < 1e-5 and errs[1] < 1e-9
 
 
+@pytest.mark.slow
 def test_stiff_contact_rosenbrock(systems):
     s = systems("contact")
     t = np.linspace(0.0, 1.0, 1001)
@@ -168,6 +170,7 @@ def test_params_change_results_and_splines_are_reused(systems):
     np.testing.assert_array_equal(runs[0].q, runs[2].q)
 
 
+@pytest.mark.slow
 def test_static_equilibrium(systems):
     q = static_equilibrium(systems("contact"), q0=[-1e-6])
     np.testing.assert_allclose(q, [-9.81 / 1.0e9], rtol=1e-9)
@@ -229,6 +232,7 @@ def test_exact_forced_oscillator_against_dopri5(systems):
     np.testing.assert_allclose(ex.outputs["acc"], ref.outputs["acc"], rtol=0, atol=1e-8 * np.max(np.abs(ref.outputs["acc"])))
 
 
+@pytest.mark.slow
 def test_exact_half_dof_with_input_rates_and_two_spacings(maxwell):
     s = maxwell
     assert s.nh == 1 and s.nx == 3
@@ -283,6 +287,7 @@ def test_exact_modal_recursion_agrees_with_dense_and_falls_back(systems, eoms, m
     assert np.allclose(W @ Wi, np.eye(2)) and list(pj) == [1.0, 0.0] and lam[0].imag > 0
 
 
+@pytest.mark.slow
 def test_accelerations_on_demand_for_a_model_without_outputs():
     """No outputs, no half DOF: rates come from the state, accelerations only when asked."""
     import lagrange_gen as lg
@@ -331,6 +336,7 @@ def two_bases():
     return lg.build(lg.derive(_two_bases_model()))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spacing", ["uniform", "irregular"])
 def test_compiled_spline_fit_equals_scipy_not_a_knot(spacing, two_bases):
     from scipy.interpolate import CubicSpline
@@ -359,6 +365,7 @@ def test_compiled_spline_fit_equals_scipy_not_a_knot(spacing, two_bases):
     assert cf3.size == 2 * 2 * 4
 
 
+@pytest.mark.slow
 def test_exact_two_inputs_gravity_two_spacings_against_dopri5(two_bases):
     s = two_bases
     t = np.concatenate([np.linspace(0.0, 1.0, 501), np.linspace(1.0, 2.5, 1001)[1:]])

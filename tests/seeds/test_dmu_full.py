@@ -46,6 +46,7 @@ def eom(run_module):
     return run_module.eom()
 
 
+@pytest.mark.slow
 def test_dof_count_is_the_papers_42_plus_28(eom):
     """7 bodies x 6 DOF (Fig. 9) and Table 6's 28 internal states: per air spring ws, x2 (vertical),
     u, x2 (lateral), u, x2 (longitudinal); per connection link the bush's x2."""
@@ -124,6 +125,7 @@ def system(run_module):
     return run_module.build()
 
 
+@pytest.mark.slow
 def test_static_preload_is_a_quarter_of_the_body_weight(run_module, system):
     """At rest each air spring carries mc g / 4 = 81.28 kN; its preload (p0 - pa) Ae = 81.27 kN
     (0.014 % less), the 11.7 N left sag the body by (W/4 - F0)/Kez = 0.025 mm."""
@@ -140,6 +142,7 @@ def test_static_preload_is_a_quarter_of_the_body_weight(run_module, system):
         assert abs(q[k]) < 1e-10
 
 
+@pytest.mark.slow
 def test_body_bounce_mode_and_stability(run_module, system):
     """The car-body bounce mode against the closed form sqrt(k/mc)/2pi with, per bogie, two air
     springs at their locked-Haupt-Sedlan stiffness Kez + k_h (the air mass follows below its
@@ -155,6 +158,7 @@ def test_body_bounce_mode_and_stability(run_module, system):
     assert all(m["zeta"] > 0 for m in ms)
 
 
+@pytest.mark.slow
 def test_nonlinear_run_shows_the_apu_line(run_module, system):
     """4 s over a random track (German low spectra, per-axle delays) with dopri5: the car-body
     vertical acceleration has its 50 Hz line, of amplitude F0 / mc (the body is mass-like far
@@ -168,6 +172,7 @@ def test_nonlinear_run_shows_the_apu_line(run_module, system):
     assert np.all(np.isfinite(r["result"].x))
 
 
+@pytest.mark.slow
 def test_lateral_load_engages_the_buffers(run_module, system):
     """A steady lateral load mc * 1 m/s^2 on the car body (16.57 kN per bogie): the air springs alone
     (2 Kew = 308 kN/m static, their Berg and Haupt-Sedlan branches relaxed) would shear 54 mm, so

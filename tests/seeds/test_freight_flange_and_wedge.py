@@ -1,4 +1,4 @@
-"""Freight car fidelity (issue 14): flange contact and the bevelled-wedge yaw characteristic.
+"""Freight car fidelity: flange contact and the bevelled-wedge yaw characteristic.
 
 The laws are checked against their closed forms on the model's own elements
 (examples/freight_18_9996.py), the flange once more through the compiled module (the session's
@@ -73,6 +73,7 @@ def test_flange_acts_on_the_wheel_moving_towards_its_rail(model):
         assert sp.simplify(sp.diff(d, y11) - sign) == 0
 
 
+@pytest.mark.slow
 def test_flange_force_in_the_compiled_car(system):
     """Wheelset 11 displaced 10 mm right: the right flange carries K_fl (10 - 7) mm, the left none;
     at 5 mm (inside the 7 mm clearance) neither."""
@@ -111,10 +112,11 @@ def test_bevelled_wedge_yaw_characteristic(model):
     # the friction moment: F_cpsi tanh(v / w_f), an odd function of the rate
     assert f(0.0, 5 * w) == pytest.approx(F * np.tanh(5.0), rel=1e-9)
     assert f(0.0, -w) == pytest.approx(-F * np.tanh(1.0), rel=1e-9)
-    # defaults K_cpsi1 = K_cpsi2 = 0: only the friction moment, as before issue 14
+    # defaults K_cpsi1 = K_cpsi2 = 0: only the friction moment, as without the bevelled wedge
     assert _law(model, "cpsi_1", {})(5e-3, 0.0) == pytest.approx(0.0, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_gamma005_at_150_kmh_bounded_with_flange(fr, system):
     """gamma = 0.05, 150 km/h over 10 mm dips + 1 mm random track, the issue-14 set: the flanges
     take up the hunting (forces of tens of kN) and the wheel stays within the clearance plus the

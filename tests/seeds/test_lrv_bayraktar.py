@@ -40,6 +40,7 @@ def _amplitude(r, name, after=6.0):
     return (y.max() - y.min()) / 2
 
 
+@pytest.mark.slow
 def test_lrv_structure(lrv, runs):
     e_s, e_n = runs["simple"][0], runs["nishimura"][0]
     assert len(e_s.q) == 16 and e_s.half_dof == ()
@@ -50,6 +51,7 @@ def test_lrv_structure(lrv, runs):
         lrv.build_model("vampire")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["simple", "nishimura"])
 def test_lrv_body_moves_about_5cm(runs, variant):
     """Paper: 'the displacements of car bodies are about 0.05 m for the sinus function input ...
@@ -63,6 +65,7 @@ def test_lrv_body_moves_about_5cm(runs, variant):
     assert _amplitude(r, "disp_b1") == pytest.approx(0.1 * np.cos(np.pi * 1.8 / 20), rel=0.03)
 
 
+@pytest.mark.slow
 def test_lrv_nishimura_has_the_higher_frequencies(runs):
     """Paper: comparing Figs. 6 and 8 'the frequencies have increased'.  The body modes (damped
     frequencies below 20 Hz) of the Nishimura variant lie above those of the simple one

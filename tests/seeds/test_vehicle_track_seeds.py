@@ -95,6 +95,7 @@ def small_002(vt):
     return model, eom, system, qe
 
 
+@pytest.mark.slow
 def test_seed002_static_wheel_load(vt, small_002):
     model, eom, system, qe = small_002
     assert {q.func.__name__ for q in eom.half_dof} == {"s_1", "s_2"}
@@ -110,6 +111,7 @@ def test_seed002_static_wheel_load(vt, small_002):
         assert res.outputs[f"F_c{i}"][0] == pytest.approx(P0, rel=0.02)
 
 
+@pytest.mark.slow
 def test_seed002_flat_separation_then_impact(vt, small_002):
     model, eom, system, qe = small_002
     V, fs, t_first = 20.0, 50_000.0, 0.005
@@ -132,6 +134,7 @@ def test_seed002_flat_separation_then_impact(vt, small_002):
     assert np.all(np.abs(F[t < t_first] / vt.static_wheel_load() - 1) < 0.1)
 
 
+@pytest.mark.slow
 def test_pid_integral_state_is_integral_of_error(small_002):
     """s_1' = e_1: the half DOF integrates the error output; the actuator force is Kp e + Ki s + Kd e'."""
     model, eom, system, qe = small_002
@@ -191,6 +194,7 @@ def _flat_period(vt, vtrun, model, system, params: dict) -> float:
     return vtrun.dominant_period(t[win], F[win])
 
 
+@pytest.mark.slow
 def test_seed002_flat_period_is_the_p2_resonance(vt, vtrun, small_002):
     """The ringing after the flat impact is the wheel-on-track (P2-type) resonance of the linearised
 
@@ -209,6 +213,7 @@ def test_seed002_flat_period_is_the_p2_resonance(vt, vtrun, small_002):
     assert 1e3 * periods["stiff"][1] == pytest.approx(10.0, abs=1.5)
 
 
+@pytest.mark.slow
 def test_seed002_active_reduction_shrinks_with_excitation_frequency(vtrun, small_002):
     """The body-referenced PID cuts the body acceleration near the body modes (> 60 % at 1 Hz) but
 
@@ -232,6 +237,7 @@ def test_seed002_active_reduction_shrinks_with_excitation_frequency(vtrun, small
     assert by_v[40.0] == pytest.approx(st.reduction_spectrum(gains, 40.0, np.array([40.0 / 12.0]))[0], abs=0.1)
 
 
+@pytest.mark.slow
 def test_seed003_unloaded_start_drops_onto_the_track(coach):
     """The paper's start: unloaded, gravity acting: body acceleration -g at t = 0, and the drop
 

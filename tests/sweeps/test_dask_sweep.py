@@ -102,6 +102,7 @@ def test_payload_ships_the_model_and_its_local_imports(model_file):
     assert model_payload(model_file).key == p.key
 
 
+@pytest.mark.slow
 def test_two_worker_processes_equal_the_serial_loop_exactly(model_file, client):
     df = lg.sweep(model_file, grid=GRID, run=run_osc, seeds=3, client=client)
     ref = serial_loop(model_file, run_osc, GRID, range(3))
@@ -118,6 +119,7 @@ def test_two_worker_processes_equal_the_serial_loop_exactly(model_file, client):
     assert df["rms_acc"].nunique() == 12
 
 
+@pytest.mark.slow
 def test_a_failing_case_is_reported_and_the_others_finish(model_file, client):
     df = lg.sweep(model_file, grid={"k": [500.0, -1.0, 800.0], "c": [2.0]}, run=run_osc, seeds=[7], client=client)
     bad = df[df["status"] == "error"]
@@ -214,6 +216,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_cli_on_a_scheduler_and_worker_started_as_processes(model_file, tmp_path, capsys, lg_build_dir):
     """`dask scheduler` + `dask worker` subprocesses on loopback; the model reaches the worker as text.
 
