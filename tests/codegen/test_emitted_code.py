@@ -181,7 +181,7 @@ def _spec_json(spec: ModuleSpec) -> str:
     d = spec.to_dict()
     d["hash"] = "<content hash>"
     d["header"] = [line.replace(spec.hash, "<content hash>") for line in d["header"]]
-    return json.dumps(d, indent=1, sort_keys=True) + "\n"
+    return _without_hash(json.dumps(d, indent=1, sort_keys=True) + "\n")  # the C header lines ("cheader") too
 
 
 def _without_hash(text: str) -> str:

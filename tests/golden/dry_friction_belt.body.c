@@ -314,7 +314,10 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
     v4 = ((v2 == 1) ? (1.0) : (((v3 == 1) ? (-1.0) : (0.0))));
     xd[1] = v4*c->k[2] + c->k[3]*x[0];
     for (i = 0; i < 1; ++i) xd[1 + i] *= c->minv[i];
-    {   /* the stuck DryFriction contacts (their stick flags): (G M^-1 G^T) lam = G q''_0 - gamma, q'' -= M^-1 G^T lam */
+    {   /* the stuck DryFriction contacts S (their stick flags) are more rows v_S = 0 of the same system:
+           [M -G^T -Gc_S^T; G 0 0; Gc_S 0 0] [q''; lambda; lam_S] = [f; gamma; gamma_S], solved by block
+           elimination on the matrix K factored above (M; [M -G^T; G 0] with implicit constraints):
+           Y = K^-1 [Gc_S^T; 0], (Gc_S Y_q) lam_S = Gc_S z_0 - gamma_S, z = z_0 - Y lam_S (z: xd + 1) */
         int lg_on[1], lg_k[1], lg_piv[1], lg_m = 0, a, b2;
         double lg_G[1], lg_gam[1], lg_Y[1];
         double lg_A[1], lg_A2[1], lg_r[1], lg_s;
@@ -342,9 +345,10 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
                     lg_A[a * lg_m + b2] = lg_s;
                 }
             }
-            /* redundant stuck rows (a statically indeterminate stuck set, G M^-1 G^T singular, a pivot
-               below 1e-9 of the largest diagonal): the regularised, minimum-norm multipliers (the rows'
-               acceleration residual 1e-11 relative); otherwise the exact solve */
+            /* redundant stuck rows (a statically indeterminate stuck set, or a stuck row that repeats the
+               implicit constraints: Gc_S Y_q singular, a pivot below 1e-9 of the largest diagonal): the
+               regularised, minimum-norm multipliers (the rows' acceleration residual 1e-11 relative);
+               otherwise the exact solve */
             lg_s = 0.0;
             for (a = 0; a < lg_m; ++a) lg_s = fmax(lg_s, lg_A[a * lg_m + a]);
             memcpy(lg_A2, lg_A, sizeof(double) * lg_m * lg_m);
@@ -385,7 +389,10 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
     v4 = ((v2 == 1) ? (1.0) : (((v3 == 1) ? (-1.0) : (0.0))));
     xd[1] = v4*c->k[2] + c->k[3]*x[0];
     for (i = 0; i < 1; ++i) xd[1 + i] *= c->minv[i];
-    {   /* the stuck DryFriction contacts (their stick flags): (G M^-1 G^T) lam = G q''_0 - gamma, q'' -= M^-1 G^T lam */
+    {   /* the stuck DryFriction contacts S (their stick flags) are more rows v_S = 0 of the same system:
+           [M -G^T -Gc_S^T; G 0 0; Gc_S 0 0] [q''; lambda; lam_S] = [f; gamma; gamma_S], solved by block
+           elimination on the matrix K factored above (M; [M -G^T; G 0] with implicit constraints):
+           Y = K^-1 [Gc_S^T; 0], (Gc_S Y_q) lam_S = Gc_S z_0 - gamma_S, z = z_0 - Y lam_S (z: xd + 1) */
         int lg_on[1], lg_k[1], lg_piv[1], lg_m = 0, a, b2;
         double lg_G[1], lg_gam[1], lg_Y[1];
         double lg_A[1], lg_A2[1], lg_r[1], lg_s;
@@ -413,9 +420,10 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
                     lg_A[a * lg_m + b2] = lg_s;
                 }
             }
-            /* redundant stuck rows (a statically indeterminate stuck set, G M^-1 G^T singular, a pivot
-               below 1e-9 of the largest diagonal): the regularised, minimum-norm multipliers (the rows'
-               acceleration residual 1e-11 relative); otherwise the exact solve */
+            /* redundant stuck rows (a statically indeterminate stuck set, or a stuck row that repeats the
+               implicit constraints: Gc_S Y_q singular, a pivot below 1e-9 of the largest diagonal): the
+               regularised, minimum-norm multipliers (the rows' acceleration residual 1e-11 relative);
+               otherwise the exact solve */
             lg_s = 0.0;
             for (a = 0; a < lg_m; ++a) lg_s = fmax(lg_s, lg_A[a * lg_m + a]);
             memcpy(lg_A2, lg_A, sizeof(double) * lg_m * lg_m);
@@ -512,7 +520,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_867b1a7946f7, which is that of the Cython module. */
+   lg_belt_ed60b9a9369e, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -553,14 +561,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"867b1a7946f70c33cc75d554ce1601a7682c13b4ecc8532e5f56ca9d0317a"
-    "abc\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"ed60b9a9369ed2a3e507b992ebf3fc033b01610296a1c67e7c82d516b0535"
+    "145\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_867b1a7946f7(void) {
+PyMODINIT_FUNC PyInit_lg_belt_ed60b9a9369e(void) {
     return PyInit_lg_wrapper();
 }

@@ -115,37 +115,675 @@ cdef extern from "lg_wrapper.h":
                       const double* xd, double* J) noexcept nogil
 
 
-cdef struct Spl:
-    const double* tb
-    const double* cf
-    int nseg
-    int hint
-    int disc    # 1: some input is held (zoh/foh): steps end at the knots, stages use one segment
-    int lock    # >= 0: the segment every evaluation uses (the step lies in it), -1: search
-    double* w   # scratch of LG_NW1 entries each for the inputs and their derivatives (_f, _fj): kept
-    double* wd  # here, not as arrays of _f, whose run-time length would keep gcc from inlining _f
-    double* wdd
+cdef extern from *:
+    # the explicit integrators, their input splines, guard and event location: plain C
+    # (templates/integrator_core.c.j2, shared with the FMU), compiled into this unit
+    """
+/* The explicit integrators of lagrange_gen 0.1.0 as plain C (no Python): the classical
+   Runge-Kutta 4 on a fixed step and the adaptive Dormand-Prince 5(4) pair (Hairer's DOPRI5 step
+   control, dense output), with their input splines, divergence guard and event location.  They
+   integrate x' = F(t, x) = lg_rhs(c, t, x, w(t), w'(t), w''(t)) of the expression bodies.
 
+   One text, two callers: the compiled Python module (templates/module.pyx.j2 includes it verbatim,
+   after lg_wrapper.h; its Cython integrate() and the Rosenbrock methods call these functions) and
+   the FMU (templates/fmu_wrapper.c.j2 includes it after lg_body.h; its co-simulation steps with
+   lg_dopri5 or lg_rk4).  The including unit provides Ctx, the sizes LG_*, lg_rhs and lg_events.
+   Defining LG_CORE_CUSTOM_INPUTS before the include replaces the cubic-spline inputs by the unit's
+   own lg_spl_eval (the FMU's inputs between communication points).
 
-cdef struct Ev:
-    const double* sg  # the side each event function must stay on (+1 g >= 0, -1 g <= 0, 0 not watched)
-    double* g         # scratch: g at a point
-    double* xe        # the state where the run stopped at an event
-    double* ge        # g there
-    double* gp        # scratch: g at the end of the last accepted step (the step-size cap)
-    double t_ev       # the time of the event (the first point found on the other side)
-    double tol        # the time resolution of the location
-    int j_ev          # the output rows written before it
+   Return codes: 0 done; the right-hand side's own (1 singular mass matrix, 2 singular half-DOF
+   matrix, ...); 3 a state became non-finite; 4 the step size underflowed; 5 max_steps reached;
+   8 a state beyond its divergence bound; 9 an event (a watched switching relation changed side). */
+#ifndef LG_INTEGRATOR_CORE_H
+#define LG_INTEGRATOR_CORE_H
+#include <math.h>
+#include <string.h>
 
+/* The integrators and their larger helpers (a caller may use only some of them: no warning then). */
+#if defined(__GNUC__)
+#define LG_CORE_FN static __attribute__((unused))
+#else
+#define LG_CORE_FN static
+#endif
 
-cdef struct Stats:
-    long nsteps
-    long nfev
-    long njev
-    long nrej
-    double t_fail
-    int i_fail
-    Ev* ev            # NULL: no event functions watched
+/* The inputs: cubic-spline breaks tb (nseg + 1) and coefficients cf (nseg x NW x 4). */
+typedef struct lg_spl {
+    const double* tb;
+    const double* cf;
+    int nseg;
+    int hint;
+    int disc;     /* 1: some input is held (zoh/foh): steps end at the knots, stages use one segment */
+    int lock;     /* >= 0: the segment every evaluation uses (the step lies in it), -1: search */
+    double* w;    /* scratch of LG_NW1 entries each for the inputs and their derivatives (lg_f) */
+    double* wd;
+    double* wdd;
+    void* user;   /* the including unit's own input source (LG_CORE_CUSTOM_INPUTS) */
+} lg_spl;
+
+/* The watched switching relations of a run. */
+typedef struct lg_ev {
+    const double* sg;  /* the side each event function must stay on (+1 g >= 0, -1 g <= 0, 0 not watched) */
+    double* g;         /* scratch: g at a point */
+    double* xe;        /* the state where the run stopped at an event */
+    double* ge;        /* g there */
+    double* gp;        /* scratch: g at the end of the last accepted step (the step-size cap) */
+    double t_ev;       /* the time of the event (the first point found on the other side) */
+    double tol;        /* the time resolution of the location */
+    int j_ev;          /* the output rows written before it */
+} lg_ev;
+
+/* The counters of a run, where it failed, and the step the control proposes after it. */
+typedef struct lg_stats {
+    long nsteps;
+    long nfev;
+    long njev;
+    long nrej;
+    double t_fail;
+    int i_fail;
+    lg_ev* ev;         /* NULL: no event functions watched */
+    double h_next;     /* lg_dopri5: the next step it would take (a caller continuing the run reuses it) */
+} lg_stats;
+
+/* The divergence bound of accepted states (lim NULL: only non-finite states stop the run). */
+typedef struct lg_guard {
+    const double* lim;
+    double v_fail;
+} lg_guard;
+
+/* ------------------------------------------------------------------ inputs */
+#ifdef LG_CORE_CUSTOM_INPUTS
+static void lg_spl_eval(lg_spl* s, double tt, double* w, double* wd, double* wdd);
+#else
+/* Cubic-spline inputs at tt: values, first and second derivatives (coefficients from scipy). */
+static inline void lg_spl_eval(lg_spl* s, double tt, double* w, double* wd, double* wdd) {
+    (void)s; (void)tt; (void)w; (void)wd; (void)wdd;
+}
+#endif
+
+/* Held inputs (s->disc): the step from t is cut at the next knot (returned: the step to take) and
+   every stage of it evaluates that one segment (s->lock), so a jump at a knot is never straddled. */
+static inline double lg_knot_lock(lg_spl* s, double t, double h) {
+    int i = s->hint;
+    double tol;
+    s->lock = -1;
+    if (!s->disc || s->nseg < 1) return h;
+    tol = 1e-9 * fmax(fabs(h), 1e-300);
+    while (i > 0 && t + tol < s->tb[i]) i -= 1;
+    while (i < s->nseg - 1 && t + tol >= s->tb[i + 1]) i += 1;
+    s->hint = i;
+    if (i < s->nseg - 1 || t + h > s->tb[i + 1]) {
+        if (s->tb[i + 1] - t < h && s->tb[i + 1] - t > tol) h = s->tb[i + 1] - t;
+    }
+    s->lock = i;
+    return h;
+}
+
+/* x' = F(t, x): the inputs at t into s->w, s->wd, s->wdd, then the right-hand side. */
+static inline int lg_f(Ctx* c, lg_spl* s, double t, const double* x, double* xd) {
+    lg_spl_eval(s, t, s->w, s->wd, s->wdd);
+    return lg_rhs(c, t, x, s->w, s->wd, s->wdd, xd);
+}
+
+/* ------------------------------------------------------------------ checks and error norms */
+/* 1 if every component of y is finite; else 0, with st->t_fail = t and st->i_fail the component. */
+static inline int lg_finite(const double* y, lg_stats* st, double t) {
+    int i;
+    for (i = 0; i < LG_NX; ++i) {
+        if (!isfinite(y[i])) {
+            st->t_fail = t;
+            st->i_fail = i;
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Divergence check of an accepted state: 3 if a component is non-finite, 8 if |y_i| > g->lim[i].
+   Sets st->t_fail, st->i_fail (and g->v_fail, the offending value); g or g->lim NULL: no bound. */
+static inline int lg_guard_check(const double* y, lg_guard* g, lg_stats* st, double t) {
+    int i;
+    for (i = 0; i < LG_NX; ++i) {
+        if (!isfinite(y[i])) {
+            st->t_fail = t;
+            st->i_fail = i;
+            return 3;
+        }
+    }
+    if (g != NULL && g->lim != NULL) {
+        for (i = 0; i < LG_NX; ++i) {
+            if (fabs(y[i]) > g->lim[i]) {
+                st->t_fail = t;
+                st->i_fail = i;
+                g->v_fail = y[i];
+                return 8;
+            }
+        }
+    }
+    return 0;
+}
+
+/* RMS of e_i / (atol + rtol max(|y0_i|, |y1_i|)). */
+static inline double lg_norm(const double* e, const double* y0, const double* y1, double rtol, double atol) {
+    int i;
+    double s = 0.0, sk, r;
+    for (i = 0; i < LG_NX; ++i) {
+        sk = atol + rtol * fmax(fabs(y0[i]), fabs(y1[i]));
+        r = e[i] / sk;
+        s += r * r;
+    }
+    return sqrt(s / LG_NX);
+}
+
+/* Index of the largest scaled error component (or the first non-finite one). */
+static inline int lg_worst(const double* e, const double* y0, const double* y1, double rtol, double atol) {
+    int i, m = 0;
+    double best = -1.0, r;
+    for (i = 0; i < LG_NX; ++i) {
+        r = fabs(e[i]) / (atol + rtol * fmax(fabs(y0[i]), fabs(y1[i])));
+        if (!isfinite(r) || !isfinite(y1[i])) return i;
+        if (r > best) {
+            best = r;
+            m = i;
+        }
+    }
+    return m;
+}
+
+/* Index of the fastest-changing (or first non-finite) state component, scaled. */
+static inline int lg_fastest(const double* f, const double* y, double rtol, double atol) {
+    int i, m = 0;
+    double best = -1.0, r;
+    for (i = 0; i < LG_NX; ++i) {
+        r = fabs(f[i]) / (atol + rtol * fabs(y[i]));
+        if (!isfinite(r)) return i;
+        if (r > best) {
+            best = r;
+            m = i;
+        }
+    }
+    return m;
+}
+
+/* ------------------------------------------------------------------ events (switching relations) */
+/* 1 if a watched event function at (t, y) is on the other side of its relation (s->w, s->wd,
+   s->wdd: the inputs at t; xd: the rates there, from the last lg_f). */
+static inline int lg_ev_bad(Ctx* c, lg_spl* s, double t, const double* y, const double* xd, lg_ev* e) {
+    int k;
+    if (lg_events(c, t, y, s->w, s->wd, s->wdd, xd, e->g)) return 1;
+    for (k = 0; k < LG_NEV; ++k) {
+        if (e->sg[k] * e->g[k] < 0.0) return 1;
+    }
+    return 0;
+}
+
+/* The largest next step: twice the time a watched event function, at its rate over the last step
+   (g now in e->g, before it in e->gp), takes to reach zero; a step never jumps a switch and back
+   (a stuck contact whose state is at rest while its force grows). */
+static inline double lg_ev_cap(lg_ev* e, double h) {
+    int k;
+    double cap = INFINITY, slope;
+    for (k = 0; k < LG_NEV; ++k) {
+        if (e->sg[k] != 0.0) {
+            slope = (e->g[k] - e->gp[k]) / h;
+            if (e->sg[k] * slope < 0.0) cap = fmin(cap, 2.0 * fabs(e->g[k] / slope));
+        }
+        e->gp[k] = e->g[k];
+    }
+    return cap;
+}
+
+/* The event functions at the start of a run into e->gp, and the largest first step (lg_ev_cap,
+   with their rate from a difference along the rates at the start). */
+LG_CORE_FN double lg_ev_first(Ctx* c, lg_spl* s, double t, const double* y, lg_ev* e, lg_stats* st) {
+    double yy[LG_NX];
+    double fx[LG_NX];
+    double d = 1e-7 * fmax(1.0, fabs(t)), cap;
+    int i;
+    lg_f(c, s, t, y, fx);
+    lg_events(c, t, y, s->w, s->wd, s->wdd, fx, e->gp);
+    for (i = 0; i < LG_NX; ++i) yy[i] = y[i] + d * fx[i];
+    lg_f(c, s, t + d, yy, fx);
+    lg_events(c, t + d, yy, s->w, s->wd, s->wdd, fx, e->g);
+    cap = lg_ev_cap(e, d);
+    lg_f(c, s, t, y, fx);
+    lg_events(c, t, y, s->w, s->wd, s->wdd, fx, e->gp);
+    st->nfev += 3;
+    return cap;
+}
+
+/* The state at theta of a step: Dormand-Prince's dense output (dense: a0..a4 = r1..r5), else the
+   cubic Hermite interpolant of the step's ends (a0 = y0, a1 = f0, a2 = y1, a3 = f1). */
+static inline void lg_ev_y(int dense, double th, double h, const double* a0, const double* a1, const double* a2,
+                           const double* a3, const double* a4, double* yy) {
+    int i;
+    double th1 = 1.0 - th, h00, h10, h01, h11;
+    if (dense) {
+        for (i = 0; i < LG_NX; ++i) yy[i] = a0[i] + th * (a1[i] + th1 * (a2[i] + th * (a3[i] + th1 * a4[i])));
+    } else {
+        h00 = (1.0 + 2.0 * th) * th1 * th1;
+        h10 = th * th1 * th1;
+        h01 = th * th * (3.0 - 2.0 * th);
+        h11 = th * th * (th - 1.0);
+        for (i = 0; i < LG_NX; ++i) yy[i] = h00 * a0[i] + h01 * a2[i] + h * (h10 * a1[i] + h11 * a3[i]);
+    }
+}
+
+/* The first time of the step (t, t + h] where a watched relation has switched (bisection on the
+   step's interpolant, to e->tol): its time, state and event functions into e->t_ev, e->xe, e->ge. */
+LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, const double* a0, const double* a1,
+                         const double* a2, const double* a3, const double* a4, lg_ev* e, lg_stats* st) {
+    double yy[LG_NX];
+    double fx[LG_NX];
+    double lo = 0.0, hi = 1.0, mid;
+    int bad;
+    while ((hi - lo) * h > e->tol) {
+        mid = 0.5 * (lo + hi);
+        lg_ev_y(dense, mid, h, a0, a1, a2, a3, a4, yy);
+        bad = lg_f(c, s, t + mid * h, yy, fx);
+        st->nfev += 1;
+        if (bad || lg_ev_bad(c, s, t + mid * h, yy, fx, e)) hi = mid;
+        else lo = mid;
+    }
+    lg_ev_y(dense, hi, h, a0, a1, a2, a3, a4, e->xe);
+    if (hi >= 1.0) lg_ev_y(dense, 1.0, h, a0, a1, a2, a3, a4, e->xe);
+    lg_f(c, s, t + hi * h, e->xe, fx);
+    lg_events(c, t + hi * h, e->xe, s->w, s->wd, s->wdd, fx, e->ge);
+    e->t_ev = t + hi * h;
+}
+
+/* ------------------------------------------------------------------ RK4 */
+/* RK4 from t0 to t1 with held inputs: steps of at most hmax, cut at the input knots, each stage of
+   a step on the step's own input segment (a zoh jump is taken at the knot, never inside). */
+LG_CORE_FN int lg_rk4_held(Ctx* c, lg_spl* s, double t0, double t1, double hmax, double* y, lg_stats* st, lg_guard* g,
+                       long max_steps) {
+    double yt[LG_NX];
+    double k1[LG_NX];
+    double k2[LG_NX];
+    double k3[LG_NX];
+    double k4[LG_NX];
+    double t = t0, h;
+    double tol = 1e-9 * (t1 - t0);
+    double y0[LG_NX];
+    double f1[LG_NX];
+    int lk = -1;
+    int i, r;
+    while (t1 - t > tol) {
+        h = lg_knot_lock(s, t, fmin(hmax, t1 - t));
+        if (t1 - (t + h) <= tol) h = t1 - t;
+        r = lg_f(c, s, t, y, k1);
+        if (r == 0) {
+            for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + 0.5 * h * k1[i];
+            r = lg_f(c, s, t + 0.5 * h, yt, k2);
+        }
+        if (r == 0) {
+            for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + 0.5 * h * k2[i];
+            r = lg_f(c, s, t + 0.5 * h, yt, k3);
+        }
+        if (r == 0) {
+            for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * k3[i];
+            r = lg_f(c, s, t + h, yt, k4);
+        }
+        lk = s->lock;
+        s->lock = -1;
+        if (r) {
+            st->t_fail = t;
+            return r;
+        }
+        memcpy(y0, y, sizeof(double) * LG_NX);
+        for (i = 0; i < LG_NX; ++i) y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        st->nsteps += 1;
+        st->nfev += 4;
+        t += h;
+        r = lg_guard_check(y, g, st, t);
+        if (r) return r;
+        if (st->ev != NULL) {
+            s->lock = lk;  /* the step's own input segment: its end rate and interpolant before any jump at the knot */
+            lg_f(c, s, t, y, f1);
+            st->nfev += 1;
+            if (lg_ev_bad(c, s, t, y, f1, st->ev)) {
+                lg_ev_locate(c, s, t - h, h, 0, y0, k1, y, f1, f1, st->ev, st);
+                s->lock = -1;
+                return 9;
+            }
+            s->lock = -1;
+        }
+        if (st->nsteps > max_steps) {
+            st->t_fail = t;
+            return 5;
+        }
+    }
+    return 0;
+}
+
+/* Classical fixed-step Runge-Kutta 4 over the output times tout (nt); steps of at most dt between
+   consecutive output times (dt <= 0: one step each).  X (nt x NX) holds x0 in its first row on
+   entry and the state at every output time on return. */
+LG_CORE_FN int lg_rk4(Ctx* c, lg_spl* s, const double* tout, int nt, double dt, long max_steps, double* X,
+                  lg_stats* st, lg_guard* g) {
+    double y[LG_NX];
+    double yt[LG_NX];
+    double k1[LG_NX];
+    double k2[LG_NX];
+    double k3[LG_NX];
+    double k4[LG_NX];
+    int i, j, m, step, r;
+    double t, t0, h, span;
+    double y0[LG_NX];
+    double f1[LG_NX];
+    memcpy(y, X, sizeof(double) * LG_NX);
+    for (j = 0; j < nt - 1; ++j) {
+        t0 = tout[j];
+        span = tout[j + 1] - t0;
+        m = 1;
+        if (dt > 0.0) {
+            m = (int)ceil(span / dt - 1e-9);
+            if (m < 1) m = 1;
+        }
+        h = span / m;
+        if (s->disc) {
+            r = lg_rk4_held(c, s, t0, tout[j + 1], h, y, st, g, max_steps);
+            if (r == 9) st->ev->j_ev = j + 1;
+            if (r) return r;
+            memcpy(X + (j + 1) * LG_NX, y, sizeof(double) * LG_NX);
+            continue;
+        }
+        for (step = 0; step < m; ++step) {
+            t = t0 + step * h;
+            r = lg_f(c, s, t, y, k1);
+            if (r) {
+                st->t_fail = t;
+                return r;
+            }
+            for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + 0.5 * h * k1[i];
+            r = lg_f(c, s, t + 0.5 * h, yt, k2);
+            if (r) {
+                st->t_fail = t;
+                return r;
+            }
+            for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + 0.5 * h * k2[i];
+            r = lg_f(c, s, t + 0.5 * h, yt, k3);
+            if (r) {
+                st->t_fail = t;
+                return r;
+            }
+            for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * k3[i];
+            r = lg_f(c, s, t + h, yt, k4);
+            if (r) {
+                st->t_fail = t;
+                return r;
+            }
+            memcpy(y0, y, sizeof(double) * LG_NX);
+            for (i = 0; i < LG_NX; ++i) y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            st->nsteps += 1;
+            st->nfev += 4;
+            r = lg_guard_check(y, g, st, t + h);
+            if (r) return r;
+            if (st->ev != NULL) {
+                lg_f(c, s, t + h, y, f1);
+                st->nfev += 1;
+                if (lg_ev_bad(c, s, t + h, y, f1, st->ev)) {
+                    lg_ev_locate(c, s, t, h, 0, y0, k1, y, f1, f1, st->ev, st);
+                    st->ev->j_ev = j + 1;
+                    return 9;
+                }
+            }
+            if (st->nsteps > max_steps) {
+                st->t_fail = t + h;
+                return 5;
+            }
+        }
+        memcpy(X + (j + 1) * LG_NX, y, sizeof(double) * LG_NX);
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ Dormand-Prince 5(4) */
+/* Hairer's starting step size for a method of the given order. */
+LG_CORE_FN double lg_initial_step(Ctx* c, lg_spl* s, double t0, const double* y0, const double* f0, double rtol,
+                              double atol, double hmax, double order, lg_stats* st) {
+    double y1[LG_NX];
+    double f1[LG_NX];
+    double d0 = 0.0, d1 = 0.0, d2 = 0.0, sk, h0, h1, r;
+    int i;
+    for (i = 0; i < LG_NX; ++i) {
+        sk = atol + rtol * fabs(y0[i]);
+        d0 += pow(y0[i] / sk, 2.0);
+        d1 += pow(f0[i] / sk, 2.0);
+    }
+    d0 = sqrt(d0 / LG_NX);
+    d1 = sqrt(d1 / LG_NX);
+    h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+    h0 = fmin(h0, hmax);
+    for (i = 0; i < LG_NX; ++i) y1[i] = y0[i] + h0 * f0[i];
+    if (lg_f(c, s, t0 + h0, y1, f1)) return h0 * 1e-3;
+    st->nfev += 1;
+    for (i = 0; i < LG_NX; ++i) {
+        sk = atol + rtol * fabs(y0[i]);
+        r = (f1[i] - f0[i]) / sk;
+        d2 += r * r;
+    }
+    d2 = sqrt(d2 / LG_NX) / h0;
+    if (fmax(d1, d2) <= 1e-15) h1 = fmax(1e-6, h0 * 1e-3);
+    else h1 = pow(0.01 / fmax(d1, d2), 1.0 / order);
+    return fmin(fmin(100.0 * h0, h1), hmax);
+}
+
+/* Adaptive Dormand-Prince 5(4) (Hairer's DOPRI5 step control) over the output times tout (nt),
+   dense output at each; h: the first step (<= 0: estimated), hmax: the largest (<= 0: the span).
+   X (nt x NX) holds x0 in its first row on entry and the state at every output time on return. */
+LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double rtol, double atol, double h,
+                     double hmax, long max_steps, double* X, lg_stats* st, lg_guard* g) {
+    double y[LG_NX];
+    double y1[LG_NX];
+    double yt[LG_NX];
+    double k1[LG_NX];
+    double k2[LG_NX];
+    double k3[LG_NX];
+    double k4[LG_NX];
+    double k5[LG_NX];
+    double k6[LG_NX];
+    double k7[LG_NX];
+    double ee[LG_NX];
+    double r1[LG_NX];
+    double r2[LG_NX];
+    double r3[LG_NX];
+    double r4[LG_NX];
+    double r5[LG_NX];
+    double t = tout[0];
+    double tend = tout[nt - 1];
+    double err, fac, fac11, facold = 1e-4, hnew, hprop, th, th1, ydiff, bspl;
+    int i, j = 1, r, reject = 0, last = 0;
+    const double a21 = 0.2;
+    const double a31 = 3.0 / 40.0, a32 = 9.0 / 40.0;
+    const double a41 = 44.0 / 45.0, a42 = -56.0 / 15.0, a43 = 32.0 / 9.0;
+    const double a51 = 19372.0 / 6561.0, a52 = -25360.0 / 2187.0, a53 = 64448.0 / 6561.0, a54 = -212.0 / 729.0;
+    const double a61 = 9017.0 / 3168.0, a62 = -355.0 / 33.0, a63 = 46732.0 / 5247.0, a64 = 49.0 / 176.0;
+    const double a65 = -5103.0 / 18656.0;
+    const double a71 = 35.0 / 384.0, a73 = 500.0 / 1113.0, a74 = 125.0 / 192.0, a75 = -2187.0 / 6784.0;
+    const double a76 = 11.0 / 84.0;
+    const double e1 = 71.0 / 57600.0, e3 = -71.0 / 16695.0, e4 = 71.0 / 1920.0, e5 = -17253.0 / 339200.0;
+    const double e6 = 22.0 / 525.0, e7 = -1.0 / 40.0;
+    const double d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0;
+    const double d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0;
+    const double d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
+    memcpy(y, X, sizeof(double) * LG_NX);
+    r = lg_f(c, s, t, y, k1);
+    st->nfev += 1;
+    if (r) {
+        st->t_fail = t;
+        return r;
+    }
+    if (!lg_finite(k1, st, t)) return 3;
+    if (hmax <= 0.0) hmax = tend - t;
+    if (h <= 0.0) h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
+    if (st->ev != NULL) h = fmin(h, lg_ev_first(c, s, t, y, st->ev, st));
+    while (j < nt) {
+        if (st->nsteps >= max_steps) {
+            st->t_fail = t;
+            st->i_fail = -1;
+            return 5;
+        }
+        if (h < 16.0 * 2.220446049250313e-16 * fmax(fabs(t), 1e-300) || h <= 0.0) {
+            st->t_fail = t;
+            if (st->i_fail < 0) st->i_fail = lg_fastest(k1, y, rtol, atol);
+            return 4;
+        }
+        last = 0;
+        hprop = h;
+        if (t + 1.01 * h >= tend) {
+            h = tend - t;
+            last = 1;
+        }
+        if (s->disc) {
+            hnew = lg_knot_lock(s, t, h);
+            if (hnew < h) {
+                h = hnew;
+                last = 0;
+            }
+            r = lg_f(c, s, t, y, k1);  /* the first stage on this step's input segment */
+            st->nfev += 1;
+        }
+        for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * a21 * k1[i];
+        r = lg_f(c, s, t + 0.2 * h, yt, k2);
+        for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * (a31 * k1[i] + a32 * k2[i]);
+        r |= lg_f(c, s, t + 0.3 * h, yt, k3);
+        for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i]);
+        r |= lg_f(c, s, t + 0.8 * h, yt, k4);
+        for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * (a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i]);
+        r |= lg_f(c, s, t + 8.0 / 9.0 * h, yt, k5);
+        for (i = 0; i < LG_NX; ++i)
+            yt[i] = y[i] + h * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] + a65 * k5[i]);
+        r |= lg_f(c, s, t + h, yt, k6);
+        for (i = 0; i < LG_NX; ++i)
+            y1[i] = y[i] + h * (a71 * k1[i] + a73 * k3[i] + a74 * k4[i] + a75 * k5[i] + a76 * k6[i]);
+        r |= lg_f(c, s, t + h, y1, k7);
+        st->nfev += 6;
+        for (i = 0; i < LG_NX; ++i)
+            ee[i] = h * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] + e7 * k7[i]);
+        err = lg_norm(ee, y, y1, rtol, atol);
+        if (r || !isfinite(err)) {
+            /* a stage failed (singular matrix or overflow): retry with a much smaller step */
+            st->nrej += 1;
+            st->i_fail = lg_worst(ee, y, y1, rtol, atol);
+            h *= 0.1;
+            reject = 1;
+            continue;
+        }
+        fac11 = pow(err, 0.17);
+        fac = fac11 / pow(facold, 0.04);
+        fac = fmax(0.1, fmin(5.0, fac / 0.9));
+        hnew = h / fac;
+        if (err <= 1.0) {
+            facold = fmax(err, 1e-4);
+            st->nsteps += 1;
+            for (i = 0; i < LG_NX; ++i) {
+                ydiff = y1[i] - y[i];
+                bspl = h * k1[i] - ydiff;
+                r1[i] = y[i];
+                r2[i] = ydiff;
+                r3[i] = bspl;
+                r4[i] = ydiff - h * k7[i] - bspl;
+                r5[i] = h * (d1 * k1[i] + d3 * k3[i] + d4 * k4[i] + d5 * k5[i] + d6 * k6[i] + d7 * k7[i]);
+            }
+            r = lg_guard_check(y1, g, st, t + h);
+            if (r) return r;
+            if (st->ev != NULL && lg_ev_bad(c, s, t + h, y1, k7, st->ev)) {
+                lg_ev_locate(c, s, t, h, 1, r1, r2, r3, r4, r5, st->ev, st);
+                while (j < nt && tout[j] <= st->ev->t_ev) {
+                    th = (tout[j] - t) / h;
+                    th1 = 1.0 - th;
+                    for (i = 0; i < LG_NX; ++i)
+                        X[j * LG_NX + i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
+                    j += 1;
+                }
+                st->ev->j_ev = j;
+                return 9;
+            }
+            while (j < nt && (tout[j] <= t + h || last)) {
+                th = (tout[j] - t) / h;
+                th1 = 1.0 - th;
+                for (i = 0; i < LG_NX; ++i)
+                    X[j * LG_NX + i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])));
+                j += 1;
+                if (last && j == nt) break;
+            }
+            if (last) {
+                memcpy(X + (nt - 1) * LG_NX, y1, sizeof(double) * LG_NX);
+                /* the step after the run: the control's proposal, or the step before the last was shortened */
+                st->h_next = fmin(h < hprop ? hprop : hnew, hmax);
+                break;
+            }
+            t = t + h;
+            memcpy(y, y1, sizeof(double) * LG_NX);
+            memcpy(k1, k7, sizeof(double) * LG_NX);
+            if (fabs(hnew) > hmax) hnew = hmax;
+            if (st->ev != NULL) hnew = fmin(hnew, lg_ev_cap(st->ev, h));
+            if (reject) hnew = fmin(hnew, h);
+            reject = 0;
+        } else {
+            hnew = h / fmin(5.0, fac11 / 0.9);
+            reject = 1;
+            st->nrej += 1;
+            st->i_fail = lg_worst(ee, y, y1, rtol, atol);
+        }
+        h = hnew;
+    }
+    return 0;
+}
+#endif
+    """
+    ctypedef struct Ev "lg_ev":
+        const double* sg  # the side each event function must stay on (+1 g >= 0, -1 g <= 0, 0 not watched)
+        double* g         # scratch: g at a point
+        double* xe        # the state where the run stopped at an event
+        double* ge        # g there
+        double* gp        # scratch: g at the end of the last accepted step (the step-size cap)
+        double t_ev       # the time of the event (the first point found on the other side)
+        double tol        # the time resolution of the location
+        int j_ev          # the output rows written before it
+    ctypedef struct Spl "lg_spl":
+        const double* tb
+        const double* cf
+        int nseg
+        int hint
+        int disc    # 1: some input is held (zoh/foh): steps end at the knots, stages use one segment
+        int lock    # >= 0: the segment every evaluation uses (the step lies in it), -1: search
+        double* w   # scratch of LG_NW1 entries each for the inputs and their derivatives (_f, _fj)
+        double* wd
+        double* wdd
+        void* user
+    ctypedef struct Stats "lg_stats":
+        long nsteps
+        long nfev
+        long njev
+        long nrej
+        double t_fail
+        int i_fail
+        Ev* ev            # NULL: no event functions watched
+        double h_next
+    ctypedef struct Guard "lg_guard":
+        const double* lim
+        double v_fail
+    void _spl "lg_spl_eval"(Spl* s, double tt, double* w, double* wd, double* wdd) noexcept nogil
+    double _knot_lock "lg_knot_lock"(Spl* s, double t, double h) noexcept nogil
+    int _f "lg_f"(Ctx* c, Spl* s, double t, const double* x, double* xd) noexcept nogil
+    int _finite "lg_finite"(const double* y, Stats* st, double t) noexcept nogil
+    int _guard "lg_guard_check"(const double* y, Guard* g, Stats* st, double t) noexcept nogil
+    double _norm "lg_norm"(const double* e, const double* y0, const double* y1, double rtol, double atol) noexcept nogil
+    int _worst "lg_worst"(const double* e, const double* y0, const double* y1, double rtol, double atol) noexcept nogil
+    int _fastest "lg_fastest"(const double* f, const double* y, double rtol, double atol) noexcept nogil
+    double _initial_step "lg_initial_step"(Ctx* c, Spl* s, double t0, const double* y0, const double* f0, double rtol,
+                                           double atol, double hmax, double order, Stats* st) noexcept nogil
+    int _rk4 "lg_rk4"(Ctx* c, Spl* s, const double* tout, int nt, double dt, long max_steps, double* X,
+                      Stats* st, Guard* g) noexcept nogil
+    int _dopri5g "lg_dopri5"(Ctx* c, Spl* s, const double* tout, int nt, double rtol, double atol, double h,
+                             double hmax, long max_steps, double* X, Stats* st, Guard* g) noexcept nogil
+    int _ev_bad "lg_ev_bad"(Ctx* c, Spl* s, double t, const double* y, const double* xd, Ev* e) noexcept nogil
+    double _ev_cap "lg_ev_cap"(Ev* e, double h) noexcept nogil
+    double _ev_first "lg_ev_first"(Ctx* c, Spl* s, double t, const double* y, Ev* e, Stats* st) noexcept nogil
+    void _ev_locate "lg_ev_locate"(Ctx* c, Spl* s, double t, double h, int dense, const double* a0, const double* a1,
+                                   const double* a2, const double* a3, const double* a4, Ev* e,
+                                   Stats* st) noexcept nogil
 
 
 cdef int _jac_fd(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
@@ -171,539 +809,13 @@ cdef int _jac_fd(Ctx* c, double t, const double* x, const double* w, const doubl
 
 
 
-# ------------------------------------------------------------------ inputs
-cdef inline void _spl(Spl* s, double tt, double* w, double* wd, double* wdd) noexcept nogil:
-    """Cubic-spline inputs at tt: values, first and second derivatives (coefficients from scipy)."""
-    pass
-
-
-cdef inline double _knot_lock(Spl* s, double t, double h) noexcept nogil:
-    """Held inputs (s.disc): the step from t is cut at the next knot (returned: the step to take) and
-    every stage of it evaluates that one segment (s.lock), so a jump at a knot is never straddled."""
-    cdef int i = s.hint
-    cdef double tol
-    s.lock = -1
-    if not s.disc or s.nseg < 1:
-        return h
-    tol = 1e-9 * fmax(fabs(h), 1e-300)
-    while i > 0 and t + tol < s.tb[i]:
-        i -= 1
-    while i < s.nseg - 1 and t + tol >= s.tb[i + 1]:
-        i += 1
-    s.hint = i
-    if i < s.nseg - 1 or t + h > s.tb[i + 1]:
-        if s.tb[i + 1] - t < h and s.tb[i + 1] - t > tol:
-            h = s.tb[i + 1] - t
-    s.lock = i
-    return h
-
-
-cdef inline int _f(Ctx* c, Spl* s, double t, const double* x, double* xd) noexcept nogil:
-    _spl(s, t, s.w, s.wd, s.wdd)
-    return _rhs(c, t, x, s.w, s.wd, s.wdd, xd)
-
-
+# ------------------------------------------------------------------ the explicit integrators
+# RK4 (lg_rk4) and Dormand-Prince 5(4) (lg_dopri5), with the input splines, the divergence guard
+# and the event location they share with the Rosenbrock methods below, are plain C:
+# templates/integrator_core.c.j2, included by module.pyx.j2 (and by the FMU's co-simulation).
 cdef inline int _fj(Ctx* c, Spl* s, double t, const double* x, const double* xd, double* J) noexcept nogil:
     _spl(s, t, s.w, s.wd, s.wdd)
     return _jac(c, t, x, s.w, s.wd, s.wdd, xd, J)
-
-
-cdef inline int _finite(const double* y, Stats* st, double t) noexcept nogil:
-    cdef int i
-    for i in range(LG_NX):
-        if not isfinite(y[i]):
-            st.t_fail = t
-            st.i_fail = i
-            return 0
-    return 1
-
-
-cdef struct Guard:
-    const double* lim
-    double v_fail
-
-
-cdef inline int _guard(const double* y, Guard* g, Stats* st, double t) noexcept nogil:
-    """Divergence check of an accepted state: 3 if a component is non-finite, 8 if |y_i| > g.lim[i].
-
-    Sets st.t_fail, st.i_fail (and g.v_fail, the offending value); g or g.lim NULL: no bound.
-    """
-    cdef int i
-    for i in range(LG_NX):
-        if not isfinite(y[i]):
-            st.t_fail = t
-            st.i_fail = i
-            return 3
-    if g != NULL and g.lim != NULL:
-        for i in range(LG_NX):
-            if fabs(y[i]) > g.lim[i]:
-                st.t_fail = t
-                st.i_fail = i
-                g.v_fail = y[i]
-                return 8
-    return 0
-
-
-cdef inline double _norm(const double* e, const double* y0, const double* y1, double rtol, double atol) noexcept nogil:
-    """RMS of e_i / (atol + rtol max(|y0_i|, |y1_i|))."""
-    cdef int i
-    cdef double s = 0.0
-    cdef double sk, r
-    for i in range(LG_NX):
-        sk = atol + rtol * fmax(fabs(y0[i]), fabs(y1[i]))
-        r = e[i] / sk
-        s += r * r
-    return sqrt(s / LG_NX)
-
-
-cdef inline int _worst(const double* e, const double* y0, const double* y1, double rtol, double atol) noexcept nogil:
-    """Index of the largest scaled error component (or the first non-finite one)."""
-    cdef int i, m = 0
-    cdef double best = -1.0
-    cdef double r
-    for i in range(LG_NX):
-        r = fabs(e[i]) / (atol + rtol * fmax(fabs(y0[i]), fabs(y1[i])))
-        if not isfinite(r) or not isfinite(y1[i]):
-            return i
-        if r > best:
-            best = r
-            m = i
-    return m
-
-
-cdef inline int _fastest(const double* f, const double* y, double rtol, double atol) noexcept nogil:
-    """Index of the fastest-changing (or first non-finite) state component, scaled."""
-    cdef int i, m = 0
-    cdef double best = -1.0, r
-    for i in range(LG_NX):
-        r = fabs(f[i]) / (atol + rtol * fabs(y[i]))
-        if not isfinite(r):
-            return i
-        if r > best:
-            best = r
-            m = i
-    return m
-
-
-# ------------------------------------------------------------------ events (switching relations)
-cdef inline int _ev_bad(Ctx* c, Spl* s, double t, const double* y, const double* xd, Ev* e) noexcept nogil:
-    """1 if a watched event function at (t, y) is on the other side of its relation (s.w, s.wd,
-    s.wdd: the inputs at t; xd: the rates there, from the last _f)."""
-    cdef int k
-    if _events(c, t, y, s.w, s.wd, s.wdd, xd, e.g):
-        return 1
-    for k in range(LG_NEV):
-        if e.sg[k] * e.g[k] < 0.0:
-            return 1
-    return 0
-
-
-cdef inline double _ev_cap(Ev* e, double h) noexcept nogil:
-    """The largest next step: twice the time a watched event function, at its rate over the last step
-    (g now in e.g, before it in e.gp), takes to reach zero; a step never jumps a switch and back
-    (a stuck contact whose state is at rest while its force grows)."""
-    cdef int k
-    cdef double cap = INFINITY, slope
-    for k in range(LG_NEV):
-        if e.sg[k] != 0.0:
-            slope = (e.g[k] - e.gp[k]) / h
-            if e.sg[k] * slope < 0.0:
-                cap = fmin(cap, 2.0 * fabs(e.g[k] / slope))
-        e.gp[k] = e.g[k]
-    return cap
-
-
-cdef double _ev_first(Ctx* c, Spl* s, double t, const double* y, Ev* e, Stats* st) noexcept nogil:
-    """The event functions at the start of a run into e.gp, and the largest first step (_ev_cap, with
-    their rate from a difference along the rates at the start)."""
-    cdef double yy[LG_NX]
-    cdef double fx[LG_NX]
-    cdef double d = 1e-7 * fmax(1.0, fabs(t)), cap
-    cdef int i
-    _f(c, s, t, y, fx)
-    _events(c, t, y, s.w, s.wd, s.wdd, fx, e.gp)
-    for i in range(LG_NX):
-        yy[i] = y[i] + d * fx[i]
-    _f(c, s, t + d, yy, fx)
-    _events(c, t + d, yy, s.w, s.wd, s.wdd, fx, e.g)
-    cap = _ev_cap(e, d)
-    _f(c, s, t, y, fx)
-    _events(c, t, y, s.w, s.wd, s.wdd, fx, e.gp)
-    st.nfev += 3
-    return cap
-
-
-cdef inline void _ev_y(int dense, double th, double h, const double* a0, const double* a1, const double* a2,
-                       const double* a3, const double* a4, double* yy) noexcept nogil:
-    """The state at theta of a step: Dormand-Prince's dense output (dense: a0..a4 = r1..r5), else the
-    cubic Hermite interpolant of the step's ends (a0 = y0, a1 = f0, a2 = y1, a3 = f1)."""
-    cdef int i
-    cdef double th1 = 1.0 - th, h00, h10, h01, h11
-    if dense:
-        for i in range(LG_NX):
-            yy[i] = a0[i] + th * (a1[i] + th1 * (a2[i] + th * (a3[i] + th1 * a4[i])))
-    else:
-        h00 = (1.0 + 2.0 * th) * th1 * th1
-        h10 = th * th1 * th1
-        h01 = th * th * (3.0 - 2.0 * th)
-        h11 = th * th * (th - 1.0)
-        for i in range(LG_NX):
-            yy[i] = h00 * a0[i] + h01 * a2[i] + h * (h10 * a1[i] + h11 * a3[i])
-
-
-cdef void _ev_locate(Ctx* c, Spl* s, double t, double h, int dense, const double* a0, const double* a1,
-                     const double* a2, const double* a3, const double* a4, Ev* e, Stats* st) noexcept nogil:
-    """The first time of the step (t, t + h] where a watched relation has switched (bisection on the
-    step's interpolant, to e.tol): its time, state and event functions into e.t_ev, e.xe, e.ge."""
-    cdef double yy[LG_NX]
-    cdef double fx[LG_NX]
-    cdef double lo = 0.0, hi = 1.0, mid
-    cdef int bad
-    while (hi - lo) * h > e.tol:
-        mid = 0.5 * (lo + hi)
-        _ev_y(dense, mid, h, a0, a1, a2, a3, a4, yy)
-        bad = _f(c, s, t + mid * h, yy, fx)
-        st.nfev += 1
-        if bad or _ev_bad(c, s, t + mid * h, yy, fx, e):
-            hi = mid
-        else:
-            lo = mid
-    _ev_y(dense, hi, h, a0, a1, a2, a3, a4, e.xe)
-    if hi >= 1.0:
-        _ev_y(dense, 1.0, h, a0, a1, a2, a3, a4, e.xe)
-    _f(c, s, t + hi * h, e.xe, fx)
-    _events(c, t + hi * h, e.xe, s.w, s.wd, s.wdd, fx, e.ge)
-    e.t_ev = t + hi * h
-
-
-# ------------------------------------------------------------------ RK4
-cdef int _rk4_held(Ctx* c, Spl* s, double t0, double t1, double hmax, double* y, Stats* st, Guard* g,
-                   long max_steps) noexcept nogil:
-    """RK4 from t0 to t1 with held inputs: steps of at most hmax, cut at the input knots, each
-    stage of a step on the step's own input segment (a zoh jump is taken at the knot, never inside)."""
-    cdef double yt[LG_NX]
-    cdef double k1[LG_NX]
-    cdef double k2[LG_NX]
-    cdef double k3[LG_NX]
-    cdef double k4[LG_NX]
-    cdef double t = t0, h
-    cdef double tol = 1e-9 * (t1 - t0)
-    cdef double y0[LG_NX]
-    cdef double f1[LG_NX]
-    cdef int lk = -1
-    cdef int i, r
-    while t1 - t > tol:
-        h = _knot_lock(s, t, fmin(hmax, t1 - t))
-        if t1 - (t + h) <= tol:
-            h = t1 - t
-        r = _f(c, s, t, y, k1)
-        if r == 0:
-            for i in range(LG_NX):
-                yt[i] = y[i] + 0.5 * h * k1[i]
-            r = _f(c, s, t + 0.5 * h, yt, k2)
-        if r == 0:
-            for i in range(LG_NX):
-                yt[i] = y[i] + 0.5 * h * k2[i]
-            r = _f(c, s, t + 0.5 * h, yt, k3)
-        if r == 0:
-            for i in range(LG_NX):
-                yt[i] = y[i] + h * k3[i]
-            r = _f(c, s, t + h, yt, k4)
-        lk = s.lock
-        s.lock = -1
-        if r:
-            st.t_fail = t
-            return r
-        memcpy(y0, y, sizeof(double) * LG_NX)
-        for i in range(LG_NX):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        st.nsteps += 1
-        st.nfev += 4
-        t += h
-        r = _guard(y, g, st, t)
-        if r:
-            return r
-        if st.ev != NULL:
-            s.lock = lk  # the step's own input segment: its end rate and interpolant before any jump at the knot
-            _f(c, s, t, y, f1)
-            st.nfev += 1
-            if _ev_bad(c, s, t, y, f1, st.ev):
-                _ev_locate(c, s, t - h, h, 0, y0, k1, y, f1, f1, st.ev, st)
-                s.lock = -1
-                return 9
-            s.lock = -1
-        if st.nsteps > max_steps:
-            st.t_fail = t
-            return 5
-    return 0
-
-
-cdef int _rk4(Ctx* c, Spl* s, const double* tout, int nt, double dt, long max_steps, double* X,
-               Stats* st, Guard* g) noexcept nogil:
-    """Classical fixed-step Runge-Kutta 4; steps of at most dt between consecutive output times."""
-    cdef double y[LG_NX]
-    cdef double yt[LG_NX]
-    cdef double k1[LG_NX]
-    cdef double k2[LG_NX]
-    cdef double k3[LG_NX]
-    cdef double k4[LG_NX]
-    cdef int i, j, m, step, r
-    cdef double t, t0, h, span
-    cdef double y0[LG_NX]
-    cdef double f1[LG_NX]
-    memcpy(y, X, sizeof(double) * LG_NX)
-    for j in range(nt - 1):
-        t0 = tout[j]
-        span = tout[j + 1] - t0
-        m = 1
-        if dt > 0.0:
-            m = <int>ceil(span / dt - 1e-9)
-            if m < 1:
-                m = 1
-        h = span / m
-        if s.disc:
-            r = _rk4_held(c, s, t0, tout[j + 1], h, y, st, g, max_steps)
-            if r == 9:
-                st.ev.j_ev = j + 1
-            if r:
-                return r
-            memcpy(X + (j + 1) * LG_NX, y, sizeof(double) * LG_NX)
-            continue
-        for step in range(m):
-            t = t0 + step * h
-            r = _f(c, s, t, y, k1)
-            if r:
-                st.t_fail = t
-                return r
-            for i in range(LG_NX):
-                yt[i] = y[i] + 0.5 * h * k1[i]
-            r = _f(c, s, t + 0.5 * h, yt, k2)
-            if r:
-                st.t_fail = t
-                return r
-            for i in range(LG_NX):
-                yt[i] = y[i] + 0.5 * h * k2[i]
-            r = _f(c, s, t + 0.5 * h, yt, k3)
-            if r:
-                st.t_fail = t
-                return r
-            for i in range(LG_NX):
-                yt[i] = y[i] + h * k3[i]
-            r = _f(c, s, t + h, yt, k4)
-            if r:
-                st.t_fail = t
-                return r
-            memcpy(y0, y, sizeof(double) * LG_NX)
-            for i in range(LG_NX):
-                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            st.nsteps += 1
-            st.nfev += 4
-            r = _guard(y, g, st, t + h)
-            if r:
-                return r
-            if st.ev != NULL:
-                _f(c, s, t + h, y, f1)
-                st.nfev += 1
-                if _ev_bad(c, s, t + h, y, f1, st.ev):
-                    _ev_locate(c, s, t, h, 0, y0, k1, y, f1, f1, st.ev, st)
-                    st.ev.j_ev = j + 1
-                    return 9
-            if st.nsteps > max_steps:
-                st.t_fail = t + h
-                return 5
-        memcpy(X + (j + 1) * LG_NX, y, sizeof(double) * LG_NX)
-    return 0
-
-
-# ------------------------------------------------------------------ Dormand-Prince 5(4)
-cdef double _initial_step(Ctx* c, Spl* s, double t0, const double* y0, const double* f0, double rtol,
-                          double atol, double hmax, double order, Stats* st) noexcept nogil:
-    """Hairer's starting step size."""
-    cdef double y1[LG_NX]
-    cdef double f1[LG_NX]
-    cdef double d0 = 0.0, d1 = 0.0, d2 = 0.0, sk, h0, h1, r
-    cdef int i
-    for i in range(LG_NX):
-        sk = atol + rtol * fabs(y0[i])
-        d0 += (y0[i] / sk) ** 2
-        d1 += (f0[i] / sk) ** 2
-    d0 = sqrt(d0 / LG_NX)
-    d1 = sqrt(d1 / LG_NX)
-    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-    h0 = fmin(h0, hmax)
-    for i in range(LG_NX):
-        y1[i] = y0[i] + h0 * f0[i]
-    if _f(c, s, t0 + h0, y1, f1):
-        return h0 * 1e-3
-    st.nfev += 1
-    for i in range(LG_NX):
-        sk = atol + rtol * fabs(y0[i])
-        r = (f1[i] - f0[i]) / sk
-        d2 += r * r
-    d2 = sqrt(d2 / LG_NX) / h0
-    if fmax(d1, d2) <= 1e-15:
-        h1 = fmax(1e-6, h0 * 1e-3)
-    else:
-        h1 = pow(0.01 / fmax(d1, d2), 1.0 / order)
-    return fmin(fmin(100.0 * h0, h1), hmax)
-
-
-cdef int _dopri5g(Ctx* c, Spl* s, const double* tout, int nt, double rtol, double atol, double h,
-                  double hmax, long max_steps, double* X, Stats* st, Guard* g) noexcept nogil:
-    """Adaptive Dormand-Prince 5(4) (Hairer's DOPRI5 step control), dense output at tout."""
-    cdef double y[LG_NX]
-    cdef double y1[LG_NX]
-    cdef double yt[LG_NX]
-    cdef double k1[LG_NX]
-    cdef double k2[LG_NX]
-    cdef double k3[LG_NX]
-    cdef double k4[LG_NX]
-    cdef double k5[LG_NX]
-    cdef double k6[LG_NX]
-    cdef double k7[LG_NX]
-    cdef double ee[LG_NX]
-    cdef double r1[LG_NX]
-    cdef double r2[LG_NX]
-    cdef double r3[LG_NX]
-    cdef double r4[LG_NX]
-    cdef double r5[LG_NX]
-    cdef double t = tout[0]
-    cdef double tend = tout[nt - 1]
-    cdef double err, fac, fac11, facold = 1e-4, hnew, th, th1, ydiff, bspl
-    cdef int i, j = 1, r, reject = 0, last = 0
-    cdef double a21 = 0.2
-    cdef double a31 = 3.0 / 40.0, a32 = 9.0 / 40.0
-    cdef double a41 = 44.0 / 45.0, a42 = -56.0 / 15.0, a43 = 32.0 / 9.0
-    cdef double a51 = 19372.0 / 6561.0, a52 = -25360.0 / 2187.0, a53 = 64448.0 / 6561.0, a54 = -212.0 / 729.0
-    cdef double a61 = 9017.0 / 3168.0, a62 = -355.0 / 33.0, a63 = 46732.0 / 5247.0, a64 = 49.0 / 176.0
-    cdef double a65 = -5103.0 / 18656.0
-    cdef double a71 = 35.0 / 384.0, a73 = 500.0 / 1113.0, a74 = 125.0 / 192.0, a75 = -2187.0 / 6784.0
-    cdef double a76 = 11.0 / 84.0
-    cdef double e1 = 71.0 / 57600.0, e3 = -71.0 / 16695.0, e4 = 71.0 / 1920.0, e5 = -17253.0 / 339200.0
-    cdef double e6 = 22.0 / 525.0, e7 = -1.0 / 40.0
-    cdef double d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0
-    cdef double d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0
-    cdef double d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0
-    memcpy(y, X, sizeof(double) * LG_NX)
-    r = _f(c, s, t, y, k1)
-    st.nfev += 1
-    if r:
-        st.t_fail = t
-        return r
-    if not _finite(k1, st, t):
-        return 3
-    if hmax <= 0.0:
-        hmax = tend - t
-    if h <= 0.0:
-        h = _initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st)
-    if st.ev != NULL:
-        h = fmin(h, _ev_first(c, s, t, y, st.ev, st))
-    while j < nt:
-        if st.nsteps >= max_steps:
-            st.t_fail = t
-            st.i_fail = -1
-            return 5
-        if h < 16.0 * 2.220446049250313e-16 * fmax(fabs(t), 1e-300) or h <= 0.0:
-            st.t_fail = t
-            if st.i_fail < 0:
-                st.i_fail = _fastest(k1, y, rtol, atol)
-            return 4
-        last = 0
-        if t + 1.01 * h >= tend:
-            h = tend - t
-            last = 1
-        if s.disc:
-            hnew = _knot_lock(s, t, h)
-            if hnew < h:
-                h = hnew
-                last = 0
-            r = _f(c, s, t, y, k1)  # the first stage on this step's input segment
-            st.nfev += 1
-        for i in range(LG_NX):
-            yt[i] = y[i] + h * a21 * k1[i]
-        r = _f(c, s, t + 0.2 * h, yt, k2)
-        for i in range(LG_NX):
-            yt[i] = y[i] + h * (a31 * k1[i] + a32 * k2[i])
-        r |= _f(c, s, t + 0.3 * h, yt, k3)
-        for i in range(LG_NX):
-            yt[i] = y[i] + h * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i])
-        r |= _f(c, s, t + 0.8 * h, yt, k4)
-        for i in range(LG_NX):
-            yt[i] = y[i] + h * (a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i])
-        r |= _f(c, s, t + 8.0 / 9.0 * h, yt, k5)
-        for i in range(LG_NX):
-            yt[i] = y[i] + h * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] + a65 * k5[i])
-        r |= _f(c, s, t + h, yt, k6)
-        for i in range(LG_NX):
-            y1[i] = y[i] + h * (a71 * k1[i] + a73 * k3[i] + a74 * k4[i] + a75 * k5[i] + a76 * k6[i])
-        r |= _f(c, s, t + h, y1, k7)
-        st.nfev += 6
-        for i in range(LG_NX):
-            ee[i] = h * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] + e7 * k7[i])
-        err = _norm(ee, y, y1, rtol, atol)
-        if r or not isfinite(err):
-            # a stage failed (singular matrix or overflow): retry with a much smaller step
-            st.nrej += 1
-            st.i_fail = _worst(ee, y, y1, rtol, atol)
-            h *= 0.1
-            reject = 1
-            continue
-        fac11 = pow(err, 0.17)
-        fac = fac11 / pow(facold, 0.04)
-        fac = fmax(0.1, fmin(5.0, fac / 0.9))
-        hnew = h / fac
-        if err <= 1.0:
-            facold = fmax(err, 1e-4)
-            st.nsteps += 1
-            for i in range(LG_NX):
-                ydiff = y1[i] - y[i]
-                bspl = h * k1[i] - ydiff
-                r1[i] = y[i]
-                r2[i] = ydiff
-                r3[i] = bspl
-                r4[i] = ydiff - h * k7[i] - bspl
-                r5[i] = h * (d1 * k1[i] + d3 * k3[i] + d4 * k4[i] + d5 * k5[i] + d6 * k6[i] + d7 * k7[i])
-            r = _guard(y1, g, st, t + h)
-            if r:
-                return r
-            if st.ev != NULL and _ev_bad(c, s, t + h, y1, k7, st.ev):
-                _ev_locate(c, s, t, h, 1, r1, r2, r3, r4, r5, st.ev, st)
-                while j < nt and tout[j] <= st.ev.t_ev:
-                    th = (tout[j] - t) / h
-                    th1 = 1.0 - th
-                    for i in range(LG_NX):
-                        X[j * LG_NX + i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])))
-                    j += 1
-                st.ev.j_ev = j
-                return 9
-            while j < nt and (tout[j] <= t + h or last):
-                th = (tout[j] - t) / h
-                th1 = 1.0 - th
-                for i in range(LG_NX):
-                    X[j * LG_NX + i] = r1[i] + th * (r2[i] + th1 * (r3[i] + th * (r4[i] + th1 * r5[i])))
-                j += 1
-                if last and j == nt:
-                    break
-            if last:
-                memcpy(X + (nt - 1) * LG_NX, y1, sizeof(double) * LG_NX)
-                break
-            t = t + h
-            memcpy(y, y1, sizeof(double) * LG_NX)
-            memcpy(k1, k7, sizeof(double) * LG_NX)
-            if fabs(hnew) > hmax:
-                hnew = hmax
-            if st.ev != NULL:
-                hnew = fmin(hnew, _ev_cap(st.ev, h))
-            if reject:
-                hnew = fmin(hnew, h)
-            reject = 0
-        else:
-            hnew = h / fmin(5.0, fac11 / 0.9)
-            reject = 1
-            st.nrej += 1
-            st.i_fail = _worst(ee, y, y1, rtol, atol)
-        h = hnew
-    return 0
 
 
 # ------------------------------------------------------------------ Rosenbrock RODAS4, stiff
@@ -1237,8 +1349,11 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     """Integrate from x0 over tout into X (len(tout) x NX), all in compiled code, with a divergence
     bound: the run stops when |x_i| > lim[i] (lim: NX values).
 
-    method: 0 RK4 (fixed step <= dt), 1 Dormand-Prince 5(4), 2 Rosenbrock RODAS4 (stiff; order 4, embedded 3),
-    4 Rosenbrock-W ROS34PW2 (stiff; order 3, embedded 2; the Jacobian kept for up to jac_every steps).
+    method: the code of a compiled integrator (the rows of lagrange_gen.common.choices.INTEGRATORS):
+    0 rk4, classical Runge-Kutta 4 on a fixed step (at most dt between output times).
+    1 dopri5, Dormand-Prince 5(4), adaptive, dense output (the default).
+    2 rosenbrock, Rosenbrock RODAS4, adaptive, L-stable: for stiff models.
+    4 rosw, Rosenbrock-W ROS34PW2, adaptive, the Jacobian kept over steps: for stiff models.
     tb (nseg + 1) and cf (nseg x NW x 4) are the cubic-spline breaks and coefficients of the inputs.
     held: 1 when some input is a zero- or first-order hold: steps end at the knots (tb) and each
     step's stages evaluate the inputs on that step's segment.
@@ -1262,6 +1377,8 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     cdef const double* pt
     if nt < 2:
         raise ValueError("tout needs at least two times")
+    if method not in (0, 1, 2, 4):
+        raise ValueError(f"unknown method code {method}: the compiled integrators are 0 rk4, 1 dopri5, 2 rosenbrock, 4 rosw")
     memset(&st, 0, sizeof(Stats))
     g.v_fail = 0.0
     cdef Py_buffer eb[3]
@@ -1327,14 +1444,14 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
         r = _setup(c)
         if r == 0:
             with nogil:
-                if method == 0:
+                if method == 0:  # rk4
                     r = _rk4(c, &s, pt, nt, dt, max_steps, pX, &st, &g)
-                elif method == 1:
+                elif method == 1:  # dopri5
                     r = _dopri5g(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, pX, &st, &g)
-                elif method == 4:
-                    r = _roswg(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, jac_every, jac_tol, pX, &st, &g)
-                else:
+                elif method == 2:  # rosenbrock
                     r = _rodas4g(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, pX, &st, &g)
+                elif method == 4:  # rosw
+                    r = _roswg(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, jac_every, jac_tol, pX, &st, &g)
     finally:
         free(c)
         free(wbuf)

@@ -319,7 +319,8 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
     Mm[7] = v1;
     if (lg_lu(Mm, pm, 3)) return 1;
     lg_lu_solve(Mm, pm, 3, lg_xa);
-    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved: q''_f into xd, lambda kept for the outputs */
+    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved (with the stuck rows, if any): q''_f into xd, lambda
+       kept for the outputs */
     xd[2] = lg_xa[0];
     xd[3] = lg_xa[1];
     return 0;
@@ -356,7 +357,8 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
     Mm[7] = v1;
     if (lg_lu(Mm, pm, 3)) return 1;
     lg_lu_solve(Mm, pm, 3, lg_xa);
-    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved: q''_f into xd, lambda kept for the outputs */
+    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved (with the stuck rows, if any): q''_f into xd, lambda
+       kept for the outputs */
     xd[2] = lg_xa[0];
     xd[3] = lg_xa[1];
     y[0] = lg_xa[2];
@@ -376,7 +378,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model nonminimal_pendulum: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   nonminimal_pendulum_71f0de3a2e99, which is that of the Cython module. */
+   nonminimal_pendulum_36ba5c0e2088, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -416,7 +418,7 @@ const char lg_meta[] =
     "th\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: general; half-"
     "DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: L = 1.3\\n    1: m ="
     " 2.0\\n\",\"elements\":[],\"full_index\":[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":"
-    "[],\"hash\":\"71f0de3a2e998b1af98bf389f99458e73f0cf2b3e6f3c54965f5ed5a2c229d73\",\"inertia\":[[\""
+    "[],\"hash\":\"36ba5c0e208859097f559a1b641467d338419b9fda78d938dc030f70f93ad6b1\",\"inertia\":[[\""
     "q1\",\"q1\",\"m\"],[\"q2\",\"q2\",\"m\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"nonminim"
     "al_pendulum\",\"outputs\":[\"lam\"],\"params\":[\"L\",\"m\"],\"state_names\":[\"q1\",\"q2\",\"q1"
     "_dot\",\"q2_dot\"],\"version\":\"0.1.0\"}"
@@ -424,6 +426,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_nonminimal_pendulum_71f0de3a2e99(void) {
+PyMODINIT_FUNC PyInit_nonminimal_pendulum_36ba5c0e2088(void) {
     return PyInit_lg_wrapper();
 }

@@ -339,7 +339,8 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
     Mm[13] = v2;
     if (lg_lu(Mm, pm, 4)) return 1;
     lg_lu_solve(Mm, pm, 4, lg_xa);
-    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved: q''_f into xd, lambda kept for the outputs */
+    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved (with the stuck rows, if any): q''_f into xd, lambda
+       kept for the outputs */
     xd[3] = lg_xa[0];
     xd[4] = lg_xa[1];
     xd[5] = lg_xa[2];
@@ -389,7 +390,8 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
     Mm[13] = v2;
     if (lg_lu(Mm, pm, 4)) return 1;
     lg_lu_solve(Mm, pm, 4, lg_xa);
-    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved: q''_f into xd, lambda kept for the outputs */
+    /* [M -G^T; G 0] [q''_f; lambda] = [f; gamma] solved (with the stuck rows, if any): q''_f into xd, lambda
+       kept for the outputs */
     xd[3] = lg_xa[0];
     xd[4] = lg_xa[1];
     xd[5] = lg_xa[2];
@@ -410,7 +412,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model chaplygin_sleigh: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   chaplygin_sleigh_258ef3fa243f, which is that of the Cython module. */
+   chaplygin_sleigh_e97f547a2dab, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -450,8 +452,8 @@ const char lg_meta[] =
     "inates with\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: gener"
     "al; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: m = 1.5\\n "
     "   1: I = 0.2\\n    2: a = 0.3\\n\",\"elements\":[],\"full_index\":[0,1,2],\"half\":\"none\",\"h"
-    "alf_dof\":[],\"half_index\":[],\"hash\":\"258ef3fa243f543ce929eea638aa16f491b1dc83dee3a871126c2f"
-    "e6c2400e99\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
+    "alf_dof\":[],\"half_index\":[],\"hash\":\"e97f547a2dab8ddf114d060cad2706ff079f184af5756e3a829884"
+    "360198cd08\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
     ",\"m\"],[\"y\",\"theta\",\"a*m*cos(theta)\"],[\"theta\",\"theta\",\"I + m*(2*a**2*cos(theta)**2 "
     "+ 2*a**2*sin(theta)**2)/2\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"chaplygin_sleigh\",\""
     "outputs\":[\"lam\"],\"params\":[\"m\",\"I\",\"a\"],\"state_names\":[\"x\",\"y\",\"theta\",\"x_do"
@@ -460,6 +462,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_chaplygin_sleigh_258ef3fa243f(void) {
+PyMODINIT_FUNC PyInit_chaplygin_sleigh_e97f547a2dab(void) {
     return PyInit_lg_wrapper();
 }
