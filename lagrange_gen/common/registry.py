@@ -16,6 +16,8 @@ for every registry:
 """
 from __future__ import annotations
 
+import contextlib
+
 import importlib
 import pkgutil
 from collections.abc import Mapping
@@ -164,6 +166,22 @@ class Registry(Mapping, Generic[T]):
             return default
         self._sources.pop(name, None)
         return self._entries.pop(name)
+
+    @contextlib.contextmanager
+    def without(self, names: Iterable[str]) -> Iterator["Registry"]:
+        """The registry with the entries ``names`` hidden for the duration of a ``with`` block.
+
+        For a check of how the library's size changes a result (a smaller library); the entries
+        and their order are put back exactly on leaving, also on an exception.
+        """
+        saved = dict(self._entries), dict(self._sources)
+        for name in names:
+            self._entries.pop(name, None)
+            self._sources.pop(name, None)
+        try:
+            yield self
+        finally:
+            self._entries, self._sources = saved
 
     # ------------------------------------------------------------------ reading
     def get(self, name: str, default: Any = _MISSING) -> T:

@@ -203,10 +203,10 @@ def test_added_kinds_do_not_change_another_kinds_test(tmp_path, monkeypatch):
         return s.p_value, s.refit["p"], ok, len(scored)
 
     full = friction_test()
-    for name in [k for k in effects_pkg.KINDS if k not in ("coulomb_friction", "cubic_stiffness", "constant_force",
-                                                                 "sensor_offset")]:
-        monkeypatch.delitem(effects_pkg.KINDS, name)
-    small = friction_test()
+    others = [k for k in effects_pkg.KINDS if k not in ("coulomb_friction", "cubic_stiffness", "constant_force",
+                                                          "sensor_offset")]
+    with effects_pkg.KINDS.without(others):
+        small = friction_test()
     assert small[3] < full[3]                         # fewer candidates scored
     assert full[2] and small[2]                       # accepted either way
     assert small[0] == pytest.approx(full[0], rel=1e-9, abs=1e-300)
