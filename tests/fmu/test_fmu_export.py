@@ -371,3 +371,21 @@ def test_free_response_from_start_values_and_rebuild_from_sources(quarter_car, t
     r = simulate_fmu(str(rebuilt), fmi_type="CoSimulation", stop_time=2.0, start_values=start, output=["z_s"],
                      relative_tolerance=1e-8)
     assert np.max(np.abs(r["z_s"] - runs["CoSimulation"]["z_s"])) < 1e-12
+
+
+def test_binary_exports_only_the_fmi_functions(quarter_car, half_dof, tmp_path):
+    """The expression bodies (lg_rhs, lg_setup, ...) are hidden in the binary, the fmi2* functions exported:
+    two FMUs loaded with RTLD_GLOBAL in one process keep their own right-hand sides (no interposition)."""
+    import ctypes
+
+    libs = []
+    for fmu in (quarter_car[2], half_dof[1]):
+        d = tmp_path / Path(fmu).stem
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(d)
+        so = next((d / "binaries").rglob("*.so"))
+        libs.append(ctypes.CDLL(str(so), mode=ctypes.RTLD_GLOBAL))
+    for lib in libs:
+        assert hasattr(lib, "fmi2GetDerivatives") and hasattr(lib, "fmi2DoStep")
+        for hidden in ("lg_rhs", "lg_setup", "lg_rhs_post", "lg_dopri5"):
+            assert not hasattr(lib, hidden), hidden
