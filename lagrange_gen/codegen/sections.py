@@ -250,6 +250,12 @@ def _state_positions(eom: EOM, lay: StateLayout) -> dict:
     return pos
 
 
+def _reads_rhs(lines) -> bool:
+    """Whether emitted C lines read a result of ``lg_rhs``: the rates ``xd[...]`` (the names of the
+    accelerations and half-DOF rates) or the stuck contacts' forces ``c->lam[...]``."""
+    return any(re.search(r"\bxd\[|c->lam\[", line) for line in lines)
+
+
 def _setup_section(names: dict, rd: Reduced) -> SetupSpec:
     names_setup = dict(names)
     for i, (s, _) in enumerate(rd.srep):
@@ -356,8 +362,9 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     contacts = ContactSpec(n=nc, stick=tuple(pidx[c.stick] for c in getattr(eom, "contacts", ())), lines=clines,
                            vec=mass.vec, size=cons.size if cons else max(1, lay.nf))
     ev_need = cp.needed(red["ev"])
-    events = EventSpec(decl=cp.decl(ev_need), tmp=cp.assigns(ev_need),
-                       g=tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"])))
+    ev_tmp = cp.assigns(ev_need)
+    ev_g = tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"]))
+    events = EventSpec(decl=cp.decl(ev_need), tmp=ev_tmp, g=ev_g, rhs=_reads_rhs(ev_tmp + ev_g))
     params = list(eom.params)
     spec = ModuleSpec(
         name=eom.name, version=__version__, hash=key,

@@ -133,11 +133,15 @@ class PostSpec:
 @dataclass(frozen=True)
 class EventSpec:
     """``lg_events``: the event functions ``g`` of the switching relations (:mod:`lagrange_gen.derivation.nonsmooth`),
-    evaluated after ``lg_rhs`` at the same point: declarations, the temporaries they need, ``g[k] = ...``."""
+    evaluated after ``lg_rhs`` at the same point: declarations, the temporaries they need, ``g[k] = ...``;
+    ``rhs``: whether any of them reads what only ``lg_rhs`` gives (the rates ``xd``: accelerations and
+    half-DOF rates, or the stuck contacts' forces ``c->lam``).  Without, the event location evaluates
+    ``lg_events`` alone at the interpolated states."""
 
     decl: tuple = ()
     tmp: tuple = ()
     g: tuple = ()
+    rhs: bool = True
 
 
 @dataclass(frozen=True)

@@ -368,25 +368,88 @@ static inline void lg_ev_y(int dense, double th, double h, const double* a0, con
     }
 }
 
-/* The first time of the step (t, t + h] where a watched relation has switched (bisection on the
-   step's interpolant, to e->tol): its time, state and event functions into e->t_ev, e->xe, e->ge. */
+/* The watched event functions at theta of the step, signed so that the allowed side is >= 0
+   (f[k] = sg[k] g[k]; 0 for an unwatched one), from the interpolated state yy: the inputs at the
+   time, then lg_events alone, or (some event function uses the rates or the stuck contacts'
+   forces: spec.events.rhs) lg_rhs first.  1 (f all NaN) if the right-hand side failed there. */
+static inline int lg_ev_at(Ctx* c, lg_spl* s, double t, const double* yy, double* fx, lg_ev* e, lg_stats* st,
+                           double* f) {
+    int k, bad = 0;
+    bad = lg_f(c, s, t, yy, fx);
+    st->nfev += 1;
+    if (!bad) bad = lg_events(c, t, yy, s->w, s->wd, s->wdd, fx, e->g);
+    for (k = 0; k < LG_NEV; ++k) f[k] = bad ? NAN : e->sg[k] * e->g[k];
+    return bad;
+}
+
+/* The first time of the step (t, t + h] where a watched relation has switched, to e->tol, on the
+   step's interpolant: an Illinois (modified regula falsi) iteration on the bracket [lo, hi] of
+   theta (lo on the allowed side of every relation, hi past one of them).  The trial point is the
+   earliest secant root f_k(lo) + (theta - lo) (f_k(hi) - f_k(lo)) / (hi - lo) = 0 over the
+   relations switched at hi; an end kept twice in a row has its values halved (Illinois); a trial
+   point stays 0.4 tol / h inside the bracket, so that the iteration ends with hi - lo <= tol / h;
+   a bisection is taken when the values are unusable or the bracket shrinks slowly.  g0: the event
+   functions at the step's start (NULL: evaluated here); e->g holds them at its end on entry.  The
+   time, state and event functions of the first point found past the switch go into e->t_ev, e->xe
+   and e->ge (the right-hand side evaluated there: the stuck contacts' forces of that state). */
 LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, const double* a0, const double* a1,
-                         const double* a2, const double* a3, const double* a4, lg_ev* e, lg_stats* st) {
+                         const double* a2, const double* a3, const double* a4, const double* g0, lg_ev* e,
+                         lg_stats* st) {
     double yy[LG_NX];
     double fx[LG_NX];
-    double lo = 0.0, hi = 1.0, mid;
-    int bad;
-    while ((hi - lo) * h > e->tol) {
-        mid = 0.5 * (lo + hi);
-        lg_ev_y(dense, mid, h, a0, a1, a2, a3, a4, yy);
-        bad = lg_f(c, s, t + mid * h, yy, fx);
-        st->nfev += 1;
-        if (bad || lg_ev_bad(c, s, t + mid * h, yy, fx, e)) hi = mid;
-        else lo = mid;
+    double flo[LG_NEV];
+    double fhi[LG_NEV];
+    double fm[LG_NEV];
+    double lo = 0.0, hi = 1.0, th, thk, d, w, wold;
+    int k, bad, side = 0, known = 1, slow = 0;
+    for (k = 0; k < LG_NEV; ++k) fhi[k] = e->sg[k] * e->g[k];
+    if (g0 != NULL) {
+        for (k = 0; k < LG_NEV; ++k) flo[k] = e->sg[k] * g0[k];
+    } else {
+        lg_ev_y(dense, 0.0, h, a0, a1, a2, a3, a4, yy);
+        if (lg_ev_at(c, s, t, yy, fx, e, st, flo)) known = 0;
+    }
+    d = 0.4 * e->tol / fabs(h);
+    while ((hi - lo) * fabs(h) > e->tol) {
+        th = INFINITY;
+        if (known && slow < 3) {
+            for (k = 0; k < LG_NEV; ++k) {
+                if (fhi[k] < 0.0 && flo[k] >= 0.0) {
+                    thk = lo + (hi - lo) * flo[k] / (flo[k] - fhi[k]);
+                    if (thk < th) th = thk;
+                }
+            }
+        }
+        if (!isfinite(th)) {
+            th = 0.5 * (lo + hi);
+            slow = 0;
+        }
+        th = fmin(fmax(th, lo + d), hi - d);
+        lg_ev_y(dense, th, h, a0, a1, a2, a3, a4, yy);
+        bad = lg_ev_at(c, s, t + th * h, yy, fx, e, st, fm);
+        for (k = 0; !bad && k < LG_NEV; ++k) bad = fm[k] < 0.0;
+        wold = hi - lo;
+        if (bad) {
+            hi = th;
+            memcpy(fhi, fm, sizeof(fhi));
+            if (side == 1)
+                for (k = 0; k < LG_NEV; ++k) flo[k] *= 0.5;
+            side = 1;
+        } else {
+            lo = th;
+            memcpy(flo, fm, sizeof(flo));
+            if (side == -1)
+                for (k = 0; k < LG_NEV; ++k) fhi[k] *= 0.5;
+            side = -1;
+        }
+        known = 1;
+        for (k = 0; k < LG_NEV; ++k) known = known && isfinite(fm[k]);
+        w = hi - lo;
+        slow = (w > 0.5 * wold) ? slow + 1 : 0;
     }
     lg_ev_y(dense, hi, h, a0, a1, a2, a3, a4, e->xe);
-    if (hi >= 1.0) lg_ev_y(dense, 1.0, h, a0, a1, a2, a3, a4, e->xe);
     lg_f(c, s, t + hi * h, e->xe, fx);
+    st->nfev += 1;
     lg_events(c, t + hi * h, e->xe, s->w, s->wd, s->wdd, fx, e->ge);
     e->t_ev = t + hi * h;
 }
@@ -441,7 +504,7 @@ LG_CORE_FN int lg_rk4_held(Ctx* c, lg_spl* s, double t0, double t1, double hmax,
             lg_f(c, s, t, y, f1);
             st->nfev += 1;
             if (lg_ev_bad(c, s, t, y, f1, st->ev)) {
-                lg_ev_locate(c, s, t - h, h, 0, y0, k1, y, f1, f1, st->ev, st);
+                lg_ev_locate(c, s, t - h, h, 0, y0, k1, y, f1, f1, NULL, st->ev, st);
                 s->lock = -1;
                 return 9;
             }
@@ -522,7 +585,7 @@ LG_CORE_FN int lg_rk4(Ctx* c, lg_spl* s, const double* tout, int nt, double dt, 
                 lg_f(c, s, t + h, y, f1);
                 st->nfev += 1;
                 if (lg_ev_bad(c, s, t + h, y, f1, st->ev)) {
-                    lg_ev_locate(c, s, t, h, 0, y0, k1, y, f1, f1, st->ev, st);
+                    lg_ev_locate(c, s, t, h, 0, y0, k1, y, f1, f1, NULL, st->ev, st);
                     st->ev->j_ev = j + 1;
                     return 9;
                 }
@@ -688,7 +751,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
             r = lg_guard_check(y1, g, st, t + h);
             if (r) return r;
             if (st->ev != NULL && lg_ev_bad(c, s, t + h, y1, k7, st->ev)) {
-                lg_ev_locate(c, s, t, h, 1, r1, r2, r3, r4, r5, st->ev, st);
+                lg_ev_locate(c, s, t, h, 1, r1, r2, r3, r4, r5, st->ev->gp, st->ev, st);
                 while (j < nt && tout[j] <= st->ev->t_ev) {
                     th = (tout[j] - t) / h;
                     th1 = 1.0 - th;
@@ -782,8 +845,8 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     double _ev_cap "lg_ev_cap"(Ev* e, double h) noexcept nogil
     double _ev_first "lg_ev_first"(Ctx* c, Spl* s, double t, const double* y, Ev* e, Stats* st) noexcept nogil
     void _ev_locate "lg_ev_locate"(Ctx* c, Spl* s, double t, double h, int dense, const double* a0, const double* a1,
-                                   const double* a2, const double* a3, const double* a4, Ev* e,
-                                   Stats* st) noexcept nogil
+                                   const double* a2, const double* a3, const double* a4, const double* g0,
+                                   Ev* e, Stats* st) noexcept nogil
 
 
 cdef int _jac_fd(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
@@ -1035,7 +1098,7 @@ cdef int _rodas4g(Ctx* c, Spl* s, const double* tout, int nt, double rtol, doubl
             if r:
                 break
             if st.ev != NULL and _ev_bad(c, s, t + h, y1, f1, st.ev):
-                _ev_locate(c, s, t, h, 0, y, f0, y1, f1, f1, st.ev, st)
+                _ev_locate(c, s, t, h, 0, y, f0, y1, f1, f1, NULL, st.ev, st)
                 while j < nt and tout[j] <= st.ev.t_ev:
                     sj = (tout[j] - t) / h
                     h00 = (1.0 + 2.0 * sj) * (1.0 - sj) * (1.0 - sj)
@@ -1290,7 +1353,7 @@ cdef int _roswg(Ctx* c, Spl* s, const double* tout, int nt, double rtol, double 
             if r:
                 break
             if st.ev != NULL and _ev_bad(c, s, t + h, y1, f1, st.ev):
-                _ev_locate(c, s, t, h, 0, y, f0, y1, f1, f1, st.ev, st)
+                _ev_locate(c, s, t, h, 0, y, f0, y1, f1, f1, NULL, st.ev, st)
                 while j < nt and tout[j] <= st.ev.t_ev:
                     sj = (tout[j] - t) / h
                     h00 = (1.0 + 2.0 * sj) * (1.0 - sj) * (1.0 - sj)
