@@ -333,21 +333,23 @@ static inline double lg_ev_cap(lg_ev* e, double h) {
 }
 
 /* The event functions at the start of a run into e->gp, and the largest first step (lg_ev_cap,
-   with their rate from a difference along the rates at the start). */
+   with their rate from a difference along the rates at the start).  Two right-hand sides: at the
+   start and a rate step d past it (each lg_events call follows lg_rhs at its own point). */
 LG_CORE_FN double lg_ev_first(Ctx* c, lg_spl* s, double t, const double* y, lg_ev* e, lg_stats* st) {
     double yy[LG_NX];
     double fx[LG_NX];
+    double g0[LG_NEV];
     double d = 1e-7 * fmax(1.0, fabs(t)), cap;
     int i;
     lg_f(c, s, t, y, fx);
     lg_events(c, t, y, s->w, s->wd, s->wdd, fx, e->gp);
+    memcpy(g0, e->gp, sizeof(g0));
     for (i = 0; i < LG_NX; ++i) yy[i] = y[i] + d * fx[i];
     lg_f(c, s, t + d, yy, fx);
     lg_events(c, t + d, yy, s->w, s->wd, s->wdd, fx, e->g);
     cap = lg_ev_cap(e, d);
-    lg_f(c, s, t, y, fx);
-    lg_events(c, t, y, s->w, s->wd, s->wdd, fx, e->gp);
-    st->nfev += 3;
+    memcpy(e->gp, g0, sizeof(g0));  /* lg_ev_cap left g at t + d there */
+    st->nfev += 2;
     return cap;
 }
 
