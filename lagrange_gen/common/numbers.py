@@ -22,6 +22,16 @@ from lagrange_gen.common.errors import ModelError
 __all__ = ["finite", "parse_finite", "positive", "finite_array", "nonfinite_in", "check_finite_expr"]
 
 
+
+def _as_float(value: Any, where: str, error: type[Exception], what: str) -> float:
+    """``float(value)``; a boolean or what does not convert is refused with ``error`` naming ``where``."""
+    if isinstance(value, (bool, np.bool_)):
+        raise error(f"{where}: {value!r} is a boolean, not a {what}")
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise error(f"{where}: {value!r} is not a {what}") from None
+
 def finite(value: Any, where: str, error: type[Exception] = ModelError, *, what: str = "number") -> float:
     """``float(value)``, refusing what is not a number and NaN or infinite values.
 
@@ -47,12 +57,7 @@ def finite(value: Any, where: str, error: type[Exception] = ModelError, *, what:
     error
         ``"<where>: <value> is not a number"`` or ``"<where> must be finite, got nan"``.
     """
-    if isinstance(value, (bool, np.bool_)):
-        raise error(f"{where}: {value!r} is a boolean, not a {what}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError, OverflowError):
-        raise error(f"{where}: {value!r} is not a {what}") from None
+    v = _as_float(value, where, error, what)
     if not math.isfinite(v):
         raise error(f"{where} must be finite, got {v}" if what == "number" else f"{where} must be a finite {what}, got {v}")
     return v
@@ -98,12 +103,7 @@ def positive(value: Any, where: str, error: type[Exception] = ModelError, *, wha
         ``"<where> must be a positive <what>, got <value>"`` for a value <= 0, NaN or infinite (and
         :func:`finite`'s message for what is not a number).
     """
-    if isinstance(value, (bool, np.bool_)):
-        raise error(f"{where}: {value!r} is a boolean, not a {what}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError, OverflowError):
-        raise error(f"{where}: {value!r} is not a {what}") from None
+    v = _as_float(value, where, error, what)
     if not (math.isfinite(v) and v > 0):
         raise error(f"{where} must be a positive {what}, got {v:g}")
     return v

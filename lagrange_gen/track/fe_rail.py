@@ -392,11 +392,8 @@ class FiniteElementRail(ModalRail):
 
     def add_to(self, model) -> "FiniteElementRail":
         """Declare the nodal coordinates, the parameters and the energies in ``model``; returns ``self``."""
-        if self.coordinates:
-            raise TrackError(f"rail {self.prefix!r} is already in model {self.model.name!r}")
         p = self.prefix
-        EI = _param(model, f"{p}_EI", self.EI, "rail bending stiffness (N m^2)")
-        m = _param(model, f"{p}_m", self.mass, "rail mass per length (kg/m)")
+        EI, m = self._bending_parameters(model)
         self.symbols = {"EI": EI, "m": m}
         timo = self.element == "timoshenko"
         if timo:

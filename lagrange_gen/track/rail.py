@@ -236,6 +236,15 @@ class ModalRail:
     def add_to(self, model):  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def _bending_parameters(self, model) -> tuple[sp.Expr, sp.Expr]:
+        """The parameters ``<prefix>_EI`` and ``<prefix>_m`` declared in ``model`` (the start of every
+        ``add_to``); a rail already in a model is refused."""
+        if self.coordinates:
+            raise TrackError(f"rail {self.prefix!r} is already in model {self.model.name!r}")
+        p = self.prefix
+        return (_param(model, f"{p}_EI", self.EI, "rail bending stiffness (N m^2)"),
+                _param(model, f"{p}_m", self.mass, "rail mass per length (kg/m)"))
+
 
 class EulerBernoulliRail(ModalRail):
     """An Euler–Bernoulli rail, simply supported, in ``N`` sine modes (see the module docstring).
@@ -269,11 +278,8 @@ class EulerBernoulliRail(ModalRail):
 
     def add_to(self, model) -> "EulerBernoulliRail":
         """Declare the modal coordinates, parameters and energies in ``model``; returns ``self``."""
-        if self.coordinates:
-            raise TrackError(f"rail {self.prefix!r} is already in model {self.model.name!r}")
         p = self.prefix
-        EI = _param(model, f"{p}_EI", self.EI, "rail bending stiffness (N m^2)")
-        m = _param(model, f"{p}_m", self.mass, "rail mass per length (kg/m)")
+        EI, m = self._bending_parameters(model)
         self.symbols = {"EI": EI, "m": m}
         try:
             self.coordinates = list(model.coordinates(self.modal_names()))
@@ -342,11 +348,8 @@ class TimoshenkoRail(EulerBernoulliRail):
 
     def add_to(self, model) -> "TimoshenkoRail":
         """Declare both coordinate sets, the parameters and the energies; returns ``self``."""
-        if self.coordinates:
-            raise TrackError(f"rail {self.prefix!r} is already in model {self.model.name!r}")
         p = self.prefix
-        EI = _param(model, f"{p}_EI", self.EI, "rail bending stiffness (N m^2)")
-        m = _param(model, f"{p}_m", self.mass, "rail mass per length (kg/m)")
+        EI, m = self._bending_parameters(model)
         kGA = _param(model, f"{p}_kGA", self.kappa_GA, "rail shear stiffness kappa G A (N)")
         rI = _param(model, f"{p}_rhoI", self.rotary_inertia, "rail rotary inertia rho I (kg m)")
         self.symbols = {"EI": EI, "m": m, "kGA": kGA, "rhoI": rI}
