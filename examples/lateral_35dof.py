@@ -136,6 +136,40 @@ def _vehicle(model: Model):
     return wheels
 
 
+LATERAL_INPUTS = ("Fy_c", "Fy_b1", "Fy_b2")
+A_LAT_PAPER = -0.0036          # the paper's initial lateral floor acceleration, m/s^2
+LATERAL_READINGS = ("body", "vehicle")
+
+
+def lateral_forces(reading: str = "body", a0: float = A_LAT_PAPER) -> dict:
+    """Constant lateral input forces (N) that give the floor an initial lateral acceleration ``a0``.
+
+    From rest (static equilibrium or unloaded: the lateral springs carry no force, by symmetry)
+    the mass matrix is diagonal, so at ``t = 0`` a force ``F`` at the car body's centre of mass
+    gives ``y_c'' = F / M_c`` and ``phi_c'' = 0``, and the floor point below the centre of mass
+    (``y_c + h_cf phi_c``) accelerates at ``F / M_c``.  Hence:
+
+    ``"body"``: a single force on the car body, ``F_c = M_c a0`` (-173.5 N for ``a0`` =
+    -0.0036 m/s^2), bogies unloaded.
+
+    ``"vehicle"``: a uniform lateral field on every body (a cant deficiency, or the track
+    tilted by ``a0 / g``), ``F_c = M_c a0``, ``F_b = M_b a0`` on each bogie (-11.1 N); the
+    wheelsets' share ``4 M_w a0`` goes straight into the track (their lateral motion is the
+    prescribed input ``yt``).  Either way the floor starts at ``a0``.
+
+    Returns
+    -------
+    dict
+        ``{"Fy_c": ..., "Fy_b1": ..., "Fy_b2": ...}`` in N, +y to the left.
+    """
+    if reading not in LATERAL_READINGS:
+        raise ValueError(f"lateral reading must be one of {', '.join(LATERAL_READINGS)}, got {reading!r}")
+    if not np.isfinite(a0):
+        raise ValueError(f"lateral acceleration a0 must be finite, got {a0!r}")
+    Fb = MASSES["Mb"] * a0 if reading == "vehicle" else 0.0
+    return {"Fy_c": MASSES["Mc"] * a0, "Fy_b1": Fb, "Fy_b2": Fb}
+
+
 def _lumped_track(model: Model, wheels, r) -> None:
     """A rail/sleeper/ballast column under each wheelset (n_eff = 3 sleepers), linearised Hertz (35 DOF)."""
     t = model.t
@@ -191,7 +225,8 @@ def _modal_track(model: Model, wheels, r, n_modes: int) -> dict:
     return {"rails": rails, "contacts": contacts}
 
 
-def build_model(track: str = "modal", n_modes: int = 10, name: str | None = None) -> Model:
+def build_model(track: str = "modal", n_modes: int = 10, name: str | None = None,
+                lateral_loads: bool = False) -> Model:
     """The coach on its track.
 
     Parameters
@@ -201,18 +236,29 @@ def build_model(track: str = "modal", n_modes: int = 10, name: str | None = None
         rail/sleeper/ballast column per wheelset (linearised Hertz): the paper's 35 DOF.
     n_modes : int
         Rail modes per segment (modal track).
+    lateral_loads : bool
+        Add the lateral input forces ``Fy_c`` (on the car body), ``Fy_b1``, ``Fy_b2`` (on the
+        bogies), each applied at the body's centre of mass along its lateral coordinate
+        (generalised force ``Q_y = F``, no moment): the paper's "input lateral forces"
+        (:func:`lateral_forces`).  Off by default (the model, and its cached build, unchanged).
 
     Returns
     -------
     Model
         Inputs: ``rL1..rL4``, ``rR1..rR4`` (vertical irregularity under the left/right wheel of
-        wheelset i, positive down: a bump is negative) and ``yt1..yt4`` (lateral).  Attribute
+        wheelset i, positive down: a bump is negative) and ``yt1..yt4`` (lateral), and with
+        ``lateral_loads`` ``Fy_c, Fy_b1, Fy_b2`` (N, +y to the left).  Attribute
         ``model.track`` holds the lagrange_gen.track objects (modal).
     """
     if track not in ("modal", "lumped"):
         raise ValueError(f"track must be 'modal' or 'lumped', got {track!r}")
-    model = Model(name or ("lateral_35dof" if track == "lumped" else f"lateral_coach_modal{n_modes}"))
+    base = "lateral_35dof" if track == "lumped" else f"lateral_coach_modal{n_modes}"
+    model = Model(name or (base + ("_lat" if lateral_loads else "")))
     wheels = _vehicle(model)
+    if lateral_loads:
+        ys = {q.func.__name__: q for q in model.q}
+        for inp, coord in zip(model.inputs(LATERAL_INPUTS), ("y_c", "y_b1", "y_b2")):
+            model.load(f"lat_{coord}", along=ys[coord], force=inp)
     r = {}
     for s in ("L", "R"):
         for k, inp in enumerate(model.inputs(f"r{s}1 r{s}2 r{s}3 r{s}4"), start=1):
@@ -229,66 +275,111 @@ model = build_model("lumped")    # the paper's 35 DOF; the study (below) builds 
 
 
 # --------------------------------------------------------------------------- study
+BUMP_READINGS = ("left", "both", "opposite")
+
+
 def bump_inputs(t: np.ndarray, speed: float, height: float = 0.005, length: float = 1.0, t_start: float = 0.1,
                 reading: str = "left") -> dict:
     """The paper's bump y = H sin(pi v (t - tau) / L_b) under every wheel, delayed by tau = A_i / v.
 
     ``reading="left"``: the bump on the left rail only (the paper's assumption list and
-    conclusion); ``"opposite"``: +bump on the left, -bump on the right (Section 4's "opposite
-    on left and right rail").  Values positive down (a bump is negative).
+    conclusion); ``"both"``: the same bump on both rails, in phase (a vertical-profile bump);
+    ``"opposite"``: +bump on the left, -bump on the right (Section 4's "opposite on left and
+    right rail").  Values positive down (a bump is negative).
     """
+    if reading not in BUMP_READINGS:
+        raise ValueError(f"bump reading must be one of {', '.join(BUMP_READINGS)}, got {reading!r}")
     from lagrange_gen.track import bump
 
     out = {}
     for k, tau in enumerate(axle_offsets(), start=1):
         y = bump(t, speed, height, length, delay=t_start + tau / speed)
         out[f"rL{k}"] = y
-        out[f"rR{k}"] = -y if reading == "opposite" else np.zeros_like(t)
+        out[f"rR{k}"] = {"left": np.zeros_like(t), "both": y.copy(), "opposite": -y}[reading]
         out[f"yt{k}"] = np.zeros_like(t)
     return out
 
 
 def run_speeds(speeds=(15.0, 30.0, 45.0, 60.0), reading: str = "left", track: str = "modal", height: float = 0.005,
-               length: float = 1.0, start: str = "static", bump_start: float | None = None) -> dict:
-    """Rail deflection under the leading left wheel against speed: static, maximum, dynamic part.
+               length: float = 1.0, start: str = "static", bump_start: float | None = None,
+               lateral: str | None = None, a_lat: float = A_LAT_PAPER, t_end: float | None = None) -> dict:
+    """Rail deflection under the leading wheels against speed: static, maximum, dynamic part.
 
     ``start="static"``: every run starts at rest in the static equilibrium (the bump reaches the
     leading wheel at ``bump_start``, default 0.1 s).  ``start="unloaded"``: the paper's start,
     every coordinate zero (springs unloaded, wheels touching the rails) with gravity acting, so
     the vehicle first drops onto the track (body acceleration ``-g`` at ``t = 0``); the bump
     starts at ``bump_start``, default 0 (the paper's ``y = H sin(pi v t / L)`` for
-    ``0 <= t <= L / v`` under the leading wheel).
+    ``0 <= t <= L / v`` under the leading wheel).  ``lateral`` (``"body"`` or ``"vehicle"``,
+    :func:`lateral_forces`): constant lateral input forces from ``t = 0`` giving the floor the
+    initial lateral acceleration ``a_lat`` (the static equilibrium is the one without them).
+    ``t_end``: run length (s), default long enough for the last axle to leave the bump.
+
+    Per speed: ``rail_defl_*`` under the leading left wheel (``rail_defl1``), and
+    ``rail_defl_right_*`` under the leading right wheel (the modal track's right rail; the
+    lumped track has one column per wheelset, so the two are the same there).
     """
     import lagrange_gen as lg
     from lagrange_gen.runtime.simulate import static_equilibrium
 
     if start not in ("static", "unloaded"):
         raise ValueError(f"start must be 'static' or 'unloaded', got {start!r}")
+    forces = None if lateral is None else lateral_forces(lateral, a_lat)
     t_bump = (0.1 if start == "static" else 0.0) if bump_start is None else float(bump_start)
-    m = build_model(track)
+    m = build_model(track, lateral_loads=forces is not None)
     system = lg.build(lg.derive(m))
     q0 = np.array([-1e-3 if n.startswith(("z_w", "z_b", "z_c", "z_rail", "z_slp", "z_bal")) else
                    (1e-3 if n.startswith(("zs_", "zb_")) else 0.0) for n in system.coordinates])
     qe = static_equilibrium(system, q0=q0)
     y0 = np.concatenate([qe, np.zeros_like(qe)]) if start == "static" else np.zeros(2 * qe.size)
+    right = _right_deflection(m, system)
     out = {"n_coordinates": system.n, "track": track, "bump_reading": reading, "bump_H_mm": 1e3 * height,
            "bump_L_m": length, "start": start, "bump_start_s": t_bump, "by_speed": {}}
+    if forces is not None:
+        out.update(lateral_reading=lateral, lateral_a0=a_lat, lateral_forces_N=forces)
+    w_static = _static_deflection(system, qe)
+    w_static_r = float(right(qe[:, None])[0])
     for v in speeds:
-        t_end = max(t_bump + (axle_offsets()[-1] + length) / v + 0.4, 1.2)
-        t = np.linspace(0.0, t_end, int(t_end * 5000) + 1)
-        res = lg.simulate(system, t, inputs=bump_inputs(t, v, height, length, t_start=t_bump, reading=reading),
-                          y0=y0, max_step=1e-4)
+        t_stop = max(t_bump + (axle_offsets()[-1] + length) / v + 0.4, 1.2) if t_end is None else float(t_end)
+        t = np.linspace(0.0, t_stop, int(t_stop * 5000) + 1)
+        inputs = bump_inputs(t, v, height, length, t_start=t_bump, reading=reading)
+        if forces is not None:
+            inputs.update({k: np.full_like(t, f) for k, f in forces.items()})
+        # events=False: the Hertz law C_H max(0, d)^1.5 is smooth to first order at lift-off
+        # (force and slope both 0), so stepping through it loses nothing; with the switches
+        # located (the default) some lift-offs end in a non-finite rate (e.g. 60 m/s, left bump)
+        res = lg.simulate(system, t, inputs=inputs, y0=y0, max_step=1e-4, events=False)
         w = res.outputs["rail_defl1"]
-        w_static = _static_deflection(system, qe)
+        w_r = right(res.q)
+        lat = res.outputs["acc_body_lat"]
+        tail = t >= t[-1] - 0.2
         out["by_speed"][f"{v:g}"] = {"rail_defl_static_mm": 1e3 * w_static, "rail_defl_max_mm": 1e3 * float(w.max()),
                                      "rail_defl_max_time_s": float(t[int(np.argmax(w))]),
                                      "rail_defl_dynamic_mm": 1e3 * float(w.max() - w_static),
+                                     "rail_defl_right_static_mm": 1e3 * w_static_r,
+                                     "rail_defl_right_max_mm": 1e3 * float(w_r.max()),
+                                     "rail_defl_right_dynamic_mm": 1e3 * float(w_r.max() - w_static_r),
                                      "acc_body_vert_max": float(np.abs(res.outputs["acc_body_vert"]).max()),
                                      "acc_body_vert_t0": float(res.outputs["acc_body_vert"][0]),
-                                     "acc_body_lat_max": float(np.abs(res.outputs["acc_body_lat"]).max()),
+                                     "acc_body_lat_max": float(np.abs(lat).max()),
+                                     "acc_body_lat_t0": float(lat[0]),
+                                     "acc_body_lat_last_0.2s_max": float(np.abs(lat[tail]).max()),
                                      "acc_body_roll_max": float(np.abs(res.outputs["acc_body_roll"]).max()),
-                                     "_t": t, "_w": w}
+                                     "_t": t, "_w": w, "_w_right": w_r, "_lat": lat}
     return out
+
+
+def _right_deflection(m: Model, system):
+    """A function of ``q`` (n, nt) giving the rail deflection (m, down) under the leading right wheel."""
+    if m.track is None:                                    # lumped: one rail column per wheelset
+        i = list(system.coordinates).index("z_rail1")
+        return lambda q: -np.asarray(q)[i]
+    expr = m.track["contacts"][(1, "R")].deflection
+    funcs = sorted(expr.atoms(sp.core.function.AppliedUndef), key=lambda f: f.func.__name__)
+    idx = [list(system.coordinates).index(f.func.__name__) for f in funcs]
+    syms = sp.symbols(f"x0:{len(funcs)}")
+    fn = sp.lambdify(syms, expr.subs(dict(zip(funcs, syms))), "numpy")
+    return lambda q: np.asarray(fn(*np.asarray(q)[idx]), dtype=float) * np.ones(np.shape(q)[1:])
 
 
 def _static_deflection(system, qe) -> float:
@@ -300,6 +391,58 @@ def _static_deflection(system, qe) -> float:
     return float(lg.simulate(system, t, inputs=zero, y0=np.concatenate([qe, np.zeros_like(qe)])).outputs["rail_defl1"][0])
 
 
+def _figure_one(out: dict, a, path) -> None:
+    """Deflection histories and maximum against speed, one bump reading."""
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(7.5, 3.0))
+    for v, row in out["by_speed"].items():
+        ax1.plot(row["_t"], 1e3 * row["_w"], lw=0.8, label=f"{v} m/s")
+    ax1.set_xlabel("t (s)")
+    ax1.set_ylabel("rail deflection, wheel 1 left (mm)")
+    ax1.legend(fontsize=7)
+    vs = [float(v) for v in out["by_speed"]]
+    ax2.plot(vs, [r["rail_defl_max_mm"] for r in out["by_speed"].values()], "o-", label="this model, max")
+    ax2.plot([15.0], [1.5], "k*", ms=10, label="paper: max ~1.5 mm at 15 m/s")
+    ax2.set_xlabel("speed (m/s)")
+    ax2.set_ylabel("max rail deflection (mm)")
+    ax2.legend(fontsize=7)
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Seed 003: {1e3 * a.height:g} mm x {a.length:g} m bump ({a.bump} rail), {out['track']} track, "
+                 f"start {a.start}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _figure_readings(outs: dict, a, path) -> None:
+    """Static, maximum and dynamic part of the rail deflection against speed, per bump reading."""
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(7.5, 3.0))
+    for (reading, out), mk in zip(outs.items(), "osd"):
+        vs = [float(v) for v in out["by_speed"]]
+        rows = list(out["by_speed"].values())
+        mx = [max(r["rail_defl_max_mm"], r["rail_defl_right_max_mm"]) for r in rows]
+        ax1.plot(vs, mx, mk + "-", label=f"{reading}: max")
+        ax2.plot(vs, [m - r["rail_defl_static_mm"] for m, r in zip(mx, rows)], mk + "-", label=reading)
+    static = next(iter(outs.values()))["by_speed"]
+    ax1.axhline(next(iter(static.values()))["rail_defl_static_mm"], color="0.5", ls="--", lw=0.8, label="static sag")
+    ax1.plot([15.0], [1.5], "k*", ms=10, label="paper: ~1.5 mm at 15 m/s")
+    ax1.set_ylabel("max deflection, lead wheels (mm)")
+    ax2.set_ylabel("dynamic part (mm)")
+    for ax in (ax1, ax2):
+        ax.set_xlabel("speed (m/s)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"Seed 003: {1e3 * a.height:g} mm x {a.length:g} m bump, three readings, {a.track} track, "
+                 f"start {a.start}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def _main(argv=None) -> int:
     import argparse
     import json
@@ -307,51 +450,61 @@ def _main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(description="Seed 003: rail deflection against speed over the bump")
     ap.add_argument("--speeds", type=float, nargs="+", default=[15.0, 30.0, 45.0, 60.0])
-    ap.add_argument("--bump", choices=["left", "opposite"], default="left")
+    ap.add_argument("--bump", choices=list(BUMP_READINGS) + ["all"], default="left",
+                    help="bump on the left rail, both rails in phase, opposite phases, or all three in turn")
     ap.add_argument("--track", choices=["modal", "lumped"], default="modal")
     ap.add_argument("--start", choices=["static", "unloaded"], default="static",
                     help="start at rest in the static equilibrium, or unloaded (the paper's drop under gravity)")
     ap.add_argument("--bump-start", type=float, default=None, help="time the bump reaches the leading wheel (s)")
     ap.add_argument("--height", type=float, default=0.005, help="bump height H (m)")
     ap.add_argument("--length", type=float, default=1.0, help="bump length L_b (m)")
-    ap.add_argument("--figure-name", default="vt_rail_deflection_speed.png")
+    ap.add_argument("--lateral", choices=["none"] + list(LATERAL_READINGS), default="none",
+                    help="constant lateral input forces from t = 0: on the car body, or on every body (lateral_forces)")
+    ap.add_argument("--lateral-acc", type=float, default=A_LAT_PAPER,
+                    help="initial lateral floor acceleration the forces give (m/s^2, default the paper's -0.0036)")
+    ap.add_argument("--t-end", type=float, default=None, help="run length (s); default until the last axle has passed")
+    ap.add_argument("--figure-name", default=None,
+                    help="default vt_rail_deflection_speed.png, or vt_rail_deflection_readings.png with --bump all")
     ap.add_argument("--figures", default=str(Path(__file__).resolve().parent.parent / "docs" / "figures"))
+    ap.add_argument("--save-json", default=None, help="merge the result into this JSON file under --json-key")
+    ap.add_argument("--json-key", default=None, help="key for --save-json (required with it)")
     a = ap.parse_args(argv)
     for name in ("height", "length"):
         if not (np.isfinite(getattr(a, name)) and getattr(a, name) > 0):
             ap.error(f"--{name} must be a positive number, got {getattr(a, name)}")
     if a.bump_start is not None and not (np.isfinite(a.bump_start) and a.bump_start >= 0):
         ap.error(f"--bump-start must be a time >= 0 s, got {a.bump_start}")
+    if a.t_end is not None and not (np.isfinite(a.t_end) and a.t_end > 0):
+        ap.error(f"--t-end must be a positive time (s), got {a.t_end}")
+    if not np.isfinite(a.lateral_acc):
+        ap.error(f"--lateral-acc must be a finite acceleration (m/s^2), got {a.lateral_acc}")
     if not all(np.isfinite(v) and v > 0 for v in a.speeds):
         ap.error(f"--speeds must hold positive speeds (m/s), got {a.speeds}")
-    out = run_speeds(a.speeds, a.bump, a.track, a.height, a.length, a.start, a.bump_start)
+    if (a.save_json is None) != (a.json_key is None):
+        ap.error("--save-json and --json-key go together: give both or neither")
+    lateral = None if a.lateral == "none" else a.lateral
+    readings = BUMP_READINGS if a.bump == "all" else (a.bump,)
+    outs = {r: run_speeds(a.speeds, r, a.track, a.height, a.length, a.start, a.bump_start, lateral, a.lateral_acc,
+                          a.t_end) for r in readings}
     if a.figures:
         import matplotlib
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(7.5, 3.0))
-        for v, row in out["by_speed"].items():
-            ax1.plot(row["_t"], 1e3 * row["_w"], lw=0.8, label=f"{v} m/s")
-        ax1.set_xlabel("t (s)")
-        ax1.set_ylabel("rail deflection, wheel 1 left (mm)")
-        ax1.legend(fontsize=7)
-        vs = [float(v) for v in out["by_speed"]]
-        ax2.plot(vs, [r["rail_defl_max_mm"] for r in out["by_speed"].values()], "o-", label="this model, max")
-        ax2.plot([15.0], [1.5], "k*", ms=10, label="paper: max ~1.5 mm at 15 m/s")
-        ax2.set_xlabel("speed (m/s)")
-        ax2.set_ylabel("max rail deflection (mm)")
-        ax2.legend(fontsize=7)
-        for ax in (ax1, ax2):
-            ax.grid(alpha=0.3)
-        fig.suptitle(f"Seed 003: {1e3 * a.height:g} mm x {a.length:g} m bump ({a.bump} rail), {out['track']} track, "
-                     f"start {a.start}", fontsize=9)
-        fig.tight_layout()
-        path = Path(a.figures) / a.figure_name
-        fig.savefig(path, dpi=90)
-        out["figure"] = str(path)
-    for row in out["by_speed"].values():
-        row.pop("_t"), row.pop("_w")
-    print(json.dumps(out, indent=1))
+        name = a.figure_name or ("vt_rail_deflection_readings.png" if a.bump == "all" else "vt_rail_deflection_speed.png")
+        path = Path(a.figures) / name
+        (_figure_readings(outs, a, path) if a.bump == "all" else _figure_one(outs[a.bump], a, path))
+        for out in outs.values():
+            out["figure"] = str(Path("docs/figures") / name)
+    for out in outs.values():
+        for row in out["by_speed"].values():
+            for k in [k for k in row if k.startswith("_")]:
+                row.pop(k)
+    result = outs if a.bump == "all" else outs[a.bump]
+    if a.save_json:
+        p = Path(a.save_json)
+        data = json.loads(p.read_text()) if p.exists() else {}
+        data[a.json_key] = result
+        p.write_text(json.dumps(data, indent=1) + "\n")
+    print(json.dumps(result, indent=1))
     return 0
 
 
