@@ -265,8 +265,83 @@ def test_vehicle_track_run_refuses_bad_ranges(vtrun, capsys, argv, what):
 
 @pytest.mark.parametrize("argv, what", [
     (["--speeds", "-15"], "--speeds"), (["--height", "0"], "--height"), (["--bump-start", "-0.1"], "--bump-start"),
+    (["--t-end", "0"], "--t-end"), (["--lateral-acc", "inf"], "--lateral-acc"), (["--save-json", "x.json"], "--json-key"),
 ])
 def test_lateral_35dof_refuses_bad_ranges(coach, capsys, argv, what):
     with pytest.raises(SystemExit) as e:
         coach._main(argv)
     assert e.value.code == 2 and what in capsys.readouterr().err
+
+
+# --------------------------------------------------------------- seed 003: issue 28 item 3
+@pytest.mark.parametrize("reading", ["body", "vehicle"])
+def test_seed003_lateral_forces_give_the_papers_initial_lateral_acceleration(coach, reading):
+    """The paper: floor lateral acceleration "initially nearly -0.0036 m/s^2", from input lateral forces.
+
+    From the static equilibrium the constant forces of ``lateral_forces`` (closed form
+    ``F_c = M_c a0``, ``F_b = M_b a0`` for the "vehicle" reading) give the floor, at t = 0,
+    -0.0036 m/s^2 to 1e-6 relative (lumped track, numpy evaluator: no compile); without them, 0."""
+    forces = coach.lateral_forces(reading)
+    assert forces["Fy_c"] == pytest.approx(-0.0036 * 48200.0, rel=1e-12)              # -173.52 N
+    assert forces["Fy_b1"] == pytest.approx(-0.0036 * 3086.0 if reading == "vehicle" else 0.0, abs=1e-12)
+    model = coach.build_model("lumped", lateral_loads=True)
+    eom = lg.derive(model)
+    ev = NumpyEvaluator(eom)
+    w0 = np.zeros(len(ev.inputs))
+    q = eq_numpy(ev, ev.defaults, w0)
+    x = np.concatenate([q, np.zeros(ev.nf)])
+    i_lat = list(ev.outputs).index("acc_body_lat")
+    assert ev.output_values(0.0, x, ev.defaults, w0, w0, w0)[i_lat] == pytest.approx(0.0, abs=1e-12)
+    w = np.array([forces.get(n, 0.0) for n in ev.inputs])
+    acc = ev.output_values(0.0, x, ev.defaults, w, w0, w0)
+    assert acc[i_lat] == pytest.approx(coach.A_LAT_PAPER, rel=1e-6)
+    assert acc[list(ev.outputs).index("acc_body_roll")] == pytest.approx(0.0, abs=1e-12)   # force at the CG
+
+
+def test_seed003_bump_readings_both_and_refusals(coach):
+    """``both``: the same bump on the two rails; an unknown reading is a one-line ValueError naming it."""
+    t = np.linspace(0.0, 2.0, 2001)
+    both = coach.bump_inputs(t, 30.0, reading="both")
+    np.testing.assert_array_equal(both["rR4"], both["rL4"])
+    assert both["rL4"].min() == pytest.approx(-0.005, rel=1e-3)
+    with pytest.raises(ValueError, match="bump reading.*'right'"):
+        coach.bump_inputs(t, 30.0, reading="right")
+    with pytest.raises(ValueError, match="lateral reading.*'wind'"):
+        coach.lateral_forces("wind")
+    with pytest.raises(ValueError, match="a0 must be finite"):
+        coach.lateral_forces("body", float("nan"))
+
+
+def test_seed003_right_rail_deflection_reads_the_right_segment(coach):
+    """``_right_deflection``: the leading right wheel's rail deflection from the modal coordinates,
+    the contact's own expression; mirrored left/right coordinates give the left wheel's value."""
+    from types import SimpleNamespace
+
+    m = coach.build_model("modal", n_modes=3, name="coach_size_check")
+    names = [q.func.__name__ for q in m.q]
+    right = coach._right_deflection(m, SimpleNamespace(coordinates=names))
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(len(names), 5)) * 1e-3
+    qs = [dict(zip(m.q, q[:, j])) for j in range(5)]
+    c_r, c_l = m.track["contacts"][(1, "R")].deflection, m.track["contacts"][(1, "L")].deflection
+    np.testing.assert_allclose(right(q), [float(c_r.subs(s)) for s in qs], rtol=1e-12)
+    mirrored = q.copy()
+    for i, n in enumerate(names):
+        if "R1" in n:
+            mirrored[i] = q[names.index(n.replace("R1", "L1"))]
+    np.testing.assert_allclose(right(mirrored), [float(c_l.subs(s)) for s in qs], rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_seed003_bump_readings_symmetry(coach):
+    """Both rails in phase: no lateral or roll response; opposite phases: no car-body bounce to speak
+    of (antisymmetric input); the dynamic part is the maximum less the static sag (lumped track)."""
+    both = coach.run_speeds((30.0,), reading="both", track="lumped")["by_speed"]["30"]
+    opp = coach.run_speeds((30.0,), reading="opposite", track="lumped")["by_speed"]["30"]
+    left = coach.run_speeds((30.0,), reading="left", track="lumped")["by_speed"]["30"]
+    assert both["acc_body_lat_max"] < 1e-9 and both["acc_body_roll_max"] < 1e-9
+    assert opp["acc_body_vert_max"] < 0.05 * left["acc_body_vert_max"]
+    assert opp["acc_body_roll_max"] > left["acc_body_roll_max"]
+    for row in (both, opp, left):
+        assert row["rail_defl_dynamic_mm"] == pytest.approx(row["rail_defl_max_mm"] - row["rail_defl_static_mm"], abs=1e-12)
+        assert row["rail_defl_max_mm"] > row["rail_defl_static_mm"]
