@@ -2,7 +2,8 @@
 # Seed paper: "Lateral dynamic analysis of rail road vehicle through bond graph modeling"
 # (typical Indian broad-gauge coach, bond graph in Symbols Shakti). Lagrange form of the same
 # physical model; the bond graph itself is not reproduced.  Run script: examples/lateral_35dof.py
-# is also runnable: `python examples/lateral_35dof.py [--speeds 15 30 45 60] [--bump left|opposite]`.
+# is also runnable: `python examples/lateral_35dof.py [--speeds 15 30 45 60] [--bump left|both|opposite|all]
+# [--lateral body|vehicle]` (the lateral input forces: lateral_forces).
 #
 # DOF (reconstructed): the paper lists car body and bogie bounce, pitch, roll, yaw and wheelset
 # bounce and roll, studies lateral dynamics and states 35 DOF with a 3-layer track:
