@@ -184,10 +184,20 @@ class LinearPoint:
         Starting point of the equilibrium search.
     evaluator : Evaluator, optional
         Default: the numpy evaluator of ``eom``.
+    inputs : dict, optional
+        Input values held during the linearisation (default all zero).
+    friction : {"stuck", "sliding"} or dict
+        DryFriction contacts held stuck where they can stick (default) or sliding, or a choice per
+        contact (:func:`lagrange_gen.runtime.linear.linearize`, :mod:`lagrange_gen.runtime.stuck`).
     """
 
     def __init__(self, eom, params: Mapping | None = None, q0=None, evaluator=None,
-                 inputs: Mapping[str, float] | None = None) -> None:
+                 inputs: Mapping[str, float] | None = None, friction: str | Mapping[str, str] = "stuck") -> None:
+        from lagrange_gen.runtime.stuck import friction_choice
+
+        friction_choice(eom, friction)             # validates the choice
+        self.friction = friction
+        self.last_stuck: tuple = ()
         self.eom = eom
         self._ev = evaluator
         self.names = tuple(p.name for p in eom.params)
@@ -266,7 +276,9 @@ class LinearPoint:
     def state_matrix(self, over: Mapping | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A, M_ff, q_eq)`` at the base parameters overridden by ``over``."""
         from lagrange_gen.runtime.linear import first_order_matrix, static_equilibrium
+        from lagrange_gen.runtime.stuck import free_jacobian, stuck_contacts, stuck_projection
 
+        basis = None
         p = self.param_vector({**self.base, **(over or {})})
         with np.errstate(all="ignore"):
             M, C, K = self._matrices(p)
@@ -303,11 +315,14 @@ class LinearPoint:
                 self.last_q = q
                 x = np.zeros(nx)
                 x[:n] = q
-                A = np.asarray(ev.jacobian(0.0, x, p, w, z, z), dtype=float)
+                A = free_jacobian(ev, self.eom, x, p, w)
             if self.constrained:  # the linearisation on the constraint manifold (lagrange_gen.runtime.linear.on_manifold)
                 from lagrange_gen.runtime.linear import on_manifold
 
-                A = on_manifold(self.eom, A, q, p, w)[0]
+                A, basis, _ = on_manifold(self.eom, A, q, p, w)
+        self.last_stuck = stuck_contacts(self.eom, q, p, self.w, self.friction) if getattr(self.eom, "contacts", ()) else ()
+        if self.last_stuck:  # DryFriction contacts held stuck: their rates as constraints (lagrange_gen.runtime.stuck)
+            A = stuck_projection(self.eom, A, q, p, self.last_stuck, w=self.w, basis=basis)[0]
         fi = list(self.full_index)
         return A, M[np.ix_(fi, fi)], q
 
@@ -320,7 +335,7 @@ class LinearPoint:
 
 def modes(eom, params: Mapping | None = None, labels: Mapping[str, str] | None = None,
           rigid_tol: float = RIGID_TOL, q0=None, evaluator=None,
-          inputs: Mapping[str, float] | None = None) -> list[Mode]:
+          inputs: Mapping[str, float] | None = None, friction: str | Mapping[str, str] = "stuck") -> list[Mode]:
     """The modes of ``eom`` linearised about its static equilibrium, sorted by natural frequency.
 
     The linearisation ``x' = A x`` (``x = [q, q'_f]``, half DOF as first-order states, inputs
@@ -344,6 +359,10 @@ def modes(eom, params: Mapping | None = None, labels: Mapping[str, str] | None =
         The equations to linearise (default: the numpy evaluator).
     inputs : dict, optional
         Input values held during the linearisation (default all zero).
+    friction : {"stuck", "sliding"} or dict
+        DryFriction contacts: held stuck where they can stick (default: their rates zero, their
+        forces multipliers), sliding (no friction in the linearisation), or per contact
+        (:func:`lagrange_gen.runtime.linear.linearize`).
 
     Returns
     -------
@@ -352,11 +371,12 @@ def modes(eom, params: Mapping | None = None, labels: Mapping[str, str] | None =
     Raises
     ------
     ModelError
-        Unknown parameter names or bad values.
+        Unknown parameter names or bad values, or a bad ``friction`` choice.
     SimulationError
         No static equilibrium found near the starting point.
     """
-    return LinearPoint(eom, params, q0=q0, evaluator=evaluator, inputs=inputs).modes(None, labels, rigid_tol)
+    return LinearPoint(eom, params, q0=q0, evaluator=evaluator, inputs=inputs,
+                       friction=friction).modes(None, labels, rigid_tol)
 
 
 def mode_table(mode_list: Sequence[Mode], markdown: bool = False) -> str:

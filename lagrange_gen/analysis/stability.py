@@ -58,13 +58,14 @@ class EigenSweep:
                            for m in ms] for ms in self.modes]}
 
 
-def _point(eom, params, evaluator=None, q0=None) -> LinearPoint:
-    return eom if isinstance(eom, LinearPoint) else LinearPoint(eom, params, q0=q0, evaluator=evaluator)
+def _point(eom, params, evaluator=None, q0=None, friction="stuck") -> LinearPoint:
+    return eom if isinstance(eom, LinearPoint) else LinearPoint(eom, params, q0=q0, evaluator=evaluator,
+                                                                friction=friction)
 
 
 def eigen_sweep(eom, parameter: str, values: Sequence[float], params: Mapping | None = None,
                 labels: Mapping[str, str] | None = None, rigid_tol: float = RIGID_TOL,
-                with_modes: bool = True, evaluator=None) -> EigenSweep:
+                with_modes: bool = True, evaluator=None, friction: str | Mapping[str, str] = "stuck") -> EigenSweep:
     """The eigenvalues (and modes) of the linearisation at each value of ``parameter``.
 
     Parameters
@@ -79,13 +80,16 @@ def eigen_sweep(eom, parameter: str, values: Sequence[float], params: Mapping | 
         The other parameters (by name).
     with_modes : bool
         Also build the :class:`Mode` objects (shapes, energies); False: eigenvalues only (faster).
+    friction : {"stuck", "sliding"} or dict
+        DryFriction contacts held stuck (default) or sliding (:func:`lagrange_gen.runtime.linear.linearize`);
+        ignored when ``eom`` is a :class:`LinearPoint` (its own choice).
 
     Raises
     ------
     ModelError
         If the model has no parameter ``parameter``.
     """
-    lp = _point(eom, params, evaluator)
+    lp = _point(eom, params, evaluator, friction=friction)
     lp.check_parameter(parameter)
     vals = np.asarray(values, dtype=float).reshape(-1)
     eigs, mods = [], []
@@ -159,7 +163,8 @@ class CriticalSpeed:
 def critical_speed(eom, parameter: str = "V", bounds: tuple[float, float] = (1.0, 100.0),
                    params: Mapping | None = None, n_grid: int = 41, xtol: float = 1e-6,
                    labels: Mapping[str, str] | None = None, rigid_tol: float = RIGID_TOL,
-                   evaluator=None, q0=None, info: dict | None = None) -> CriticalSpeed | None:
+                   evaluator=None, q0=None, info: dict | None = None,
+                   friction: str | Mapping[str, str] = "stuck") -> CriticalSpeed | None:
     """The linear critical speed: the lowest ``parameter`` in ``bounds`` where ``max Re lambda = 0``.
 
     ``g(V) = max Re lambda(V) - tol(V)`` over the non-rigid eigenvalues of the linearisation about
@@ -180,6 +185,10 @@ def critical_speed(eom, parameter: str = "V", bounds: tuple[float, float] = (1.0
     info : dict, optional
         Filled with ``"reason"`` when ``None`` is returned: ``"stable"`` (stable over the whole
         range, ``"g_hi"`` the largest real part at ``hi``) or ``"unstable_at_lo"``.
+    friction : {"stuck", "sliding"} or dict
+        DryFriction contacts held stuck where they can stick (default: the linearisation about
+        the stuck state) or sliding, or per contact (:func:`lagrange_gen.runtime.linear.linearize`);
+        ignored when ``eom`` is a :class:`LinearPoint`.
 
     Returns
     -------
@@ -193,7 +202,7 @@ def critical_speed(eom, parameter: str = "V", bounds: tuple[float, float] = (1.0
     """
     from scipy.optimize import brentq
 
-    lp = _point(eom, params, evaluator, q0)
+    lp = _point(eom, params, evaluator, q0, friction)
     lp.check_parameter(parameter)
     try:
         lo, hi = (float(b) for b in bounds)

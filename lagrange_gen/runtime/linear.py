@@ -269,6 +269,9 @@ class Linearization:
         (:func:`on_manifold`); ``A = basis A_reduced basis^T``.
     A_reduced : ndarray (nr, nr) or None
         The state matrix in the coordinates of ``basis``.
+    stuck : tuple of str
+        The DryFriction contacts held stuck (their rates as constraints, :mod:`lagrange_gen.runtime.stuck`);
+        with stuck contacts ``basis`` spans the deviations that keep their rates zero.
     """
 
     A: np.ndarray
@@ -279,6 +282,7 @@ class Linearization:
     half_dof: tuple
     basis: np.ndarray | None = None
     A_reduced: np.ndarray | None = None
+    stuck: tuple = ()
 
 
 def on_manifold(eom, A: np.ndarray, q: np.ndarray, p: np.ndarray, w: np.ndarray | None = None,
@@ -316,14 +320,19 @@ def on_manifold(eom, A: np.ndarray, q: np.ndarray, p: np.ndarray, w: np.ndarray 
     return T @ Ar @ T.T, T, Ar
 
 
-def linearize(eom, params: Mapping | np.ndarray | None = None, q0=None, evaluator=None) -> Linearization:
+def linearize(eom, params: Mapping | np.ndarray | None = None, q0=None, evaluator=None,
+              friction: str | Mapping[str, str] = "stuck") -> Linearization:
     """The linearisation of ``eom`` about its static equilibrium under zero inputs.
 
     The equilibrium is found by Newton (:func:`static_equilibrium`, from ``q0`` or ``q = 0``).
     When it is ``q = 0`` the state matrix is :func:`first_order_matrix` of the exact symbolic
     ``eom.M, eom.C, eom.K``; elsewhere it is the evaluator's Jacobian at the equilibrium.  With
     implicit constraints it is the Jacobian restricted to the constraint manifold
-    (:func:`on_manifold`: ``lin.basis``, ``lin.A_reduced``).
+    (:func:`on_manifold`: ``lin.basis``, ``lin.A_reduced``).  With DryFriction contacts the
+    friction forces are left out of that matrix and the contacts stuck at the equilibrium (a
+    positive static limit there) are held stuck: their rates ``v_j = 0`` are constraints, their
+    forces the multipliers, and ``A = T A_r T^T`` with ``A_r`` the reduced linear system on the
+    stuck rows' null space ``T`` (:func:`lagrange_gen.runtime.stuck.stuck_projection`).
 
     Parameters
     ----------
@@ -336,32 +345,42 @@ def linearize(eom, params: Mapping | np.ndarray | None = None, q0=None, evaluato
     evaluator : Evaluator, optional
         The equations to use (default: :class:`~lagrange_gen.runtime.evaluators.numpy_eval.NumpyEvaluator`
         of ``eom``, no compiler needed; a compiled one is faster for large models).
+    friction : {"stuck", "sliding"} or dict, optional
+        DryFriction contacts: ``"stuck"`` (default: held stuck where they can stick),
+        ``"sliding"`` (all sliding: Coulomb's constant force adds nothing to the linearisation),
+        or ``{contact name: "stuck" | "sliding"}`` per contact (the others by the default rule).
+        No effect on a model without contacts.
 
     Returns
     -------
     Linearization
-        ``lin.A`` and ``lin.states`` among others.
+        ``lin.A`` and ``lin.states`` among others; ``lin.stuck`` the contacts held stuck.
+
+    Raises
+    ------
+    ModelError
+        A ``friction`` value other than those, or naming a contact the model does not have.
     """
     from lagrange_gen.runtime.evaluators import NumpyEvaluator
+    from lagrange_gen.runtime.stuck import free_jacobian, friction_choice, stuck_contacts, stuck_projection
 
+    friction_choice(eom, friction)
     ev = evaluator if evaluator is not None else NumpyEvaluator(eom)
     p = ev.param_vector(params)
     q = static_equilibrium(ev, p, q0=q0)
     nx = ev.nx
+    stuck = stuck_contacts(eom, q, p, None, friction)
+    basis = Ar = None
+    x = np.zeros(nx)
+    x[:ev.n] = q
     if getattr(eom, "constraints", None) is not None:
-        x = np.zeros(nx)
-        x[:ev.n] = q
-        z = np.zeros(len(ev.inputs))
-        A, T, Ar = on_manifold(eom, np.asarray(ev.jacobian(0.0, x, p, z, z, z), dtype=float), q, p)
-        return Linearization(A=A, states=tuple(ev.state_names), q0=q, params=p, coordinates=tuple(ev.coordinates),
-                             half_dof=tuple(ev.half_dof), basis=T, A_reduced=Ar)
-    if not np.any(q):
+        A, basis, Ar = on_manifold(eom, free_jacobian(ev, eom, x, p), q, p)
+    elif not np.any(q):
         M, C, K = linear_matrices(eom, p)
         A = first_order_matrix(M, C, K, ev.half_index)
     else:
-        x = np.zeros(nx)
-        x[:ev.n] = q
-        z = np.zeros(len(ev.inputs))
-        A = np.asarray(ev.jacobian(0.0, x, p, z, z, z), dtype=float)
+        A = free_jacobian(ev, eom, x, p)
+    if stuck:
+        A, basis, Ar = stuck_projection(eom, A, q, p, stuck, basis=basis)
     return Linearization(A=A, states=tuple(ev.state_names), q0=q, params=p, coordinates=tuple(ev.coordinates),
-                         half_dof=tuple(ev.half_dof))
+                         half_dof=tuple(ev.half_dof), basis=basis, A_reduced=Ar, stuck=stuck)
