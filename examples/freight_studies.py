@@ -22,6 +22,11 @@ cluster, ``--workers 2`` by default; ``--scheduler ADDRESS`` for a running clust
     python examples/freight_studies.py gamma150    # gamma = 0.05 at 150 km/h with / without flange
     python examples/freight_studies.py yaw         # bevelled-wedge variants at 100/120/140 km/h
     python examples/freight_studies.py table3      # Table 3 frequencies, 5 seeds x 60 s
+    python examples/freight_studies.py fmoment     # issue 26: F_cpsi 20-60 kN·m at 120 km/h (--friction smooth|true)
+    python examples/freight_studies.py k0          # issue 26: K_0 570-2000 kN/m at 120 km/h
+    python examples/freight_studies.py sbgap       # issue 26: side-bearer gap 7 -> 0 mm at 120 km/h
+    python examples/freight_studies.py friction_table   # the three, smoothed against true (their JSON)
+    python examples/freight_studies.py linear      # linear critical speeds: smoothed, true stuck, true sliding
     python examples/freight_studies.py all
 
 Each writes its table (Parquet; CSV when pyarrow is not installed) to ``--out-dir`` (default ``freight_studies_out``), prints the
@@ -396,8 +401,166 @@ def plot_table3(ok: Any, speeds: Sequence[float], path: Path) -> None:
     print(f"figure: {path}")
 
 
+# ----------------------------------------------------------------------------- issue 26: friction sweeps
+RESULTS_DIR = HERE.parent / "docs" / "results"
+#: the three friction-dependent sweeps of the paper (section 3, Figs. 18-20 text), at 120 km/h on the
+#: PAPER set: (parameter, values (SI), label scale, unit, the paper's statement)
+FRICTION_SWEEPS = {
+    "fmoment": ("F_cpsi", [20e3, 30e3, 40e3, 50e3, 60e3], 1e-3, "kN·m",
+                "the friction moment in the range 20-60 kN·m has little effect on the results"),
+    "k0": ("K_0", [570e3, 1000e3, 1500e3, 2000e3], 1e-3, "kN/m",
+           "elastic roller bearers of 570-2000 kN/m: the results are practically the same"),
+    "sbgap": ("Delta_0", [7e-3, 5e-3, 3e-3, 1e-3, 0.0], 1e3, "mm",
+              "gap 7 -> 0 mm: body roll, vertical and horizontal forces decrease; the yaw (wobble) increases"),
+}
+#: the outputs the paper reports for these studies (peaks after settling)
+SWEEP_COLS = ("peak_S_cz11", "peak_S_cy11", "peak_Delta_cz11", "peak_Delta_psi1", "peak_psi_K",
+              "peak_Delta_theta1", "peak_theta_K")
+#: their units in the tables: (scale, unit)
+SWEEP_UNITS = {"peak_S_cz11": (1e-3, "kN"), "peak_S_cy11": (1e-3, "kN"), "peak_Delta_cz11": (1e3, "mm"),
+               "peak_Delta_psi1": (1e3, "mrad"), "peak_psi_K": (1e3, "mrad"), "peak_Delta_theta1": (1e3, "mrad"),
+               "peak_theta_K": (1e3, "mrad")}
+
+
+def friction_sweep(a: argparse.Namespace, name: str) -> Any:
+    """One of :data:`FRICTION_SWEEPS` in the time domain (``--duration`` s per case, 120 km/h, 5 mm
+    dips + 1 mm random, PAPER set); writes ``docs/results/freight_sweep_<name>[_true].json``
+    (seed means and sd per value) for :func:`study_friction_table`."""
+    import json
+
+    param, values, scale, unit, statement = FRICTION_SWEEPS[name]
+    run = TrackRun(duration=a.duration, settle=min(2.0, a.duration / 4), depth=5e-3, sigma=1e-3,
+                   base={**PAPER, "V": 120.0 / KMH})
+    df = run_sweep(run, grid={param: values}, seeds=a.seeds, out=table_path(a.out_dir, f"freight_sweep_{name}"),
+                   client=a.scheduler, workers=a.workers)
+    st = seed_stats(df, [param], SWEEP_COLS)
+    rows = []
+    for val, r in st.iterrows():
+        rows.append({"value": float(val), **{c: float(r[c]) for c in SWEEP_COLS},
+                     **{f"{c}_sd": float(r[f"{c}_sd"]) for c in SWEEP_COLS},
+                     "seeds_ok": int(((df[param] == val) & (df["status"] == "ok")).sum())})
+    failed = [{"value": float(r[param]), "seed": int(r["seed"]), "error": str(r["error"])[-200:]}
+              for _, r in df[df["status"] != "ok"].iterrows()]
+    friction = "true" if SUFFIX[0] else "smooth"
+    out = {"study": name, "parameter": param, "unit": unit, "scale": scale, "statement": statement,
+           "friction": friction, "speed_kmh": 120.0, "duration_s": a.duration, "settle_s": run.settle,
+           "seeds": list(a.seeds), "wall_s": df.attrs.get("wall"), "rows": rows, "failed": failed,
+           "command": f"python examples/freight_studies.py {name} --friction {friction} --duration {a.duration:g} "
+                      f"--seeds {' '.join(map(str, a.seeds))}"}
+    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    path = RESULTS_DIR / f"freight_sweep_{name}{SUFFIX[0]}.json"
+    path.write_text(json.dumps(out, indent=1))
+    print(f"\n{name} ({friction} friction): {param} ({unit})")
+    print("| " + " | ".join([f"{param} ({unit})"] + [f"{c[5:]} ({SWEEP_UNITS[c][1]})" for c in SWEEP_COLS]) + " |")
+    print("|---" * (1 + len(SWEEP_COLS)) + "|")
+    for r in rows:
+        print(f"| {r['value'] * scale:g} | " + " | ".join(_fmt(r[c], r[f'{c}_sd'], SWEEP_UNITS[c][0]) for c in SWEEP_COLS)
+              + " |")
+    print(f"json: {path}")
+    return df
+
+
+def study_fmoment(a: argparse.Namespace) -> Any:
+    """The centre-plate friction moment F_cpsi 20-60 kN·m at 120 km/h (:func:`friction_sweep`)."""
+    return friction_sweep(a, "fmoment")
+
+
+def study_k0(a: argparse.Namespace) -> Any:
+    """Elastic roller side bearers K_0 570-2000 kN/m at 120 km/h (:func:`friction_sweep`)."""
+    return friction_sweep(a, "k0")
+
+
+def study_sbgap(a: argparse.Namespace) -> Any:
+    """The side-bearer gap Delta_0 from 7 to 0 mm at 120 km/h (:func:`friction_sweep`)."""
+    return friction_sweep(a, "sbgap")
+
+
+def study_friction_table(a: argparse.Namespace) -> Any:
+    """The three sweeps side by side, smoothed against true friction, from their JSON files: the change
+    of each output from the first to the last value of the parameter (% of the first)."""
+    import json
+
+    print("\n| study | output | smoothed: first -> last | change | true: first -> last | change |")
+    print("|---|---|---|---|---|---|")
+    for name in FRICTION_SWEEPS:
+        got = {}
+        for fr_, suf in (("smooth", ""), ("true", "_true")):
+            path = RESULTS_DIR / f"freight_sweep_{name}{suf}.json"
+            got[fr_] = json.loads(path.read_text()) if path.exists() else None
+        for c in SWEEP_COLS:
+            cells = []
+            for fr_ in ("smooth", "true"):
+                d = got[fr_]
+                if d is None or len(d["rows"]) < 2:
+                    cells += ["not run", ""]
+                    continue
+                f, l = d["rows"][0][c], d["rows"][-1][c]
+                sc = SWEEP_UNITS[c][0]
+                cells += [f"{f * sc:.3g} -> {l * sc:.3g}", f"{100 * (l - f) / f:+.0f} %" if f else "-"]
+            print(f"| {name} | {c[5:]} ({SWEEP_UNITS[c][1]}) | " + " | ".join(cells) + " |")
+    return None
+
+
+def study_linear(a: argparse.Namespace) -> Any:
+    """Linear critical speeds (lg.critical_speed, 20-250 km/h) of the smoothed model and of the true-
+    friction one about the stuck state and sliding, for the default set, PAPER and the paper's
+    variants (braces, elastic bearers, friction moment); writes docs/results/freight_linear_stuck.json."""
+    import json
+
+    import lagrange_gen as lg
+
+    variants = {"default": {}, "PAPER": dict(PAPER), "K_bpsi = 1 MN·m/rad": {"K_bpsi": 1e6},
+                "K_bpsi = 16 MN·m/rad": {"K_bpsi": 16e6}, "K_0 = 570 kN/m": {"K_0": 570e3},
+                "K_0 = 2000 kN/m": {"K_0": 2e6}, "F_cpsi = 0": {"F_cpsi": 0.0}, "F_cpsi = 40 kN·m": {"F_cpsi": 40e3},
+                "F_cpsi = 60 kN·m": {"F_cpsi": 60e3}}
+    models = {}
+    for fr_ in ("smooth", "true"):
+        os.environ["LAGRANGE_GEN_FREIGHT_FRICTION"] = fr_
+        models[fr_] = lg.derive(lg.load_model(str(MODEL_FILE)))
+    os.environ["LAGRANGE_GEN_FREIGHT_FRICTION"] = a.friction
+    cols = [("smoothed (F tanh(v/v_f), v_f = 0.01)", "smooth", "stuck", {}),
+            ("true friction, stuck", "true", "stuck", {}),
+            ("true friction, sliding", "true", "sliding", {})]
+    out: dict = {"bounds_kmh": [20.0, 250.0], "columns": [c[0] for c in cols], "rows": {},
+                 "command": "python examples/freight_studies.py linear"}
+    print("\n| variant | " + " | ".join(c[0] for c in cols) + " |\n|---" + "|---" * len(cols) + "|")
+    for vname, over in variants.items():
+        cells, rec = [], {}
+        for label, fr_, fric, extra in cols:
+            t0 = time.perf_counter()
+            info: dict = {}
+            cs = lg.critical_speed(models[fr_], "V", (20.0 / KMH, 250.0 / KMH), params={**over, **extra},
+                                   friction=fric, info=info)
+            dt_ = time.perf_counter() - t0
+            if cs is None:
+                rec[label] = {"kmh": None, "reason": info.get("reason"), "cpu_s": dt_}
+                cells.append(info.get("reason", "none"))
+            else:
+                rec[label] = {"kmh": cs.speed * KMH, "hz": cs.frequency, "mode": cs.mode.name, "cpu_s": dt_}
+                cells.append(f"{cs.speed * KMH:.1f} km/h, {cs.frequency:.2f} Hz")
+        out["rows"][vname] = rec
+        print(f"| {vname} | " + " | ".join(cells) + " |", flush=True)
+    # the check: the smoothed law's viscous slope F / v_f grows without bound as v_f -> 0, and its
+    # modes tend to the stuck ones (the slow creep modes of the smoothed deflections, below 0.1 Hz, left out)
+    v100 = {"V": 100.0 / KMH}
+    stuck = [m for m in lg.modes(models["true"], v100) if m.natural_frequency < 3.0]
+    out["limit_check"] = {"speed_kmh": 100.0, "true_stuck": [[m.natural_frequency, m.damping_ratio] for m in stuck]}
+    print("\nmodes below 3 Hz at 100 km/h (f_n Hz / zeta), smoothed as v_f = w_f -> 0 against true friction stuck:")
+    print("  true stuck:   " + "  ".join(f"{m.natural_frequency:.4f}/{m.damping_ratio:.4f}" for m in stuck))
+    for vf in (1e-2, 1e-4, 1e-6):
+        sm = [m for m in lg.modes(models["smooth"], {**v100, "v_f": vf, "w_f": vf}) if 0.1 < m.natural_frequency < 3.0]
+        out["limit_check"][f"smoothed_{vf:g}"] = [[m.natural_frequency, m.damping_ratio] for m in sm]
+        print(f"  v_f = {vf:<6g}: " + "  ".join(f"{m.natural_frequency:.4f}/{m.damping_ratio:.4f}" for m in sm))
+    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    path = RESULTS_DIR / "freight_linear_stuck.json"
+    path.write_text(json.dumps(out, indent=1))
+    print(f"json: {path}")
+    return out
+
+
 STUDIES = {"clearance": study_clearance, "gap120": study_gap120, "gamma150": study_gamma150, "yaw": study_yaw,
-           "table3": study_table3}
+           "table3": study_table3, "fmoment": study_fmoment, "k0": study_k0, "sbgap": study_sbgap,
+           "friction_table": study_friction_table, "linear": study_linear}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
