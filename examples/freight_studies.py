@@ -429,10 +429,12 @@ def friction_sweep(a: argparse.Namespace, name: str) -> Any:
     import json
 
     param, values, scale, unit, statement = FRICTION_SWEEPS[name]
+    kmh = float(getattr(a, "kmh", 120.0))
+    tag = "" if kmh == 120.0 else f"_{kmh:g}"
     run = TrackRun(duration=a.duration, settle=min(2.0, a.duration / 4), depth=5e-3, sigma=1e-3,
-                   base={**PAPER, "V": 120.0 / KMH})
-    df = run_sweep(run, grid={param: values}, seeds=a.seeds, out=table_path(a.out_dir, f"freight_sweep_{name}"),
-                   client=a.scheduler, workers=a.workers)
+                   base={**PAPER, "V": kmh / KMH})
+    df = run_sweep(run, grid={param: values}, seeds=a.seeds,
+                   out=table_path(a.out_dir, f"freight_sweep_{name}{tag}"), client=a.scheduler, workers=a.workers)
     st = seed_stats(df, [param], SWEEP_COLS)
     rows = []
     for val, r in st.iterrows():
@@ -443,14 +445,14 @@ def friction_sweep(a: argparse.Namespace, name: str) -> Any:
               for _, r in df[df["status"] != "ok"].iterrows()]
     friction = "true" if SUFFIX[0] else "smooth"
     out = {"study": name, "parameter": param, "unit": unit, "scale": scale, "statement": statement,
-           "friction": friction, "speed_kmh": 120.0, "duration_s": a.duration, "settle_s": run.settle,
+           "friction": friction, "speed_kmh": kmh, "duration_s": a.duration, "settle_s": run.settle,
            "seeds": list(a.seeds), "wall_s": df.attrs.get("wall"), "rows": rows, "failed": failed,
            "command": f"python examples/freight_studies.py {name} --friction {friction} --duration {a.duration:g} "
-                      f"--seeds {' '.join(map(str, a.seeds))}"}
+                      f"--seeds {' '.join(map(str, a.seeds))}" + (f" --kmh {kmh:g}" if tag else "")}
     RESULTS_DIR.mkdir(parents=True, exist_ok=True)
-    path = RESULTS_DIR / f"freight_sweep_{name}{SUFFIX[0]}.json"
+    path = RESULTS_DIR / f"freight_sweep_{name}{tag}{SUFFIX[0]}.json"
     path.write_text(json.dumps(out, indent=1))
-    print(f"\n{name} ({friction} friction): {param} ({unit})")
+    print(f"\n{name} ({friction} friction, {kmh:g} km/h): {param} ({unit})")
     print("| " + " | ".join([f"{param} ({unit})"] + [f"{c[5:]} ({SWEEP_UNITS[c][1]})" for c in SWEEP_COLS]) + " |")
     print("|---" * (1 + len(SWEEP_COLS)) + "|")
     for r in rows:
@@ -480,12 +482,14 @@ def study_friction_table(a: argparse.Namespace) -> Any:
     of each output from the first to the last value of the parameter (% of the first)."""
     import json
 
-    print("\n| study | output | smoothed: first -> last | change | true: first -> last | change |")
+    kmh = float(getattr(a, "kmh", 120.0))
+    tag = "" if kmh == 120.0 else f"_{kmh:g}"
+    print(f"\n{kmh:g} km/h\n| study | output | smoothed: first -> last | change | true: first -> last | change |")
     print("|---|---|---|---|---|---|")
     for name in FRICTION_SWEEPS:
         got = {}
         for fr_, suf in (("smooth", ""), ("true", "_true")):
-            path = RESULTS_DIR / f"freight_sweep_{name}{suf}.json"
+            path = RESULTS_DIR / f"freight_sweep_{name}{tag}{suf}.json"
             got[fr_] = json.loads(path.read_text()) if path.exists() else None
         for c in SWEEP_COLS:
             cells = []
@@ -569,6 +573,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("what", choices=(*STUDIES, "all"))
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--duration", type=float, default=30.0, help="simulated s per run (clearance, yaw)")
+    ap.add_argument("--kmh", type=float, default=120.0, help="speed of the friction sweeps fmoment, k0, sbgap (km/h)")
     ap.add_argument("--workers", type=int, default=2, help="local Dask workers")
     ap.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
     ap.add_argument("--out-dir", type=Path, default=Path("freight_studies_out"))
