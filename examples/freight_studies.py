@@ -479,7 +479,8 @@ def study_sbgap(a: argparse.Namespace) -> Any:
 
 def study_friction_table(a: argparse.Namespace) -> Any:
     """The three sweeps side by side, smoothed against true friction, from their JSON files: the change
-    of each output from the first to the last value of the parameter (% of the first)."""
+    of each output from the first to the last value of the parameter in :data:`FRICTION_SWEEPS`' order
+    (20 -> 60 kN·m, 570 -> 2000 kN/m, 7 -> 0 mm; % of the first)."""
     import json
 
     kmh = float(getattr(a, "kmh", 120.0))
@@ -498,7 +499,12 @@ def study_friction_table(a: argparse.Namespace) -> Any:
                 if d is None or len(d["rows"]) < 2:
                     cells += ["not run", ""]
                     continue
-                f, l = d["rows"][0][c], d["rows"][-1][c]
+                by_value = {r["value"]: r for r in d["rows"]}
+                first, last = FRICTION_SWEEPS[name][1][0], FRICTION_SWEEPS[name][1][-1]  # the study's order
+                if first not in by_value or last not in by_value:
+                    cells += ["incomplete", ""]
+                    continue
+                f, l = by_value[first][c], by_value[last][c]
                 sc = SWEEP_UNITS[c][0]
                 cells += [f"{f * sc:.3g} -> {l * sc:.3g}", f"{100 * (l - f) / f:+.0f} %" if f else "-"]
             print(f"| {name} | {c[5:]} ({SWEEP_UNITS[c][1]}) | " + " | ".join(cells) + " |")
