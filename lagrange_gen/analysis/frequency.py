@@ -245,6 +245,12 @@ def state_space_model(eom, outputs=None, params: Mapping | np.ndarray | None = N
     if not isinstance(eom, EOM):
         raise ModelError(f"the frequency response takes an EOM (lg.derive(model)), a Model or a "
                          f"StateSpaceModel, got {type(eom).__name__}")
+    if getattr(eom, "contacts", ()):
+        # the input and output columns are central differences of the free equations, which jump
+        # with sign(v) at a contact's rest; the stuck projection of those columns is not implemented
+        raise ModelError(f"the frequency response of {eom.name!r} is not available: its DryFriction contacts "
+                         f"({', '.join(c.name for c in eom.contacts)}) need the stuck or sliding linearisation of "
+                         f"the input columns too; use lg.linearize(eom, friction=...) / lg.modes for the modes")
     ev = evaluator if evaluator is not None else NumpyEvaluator(eom)
     names, src = _output_sources(ev, outputs)
     lin = linearize(eom, params, q0=q0, evaluator=ev)

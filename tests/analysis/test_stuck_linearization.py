@@ -149,3 +149,12 @@ def test_implicit_constraints_and_a_stuck_contact():
     sliding = sorted(md.natural_frequency for md in lg.modes(eom, q0=q0, friction="sliding"))
     assert sliding == pytest.approx(sorted([np.sqrt(250.0 / 2.5) / (2 * np.pi), np.sqrt(80.0 / 0.5) / (2 * np.pi)]),
                                     rel=1e-9)
+
+
+def test_the_frequency_response_of_a_model_with_contacts_is_refused_in_one_line(eom):
+    """Its input columns would be central differences across sign's jump: refused, not wrong."""
+    from lagrange_gen.analysis import frf
+
+    with pytest.raises(ModelError, match=r"frequency response of 'two_mass_stuck' is not available: its "
+                                         r"DryFriction contacts \(link\)"):
+        frf(eom, f=[1.0])
