@@ -33,6 +33,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", default="V", help="name of the speed parameter (m/s; default V)")
     parser.add_argument("--range", dest="range_", metavar="LO,HI", required=True, help="speeds searched (m/s)")
     parser.add_argument("--params", default="", help="parameter overrides: name=value,name=value")
+    parser.add_argument("--friction", choices=("stuck", "sliding"), default="stuck",
+                        help="DryFriction contacts in the linearisation: held stuck where they can stick "
+                             "(default) or sliding (docs/modes.md)")
     parser.add_argument("--grid", default="41", help="grid points that bracket the first crossing (default 41, at most 100000)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--plot", metavar="FILE", default=None, help="figure of the modes against speed")
@@ -98,7 +101,7 @@ def main(args: argparse.Namespace) -> int:
         check_target(args.plot, option="--plot", protected=model_files(args.model), suffixes=FIGURE_SUFFIXES,
                      what="the figure")
     eom = load_eom(args.model)
-    lp = LinearPoint(eom, params)
+    lp = LinearPoint(eom, params, friction=args.friction)
     info: dict = {}
     if args.nonlinear:
         _check_ramp(args)

@@ -28,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``modes`` arguments to ``parser``."""
     parser.add_argument("model", help="model file (Python, binds `model`)")
     parser.add_argument("--params", default="", help="parameter overrides: name=value,name=value")
+    parser.add_argument("--friction", choices=("stuck", "sliding"), default="stuck",
+                        help="DryFriction contacts in the linearisation: held stuck where they can stick "
+                             "(default) or sliding (docs/modes.md)")
     parser.add_argument("--sweep", metavar="NAME=LO:HI:STEP", default=None,
                         help="sweep one parameter, e.g. V=10:60:2 (HI included; V=36:216:36@km/h converts to SI; "
                              "at most 100000 values)")
@@ -129,7 +132,7 @@ def main(args: argparse.Namespace) -> int:
     eom = load_eom(args.model)
     info = getattr(eom.model, "parameter_info", None) or {}
     sweep = parse_sweep(args.sweep, {k: p.unit for k, p in dict(info).items()}) if args.sweep else None
-    lp = LinearPoint(eom, params, q0=parse_q0(args.q0, eom.n))
+    lp = LinearPoint(eom, params, q0=parse_q0(args.q0, eom.n), friction=args.friction)
     fmax = args.fmax
 
     def keep(ms):

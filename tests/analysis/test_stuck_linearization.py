@@ -158,3 +158,61 @@ def test_the_frequency_response_of_a_model_with_contacts_is_refused_in_one_line(
     with pytest.raises(ModelError, match=r"frequency response of 'two_mass_stuck' is not available: its "
                                          r"DryFriction contacts \(link\)"):
         frf(eom, f=[1.0])
+
+
+def test_eigen_sweep_takes_the_choice(eom):
+    from lagrange_gen.analysis import eigen_sweep
+
+    stuck = eigen_sweep(eom, "k1", [400.0, 1600.0])
+    sliding = eigen_sweep(eom, "k1", [400.0, 1600.0], friction="sliding")
+    for k, ms in zip((400.0, 1600.0), stuck.modes):
+        assert [m.natural_frequency for m in ms] == pytest.approx([np.sqrt(k / (M1 + M2)) / (2 * np.pi)], rel=1e-12)
+    for k, ms in zip((400.0, 1600.0), sliding.modes):
+        np.testing.assert_allclose([m.natural_frequency for m in ms], two_mass_frequencies(k), rtol=1e-12)
+
+
+MODEL_FILE = '''
+from lagrange_gen import Model, components
+model = Model("cli_stuck")
+t = model.t
+m1, m2, k1, k2, c0, a, V = model.parameters(m1=2.0, m2=3.0, k1=400.0, k2=900.0, c0=30.0, a=2.0, V=1.0)
+x1, x2 = model.coordinates("x1 x2")
+model.kinetic_energy = (m1 * x1.diff(t)**2 + m2 * x2.diff(t)**2) / 2
+model.element("s1", deflection=x1, stiffness=k1)
+model.element("s2", deflection=x2 - x1, stiffness=k2, damping=c0 - a * V)
+model.element("link", deflection=x2 - x1, force=components.DryFriction(static=50.0, kinetic=50.0))
+'''
+
+
+def test_command_lines_take_friction(tmp_path):
+    import io
+    import json
+    from contextlib import redirect_stderr, redirect_stdout
+
+    from lagrange_gen.cli.main import main as cli_main
+
+    path = tmp_path / "cli_stuck.py"
+    path.write_text(MODEL_FILE)
+
+    def cli(*args):
+        out, err = io.StringIO(), io.StringIO()
+        with redirect_stdout(out), redirect_stderr(err):
+            rc = cli_main(list(args))
+        return rc, out.getvalue(), err.getvalue()
+
+    rc, out, err = cli("modes", str(path), "--json")
+    assert rc == 0, err
+    assert [m["natural_frequency"] for m in json.loads(out)["modes"]] == pytest.approx(
+        [np.sqrt(400.0 / 5.0) / (2 * np.pi)], rel=1e-12)
+    rc, out, err = cli("modes", str(path), "--json", "--friction", "sliding")
+    assert rc == 0, err
+    assert len(json.loads(out)["modes"]) == 2
+    rc, out, err = cli("critical-speed", str(path), "--range", "1,40", "--json", "--friction", "sliding")
+    assert rc == 0, err
+    assert json.loads(out)["speed"] == pytest.approx(15.0, rel=1e-6)
+    rc, out, err = cli("critical-speed", str(path), "--range", "1,40", "--json")
+    assert rc == 0 and json.loads(out)["speed"] is None
+    err = io.StringIO()
+    with redirect_stderr(err), pytest.raises(SystemExit) as exc:   # argparse's one-line usage error
+        cli_main(["modes", str(path), "--friction", "stick"])
+    assert exc.value.code == 2 and "argument --friction: invalid choice: 'stick'" in err.getvalue()
