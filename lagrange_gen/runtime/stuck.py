@@ -110,7 +110,16 @@ class _ContactFunctions:
 _FUNCTIONS = _ContactFunctions()
 
 
+def _full(eom, p) -> np.ndarray:
+    """The parameter vector with the trailing mode and stick parameters (default 0) if left out."""
+    p = np.asarray(p, dtype=float).reshape(-1)
+    extra = len(eom.params) - p.size
+    return np.concatenate([p, np.zeros(extra)]) if extra > 0 else p
+
+
 def _at(eom, q, p, w) -> list:
+    """The arguments ``(t, q, q' = 0, w, w' = 0, p)`` of the lambdified rows at a rest state."""
+    p = _full(eom, p)
     n = len(eom.q)
     nw = len(eom.inputs)
     w = np.zeros(nw) if w is None else np.asarray(w, dtype=float).reshape(nw)
@@ -155,9 +164,9 @@ def free_jacobian(ev, eom, x, p, w=None) -> np.ndarray:
     nw = len(ev.inputs)
     w = np.zeros(nw) if w is None else np.asarray(w, dtype=float)
     z = np.zeros(nw)
-    p = np.asarray(p, dtype=float)
     if not getattr(eom, "contacts", ()):
-        return np.asarray(ev.jacobian(0.0, x, p, w, z, z), dtype=float)
+        return np.asarray(ev.jacobian(0.0, x, np.asarray(p, dtype=float), w, z, z), dtype=float)
+    p = _full(eom, p)
     idx = _rate_modes(eom)
     out = np.zeros((ev.nx, ev.nx))
     for side in (1.0, -1.0):

@@ -216,3 +216,18 @@ def test_command_lines_take_friction(tmp_path):
     with redirect_stderr(err), pytest.raises(SystemExit) as exc:   # argparse's one-line usage error
         cli_main(["modes", str(path), "--friction", "stick"])
     assert exc.value.code == 2 and "argument --friction: invalid choice: 'stick'" in err.getvalue()
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:q = q' = 0 is not an equilibrium")
+def test_the_compiled_evaluator_gives_the_same_linearisations():
+    """Builds the gravity variant: the compiled Jacobian (its mode parameters set to +-1) against numpy's."""
+    from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
+
+    eom = lg.derive(two_mass(gravity=True))
+    ev = CompiledEvaluator.from_eom(eom)
+    for fr in ("stuck", "sliding"):
+        got = [m.natural_frequency for m in lg.modes(eom, evaluator=ev, friction=fr)]
+        ref = [m.natural_frequency for m in lg.modes(eom, friction=fr)]
+        assert len(got) == (1 if fr == "stuck" else 2)
+        np.testing.assert_allclose(got, ref, rtol=1e-8)
