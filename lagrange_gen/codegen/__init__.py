@@ -48,8 +48,8 @@ from lagrange_gen.codegen.emit import Generated, generate, render
 from lagrange_gen.codegen.key import TEMPLATE_DIR, content_key, generator_fingerprint
 from lagrange_gen.codegen.layout import StateLayout
 from lagrange_gen.codegen.printer import MAX_PRODUCT_POWER, CPrinter, CythonPrinter
-from lagrange_gen.codegen.sections import module_spec
+from lagrange_gen.codegen.sections import module_spec, plain_c
 from lagrange_gen.codegen.spec import MATRIX_KINDS, ModuleSpec
 
 __all__ = ["Generated", "generate", "render", "content_key", "generator_fingerprint", "CythonPrinter", "CPrinter",
-           "MAX_PRODUCT_POWER", "TEMPLATE_DIR", "StateLayout", "ModuleSpec", "MATRIX_KINDS", "module_spec"]
+           "MAX_PRODUCT_POWER", "TEMPLATE_DIR", "StateLayout", "ModuleSpec", "MATRIX_KINDS", "module_spec", "plain_c"]

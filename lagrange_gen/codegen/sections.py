@@ -26,7 +26,7 @@ from lagrange_gen.codegen.printer import CPrinter, FastCPrinter
 from lagrange_gen.codegen.spec import ArraySpec, BlockSpec, ConstraintSpec, ContactSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
 __all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
-           "RHS_PIECE_LINES"]
+           "RHS_PIECE_LINES", "plain_c"]
 
 
 def matrix_kind(mat: sp.Matrix, P: frozenset) -> str:
@@ -83,6 +83,15 @@ def _symbol_names(eom: EOM, lay: StateLayout) -> dict:
     for c in getattr(eom, "contacts", ()):
         names[c.lam] = f"c->lam[{c.index}]"
     return names
+
+
+def plain_c(eom: EOM, exprs) -> tuple[str, ...]:
+    """``exprs`` (sympy, in the EOM's plain symbols) printed as plain C over the names of the expression
+    bodies: ``t``, ``x[i]`` (``q``, ``q'_f``), ``xd[i]`` (the half-DOF rates), ``w[k]``, ``wd[k]``,
+    ``wdd[k]`` and ``c->p[j]`` (no elimination): for C beside the bodies, e.g. the FMU's check of the
+    implicit constraints at its initial state."""
+    pr = CPrinter(_symbol_names(eom, StateLayout.from_eom(eom)))
+    return tuple(pr.doprint(sp.sympify(e)) for e in exprs)
 
 
 def _printer(names: dict):

@@ -87,7 +87,8 @@ def _si_unit(unit: str | None, where: str) -> tuple[str | None, dict]:
 def needed_rates(eom) -> dict[str, int]:
     """``{input name: highest rate the equations read}`` (1: ``u'``, 2: ``u''``) for the inputs whose rates appear."""
     syms = set()
-    for m in (eom.mass, eom.forcing):
+    rows = getattr(eom, "constraints", None)
+    for m in (eom.mass, eom.forcing) + ((rows.G, rows.gamma) if rows is not None else ()):
         syms |= m.free_symbols
     for e in eom.outputs.values():
         syms |= getattr(e, "free_symbols", set())

@@ -28,7 +28,7 @@ from lagrange_gen._version import __version__
 from lagrange_gen.common.errors import BuildError, ModelError
 from lagrange_gen.fmu.description import interface, model_description
 
-__all__ = ["export_fmu", "fmi_headers", "refuse_unmappable", "platform_folder", "FMU_EXTRA"]
+__all__ = ["export_fmu", "fmi_headers", "refuse_unmappable", "constraint_checks", "platform_folder", "FMU_EXTRA"]
 
 #: The extra that installs what the export compiles against: ``pip install 'lagrange_gen[fmu]'``.
 FMU_EXTRA = "fmu"
@@ -66,23 +66,47 @@ def platform_folder() -> str:
 def refuse_unmappable(eom) -> None:
     """Refuse a model whose FMU this export cannot write correctly (never a silently wrong FMU).
 
+    Implicit constraints export (the expression bodies solve the augmented system
+    ``[M -G^T; G 0] [q''; lambda] = [f; gamma]`` in plain C, Baumgarte terms in ``gamma`` as in
+    :func:`lagrange_gen.simulate`; :func:`constraint_checks` checks the initial state); switching
+    relations export as FMI event indicators.
+
     Raises
     ------
     ModelError
-        Implicit constraints (multipliers) or DryFriction contacts, named (switching relations export as
-        FMI event indicators).
+        DryFriction contacts, named.
     """
-    if getattr(eom, "constraints", None) is not None:
-        names = ", ".join(getattr(eom.constraints, "names", ()) or ()) or "?"
-        raise ModelError(f"model {eom.name!r}: the FMU export does not map implicit constraints (model.constraint / "
-                         f"model.velocity_constraint: {names}) to FMI yet; use explicit constraints "
-                         "(model.constrain) to export it")
     if getattr(eom, "contacts", ()):
         raise ModelError(f"model {eom.name!r}: the FMU export does not map DryFriction stick/slip contacts to FMI "
                          "events yet; use the element's smoothed-friction option to export it")
     # Switching relations (Max/Min/Piecewise/sign laws) export: their mode parameters stay 0, which
     # evaluates each law as written (the project's event loop only freezes a mode between located
     # switches); their event functions become FMI event indicators, so an importer locates the kinks.
+
+
+def constraint_checks(eom) -> list[dict]:
+    """The C of the FMU's check of the implicit constraints at its initial state (empty without them).
+
+    One entry per residual, as :func:`lagrange_gen.runtime.constrained_run.check_initial` takes them:
+    ``phi`` and ``phi'`` of a holonomic constraint ``phi(q, t) = 0``, ``psi`` of a velocity constraint
+    ``psi(q, q', t) = 0``; each with ``name``, ``level``, ``value`` (the residual as C) and ``scale`` (the
+    size of the constraint expression, the sum of the magnitudes of its terms, as C).
+    """
+    import sympy as sp
+
+    from lagrange_gen.codegen import plain_c
+
+    rows = getattr(eom, "constraints", None)
+    if rows is None or not rows.m:
+        return []
+    items = []
+    for k, (name, kind) in enumerate(zip(rows.names, rows.kinds)):
+        scale = sp.Add(*[sp.Abs(a) for a in sp.Add.make_args(rows.residual[k])])
+        items.append((name, "phi" if kind == "holonomic" else "psi", rows.residual[k], scale))
+        if kind == "holonomic":
+            items.append((name, "phi'", rows.rate[k], scale))
+    text = plain_c(eom, [e for it in items for e in it[2:]])
+    return [dict(name=n, level=lvl, value=text[2 * i], scale=text[2 * i + 1]) for i, (n, lvl, _, _) in enumerate(items)]
 
 
 def _package_digest() -> str:
@@ -140,7 +164,10 @@ def _write_archive(eom, dest: Path, key: str) -> None:
         spec, "fmu_wrapper.c.j2", header=BODY_HEADER, guid=guid, nv=len(fi.variables), nxa=max(spec.nx, 1),
         nwa=max(spec.nw, 1), nya=spec.ny1, npa=max(spec.np, 1), nev=spec.nev,
         variables=[dict(kind=v.kind, index=v.index) for v in fi.variables],
-        defaults=[repr(float(d)) for d in spec.names.defaults] or ["0.0"], **common)
+        defaults=[repr(float(d)) for d in spec.names.defaults] or ["0.0"], checks=constraint_checks(eom),
+        mass_singular=("the augmented matrix [M -G^T; G 0] is singular (a singular configuration of the implicit "
+                       "constraints, or a singular mass matrix)" if spec.cons else "the mass matrix is singular"),
+        **common)
     units.append("fmu_wrapper.c")
     xml = model_description(fi, guid, __version__, time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), tuple(units))
     with tempfile.TemporaryDirectory(prefix="lagrange_gen_fmu_") as tmp:
@@ -160,13 +187,16 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     """Write the FMI 2.0 FMU (model exchange and co-simulation) of ``eom`` to ``path``.
 
     The FMU's states are ``x = [q, q'_f]`` with ``x' = [q', q''_f]`` of
-    ``M(q) q'' = f(q, q', u, u', u'', t)`` and ``A(q) q'_h = b`` (half DOF, first-order states).
+    ``M(q) q'' = f(q, q', u, u', u'', t)`` and ``A(q) q'_h = b`` (half DOF, first-order states); with
+    implicit constraints ``[M -G^T; G 0] [q''; lambda] = [f; gamma]``, ``G q'' = gamma`` the constraints
+    differentiated to the acceleration level with lg.simulate's Baumgarte terms (the multipliers as
+    outputs where the model declares them).
 
     Parameters
     ----------
     eom : EOM
-        The equations (:func:`lagrange_gen.derivation.derive`); implicit constraints and DryFriction contacts are
-        refused (:func:`refuse_unmappable`); switching relations become FMI event indicators.
+        The equations (:func:`lagrange_gen.derivation.derive`); DryFriction contacts are refused
+        (:func:`refuse_unmappable`); switching relations become FMI event indicators.
     path : str or path-like
         The ``.fmu`` file to write (atomically; never a folder, nor a file in ``protected``, nor a
         link to one).

@@ -187,19 +187,6 @@ def test_export_is_cached(quarter_car, tmp_path):
     assert other.read_bytes() == Path(fmu).read_bytes()  # the cached archive, not a new build
 
 
-def test_unmappable_models_refused(tmp_path):
-    m = lg.Model("fmu_pend")
-    t = m.t
-    x, y = m.coordinates("x y")
-    m.kinetic_energy = (x.diff(t) ** 2 + y.diff(t) ** 2) / 2
-    m.potential_energy = 9.81 * y
-    m.constraint("rod", x ** 2 + y ** 2 - 1)
-    eom = lg.derive(m)
-    with pytest.raises(ModelError, match="implicit constraints.*rod"):
-        lg.export_fmu(eom, tmp_path / "p.fmu")
-    assert not (tmp_path / "p.fmu").exists()
-
-
 def test_name_clash_refused(tmp_path):
     m = lg.Model("fmu_clash")
     t = m.t
@@ -281,22 +268,6 @@ def test_dry_friction_refused(tmp_path):
 
 REFUSED_MODELS = {
     # name: (model file text, the feature the error must name)
-    "fmu_rod": ("""from lagrange_gen import Model
-model = Model("fmu_rod")
-t = model.t
-x, y = model.coordinates("x y")
-model.kinetic_energy = (x.diff(t)**2 + y.diff(t)**2) / 2
-model.potential_energy = 9.81 * y
-model.constraint("rod", x**2 + y**2 - 1)
-""", r"implicit constraints.*: rod\)"),
-    "fmu_roll": ("""from lagrange_gen import Model
-model = Model("fmu_roll")
-t = model.t
-x, th = model.coordinates("x th")
-model.kinetic_energy = (x.diff(t)**2 + th.diff(t)**2) / 2
-model.element("s", deflection=x, stiffness=10.0)
-model.velocity_constraint("no_slip", x.diff(t) - 0.3 * th.diff(t))
-""", r"implicit constraints.*: no_slip\)"),
     "fmu_pad": ("""from lagrange_gen import Model
 from lagrange_gen.components import DryFriction
 model = Model("fmu_pad")
