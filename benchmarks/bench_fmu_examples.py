@@ -7,7 +7,8 @@ running it), in a fresh subprocess: ``lg.load_model`` -> ``lg.derive`` -> ``lg.e
 - ``exported``: the archive was written and FMPy's validation reports no problem (the states, inputs,
   outputs, parameters and event indicators of the archive are listed);
 - ``refused``: the export stopped with the one-line ``ModelError`` of a feature the FMI mapping does not
-  express (implicit constraints, DryFriction stick/slip contacts), the reason given;
+  express (DryFriction stick/slip contacts; implicit constraints export since issue 27's second part), the
+  reason given;
 - ``failed``: anything else (a bug; the one-line error is given), including a validation problem.
 
 Run from the repository root (a model's first export compiles it; later runs hit the FMU cache):
