@@ -10,7 +10,7 @@ See ``docs/fmu.md``.
 from __future__ import annotations
 
 from lagrange_gen.fmu.description import FmuInterface, interface, model_description, needed_rates
-from lagrange_gen.fmu.export import FMU_EXTRA, export_fmu, fmi_headers, refuse_unmappable
+from lagrange_gen.fmu.export import FMU_EXTRA, constraint_checks, export_fmu, fmi_headers, friction_contacts
 
 __all__ = ["export_fmu", "interface", "model_description", "needed_rates", "FmuInterface", "fmi_headers",
-           "refuse_unmappable", "FMU_EXTRA"]
+           "constraint_checks", "friction_contacts", "FMU_EXTRA"]

@@ -3,7 +3,8 @@
 The archive holds ``modelDescription.xml`` (:mod:`.description`), ``sources/`` (the plain C of the
 expression bodies as the Cython module compiles them, ``lg_setup.c``, ``lg_rhs.c``, ``lg_post.c``
 and ``lg_data.c`` with linear coupling blocks, their header ``lg_body.h``, the FMI wrapper
-``fmu_wrapper.c`` from ``templates/fmu_wrapper.c.j2`` and the integrator core
+``fmu_wrapper.c`` from ``templates/fmu_wrapper.c.j2`` (with ``templates/fmu_friction.c.j2``, the stick/slip
+switching of DryFriction contacts, where the model has them) and the integrator core
 ``lg_integrator_core.h`` from ``templates/integrator_core.c.j2``, the explicit integrators of the
 Python module) and the binary of this platform (``binaries/linux64/<model>.so``).  The FMI headers are FMPy's (``fmpy/c-code/fmi2*.h``), used at
 compile time and not shipped: an importer has its own.  An archive is kept in the build folder's
@@ -25,10 +26,10 @@ import zipfile
 from pathlib import Path
 
 from lagrange_gen._version import __version__
-from lagrange_gen.common.errors import BuildError, ModelError
+from lagrange_gen.common.errors import BuildError
 from lagrange_gen.fmu.description import interface, model_description
 
-__all__ = ["export_fmu", "fmi_headers", "refuse_unmappable", "constraint_checks", "platform_folder", "FMU_EXTRA"]
+__all__ = ["export_fmu", "fmi_headers", "constraint_checks", "friction_contacts", "platform_folder", "FMU_EXTRA"]
 
 #: The extra that installs what the export compiles against: ``pip install 'lagrange_gen[fmu]'``.
 FMU_EXTRA = "fmu"
@@ -63,27 +64,6 @@ def platform_folder() -> str:
     return system + bits
 
 
-def refuse_unmappable(eom) -> None:
-    """Refuse a model whose FMU this export cannot write correctly (never a silently wrong FMU).
-
-    Implicit constraints export (the expression bodies solve the augmented system
-    ``[M -G^T; G 0] [q''; lambda] = [f; gamma]`` in plain C, Baumgarte terms in ``gamma`` as in
-    :func:`lagrange_gen.simulate`; :func:`constraint_checks` checks the initial state); switching
-    relations export as FMI event indicators.
-
-    Raises
-    ------
-    ModelError
-        DryFriction contacts, named.
-    """
-    if getattr(eom, "contacts", ()):
-        raise ModelError(f"model {eom.name!r}: the FMU export does not map DryFriction stick/slip contacts to FMI "
-                         "events yet; use the element's smoothed-friction option to export it")
-    # Switching relations (Max/Min/Piecewise/sign laws) export: their mode parameters stay 0, which
-    # evaluates each law as written (the project's event loop only freezes a mode between located
-    # switches); their event functions become FMI event indicators, so an importer locates the kinks.
-
-
 def constraint_checks(eom) -> list[dict]:
     """The C of the FMU's check of the implicit constraints at its initial state (empty without them).
 
@@ -107,6 +87,19 @@ def constraint_checks(eom) -> list[dict]:
             items.append((name, "phi'", rows.rate[k], scale))
     text = plain_c(eom, [e for it in items for e in it[2:]])
     return [dict(name=n, level=lvl, value=text[2 * i], scale=text[2 * i + 1]) for i, (n, lvl, _, _) in enumerate(items)]
+
+
+def friction_contacts(eom) -> list[dict]:
+    """The DryFriction contacts of ``eom`` as the FMU's C reads them (``templates/fmu_friction.c.j2``): per
+    contact its ``name``, the parameter positions of its stick flag (``ist``) and of its rate relation's mode
+    (``idir``, the slip direction), and the event functions of its rate ``v`` (``kv``) and of its stick
+    relation ``F_s - |lambda|`` (``ks``)."""
+    contacts = getattr(eom, "contacts", ()) or ()
+    if not contacts:
+        return []
+    pidx = {p: j for j, p in enumerate(eom.params)}
+    return [dict(name=c.name, ist=pidx[c.stick], idir=pidx[eom.events[c.rate_relation].mode], kv=c.rate_relation,
+                 ks=c.stick_relation) for c in contacts]
 
 
 def _package_digest() -> str:
@@ -165,6 +158,7 @@ def _write_archive(eom, dest: Path, key: str) -> None:
         nwa=max(spec.nw, 1), nya=spec.ny1, npa=max(spec.np, 1), nev=spec.nev,
         variables=[dict(kind=v.kind, index=v.index) for v in fi.variables],
         defaults=[repr(float(d)) for d in spec.names.defaults] or ["0.0"], checks=constraint_checks(eom),
+        contacts=friction_contacts(eom),
         mass_singular=("the augmented matrix [M -G^T; G 0] is singular (a singular configuration of the implicit "
                        "constraints, or a singular mass matrix)" if spec.cons else "the mass matrix is singular"),
         **common)
@@ -195,8 +189,9 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     Parameters
     ----------
     eom : EOM
-        The equations (:func:`lagrange_gen.derivation.derive`); DryFriction contacts are refused
-        (:func:`refuse_unmappable`); switching relations become FMI event indicators.
+        The equations (:func:`lagrange_gen.derivation.derive`): implicit constraints solved with the
+        equations (:func:`constraint_checks` at the start), DryFriction contacts as discrete states switched
+        at located events (:func:`friction_contacts`), switching relations as FMI event indicators.
     path : str or path-like
         The ``.fmu`` file to write (atomically; never a folder, nor a file in ``protected``, nor a
         link to one).
@@ -217,7 +212,7 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     Raises
     ------
     ModelError
-        A model the FMI mapping cannot express, or a name FMI importers cannot take.
+        A name FMI importers cannot take (two variables under one name, a name that is not an identifier).
     OutputPathError
         ``path`` is a folder, has another extension than ``.fmu``, or is a protected file.
     BuildError
@@ -234,7 +229,6 @@ def export_fmu(eom, path, *, build_dir=None, force: bool = False, protected: dic
     if protected is None:  # the model file the EOM was loaded from, and the modules it imported
         protected = model_files(eom)
     out = check_target(path, option=option, protected=protected, suffixes={".fmu": "fmu"}, what="the FMU")
-    refuse_unmappable(eom)
     # names first (cheap, before generation): the state names are the layout's
     from lagrange_gen.codegen import StateLayout
 

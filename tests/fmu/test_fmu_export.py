@@ -2,7 +2,6 @@
 interfaces equals lg.simulate; bad input gets a clear error and no file is overwritten."""
 from __future__ import annotations
 
-import re
 import subprocess
 import sys
 import zipfile
@@ -250,52 +249,6 @@ def test_switching_relations_export_as_event_indicators(tmp_path):
     # the stiff stop (4e4 N/m on 1 kg) magnifies the held-input error of FMPy's runs in f_stop: 3 % of its range
     _compare(lg.build(eom), fmu, tt, {"w": wv}, {"w": wv, "w_dot": wd}, ["x", "f_stop"], {"w": (wd, wdd)},
              tol=3e-2, rate_tol=1e-3)  # the DOPRI5 core steps over the kink without locating it
-
-
-def test_dry_friction_refused(tmp_path):
-    from lagrange_gen.components import DryFriction
-
-    m = lg.Model("fmu_df")
-    t = m.t
-    x = m.coordinates("x")
-    m.kinetic_energy = x.diff(t) ** 2 / 2
-    m.element("s", deflection=x, stiffness=10.0)
-    m.element("pad", deflection=x, force=DryFriction(static=2.0, kinetic=1.0))
-    with pytest.raises(ModelError, match="DryFriction"):
-        lg.export_fmu(lg.derive(m), tmp_path / "d.fmu")
-    assert list(tmp_path.iterdir()) == []
-
-
-REFUSED_MODELS = {
-    # name: (model file text, the feature the error must name)
-    "fmu_pad": ("""from lagrange_gen import Model
-from lagrange_gen.components import DryFriction
-model = Model("fmu_pad")
-t = model.t
-x = model.coordinates("x")
-model.kinetic_energy = x.diff(t)**2 / 2
-model.element("s", deflection=x, stiffness=10.0)
-model.element("pad", deflection=x, force=DryFriction(static=2.0, kinetic=1.0))
-""", r"DryFriction stick/slip"),
-}
-
-
-@pytest.mark.parametrize("name", sorted(REFUSED_MODELS))
-def test_refusals_are_one_line(name, tmp_path):
-    """Each feature the FMI mapping does not express is refused with one line naming it, from Python and
-    from the command line (exit 1, no traceback), and no archive is written."""
-    text, pattern = REFUSED_MODELS[name]
-    f = tmp_path / f"{name}.py"
-    f.write_text(text)
-    with pytest.raises(ModelError, match=pattern) as exc:
-        lg.export_fmu(lg.derive(lg.load_model(f)), tmp_path / "x.fmu")
-    assert "\n" not in str(exc.value) and f"model {name!r}" in str(exc.value)
-    r = subprocess.run([sys.executable, "-m", "lagrange_gen", "fmu", str(f), "--out", str(tmp_path / "y.fmu")],
-                       capture_output=True, text=True, cwd=tmp_path)
-    err = r.stderr.strip()
-    assert r.returncode == 1 and len(err.splitlines()) == 1 and "Traceback" not in err, err
-    assert re.search(pattern, err) and err.startswith("error: "), err
-    assert sorted(p.name for p in tmp_path.iterdir()) == [f.name]  # neither archive, no stray file
 
 
 def test_missing_fmpy_names_the_extra(quarter_car, tmp_path, monkeypatch):
