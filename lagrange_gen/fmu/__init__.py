@@ -3,7 +3,7 @@
 - :mod:`.description`: the FMU's variables (parameters, inputs and their companion rates
   ``u_dot``/``u_ddot``, states ``x = [q, q'_f]``, derivatives, outputs) and ``modelDescription.xml``;
 - :mod:`.export`: the archive (C sources, the binary of this platform), cached by content hash;
-- :mod:`.cli`: the ``fmu`` command.
+- the ``fmu`` command is :mod:`lagrange_gen.cli.fmu`.
 
 See ``docs/fmu.md``.
 """

@@ -93,13 +93,15 @@ def friction_contacts(eom) -> list[dict]:
     """The DryFriction contacts of ``eom`` as the FMU's C reads them (``templates/fmu_friction.c.j2``): per
     contact its ``name``, the parameter positions of its stick flag (``ist``) and of its rate relation's mode
     (``idir``, the slip direction), and the event functions of its rate ``v`` (``kv``) and of its stick
-    relation ``F_s - |lambda|`` (``ks``)."""
+    relation ``F_s - |lambda|`` (``ks``), and the position of its element's force in the outputs and element
+    forces of ``lg_rhs_post`` (``iy``)."""
     contacts = getattr(eom, "contacts", ()) or ()
     if not contacts:
         return []
     pidx = {p: j for j, p in enumerate(eom.params)}
+    elements = list(eom.elements)
     return [dict(name=c.name, ist=pidx[c.stick], idir=pidx[eom.events[c.rate_relation].mode], kv=c.rate_relation,
-                 ks=c.stick_relation) for c in contacts]
+                 ks=c.stick_relation, iy=len(eom.outputs) + elements.index(c.name)) for c in contacts]
 
 
 def _package_digest() -> str:
