@@ -3,14 +3,14 @@
 - :mod:`.description`: the FMU's variables (parameters, inputs and their companion rates
   ``u_dot``/``u_ddot``, states ``x = [q, q'_f]``, derivatives, outputs) and ``modelDescription.xml``;
 - :mod:`.export`: the archive (C sources, the binary of this platform), cached by content hash;
-- :mod:`.cli`: the ``fmu`` command.
+- the ``fmu`` command is :mod:`lagrange_gen.cli.fmu`.
 
 See ``docs/fmu.md``.
 """
 from __future__ import annotations
 
 from lagrange_gen.fmu.description import FmuInterface, interface, model_description, needed_rates
-from lagrange_gen.fmu.export import FMU_EXTRA, export_fmu, fmi_headers, refuse_unmappable
+from lagrange_gen.fmu.export import FMU_EXTRA, constraint_checks, export_fmu, fmi_headers, friction_contacts
 
 __all__ = ["export_fmu", "interface", "model_description", "needed_rates", "FmuInterface", "fmi_headers",
-           "refuse_unmappable", "FMU_EXTRA"]
+           "constraint_checks", "friction_contacts", "FMU_EXTRA"]
