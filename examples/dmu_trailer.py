@@ -179,18 +179,25 @@ for j, (ws, bogie) in enumerate(zip(wheelsets, (bogies[0], bogies[0], bogies[1],
         # rolling-radius change: the cone (larger radius on the side the wheelset moves to), or the
         # table's, at the displacement toward the right rail (-y_rel: this model's y points left)
         dr = CONTACT.delta_radius(side, -y_rel) if PROFILES else sy * lam * y_rel
-        pen = zr[s] - cp.displacement[2] + dr                       # penetration: rail top - contact point
+        if PROFILES:
+            # the rigid contact's approach (axle rise and roll from the table, one potential with the
+            # lateral normal force); the rolling-radius change is not the wheel's rise. Table axes:
+            # y toward the right rail, roll right side up (this model's phi lifts the left side)
+            pen = zr[s] + CONTACT.approach(side, -y_rel, ws.centre.displacement[2], -ws.angle("roll"))
+        else:
+            pen = zr[s] - cp.displacement[2] + dr                   # penetration: rail top - contact point
         model.element(f"tz{j}{s}", deflection=pen, stiffness=k_tz, damping=c_tz,
                       force=lambda dd, v: Q0)
         xi_x = cp.velocity[0] / V - dr / r0                         # longitudinal creepage
         xi_y = cp.velocity[1] / V - psi                             # lateral creepage
         if PROFILES:
             # Polach at the normal load Q / cos(delta); the normal force's lateral part (gravitational
-            # stiffness, flange force) from the contact angle; forces toward the right rail, so -Y here
+            # stiffness, flange force) comes with the tz element's approach; forces toward the right
+            # rail, so -Fy, -Y here
             Q = Q0 + k_tz * pen + c_tz * pen.diff(t)
             fw = CONTACT.wheel_forces(side, -y_rel, Q, xi_x, -xi_y, f11=f11, f22=f22, mu=mu)
             model.load(f"cx{j}{s}", along=cp.displacement[0], force=fw["Fx"])
-            model.load(f"cy{j}{s}", along=cp.displacement[1], force=-fw["Y"])
+            model.load(f"cy{j}{s}", along=cp.displacement[1], force=-fw["Fy"])
             model.output(f"fy{j}{s}", -fw["Y"])
             if j == 1:
                 model.output(f"YQ{j}{s}", fw["YQ"])

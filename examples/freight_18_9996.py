@@ -252,11 +252,17 @@ for imj in IMJ:
     lat = u_y - y_p[imj]                                   # contact point relative to the rail
     Delta_p = lat - eta_y[imj]                             # eq. (6)
     side = "right" if j == 2 else "left"
-    if PROFILES:                                           # the table's rolling radius of this wheel
-        r_imj = CONTACT.delta_radius(side, Delta_p)
+    if PROFILES:
+        # the table at the wheelset centre's displacement relative to this rail (the table's roll
+        # already moves the contact point); the rail's deflection from the rigid contact's approach
+        # (axle rise and roll: one potential with the lateral normal force; table roll is right side
+        # up, th_W lowers the right side); the rolling radius only in the creepage
+        Delta_c = y_W[im] - y_p[imj] - eta_y[imj]
+        r_imj = CONTACT.delta_radius(side, Delta_c)
+        z_p = CONTACT.approach(side, Delta_c, -z_W[im], -th_W[im]) - eta_z[imj]
     else:
         r_imj = sgn(j) * gamma * Delta_p                   # rolling-radius change f(Delta_p)
-    z_p = u_z + r_imj - eta_z[imj]                         # rail deflection under the wheel
+        z_p = u_z + r_imj - eta_z[imj]                     # rail deflection under the wheel
     model.element(f"tz_{n}", z_p, stiffness=D_1z, damping=chi * D_1z)     # eqs. (5), (9)
     model.element(f"ty_{n}", y_p[imj], stiffness=D_1y, damping=chi * D_1y)
     eps_x = u_x.diff(t) / V - r_imj / r                    # eq. (10)
@@ -264,11 +270,12 @@ for imj in IMJ:
     if PROFILES:
         # Kalker's linear creep with the paper's F_0 (Polach's law would make the massless rails'
         # half-DOF equations nonlinear in their rates); the normal force's lateral part
-        # -(-1)^j Q tan(delta) is the gravitational stiffness and, at 70 degrees, the flange force
+        # -(-1)^j Q tan(delta) (the gravitational stiffness and, at 70 degrees, the flange force)
+        # comes with the tz element's approach, so only the creep force Fy is loaded here
         Q = Q_0 + D_1z * z_p + chi * D_1z * z_p.diff(t)    # the vertical load: static + the tz force
-        fw = CONTACT.wheel_forces(side, Delta_p, Q, eps_x, eps_y, f11=F_0, f22=F_0, mu=mu_wr, law="kalker")
+        fw = CONTACT.wheel_forces(side, Delta_c, Q, eps_x, eps_y, f11=F_0, f22=F_0, mu=mu_wr, law="kalker")
         model.load(f"X_{n}", along=u_x, force=fw["Fx"])
-        model.load(f"Y_{n}", along=lat, force=fw["Y"])
+        model.load(f"Y_{n}", along=lat, force=fw["Fy"])
         if im == (1, 1):
             model.output(f"YQ_{n}", fw["YQ"])               # derailment quotient of the leading wheels
             model.output(f"Yn_{n}", fw["Yn"])

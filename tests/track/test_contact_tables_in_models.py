@@ -90,3 +90,82 @@ def test_compiled_model_with_a_table_matches_numpy(pc):
     assert np.max(np.abs(res.q[0] - ref.y[0])) < 2e-7
     with pytest.raises(lg.SimulationError):
         lg.simulate(system, t, y0=[0.02, 0.0])                   # beyond the table: NaN, not extrapolated
+
+
+def test_approach_is_the_rigid_contact(pc):
+    """The normal contact's approach vanishes on the rigid contact and its gradient is the normal
+    force: lateral ``-s tan(delta)`` (the table's own identity ``tan d_s = s h_c' + A_s phi_c'``),
+    roll ``-s A_s``, vertical -1; the rolling radius' slope is not it (issue 29's DMU divergence)."""
+    y, h, ph = sp.symbols("y h phi")
+    for side, s in (("right", 1), ("left", -1)):
+        a = pc.approach(side, y, h, ph)
+        grad = [sp.lambdify((y, h, ph), sp.diff(a, v)) for v in (y, h, ph)]
+        fa = sp.lambdify((y, h, ph), a)
+        arm = sp.lambdify(y, pc.arm(side, y))
+        for y0 in (-0.009, -0.003, -1e-3, 0.0, 1e-4, 1e-3, 3e-3, 5.5e-3, 8e-3, 0.012):
+            h0, p0 = float(pc.evaluate("z", 0.0) - pc.evaluate("z", y0)), float(pc.evaluate("roll", y0))
+            tan = float(pc.evaluate(f"tan_{side}", y0))
+            assert fa(y0, h0, p0) == pytest.approx(0.0, abs=1e-15)
+            assert grad[0](y0, h0, p0) == pytest.approx(s * tan, rel=2e-3, abs=2e-4)
+            assert grad[1](y0, h0, p0) == -1.0
+            assert grad[2](y0, h0, p0) == pytest.approx(-s * arm(y0), rel=1e-12)
+        # the lever: the contact 0.75 m out on the tread; near the centre on the flange (70 deg)
+        assert arm(0.0) == pytest.approx(0.743, abs=2e-3)
+        assert abs(arm(s * 0.008)) < 0.1
+        dr = float(pc.function(f"r_{side}", 1)._imp_(0.0))
+        assert abs(dr) > 3 * float(pc.evaluate(f"tan_{side}", 0.0))   # why delta_r cannot stand for the rise
+
+
+def _wheelset_on_tables(pc, Q0: float, k: float):
+    """A wheelset (lateral, bounce, roll; no creep, no suspension) on two track-bed springs of
+    stiffness ``k`` preloaded with ``Q0``, its weight ``2 Q0``: the contact's own stiffness."""
+    import lagrange_gen as lg
+
+    model = lg.Model("wr_wheelset_normal_contact")
+    t = model.t
+    y, z, phi = model.coordinates("y z phi")                   # table axes: y right, z up, roll right up
+    model.kinetic_energy = (1500.0 * (y.diff(t) ** 2 + z.diff(t) ** 2) + 700.0 * phi.diff(t) ** 2) / 2
+    model.potential_energy = 2 * Q0 * z
+    for side in ("right", "left"):
+        model.element(f"tz_{side}", deflection=pc.approach(side, y, z, phi), stiffness=k,
+                      force=lambda dd, v: Q0)
+    return lg.derive(model)
+
+
+@pytest.mark.filterwarnings("ignore:q = q' = 0 is not an equilibrium")
+def test_wheelset_normal_contact_stiffness_is_symmetric_and_the_rigid_gravitational_one(pc):
+    from lagrange_gen.runtime.linear import linear_matrices
+
+    Q0 = 5.0e4
+    eom = _wheelset_on_tables(pc, Q0, 1.0e9)
+    _, _, K = linear_matrices(eom)
+    assert np.allclose(K, K.T, rtol=0, atol=1e-9 * np.abs(K).max())
+    # condensed to the lateral motion, the potential W h_c(y) of lifting the weight W = 2 Q0
+    Kc = K[0, 0] - K[0, 1:] @ np.linalg.solve(K[1:, 1:], K[1:, 0])
+    h2 = -float(pc.function("z", 2)._imp_(0.0))
+    assert h2 > 0 and Kc == pytest.approx(2 * Q0 * h2, rel=0.02)
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:q = q' = 0 is not an equilibrium")
+def test_dmu_on_tables_is_stable_at_36_kmh_and_its_normal_contact_conservative():
+    """Issue 29: the DMU car on the S1002/UIC60 tables had a +25 1/s lateral divergence at 36 km/h
+    (+152 1/s without creep): the rolling-radius change used as the wheel's rise gave each
+    wheelset -3.6e7 N/m of lateral stiffness and a non-symmetric lateral-roll coupling."""
+    from pathlib import Path
+
+    import lagrange_gen as lg
+    from lagrange_gen.runtime.evaluators import NumpyEvaluator
+    from lagrange_gen.runtime.linear import first_order_matrix, linear_matrices
+
+    eom = lg.derive(lg.load_model(str(Path(__file__).parents[2] / "examples" / "dmu_trailer_profiles.py")))
+    half = NumpyEvaluator(eom).half_index
+    names = [str(q).replace("(t)", "") for q in eom.q]
+    M, C, K = linear_matrices(eom, {"V": 10.0})
+    lam = np.linalg.eigvals(first_order_matrix(M, C, K, half))
+    assert lam.real.max() < 1e-3                               # rigid modes at 0, nothing growing
+    _, _, K0 = linear_matrices(eom, {"V": 10.0, "f11": 0.0, "f22": 0.0})   # creep off: conservative
+    assert np.allclose(K0, K0.T, rtol=0, atol=1e-6 * np.abs(K0).max())
+    for j in range(1, 5):
+        i = names.index(f"y_w{j}")
+        assert K0[i, i] > 0                                    # each wheelset laterally restored

@@ -27,6 +27,24 @@ lateral creep force acts in the contact plane, its lateral component is ``cos(de
 (the vertical ``sin(delta)`` part is left to the vertical contact).  The derailment quotient of
 the wheel is ``Y/Q = -s (Y_n + F_y) / Q`` (positive for a flanging wheel; Nadal's limit
 ``(tan delta - mu) / (1 + mu tan delta)`` is 1.21 for 70 degrees and mu = 0.3).
+
+The normal contact in a model (:meth:`ProfileContact.approach`): the wheel's approach toward its
+rail, linearised in the wheelset's rise ``h`` (up) and roll ``phi`` (right side up) about the
+rigid contact ``h_c(y) = -(z(y) - z(0))``, ``phi_c(y)`` of the table,
+
+.. math::
+    a_s = -(h - h_c(y)) - s\,A_s(y)\,(\phi - \phi_c(y)), \qquad
+    A_s = \Delta Y_s - \Delta Z_s \tan\delta_s,
+
+``Delta Y, Delta Z`` the contact point's offsets from the wheelset centre (lateral, down) and
+``A_s`` the lever of the normal force (per unit vertical load) about the centre.  A wheel load
+``Q = Q_0 + k a_s`` of the track bed (a potential ``Q_0 a + k a^2 / 2``) then gives the vertical
+load, the roll moment ``Q A_s`` and, through ``-Q da/dy``, the lateral normal force
+``-s Q tan(delta)`` (the rigid contact's identity ``tan delta_s = s h_c' + A_s phi_c'``): all
+three from one potential, so the contact's stiffness matrix is symmetric.  The rolling-radius
+change is not the rise of the wheel: using it as the vertical contact gives a lateral stiffness
+``Q_0 (r_R + r_L)''`` (-3e7 N/m per wheelset for S1002/UIC60 at y = 0) that the rigid contact
+does not have; it belongs in the longitudinal creepage only.
 """
 from __future__ import annotations
 
@@ -90,8 +108,8 @@ class ProfileContact:
             eps = 1e-12 * (hi - lo)
             for _ in range(10):
                 inner = np.clip(xs, lo + eps, hi - eps)          # values inside this segment at its ends
-                v = np.asarray(self.table(quantity, inner), dtype=float)
-                d = np.asarray(self.table(quantity, inner, derivative=1), dtype=float)
+                v = np.asarray(self._values(quantity, inner), dtype=float)
+                d = np.asarray(self._values(quantity, inner, 1), dtype=float)
                 h = np.diff(xs)
                 c0, c1 = v[:-1], d[:-1]
                 c2 = (3 * (v[1:] - v[:-1]) / h - 2 * d[:-1] - d[1:]) / h
@@ -100,7 +118,7 @@ class ProfileContact:
                 for f in (0.25, 0.5, 0.75):
                     sx = f * h
                     approx = c0 + sx * (c1 + sx * (c2 + sx * c3))
-                    bad |= np.abs(approx - self.table(quantity, xs[:-1] + sx)) > tol
+                    bad |= np.abs(approx - self._values(quantity, xs[:-1] + sx)) > tol
                 if not bad.any():
                     break
                 xs = np.union1d(xs, 0.5 * (xs[:-1] + xs[1:])[bad])
@@ -108,6 +126,31 @@ class ProfileContact:
                        for k in range(h.size))
         self._pieces[quantity] = out
         return out
+
+    def _values(self, quantity: str, y, derivative: int = 0) -> np.ndarray:
+        """The table's ``quantity`` (or its first derivative) at ``y``; also the derived ``arm_<side>``.
+
+        ``arm_<side>`` is the normal force's lever ``A_s`` (:meth:`arm`), from the table's contact
+        position, rolling radius, contact angle and roll, its derivative by the chain rule.
+        """
+        if not quantity.startswith("arm_"):
+            return self.table(quantity, y, derivative=derivative)
+        side = quantity[4:]
+        s = self._side(side)
+        T = self.table
+        d = float(T.geometry.d)
+        A, R, t, ph = (np.asarray(T(q, y), dtype=float) for q in (f"wheel_y_{side}", f"r_{side}", f"tan_{side}", "roll"))
+        A, ph = d + A, s * ph
+        c, sn = np.cos(ph), np.sin(ph)
+        dZ = R * c - A * sn
+        if derivative == 0:
+            return A * c + R * sn - dZ * t
+        A1, R1, t1, ph1 = (np.asarray(T(q, y, derivative=1), dtype=float)
+                           for q in (f"wheel_y_{side}", f"r_{side}", f"tan_{side}", "roll"))
+        ph1 = s * ph1
+        dY1 = A1 * c - A * sn * ph1 + R1 * sn + R * c * ph1
+        dZ1 = R1 * c - R * sn * ph1 - A1 * sn - A * c * ph1
+        return dY1 - dZ1 * t - dZ * t1
 
     def evaluate(self, quantity: str, y) -> np.ndarray:
         """The piecewise cubic (as the model sees it) at ``y`` (numbers), NaN beyond the table."""
@@ -196,6 +239,38 @@ class ProfileContact:
         self._side(side)
         return self.expr(f"tan_{side}", y)
 
+    def rise(self, y: Any) -> sp.Expr:
+        """The wheelset centre's rise above its height at ``y = 0`` on the rigid contact (m, up)."""
+        return -(self.expr("z", y) - sp.Float(float(self.table("z", 0.0))))
+
+    def arm(self, side: str, y: Any) -> sp.Expr:
+        r"""Lever ``A_s = Delta Y - Delta Z tan(delta)`` of the normal force about the wheelset centre (m).
+
+        Per unit vertical load: the roll moment (right side up) of the rail's normal force on the
+        right wheel is ``Q A_R`` (on the left wheel, ``-Q A_L``).  ``Delta Y = (d + u) cos(phi) +
+        r sin(phi)`` and ``Delta Z = r cos(phi) - (d + u) sin(phi)`` (``d`` the taping line's
+        offset, ``u`` the contact on the wheel profile, ``r`` the rolling radius, ``phi = s roll``)
+        in the side's own axes; ``A_s`` is the gap's derivative in the roll at fixed rise.  Tabulated
+        as a quantity of its own (``arm_right``, ``arm_left``: cubic pieces as the others), so that
+        the model's derivatives stay single table lookups.
+        """
+        self._side(side)
+        return self.expr(f"arm_{side}", y)
+
+    def approach(self, side: str, y: Any, rise: Any, roll: Any) -> sp.Expr:
+        r"""The wheel's approach toward its rail (m, > 0 closing), for the track-bed element's deflection.
+
+        ``a_s = -(rise - h_c(y)) - s A_s(y) (roll - phi_c(y))`` (module docstring): ``y`` the
+        wheelset centre's displacement toward the right rail relative to the rails, ``rise`` its
+        centre's vertical displacement (up) and ``roll`` its roll (right side up), both from the
+        rest position at ``y = 0``.  Zero on the rigid contact; its gradient is the normal force's
+        direction (vertical 1, lateral ``-s tan(delta)``, roll ``-s A_s``).  Apply the lateral
+        creep force ``Fy`` of :meth:`wheel_forces` beside it, not ``Y`` (which holds ``Yn``, the
+        lateral normal force that this element already gives).
+        """
+        s = self._side(side)
+        return -(sp.sympify(rise) - self.rise(y)) - s * self.arm(side, y) * (sp.sympify(roll) - self.expr("roll", y))
+
     def wheel_forces(self, side: str, y: Any, Q: Any, xi_x: Any, xi_y: Any, *, f11: Any, f22: Any,
                      mu: Any = 0.3, law: str = "polach") -> dict[str, sp.Expr]:
         """The forces on one wheel (module docstring): ``{"Fx", "Fy", "Yn", "N", "Y", "YQ", "tan"}``.
@@ -203,7 +278,9 @@ class ProfileContact:
         ``Fx`` acts along the longitudinal creep direction, ``Fy`` (creep) and ``Yn`` (normal
         force) laterally, toward +y; ``Y = Fy + Yn`` is the lateral force of the rail on the wheel
         and ``YQ = -s Y / Q`` its derailment quotient, positive when the rail pushes the wheel
-        toward the track centre (a flanging wheel).
+        toward the track centre (a flanging wheel).  In a model whose vertical contact is
+        :meth:`approach`, ``Yn`` comes with that element: load the wheel with ``Fx`` and ``Fy``
+        and keep ``Yn``, ``Y``, ``YQ`` for outputs.
         """
         s = self._side(side)
         if law not in ("polach", "kalker"):
