@@ -17,8 +17,10 @@ Two parts.
    eigenvalues with and without creep, the growing mode's main coordinates, the sign of its
    potential energy ``v^T K v`` (negative: a static divergence, not flutter) and the largest
    asymmetry of ``K`` with the creep off.
+3. ``--freight``: the freight car's linear critical speed on the tables and on its conicity law
+   (``examples/freight_run.critical_speed``), the check that the fix holds there too.
 
-Run: ``python benchmarks/diag_wheel_rail_dmu.py [--speed KMH] [--model FILE] [--no-wheelset] [--out FILE]``.
+Run: ``python benchmarks/diag_wheel_rail_dmu.py [--speed KMH] [--model FILE] [--no-wheelset] [--freight] [--out FILE]``.
 """
 from __future__ import annotations
 
@@ -138,6 +140,7 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, default=36.0, help="km/h")
     ap.add_argument("--model", default=None, help="a whole car's model file (part 2)")
     ap.add_argument("--no-wheelset", action="store_true", help="skip part 1")
+    ap.add_argument("--freight", action="store_true", help="part 3: the freight car's linear critical speeds")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     V = args.speed / 3.6
@@ -158,6 +161,17 @@ def main(argv=None) -> int:
                            for k in ("conicity", "tables_rolling_radius", "tables_rigid_contact")}
     if args.model:
         res["whole_car"] = whole_car(args.model, V)
+    if args.freight:
+        import sys
+
+        examples = Path(__file__).resolve().parents[1] / "examples"
+        sys.path.insert(0, str(examples))
+        import freight_run as fr
+
+        res["freight_linear_critical"] = {}
+        for name in ("freight_18_9996.py", "freight_18_9996_profiles.py"):
+            vc, fc = fr.critical_speed(lg.derive(lg.load_model(str(examples / name))))
+            res["freight_linear_critical"][name] = {"kmh": round(vc, 2), "hz": round(fc, 3)}
     text = json.dumps(res, indent=1)
     print(text)
     if args.out:

@@ -3,13 +3,12 @@
 Runs ``dmu_trailer.py`` with ``WHEEL_RAIL = "profiles"``: each wheel's rolling radius and contact
 angle from the rigid contact tables of the S1002 wheel on the UIC60 1:40 rail (gauge 1435 mm,
 flange back 1360 mm, r0 = 430 mm), Polach's creep at the normal load ``Q / cos(delta)``, the
-lateral part of the normal force (the gravitational stiffness and the flange force) from the
-contact angle instead of the flange clearance spring.  Outputs ``YQ1l``, ``YQ1r`` (the leading
-wheelset's derailment quotients).  docs/wheel_rail.md.
-
-NOT VALIDATED: its linearisation is unstable already at 36 km/h (a +25 1/s lateral mode of the
-trailing wheelsets and bogies) for a reason not yet found (docs/wheel_rail.md, section 6); do not
-use its results.
+normal contact (vertical load, roll moment and the lateral part of the normal force: the
+gravitational stiffness and the flange force) from one potential, the rigid contact's approach
+``ProfileContact.approach`` (axle rise and roll of the table), instead of the flange clearance
+spring.  Outputs ``YQ1l``, ``YQ1r`` (the leading wheelset's derailment quotients).
+docs/wheel_rail.md, section 6 (and there, why the rolling-radius change used as the wheel's rise
+made an earlier version of this model diverge laterally from 36 km/h).
 """
 import runpy
 from pathlib import Path
