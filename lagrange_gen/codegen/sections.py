@@ -267,6 +267,14 @@ def _setup_section(names: dict, rd: Reduced) -> SetupSpec:
     return SetupSpec(decl=_decl([names_setup[s] for s, _ in rd.srep]), lines=tuple(lines))
 
 
+def _rows_constant(eom) -> bool:
+    """True if every DryFriction contact's rate row ``G`` depends on parameters alone, none of them a mode
+    parameter or stick flag (then ``G`` is a constant of the parameter set and of the modes)."""
+    moving = {r.mode for r in getattr(eom, "events", ())} | {c.stick for c in eom.contacts}
+    fixed = set(eom.params) - moving
+    return all(sp.sympify(g).free_symbols <= fixed for c in eom.contacts for g in c.G)
+
+
 def _rhs_sections(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, half: MatrixSpec,
                   cons: ConstraintSpec | None = None) -> tuple:
     """``_rhs`` and ``_rhs_post``; also the temporaries of the right-hand side."""
@@ -360,7 +368,8 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     clines = tuple(f"lg_G[{k}] = {cp(e)}" for k, e in enumerate(red["gc"]) if e != 0)
     clines += tuple(f"lg_gam[{k}] = {cp(e)}" for k, e in enumerate(red["gam"]))
     contacts = ContactSpec(n=nc, stick=tuple(pidx[c.stick] for c in getattr(eom, "contacts", ())), lines=clines,
-                           vec=mass.vec, size=cons.size if cons else max(1, lay.nf))
+                           vec=mass.vec, size=cons.size if cons else max(1, lay.nf),
+                           cache=bool(nc) and mass.constant and _rows_constant(eom))
     ev_need = cp.needed(red["ev"])
     ev_tmp = cp.assigns(ev_need)
     ev_g = tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"]))

@@ -160,13 +160,17 @@ class ContactSpec:
 
     ``stick`` holds the parameter index of each contact's stick flag; ``lines`` fill ``lg_G``
     (row-major, ``n x nf``) and ``lg_gam``; ``vec`` the vector ``z`` solved by ``K`` and ``size``
-    its length (``nf``, or ``nf + m``)."""
+    its length (``nf``, or ``nf + m``).  ``cache``: ``K`` and ``G`` are constants of the parameter set
+    (a constant or constant-diagonal mass matrix, rows of parameters other than the modes), so ``Y`` and
+    the factored ``G_S Y_q`` are constants of the stuck set ``S``: ``lg_rhs`` keeps those of the last set
+    in the context and refactors only when the set changes."""
 
     n: int = 0
     stick: tuple = ()
     lines: tuple = ()
     vec: str = ""
     size: int = 1
+    cache: bool = False
 
 
 @dataclass(frozen=True)

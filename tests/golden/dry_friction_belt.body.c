@@ -46,6 +46,13 @@ typedef struct lg_ctx {
     int apiv[1];
     double ainv[1];
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
+    /* the stuck set last met by lg_rhs (lg_cm contacts lg_ck; -1: none, reset by lg_setup) and its constant
+       factors: Y = K^-1 [G_S^T; 0] (row-major by contact) and the LU factors of G_S Y_q */
+    int lg_cm;
+    int lg_ck[1];
+    int lg_cpiv[1];
+    double lg_cY[1];
+    double lg_cA[1];
 } Ctx;
 
 #ifndef LG_LU_H
@@ -290,6 +297,7 @@ int lg_setup(Ctx* c) {
     c->k[3] = -c->p[1];
     c->k[4] = s0;
     for (i = 0; i < 5; ++i) if (!isfinite(c->k[i])) return 7;
+    c->lg_cm = -1;  /* no stuck set factored yet (lg_rhs) */
     c->minv[0] = 1.0/(c->p[0]);
     for (i = 0; i < 1; ++i) if (!isfinite(c->minv[i])) return 1;
     return 0;
@@ -331,14 +339,20 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
             memset(lg_G, 0, sizeof(lg_G));
             lg_G[0] = 1.0;
             lg_gam[0] = 0.0;
+            /* G and K are constants of the parameter set: Y and the factored G_S Y_q are constants of the
+               stuck set, kept in c from the last right-hand side of the same set */
+            b2 = lg_m == c->lg_cm;
+            for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
+            if (b2) {
+                memcpy(lg_Y, c->lg_cY, sizeof(double) * lg_m * 1);
+                memcpy(lg_A, c->lg_cA, sizeof(double) * lg_m * lg_m);
+                memcpy(lg_piv, c->lg_cpiv, sizeof(int) * lg_m);
+            } else {
             for (a = 0; a < lg_m; ++a) {
                 memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
     for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
             }
             for (a = 0; a < lg_m; ++a) {
-                lg_s = -lg_gam[lg_k[a]];
-                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
-                lg_r[a] = lg_s;
                 for (b2 = 0; b2 < lg_m; ++b2) {
                     lg_s = 0.0;
                     for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_Y[b2 * 1 + i];
@@ -358,6 +372,17 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
                 memcpy(lg_A, lg_A2, sizeof(double) * lg_m * lg_m);
                 for (a = 0; a < lg_m; ++a) lg_A[a * lg_m + a] += 1e-11 * lg_s;
                 if (lg_lu(lg_A, lg_piv, lg_m)) return 10;
+            }
+                c->lg_cm = lg_m;
+                memcpy(c->lg_ck, lg_k, sizeof(int) * lg_m);
+                memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
+                memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
+                memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
+            }
+            for (a = 0; a < lg_m; ++a) {
+                lg_s = -lg_gam[lg_k[a]];
+                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
+                lg_r[a] = lg_s;
             }
             lg_lu_solve(lg_A, lg_piv, lg_m, lg_r);
             for (a = 0; a < lg_m; ++a) {
@@ -406,14 +431,20 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
             memset(lg_G, 0, sizeof(lg_G));
             lg_G[0] = 1.0;
             lg_gam[0] = 0.0;
+            /* G and K are constants of the parameter set: Y and the factored G_S Y_q are constants of the
+               stuck set, kept in c from the last right-hand side of the same set */
+            b2 = lg_m == c->lg_cm;
+            for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
+            if (b2) {
+                memcpy(lg_Y, c->lg_cY, sizeof(double) * lg_m * 1);
+                memcpy(lg_A, c->lg_cA, sizeof(double) * lg_m * lg_m);
+                memcpy(lg_piv, c->lg_cpiv, sizeof(int) * lg_m);
+            } else {
             for (a = 0; a < lg_m; ++a) {
                 memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
     for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
             }
             for (a = 0; a < lg_m; ++a) {
-                lg_s = -lg_gam[lg_k[a]];
-                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
-                lg_r[a] = lg_s;
                 for (b2 = 0; b2 < lg_m; ++b2) {
                     lg_s = 0.0;
                     for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_Y[b2 * 1 + i];
@@ -433,6 +464,17 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
                 memcpy(lg_A, lg_A2, sizeof(double) * lg_m * lg_m);
                 for (a = 0; a < lg_m; ++a) lg_A[a * lg_m + a] += 1e-11 * lg_s;
                 if (lg_lu(lg_A, lg_piv, lg_m)) return 10;
+            }
+                c->lg_cm = lg_m;
+                memcpy(c->lg_ck, lg_k, sizeof(int) * lg_m);
+                memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
+                memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
+                memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
+            }
+            for (a = 0; a < lg_m; ++a) {
+                lg_s = -lg_gam[lg_k[a]];
+                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
+                lg_r[a] = lg_s;
             }
             lg_lu_solve(lg_A, lg_piv, lg_m, lg_r);
             for (a = 0; a < lg_m; ++a) {
@@ -520,7 +562,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_9b5a839255ea, which is that of the Cython module. */
+   lg_belt_0ed7572f39fa, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -561,14 +603,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"9b5a839255ea6e9dc09826fd977a928c34269b0041321b3776fac1fe13b28"
-    "fbc\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"0ed7572f39fa4aa528f8b76e321a06c1c84ba32e6847e9f791e746afd78b3"
+    "d3a\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_9b5a839255ea(void) {
+PyMODINIT_FUNC PyInit_lg_belt_0ed7572f39fa(void) {
     return PyInit_lg_wrapper();
 }
