@@ -429,6 +429,31 @@ class _Friction:
         return [c for c in range(len(self.cs)) if self.stuck[c] or abs(g[self.kv[c]]) <= vtol]
 
 
+#: Room for the switches one call of the compiled integrator resolves itself before it returns here
+#: (where the storm and event-count checks run on them).
+SWITCH_ROOM = 256
+
+
+def _switch_tables(system: System, rels, mi: np.ndarray, frozen: np.ndarray, fr, vtol: float, tol: float,
+                   fixed: bool) -> tuple:
+    """The tables of ``lg_sw_try`` (templates/integrator_core.c.j2), the switches resolved in compiled code:
+    ``sw`` (float64 of integers: the contacts, the first-step-fixed flag, 0; per relation its mode parameter,
+    frozen, role (0 a law's, 1 a contact's rate, 2 its stick limit), contact; per contact its stick flag and
+    direction parameters, its rate and stick relations) and ``swd`` (vtol, the stuck-force tolerances, the
+    smallest restart step; then out: the switches recorded, the start and the steps of the last stretch;
+    then room for :data:`SWITCH_ROOM` records of 4)."""
+    roles = {"": 0, "rate": 1, "stick": 2}
+    nc = len(fr.cs) if fr is not None else 0
+    rows = [float(nc), float(fixed), 0.0]
+    for k, r in enumerate(rels):
+        rows += [float(mi[k]), float(frozen[k]), float(roles.get(r.role, 0)), float(r.contact)]
+    for c in range(nc):
+        rows += [float(fr.ist[c]), float(fr.idir[c]), float(fr.kv[c]), float(fr.ks[c])]
+    swd = np.zeros(8 + 4 * SWITCH_ROOM)
+    swd[:4] = (vtol, STICK_RTOL, STICK_ATOL, 1e3 * tol)
+    return np.array(rows), swd
+
+
 def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p: np.ndarray, tb, cf,
                  rtol: float, atol: float, steps: dict, max_steps: int, lim: np.ndarray, X: np.ndarray,
                  held: int, jac_every: int, jac_tol: float, t0: float, stuck: tuple = ()) -> tuple:
@@ -475,6 +500,26 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
     row = 0          # the next global row to fill (row 0 is x0)
     t_start, x_start = float(ts[0]), np.array(x0, dtype=float)
     h_hint = steps["first_step"]
+    sw, swd = _switch_tables(system, rels, mi, frozen, fr, vtol, tol, bool(steps["first_step"]))
+
+    def record(k: int, kind: str, t_e: float) -> None:
+        """Append the switch of relation ``k`` at ``t_e`` to ``events``; an event storm or too many events stop."""
+        rel = rels[k]
+        events.append(Event(t_e + t0, rel.name, kind, int(k)))
+        q = recent.setdefault(rel.name, deque())
+        q.append(t_e)
+        while q and q[0] < t_e - window:
+            q.popleft()
+        if len(q) >= STORM_COUNT:
+            raise SimulationError(
+                f"event storm in {system.name!r}: {rel.name!r} (relation {k}: g = {rel.g}) switched {len(q)} times "
+                f"within {t_e - q[0]:.3g} s up to t = {t_e + t0:.9g} s (chattering or Zeno "
+                f"behaviour: its law switches back as soon as it has switched); smooth the law, or model the "
+                f"stuck state (components.DryFriction)")
+        if len(events) > MAX_EVENTS:
+            raise SimulationError(f"simulation of {system.name!r} stopped at t = {t_e + t0:.9g} s: more than "
+                                  f"{MAX_EVENTS} events")
+
     while True:
         first = row == 0
         jn = 0 if first else int(np.searchsorted(ts, t_start, side="right"))
@@ -489,14 +534,36 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             Xs[0] = x_start
         status, t_fail, i_fail, v_fail, ns, nf, nj, nr, t_ev, j_ev = mod.integrate(
             method, tout, x_start, p, tb, cf, rtol, atol, h_hint, steps["max_step"], steps["dt"],
-            max(1, max_steps - int(tot[0])), lim, Xs, held, jac_every, jac_tol, sg, xe, ge, tol)
+            max(1, max_steps - int(tot[0])), lim, Xs, held, jac_every, jac_tol, sg, xe, ge, tol, sw, swd)
         if not first:
             X[jn - 1] = keep
         tot += (ns, nf, nj, nr)
+        off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
+        # the simple switches the compiled integrator resolved and restarted from (in order): their modes
+        # replayed here (sg is already at the last one's), each one's output rows a segment
+        for t_r, k_r, v_r, row_r in swd[8:8 + 4 * int(swd[4])].reshape(-1, 4):
+            k = int(k_r)
+            rel = rels[k]
+            last = jn - off + int(row_r)
+            if last > row:
+                segments.append((row, last, p.copy()))
+                row = last
+            if rel.role:
+                c = rel.contact
+                fr.stuck[c] = v_r == 0
+                if v_r != 0:
+                    fr.dirn[c] = v_r
+                fr.apply(p, sg)
+                kind = "stick" if v_r == 0 else "slip"
+            else:
+                sg[k] = v_r
+                if frozen[k]:
+                    p[mi[k]] = v_r
+                kind = rel.kind(v_r)
+            record(k, kind, float(t_r))
         if status not in (0, 9):
             done = max(0, row)
             return (status, t_fail, i_fail, v_fail, *tot, events, segments + [(0, 0, p.copy())], done)
-        off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
         last = nt if status == 0 else jn + j_ev - off
         if last > row:
             segments.append((row, last, p.copy()))
@@ -507,7 +574,9 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             # the next stretch starts with the mean step of this one (the integrator still caps it at the
             # watched event functions' reach): no starting-step search and ramp-up after every switch;
             # after a stretch of a few location tolerances (switches in a row), the integrator's own choice
-            hm = (float(t_ev) - t_start) / ns if ns else 0.0
+            # (the last stretch: from the last switch resolved in compiled code, if any)
+            ns_last = int(swd[6])
+            hm = (float(t_ev) - float(swd[5])) / ns_last if ns_last else 0.0
             h_hint = hm if hm > 1e3 * tol else 0.0
         flipped = np.flatnonzero(sg * ge < 0)
         if flipped.size == 0:  # located on a relation that is back on its side: treat as a switch of the nearest
@@ -545,21 +614,7 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             if not switched and hit:  # a contact located at its switch but kept in its mode: count it as chattering
                 switched = [(int(fr.kv[c]), "slip") for c in hit]
         for k, kind in switched:
-            rel = rels[k]
-            events.append(Event(float(t_ev) + t0, rel.name, kind, int(k)))
-            q = recent.setdefault(rel.name, deque())
-            q.append(float(t_ev))
-            while q and q[0] < t_ev - window:
-                q.popleft()
-            if len(q) >= STORM_COUNT:
-                raise SimulationError(
-                    f"event storm in {system.name!r}: {rel.name!r} (relation {k}: g = {rel.g}) switched {len(q)} times "
-                    f"within {float(t_ev) - q[0]:.3g} s up to t = {float(t_ev) + t0:.9g} s (chattering or Zeno "
-                    f"behaviour: its law switches back as soon as it has switched); smooth the law, or model the "
-                    f"stuck state (components.DryFriction)")
-        if len(events) > MAX_EVENTS:
-            raise SimulationError(f"simulation of {system.name!r} stopped at t = {float(t_ev) + t0:.9g} s: more than "
-                                  f"{MAX_EVENTS} events")
+            record(k, kind, float(t_ev))
         t_start, x_start = float(t_ev), xe.copy()
         if fr is not None:
             fr.p = p

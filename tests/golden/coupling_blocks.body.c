@@ -123,6 +123,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +262,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -539,7 +542,7 @@ LG_HIDDEN const int lg_blk1_row[4] = {
 /* settings: cse=True;jacobian=True */
 /* Model lg_coupled_ring: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_coupled_ring_4aa493534808, which is that of the Cython module. */
+   lg_coupled_ring_f659c12e86ae, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -570,6 +573,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { (void)c; return NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"z1\",\"z2\",\"z3\",\"z4\"],\"defaults\":[1.0,50.0,0.4,10.0],\"doc\":\"Compil"
@@ -580,8 +585,8 @@ const char lg_meta[] =
     "trix: diag_const; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    "
     "0: mass = 1.0\\n    1: k = 50.0\\n    2: c = 0.4\\n    3: k0 = 10.0\\n\",\"elements\":[\"ground0"
     "\",\"ground1\",\"ground2\",\"ground3\",\"e01\",\"e02\",\"e03\",\"e12\",\"e13\",\"e23\"],\"full_i"
-    "ndex\":[0,1,2,3],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"4aa493534808d3a9"
-    "4da6b314be168a5e4f9e61ac43ccdf1680a83dd731a05e09\",\"inertia\":[[\"z1\",\"z1\",\"mass\"],[\"z2\""
+    "ndex\":[0,1,2,3],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"f659c12e86aeb1f3"
+    "134075ee80a9c37d1c58970f27512a2e3c7de591dceb53c6\",\"inertia\":[[\"z1\",\"z1\",\"mass\"],[\"z2\""
     ",\"z2\",\"mass\"],[\"z3\",\"z3\",\"mass\"],[\"z4\",\"z4\",\"mass\"]],\"inputs\":[],\"mass\":\"di"
     "ag_const\",\"name\":\"lg_coupled_ring\",\"outputs\":[],\"params\":[\"mass\",\"k\",\"c\",\"k0\"],"
     "\"state_names\":[\"z1\",\"z2\",\"z3\",\"z4\",\"z1_dot\",\"z2_dot\",\"z3_dot\",\"z4_dot\"],\"vers"
@@ -590,6 +595,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_coupled_ring_4aa493534808(void) {
+PyMODINIT_FUNC PyInit_lg_coupled_ring_f659c12e86ae(void) {
     return PyInit_lg_wrapper();
 }

@@ -53,6 +53,7 @@ typedef struct lg_ctx {
     int lg_cpiv[1];
     double lg_cY[1];
     double lg_cA[1];
+    double lg_cG[1];  /* the contacts' rate rows G (row-major, LG_NF1 columns) */
 } Ctx;
 
 #ifndef LG_LU_H
@@ -130,6 +131,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -268,6 +270,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -378,6 +382,7 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
                 memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
                 memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
                 memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
+                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
             }
             for (a = 0; a < lg_m; ++a) {
                 lg_s = -lg_gam[lg_k[a]];
@@ -470,6 +475,7 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
                 memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
                 memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
                 memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
+                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
             }
             for (a = 0; a < lg_m; ++a) {
                 lg_s = -lg_gam[lg_k[a]];
@@ -562,7 +568,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_0ed7572f39fa, which is that of the Cython module. */
+   lg_belt_5f6f6e17aaac, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -593,6 +599,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { return c->lg_cm >= 0 ? c->lg_cG : NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"x\"],\"defaults\":[1.0,100.0,0.1,0.0,0.0,0.0],\"doc\":\"Compiled equations o"
@@ -603,14 +611,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"0ed7572f39fa4aa528f8b76e321a06c1c84ba32e6847e9f791e746afd78b3"
-    "d3a\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"5f6f6e17aaac11988e50804a80177e148feec8f5328debc4d40de788b0ca8"
+    "ede\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_0ed7572f39fa(void) {
+PyMODINIT_FUNC PyInit_lg_belt_5f6f6e17aaac(void) {
     return PyInit_lg_wrapper();
 }

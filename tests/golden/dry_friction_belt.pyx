@@ -119,6 +119,7 @@ cdef extern from *:
     # the explicit integrators, their input splines, guard and event location: plain C
     # (templates/integrator_core.c.j2, shared with the FMU), compiled into this unit
     """
+#define LG_CORE_SWITCHES 1
 /* The explicit integrators of lagrange_gen 0.1.0 as plain C (no Python): the classical
    Runge-Kutta 4 on a fixed step and the adaptive Dormand-Prince 5(4) pair (Hairer's DOPRI5 step
    control, dense output), with their input splines, divergence guard and event location.  They
@@ -455,6 +456,170 @@ LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, c
     lg_events(c, t + hi * h, e->xe, s->w, s->wd, s->wdd, fx, e->ge);
     e->t_ev = t + hi * h;
 }
+
+#ifdef LG_CORE_SWITCHES
+/* ------------------------------------------------------------------ simple switches resolved here
+   The tables of a run's relations and DryFriction contacts (from runtime/eventloop.py), so that the
+   common switches restart the integrator without a return to Python. */
+typedef struct lg_sw {
+    const int* rel;   /* per relation k, 4 ints: its mode parameter, frozen (0/1), role (0 a law's relation,
+                         1 a contact's rate, 2 its stick limit), its contact (-1: none) */
+    const int* con;   /* per contact, 4 ints: its stick flag and direction parameters, its rate and stick relations */
+    int nc;           /* contacts */
+    int cap;          /* room for records */
+    int n;            /* records written */
+    double* rec;      /* 4 doubles per switch: t, relation, new side (a law's relation: +1/-1; a contact: 0 stuck,
+                         +1/-1 slipping that way), the first output row (of the caller's times) of the new mode */
+    double vtol;      /* a contact with |v| <= vtol is at rest */
+    double srtol;     /* a stuck contact holds while |lam| <= F_s (1 + srtol) + satol */
+    double satol;
+} lg_sw;
+
+/* The located event (e->t_ev, e->xe, e->ge) resolved here if it is a simple one: exactly one watched
+   relation has switched, and the natural new mode (a law's relation on its new side; a slipping contact
+   stuck; a stuck one slipping the way its force lam pushes) leaves every contact at rest consistent on one
+   evaluation in that mode (stuck: |lam| <= F_s (1 + srtol) + satol; slipping from rest: its rate's
+   acceleration, a central difference along the flow, of the slip direction's sign) -- the first trial of
+   the Python resolution (eventloop._Friction.resolve), which would accept it unchanged.  Then the mode
+   parameters in c and the sides sg are updated, a contact slipping from rest with its rate a round-off on
+   the far side of zero has that rate put on its slip side in e->xe (as eventloop._Friction.settle; needs
+   the contacts' constant rate rows, lg_ctx_rows), the switch is recorded (row: its first output row) and
+   1 returned (lg_setup has run on the new modes: some hoisted constants are products with them).  Otherwise (several relations, an inconsistent natural mode, no room) nothing is changed
+   and 0 returned: the caller returns to Python, which resolves it consistently (and detects storms). */
+LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, double* sg, int row) {
+    double* p = LG_CTX_P(c);
+    double sg0[LG_NEV];
+    double g1[LG_NEV];
+    double g2[LG_NEV];
+    double g3[LG_NEV];
+    double f0[LG_NX];
+    double fx[LG_NX];
+    double yy[LG_NX];
+    double pv[3];
+    int pi[3];
+    int np = 0, k, kf = -1, nsw = 0, role, cc = -1, a, ok = 1, slipping = 0, kk, i, km;
+    double t = e->t_ev, v, lamc, fz, h, m, gmax, scale, eps;
+    const double* lam;
+    const double* G = NULL;
+    if (w->n >= w->cap) return 0;
+    for (k = 0; k < LG_NEV; ++k) {
+        if (sg[k] * e->ge[k] < 0.0) {
+            kf = k;
+            nsw += 1;
+        }
+    }
+    if (nsw != 1) return 0;
+    role = w->rel[4 * kf + 2];
+    memcpy(sg0, sg, sizeof(sg0));
+    s->lock = -1;
+    if (role == 0) {
+        v = e->ge[kf] > 0.0 ? 1.0 : -1.0;
+        sg[kf] = v;
+        if (w->rel[4 * kf + 1]) {
+            pi[np] = w->rel[4 * kf];
+            pv[np++] = p[w->rel[4 * kf]];
+            p[w->rel[4 * kf]] = v;
+        }
+    } else {
+        cc = w->rel[4 * kf + 3];
+        if (cc < 0) return 0;
+        for (a = 0; a < 2; ++a) {
+            pi[np] = w->con[4 * cc + a];
+            pv[np++] = p[w->con[4 * cc + a]];
+        }
+        if (p[w->con[4 * cc]] > 0.5) {  /* stuck -> slipping the way the force pushes */
+            if (lg_f(c, s, t, e->xe, fx)) return 0;
+            st->nfev += 1;
+            lamc = lg_ctx_lam(c)[cc];
+            v = lamc > 0.0 ? 1.0 : -1.0;
+            p[w->con[4 * cc]] = 0.0;
+            p[w->con[4 * cc + 1]] = v;
+            sg[w->con[4 * cc + 2]] = v;
+            sg[w->con[4 * cc + 3]] = 0.0;
+        } else {  /* slipping -> stuck */
+            v = 0.0;
+            p[w->con[4 * cc]] = 1.0;
+            sg[w->con[4 * cc + 2]] = 0.0;
+            sg[w->con[4 * cc + 3]] = 1.0;
+        }
+    }
+    /* the constants of the parameter set in the new mode (some are products with the modes) */
+    ok = lg_setup(c) == 0;
+    /* one evaluation in the new mode: every contact at rest (stuck, |v| <= vtol, or the switched one) */
+    if (ok && w->nc) {
+        ok = lg_f(c, s, t, e->xe, f0) == 0;
+        st->nfev += 1;
+        if (ok) ok = lg_events(c, t, e->xe, s->w, s->wd, s->wdd, f0, g1) == 0;
+        lam = lg_ctx_lam(c);
+        for (a = 0; ok && a < w->nc; ++a) {
+            if (p[w->con[4 * a]] > 0.5) {
+                fz = g1[w->con[4 * a + 3]] + fabs(lam[a]);
+                ok = fabs(lam[a]) <= fz * (1.0 + w->srtol) + w->satol;
+            } else if (a == cc || fabs(e->ge[w->con[4 * a + 2]]) <= w->vtol) {
+                slipping = 1;
+            }
+        }
+        if (ok && slipping) {
+            h = 1e-7 * fmax(1.0, fabs(t));
+            for (i = 0; i < LG_NX; ++i) yy[i] = e->xe[i] + h * f0[i];
+            ok = lg_f(c, s, t + h, yy, fx) == 0 && lg_events(c, t + h, yy, s->w, s->wd, s->wdd, fx, g2) == 0;
+            for (i = 0; ok && i < LG_NX; ++i) yy[i] = e->xe[i] - h * f0[i];
+            ok = ok && lg_f(c, s, t - h, yy, fx) == 0 && lg_events(c, t - h, yy, s->w, s->wd, s->wdd, fx, g3) == 0;
+            st->nfev += 2;
+            for (a = 0; ok && a < w->nc; ++a) {
+                if (p[w->con[4 * a]] > 0.5) continue;
+                kk = w->con[4 * a + 2];
+                if (a != cc && fabs(e->ge[kk]) > w->vtol) continue;
+                ok = p[w->con[4 * a + 1]] * (g2[kk] - g3[kk]) / (2.0 * h) > 0.0;
+            }
+        }
+        /* the settling of a rate on the wrong side needs the constant rate rows */
+        for (a = 0; ok && a < w->nc; ++a) {
+            if (p[w->con[4 * a]] > 0.5) continue;
+            v = e->ge[w->con[4 * a + 2]];
+            if (p[w->con[4 * a + 1]] * v < 0.0 && fabs(v) <= w->vtol) {
+                G = lg_ctx_rows(c);
+                ok = G != NULL;
+            }
+        }
+    }
+    if (!ok) {
+        memcpy(sg, sg0, sizeof(sg0));
+        for (a = np - 1; a >= 0; --a) p[pi[a]] = pv[a];
+        lg_setup(c);
+        return 0;
+    }
+    if (G != NULL) {
+        eps = 2.220446049250313e-16;
+        for (a = 0; a < w->nc; ++a) {
+            if (p[w->con[4 * a]] > 0.5) continue;
+            v = e->ge[w->con[4 * a + 2]];
+            m = p[w->con[4 * a + 1]];
+            if (!(m * v < 0.0 && fabs(v) <= w->vtol)) continue;
+            km = 0;
+            gmax = -1.0;
+            scale = fabs(v);
+            for (i = 0; i < LG_NF; ++i) {
+                if (fabs(G[a * LG_NF1 + i]) > gmax) {
+                    gmax = fabs(G[a * LG_NF1 + i]);
+                    km = i;
+                }
+                scale += fabs(G[a * LG_NF1 + i] * e->xe[LG_N + i]);
+            }
+            if (G[a * LG_NF1 + km] == 0.0) continue;
+            scale = fmin(w->vtol, fmax(512.0 * eps * scale, 1e-300));
+            e->xe[LG_N + km] += (m * scale - v) / G[a * LG_NF1 + km];
+        }
+    }
+    k = role == 0 ? kf : (p[w->con[4 * cc]] > 0.5 ? w->con[4 * cc + 3] : w->con[4 * cc + 2]);
+    w->rec[4 * w->n] = t;
+    w->rec[4 * w->n + 1] = (double)k;
+    w->rec[4 * w->n + 2] = role == 0 ? sg[kf] : (p[w->con[4 * cc]] > 0.5 ? 0.0 : p[w->con[4 * cc + 1]]);
+    w->rec[4 * w->n + 3] = (double)row;
+    w->n += 1;
+    return 1;
+}
+#endif
 
 /* ------------------------------------------------------------------ RK4 */
 /* RK4 from t0 to t1 with held inputs: steps of at most hmax, cut at the input knots, each stage of
@@ -849,6 +1014,17 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     void _ev_locate "lg_ev_locate"(Ctx* c, Spl* s, double t, double h, int dense, const double* a0, const double* a1,
                                    const double* a2, const double* a3, const double* a4, const double* g0,
                                    Ev* e, Stats* st) noexcept nogil
+    ctypedef struct Sw "lg_sw":
+        const int* rel
+        const int* con
+        int nc
+        int cap
+        int n
+        double* rec
+        double vtol
+        double srtol
+        double satol
+    int _sw_try "lg_sw_try"(Ctx* c, Spl* s, Ev* e, Sw* w, Stats* st, double* sg, int row) noexcept nogil
 
 
 cdef int _jac_fd(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
@@ -1410,7 +1586,7 @@ cdef int _roswg(Ctx* c, Spl* s, const double* tout, int nt, double rtol, double 
 # ------------------------------------------------------------------ guarded entry points
 def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double h0,
                       double hmax, double dt, long max_steps, lim, X, int held=0, long jac_every=1000,
-                      double jac_tol=0.1, sg=None, xe=None, ge=None, double ev_tol=1e-12):
+                      double jac_tol=0.1, sg=None, xe=None, ge=None, double ev_tol=1e-12, sw=None, swd=None):
     """Integrate from x0 over tout into X (len(tout) x NX), all in compiled code, with a divergence
     bound: the run stops when |x_i| > lim[i] (lim: NX values).
 
@@ -1430,6 +1606,15 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     relation not watched), xe (NX) and ge (NEV), every accepted step is checked; the first step on
     which an event function leaves its side ends the run with status 9 at the located time t_ev (to
     ev_tol), its state in xe, the event functions there in ge, and the outputs X[:j_ev] written.
+
+    Simple switches resolved in compiled code (runtime/eventloop.py; lg_sw_try in
+    templates/integrator_core.c.j2): with sg writable, sw (int32: nc, first-step-fixed flag, then 4 per
+    relation and 4 per contact) and swd (float64: vtol, stick rtol, stick atol, the smallest restart
+    step, then out: the switches recorded, the start and the steps of the last stretch, then 4 per
+    record), a located event that is a simple switch updates the modes (in the compiled context and
+    sg), is recorded in swd and the integration restarts from it; the run returns (status 9) only at
+    an event that needs the consistent resolution, or when swd is full.  t_ev, j_ev: of that event
+    (j_ev counts rows of tout).
     """
     cdef Py_buffer b[7]
     cdef int k = 0, r = 0, nt = len(tout), nseg = len(tb) - 1
@@ -1446,24 +1631,43 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
         raise ValueError(f"unknown method code {method}: the compiled integrators are 0 rk4, 1 dopri5, 2 rosenbrock, 4 rosw")
     memset(&st, 0, sizeof(Stats))
     g.v_fail = 0.0
-    cdef Py_buffer eb[3]
+    cdef Py_buffer eb[5]
     cdef int ek = 0
     cdef Ev ev
+    cdef Sw w
     cdef double gscr[LG_NEV1]
     cdef double gprev[LG_NEV1]
+    cdef double keep[LG_NX]
+    cdef double* tw = NULL
+    cdef double* sgw = NULL
+    cdef double* swo = NULL
+    cdef double* X0 = NULL
+    cdef int* swi = NULL
+    cdef Py_ssize_t nsw = 0, isw
+    cdef int base = 0, nt0 = nt, jg = 0, fixed = 0, nb = 0, kept = 0
+    cdef long ns0 = 0
+    cdef double h00 = h0, t_str = 0.0, hfloor = 0.0
     ev.gp = gprev
     ev.t_ev = 0.0
     ev.j_ev = 0
     ev.tol = ev_tol
     ev.g = gscr
+    w.n = 0
+    w.cap = 0
     if sg is not None:
-        _get(sg, &eb[0], LG_NEV, _RO, "sg")
-        ek = 1
         try:
+            _get(sg, &eb[0], LG_NEV, _RW if sw is not None else _RO, "sg")
+            ek = 1
             _get(xe, &eb[1], LG_NX, _RW, "xe")
             ek = 2
             _get(ge, &eb[2], LG_NEV, _RW, "ge")
             ek = 3
+            if sw is not None:
+                _get(sw, &eb[3], 3 + 4 * LG_NEV + 4 * int(sw[0]), _RO, "sw")
+                ek = 4
+                _get(swd, &eb[4], max(8, len(swd)), _RW, "swd")
+                ek = 5
+                nsw = len(sw)
         except BaseException:
             _release(eb, ek)
             raise
@@ -1471,6 +1675,22 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
         ev.xe = <double*>eb[1].buf
         ev.ge = <double*>eb[2].buf
         st.ev = &ev
+        if sw is not None:
+            sgw = <double*>eb[0].buf
+            swi = <int*>malloc(sizeof(int) * nsw)
+            if swi == NULL:
+                _release(eb, ek)
+                raise MemoryError()
+            for isw in range(nsw):
+                swi[isw] = <int>(<double*>eb[3].buf)[isw]
+            swo = <double*>eb[4].buf
+            w.nc = swi[0]
+            fixed = swi[1]
+            w.rel = swi + 3
+            w.con = swi + 3 + 4 * LG_NEV
+            w.vtol, w.srtol, w.satol, hfloor = swo[0], swo[1], swo[2], swo[3]
+            w.cap = (len(swd) - 8) // 4
+            w.rec = swo + 8
     try:
         _get(tout, &b[0], nt, _RO, "tout")
         k = 1
@@ -1507,22 +1727,64 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
         pX = <double*>b[6].buf
         memcpy(pX, b[1].buf, sizeof(double) * LG_NX)
         r = _setup(c)
+        if w.cap > 0:
+            tw = <double*>malloc(sizeof(double) * nt0)
+            if tw == NULL:
+                raise MemoryError()
+            memcpy(tw, pt, sizeof(double) * nt0)
+            pt = tw
+        t_str = pt[0]
+        X0 = pX
         if r == 0:
             with nogil:
-                if method == 0:  # rk4
-                    r = _rk4(c, &s, pt, nt, dt, max_steps, pX, &st, &g)
-                elif method == 1:  # dopri5
-                    r = _dopri5g(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, pX, &st, &g)
-                elif method == 2:  # rosenbrock
-                    r = _rodas4g(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, pX, &st, &g)
-                elif method == 4:  # rosw
-                    r = _roswg(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, jac_every, jac_tol, pX, &st, &g)
+                while True:
+                    if method == 0:  # rk4
+                        r = _rk4(c, &s, pt, nt, dt, max_steps, pX, &st, &g)
+                    elif method == 1:  # dopri5
+                        r = _dopri5g(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, pX, &st, &g)
+                    elif method == 2:  # rosenbrock
+                        r = _rodas4g(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, pX, &st, &g)
+                    elif method == 4:  # rosw
+                        r = _roswg(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, jac_every, jac_tol, pX, &st, &g)
+                    if kept:
+                        memcpy(X0 + nb * LG_NX, keep, sizeof(double) * LG_NX)
+                        kept = 0
+                    if r != 9 or w.cap == 0:
+                        break
+                    # a simple switch restarts here: the rows up to the event are written; the next stretch
+                    # integrates over [t_ev, the later output times] into the rows from nb (row nb kept aside)
+                    jg = base + ev.j_ev
+                    if jg >= nt0 or ev.t_ev >= tw[nt0 - 1] or not _sw_try(c, &s, &ev, &w, &st, sgw, jg):
+                        break
+                    if fixed == 0:
+                        h0 = (ev.t_ev - t_str) / (st.nsteps - ns0) if st.nsteps > ns0 else 0.0
+                        if h0 <= hfloor:
+                            h0 = 0.0
+                    else:
+                        h0 = h00
+                    t_str = ev.t_ev
+                    ns0 = st.nsteps
+                    nb = jg - 1
+                    memcpy(keep, X0 + nb * LG_NX, sizeof(double) * LG_NX)
+                    kept = 1
+                    tw[nb] = ev.t_ev
+                    base = nb
+                    pt = tw + nb
+                    nt = nt0 - nb
+                    pX = X0 + nb * LG_NX
+                    memcpy(pX, ev.xe, sizeof(double) * LG_NX)
     finally:
         free(c)
         free(wbuf)
         _release(b, k)
+        free(tw)
+        free(swi)
+        if swo != NULL:
+            swo[4] = w.n
+            swo[5] = t_str
+            swo[6] = st.nsteps - ns0
         _release(eb, ek)
-    return r, st.t_fail, st.i_fail, g.v_fail, st.nsteps, st.nfev, st.njev, st.nrej, ev.t_ev, ev.j_ev
+    return r, st.t_fail, st.i_fail, g.v_fail, st.nsteps, st.nfev, st.njev, st.nrej, ev.t_ev, base + ev.j_ev
 
 
 # ------------------------------------------------------------------ exact discretisation (LTI models)

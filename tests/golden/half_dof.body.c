@@ -123,6 +123,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +262,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -439,7 +442,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_half_dof: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_half_dof_4a3acec3dddf, which is that of the Cython module. */
+   lg_half_dof_8b8d30468ab9, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -470,6 +473,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { (void)c; return NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"z\",\"z_h\"],\"defaults\":[5.0,2000.0,1500.0,60.0,2.0],\"doc\":\"Compiled eq"
@@ -480,14 +485,14 @@ const char lg_meta[] =
     "g_const; half-DOF matrix: diag_state.\\n\\nParameter vector p (index: name = default):\\n    0: "
     "mass = 5.0\\n    1: k = 2000.0\\n    2: kr = 1500.0\\n    3: cr = 60.0\\n    4: c0 = 2.0\\n\",\""
     "elements\":[\"main\",\"relax\",\"orifice\"],\"full_index\":[0],\"half\":\"diag_state\",\"half_do"
-    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"4a3acec3dddf7cf655a187136a6b092c6ab025f971a3b5f5ef0a"
-    "fe68ad8bfd5c\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
+    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"8b8d30468ab9748b970e9c8cf4161262d41f6195340b8a8b23d1"
+    "a6b901d4e181\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
     "name\":\"lg_half_dof\",\"outputs\":[\"acc\",\"f_orifice\"],\"params\":[\"mass\",\"k\",\"kr\",\"c"
     "r\",\"c0\"],\"state_names\":[\"z\",\"z_h\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_half_dof_4a3acec3dddf(void) {
+PyMODINIT_FUNC PyInit_lg_half_dof_8b8d30468ab9(void) {
     return PyInit_lg_wrapper();
 }

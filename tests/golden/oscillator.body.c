@@ -123,6 +123,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +262,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -372,7 +375,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_oscillator: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_oscillator_c112e4ad005f, which is that of the Cython module. */
+   lg_oscillator_657f22003b97, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -403,6 +406,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { (void)c; return NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"z\"],\"defaults\":[2.0,800.0,3.0],\"doc\":\"Compiled equations of motion of "
@@ -412,14 +417,14 @@ const char lg_meta[] =
     "rtia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: diag_const; half-DOF m"
     "atrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 2.0\\n    1: k = 8"
     "00.0\\n    2: c = 3.0\\n\",\"elements\":[\"spring\"],\"full_index\":[0],\"half\":\"none\",\"half"
-    "_dof\":[],\"half_index\":[],\"hash\":\"c112e4ad005f6e578251099b21b6a612023c8f3510aded005f3ea5a39"
-    "54a38fb\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
+    "_dof\":[],\"half_index\":[],\"hash\":\"657f22003b971f493a1c9a5c0e9115b51d96cc3e9f1b8c4d896c0d885"
+    "498edf3\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
     "\":\"lg_oscillator\",\"outputs\":[\"acc\"],\"params\":[\"mass\",\"k\",\"c\"],\"state_names\":[\""
     "z\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_oscillator_c112e4ad005f(void) {
+PyMODINIT_FUNC PyInit_lg_oscillator_657f22003b97(void) {
     return PyInit_lg_wrapper();
 }

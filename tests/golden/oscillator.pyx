@@ -1190,7 +1190,7 @@ cdef int _roswg(Ctx* c, Spl* s, const double* tout, int nt, double rtol, double 
 # ------------------------------------------------------------------ guarded entry points
 def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double h0,
                       double hmax, double dt, long max_steps, lim, X, int held=0, long jac_every=1000,
-                      double jac_tol=0.1, sg=None, xe=None, ge=None, double ev_tol=1e-12):
+                      double jac_tol=0.1, sg=None, xe=None, ge=None, double ev_tol=1e-12, sw=None, swd=None):
     """Integrate from x0 over tout into X (len(tout) x NX), all in compiled code, with a divergence
     bound: the run stops when |x_i| > lim[i] (lim: NX values).
 
@@ -1210,6 +1210,15 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     relation not watched), xe (NX) and ge (NEV), every accepted step is checked; the first step on
     which an event function leaves its side ends the run with status 9 at the located time t_ev (to
     ev_tol), its state in xe, the event functions there in ge, and the outputs X[:j_ev] written.
+
+    Simple switches resolved in compiled code (runtime/eventloop.py; lg_sw_try in
+    templates/integrator_core.c.j2): with sg writable, sw (int32: nc, first-step-fixed flag, then 4 per
+    relation and 4 per contact) and swd (float64: vtol, stick rtol, stick atol, the smallest restart
+    step, then out: the switches recorded, the start and the steps of the last stretch, then 4 per
+    record), a located event that is a simple switch updates the modes (in the compiled context and
+    sg), is recorded in swd and the integration restarts from it; the run returns (status 9) only at
+    an event that needs the consistent resolution, or when swd is full.  t_ev, j_ev: of that event
+    (j_ev counts rows of tout).
     """
     cdef Py_buffer b[7]
     cdef int k = 0, r = 0, nt = len(tout), nseg = len(tb) - 1

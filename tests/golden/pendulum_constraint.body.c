@@ -123,6 +123,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +262,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -378,7 +381,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model nonminimal_pendulum: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   nonminimal_pendulum_cccffb8c3582, which is that of the Cython module. */
+   nonminimal_pendulum_65249fca89ee, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -409,6 +412,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { (void)c; return NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"q1\",\"q2\"],\"defaults\":[1.3,2.0],\"doc\":\"Compiled equations of motion o"
@@ -418,7 +423,7 @@ const char lg_meta[] =
     "th\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: general; half-"
     "DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: L = 1.3\\n    1: m ="
     " 2.0\\n\",\"elements\":[],\"full_index\":[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":"
-    "[],\"hash\":\"cccffb8c358242bb14df005574df5503a29afe93dc0a97930d42c66d3ca06501\",\"inertia\":[[\""
+    "[],\"hash\":\"65249fca89ee0af5f323041fcfbfdc095a3b1ec1a249a5a9976dcedee33c07cb\",\"inertia\":[[\""
     "q1\",\"q1\",\"m\"],[\"q2\",\"q2\",\"m\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"nonminim"
     "al_pendulum\",\"outputs\":[\"lam\"],\"params\":[\"L\",\"m\"],\"state_names\":[\"q1\",\"q2\",\"q1"
     "_dot\",\"q2_dot\"],\"version\":\"0.1.0\"}"
@@ -426,6 +431,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_nonminimal_pendulum_cccffb8c3582(void) {
+PyMODINIT_FUNC PyInit_nonminimal_pendulum_65249fca89ee(void) {
     return PyInit_lg_wrapper();
 }

@@ -123,6 +123,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +262,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -412,7 +415,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model chaplygin_sleigh: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   chaplygin_sleigh_82bb9f410694, which is that of the Cython module. */
+   chaplygin_sleigh_bb93ce5aba49, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -443,6 +446,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { (void)c; return NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"x\",\"y\",\"theta\"],\"defaults\":[1.5,0.2,0.3],\"doc\":\"Compiled equations"
@@ -452,8 +457,8 @@ const char lg_meta[] =
     "inates with\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: gener"
     "al; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: m = 1.5\\n "
     "   1: I = 0.2\\n    2: a = 0.3\\n\",\"elements\":[],\"full_index\":[0,1,2],\"half\":\"none\",\"h"
-    "alf_dof\":[],\"half_index\":[],\"hash\":\"82bb9f410694edd6c4b48d62d137587f8d35fcb962a762745f2109"
-    "e928bad524\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
+    "alf_dof\":[],\"half_index\":[],\"hash\":\"bb93ce5aba4974b9c1cfd728efe9fbabb162844dc53437da026e25"
+    "390773e671\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
     ",\"m\"],[\"y\",\"theta\",\"a*m*cos(theta)\"],[\"theta\",\"theta\",\"I + m*(2*a**2*cos(theta)**2 "
     "+ 2*a**2*sin(theta)**2)/2\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"chaplygin_sleigh\",\""
     "outputs\":[\"lam\"],\"params\":[\"m\",\"I\",\"a\"],\"state_names\":[\"x\",\"y\",\"theta\",\"x_do"
@@ -462,6 +467,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_chaplygin_sleigh_82bb9f410694(void) {
+PyMODINIT_FUNC PyInit_chaplygin_sleigh_bb93ce5aba49(void) {
     return PyInit_lg_wrapper();
 }

@@ -123,6 +123,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +262,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -438,7 +441,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_quarter_car: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_quarter_car_e74c9c135089, which is that of the Cython module. */
+   lg_quarter_car_de486072103d, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -469,6 +472,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { (void)c; return NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"z_b\",\"z_w\"],\"defaults\":[300.0,40.0,20000.0,1500.0,200000.0,10000000.0],"
@@ -479,8 +484,8 @@ const char lg_meta[] =
     "'_f].\\nMass matrix: diag_const; half-DOF matrix: none.\\n\\nParameter vector p (index: name = d"
     "efault):\\n    0: mb = 300.0\\n    1: mw = 40.0\\n    2: ks = 20000.0\\n    3: cs = 1500.0\\n   "
     " 4: kt = 200000.0\\n    5: k3 = 10000000.0\\n\",\"elements\":[\"susp\",\"tyre\"],\"full_index\":"
-    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"e74c9c1350895ab9d189d357959"
-    "c9e1ab55fa3cddcd4272564112cc3b21238bb\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
+    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"de486072103d27b5434f8be5184"
+    "436ee3a1707ea0d5176de43078b4efcc58d57\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
     "mw\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name\":\"lg_quarter_car\",\"outputs\":[\"acc"
     "_body\",\"f_susp\"],\"params\":[\"mb\",\"mw\",\"ks\",\"cs\",\"kt\",\"k3\"],\"state_names\":[\"z_"
     "b\",\"z_w\",\"z_b_dot\",\"z_w_dot\"],\"version\":\"0.1.0\"}"
@@ -488,6 +493,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_quarter_car_e74c9c135089(void) {
+PyMODINIT_FUNC PyInit_lg_quarter_car_de486072103d(void) {
     return PyInit_lg_wrapper();
 }
