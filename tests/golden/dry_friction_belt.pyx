@@ -501,6 +501,8 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
     double t = e->t_ev, v, lamc, fz, h, m, gmax, scale, eps;
     const double* lam;
     const double* G = NULL;
+    double Gl[(LG_NC * LG_NF1)];  /* the constant rate rows as known before the switch (lg_setup forgets them) */
+    int known = 0;
     if (w->n >= w->cap) return 0;
     for (k = 0; k < LG_NEV; ++k) {
         if (sg[k] * e->ge[k] < 0.0) {
@@ -512,6 +514,12 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
     role = w->rel[4 * kf + 2];
     memcpy(sg0, sg, sizeof(sg0));
     s->lock = -1;
+    G = lg_ctx_rows(c);
+    if (G != NULL) {
+        memcpy(Gl, G, sizeof(Gl));
+        known = 1;
+    }
+    G = NULL;
     if (role == 0) {
         v = e->ge[kf] > 0.0 ? 1.0 : -1.0;
         sg[kf] = v;
@@ -579,6 +587,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
             v = e->ge[w->con[4 * a + 2]];
             if (p[w->con[4 * a + 1]] * v < 0.0 && fabs(v) <= w->vtol) {
                 G = lg_ctx_rows(c);
+                if (G == NULL && known) G = Gl;
                 ok = G != NULL;
             }
         }
