@@ -366,8 +366,9 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     nc = len(getattr(eom, "contacts", ()))
     pidx = {p: j for j, p in enumerate(eom.params)}
     clines = tuple(f"lg_G[{k}] = {cp(e)}" for k, e in enumerate(red["gc"]) if e != 0)
-    clines += tuple(f"lg_gam[{k}] = {cp(e)}" for k, e in enumerate(red["gam"]))
+    cgam = tuple(f"lg_gam[{k}] = {cp(e)}" for k, e in enumerate(red["gam"]))
     contacts = ContactSpec(n=nc, stick=tuple(pidx[c.stick] for c in getattr(eom, "contacts", ())), lines=clines,
+                           gam=cgam,
                            vec=mass.vec, size=cons.size if cons else max(1, lay.nf),
                            cache=bool(nc) and mass.constant and _rows_constant(eom))
     ev_need = cp.needed(red["ev"])
@@ -458,7 +459,7 @@ def split_rhs(spec: ModuleSpec, max_lines: int | None = None, piece_lines: int |
 
     uses = [used(lines) for _, lines in chunks]
     tail0 = used(rhs.b + spec.half.fill)
-    tail1 = used(rhs.f + spec.mass.fill + spec.contacts.lines) - tail0
+    tail1 = used(rhs.f + spec.mass.fill + spec.contacts.lines + spec.contacts.gam) - tail0
     exported = sorted({nm for k, u in enumerate(uses) for nm in u if owner[nm] != k} | tail0 | tail1,
                       key=lambda nm: (owner[nm], defined[owner[nm]].index(nm)))
     slot = {nm: i for i, nm in enumerate(exported)}

@@ -159,7 +159,7 @@ class ContactSpec:
     multipliers in ``z`` include the stuck contacts' share).
 
     ``stick`` holds the parameter index of each contact's stick flag; ``lines`` fill ``lg_G``
-    (row-major, ``n x nf``) and ``lg_gam``; ``vec`` the vector ``z`` solved by ``K`` and ``size``
+    (row-major, ``n x nf``) and ``gam`` ``lg_gam``; ``vec`` the vector ``z`` solved by ``K`` and ``size``
     its length (``nf``, or ``nf + m``).  ``cache``: ``K`` and ``G`` are constants of the parameter set
     (a constant or constant-diagonal mass matrix, rows of parameters other than the modes), so ``Y`` and
     the factored ``G_S Y_q`` are constants of the stuck set ``S``: ``lg_rhs`` keeps those of the last set
@@ -171,6 +171,7 @@ class ContactSpec:
     vec: str = ""
     size: int = 1
     cache: bool = False
+    gam: tuple = ()
 
 
 @dataclass(frozen=True)

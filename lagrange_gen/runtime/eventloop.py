@@ -541,20 +541,24 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
         # the simple switches the compiled integrator resolved and restarted from (in order): their modes
         # replayed here (sg is already at the last one's), each one's output rows a segment
-        for t_r, k_r, v_r, row_r in swd[8:8 + 4 * int(swd[4])].reshape(-1, 4):
+        for t_r, k_r, v_r, row_r in swd[8:8 + 4 * int(swd[4])].reshape(-1, 4).tolist():
             k = int(k_r)
             rel = rels[k]
             last = jn - off + int(row_r)
             if last > row:
                 segments.append((row, last, p.copy()))
                 row = last
-            if rel.role:
+            if rel.role:  # as _Friction.apply, for the one contact that switched
                 c = rel.contact
-                fr.stuck[c] = v_r == 0
-                if v_r != 0:
+                now = v_r == 0
+                fr.stuck[c] = now
+                if not now:
                     fr.dirn[c] = v_r
-                fr.apply(p, sg)
-                kind = "stick" if v_r == 0 else "slip"
+                p[fr.ist[c]] = 1.0 if now else 0.0
+                p[fr.idir[c]] = fr.dirn[c]
+                sg[fr.kv[c]] = 0.0 if now else fr.dirn[c]
+                sg[fr.ks[c]] = 1.0 if now else 0.0
+                kind = "stick" if now else "slip"
             else:
                 sg[k] = v_r
                 if frozen[k]:

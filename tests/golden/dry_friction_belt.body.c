@@ -334,24 +334,23 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
         double lg_G[1], lg_gam[1], lg_Y[1];
         double lg_A[1], lg_A2[1], lg_r[1], lg_s;
         double* lg_acc = xd + 1;
+        const double* lg_Gp = lg_G;  /* G, Y and the factors used: these, or those kept in c */
+        const double* lg_Yp = lg_Y;
+        const double* lg_Ap = lg_A;
+        const int* lg_pp = lg_piv;
         lg_on[0] = c->p[5] > 0.5;
         for (a = 0; a < 1; ++a) {
             c->lam[a] = 0.0;
             if (lg_on[a]) lg_k[lg_m++] = a;
         }
         if (lg_m) {
-            memset(lg_G, 0, sizeof(lg_G));
-            lg_G[0] = 1.0;
-            lg_gam[0] = 0.0;
             /* G and K are constants of the parameter set: Y and the factored G_S Y_q are constants of the
-               stuck set, kept in c from the last right-hand side of the same set */
+               stuck set, kept in c from the last right-hand side of the same set (refactored when it changes) */
             b2 = lg_m == c->lg_cm;
             for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
-            if (b2) {
-                memcpy(lg_Y, c->lg_cY, sizeof(double) * lg_m * 1);
-                memcpy(lg_A, c->lg_cA, sizeof(double) * lg_m * lg_m);
-                memcpy(lg_piv, c->lg_cpiv, sizeof(int) * lg_m);
-            } else {
+            if (!b2) {
+            memset(lg_G, 0, sizeof(lg_G));
+            lg_G[0] = 1.0;
             for (a = 0; a < lg_m; ++a) {
                 memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
     for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
@@ -384,15 +383,20 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
                 memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
                 memcpy(c->lg_cG, lg_G, sizeof(lg_G));
             }
+            lg_Gp = c->lg_cG;
+            lg_Yp = c->lg_cY;
+            lg_Ap = c->lg_cA;
+            lg_pp = c->lg_cpiv;
+            lg_gam[0] = 0.0;
             for (a = 0; a < lg_m; ++a) {
                 lg_s = -lg_gam[lg_k[a]];
-                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
+                for (i = 0; i < 1; ++i) lg_s += lg_Gp[lg_k[a] * 1 + i] * lg_acc[i];
                 lg_r[a] = lg_s;
             }
-            lg_lu_solve(lg_A, lg_piv, lg_m, lg_r);
+            lg_lu_solve(lg_Ap, lg_pp, lg_m, lg_r);
             for (a = 0; a < lg_m; ++a) {
                 c->lam[lg_k[a]] = lg_r[a];
-                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Y[a * 1 + i] * lg_r[a];
+                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Yp[a * 1 + i] * lg_r[a];
             }
         }
     }
@@ -427,24 +431,23 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
         double lg_G[1], lg_gam[1], lg_Y[1];
         double lg_A[1], lg_A2[1], lg_r[1], lg_s;
         double* lg_acc = xd + 1;
+        const double* lg_Gp = lg_G;  /* G, Y and the factors used: these, or those kept in c */
+        const double* lg_Yp = lg_Y;
+        const double* lg_Ap = lg_A;
+        const int* lg_pp = lg_piv;
         lg_on[0] = c->p[5] > 0.5;
         for (a = 0; a < 1; ++a) {
             c->lam[a] = 0.0;
             if (lg_on[a]) lg_k[lg_m++] = a;
         }
         if (lg_m) {
-            memset(lg_G, 0, sizeof(lg_G));
-            lg_G[0] = 1.0;
-            lg_gam[0] = 0.0;
             /* G and K are constants of the parameter set: Y and the factored G_S Y_q are constants of the
-               stuck set, kept in c from the last right-hand side of the same set */
+               stuck set, kept in c from the last right-hand side of the same set (refactored when it changes) */
             b2 = lg_m == c->lg_cm;
             for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
-            if (b2) {
-                memcpy(lg_Y, c->lg_cY, sizeof(double) * lg_m * 1);
-                memcpy(lg_A, c->lg_cA, sizeof(double) * lg_m * lg_m);
-                memcpy(lg_piv, c->lg_cpiv, sizeof(int) * lg_m);
-            } else {
+            if (!b2) {
+            memset(lg_G, 0, sizeof(lg_G));
+            lg_G[0] = 1.0;
             for (a = 0; a < lg_m; ++a) {
                 memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
     for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
@@ -477,15 +480,20 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
                 memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
                 memcpy(c->lg_cG, lg_G, sizeof(lg_G));
             }
+            lg_Gp = c->lg_cG;
+            lg_Yp = c->lg_cY;
+            lg_Ap = c->lg_cA;
+            lg_pp = c->lg_cpiv;
+            lg_gam[0] = 0.0;
             for (a = 0; a < lg_m; ++a) {
                 lg_s = -lg_gam[lg_k[a]];
-                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
+                for (i = 0; i < 1; ++i) lg_s += lg_Gp[lg_k[a] * 1 + i] * lg_acc[i];
                 lg_r[a] = lg_s;
             }
-            lg_lu_solve(lg_A, lg_piv, lg_m, lg_r);
+            lg_lu_solve(lg_Ap, lg_pp, lg_m, lg_r);
             for (a = 0; a < lg_m; ++a) {
                 c->lam[lg_k[a]] = lg_r[a];
-                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Y[a * 1 + i] * lg_r[a];
+                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Yp[a * 1 + i] * lg_r[a];
             }
         }
     }
@@ -568,7 +576,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_5066fdaf39bc, which is that of the Cython module. */
+   lg_belt_497f228edcfc, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -611,14 +619,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"5066fdaf39bc38f60f36bc371d499d6e0178e47ec4a05004a658c706c39e1"
-    "965\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"497f228edcfcacfcca94c14522d883717ed2701597aba4f105d38f431ba75"
+    "23f\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_5066fdaf39bc(void) {
+PyMODINIT_FUNC PyInit_lg_belt_497f228edcfc(void) {
     return PyInit_lg_wrapper();
 }

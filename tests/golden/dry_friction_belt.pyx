@@ -335,14 +335,23 @@ static inline double lg_ev_cap(lg_ev* e, double h) {
 
 /* The event functions at the start of a run into e->gp, and the largest first step (lg_ev_cap,
    with their rate from a difference along the rates at the start).  Two right-hand sides: at the
-   start and a rate step d past it (each lg_events call follows lg_rhs at its own point). */
-LG_CORE_FN double lg_ev_first(Ctx* c, lg_spl* s, double t, const double* y, lg_ev* e, lg_stats* st) {
+   start and a rate step d past it (each lg_events call follows lg_rhs at its own point); f0: the
+   rates at the start if the last right-hand side was that one (then one: its inputs are evaluated
+   again, its forces are in c), else NULL. */
+LG_CORE_FN double lg_ev_first(Ctx* c, lg_spl* s, double t, const double* y, const double* f0, lg_ev* e,
+                              lg_stats* st) {
     double yy[LG_NX];
     double fx[LG_NX];
     double g0[LG_NEV];
     double d = 1e-7 * fmax(1.0, fabs(t)), cap;
     int i;
-    lg_f(c, s, t, y, fx);
+    if (f0 != NULL) {
+        lg_spl_eval(s, t, s->w, s->wd, s->wdd);
+        memcpy(fx, f0, sizeof(fx));
+        st->nfev -= 1;
+    } else {
+        lg_f(c, s, t, y, fx);
+    }
     lg_events(c, t, y, s->w, s->wd, s->wdd, fx, e->gp);
     memcpy(g0, e->gp, sizeof(g0));
     for (i = 0; i < LG_NX; ++i) yy[i] = y[i] + d * fx[i];
@@ -535,9 +544,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
             pi[np] = w->con[4 * cc + a];
             pv[np++] = p[w->con[4 * cc + a]];
         }
-        if (p[w->con[4 * cc]] > 0.5) {  /* stuck -> slipping the way the force pushes */
-            if (lg_f(c, s, t, e->xe, fx)) return 0;
-            st->nfev += 1;
+        if (p[w->con[4 * cc]] > 0.5) {  /* stuck -> slipping the way the force pushes (lam of the located point) */
             lamc = lg_ctx_lam(c)[cc];
             v = lamc > 0.0 ? 1.0 : -1.0;
             p[w->con[4 * cc]] = 0.0;
@@ -854,8 +861,12 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     }
     if (!lg_finite(k1, st, t)) return 3;
     if (hmax <= 0.0) hmax = tend - t;
-    if (h <= 0.0) h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
-    if (st->ev != NULL) h = fmin(h, lg_ev_first(c, s, t, y, st->ev, st));
+    if (h <= 0.0) {
+        h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
+        reject = -1;  /* the last right-hand side is not k1's (reset below) */
+    }
+    if (st->ev != NULL) h = fmin(h, lg_ev_first(c, s, t, y, reject == -1 ? NULL : k1, st->ev, st));
+    reject = 0;
     while (j < nt) {
         if (st->nsteps >= max_steps) {
             st->t_fail = t;
@@ -1019,7 +1030,8 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
                              double hmax, long max_steps, double* X, Stats* st, Guard* g) noexcept nogil
     int _ev_bad "lg_ev_bad"(Ctx* c, Spl* s, double t, const double* y, const double* xd, Ev* e) noexcept nogil
     double _ev_cap "lg_ev_cap"(Ev* e, double h) noexcept nogil
-    double _ev_first "lg_ev_first"(Ctx* c, Spl* s, double t, const double* y, Ev* e, Stats* st) noexcept nogil
+    double _ev_first "lg_ev_first"(Ctx* c, Spl* s, double t, const double* y, const double* f0, Ev* e,
+                                   Stats* st) noexcept nogil
     void _ev_locate "lg_ev_locate"(Ctx* c, Spl* s, double t, double h, int dense, const double* a0, const double* a1,
                                    const double* a2, const double* a3, const double* a4, const double* g0,
                                    Ev* e, Stats* st) noexcept nogil
@@ -1188,7 +1200,7 @@ cdef int _rodas4g(Ctx* c, Spl* s, const double* tout, int nt, double rtol, doubl
     if h <= 0.0:
         h = _initial_step(c, s, t, y, f0, rtol, atol, hmax, 4.0, st)
     if st.ev != NULL:
-        h = fmin(h, _ev_first(c, s, t, y, st.ev, st))
+        h = fmin(h, _ev_first(c, s, t, y, NULL, st.ev, st))
     while j < nt:
         if st.nsteps >= max_steps:
             st.t_fail = t
@@ -1446,7 +1458,7 @@ cdef int _roswg(Ctx* c, Spl* s, const double* tout, int nt, double rtol, double 
     if h <= 0.0:
         h = _initial_step(c, s, t, y, f0, rtol, atol, hmax, 3.0, st)
     if st.ev != NULL:
-        h = fmin(h, _ev_first(c, s, t, y, st.ev, st))
+        h = fmin(h, _ev_first(c, s, t, y, NULL, st.ev, st))
     while j < nt:
         if st.nsteps >= max_steps:
             st.t_fail = t

@@ -516,7 +516,11 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     }
     if (!lg_finite(k1, st, t)) return 3;
     if (hmax <= 0.0) hmax = tend - t;
-    if (h <= 0.0) h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
+    if (h <= 0.0) {
+        h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
+        reject = -1;  /* the last right-hand side is not k1's (reset below) */
+    }
+    reject = 0;
     while (j < nt) {
         if (st->nsteps >= max_steps) {
             st->t_fail = t;
