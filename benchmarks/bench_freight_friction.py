@@ -4,9 +4,10 @@ Builds the model twice (``LAGRANGE_GEN_FREIGHT_FRICTION=smooth`` and ``=true``: 
 centre plate's yaw friction on ``components.DryFriction``), runs the demo's case (10 s at 100 km/h
 over joint dips and random track, DOPRI5 at rtol 1e-5) and reports, per model: CPU seconds of the
 run (best of 3), steps, right-hand sides, events, the key outputs' RMS (after 1 s), and their
-relative error against a tight-tolerance run (rtol 1e-8) of the same model; and the ratio of the
-smoothed model's CPU time to the true one's.  Then the true model at 80, 120 and 140 km/h (seeds 1-3,
-10 s, the same track): whether each run completes (an event storm or an inconsistent stick/slip
+relative error against a tight-tolerance run (rtol 1e-8) of the same model; where its CPU time goes
+(``breakdown``: the compiled integrator's calls, i.e. the returns to Python, and the output
+evaluations, timed inside one run); and the ratio of the smoothed model's CPU time to the true
+one's.  Then the true model at 80, 120 and 140 km/h (seeds 1-3, 10 s, the same track): whether each run completes (an event storm or an inconsistent stick/slip
 state is reported with its message), with CPU, events and right-hand sides.
 
 Run: ``python benchmarks/bench_freight_friction.py`` (prints one JSON document).
@@ -56,6 +57,44 @@ def case(system, fr, rtol: float, repeat: int = 3) -> dict:
             "events": len(res.events), "rms": rms(res, t)}
 
 
+def breakdown(system, fr) -> dict:
+    """Where the CPU time of the demo's case goes: the compiled ``integrate`` calls (each a return to
+    Python: one per switch resolved in Python) and the per-stretch output evaluations ``post_t``, timed
+    inside one run (after a warm-up run); the rest is Python (switch replay, splines, result)."""
+    t = np.arange(0.0, 10.0 + 0.0025, 5e-3)
+    inputs = fr.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom, params=None)
+    params = fr.speed_params(100.0, None)
+    mod = system.module
+    acc = {"integrate": [0, 0.0], "post_t": [0, 0.0]}
+    origs = {name: getattr(mod, name) for name in acc}
+
+    def timed(name):
+        orig = origs[name]
+
+        def call(*a, **kw):
+            c0 = time.process_time()
+            out = orig(*a, **kw)
+            acc[name][0] += 1
+            acc[name][1] += time.process_time() - c0
+            return out
+        return call
+
+    lg.simulate(system, t, inputs=inputs, params=params, rtol=1e-5, atol=1e-7)
+    try:
+        for name in acc:
+            setattr(mod, name, timed(name))
+        c0 = time.process_time()
+        res = lg.simulate(system, t, inputs=inputs, params=params, rtol=1e-5, atol=1e-7)
+        total = time.process_time() - c0
+    finally:
+        for name, f in origs.items():
+            setattr(mod, name, f)
+    c_s = acc["integrate"][1]
+    return {"cpu_s": total, "integrate_calls": acc["integrate"][0], "integrate_cpu_s": c_s,
+            "us_per_rhs_in_integrate": 1e6 * c_s / res.stats["nfev"], "post_t_calls": acc["post_t"][0],
+            "post_t_cpu_s": acc["post_t"][1], "rest_python_cpu_s": total - c_s - acc["post_t"][1]}
+
+
 def others(system, fr, speeds=(80.0, 120.0, 140.0), seeds=(1, 2, 3)) -> list:
     """The true-friction model at other speeds and seeds: completed or not (the error's first line)."""
     t = np.arange(0.0, 10.0 + 0.0025, 5e-3)
@@ -84,6 +123,7 @@ def main() -> int:
         err = max(abs(run["rms"][k] - tight["rms"][k]) / abs(tight["rms"][k]) for k in KEY)
         out[friction] = {**run, "tight_rms": tight["rms"], "key_output_error_vs_tight": err,
                          "realtime_factor_cpu": 10.0 / run["cpu_s"]}
+        out[friction]["breakdown"] = breakdown(system, fr)
     out["speedup_true_over_smooth_cpu"] = out["smooth"]["cpu_s"] / out["true"]["cpu_s"]
     out["true_other_speeds"] = others(system, fr)
     out["load_avg_end"] = os.getloadavg()

@@ -393,17 +393,17 @@ def run_speed(system: Any, speed_kmh: float, *, duration: float = 60.0, settle: 
     Returns
     -------
     dict
-        ``speed``, ``wall`` (s), ``stats``, ``rms`` and ``peak`` (about the mean, after
+        ``speed``, ``wall`` and ``cpu`` (s: wall-clock and process CPU time of the run), ``stats``, ``rms`` and ``peak`` (about the mean, after
         ``settle``) of every output, ``freq`` (dominant frequencies of Delta_cz11, Delta_theta1,
         Delta_psi1), and ``result`` (the :class:`lagrange_gen.runtime.simulate.Result`).
     """
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     inputs = track_inputs(t, speed_kmh, depth=depth, sigma=sigma, spectrum=spectrum, seed=seed,
                           eom=system.eom, params=params, literal_alignment=literal_alignment)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = lg.simulate(system, t, inputs=inputs, params=speed_params(speed_kmh, params),
                       method=method, rtol=rtol, atol=atol)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     keep = t >= settle
     rms, peak = {}, {}
     for name, y in res.outputs.items():
@@ -411,7 +411,7 @@ def run_speed(system: Any, speed_kmh: float, *, duration: float = 60.0, settle: 
         rms[name] = float(np.sqrt(np.mean(yk**2)))
         peak[name] = float(np.abs(yk).max())
     freq = {k: dominant_frequencies(res.outputs[k][keep], dt) for k in TABLE3}
-    return {"speed": float(speed_kmh), "wall": wall, "simulated": float(duration),
+    return {"speed": float(speed_kmh), "wall": wall, "cpu": cpu, "simulated": float(duration),
             "stats": dict(res.stats), "rms": rms, "peak": peak, "freq": freq, "result": res}
 
 
@@ -609,7 +609,8 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
         print(f"  {name:<14} {row['rms'][name] * fac:10.3f} {unit}")
     for name in ACCELERATIONS:
         print(f"  {name:<14} {row['rms'][name]:10.3f} m/s^2")
-    print(f"simulated {duration:g} s in {row['wall']:.3f} s wall: {duration / row['wall']:.0f}x faster than real time")
+    print(f"simulated {duration:g} s in {row['wall']:.3f} s wall: {duration / row['wall']:.0f}x faster than real time "
+          f"({row['cpu']:.3f} s CPU: {duration / row['cpu']:.0f}x; the wall time is the machine's load's too)")
     tight = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over, rtol=1e-8, atol=1e-10)
     err = max(abs(row["rms"][k] - tight["rms"][k]) / abs(tight["rms"][k]) for k in KEY_OUTPUTS)
     print(f"key-output error against a tight-tolerance run: {err:.2g} (largest relative RMS difference of "
