@@ -280,8 +280,8 @@ class _Friction:
             return None
         for _ in range(2000):
             old = F.copy()
-            for j in range(n):
-                F[j] = np.clip(F[j] + (b[j] - W[j] @ F) / d[j], -fs[j], fs[j])
+            for j in range(n):  # np.clip's minimum(maximum(.)), on scalars
+                F[j] = min(max(F[j] + (b[j] - W[j] @ F) / d[j], -fs[j]), fs[j])
             if np.max(np.abs(F - old)) <= 1e-13 * max(1.0, np.max(np.abs(F))):
                 break
         acc = b - W @ F
@@ -351,15 +351,20 @@ class _Friction:
             if box is not None:
                 best = tuple(box)
         if best is None and len(Z) <= 8:
+            # every assignment, the most stuck first (product order within a count: the first best of the
+            # full search); a consistent one ends the search at the next count, which cannot score higher
             score = None
-            for cand in itertools.product((0, 1, -1), repeat=len(Z)):
+            cands = sorted(itertools.product((0, 1, -1), repeat=len(Z)), key=lambda m: -m.count(0))
+            for cand in cands:
+                if score is not None and cand.count(0) < score[0]:
+                    break
                 r = self._trial(t, x, p, Z, cand)
                 if r is None:
                     singular += 1
                     continue
                 ok, lz, fz = r
                 if ok.all():
-                    sc = (sum(1 for m in cand if m == 0), -float(np.sum(np.abs(lz) / np.where(fz > 0, fz, 1.0))))
+                    sc = (cand.count(0), -float(np.sum(np.abs(lz) / np.where(fz > 0, fz, 1.0))))
                     if score is None or sc > score:
                         best, score = cand, sc
         if best is None and len(Z) <= 8:
