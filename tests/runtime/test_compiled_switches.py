@@ -20,6 +20,7 @@ import sympy as sp
 import lagrange_gen as lg
 from lagrange_gen import components
 from lagrange_gen.codegen.sections import module_spec
+from lagrange_gen.common.errors import SimulationError
 from lagrange_gen.runtime import eventloop
 
 M, K, KS, G0, V0 = 1.0, 100.0, 1.0e5, 0.01, 0.5
@@ -133,3 +134,23 @@ def test_stuck_block_factors_are_kept_only_for_constant_rows():
     m.element("pad", deflection=ell * sp.sin(th), force=components.DryFriction(static=FS, kinetic=FK))
     arc = module_spec(lg.derive(m), cse=True, jacobian=False, key="k")[0]
     assert arc.nc == 1 and not arc.contacts.cache
+
+
+@pytest.mark.slow
+def test_a_storm_of_compiled_switches_is_reported_as_from_python(monkeypatch):
+    # F sign(v) chatters from rest: its relation's switches are simple ones, resolved in compiled code
+    # up to the buffer's room; the replay's storm check reports the same switch, time and count
+    m = lg.Model("ev_chatter")
+    mass, k, vb = m.parameters(mass=1.0, k=100.0, vb=0.1)
+    x = m.coordinates("x")
+    m.kinetic_energy = mass * x.diff(m.t) ** 2 / 2
+    m.element("spring", deflection=x, stiffness=k)
+    m.element("belt", deflection=x - vb * m.t, force=lambda d, v: 4.0 * sp.sign(v))
+    s = lg.build(lg.derive(m))
+    msgs = []
+    for room in (eventloop.SWITCH_ROOM, 0):
+        monkeypatch.setattr(eventloop, "SWITCH_ROOM", room)
+        with pytest.raises(SimulationError, match=r"event storm.*'belt'.*t = 0\.0") as err:
+            lg.simulate(s, np.linspace(0.0, 1.0, 11), y0=[0.0, 0.0])
+        msgs.append(str(err.value))
+    assert msgs[0] == msgs[1]
