@@ -441,7 +441,7 @@ SWITCH_ROOM = 256
 
 def _switch_tables(system: System, rels, mi: np.ndarray, frozen: np.ndarray, fr, vtol: float, tol: float,
                    fixed: bool) -> tuple:
-    """The tables of ``lg_sw_try`` (templates/integrator_core.c.j2), the switches resolved in compiled code:
+    """The tables of ``lg_sw_try`` (templates/integrator_switches.c.j2), the switches resolved in compiled code:
     ``sw`` (float64 of integers: the contacts, the first-step-fixed flag, 0; per relation its mode parameter,
     frozen, role (0 a law's, 1 a contact's rate, 2 its stick limit), contact; per contact its stick flag and
     direction parameters, its rate and stick relations) and ``swd`` (vtol, the stuck-force tolerances, the

@@ -119,7 +119,6 @@ cdef extern from *:
     # the explicit integrators, their input splines, guard and event location: plain C
     # (templates/integrator_core.c.j2, shared with the FMU), compiled into this unit
     """
-#define LG_CORE_SWITCHES 1
 /* The explicit integrators of lagrange_gen 0.1.0 as plain C (no Python): the classical
    Runge-Kutta 4 on a fixed step and the adaptive Dormand-Prince 5(4) pair (Hairer's DOPRI5 step
    control, dense output), with their input splines, divergence guard and event location.  They
@@ -466,177 +465,6 @@ LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, c
     e->t_ev = t + hi * h;
 }
 
-#ifdef LG_CORE_SWITCHES
-/* ------------------------------------------------------------------ simple switches resolved here
-   The tables of a run's relations and DryFriction contacts (from runtime/eventloop.py), so that the
-   common switches restart the integrator without a return to Python. */
-typedef struct lg_sw {
-    const int* rel;   /* per relation k, 4 ints: its mode parameter, frozen (0/1), role (0 a law's relation,
-                         1 a contact's rate, 2 its stick limit), its contact (-1: none) */
-    const int* con;   /* per contact, 4 ints: its stick flag and direction parameters, its rate and stick relations */
-    int nc;           /* contacts */
-    int cap;          /* room for records */
-    int n;            /* records written */
-    double* rec;      /* 4 doubles per switch: t, relation, new side (a law's relation: +1/-1; a contact: 0 stuck,
-                         +1/-1 slipping that way), the first output row (of the caller's times) of the new mode */
-    double vtol;      /* a contact with |v| <= vtol is at rest */
-    double srtol;     /* a stuck contact holds while |lam| <= F_s (1 + srtol) + satol */
-    double satol;
-} lg_sw;
-
-/* The located event (e->t_ev, e->xe, e->ge) resolved here if it is a simple one: exactly one watched
-   relation has switched, and the natural new mode (a law's relation on its new side; a slipping contact
-   stuck; a stuck one slipping the way its force lam pushes) leaves every contact at rest consistent on one
-   evaluation in that mode (stuck: |lam| <= F_s (1 + srtol) + satol; slipping from rest: its rate's
-   acceleration, a central difference along the flow, of the slip direction's sign) -- the first trial of
-   the Python resolution (eventloop._Friction.resolve), which would accept it unchanged.  Then the mode
-   parameters in c and the sides sg are updated, a contact slipping from rest with its rate a round-off on
-   the far side of zero has that rate put on its slip side in e->xe (as eventloop._Friction.settle; needs
-   the contacts' constant rate rows, lg_ctx_rows), the switch is recorded (row: its first output row) and
-   1 returned (lg_setup has run on the new modes: some hoisted constants are products with them).  Otherwise (several relations, an inconsistent natural mode, no room) nothing is changed
-   and 0 returned: the caller returns to Python, which resolves it consistently (and detects storms). */
-LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, double* sg, int row) {
-    double* p = LG_CTX_P(c);
-    double sg0[LG_NEV];
-    double g1[LG_NEV];
-    double g2[LG_NEV];
-    double g3[LG_NEV];
-    double f0[LG_NX];
-    double fx[LG_NX];
-    double yy[LG_NX];
-    double pv[3];
-    int pi[3];
-    int np = 0, k, kf = -1, nsw = 0, role, cc = -1, a, ok = 1, slipping = 0, kk, i, km;
-    double t = e->t_ev, v, lamc, fz, h, m, gmax, scale, eps;
-    const double* lam;
-    const double* G = NULL;
-    double Gl[(LG_NC * LG_NF1)];  /* the constant rate rows as known before the switch (lg_setup forgets them) */
-    int known = 0;
-    if (w->n >= w->cap) return 0;
-    for (k = 0; k < LG_NEV; ++k) {
-        if (sg[k] * e->ge[k] < 0.0) {
-            kf = k;
-            nsw += 1;
-        }
-    }
-    if (nsw != 1) return 0;
-    role = w->rel[4 * kf + 2];
-    memcpy(sg0, sg, sizeof(sg0));
-    s->lock = -1;
-    G = lg_ctx_rows(c);
-    if (G != NULL) {
-        memcpy(Gl, G, sizeof(Gl));
-        known = 1;
-    }
-    G = NULL;
-    if (role == 0) {
-        v = e->ge[kf] > 0.0 ? 1.0 : -1.0;
-        sg[kf] = v;
-        if (w->rel[4 * kf + 1]) {
-            pi[np] = w->rel[4 * kf];
-            pv[np++] = p[w->rel[4 * kf]];
-            p[w->rel[4 * kf]] = v;
-        }
-    } else {
-        cc = w->rel[4 * kf + 3];
-        if (cc < 0) return 0;
-        for (a = 0; a < 2; ++a) {
-            pi[np] = w->con[4 * cc + a];
-            pv[np++] = p[w->con[4 * cc + a]];
-        }
-        if (p[w->con[4 * cc]] > 0.5) {  /* stuck -> slipping the way the force pushes (lam of the located point) */
-            lamc = lg_ctx_lam(c)[cc];
-            v = lamc > 0.0 ? 1.0 : -1.0;
-            p[w->con[4 * cc]] = 0.0;
-            p[w->con[4 * cc + 1]] = v;
-            sg[w->con[4 * cc + 2]] = v;
-            sg[w->con[4 * cc + 3]] = 0.0;
-        } else {  /* slipping -> stuck */
-            v = 0.0;
-            p[w->con[4 * cc]] = 1.0;
-            sg[w->con[4 * cc + 2]] = 0.0;
-            sg[w->con[4 * cc + 3]] = 1.0;
-        }
-    }
-    /* the constants of the parameter set in the new mode (some are products with the modes) */
-    ok = lg_setup(c) == 0;
-    /* one evaluation in the new mode: every contact at rest (stuck, |v| <= vtol, or the switched one) */
-    if (ok && w->nc) {
-        ok = lg_f(c, s, t, e->xe, f0) == 0;
-        st->nfev += 1;
-        if (ok) ok = lg_events(c, t, e->xe, s->w, s->wd, s->wdd, f0, g1) == 0;
-        lam = lg_ctx_lam(c);
-        for (a = 0; ok && a < w->nc; ++a) {
-            if (p[w->con[4 * a]] > 0.5) {
-                fz = g1[w->con[4 * a + 3]] + fabs(lam[a]);
-                ok = fabs(lam[a]) <= fz * (1.0 + w->srtol) + w->satol;
-            } else if (a == cc || fabs(e->ge[w->con[4 * a + 2]]) <= w->vtol) {
-                slipping = 1;
-            }
-        }
-        if (ok && slipping) {
-            h = 1e-7 * fmax(1.0, fabs(t));
-            for (i = 0; i < LG_NX; ++i) yy[i] = e->xe[i] + h * f0[i];
-            ok = lg_f(c, s, t + h, yy, fx) == 0 && lg_events(c, t + h, yy, s->w, s->wd, s->wdd, fx, g2) == 0;
-            for (i = 0; ok && i < LG_NX; ++i) yy[i] = e->xe[i] - h * f0[i];
-            ok = ok && lg_f(c, s, t - h, yy, fx) == 0 && lg_events(c, t - h, yy, s->w, s->wd, s->wdd, fx, g3) == 0;
-            st->nfev += 2;
-            for (a = 0; ok && a < w->nc; ++a) {
-                if (p[w->con[4 * a]] > 0.5) continue;
-                kk = w->con[4 * a + 2];
-                if (a != cc && fabs(e->ge[kk]) > w->vtol) continue;
-                ok = p[w->con[4 * a + 1]] * (g2[kk] - g3[kk]) / (2.0 * h) > 0.0;
-            }
-        }
-        /* the settling of a rate on the wrong side needs the constant rate rows */
-        for (a = 0; ok && a < w->nc; ++a) {
-            if (p[w->con[4 * a]] > 0.5) continue;
-            v = e->ge[w->con[4 * a + 2]];
-            if (p[w->con[4 * a + 1]] * v < 0.0 && fabs(v) <= w->vtol) {
-                G = lg_ctx_rows(c);
-                if (G == NULL && known) G = Gl;
-                ok = G != NULL;
-            }
-        }
-    }
-    if (!ok) {
-        memcpy(sg, sg0, sizeof(sg0));
-        for (a = np - 1; a >= 0; --a) p[pi[a]] = pv[a];
-        lg_setup(c);
-        return 0;
-    }
-    if (G != NULL) {
-        eps = 2.220446049250313e-16;
-        for (a = 0; a < w->nc; ++a) {
-            if (p[w->con[4 * a]] > 0.5) continue;
-            v = e->ge[w->con[4 * a + 2]];
-            m = p[w->con[4 * a + 1]];
-            if (!(m * v < 0.0 && fabs(v) <= w->vtol)) continue;
-            km = 0;
-            gmax = -1.0;
-            scale = fabs(v);
-            for (i = 0; i < LG_NF; ++i) {
-                if (fabs(G[a * LG_NF1 + i]) > gmax) {
-                    gmax = fabs(G[a * LG_NF1 + i]);
-                    km = i;
-                }
-                scale += fabs(G[a * LG_NF1 + i] * e->xe[LG_N + i]);
-            }
-            if (G[a * LG_NF1 + km] == 0.0) continue;
-            scale = fmin(w->vtol, fmax(512.0 * eps * scale, 1e-300));
-            e->xe[LG_N + km] += (m * scale - v) / G[a * LG_NF1 + km];
-        }
-    }
-    k = role == 0 ? kf : (p[w->con[4 * cc]] > 0.5 ? w->con[4 * cc + 3] : w->con[4 * cc + 2]);
-    w->rec[4 * w->n] = t;
-    w->rec[4 * w->n + 1] = (double)k;
-    w->rec[4 * w->n + 2] = role == 0 ? sg[kf] : (p[w->con[4 * cc]] > 0.5 ? 0.0 : p[w->con[4 * cc + 1]]);
-    w->rec[4 * w->n + 3] = (double)row;
-    w->n += 1;
-    return 1;
-}
-#endif
-
 /* ------------------------------------------------------------------ RK4 */
 /* RK4 from t0 to t1 with held inputs: steps of at most hmax, cut at the input knots, each stage of
    a step on the step's own input segment (a zoh jump is taken at the knot, never inside). */
@@ -979,6 +807,180 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
         h = hnew;
     }
     return 0;
+}
+#endif
+/* The simple switches of an event-driven run resolved inside the compiled integrator, so that the
+   common stick/slip and force-law switches restart it without a return to Python (lagrange_gen
+   0.1.0; issue 26).  Only the Python module includes this (templates/module.pyx.j2,
+   after integrator_core.c.j2, for models with switching relations); its integrate()
+   (templates/integrators.pyx.j2) calls lg_sw_try at each located event and restarts the method. */
+#ifndef LG_INTEGRATOR_SWITCHES_H
+#define LG_INTEGRATOR_SWITCHES_H
+/* The tables of a run's relations and DryFriction contacts (runtime/eventloop.py, _switch_tables). */
+typedef struct lg_sw {
+    const int* rel;   /* per relation k, 4 ints: its mode parameter, frozen (0/1), role (0 a law's relation,
+                         1 a contact's rate, 2 its stick limit), its contact (-1: none) */
+    const int* con;   /* per contact, 4 ints: its stick flag and direction parameters, its rate and stick relations */
+    int nc;           /* contacts */
+    int cap;          /* room for records */
+    int n;            /* records written */
+    double* rec;      /* 4 doubles per switch: t, relation, new side (a law's relation: +1/-1; a contact: 0 stuck,
+                         +1/-1 slipping that way), the first output row (of the caller's times) of the new mode */
+    double vtol;      /* a contact with |v| <= vtol is at rest */
+    double srtol;     /* a stuck contact holds while |lam| <= F_s (1 + srtol) + satol */
+    double satol;
+} lg_sw;
+
+/* The located event (e->t_ev, e->xe, e->ge) resolved here if it is a simple one: exactly one watched
+   relation has switched, and the natural new mode (a law's relation on its new side; a slipping contact
+   stuck; a stuck one slipping the way its force lam pushes) leaves every contact at rest consistent on one
+   evaluation in that mode (stuck: |lam| <= F_s (1 + srtol) + satol; slipping from rest: its rate's
+   acceleration, a central difference along the flow, of the slip direction's sign) -- the first trial of
+   the Python resolution (eventloop._Friction.resolve), which would accept it unchanged.  Then the mode
+   parameters in c and the sides sg are updated, a contact slipping from rest with its rate a round-off on
+   the far side of zero has that rate put on its slip side in e->xe (as eventloop._Friction.settle; needs
+   the contacts' constant rate rows, lg_ctx_rows), the switch is recorded (row: its first output row) and
+   1 returned (lg_setup has run on the new modes: some hoisted constants are products with them).  Otherwise (several relations, an inconsistent natural mode, no room) nothing is changed
+   and 0 returned: the caller returns to Python, which resolves it consistently (and detects storms). */
+LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, double* sg, int row) {
+    double* p = LG_CTX_P(c);
+    double sg0[LG_NEV];
+    double g1[LG_NEV];
+    double g2[LG_NEV];
+    double g3[LG_NEV];
+    double f0[LG_NX];
+    double fx[LG_NX];
+    double yy[LG_NX];
+    double pv[3];
+    int pi[3];
+    int np = 0, k, kf = -1, nsw = 0, role, cc = -1, a, ok = 1, slipping = 0, kk, i, km;
+    double t = e->t_ev, v, lamc, fz, h, m, gmax, scale, eps;
+    const double* lam;
+    const double* G = NULL;
+    double Gl[(LG_NC * LG_NF1)];  /* the constant rate rows as known before the switch (lg_setup forgets them) */
+    int known = 0;
+    if (w->n >= w->cap) return 0;
+    for (k = 0; k < LG_NEV; ++k) {
+        if (sg[k] * e->ge[k] < 0.0) {
+            kf = k;
+            nsw += 1;
+        }
+    }
+    if (nsw != 1) return 0;
+    role = w->rel[4 * kf + 2];
+    memcpy(sg0, sg, sizeof(sg0));
+    s->lock = -1;
+    G = lg_ctx_rows(c);
+    if (G != NULL) {
+        memcpy(Gl, G, sizeof(Gl));
+        known = 1;
+    }
+    G = NULL;
+    if (role == 0) {
+        v = e->ge[kf] > 0.0 ? 1.0 : -1.0;
+        sg[kf] = v;
+        if (w->rel[4 * kf + 1]) {
+            pi[np] = w->rel[4 * kf];
+            pv[np++] = p[w->rel[4 * kf]];
+            p[w->rel[4 * kf]] = v;
+        }
+    } else {
+        cc = w->rel[4 * kf + 3];
+        if (cc < 0) return 0;
+        for (a = 0; a < 2; ++a) {
+            pi[np] = w->con[4 * cc + a];
+            pv[np++] = p[w->con[4 * cc + a]];
+        }
+        if (p[w->con[4 * cc]] > 0.5) {  /* stuck -> slipping the way the force pushes (lam of the located point) */
+            lamc = lg_ctx_lam(c)[cc];
+            v = lamc > 0.0 ? 1.0 : -1.0;
+            p[w->con[4 * cc]] = 0.0;
+            p[w->con[4 * cc + 1]] = v;
+            sg[w->con[4 * cc + 2]] = v;
+            sg[w->con[4 * cc + 3]] = 0.0;
+        } else {  /* slipping -> stuck */
+            v = 0.0;
+            p[w->con[4 * cc]] = 1.0;
+            sg[w->con[4 * cc + 2]] = 0.0;
+            sg[w->con[4 * cc + 3]] = 1.0;
+        }
+    }
+    /* the constants of the parameter set in the new mode (some are products with the modes) */
+    ok = lg_setup(c) == 0;
+    /* one evaluation in the new mode: every contact at rest (stuck, |v| <= vtol, or the switched one) */
+    if (ok && w->nc) {
+        ok = lg_f(c, s, t, e->xe, f0) == 0;
+        st->nfev += 1;
+        if (ok) ok = lg_events(c, t, e->xe, s->w, s->wd, s->wdd, f0, g1) == 0;
+        lam = lg_ctx_lam(c);
+        for (a = 0; ok && a < w->nc; ++a) {
+            if (p[w->con[4 * a]] > 0.5) {
+                fz = g1[w->con[4 * a + 3]] + fabs(lam[a]);
+                ok = fabs(lam[a]) <= fz * (1.0 + w->srtol) + w->satol;
+            } else if (a == cc || fabs(e->ge[w->con[4 * a + 2]]) <= w->vtol) {
+                slipping = 1;
+            }
+        }
+        if (ok && slipping) {
+            h = 1e-7 * fmax(1.0, fabs(t));
+            for (i = 0; i < LG_NX; ++i) yy[i] = e->xe[i] + h * f0[i];
+            ok = lg_f(c, s, t + h, yy, fx) == 0 && lg_events(c, t + h, yy, s->w, s->wd, s->wdd, fx, g2) == 0;
+            for (i = 0; ok && i < LG_NX; ++i) yy[i] = e->xe[i] - h * f0[i];
+            ok = ok && lg_f(c, s, t - h, yy, fx) == 0 && lg_events(c, t - h, yy, s->w, s->wd, s->wdd, fx, g3) == 0;
+            st->nfev += 2;
+            for (a = 0; ok && a < w->nc; ++a) {
+                if (p[w->con[4 * a]] > 0.5) continue;
+                kk = w->con[4 * a + 2];
+                if (a != cc && fabs(e->ge[kk]) > w->vtol) continue;
+                ok = p[w->con[4 * a + 1]] * (g2[kk] - g3[kk]) / (2.0 * h) > 0.0;
+            }
+        }
+        /* the settling of a rate on the wrong side needs the constant rate rows */
+        for (a = 0; ok && a < w->nc; ++a) {
+            if (p[w->con[4 * a]] > 0.5) continue;
+            v = e->ge[w->con[4 * a + 2]];
+            if (p[w->con[4 * a + 1]] * v < 0.0 && fabs(v) <= w->vtol) {
+                G = lg_ctx_rows(c);
+                if (G == NULL && known) G = Gl;
+                ok = G != NULL;
+            }
+        }
+    }
+    if (!ok) {
+        memcpy(sg, sg0, sizeof(sg0));
+        for (a = np - 1; a >= 0; --a) p[pi[a]] = pv[a];
+        lg_setup(c);
+        return 0;
+    }
+    if (G != NULL) {
+        eps = 2.220446049250313e-16;
+        for (a = 0; a < w->nc; ++a) {
+            if (p[w->con[4 * a]] > 0.5) continue;
+            v = e->ge[w->con[4 * a + 2]];
+            m = p[w->con[4 * a + 1]];
+            if (!(m * v < 0.0 && fabs(v) <= w->vtol)) continue;
+            km = 0;
+            gmax = -1.0;
+            scale = fabs(v);
+            for (i = 0; i < LG_NF; ++i) {
+                if (fabs(G[a * LG_NF1 + i]) > gmax) {
+                    gmax = fabs(G[a * LG_NF1 + i]);
+                    km = i;
+                }
+                scale += fabs(G[a * LG_NF1 + i] * e->xe[LG_N + i]);
+            }
+            if (G[a * LG_NF1 + km] == 0.0) continue;
+            scale = fmin(w->vtol, fmax(512.0 * eps * scale, 1e-300));
+            e->xe[LG_N + km] += (m * scale - v) / G[a * LG_NF1 + km];
+        }
+    }
+    k = role == 0 ? kf : (p[w->con[4 * cc]] > 0.5 ? w->con[4 * cc + 3] : w->con[4 * cc + 2]);
+    w->rec[4 * w->n] = t;
+    w->rec[4 * w->n + 1] = (double)k;
+    w->rec[4 * w->n + 2] = role == 0 ? sg[kf] : (p[w->con[4 * cc]] > 0.5 ? 0.0 : p[w->con[4 * cc + 1]]);
+    w->rec[4 * w->n + 3] = (double)row;
+    w->n += 1;
+    return 1;
 }
 #endif
     """
@@ -1629,7 +1631,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     ev_tol), its state in xe, the event functions there in ge, and the outputs X[:j_ev] written.
 
     Simple switches resolved in compiled code (runtime/eventloop.py; lg_sw_try in
-    templates/integrator_core.c.j2): with sg writable, sw (int32: nc, first-step-fixed flag, then 4 per
+    templates/integrator_switches.c.j2): with sg writable, sw (float64 of integers: nc, first-step-fixed flag, 0, then 4 per
     relation and 4 per contact) and swd (float64: vtol, stick rtol, stick atol, the smallest restart
     step, then out: the switches recorded, the start and the steps of the last stretch, then 4 per
     record), a located event that is a simple switch updates the modes (in the compiled context and

@@ -1216,7 +1216,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     ev_tol), its state in xe, the event functions there in ge, and the outputs X[:j_ev] written.
 
     Simple switches resolved in compiled code (runtime/eventloop.py; lg_sw_try in
-    templates/integrator_core.c.j2): with sg writable, sw (int32: nc, first-step-fixed flag, then 4 per
+    templates/integrator_switches.c.j2): with sg writable, sw (float64 of integers: nc, first-step-fixed flag, 0, then 4 per
     relation and 4 per contact) and swd (float64: vtol, stick rtol, stick atol, the smallest restart
     step, then out: the switches recorded, the start and the steps of the last stretch, then 4 per
     record), a located event that is a simple switch updates the modes (in the compiled context and

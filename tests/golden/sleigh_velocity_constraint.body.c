@@ -415,7 +415,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model chaplygin_sleigh: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   chaplygin_sleigh_ed81c54d47df, which is that of the Cython module. */
+   chaplygin_sleigh_86e88f8c47da, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -457,8 +457,8 @@ const char lg_meta[] =
     "inates with\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: gener"
     "al; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: m = 1.5\\n "
     "   1: I = 0.2\\n    2: a = 0.3\\n\",\"elements\":[],\"full_index\":[0,1,2],\"half\":\"none\",\"h"
-    "alf_dof\":[],\"half_index\":[],\"hash\":\"ed81c54d47df19d290ad09c63b6107a492bba5716d423fca53c02c"
-    "5c8dd8c10c\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
+    "alf_dof\":[],\"half_index\":[],\"hash\":\"86e88f8c47da6a8acecc097899a0f04453e61a10203b47ee8ea2ec"
+    "2867070381\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
     ",\"m\"],[\"y\",\"theta\",\"a*m*cos(theta)\"],[\"theta\",\"theta\",\"I + m*(2*a**2*cos(theta)**2 "
     "+ 2*a**2*sin(theta)**2)/2\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"chaplygin_sleigh\",\""
     "outputs\":[\"lam\"],\"params\":[\"m\",\"I\",\"a\"],\"state_names\":[\"x\",\"y\",\"theta\",\"x_do"
@@ -467,6 +467,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_chaplygin_sleigh_ed81c54d47df(void) {
+PyMODINIT_FUNC PyInit_chaplygin_sleigh_86e88f8c47da(void) {
     return PyInit_lg_wrapper();
 }

@@ -1,4 +1,4 @@
-"""Simple switches resolved inside the compiled integrator (``lg_sw_try``, templates/integrator_core.c.j2).
+"""Simple switches resolved inside the compiled integrator (``lg_sw_try``, templates/integrator_switches.c.j2).
 
 A located event that is one relation switching, whose natural new mode is consistent on one evaluation
 (a slipping contact sticks within its static limit, a stuck one slips the way its force pushes, a force
