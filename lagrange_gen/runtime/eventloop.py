@@ -3,11 +3,14 @@
 A model with switching relations (:mod:`lagrange_gen.derivation.nonsmooth`) is integrated in segments of
 constant mode.  The compiled integrator (any of ``rk4``, ``dopri5``, ``rosenbrock``, ``rosw``)
 checks the event functions ``g_k(t, x)`` after every accepted step; the first step on which one
-leaves its side is cut at the sign change, located by bisection on the step's interpolant
-(Dormand-Prince's dense output, or the cubic Hermite interpolant of the step's ends) to
-:data:`EVENT_TOL` of the run's length, and the run returns here with the state there.  The mode
-of the relation is flipped (a parameter of the compiled module), the event recorded
-(:class:`Event`), and the integrator restarted from the event.  Between events every step
+leaves its side is cut at the sign change, located by an Illinois iteration on the step's
+interpolant (Dormand-Prince's dense output, or the cubic Hermite interpolant of the step's ends) to
+:data:`EVENT_TOL` of the run's length.  A simple switch (one relation, its natural new mode
+consistent) is resolved there, in compiled code, and the integrator restarts itself; its record
+(time, relation, new side, output row) is replayed here after the call (:func:`_switch_tables`,
+templates/integrator_switches.c.j2).  Any other switch returns here with the state there: the
+modes are resolved consistently (:class:`_Friction`), the event recorded (:class:`Event`), and the
+integrator restarted from the event.  Between events every step
 integrates one smooth mode, so neither the error control nor the dense output ever straddles a
 kink.
 
