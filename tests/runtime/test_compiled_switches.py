@@ -91,7 +91,7 @@ def _same(a, b) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["dopri5", "rk4"])
+@pytest.mark.parametrize("method", ["dopri5", "rk4", "rosenbrock", "rosw"])
 def test_stick_slip_switches_resolved_in_compiled_code_equal_the_python_resolution(method, monkeypatch):
     s = lg.build(lg.derive(belt_model()))
     t = np.linspace(0.0, 3.0, 301)
