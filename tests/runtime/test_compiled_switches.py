@@ -111,10 +111,13 @@ def test_stick_slip_switches_resolved_in_compiled_code_equal_the_python_resoluti
 
 
 @pytest.mark.slow
-def test_force_law_switches_resolved_in_compiled_code_equal_the_python_resolution(monkeypatch):
+@pytest.mark.parametrize("held", [False, True])
+def test_force_law_switches_resolved_in_compiled_code_equal_the_python_resolution(held, monkeypatch):
     s = lg.build(lg.derive(stop_model()))
     t = np.linspace(0.0, 0.5, 201)
     kw = dict(inputs={"w": np.zeros_like(t)}, y0=[0.0, V0], rtol=1e-10, atol=1e-12)
+    if held:  # a zero-order hold: every step ends at a knot, its stages on one input segment
+        kw.update(intersample="zoh", method="rk4", dt=2e-5)
     fast, n_fast = _run(s, t, eventloop.SWITCH_ROOM, monkeypatch, **kw)
     slow, _ = _run(s, t, 0, monkeypatch, **kw)
     assert [e.kind for e in fast.events[:4]] == ["close", "open", "close", "open"]
