@@ -276,6 +276,14 @@ def _setup_section(names: dict, rd: Reduced) -> SetupSpec:
     return SetupSpec(decl=_decl([names_setup[s] for s, _ in rd.srep]), lines=tuple(lines))
 
 
+def _rows_constant(eom) -> bool:
+    """True if every DryFriction contact's rate row ``G`` depends on parameters alone, none of them a mode
+    parameter or stick flag (then ``G`` is a constant of the parameter set and of the modes)."""
+    moving = {r.mode for r in getattr(eom, "events", ())} | {c.stick for c in eom.contacts}
+    fixed = set(eom.params) - moving
+    return all(sp.sympify(g).free_symbols <= fixed for c in eom.contacts for g in c.G)
+
+
 def _rhs_sections(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, half: MatrixSpec,
                   cons: ConstraintSpec | None = None) -> tuple:
     """``_rhs`` and ``_rhs_post``; also the temporaries of the right-hand side."""
@@ -367,9 +375,11 @@ def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modul
     nc = len(getattr(eom, "contacts", ()))
     pidx = {p: j for j, p in enumerate(eom.params)}
     clines = tuple(f"lg_G[{k}] = {cp(e)}" for k, e in enumerate(red["gc"]) if e != 0)
-    clines += tuple(f"lg_gam[{k}] = {cp(e)}" for k, e in enumerate(red["gam"]))
+    cgam = tuple(f"lg_gam[{k}] = {cp(e)}" for k, e in enumerate(red["gam"]))
     contacts = ContactSpec(n=nc, stick=tuple(pidx[c.stick] for c in getattr(eom, "contacts", ())), lines=clines,
-                           vec=mass.vec, size=cons.size if cons else max(1, lay.nf))
+                           gam=cgam,
+                           vec=mass.vec, size=cons.size if cons else max(1, lay.nf),
+                           cache=bool(nc) and mass.constant and _rows_constant(eom))
     ev_need = cp.needed(red["ev"])
     ev_tmp = cp.assigns(ev_need)
     ev_g = tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"]))
@@ -458,7 +468,7 @@ def split_rhs(spec: ModuleSpec, max_lines: int | None = None, piece_lines: int |
 
     uses = [used(lines) for _, lines in chunks]
     tail0 = used(rhs.b + spec.half.fill)
-    tail1 = used(rhs.f + spec.mass.fill + spec.contacts.lines) - tail0
+    tail1 = used(rhs.f + spec.mass.fill + spec.contacts.lines + spec.contacts.gam) - tail0
     exported = sorted({nm for k, u in enumerate(uses) for nm in u if owner[nm] != k} | tail0 | tail1,
                       key=lambda nm: (owner[nm], defined[owner[nm]].index(nm)))
     slot = {nm: i for i, nm in enumerate(exported)}

@@ -46,6 +46,14 @@ typedef struct lg_ctx {
     int apiv[1];
     double ainv[1];
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
+    /* the stuck set last met by lg_rhs (lg_cm contacts lg_ck; -1: none, reset by lg_setup) and its constant
+       factors: Y = K^-1 [G_S^T; 0] (row-major by contact) and the LU factors of G_S Y_q */
+    int lg_cm;
+    int lg_ck[1];
+    int lg_cpiv[1];
+    double lg_cY[1];
+    double lg_cA[1];
+    double lg_cG[1];  /* the contacts' rate rows G (row-major, LG_NF1 columns) */
 } Ctx;
 
 #ifndef LG_LU_H
@@ -123,6 +131,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +270,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -290,6 +301,7 @@ int lg_setup(Ctx* c) {
     c->k[3] = -c->p[1];
     c->k[4] = s0;
     for (i = 0; i < 5; ++i) if (!isfinite(c->k[i])) return 7;
+    c->lg_cm = -1;  /* no stuck set factored yet (lg_rhs) */
     c->minv[0] = 1.0/(c->p[0]);
     for (i = 0; i < 1; ++i) if (!isfinite(c->minv[i])) return 1;
     return 0;
@@ -322,23 +334,28 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
         double lg_G[1], lg_gam[1], lg_Y[1];
         double lg_A[1], lg_A2[1], lg_r[1], lg_s;
         double* lg_acc = xd + 1;
+        const double* lg_Gp = lg_G;  /* G, Y and the factors used: these, or those kept in c */
+        const double* lg_Yp = lg_Y;
+        const double* lg_Ap = lg_A;
+        const int* lg_pp = lg_piv;
         lg_on[0] = c->p[5] > 0.5;
         for (a = 0; a < 1; ++a) {
             c->lam[a] = 0.0;
             if (lg_on[a]) lg_k[lg_m++] = a;
         }
         if (lg_m) {
+            /* G and K are constants of the parameter set: Y and the factored G_S Y_q are constants of the
+               stuck set, kept in c from the last right-hand side of the same set (refactored when it changes) */
+            b2 = lg_m == c->lg_cm;
+            for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
+            if (!b2) {
             memset(lg_G, 0, sizeof(lg_G));
             lg_G[0] = 1.0;
-            lg_gam[0] = 0.0;
             for (a = 0; a < lg_m; ++a) {
                 memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
     for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
             }
             for (a = 0; a < lg_m; ++a) {
-                lg_s = -lg_gam[lg_k[a]];
-                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
-                lg_r[a] = lg_s;
                 for (b2 = 0; b2 < lg_m; ++b2) {
                     lg_s = 0.0;
                     for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_Y[b2 * 1 + i];
@@ -359,10 +376,27 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
                 for (a = 0; a < lg_m; ++a) lg_A[a * lg_m + a] += 1e-11 * lg_s;
                 if (lg_lu(lg_A, lg_piv, lg_m)) return 10;
             }
-            lg_lu_solve(lg_A, lg_piv, lg_m, lg_r);
+                c->lg_cm = lg_m;
+                memcpy(c->lg_ck, lg_k, sizeof(int) * lg_m);
+                memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
+                memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
+                memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
+                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
+            }
+            lg_Gp = c->lg_cG;
+            lg_Yp = c->lg_cY;
+            lg_Ap = c->lg_cA;
+            lg_pp = c->lg_cpiv;
+            lg_gam[0] = 0.0;
+            for (a = 0; a < lg_m; ++a) {
+                lg_s = -lg_gam[lg_k[a]];
+                for (i = 0; i < 1; ++i) lg_s += lg_Gp[lg_k[a] * 1 + i] * lg_acc[i];
+                lg_r[a] = lg_s;
+            }
+            lg_lu_solve(lg_Ap, lg_pp, lg_m, lg_r);
             for (a = 0; a < lg_m; ++a) {
                 c->lam[lg_k[a]] = lg_r[a];
-                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Y[a * 1 + i] * lg_r[a];
+                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Yp[a * 1 + i] * lg_r[a];
             }
         }
     }
@@ -397,23 +431,28 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
         double lg_G[1], lg_gam[1], lg_Y[1];
         double lg_A[1], lg_A2[1], lg_r[1], lg_s;
         double* lg_acc = xd + 1;
+        const double* lg_Gp = lg_G;  /* G, Y and the factors used: these, or those kept in c */
+        const double* lg_Yp = lg_Y;
+        const double* lg_Ap = lg_A;
+        const int* lg_pp = lg_piv;
         lg_on[0] = c->p[5] > 0.5;
         for (a = 0; a < 1; ++a) {
             c->lam[a] = 0.0;
             if (lg_on[a]) lg_k[lg_m++] = a;
         }
         if (lg_m) {
+            /* G and K are constants of the parameter set: Y and the factored G_S Y_q are constants of the
+               stuck set, kept in c from the last right-hand side of the same set (refactored when it changes) */
+            b2 = lg_m == c->lg_cm;
+            for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
+            if (!b2) {
             memset(lg_G, 0, sizeof(lg_G));
             lg_G[0] = 1.0;
-            lg_gam[0] = 0.0;
             for (a = 0; a < lg_m; ++a) {
                 memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
     for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
             }
             for (a = 0; a < lg_m; ++a) {
-                lg_s = -lg_gam[lg_k[a]];
-                for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_acc[i];
-                lg_r[a] = lg_s;
                 for (b2 = 0; b2 < lg_m; ++b2) {
                     lg_s = 0.0;
                     for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_Y[b2 * 1 + i];
@@ -434,10 +473,27 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
                 for (a = 0; a < lg_m; ++a) lg_A[a * lg_m + a] += 1e-11 * lg_s;
                 if (lg_lu(lg_A, lg_piv, lg_m)) return 10;
             }
-            lg_lu_solve(lg_A, lg_piv, lg_m, lg_r);
+                c->lg_cm = lg_m;
+                memcpy(c->lg_ck, lg_k, sizeof(int) * lg_m);
+                memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
+                memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
+                memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
+                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
+            }
+            lg_Gp = c->lg_cG;
+            lg_Yp = c->lg_cY;
+            lg_Ap = c->lg_cA;
+            lg_pp = c->lg_cpiv;
+            lg_gam[0] = 0.0;
+            for (a = 0; a < lg_m; ++a) {
+                lg_s = -lg_gam[lg_k[a]];
+                for (i = 0; i < 1; ++i) lg_s += lg_Gp[lg_k[a] * 1 + i] * lg_acc[i];
+                lg_r[a] = lg_s;
+            }
+            lg_lu_solve(lg_Ap, lg_pp, lg_m, lg_r);
             for (a = 0; a < lg_m; ++a) {
                 c->lam[lg_k[a]] = lg_r[a];
-                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Y[a * 1 + i] * lg_r[a];
+                for (i = 0; i < 1; ++i) lg_acc[i] -= lg_Yp[a * 1 + i] * lg_r[a];
             }
         }
     }
@@ -520,7 +576,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_891b0c49cbf2, which is that of the Cython module. */
+   lg_belt_36a833cd7af2, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -551,6 +607,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { return c->lg_cm >= 0 ? c->lg_cG : NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"x\"],\"defaults\":[1.0,100.0,0.1,0.0,0.0,0.0],\"doc\":\"Compiled equations o"
@@ -561,14 +619,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"891b0c49cbf28e910ac0f745e4df9b7259f4fac07214d9ac2e1d75b39cbe3"
-    "7b2\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"36a833cd7af2a35dcd2ca340b9d10244632e9711dd901bcbb90755e5d632d"
+    "921\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_891b0c49cbf2(void) {
+PyMODINIT_FUNC PyInit_lg_belt_36a833cd7af2(void) {
     return PyInit_lg_wrapper();
 }

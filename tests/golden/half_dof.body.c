@@ -123,6 +123,7 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -261,6 +262,8 @@ static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, doubl
 LG_HIDDEN extern const char lg_meta[];
 
 LG_HIDDEN double* lg_ctx_lam(Ctx* c);
+/* the DryFriction contacts' rate rows G when they are constants kept in c (after a stuck right-hand side), else NULL */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c);
 LG_HIDDEN int lg_setup(Ctx* c);
 LG_HIDDEN int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd, const double* wdd,
                      double* xd);
@@ -439,7 +442,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_half_dof: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_half_dof_79a664315495, which is that of the Cython module. */
+   lg_half_dof_34181f6f0e58, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -470,6 +473,8 @@ LG_HIDDEN const size_t lg_ctx_size = sizeof(Ctx);
 typedef char lg_ctx_p_first[offsetof(Ctx, p) == 0 ? 1 : -1];
 /* The stuck contacts' multipliers in the context (their offset is the model's). */
 LG_HIDDEN double* lg_ctx_lam(Ctx* c) { return c->lam; }
+/* The DryFriction contacts' constant rate rows kept by lg_rhs (NULL: not constant, or not met yet). */
+LG_HIDDEN const double* lg_ctx_rows(Ctx* c) { (void)c; return NULL; }
 
 const char lg_meta[] =
     "{\"coordinates\":[\"z\",\"z_h\"],\"defaults\":[5.0,2000.0,1500.0,60.0,2.0],\"doc\":\"Compiled eq"
@@ -480,14 +485,14 @@ const char lg_meta[] =
     "g_const; half-DOF matrix: diag_state.\\n\\nParameter vector p (index: name = default):\\n    0: "
     "mass = 5.0\\n    1: k = 2000.0\\n    2: kr = 1500.0\\n    3: cr = 60.0\\n    4: c0 = 2.0\\n\",\""
     "elements\":[\"main\",\"relax\",\"orifice\"],\"full_index\":[0],\"half\":\"diag_state\",\"half_do"
-    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"79a664315495dc4a6c65bacebf17ae6b728abe36a3512cb2bc57"
-    "1acaa9029be3\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
+    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"34181f6f0e58c1d5edfa207f44c2818e82fbae7e279bc6f52e12"
+    "66e4550273e3\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
     "name\":\"lg_half_dof\",\"outputs\":[\"acc\",\"f_orifice\"],\"params\":[\"mass\",\"k\",\"kr\",\"c"
     "r\",\"c0\"],\"state_names\":[\"z\",\"z_h\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_half_dof_79a664315495(void) {
+PyMODINIT_FUNC PyInit_lg_half_dof_34181f6f0e58(void) {
     return PyInit_lg_wrapper();
 }

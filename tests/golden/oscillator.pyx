@@ -516,7 +516,11 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     }
     if (!lg_finite(k1, st, t)) return 3;
     if (hmax <= 0.0) hmax = tend - t;
-    if (h <= 0.0) h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
+    if (h <= 0.0) {
+        h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
+        reject = -1;  /* the last right-hand side is not k1's (reset below) */
+    }
+    reject = 0;
     while (j < nt) {
         if (st->nsteps >= max_steps) {
             st->t_fail = t;
@@ -1190,7 +1194,7 @@ cdef int _roswg(Ctx* c, Spl* s, const double* tout, int nt, double rtol, double 
 # ------------------------------------------------------------------ guarded entry points
 def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double h0,
                       double hmax, double dt, long max_steps, lim, X, int held=0, long jac_every=1000,
-                      double jac_tol=0.1, sg=None, xe=None, ge=None, double ev_tol=1e-12):
+                      double jac_tol=0.1, sg=None, xe=None, ge=None, double ev_tol=1e-12, sw=None, swd=None):
     """Integrate from x0 over tout into X (len(tout) x NX), all in compiled code, with a divergence
     bound: the run stops when |x_i| > lim[i] (lim: NX values).
 
@@ -1210,6 +1214,15 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     relation not watched), xe (NX) and ge (NEV), every accepted step is checked; the first step on
     which an event function leaves its side ends the run with status 9 at the located time t_ev (to
     ev_tol), its state in xe, the event functions there in ge, and the outputs X[:j_ev] written.
+
+    Simple switches resolved in compiled code (runtime/eventloop.py; lg_sw_try in
+    templates/integrator_switches.c.j2): with sg writable, sw (float64 of integers: nc, first-step-fixed flag, 0, then 4 per
+    relation and 4 per contact) and swd (float64: vtol, stick rtol, stick atol, the smallest restart
+    step, then out: the switches recorded, the start and the steps of the last stretch, then 4 per
+    record), a located event that is a simple switch updates the modes (in the compiled context and
+    sg), is recorded in swd and the integration restarts from it; the run returns (status 9) only at
+    an event that needs the consistent resolution, or when swd is full.  t_ev, j_ev: of that event
+    (j_ev counts rows of tout).
     """
     cdef Py_buffer b[7]
     cdef int k = 0, r = 0, nt = len(tout), nseg = len(tb) - 1
