@@ -15,6 +15,7 @@ from typing import Iterable
 
 import sympy as sp
 
+from lagrange_gen.codegen.domains import align_domains
 from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE, to_fast, to_sympy
 
 if HAVE_SYMENGINE:
@@ -288,6 +289,8 @@ def eliminate(ops: _SympyOps, groups: dict, jac: dict | None, params: list, nf: 
                             e = e - diff(MB[r * nf + j], s) * af[j]
                 bg["r"].append(e)
             bg["fuh"].extend(diff(F[r], s) for s in uh)
+    # a restricted branch (Hertz's b^(3/2)) is selected by a condition on the same b (codegen/domains.py)
+    bg = {k: align_domains(v, ops.fast) for k, v in bg.items()}
     order = list(bg)
     ops_before = sum(ops.count_ops(v) for v in bg.values())
 
