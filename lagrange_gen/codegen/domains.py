@@ -16,7 +16,8 @@ argument of a ``log``.  The condition then compares the same expression, hence a
 subexpression elimination the same computed number, that the branch takes the power or the
 logarithm of: a branch selected by ``0 < b`` (or by ``b <= 0`` failing) is evaluated only where the
 computed ``b`` is in its domain.  The rewrite is exact (the same relation of the same mathematical
-quantity), so results away from the switch are unchanged bit for bit.
+quantity), so results away from the switch change by round-off only (the elimination groups the
+sums anew).
 
 Only the symengine backend holds relationals as built (sympy re-normalises their sign whenever a
 ``Piecewise`` is rebuilt), so the rewrite is applied there; the sympy fallback path is unchanged.

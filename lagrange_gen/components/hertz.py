@@ -23,8 +23,10 @@ class Hertz(ForceLaw):
     ``element(force=...)`` law does).  For ``delta <= 0`` the bodies are apart and the force is
     exactly zero: contact is lost and regained without any smoothing.  The law is written with
     ``Max`` so that it stays an exact expression sympy can differentiate
-    (``dF/d delta = 3/2 C_H max(0, delta)^{1/2}``, continuous; the code generator prints
-    ``pow(fmax(0, d), 1.5)``); the base of the power is never negative.
+    (``dF/d delta = 3/2 C_H max(0, delta)^{1/2}``, continuous).  The derivation writes ``max`` as a
+    ``Piecewise`` (its switch a located event); the code generator compares the branch's condition
+    on the power's base itself (:mod:`lagrange_gen.codegen.domains`), so the power is never taken
+    of a negative computed base, on the switch included.
 
     Parameters
     ----------

@@ -18,7 +18,10 @@ is a *switching relation* ``g_k(t, x) > 0`` (or ``>= 0``).  :func:`freeze_relati
 A relation that sits in the base of a fractional power (``max(0, d)^(3/2)``, Hertz) or in the
 argument of ``log``/``asin``/``acos`` is located but not frozen: frozen on the contact side past
 its root the base would be negative.  Such laws are C1 at the switch, so evaluating them freely
-on both sides of it costs no accuracy.
+on both sides of it costs no accuracy.  Their ``Piecewise`` conditions and the power's base are two
+different sums here; the code generator rewrites the condition over the base
+(:mod:`lagrange_gen.codegen.domains`), so that at a restart on the switch (``|d|`` at round-off)
+the branch is never taken with a negative computed base.
 """
 from __future__ import annotations
 
