@@ -126,16 +126,19 @@ class _SymengineOps(_SympyOps):
     @staticmethod
     def _leaf(e):
         try:
-            return _se.sympify(e)
+            r = _se.sympify(e)
         except Exception:  # a function symengine does not know
             raise _NoFast(str(e)[:80]) from None
+        # a restricted branch (Hertz's b^(3/2)) selected by a condition on the same b (codegen/domains.py);
+        # per distinct leaf, so the derivatives and every row that shares it inherit the aligned conditions
+        return align_domains([r], True)[0]
 
     @staticmethod
     def _leaf_diff(e):
         r = to_fast(e)  # non-smooth functions as Piecewise: one-sided derivatives
         if not isinstance(r, _se.Basic):
             raise _NoFast(str(e)[:80])
-        return r
+        return align_domains([r], True)[0]
 
     def conv(self, e):  # noqa: D102
         return self._shell(sp.sympify(e), self._leaf, self._memo)
@@ -289,8 +292,6 @@ def eliminate(ops: _SympyOps, groups: dict, jac: dict | None, params: list, nf: 
                             e = e - diff(MB[r * nf + j], s) * af[j]
                 bg["r"].append(e)
             bg["fuh"].extend(diff(F[r], s) for s in uh)
-    # a restricted branch (Hertz's b^(3/2)) is selected by a condition on the same b (codegen/domains.py)
-    bg = {k: align_domains(v, ops.fast) for k, v in bg.items()}
     order = list(bg)
     ops_before = sum(ops.count_ops(v) for v in bg.values())
 

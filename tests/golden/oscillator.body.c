@@ -372,7 +372,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_oscillator: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_oscillator_74c9711aa15b, which is that of the Cython module. */
+   lg_oscillator_64cfcfb30c42, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -412,14 +412,14 @@ const char lg_meta[] =
     "rtia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: diag_const; half-DOF m"
     "atrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 2.0\\n    1: k = 8"
     "00.0\\n    2: c = 3.0\\n\",\"elements\":[\"spring\"],\"full_index\":[0],\"half\":\"none\",\"half"
-    "_dof\":[],\"half_index\":[],\"hash\":\"74c9711aa15bccd9b838996bc6335d0516f50f4cce3a3e0ac2d8bbd46"
-    "5599111\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
+    "_dof\":[],\"half_index\":[],\"hash\":\"64cfcfb30c42fbd4d56abf4a0e12d1e37547bc4c3f08504e550db9f01"
+    "ec36a7e\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
     "\":\"lg_oscillator\",\"outputs\":[\"acc\"],\"params\":[\"mass\",\"k\",\"c\"],\"state_names\":[\""
     "z\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_oscillator_74c9711aa15b(void) {
+PyMODINIT_FUNC PyInit_lg_oscillator_64cfcfb30c42(void) {
     return PyInit_lg_wrapper();
 }

@@ -438,7 +438,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_quarter_car: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_quarter_car_1ffa6f4f409f, which is that of the Cython module. */
+   lg_quarter_car_d089dc981673, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -479,8 +479,8 @@ const char lg_meta[] =
     "'_f].\\nMass matrix: diag_const; half-DOF matrix: none.\\n\\nParameter vector p (index: name = d"
     "efault):\\n    0: mb = 300.0\\n    1: mw = 40.0\\n    2: ks = 20000.0\\n    3: cs = 1500.0\\n   "
     " 4: kt = 200000.0\\n    5: k3 = 10000000.0\\n\",\"elements\":[\"susp\",\"tyre\"],\"full_index\":"
-    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"1ffa6f4f409f416e08add22c9f8"
-    "64892b0a8293d7742af3feddd3b5efc222724\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
+    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"d089dc981673fd923e33cac388f"
+    "58ae74da0a2d9a4b88037853842b1d4e67d44\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
     "mw\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name\":\"lg_quarter_car\",\"outputs\":[\"acc"
     "_body\",\"f_susp\"],\"params\":[\"mb\",\"mw\",\"ks\",\"cs\",\"kt\",\"k3\"],\"state_names\":[\"z_"
     "b\",\"z_w\",\"z_b_dot\",\"z_w_dot\"],\"version\":\"0.1.0\"}"
@@ -488,6 +488,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_quarter_car_1ffa6f4f409f(void) {
+PyMODINIT_FUNC PyInit_lg_quarter_car_d089dc981673(void) {
     return PyInit_lg_wrapper();
 }
