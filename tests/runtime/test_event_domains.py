@@ -4,8 +4,8 @@ A mass drops onto a one-sided Hertz contact ``C_H max(0, d)^(3/2)`` on a damped 
 bounces, settling through hundreds of ever slower contacts: every close is a located event and
 the run restarts with ``|d|`` a few round-offs.  Before ``codegen/domains.py`` the condition
 (``0 <= a``) and the power's base (``b = -a``, another sum) were rounded apart there and the
-branch took ``pow(-1e-20, 1.5)``: "the rate of 'z' became non-finite" at 0.57 s (dopri5),
-1.02 s (rk4), 1.04 s (rosenbrock).  Checked: the run completes, closes and opens alternate, the
+branch took ``pow(-1e-20, 1.5)``: "the rate of 'z' became non-finite" at 0.66 s (dopri5),
+"coordinate 'z' became non-finite" at 1.28 s (rk4), a step-size underflow at 1.91 s (rosenbrock).  Checked: the run completes, closes and opens alternate, the
 motion equals the run without events while the bounces are distinct, the energy never rises
 (the plate's dampers) and equals the free run's over the distinct bounces; and seed 003's coach
 at 60 m/s (it stopped at 0.167 s) against its run without events.
