@@ -15,6 +15,7 @@ from typing import Iterable
 
 import sympy as sp
 
+from lagrange_gen.codegen.domains import align_domains
 from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE, to_fast, to_sympy
 
 if HAVE_SYMENGINE:
@@ -125,16 +126,19 @@ class _SymengineOps(_SympyOps):
     @staticmethod
     def _leaf(e):
         try:
-            return _se.sympify(e)
+            r = _se.sympify(e)
         except Exception:  # a function symengine does not know
             raise _NoFast(str(e)[:80]) from None
+        # a restricted branch (Hertz's b^(3/2)) selected by a condition on the same b (codegen/domains.py);
+        # per distinct leaf, so the derivatives and every row that shares it inherit the aligned conditions
+        return align_domains([r], True)[0]
 
     @staticmethod
     def _leaf_diff(e):
         r = to_fast(e)  # non-smooth functions as Piecewise: one-sided derivatives
         if not isinstance(r, _se.Basic):
             raise _NoFast(str(e)[:80])
-        return r
+        return align_domains([r], True)[0]
 
     def conv(self, e):  # noqa: D102
         return self._shell(sp.sympify(e), self._leaf, self._memo)
