@@ -67,16 +67,16 @@ def main(argv=None) -> int:
     for reading in c.LATERAL_READINGS:
         forces = c.lateral_forces(reading)
         inputs = dict(base, **{k: np.full_like(t, f) for k, f in forces.items()})
-        res = lg.simulate(system, t, inputs=inputs, y0=y0, max_step=1e-4, events=False)
+        res = lg.simulate(system, t, inputs=inputs, y0=y0, max_step=1e-4)
         out["readings"][reading] = dict(forces_N=forces, **_summary(t, res.outputs["acc_body_lat"]))
         no_bump = dict(inputs, **{k: np.zeros_like(t) for k in base if k.startswith("r")})
-        res0 = lg.simulate(system, t, inputs=no_bump, y0=y0, max_step=1e-4, events=False)
+        res0 = lg.simulate(system, t, inputs=no_bump, y0=y0, max_step=1e-4)
         out["readings"][reading]["without_bump"] = _summary(t, res0.outputs["acc_body_lat"])
     system, qe = _system(False)
     y0 = np.concatenate([qe, np.zeros_like(qe)])
     step = -1e-3
     inputs = dict(base, **{f"yt{k}": np.full_like(t, step) for k in (1, 2, 3, 4)})
-    res = lg.simulate(system, t, inputs=inputs, y0=y0, max_step=1e-4, events=False)
+    res = lg.simulate(system, t, inputs=inputs, y0=y0, max_step=1e-4)
     row = _summary(t, res.outputs["acc_body_lat"])
     row["yt_step_m"] = step
     row["yt_step_for_paper_first_extreme_m"] = step * c.A_LAT_PAPER / row["acc_lat_first_extreme"]

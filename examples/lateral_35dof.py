@@ -346,10 +346,9 @@ def run_speeds(speeds=(15.0, 30.0, 45.0, 60.0), reading: str = "left", track: st
         inputs = bump_inputs(t, v, height, length, t_start=t_bump, reading=reading)
         if forces is not None:
             inputs.update({k: np.full_like(t, f) for k, f in forces.items()})
-        # events=False: the Hertz law C_H max(0, d)^1.5 is smooth to first order at lift-off
-        # (force and slope both 0), so stepping through it loses nothing; with the switches
-        # located (the default) some lift-offs end in a non-finite rate (e.g. 60 m/s, left bump)
-        res = lg.simulate(system, t, inputs=inputs, y0=y0, max_step=1e-4, events=False)
+        # the Hertz lift-offs are located as events (the default); stepping through them
+        # (events=False) gives the same deflections to 1e-5 mm (benchmarks/bench_hertz_restarts.py)
+        res = lg.simulate(system, t, inputs=inputs, y0=y0, max_step=1e-4)
         w = res.outputs["rail_defl1"]
         w_r = right(res.q)
         lat = res.outputs["acc_body_lat"]
