@@ -260,9 +260,11 @@ class _Friction:
             return None
         a0 = self._acc.copy()
         w_, wd_, wdd_ = self.inp(t)
-        g = np.asarray(self.mod.event_values(t, x, p, w_, wd_, wdd_))
         q = p.copy()
         q[self.ist[Z]] = 1.0
+        # the static limits F_s = g + |lam| with g = F_s - |lam| and lam both taken with every contact of Z
+        # stuck (g taken with the current modes would add the stuck lam to a limit that holds none)
+        g = np.asarray(self.mod.event_values(t, x, q, w_, wd_, wdd_))
         lam = np.asarray(self.mod.contact_forces(t, x, q, w_, wd_, wdd_))
         fs = np.array([max(0.0, g[self.ks[c]] + abs(lam[c])) for c in Z])
         fk = np.array([self._kinetic(t, x, p, c) for c in Z])

@@ -318,3 +318,25 @@ def test_a_rate_a_roundoff_past_zero_is_put_on_the_slip_side_before_a_restart():
         g = np.asarray(mod.event_values(0.0, x, p, *fr.inp(0.0)))
         fr.settle(0.0, x, g, vtol=1e-9)
         assert x[1] == VB + v0
+
+
+@pytest.mark.slow
+def test_the_box_of_contacts_at_rest_uses_the_static_limits_of_the_stuck_state():
+    """The box QP that settles many contacts at rest at once bounds each force by ``F_s`` itself: a block pulled
+    above its static limit slips, one below it stays stuck (on the main of 2026-12-24 the bound was taken as
+    ``F_s + |lam|``, with ``F_s - |lam|`` evaluated in the slipping modes, and accepted both stuck)."""
+    from lagrange_gen.runtime.eventloop import _Friction
+
+    m = lg.Model("df_box_limits")
+    m1, m2, P1, P2 = m.parameters(m1=1.0, m2=2.0, P1=8.0, P2=2.0)
+    x1, x2 = m.coordinates("x1 x2")
+    m.kinetic_energy = (m1 * x1.diff(m.t) ** 2 + m2 * x2.diff(m.t) ** 2) / 2
+    m.load("pull1", along=x1, force=P1)
+    m.load("pull2", along=x2, force=P2)
+    m.element("f1", deflection=x1, force=components.DryFriction(static=5.0, kinetic=3.0))
+    m.element("f2", deflection=x2, force=components.DryFriction(static=5.0, kinetic=3.0))
+    system = lg.build(lg.derive(m))
+    p = np.array(system.defaults, dtype=float)
+    fr = _Friction(system, p, np.zeros(1), np.zeros((1, 0, 4)))
+    modes = fr._box(0.0, np.zeros(system.nx), p, [0, 1])
+    assert modes == [1, 0]
