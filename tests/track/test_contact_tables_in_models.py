@@ -36,7 +36,9 @@ def test_function_derivatives_and_numeric_form(pc):
     y = sp.Symbol("y")
     e = pc.expr("r_right", y)
     d = sp.diff(e, y)
-    assert d.func is pc.function("r_right", 1)
+    assert isinstance(d, sp.Piecewise)                          # one branch per segment between jumps
+    assert [b.func for b, _ in d.args] == [pc.function("r_right", 1, k) for k in range(len(d.args))]
+    assert sp.diff(pc.function("r_right")(y), y).func is pc.function("r_right", 1)
     assert sp.diff(pc.expr("r_right", y), y, 4) == 0           # cubic pieces
     f, fd = sp.lambdify(y, e), sp.lambdify(y, d)
     for y0 in (-0.0071, 0.0012, 0.0093):
@@ -48,10 +50,16 @@ def test_function_derivatives_and_numeric_form(pc):
 def test_c_form_is_a_binary_search_table(pc):
     from lagrange_gen.codegen.printer import CPrinter
     y = sp.Symbol("y")
-    code = CPrinter({y: "x[0]"}).doprint(pc.expr("tan_right", y))
+    code = CPrinter({y: "x[0]"}).doprint(pc.function("tan_right")(y))
     n = len(pc.pieces("tan_right"))
     assert code.startswith("({ static const double X_[%d]" % (n + 1)) and "(x[0])" in code
     assert "while (hi_ - lo_ > 1)" in code and "NAN" in code
+    # the located form: one table per segment (its pieces and a linear piece to each table end)
+    code = CPrinter({y: "x[0]"}).doprint(pc.expr("tan_right", y))
+    segs = pc.segment_pieces("tan_right")
+    assert code.count("static const double X_[") == len(segs)
+    assert sum(len(s) for s in segs) + 2 * (len(segs) - 1) == sum(
+        int(c.split("]")[0]) - 1 for c in code.split("static const double X_[")[1:])
 
 
 def test_wheel_forces(pc):

@@ -58,16 +58,28 @@ class ProfileContact:
         From ``ContactGeometry.table(...)``.
     knot : float
         Spacing of the cubic pieces (m) inside each segment between jumps.
+    located : bool
+        True (default): :meth:`expr` is a ``Piecewise`` over the segments between the jumps,
+        ``f_0(y) if y < y*_1 else f_1(y) if y < y*_2 ... else f_n(y)``, so that the derivation
+        (``freeze_relations``) makes each jump ``y = y*_k`` a switching relation the compiled
+        integrators locate as an event and restart at (``docs/events.md``); each ``f_k`` is C1
+        and continues its segment's end values and slopes linearly beyond its ends (what a
+        frozen mode evaluates while a step straddles the jump before it is located).  False:
+        one function over the whole table (the jumps inside it, not located).
     """
 
-    def __init__(self, table: ContactTable, knot: float = 2.5e-4) -> None:
+    def __init__(self, table: ContactTable, knot: float = 2.5e-4, located: bool = True) -> None:
         if not isinstance(table, ContactTable):
             raise TrackError(f"ProfileContact: give a ContactTable (geometry.table()), got {type(table).__name__}")
         if not (isinstance(knot, (int, float)) and 1e-5 <= knot <= 2e-3):
             raise TrackError(f"ProfileContact: knot = {knot!r} m is out of range [1e-5, 2e-3] m")
+        if not isinstance(located, bool):
+            raise TrackError(f"ProfileContact: located must be True or False, got {located!r}")
         self.table = table
         self.knot = float(knot)
+        self.located = located
         self._pieces: dict[str, list] = {}
+        self._segment_pieces: dict[str, list] = {}
         self.r0 = {s: float(table(f"r_{s}", 0.0)) for s in ("right", "left")}
 
     # ------------------------------------------------------------------ pieces
@@ -78,11 +90,18 @@ class ProfileContact:
         times) while it departs from the table's spline by more than ``tol`` (2 um for lengths,
         2e-3 for tangents, 2e-6 rad for the roll) at its quarter points.
         """
-        if quantity in self._pieces:
-            return self._pieces[quantity]
+        if quantity not in self._pieces:
+            self._pieces[quantity] = [p for seg in self.segment_pieces(quantity) for p in seg]
+        return self._pieces[quantity]
+
+    def segment_pieces(self, quantity: str) -> list[list[tuple[float, float, tuple[float, float, float, float]]]]:
+        """The pieces of :meth:`pieces`, one list per segment between jumps (``table.segments()``)."""
+        if quantity in self._segment_pieces:
+            return self._segment_pieces[quantity]
         tol = 2e-3 if quantity.startswith(("tan", "angle")) else 2e-6
-        out = []
+        segs = []
         for lo, hi in self.table.segments():
+            out = []
             n = max(1, int(math.ceil((hi - lo) / self.knot - 1e-9)))
             grade = self.knot * 0.5 ** np.arange(1, 9)       # finer toward the ends (next to a jump)
             xs = np.union1d(np.linspace(lo, hi, n + 1), np.concatenate([lo + grade, hi - grade]))
@@ -106,8 +125,9 @@ class ProfileContact:
                 xs = np.union1d(xs, 0.5 * (xs[:-1] + xs[1:])[bad])
             out.extend((float(xs[k]), float(xs[k + 1]), (float(c0[k]), float(c1[k]), float(c2[k]), float(c3[k])))
                        for k in range(h.size))
-        self._pieces[quantity] = out
-        return out
+            segs.append(out)
+        self._segment_pieces[quantity] = segs
+        return segs
 
     def evaluate(self, quantity: str, y) -> np.ndarray:
         """The piecewise cubic (as the model sees it) at ``y`` (numbers), NaN beyond the table."""
@@ -120,7 +140,33 @@ class ProfileContact:
         out = c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
         return np.where((ya < ps[0][0]) | (ya > ps[-1][1]), np.nan, out)
 
-    def function(self, quantity: str, order: int = 0) -> type:
+    def _knots(self, quantity: str, segment: int | None) -> tuple[np.ndarray, np.ndarray]:
+        """``(x, c)``: the ``n + 1`` piece boundaries and the ``(n, 4)`` coefficients of one function.
+
+        ``segment=None``: the whole table.  A segment's pieces, with one linear piece on each side
+        that has a neighbour, out to the table's ends: ``v(y*) + v'(y*) (y - y*)`` from the
+        segment's end value and slope ``v(y*)``, ``v'(y*)`` (C1 at the segment's ends).
+        """
+        if segment is None:
+            ps = self.pieces(quantity)
+        else:
+            segs = self.segment_pieces(quantity)
+            if not (isinstance(segment, int) and 0 <= segment < len(segs)):
+                raise TrackError(f"ProfileContact: segment = {segment!r} is not one of the table's "
+                                 f"{len(segs)} segments (0..{len(segs) - 1})")
+            ps = list(segs[segment])
+            y0, y1 = self.table.segments()[0][0], self.table.segments()[-1][1]
+            x0, _, (v0, d0, _, _) = ps[0]
+            if x0 > y0:
+                ps.insert(0, (y0, x0, (v0 - d0 * (x0 - y0), d0, 0.0, 0.0)))
+            xa, xb, (c0, c1, c2, c3) = ps[-1]
+            if xb < y1:
+                h = xb - xa
+                ps.append((xb, y1, (c0 + h * (c1 + h * (c2 + h * c3)), c1 + h * (2 * c2 + 3 * c3 * h), 0.0, 0.0)))
+        x = np.array([p[0] for p in ps] + [ps[-1][1]])
+        return x, np.array([p[2] for p in ps], dtype=float)
+
+    def function(self, quantity: str, order: int = 0, segment: int | None = None) -> type:
         """The sympy function class of ``quantity`` (its ``order``-th derivative in y).
 
         A :class:`sympy.Function` subclass of one argument: its derivative is the class of the
@@ -128,18 +174,18 @@ class ProfileContact:
         through ``_imp_`` (so ``lambdify`` and the linearisation see the pieces) and it prints as
         a C expression (GNU statement expression: a static table of the piece boundaries and
         coefficients, a binary search, the polynomial in Horner form; NaN beyond the table).
+        ``segment`` (an index into ``table.segments()``): that segment's pieces only, continued
+        linearly beyond its ends (:meth:`_knots`); None: the whole table.
         """
-        key = (quantity, order)
+        key = (quantity, order, segment)
         cache = self.__dict__.setdefault("_functions", {})
         if key in cache:
             return cache[key]
-        ps = self.pieces(quantity)
-        x = np.array([p[0] for p in ps] + [ps[-1][1]])
-        c = np.array([p[2] for p in ps], dtype=float)          # (n, 4): c0 + c1 s + c2 s^2 + c3 s^3
+        x, c = self._knots(quantity, segment)                  # c: (n, 4), c0 + c1 s + c2 s^2 + c3 s^3
+        n = len(c)
         for _ in range(order):                                  # derivative coefficients
-            c = np.column_stack([c[:, 1], 2 * c[:, 2], 3 * c[:, 3], np.zeros(len(ps))])
+            c = np.column_stack([c[:, 1], 2 * c[:, 2], 3 * c[:, 3], np.zeros(n)])
         owner = self
-        n = len(ps)
         # a name fixed by the data (not Python's per-process hash): the build cache key stays stable
         tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes()).hexdigest()[:10]
         xs = ", ".join(repr(float(v)) for v in x)
@@ -157,7 +203,7 @@ class ProfileContact:
         def fdiff(self_, argindex=1):
             if order >= 3:
                 return sp.S.Zero
-            return owner.function(quantity, order + 1)(self_.args[0])
+            return owner.function(quantity, order + 1, segment)(self_.args[0])
 
         def _ccode(self_, printer):
             arg = printer._print(self_.args[0])
@@ -169,15 +215,29 @@ class ProfileContact:
                     "r_ = c_[0] + s_ * (c_[1] + s_ * (c_[2] + s_ * c_[3])); } r_; })"
                     % (n + 1, xs, 4 * n, cs, arg, n, n))
 
-        name = f"wr_{quantity}_d{order}_{tag}"
+        seg = "" if segment is None else f"s{segment}_"
+        name = f"wr_{quantity}_{seg}d{order}_{tag}"
         cls = type(name, (sp.Function,), {"nargs": 1, "fdiff": fdiff, "_ccode": _ccode,
                                           "_imp_": staticmethod(_imp_), "__module__": __name__})
         cache[key] = cls
         return cls
 
     def expr(self, quantity: str, y: Any) -> sp.Expr:
-        """The tabulated ``quantity`` at the sympy expression ``y`` (see :meth:`function`)."""
-        return self.function(quantity)(sp.sympify(y))
+        """The tabulated ``quantity`` at the sympy expression ``y``.
+
+        With ``located`` (the default) and jumps in the table, the ``Piecewise``
+        ``(f_0(y), y < y*_1), (f_1(y), y < y*_2), ..., (f_n(y), True)`` of the segments'
+        functions (:meth:`function` with ``segment=k``): each jump a switching relation
+        ``y - y*_k`` (``docs/events.md``); at ``y = y*_k`` itself the value after the jump, as
+        the table gives it.  Else the whole table's function of ``y``.
+        """
+        y = sp.sympify(y)
+        segs = self.table.segments()
+        if not self.located or len(segs) == 1:
+            return self.function(quantity)(y)
+        branches = [(self.function(quantity, 0, k)(y), sp.StrictLessThan(y, sp.Float(hi, 17)))
+                    for k, (_, hi) in enumerate(segs[:-1])]
+        return sp.Piecewise(*branches, (self.function(quantity, 0, len(segs) - 1)(y), sp.true))
 
     # ------------------------------------------------------------------ wheel forces
     @staticmethod
