@@ -241,7 +241,11 @@ if PROFILES:
     _geo = track.ContactGeometry(track.WheelProfile.read(data_file("MBench_S1002_v3.prw")),
                                  track.RailProfile.read(data_file("MBench_UIC60_v3.prr")),
                                  gauge=1.435, gauge_height=0.014, flange_back=1.360, wheel_radius=0.475)
-    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5))
+    # the contact jumps are switching relations (located events); each passes from one side's value
+    # to the other's over +-TRANSFER: with exact jumps the massless rails' lateral rate jumps there
+    # and holds the wheel at two-point contact from both sides (a sliding mode, docs/wheel_rail.md)
+    TRANSFER = globals().get("TRANSFER", 5e-6)
+    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5), transfer=TRANSFER)
     mu_wr = 0.3                                                    # (used by Polach's law only)
     Q_0 = (m + 2 * m1 + 4 * m_b + 4 * m_K) * g / 8                 # static wheel load
 for imj in IMJ:
@@ -254,9 +258,11 @@ for imj in IMJ:
     side = "right" if j == 2 else "left"
     if PROFILES:                                           # the table's rolling radius of this wheel
         r_imj = CONTACT.delta_radius(side, Delta_p)
+        # the wheel's rise over its rail: continuous at the contact jumps, where r_imj jumps
+        z_p = u_z + CONTACT.rise(side, Delta_p) - eta_z[imj]
     else:
         r_imj = sgn(j) * gamma * Delta_p                   # rolling-radius change f(Delta_p)
-    z_p = u_z + r_imj - eta_z[imj]                         # rail deflection under the wheel
+        z_p = u_z + r_imj - eta_z[imj]                     # rail deflection under the wheel
     model.element(f"tz_{n}", z_p, stiffness=D_1z, damping=chi * D_1z)     # eqs. (5), (9)
     model.element(f"ty_{n}", y_p[imj], stiffness=D_1y, damping=chi * D_1y)
     eps_x = u_x.diff(t) / V - r_imj / r                    # eq. (10)

@@ -97,7 +97,7 @@ def content_key(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprin
 
     A canonical serialisation (:class:`_Serializer`: a DAG walk over sympy's canonical,
     hash-seed independent argument order, atoms by :func:`sympy.srepr`) of the mass matrix, the forcing (which determines the
-    half-DOF system), the outputs and the element forces, with the names and order of the
+    half-DOF system; its rows A, b are hashed too), the outputs and the element forces, with the names and order of the
     coordinates, half DOF, inputs and parameters, the parameter defaults, the generation
     settings, the thresholds of the linear coupling blocks (:mod:`.blocks`, read at each call),
     :func:`generator_fingerprint` and ``fingerprint`` (compiler, flags, versions).
@@ -140,6 +140,9 @@ def content_key(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprin
         put("cons", ",".join(f"{n}:{k}" for n, k in zip(rows.names, rows.kinds)))
         put("G", ser.many(list(rows.G)))
         put("gamma", ser.many(list(rows.gamma)))
+    if eom.half_dof:  # the emitted half-DOF rows (A u_h = b): a stale A, b of an unfrozen forcing gave another module
+        A, b = eom.half_dof_system()
+        put("half_rows", ser.many(list(A) + list(b)))
     put("ev", ser.many([r.g for r in getattr(eom, "events", ())]))
     put("contacts", ser.many([e for c in getattr(eom, "contacts", ()) for e in (*c.G, c.gamma, c.stick)]))
     put("nodes", "\n".join(ser.nodes))

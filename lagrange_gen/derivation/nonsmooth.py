@@ -166,7 +166,8 @@ def _unfreezable(expr) -> set:
     """Relationals inside the base of a fractional power or a ``log``/``asin``/``acos`` argument."""
     def restricted(e) -> list:
         """The arguments of ``e`` that must stay in a domain: fractional-power bases, log/asin/acos args."""
-        out = [p.base for p in e.atoms(sp.Pow) if p.exp.is_number and not p.exp.is_Integer]
+        # a base positive for every value of its symbols (1 + f^2, f real) stays in its domain frozen
+        out = [p.base for p in e.atoms(sp.Pow) if p.exp.is_number and not p.exp.is_Integer and not p.base.is_positive]
         return out + [f.args[0] for f in e.atoms(sp.log, sp.asin, sp.acos)]
 
     bad: set = set()
@@ -315,4 +316,7 @@ def freeze_relations(eom: EOM) -> EOM:
     eom.events = tuple(Relation(k, gs[k], modes[k], names[k], closes.get(k, 1), k not in observe,
                                 *roles.get(k, ("", -1))) for k in range(len(gs)))
     eom.contacts = tuple(contacts)
+    # what was derived from the forcing before (the half-DOF rows A, b of classify_massless) holds the
+    # free conditions: drop it, so that the half-DOF rates see the modes too
+    eom._cache = {}
     return eom

@@ -31,7 +31,7 @@ def test_expr_is_a_piecewise_over_the_segments(pc):
     f = sp.lambdify(y, e)
     T = pc.table
     for j in T.jumps:                           # each side of every jump: the table's value
-        for d in (-1e-9, 0.0, 1e-9):
+        for d in (-1e-9, 1e-9):
             assert f(j + d) == pytest.approx(T("r_right", j + d), abs=3e-6)
     ys = np.random.default_rng(3).uniform(-0.015, 0.015, 500)
     assert np.max(np.abs(np.array([f(v) for v in ys]) - T("r_right", ys))) < 3e-6

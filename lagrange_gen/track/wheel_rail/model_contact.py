@@ -66,21 +66,39 @@ class ProfileContact:
         and continues its segment's end values and slopes linearly beyond its ends (what a
         frozen mode evaluates while a step straddles the jump before it is located).  False:
         one function over the whole table (the jumps inside it, not located).
+    transfer : float
+        Half width ``w`` (m) of a band about each jump over which the value passes from one
+        side's to the other's by a C1 blend (:meth:`expr`); 0 (default): the jumps exact.  An
+        exact jump in a law that drives a first-order (massless, damped) coordinate can attract
+        the motion from both sides (a sliding mode: the rigid two-point contact held while the
+        rail deflects), which the event location cannot integrate (an event storm); a band of a
+        few um, far narrower than the range over which an elastic contact shares the load between
+        the two points, gives that state a smooth, mildly stiff equation.
     """
 
-    def __init__(self, table: ContactTable, knot: float = 2.5e-4, located: bool = True) -> None:
+    def __init__(self, table: ContactTable, knot: float = 2.5e-4, located: bool = True,
+                 transfer: float = 0.0) -> None:
         if not isinstance(table, ContactTable):
             raise TrackError(f"ProfileContact: give a ContactTable (geometry.table()), got {type(table).__name__}")
         if not (isinstance(knot, (int, float)) and 1e-5 <= knot <= 2e-3):
             raise TrackError(f"ProfileContact: knot = {knot!r} m is out of range [1e-5, 2e-3] m")
         if not isinstance(located, bool):
             raise TrackError(f"ProfileContact: located must be True or False, got {located!r}")
+        narrow = min(hi - lo for lo, hi in table.segments())
+        if not (isinstance(transfer, (int, float)) and not isinstance(transfer, bool) and math.isfinite(transfer)
+                and 0.0 <= transfer < 0.25 * narrow):
+            raise TrackError(f"ProfileContact: transfer = {transfer!r} m must be >= 0 and below a quarter of the "
+                             f"narrowest segment between jumps ({narrow * 1e3:.4g} mm)")
+        if transfer and not located:
+            raise TrackError("ProfileContact: a transfer band needs located=True (it is a branch of the located form)")
         self.table = table
         self.knot = float(knot)
         self.located = located
+        self.transfer = float(transfer)
         self._pieces: dict[str, list] = {}
         self._segment_pieces: dict[str, list] = {}
         self.r0 = {s: float(table(f"r_{s}", 0.0)) for s in ("right", "left")}
+        self.h0 = {s: float(table(f"rise_{s}", 0.0)) for s in ("right", "left")}
 
     # ------------------------------------------------------------------ pieces
     def pieces(self, quantity: str) -> list[tuple[float, float, tuple[float, float, float, float]]]:
@@ -217,27 +235,42 @@ class ProfileContact:
 
         seg = "" if segment is None else f"s{segment}_"
         name = f"wr_{quantity}_{seg}d{order}_{tag}"
-        cls = type(name, (sp.Function,), {"nargs": 1, "fdiff": fdiff, "_ccode": _ccode,
+        cls = type(name, (sp.Function,), {"nargs": 1, "fdiff": fdiff, "_ccode": _ccode, "is_real": True,
                                           "_imp_": staticmethod(_imp_), "__module__": __name__})
         cache[key] = cls
         return cls
 
     def expr(self, quantity: str, y: Any) -> sp.Expr:
-        """The tabulated ``quantity`` at the sympy expression ``y``.
+        r"""The tabulated ``quantity`` at the sympy expression ``y``.
 
         With ``located`` (the default) and jumps in the table, the ``Piecewise``
         ``(f_0(y), y < y*_1), (f_1(y), y < y*_2), ..., (f_n(y), True)`` of the segments'
         functions (:meth:`function` with ``segment=k``): each jump a switching relation
         ``y - y*_k`` (``docs/events.md``); at ``y = y*_k`` itself the value after the jump, as
-        the table gives it.  Else the whole table's function of ``y``.
+        the table gives it.  With a ``transfer`` band ``w > 0`` each jump becomes the C1 blend
+
+        .. math::
+            f_{k-1}(y) + (f_k(y) - f_{k-1}(y))\,S(u), \quad u = \frac{y - y^*_k + w}{2w},
+            \quad S(u) = u^2 (3 - 2u)
+
+        over ``|y - y*_k| < w`` (its two ends the switching relations), the table's values
+        outside it.  ``located=False``: the whole table's function of ``y``.
         """
         y = sp.sympify(y)
         segs = self.table.segments()
         if not self.located or len(segs) == 1:
             return self.function(quantity)(y)
-        branches = [(self.function(quantity, 0, k)(y), sp.StrictLessThan(y, sp.Float(hi, 17)))
-                    for k, (_, hi) in enumerate(segs[:-1])]
-        return sp.Piecewise(*branches, (self.function(quantity, 0, len(segs) - 1)(y), sp.true))
+        w = self.transfer
+        f = [self.function(quantity, 0, k)(y) for k in range(len(segs))]
+        branches = []
+        for k, (_, hi) in enumerate(segs[:-1]):
+            if w == 0.0:
+                branches.append((f[k], sp.StrictLessThan(y, sp.Float(hi))))
+                continue
+            u = (y - sp.Float(hi - w)) / sp.Float(2 * w)
+            branches.append((f[k], sp.StrictLessThan(y, sp.Float(hi - w))))
+            branches.append((f[k] + (f[k + 1] - f[k]) * u ** 2 * (3 - 2 * u), sp.StrictLessThan(y, sp.Float(hi + w))))
+        return sp.Piecewise(*branches, (f[-1], sp.true))
 
     # ------------------------------------------------------------------ wheel forces
     @staticmethod
@@ -250,6 +283,20 @@ class ProfileContact:
         """Rolling radius of ``side`` minus its value at ``y = 0`` (m)."""
         self._side(side)
         return self.expr(f"r_{side}", y) - sp.Float(self.r0[side])
+
+    def rise(self, side: str, y: Any) -> sp.Expr:
+        """Rise of the wheel of ``side`` over its rail, minus its value at ``y = 0`` (m).
+
+        The height above the rail of the wheel's axle point at its nominal rolling circle,
+        ``r - Z_c -+ w phi`` (rolling radius ``r``, contact point depth ``Z_c`` in track axes,
+        wheel position ``w`` of the contact point, the table's roll ``phi``): continuous at the
+        jumps, where the rolling radius is not (two contact points touch at once), with slope
+        ``tan(delta)`` of the side's contact angle between them.  The vertical contact of a wheel
+        uses this, not the rolling-radius change: a vertical deflection that jumped with
+        ``Delta r`` at the jumps would make the vertical force jump.
+        """
+        self._side(side)
+        return self.expr(f"rise_{side}", y) - sp.Float(self.h0[side])
 
     def tan_angle(self, side: str, y: Any) -> sp.Expr:
         """``tan`` of the contact angle of ``side``."""

@@ -38,7 +38,8 @@ __all__ = ["ContactTable", "QUANTITIES"]
 
 #: tabulated quantities: name -> (side, field) of the geometry's arrays, or a derived one
 QUANTITIES = ("roll", "z", "delta_r", "r_right", "r_left", "angle_right", "angle_left",
-              "tan_right", "tan_left", "wheel_y_right", "wheel_y_left", "rail_y_right", "rail_y_left")
+              "tan_right", "tan_left", "wheel_y_right", "wheel_y_left", "rail_y_right", "rail_y_left",
+              "rise_right", "rise_left")
 _JUMP = 1.0e-3
 
 
@@ -49,7 +50,10 @@ def _flatten(a: dict) -> dict[str, np.ndarray]:
             "angle_right": R["contact_angle"], "angle_left": L["contact_angle"],
             "tan_right": np.tan(R["contact_angle"]), "tan_left": np.tan(L["contact_angle"]),
             "wheel_y_right": R["wheel_y"], "wheel_y_left": L["wheel_y"],
-            "rail_y_right": R["rail_y"], "rail_y_left": L["rail_y"]}
+            "rail_y_right": R["rail_y"], "rail_y_left": L["rail_y"],
+            # height of the wheel's nominal-circle axle point above its rail (continuous at the jumps)
+            "rise_right": R["rolling_radius"] - R["track_z"] - R["wheel_y"] * a["roll"],
+            "rise_left": L["rolling_radius"] - L["track_z"] + L["wheel_y"] * a["roll"]}
 
 
 class ContactTable:
@@ -245,7 +249,7 @@ class ContactTable:
 
 _ODD = {"roll", "delta_r"}
 _PAIRS = {"r_right": "r_left", "angle_right": "angle_left", "tan_right": "tan_left",
-          "wheel_y_right": "wheel_y_left", "rail_y_right": "rail_y_left"}
+          "wheel_y_right": "wheel_y_left", "rail_y_right": "rail_y_left", "rise_right": "rise_left"}
 _PAIRS.update({v: k for k, v in _PAIRS.items()})
 
 
