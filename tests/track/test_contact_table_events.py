@@ -20,46 +20,59 @@ def pc():
     return ProfileContact(track.ContactGeometry(w, r, wheel_radius=0.475).table(0.015, 5e-5))
 
 
-def test_expr_is_a_piecewise_over_the_segments(pc):
+def test_expr_selects_the_segment_by_a_piecewise_of_numbers(pc):
     y = sp.Symbol("y")
-    e = pc.expr("r_right", y)
-    segs = pc.table.segments()
-    assert isinstance(e, sp.Piecewise) and len(e.args) == len(segs) == len(pc.table.jumps) + 1
-    for (f, cond), (_, hi) in zip(e.args[:-1], segs[:-1]):
-        assert isinstance(cond, sp.StrictLessThan) and cond.lhs == y and float(cond.rhs) == hi
-    assert e.args[-1][1] == sp.true
-    f = sp.lambdify(y, e)
     T = pc.table
+    assert pc.breaks("r_right") == pytest.approx([j for j in T.jumps if j > 0])   # the right wheel's own jumps
+    assert pc.breaks("tan_left") == pytest.approx([j for j in T.jumps if j < 0])
+    assert pc.breaks("delta_r") == pytest.approx(list(T.jumps))
+    e = pc.expr("r_right", y)
+    sel = e.args[1]
+    assert e.args[0] == y and isinstance(sel, sp.Piecewise)
+    assert not any(type(a).__name__.startswith("wr_") for a in sel.atoms(sp.Function))  # numbers only
+    assert [float(c.rhs) for _, c in sel.args[:-1]] == pc.breaks("r_right")
+    assert pc.expr("tan_right", y).args[1] == sel                       # one relation per jump for the side
+    f = sp.lambdify(y, e)
     for j in T.jumps:                           # each side of every jump: the table's value
         for d in (-1e-9, 1e-9):
             assert f(j + d) == pytest.approx(T("r_right", j + d), abs=3e-6)
     ys = np.random.default_rng(3).uniform(-0.015, 0.015, 500)
     assert np.max(np.abs(np.array([f(v) for v in ys]) - T("r_right", ys))) < 3e-6
+    assert np.array([f(v) for v in ys]) == pytest.approx(pc.evaluate("r_right", ys), abs=1e-15)
     assert math.isnan(f(0.0151)) and math.isnan(f(-0.0151))
-    # without located jumps: one function over the table, as before
-    assert not isinstance(ProfileContact(pc.table, located=False).expr("r_right", y), sp.Piecewise)
+    # without located jumps: one function of y over the table, as before
+    assert ProfileContact(T, located=False).expr("r_right", y).args == (y,)
     with pytest.raises(TrackError, match="located must be"):
-        ProfileContact(pc.table, located="yes")
+        ProfileContact(T, located="yes")
+    with pytest.raises(TrackError, match="transfer"):
+        ProfileContact(T, transfer=2e-4)                                # wider than a quarter of 0.42 mm
 
 
-def test_segment_functions_continue_linearly_and_differentiate(pc):
+def test_groups_continue_linearly_and_the_band_blends_c1(pc):
     y = sp.Symbol("y")
     T = pc.table
-    k = 3                                        # the central segment, between -0.209 and +0.209 mm
-    lo, hi = T.segments()[k]
-    F = pc.function("tan_right", 0, k)
-    f = sp.lambdify(y, F(y))
-    fd = sp.lambdify(y, sp.diff(F(y), y))
-    assert sp.diff(F(y), y).func is pc.function("tan_right", 1, k)
-    v_hi, d_hi = T("tan_right", hi - 1e-12), T("tan_right", hi - 1e-12, derivative=1)
-    for h in (1e-6, 1e-4, 2e-3):                # beyond the segment: its end value and slope, linearly
-        assert f(hi + h) == pytest.approx(v_hi + d_hi * h, abs=1e-6)
-        assert fd(hi + h) == pytest.approx(d_hi, rel=1e-6)
-    for y0 in (lo + 1e-5, 0.0, hi - 1e-5):
-        assert fd(y0) == pytest.approx((f(y0 + 1e-8) - f(y0 - 1e-8)) / 2e-8, rel=1e-4, abs=1e-6)
+    F = pc.function("tan_right", 0, True)
+    j = pc.breaks("tan_right")[0]                                       # +0.209 mm
+    fz = F(y, 0, pc.index("tan_right", y).func(y, 0))                  # the central group, frozen
+    f = sp.lambdify(y, fz)
+    assert sp.diff(fz, y).func is pc.function("tan_right", 1, True)
+    v, d = T("tan_right", j - 1e-12), T("tan_right", j - 1e-12, derivative=1)
+    for h in (1e-6, 1e-4, 2e-3):                # beyond the group: its end value and slope, linearly
+        assert f(j + h) == pytest.approx(v + d * h, abs=1e-6)
     assert math.isnan(f(0.0151))
-    with pytest.raises(TrackError, match="segment"):
-        pc.function("tan_right", 0, 7)
+    w = 5e-6
+    band = ProfileContact(T, transfer=w)
+    e = band.expr("tan_right", y)
+    fb = [sp.lambdify(y, sp.diff(e, y, k)) for k in range(3)]
+    lo, hi = T("tan_right", j - w), T("tan_right", j + w)
+    assert fb[0](j - w - 1e-9) == pytest.approx(lo, abs=1e-6) and fb[0](j + w + 1e-9) == pytest.approx(hi, abs=1e-6)
+    for k in (0, 1):                            # C1 at the band's ends: value and slope continuous
+        for edge in (j - w, j + w):
+            assert fb[k](edge - 1e-14) == pytest.approx(fb[k](edge + 1e-14), rel=1e-4, abs=1e-6)
+    for y0 in (j - 0.7 * w, j - 0.2 * w, j + 0.3 * w):   # derivatives in the band (off y* itself)
+        for k in (0, 1):
+            h = 1e-10
+            assert fb[k + 1](y0) == pytest.approx((fb[k](y0 + h) - fb[k](y0 - h)) / (2 * h), rel=1e-4)
 
 
 @pytest.mark.slow
@@ -76,12 +89,12 @@ def test_a_wheelset_driven_across_the_jumps_switches_at_them(pc):
     model.output("r", pc.expr("r_right", x))
     model.output("tan", pc.expr("tan_right", x))
     eom = lg.derive(model)
-    assert len(eom.events) == len(pc.table.jumps)            # r and tan share each jump's relation
+    assert len(eom.events) == len(pc.breaks("r_right"))     # r and tan share each jump's relation
     system = lg.build(eom)
     x0, v0, a = -1e-3, 4e-3, F / m
-    crossed = [j for j in pc.table.jumps if x0 < j < x0 + v0 + a / 2]
+    crossed = [j for j in pc.breaks("r_right") if x0 < j < x0 + v0 + a / 2]
     t_jump = [(-v0 + math.sqrt(v0 * v0 + 2 * a * (j - x0))) / a for j in crossed]
-    assert len(crossed) == 3                                   # -0.209, +0.209, +4.84 mm in 1 s
+    assert len(crossed) == 2                                   # +0.209 and +4.84 mm in 1 s
     grid = np.linspace(0.0, 1.0, 11)
     res = lg.simulate(system, grid, y0=[x0, v0], rtol=1e-10, atol=1e-13)
     assert [e.t for e in res.events] == pytest.approx(t_jump, abs=1e-10)

@@ -36,8 +36,7 @@ def test_function_derivatives_and_numeric_form(pc):
     y = sp.Symbol("y")
     e = pc.expr("r_right", y)
     d = sp.diff(e, y)
-    assert isinstance(d, sp.Piecewise)                          # one branch per segment between jumps
-    assert [b.func for b, _ in d.args] == [pc.function("r_right", 1, k) for k in range(len(d.args))]
+    assert d.func is pc.function("r_right", 1, True) and d.args == e.args   # same segment selector
     assert sp.diff(pc.function("r_right")(y), y).func is pc.function("r_right", 1)
     assert sp.diff(pc.expr("r_right", y), y, 4) == 0           # cubic pieces
     f, fd = sp.lambdify(y, e), sp.lambdify(y, d)
@@ -54,12 +53,14 @@ def test_c_form_is_a_binary_search_table(pc):
     n = len(pc.pieces("tan_right"))
     assert code.startswith("({ static const double X_[%d]" % (n + 1)) and "(x[0])" in code
     assert "while (hi_ - lo_ > 1)" in code and "NAN" in code
-    # the located form: one table per segment (its pieces and a linear piece to each table end)
+    # the located form: one table (the groups between the side's jumps, each with a linear piece out
+    # to each table end it does not reach), the segment chosen by the selector's value
     code = CPrinter({y: "x[0]"}).doprint(pc.expr("tan_right", y))
-    segs = pc.segment_pieces("tan_right")
-    assert code.count("static const double X_[") == len(segs)
-    assert sum(len(s) for s in segs) + 2 * (len(segs) - 1) == sum(
-        int(c.split("]")[0]) - 1 for c in code.split("static const double X_[")[1:])
+    ng = len(pc.breaks("tan_right")) + 1
+    assert code.count("static const double X_[") == 2                  # the index's search, the value's pieces
+    m = len(pc._groups("tan_right")[1])
+    assert m >= n + 2 * (ng - 1) and code.count("static const double X_[%d]" % (m + 1)) == 2
+    assert "x[0] < 0.000209110814332961" in code
 
 
 def test_wheel_forces(pc):

@@ -42,6 +42,29 @@ from lagrange_gen.track.wheel_rail.table import ContactTable
 
 __all__ = ["ProfileContact", "nadal_limit"]
 
+#: ``S^(i)(u)`` of the smoothstep ``S(u) = u^2 (3 - 2u)`` in C (of ``u_``), i = 0..3 (0 beyond)
+S_C = ("u_ * u_ * (3.0 - 2.0 * u_)", "6.0 * u_ * (1.0 - u_)", "(6.0 - 12.0 * u_)", "(-12.0)")
+
+
+def _smoothstep(u, i: int):
+    """``S^(i)(u)`` of the smoothstep ``S(u) = u^2 (3 - 2u)`` (numpy)."""
+    u = np.asarray(u, dtype=float)
+    return (u * u * (3 - 2 * u), 6 * u * (1 - u), 6 - 12 * u, np.full_like(u, -12.0))[i] if i < 4 else np.zeros_like(u)
+
+
+def _poly_derivative(c, s, k: int):
+    """``k``-th derivative of ``c0 + c1 s + c2 s^2 + c3 s^3`` (``c`` of shape (..., 4); numpy)."""
+    c0, c1, c2, c3 = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+    return (c0 + s * (c1 + s * (c2 + s * c3)), c1 + s * (2 * c2 + 3 * c3 * s), 2 * c2 + 6 * c3 * s,
+            6 * c3 + 0 * s)[k] if k < 4 else 0 * s
+
+
+def _c_derivatives(order: int) -> str:
+    """C statements filling ``d_[b_][0..order]`` with the cubic's derivatives at ``t_`` (coefficients ``c_``)."""
+    forms = ("c_[0] + t_ * (c_[1] + t_ * (c_[2] + t_ * c_[3]))", "c_[1] + t_ * (2.0 * c_[2] + 3.0 * t_ * c_[3])",
+             "2.0 * c_[2] + 6.0 * t_ * c_[3]", "6.0 * c_[3]")
+    return " ".join(f"d_[b_][{k}] = {forms[k] if k < 4 else '0.0'};" for k in range(order + 1))
+
 
 def nadal_limit(contact_angle: float, mu: float) -> float:
     """Nadal's limit ``Y/Q = (tan d - mu) / (1 + mu tan d)`` for a flange angle ``d`` (rad)."""
@@ -148,129 +171,273 @@ class ProfileContact:
         return segs
 
     def evaluate(self, quantity: str, y) -> np.ndarray:
-        """The piecewise cubic (as the model sees it) at ``y`` (numbers), NaN beyond the table."""
-        ps = self.pieces(quantity)
-        x0 = np.array([p[0] for p in ps])
+        """``quantity`` at ``y`` (numbers) as the model's :meth:`expr` gives it, NaN beyond the table."""
         ya = np.asarray(y, dtype=float)
-        k = np.clip(np.searchsorted(x0, ya, side="right") - 1, 0, len(ps) - 1)
-        c = np.array([p[2] for p in ps])[k]
-        s = ya - x0[k]
-        out = c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
-        return np.where((ya < ps[0][0]) | (ya > ps[-1][1]), np.nan, out)
-
-    def _knots(self, quantity: str, segment: int | None) -> tuple[np.ndarray, np.ndarray]:
-        """``(x, c)``: the ``n + 1`` piece boundaries and the ``(n, 4)`` coefficients of one function.
-
-        ``segment=None``: the whole table.  A segment's pieces, with one linear piece on each side
-        that has a neighbour, out to the table's ends: ``v(y*) + v'(y*) (y - y*)`` from the
-        segment's end value and slope ``v(y*)``, ``v'(y*)`` (C1 at the segment's ends).
-        """
-        if segment is None:
-            ps = self.pieces(quantity)
+        if not self.located or not self.breaks(quantity):
+            return np.asarray(self.function(quantity)._imp_(ya))
+        cuts = np.array(self.breaks(quantity))
+        w = self.transfer
+        if w == 0.0:
+            sel = np.searchsorted(cuts, ya, side="right").astype(float)
         else:
-            segs = self.segment_pieces(quantity)
-            if not (isinstance(segment, int) and 0 <= segment < len(segs)):
-                raise TrackError(f"ProfileContact: segment = {segment!r} is not one of the table's "
-                                 f"{len(segs)} segments (0..{len(segs) - 1})")
-            ps = list(segs[segment])
-            y0, y1 = self.table.segments()[0][0], self.table.segments()[-1][1]
+            lo = np.searchsorted(cuts - w, ya, side="right")
+            hi = np.searchsorted(cuts + w, ya, side="right")
+            sel = np.where(lo > hi, hi + 0.5, lo).astype(float)
+        return np.asarray(self.function(quantity, 0, True)._imp_(ya, sel))
+
+    def breaks(self, quantity: str) -> list[float]:
+        """The jumps ``y*`` (m) at which ``quantity`` changes segment in :meth:`expr`.
+
+        A quantity of one side (``r_right``, ``tan_left``, ``rise_right``, ...) changes only at the
+        jumps of that side's own contact (where its rolling radius jumps by more than 0.1 um or the
+        tangent of its contact angle by more than 1e-5: the other wheel's jumps leave them
+        continuous to ~1e-9); ``roll``, ``z``, ``delta_r`` at every jump.
+        """
+        side = next((sd for sd in ("right", "left") if quantity.endswith("_" + sd)), None)
+        jumps = [float(j) for j in self.table.jumps]
+        if side is None or not jumps:
+            return jumps
+        lv, rv = self.table._left_vals, self.table._right_vals
+        dr = np.abs(rv[f"r_{side}"] - lv[f"r_{side}"])
+        dt = np.abs(rv[f"tan_{side}"] - lv[f"tan_{side}"])
+        return [j for j, a, b in zip(jumps, dr, dt) if a > 1e-7 or b > 1e-5]
+
+    def family(self, quantity: str) -> tuple[str, ...]:
+        """The quantities whose pieces share ``quantity``'s knots (and so one search per evaluation):
+        ``r_s``, ``tan_s`` and ``rise_s`` of one side ``s``; any other quantity alone."""
+        for side in ("right", "left"):
+            fam = (f"r_{side}", f"tan_{side}", f"rise_{side}")
+            if quantity in fam:
+                return fam
+        return (quantity,)
+
+    def _groups(self, quantity: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, c, offsets)``: the pieces of each group of segments between :meth:`breaks`.
+
+        The knots are those of :meth:`segment_pieces` of every quantity of :meth:`family` (so the
+        family shares them), the coefficients the cubic Hermite ones of ``quantity`` on them.
+        Group ``g`` holds the pieces ``offsets[g] .. offsets[g + 1] - 1`` of ``c`` (``(n, 4)``,
+        ``c0 + c1 s + c2 s^2 + c3 s^3`` with ``s = y - x[i]``, ``x[i]`` the start of piece ``i``;
+        ``x[n]`` the end of the last).  Each group goes on beyond its ends, out to the table's,
+        with one linear piece of its end value and slope (C1 there): what a frozen mode evaluates
+        while a step straddles the jump before it is located.
+        """
+        segs = self.table.segments()
+        y0, y1 = segs[0][0], segs[-1][1]
+        cuts = self.breaks(quantity)
+        fam = self.family(quantity)
+        knots = [np.unique(np.concatenate([[p[0] for p in self.segment_pieces(q)[k]] + [self.segment_pieces(q)[k][-1][1]]
+                                           for q in fam])) for k in range(len(segs))]
+        groups: list[list] = [[]]
+        for k, (lo, hi) in enumerate(segs):
+            xs = knots[k]
+            eps = 1e-12 * (hi - lo)
+            inner = np.clip(xs, lo + eps, hi - eps)
+            v = np.asarray(self.table(quantity, inner), dtype=float)
+            d = np.asarray(self.table(quantity, inner, derivative=1), dtype=float)
+            h = np.diff(xs)
+            c2 = (3 * (v[1:] - v[:-1]) / h - 2 * d[:-1] - d[1:]) / h
+            c3 = (2 * (v[:-1] - v[1:]) / h + d[:-1] + d[1:]) / (h * h)
+            groups[-1].extend((float(xs[i]), float(xs[i + 1]), (float(v[i]), float(d[i]), float(c2[i]), float(c3[i])))
+                              for i in range(h.size))
+            if any(abs(hi - cut) < 1e-15 for cut in cuts):
+                groups.append([])
+        xs_all: list = []
+        cs: list = []
+        offs = [0]
+        for ps in groups:
             x0, _, (v0, d0, _, _) = ps[0]
             if x0 > y0:
                 ps.insert(0, (y0, x0, (v0 - d0 * (x0 - y0), d0, 0.0, 0.0)))
             xa, xb, (c0, c1, c2, c3) = ps[-1]
             if xb < y1:
-                h = xb - xa
-                ps.append((xb, y1, (c0 + h * (c1 + h * (c2 + h * c3)), c1 + h * (2 * c2 + 3 * c3 * h), 0.0, 0.0)))
-        x = np.array([p[0] for p in ps] + [ps[-1][1]])
-        return x, np.array([p[2] for p in ps], dtype=float)
+                hh = xb - xa
+                ps.append((xb, y1, (c0 + hh * (c1 + hh * (c2 + hh * c3)), c1 + hh * (2 * c2 + 3 * c3 * hh), 0.0, 0.0)))
+            xs_all.extend(q[0] for q in ps)
+            cs.extend(q[2] for q in ps)
+            offs.append(offs[-1] + len(ps))
+        xs_all.append(y1)
+        return np.array(xs_all), np.array(cs, dtype=float), np.array(offs, dtype=int)
 
-    def function(self, quantity: str, order: int = 0, segment: int | None = None) -> type:
-        """The sympy function class of ``quantity`` (its ``order``-th derivative in y).
+    def index(self, quantity: str, y: Any) -> sp.Expr:
+        """The piece of :meth:`_groups` that ``y`` falls in, in the group the :meth:`selector` picks
+        (a number; the same expression for the quantities of one :meth:`family`: one search)."""
+        y = sp.sympify(y)
+        fam = self.family(quantity)
+        key = ("index", fam)
+        cache = self.__dict__.setdefault("_functions", {})
+        if key not in cache:
+            x, _, offs = self._groups(fam[0])
+            ng = len(offs) - 1
+            tag = hashlib.sha1(x.tobytes() + offs.tobytes()).hexdigest()[:10]
 
-        A :class:`sympy.Function` subclass of one argument: its derivative is the class of the
-        next order (piecewise quadratic, linear, constant, then 0), it evaluates numerically
-        through ``_imp_`` (so ``lambdify`` and the linearisation see the pieces) and it prints as
-        a C expression (GNU statement expression: a static table of the piece boundaries and
-        coefficients, a binary search, the polynomial in Horner form; NaN beyond the table).
-        ``segment`` (an index into ``table.segments()``): that segment's pieces only, continued
-        linearly beyond its ends (:meth:`_knots`); None: the whole table.
+            def _imp_(yv, sv):
+                ya, sa = np.broadcast_arrays(np.asarray(yv, dtype=float), np.asarray(sv, dtype=float))
+                g = np.clip(np.floor(sa).astype(int), 0, ng - 1)
+                out = np.zeros(ya.shape)
+                for gg in np.unique(g):
+                    sel = g == gg
+                    i = np.searchsorted(x[offs[gg]:offs[gg + 1]], ya[sel], side="right") - 1
+                    out[sel] = offs[gg] + np.clip(i, 0, offs[gg + 1] - offs[gg] - 1)
+                return float(out) if out.ndim == 0 else out
+
+            xs = ", ".join(repr(float(v)) for v in x)
+            os_ = ", ".join(str(int(v)) for v in offs)
+
+            def _ccode(self_, printer):
+                return ("({ static const double X_[%d] = {%s}; static const int O_[%d] = {%s}; "
+                        "const double y_ = (%s); int g_ = (int)(%s); int lo_, hi_; "
+                        "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; lo_ = O_[g_]; hi_ = O_[g_ + 1]; "
+                        "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
+                        "(double)lo_; })"
+                        % (len(x), xs, ng + 1, os_, printer._print(self_.args[0]), printer._print(self_.args[1]),
+                           ng - 1, ng - 1))
+
+            cache[key] = type(f"wr_index_{fam[0]}_{tag}", (sp.Function,),
+                              {"nargs": 2, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
+                               "is_real": True, "_imp_": staticmethod(_imp_), "__module__": __name__})
+        return cache[key](y, self.selector(quantity, y))
+
+    def selector(self, quantity: str, y: Any) -> sp.Expr:
+        """The segment selector of ``quantity`` at ``y``: a ``Piecewise`` of numbers over :meth:`breaks`.
+
+        ``g`` in group ``g`` (between break ``g`` and ``g + 1``); with a ``transfer`` band ``w``,
+        ``g + 1/2`` over ``|y - y*_{g+1}| < w``.  Its conditions are the switching relations of the
+        jumps; it holds no function call, so that the compiled code evaluates each quantity once,
+        in the segment its mode selects.
         """
-        key = (quantity, order, segment)
+        y = sp.sympify(y)
+        w = self.transfer
+        cuts = self.breaks(quantity)
+        branches = []
+        for g, cut in enumerate(cuts):
+            if w == 0.0:
+                branches.append((sp.Integer(g), sp.StrictLessThan(y, sp.Float(cut))))
+            else:
+                branches.append((sp.Integer(g), sp.StrictLessThan(y, sp.Float(cut - w))))
+                branches.append((sp.Rational(2 * g + 1, 2), sp.StrictLessThan(y, sp.Float(cut + w))))
+        if not branches:
+            return sp.S.Zero
+        return sp.Piecewise(*branches, (sp.Integer(len(cuts)), sp.true))
+
+    def function(self, quantity: str, order: int = 0, segments: bool = False) -> type:
+        r"""The sympy function class of ``quantity`` (its ``order``-th derivative in y).
+
+        ``segments=False``: a function of ``y``, the pieces over the whole table (the jumps inside
+        it).  ``segments=True``: a function of ``(y, s, i)``, ``s`` the :meth:`selector` and ``i``
+        the :meth:`index`: piece ``i`` of :meth:`_groups` for an integer ``s``; for ``s = g + 1/2``
+        the C1 blend :math:`f_g + (f_{g+1} - f_g) S(u)`, :math:`u = (y - y^*_{g+1} + w) / (2w)`,
+        :math:`S(u) = u^2 (3 - 2u)` of the two neighbours (its derivatives by Leibniz' rule).
+
+        Either is a :class:`sympy.Function` subclass whose derivative in ``y`` is the class of the
+        next order (0 in ``s`` and ``i``), that evaluates numerically through ``_imp_``
+        (``lambdify``, the linearisation) and prints as a C expression (GNU statement expression:
+        static tables of the pieces, the polynomial in Horner form; NaN beyond the table).
+        """
+        key = (quantity, order, segments)
         cache = self.__dict__.setdefault("_functions", {})
         if key in cache:
             return cache[key]
-        x, c = self._knots(quantity, segment)                  # c: (n, 4), c0 + c1 s + c2 s^2 + c3 s^3
-        n = len(c)
-        for _ in range(order):                                  # derivative coefficients
-            c = np.column_stack([c[:, 1], 2 * c[:, 2], 3 * c[:, 3], np.zeros(n)])
+        if segments:
+            x, c, offs = self._groups(quantity)
+            cuts = np.array(self.breaks(quantity), dtype=float)
+        else:
+            ps = self.pieces(quantity)
+            x = np.array([p[0] for p in ps] + [ps[-1][1]])
+            c = np.array([p[2] for p in ps], dtype=float)
+            offs, cuts = np.array([0, len(ps)]), np.zeros(0)
+        w = self.transfer if segments else 0.0
+        ng = len(offs) - 1
+        lo_y, hi_y = float(x[0]), float(x[-1])
         owner = self
         # a name fixed by the data (not Python's per-process hash): the build cache key stays stable
-        tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes()).hexdigest()[:10]
-        xs = ", ".join(repr(float(v)) for v in x)
-        cs = ", ".join(repr(float(v)) for v in c.ravel())
+        tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes() + repr((order, w)).encode()).hexdigest()[:10]
 
-        def _imp_(yv):
-            ya = np.asarray(yv, dtype=float)
-            k = np.clip(np.searchsorted(x, ya, side="right") - 1, 0, n - 1)
-            sv = ya - x[k]
-            cc = c[k]
-            out = cc[..., 0] + sv * (cc[..., 1] + sv * (cc[..., 2] + sv * cc[..., 3]))
-            out = np.where((ya < x[0]) | (ya > x[-1]), np.nan, out)
+        def piece(ya: np.ndarray, g: int) -> np.ndarray:
+            """The piece of group ``g`` at ``ya`` (global index)."""
+            i = np.searchsorted(x[offs[g]:offs[g + 1]], ya, side="right") - 1
+            return offs[g] + np.clip(i, 0, offs[g + 1] - offs[g] - 1)
+
+        def _imp_(yv, sv=0.0, iv=None):
+            ya, sa = np.broadcast_arrays(np.asarray(yv, dtype=float), np.asarray(sv, dtype=float))
+            out = np.full(ya.shape, np.nan)
+            inside = (ya >= lo_y) & (ya <= hi_y)
+            g0 = np.clip(np.floor(sa).astype(int), 0, ng - 1)
+            for g in np.unique(g0[inside]):
+                sel = inside & (g0 == g)
+                yy = ya[sel]
+                i0 = piece(yy, g)
+                val = _poly_derivative(c[i0], yy - x[i0], order)
+                band = sa[sel] > g
+                if w > 0 and g + 1 < ng and np.any(band):
+                    i1 = piece(yy, g + 1)
+                    u = (yy - (cuts[g] - w)) / (2 * w)
+                    blend = val + sum(math.comb(order, k) * (_poly_derivative(c[i1], yy - x[i1], order - k)
+                                                             - _poly_derivative(c[i0], yy - x[i0], order - k))
+                                      * _smoothstep(u, k) / (2 * w) ** k for k in range(order + 1))
+                    val = np.where(band, blend, val)
+                out[sel] = val
             return float(out) if out.ndim == 0 else out
 
         def fdiff(self_, argindex=1):
-            if order >= 3:
+            if argindex != 1 or (order >= 3 and w == 0.0):
                 return sp.S.Zero
-            return owner.function(quantity, order + 1, segment)(self_.args[0])
+            return owner.function(quantity, order + 1, segments)(*self_.args)
+
+        xs = ", ".join(repr(float(v)) for v in x)
+        cs = ", ".join(repr(float(v)) for v in c.ravel())
+        os_ = ", ".join(str(int(v)) for v in offs)
+        blend_c = ""
+        if w > 0:
+            terms = " + ".join(f"{math.comb(order, k)}.0 * (d_[1][{order - k}] - d_[0][{order - k}]) * ({S_C[k]})"
+                               f" * {1.0 / (2 * w) ** k!r}" for k in range(min(order, 3) + 1))
+            blend_c = ("if (s_ > g_ && g_ + 1 < %d) { static const double J_[%d] = {%s}; static const int O_[%d] = {%s}; "
+                       "int lo_ = O_[g_ + 1], hi_ = O_[g_ + 2], b_ = 1; "
+                       "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
+                       "{ const double t_ = y_ - X_[lo_]; const double *c_ = C_ + 4 * lo_; %s } "
+                       "{ const double u_ = (y_ - J_[g_]) * %r; r_ = d_[0][%d] + %s; } } else "
+                       % (ng, max(1, len(cuts)), ", ".join(repr(float(v - w)) for v in cuts) or "0.0", ng + 1, os_,
+                          _c_derivatives(order).replace("d_[b_]", "d_[1]"), 1.0 / (2 * w), order, terms))
 
         def _ccode(self_, printer):
             arg = printer._print(self_.args[0])
+            if segments:
+                sel, idx = printer._print(self_.args[1]), printer._print(self_.args[2])
+                find = "const int i_ = (int)(%s); const int g_ = (int)s_; " % idx
+            else:
+                sel = "0"
+                find = ("int i_; { int lo_ = 0, hi_ = %d; while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; "
+                        "if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } i_ = lo_; } " % len(c))
             return ("({ static const double X_[%d] = {%s}; static const double C_[%d] = {%s}; "
-                    "const double y_ = (%s); double r_ = NAN; "
-                    "if (y_ >= X_[0] && y_ <= X_[%d]) { int lo_ = 0, hi_ = %d; "
-                    "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
-                    "const double s_ = y_ - X_[lo_]; const double *c_ = C_ + 4 * lo_; "
-                    "r_ = c_[0] + s_ * (c_[1] + s_ * (c_[2] + s_ * c_[3])); } r_; })"
-                    % (n + 1, xs, 4 * n, cs, arg, n, n))
+                    "const double y_ = (%s); const double s_ = (%s); double r_ = NAN; (void)s_; "
+                    "if (y_ >= %r && y_ <= %r) { double d_[2][%d]; %s"
+                    "{ const double t_ = y_ - X_[i_]; const double *c_ = C_ + 4 * i_; %s } "
+                    "%sr_ = d_[0][%d]; } r_; })"
+                    % (len(x), xs, c.size, cs, arg, sel, lo_y, hi_y, order + 1, find,
+                       _c_derivatives(order).replace("d_[b_]", "d_[0]"), blend_c, order))
 
-        seg = "" if segment is None else f"s{segment}_"
-        name = f"wr_{quantity}_{seg}d{order}_{tag}"
-        cls = type(name, (sp.Function,), {"nargs": 1, "fdiff": fdiff, "_ccode": _ccode, "is_real": True,
-                                          "_imp_": staticmethod(_imp_), "__module__": __name__})
+        name = f"wr_{quantity}_{'g' if segments else 't'}{order}_{tag}"
+        cls = type(name, (sp.Function,), {"nargs": 3 if segments else 1, "fdiff": fdiff, "_ccode": _ccode,
+                                          "is_real": True, "_imp_": staticmethod(_imp_), "__module__": __name__})
         cache[key] = cls
         return cls
 
     def expr(self, quantity: str, y: Any) -> sp.Expr:
         r"""The tabulated ``quantity`` at the sympy expression ``y``.
 
-        With ``located`` (the default) and jumps in the table, the ``Piecewise``
-        ``(f_0(y), y < y*_1), (f_1(y), y < y*_2), ..., (f_n(y), True)`` of the segments'
-        functions (:meth:`function` with ``segment=k``): each jump a switching relation
-        ``y - y*_k`` (``docs/events.md``); at ``y = y*_k`` itself the value after the jump, as
-        the table gives it.  With a ``transfer`` band ``w > 0`` each jump becomes the C1 blend
-
-        .. math::
-            f_{k-1}(y) + (f_k(y) - f_{k-1}(y))\,S(u), \quad u = \frac{y - y^*_k + w}{2w},
-            \quad S(u) = u^2 (3 - 2u)
-
-        over ``|y - y*_k| < w`` (its two ends the switching relations), the table's values
-        outside it.  ``located=False``: the whole table's function of ``y``.
+        With ``located`` (the default) and jumps of the quantity in the table: ``F(y, s(y), i)``,
+        ``s`` the :meth:`selector` (a ``Piecewise`` of numbers whose conditions ``y < y*`` are the
+        switching relations of the jumps, located as events: ``docs/events.md``), ``i`` the
+        :meth:`index` (one search, shared by the side's ``r``, ``tan`` and ``rise``) and ``F``
+        the :meth:`function` of the segments: the table's values on each side of a jump, exact (at
+        ``y = y*`` itself the value after it, as the table gives it), and with a ``transfer``
+        band ``w > 0`` the C1 blend of the two sides over ``|y - y*| < w``.  ``located=False``:
+        the whole table's function of ``y``, the jumps not located.
         """
         y = sp.sympify(y)
-        segs = self.table.segments()
-        if not self.located or len(segs) == 1:
+        if not self.located or not self.breaks(quantity):
             return self.function(quantity)(y)
-        w = self.transfer
-        f = [self.function(quantity, 0, k)(y) for k in range(len(segs))]
-        branches = []
-        for k, (_, hi) in enumerate(segs[:-1]):
-            if w == 0.0:
-                branches.append((f[k], sp.StrictLessThan(y, sp.Float(hi))))
-                continue
-            u = (y - sp.Float(hi - w)) / sp.Float(2 * w)
-            branches.append((f[k], sp.StrictLessThan(y, sp.Float(hi - w))))
-            branches.append((f[k] + (f[k + 1] - f[k]) * u ** 2 * (3 - 2 * u), sp.StrictLessThan(y, sp.Float(hi + w))))
-        return sp.Piecewise(*branches, (f[-1], sp.true))
+        return self.function(quantity, 0, True)(y, self.selector(quantity, y), self.index(quantity, y))
 
     # ------------------------------------------------------------------ wheel forces
     @staticmethod
