@@ -1,18 +1,25 @@
 """Freight car on S1002/UIC60 contact tables against the conicity law (issue 29, items 4 and 7); JSON out.
 
-For both versions of ``examples/freight_18_9996.py`` (conicity: the default; profiles:
-``examples/freight_18_9996_profiles.py``): the build, the linear critical speed (library
-``critical_speed`` about the static equilibrium), the nonlinear (ramp-down) critical speed, the
-cost of one right-hand-side call at a displaced state, the wall time and the integrator's step
-counts of the README's 10 s run at 100 km/h over track, and the leading wheel's largest Y/Q on
-that run (profiles).
+For the conicity version of ``examples/freight_18_9996.py`` (the default) and its table versions
+(``WHEEL_RAIL = "profiles"``, ``examples/freight_18_9996_profiles.py``): the build (seconds and
+bytes of emitted C), the linear critical speed (library ``critical_speed`` about the static
+equilibrium), the nonlinear (ramp-down) critical speed, the cost of one right-hand-side call from
+Python at a displaced state, the CPU time (best of 3, ``time.process_time`` in this process) and
+the integrator's counts (steps, rejections, right-hand sides, events) of the README's 10 s run at
+100 km/h over track, and the leading wheel's largest Y/Q on that run.
 
-Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--out FILE]``.
+Table versions (``TRANSFER``, ``LOCATED`` of the example): ``profiles`` (the example's default:
+a +-5 um load-transfer band at each contact jump, not located), ``profiles_located`` (the same
+band, its ends located as events) and ``profiles_exact`` (exact jumps, located: the run stops with
+an event storm, the rails' sliding mode at two-point contact; its message is recorded).
+
+Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--only NAME ...] [--out FILE]``.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import runpy
 import sys
 import time
 from pathlib import Path
@@ -25,8 +32,11 @@ sys.path.insert(0, str(HERE.parent / "examples"))
 import lagrange_gen as lg  # noqa: E402
 import freight_run as fr  # noqa: E402
 
-MODELS = {"conicity": HERE.parent / "examples" / "freight_18_9996.py",
-          "profiles": HERE.parent / "examples" / "freight_18_9996_profiles.py"}
+MODEL = HERE.parent / "examples" / "freight_18_9996.py"
+VARIANTS = {"conicity": {},
+            "profiles": {"WHEEL_RAIL": "profiles"},
+            "profiles_located": {"WHEEL_RAIL": "profiles", "LOCATED": True},
+            "profiles_exact": {"WHEEL_RAIL": "profiles", "LOCATED": True, "TRANSFER": 0.0}}
 
 
 def rhs_cost(system, n: int = 20000) -> float:
@@ -45,47 +55,82 @@ def rhs_cost(system, n: int = 20000) -> float:
     return best
 
 
-def one(name: str, ramp: bool) -> dict:
-    out: dict = {}
+def c_bytes(system) -> int:
+    """Bytes of the module's emitted C (the ``*_body.c`` beside the compiled module)."""
+    so = Path(system.module.__file__)
+    body = so.with_name(so.name.split(".")[0] + "_body.c")
+    return body.stat().st_size if body.is_file() else -1
+
+
+def run10(system, repeat: int = 3) -> dict:
+    """The README's 10 s run at 100 km/h over track: best CPU of ``repeat``, counts, largest Y/Q 111."""
+    t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
+    inputs = fr.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    best, res = np.inf, None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(100.0, None), rtol=1e-5, atol=1e-7)
+        best = min(best, time.process_time() - t0)
+    out = {"cpu_s": round(best, 4)}
+    out.update({k: int(res.stats.get(k, 0)) for k in ("nsteps", "nrejected", "nfev", "nevents")})
+    out["cpu_per_rhs_us"] = round(best / out["nfev"] * 1e6, 3)
+    if "YQ_111" in res.outputs:
+        out["max_YQ_111"] = round(float(np.nanmax(np.abs(res.outputs["YQ_111"]))), 4)
+    out["rms_Delta_psi1_mrad"] = round(float(np.std(res.outputs["Delta_psi1"][t >= 1.0]) * 1e3), 5)
+    return out
+
+
+def one(name: str, ramp: bool, linear: bool) -> dict:
+    out: dict = {"globals": VARIANTS[name]}
     t0 = time.perf_counter()
-    eom = lg.derive(lg.load_model(str(MODELS[name])))
+    model = runpy.run_path(str(MODEL), init_globals=dict(VARIANTS[name]))["model"]
+    eom = lg.derive(model)
     out["derive_s"] = round(time.perf_counter() - t0, 2)
+    out["relations"] = len(eom.events)
     t0 = time.perf_counter()
     system = lg.build(eom)
     out["build_s"] = round(time.perf_counter() - t0, 2)
-    t0 = time.perf_counter()
-    vc, fc = fr.critical_speed(eom)
-    out["linear_critical_kmh"] = round(vc, 2)
-    out["linear_critical_hz"] = round(fc, 3)
-    out["linear_s"] = round(time.perf_counter() - t0, 2)
-    out["rhs_us"] = round(rhs_cost(system) * 1e6, 3)
-    walls = []
-    for _ in range(3):
-        row = fr.run_speed(system, 100.0, duration=10.0, settle=1.0)
-        walls.append(row["wall"])
-    out["run10s_wall_s"] = round(min(walls), 3)
-    out["run10s_stats"] = {k: int(row["stats"][k]) for k in ("nsteps", "nrejected", "nfev")}
-    if name == "profiles":
-        res = row.get("result")
-        if res is not None and "YQ_111" in res.outputs:
-            out["max_YQ_111"] = round(float(np.nanmax(np.abs(res.outputs["YQ_111"]))), 4)
-    if ramp:
+    out["c_bytes"] = c_bytes(system)
+    if linear:
         t0 = time.perf_counter()
+        vc, fc = fr.critical_speed(eom)
+        out["linear_critical_kmh"] = round(vc, 2) if np.isfinite(vc) else None
+        out["linear_critical_hz"] = round(fc, 3) if np.isfinite(fc) else None
+        out["linear_s"] = round(time.perf_counter() - t0, 2)
+    out["rhs_us"] = round(rhs_cost(system) * 1e6, 3)
+    try:
+        out["run10s"] = run10(system)
+    except lg.SimulationError as exc:
+        out["run10s"] = {"error": str(exc)}
+        return out
+    if ramp:
+        t0 = time.process_time()
         r = fr.ramp_down(system)
         out["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
-        out["ramp_s"] = round(time.perf_counter() - t0, 1)
+        out["ramp_cpu_s"] = round(time.process_time() - t0, 1)
     return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-ramp", action="store_true")
+    ap.add_argument("--no-linear", action="store_true")
+    ap.add_argument("--only", nargs="*", choices=list(VARIANTS), default=None)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
-    res = {k: one(k, not args.no_ramp) for k in MODELS}
-    c, p = res["conicity"], res["profiles"]
-    res["ratios"] = {"rhs_profiles_over_conicity": round(p["rhs_us"] / c["rhs_us"], 3),
-                     "run10s_profiles_over_conicity": round(p["run10s_wall_s"] / c["run10s_wall_s"], 3)}
+    names = args.only or list(VARIANTS)
+    if "conicity" not in names:
+        names = ["conicity"] + names
+    res = {k: one(k, not args.no_ramp, not args.no_linear) for k in names}
+    c = res["conicity"]
+    res["ratios"] = {}
+    for k in names[1:]:
+        p = res[k]
+        row = {"rhs_call": round(p["rhs_us"] / c["rhs_us"], 3)}
+        if "cpu_s" in p["run10s"]:
+            row["run10s_cpu"] = round(p["run10s"]["cpu_s"] / c["run10s"]["cpu_s"], 3)
+            row["cpu_per_rhs_in_run"] = round(p["run10s"]["cpu_per_rhs_us"] / c["run10s"]["cpu_per_rhs_us"], 3)
+        res["ratios"][k] = row
     text = json.dumps(res, indent=2)
     print(text)
     if args.out:

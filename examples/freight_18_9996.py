@@ -240,12 +240,16 @@ if PROFILES:
 
     _geo = track.ContactGeometry(track.WheelProfile.read(data_file("MBench_S1002_v3.prw")),
                                  track.RailProfile.read(data_file("MBench_UIC60_v3.prr")),
-                                 gauge=1.435, gauge_height=0.014, flange_back=1.360, wheel_radius=0.475)
-    # the contact jumps are switching relations (located events); each passes from one side's value
-    # to the other's over +-TRANSFER: with exact jumps the massless rails' lateral rate jumps there
-    # and holds the wheel at two-point contact from both sides (a sliding mode, docs/wheel_rail.md)
+                                 gauge=globals().get("GAUGE", 1.435), gauge_height=0.014, flange_back=1.360,
+                                 wheel_radius=0.475)  # GAUGE: a wider track widens the flangeway
+    # each contact jump passes from one side's value to the other's over +-TRANSFER (m): with exact
+    # jumps the massless rails' lateral rate jumps there and holds the wheel at two-point contact
+    # from both sides (a sliding mode the event location cannot integrate: docs/wheel_rail.md);
+    # LOCATED = True makes the band's ends switching relations (located events), False leaves the
+    # C1 blend to the error control (the same steps, no events: faster)
     TRANSFER = globals().get("TRANSFER", 5e-6)
-    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5), transfer=TRANSFER)
+    LOCATED = globals().get("LOCATED", False)
+    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5), transfer=TRANSFER, located=LOCATED)
     mu_wr = 0.3                                                    # (used by Polach's law only)
     Q_0 = (m + 2 * m1 + 4 * m_b + 4 * m_K) * g / 8                 # static wheel load
 for imj in IMJ:

@@ -69,6 +69,11 @@ def test_groups_continue_linearly_and_the_band_blends_c1(pc):
     for k in (0, 1):                            # C1 at the band's ends: value and slope continuous
         for edge in (j - w, j + w):
             assert fb[k](edge - 1e-14) == pytest.approx(fb[k](edge + 1e-14), rel=1e-4, abs=1e-6)
+    free = ProfileContact(T, transfer=w, located=False).expr("tan_right", y)   # the selector in C: no relation
+    assert not free.has(sp.Piecewise) and free.args[0] == y
+    ff = sp.lambdify(y, free)
+    for y0 in (j - 2 * w, j - 0.7 * w, j + 0.3 * w, j + 2 * w, 0.0, -0.005, 0.01):
+        assert ff(y0) == pytest.approx(fb[0](y0), abs=1e-15)
     for y0 in (j - 0.7 * w, j - 0.2 * w, j + 0.3 * w):   # derivatives in the band (off y* itself)
         for k in (0, 1):
             h = 1e-10

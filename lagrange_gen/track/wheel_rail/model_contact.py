@@ -82,13 +82,14 @@ class ProfileContact:
     knot : float
         Spacing of the cubic pieces (m) inside each segment between jumps.
     located : bool
-        True (default): :meth:`expr` is a ``Piecewise`` over the segments between the jumps,
-        ``f_0(y) if y < y*_1 else f_1(y) if y < y*_2 ... else f_n(y)``, so that the derivation
-        (``freeze_relations``) makes each jump ``y = y*_k`` a switching relation the compiled
-        integrators locate as an event and restart at (``docs/events.md``); each ``f_k`` is C1
-        and continues its segment's end values and slopes linearly beyond its ends (what a
-        frozen mode evaluates while a step straddles the jump before it is located).  False:
-        one function over the whole table (the jumps inside it, not located).
+        True (default): :meth:`expr` selects the segment between the jumps by a ``Piecewise`` of
+        numbers (:meth:`selector`), so that the derivation (``freeze_relations``) makes each jump
+        (each end of a ``transfer`` band) a switching relation the compiled integrators locate as
+        an event and restart at (``docs/events.md``); each segment's function is C1 and continues
+        its end values and slopes linearly beyond its ends (what a frozen mode evaluates while a
+        step straddles the jump before it is located).  False: no switching relation; with a
+        ``transfer`` band the segment is chosen inside the C function (the band's blend is C1),
+        without one the whole table's function (the jumps inside it, not located).
     transfer : float
         Half width ``w`` (m) of a band about each jump over which the value passes from one
         side's to the other's by a C1 blend (:meth:`expr`); 0 (default): the jumps exact.  An
@@ -112,8 +113,6 @@ class ProfileContact:
                 and 0.0 <= transfer < 0.25 * narrow):
             raise TrackError(f"ProfileContact: transfer = {transfer!r} m must be >= 0 and below a quarter of the "
                              f"narrowest segment between jumps ({narrow * 1e3:.4g} mm)")
-        if transfer and not located:
-            raise TrackError("ProfileContact: a transfer band needs located=True (it is a branch of the located form)")
         self.table = table
         self.knot = float(knot)
         self.located = located
@@ -173,7 +172,7 @@ class ProfileContact:
     def evaluate(self, quantity: str, y) -> np.ndarray:
         """``quantity`` at ``y`` (numbers) as the model's :meth:`expr` gives it, NaN beyond the table."""
         ya = np.asarray(y, dtype=float)
-        if not self.located or not self.breaks(quantity):
+        if not self.breaks(quantity) or not (self.located or self.transfer):
             return np.asarray(self.function(quantity)._imp_(ya))
         cuts = np.array(self.breaks(quantity))
         w = self.transfer
@@ -309,6 +308,8 @@ class ProfileContact:
         y = sp.sympify(y)
         w = self.transfer
         cuts = self.breaks(quantity)
+        if not self.located:
+            return self._free_selector(quantity)(y) if cuts else sp.S.Zero
         branches = []
         for g, cut in enumerate(cuts):
             if w == 0.0:
@@ -319,6 +320,35 @@ class ProfileContact:
         if not branches:
             return sp.S.Zero
         return sp.Piecewise(*branches, (sp.Integer(len(cuts)), sp.true))
+
+    def _free_selector(self, quantity: str) -> type:
+        """The :meth:`selector`'s value as a function of ``y`` computed in C (``located=False`` with a
+        ``transfer`` band): no ``Piecewise``, so no switching relation; the band's blend is C1."""
+        cuts = tuple(self.breaks(quantity))
+        key = ("select", cuts)
+        cache = self.__dict__.setdefault("_functions", {})
+        if key not in cache:
+            w = self.transfer
+            lo_c, hi_c = np.array(cuts) - w, np.array(cuts) + w
+
+            def _imp_(yv):
+                ya = np.asarray(yv, dtype=float)
+                lo, hi = np.searchsorted(lo_c, ya, side="right"), np.searchsorted(hi_c, ya, side="right")
+                out = np.where(lo > hi, hi + 0.5, lo).astype(float)
+                return float(out) if out.ndim == 0 else out
+
+            def _ccode(self_, printer):
+                return ("({ static const double L_[%d] = {%s}; static const double H_[%d] = {%s}; "
+                        "const double y_ = (%s); double s_ = 0.0; int k_; "
+                        "for (k_ = 0; k_ < %d; ++k_) { if (y_ >= H_[k_]) s_ += 1.0; else { if (y_ >= L_[k_]) s_ += 0.5; break; } } "
+                        "s_; })" % (len(cuts), ", ".join(map(repr, map(float, lo_c))), len(cuts),
+                                    ", ".join(map(repr, map(float, hi_c))), printer._print(self_.args[0]), len(cuts)))
+
+            tag = hashlib.sha1(repr((cuts, w)).encode()).hexdigest()[:10]
+            cache[key] = type(f"wr_select_{tag}", (sp.Function,),
+                              {"nargs": 1, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
+                               "is_real": True, "_imp_": staticmethod(_imp_), "__module__": __name__})
+        return cache[key]
 
     def function(self, quantity: str, order: int = 0, segments: bool = False) -> type:
         r"""The sympy function class of ``quantity`` (its ``order``-th derivative in y).
@@ -432,10 +462,11 @@ class ProfileContact:
         the :meth:`function` of the segments: the table's values on each side of a jump, exact (at
         ``y = y*`` itself the value after it, as the table gives it), and with a ``transfer``
         band ``w > 0`` the C1 blend of the two sides over ``|y - y*| < w``.  ``located=False``:
-        the whole table's function of ``y``, the jumps not located.
+        the same with the selector computed in C (no switching relation) when there is a band,
+        else the whole table's function of ``y``; the jumps are not located.
         """
         y = sp.sympify(y)
-        if not self.located or not self.breaks(quantity):
+        if not self.breaks(quantity) or not (self.located or self.transfer):
             return self.function(quantity)(y)
         return self.function(quantity, 0, True)(y, self.selector(quantity, y), self.index(quantity, y))
 
