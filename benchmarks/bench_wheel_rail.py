@@ -4,8 +4,8 @@ For the conicity version of ``examples/freight_18_9996.py`` (the default) and it
 (``WHEEL_RAIL = "profiles"``, ``examples/freight_18_9996_profiles.py``): the build (seconds and
 bytes of emitted C), the linear critical speed (library ``critical_speed`` about the static
 equilibrium), the nonlinear (ramp-down) critical speed, the cost of one right-hand-side call from
-Python at a displaced state, the CPU time (best of 3, ``time.process_time`` in this process) and
-the integrator's counts (steps, rejections, right-hand sides, events) of the README's 10 s run at
+Python at a displaced state and the CPU time (``time.process_time``; best of ``--repeat`` rounds
+that alternate the variants in this process, as the machine's load drifts) and the integrator's counts (steps, rejections, right-hand sides, events) of the README's 10 s run at
 100 km/h over track, and the leading wheel's largest Y/Q on that run.
 
 Table versions (``TRANSFER``, ``LOCATED`` of the example): ``profiles`` (the example's default:
@@ -13,7 +13,9 @@ a +-5 um load-transfer band at each contact jump, not located), ``profiles_locat
 band, its ends located as events) and ``profiles_exact`` (exact jumps, located: the run stops with
 an event storm, the rails' sliding mode at two-point contact; its message is recorded).
 
-Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--only NAME ...] [--out FILE]``.
+Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--only NAME ...] [--out FILE]``.
+The ramp-down starts at 130 km/h for the conicity law and at 250 km/h for the tables (above each
+linear critical speed).
 """
 from __future__ import annotations
 
@@ -62,7 +64,7 @@ def c_bytes(system) -> int:
     return body.stat().st_size if body.is_file() else -1
 
 
-def run10(system, repeat: int = 3) -> dict:
+def run10(system, repeat: int = 1) -> tuple[dict, float]:
     """The README's 10 s run at 100 km/h over track: best CPU of ``repeat``, counts, largest Y/Q 111."""
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
     inputs = fr.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
@@ -71,16 +73,15 @@ def run10(system, repeat: int = 3) -> dict:
         t0 = time.process_time()
         res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(100.0, None), rtol=1e-5, atol=1e-7)
         best = min(best, time.process_time() - t0)
-    out = {"cpu_s": round(best, 4)}
-    out.update({k: int(res.stats.get(k, 0)) for k in ("nsteps", "nrejected", "nfev", "nevents")})
-    out["cpu_per_rhs_us"] = round(best / out["nfev"] * 1e6, 3)
+    out = {k: int(res.stats.get(k, 0)) for k in ("nsteps", "nrejected", "nfev", "nevents")}
     if "YQ_111" in res.outputs:
         out["max_YQ_111"] = round(float(np.nanmax(np.abs(res.outputs["YQ_111"]))), 4)
     out["rms_Delta_psi1_mrad"] = round(float(np.std(res.outputs["Delta_psi1"][t >= 1.0]) * 1e3), 5)
-    return out
+    return out, best
 
 
-def one(name: str, ramp: bool, linear: bool) -> dict:
+def one(name: str, linear: bool) -> tuple[dict, object]:
+    """Derive and build one variant; its linear critical speed; its 10 s run's counts (or error)."""
     out: dict = {"globals": VARIANTS[name]}
     t0 = time.perf_counter()
     model = runpy.run_path(str(MODEL), init_globals=dict(VARIANTS[name]))["model"]
@@ -97,40 +98,54 @@ def one(name: str, ramp: bool, linear: bool) -> dict:
         out["linear_critical_kmh"] = round(vc, 2) if np.isfinite(vc) else None
         out["linear_critical_hz"] = round(fc, 3) if np.isfinite(fc) else None
         out["linear_s"] = round(time.perf_counter() - t0, 2)
-    out["rhs_us"] = round(rhs_cost(system) * 1e6, 3)
     try:
-        out["run10s"] = run10(system)
+        out["run10s"], _ = run10(system)
     except lg.SimulationError as exc:
         out["run10s"] = {"error": str(exc)}
-        return out
-    if ramp:
-        t0 = time.process_time()
-        r = fr.ramp_down(system)
-        out["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
-        out["ramp_cpu_s"] = round(time.process_time() - t0, 1)
-    return out
+    return out, system
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-ramp", action="store_true")
     ap.add_argument("--no-linear", action="store_true")
+    ap.add_argument("--repeat", type=int, default=5, help="alternated timing rounds (best of each)")
     ap.add_argument("--only", nargs="*", choices=list(VARIANTS), default=None)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     names = args.only or list(VARIANTS)
     if "conicity" not in names:
         names = ["conicity"] + names
-    res = {k: one(k, not args.no_ramp, not args.no_linear) for k in names}
+    res, systems = {}, {}
+    for k in names:
+        res[k], systems[k] = one(k, not args.no_linear)
+    timed = [k for k in names if "error" not in res[k]["run10s"]]
+    cpu = {k: np.inf for k in timed}
+    rhs = {k: np.inf for k in timed}
+    for _ in range(args.repeat):        # alternated A/B rounds in this process: the machine's load drifts
+        for k in timed:
+            cpu[k] = min(cpu[k], run10(systems[k])[1])
+            rhs[k] = min(rhs[k], rhs_cost(systems[k], 5000))
+    for k in timed:
+        r = res[k]["run10s"]
+        r["cpu_s"] = round(cpu[k], 4)
+        r["cpu_per_rhs_us"] = round(cpu[k] / r["nfev"] * 1e6, 3)
+        res[k]["rhs_us"] = round(rhs[k] * 1e6, 3)
+    if not args.no_ramp:
+        for k in timed:
+            start = 130.0 if k == "conicity" else 250.0    # above the linear critical speed of each
+            t0 = time.process_time()
+            r = fr.ramp_down(systems[k], start_kmh=start)
+            res[k]["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
+            res[k]["ramp_start_kmh"] = start
+            res[k]["ramp_cpu_s"] = round(time.process_time() - t0, 1)
     c = res["conicity"]
     res["ratios"] = {}
-    for k in names[1:]:
+    for k in timed[1:]:
         p = res[k]
-        row = {"rhs_call": round(p["rhs_us"] / c["rhs_us"], 3)}
-        if "cpu_s" in p["run10s"]:
-            row["run10s_cpu"] = round(p["run10s"]["cpu_s"] / c["run10s"]["cpu_s"], 3)
-            row["cpu_per_rhs_in_run"] = round(p["run10s"]["cpu_per_rhs_us"] / c["run10s"]["cpu_per_rhs_us"], 3)
-        res["ratios"][k] = row
+        res["ratios"][k] = {"rhs_call": round(p["rhs_us"] / c["rhs_us"], 3),
+                            "run10s_cpu": round(p["run10s"]["cpu_s"] / c["run10s"]["cpu_s"], 3),
+                            "cpu_per_rhs_in_run": round(p["run10s"]["cpu_per_rhs_us"] / c["run10s"]["cpu_per_rhs_us"], 3)}
     text = json.dumps(res, indent=2)
     print(text)
     if args.out:

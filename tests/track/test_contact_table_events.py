@@ -116,3 +116,34 @@ def test_a_wheelset_driven_across_the_jumps_switches_at_them(pc):
         i0, i1 = np.searchsorted(t, tj - d), np.searchsorted(t, tj + d)
         step = T("r_right", j + 1e-9) - T("r_right", j - 1e-9)
         assert res.outputs["r"][i1] - res.outputs["r"][i0] == pytest.approx(step, abs=3e-6)
+
+
+@pytest.mark.slow
+def test_compiled_band_forms_match_their_numpy_form(pc):
+    """The C of the transfer band, located (selector relations) and free (selector in C), against
+    ``evaluate`` along a drive across the central jumps and into the band of each."""
+    import lagrange_gen as lg
+
+    w = 5e-6
+    model = lg.Model("wr_band_forms")
+    x = model.coordinate("x")
+    model.kinetic_energy = x.diff(model.t) ** 2 / 2
+    model.load("drive", along=x, force=sp.Float(0.0))
+    forms = {"located": ProfileContact(pc.table, transfer=w), "free": ProfileContact(pc.table, transfer=w, located=False)}
+    for k, f in forms.items():
+        model.output(f"r_{k}", f.expr("r_right", x))
+        model.output(f"dr_{k}", sp.diff(f.expr("rise_right", x), x))
+    eom = lg.derive(model)
+    assert len(eom.events) == 2 * len(pc.breaks("r_right"))   # the located band's two ends per jump
+    system = lg.build(eom)
+    t = np.linspace(0.0, 1.0, 4001)
+    res = lg.simulate(system, t, y0=[-5e-4, 1e-3], rtol=1e-10, atol=1e-13)   # x = -0.5 .. +0.5 mm
+    xt = -5e-4 + 1e-3 * t
+    ref = forms["free"]
+    for k in forms:
+        assert np.max(np.abs(res.outputs[f"r_{k}"] - ref.evaluate("r_right", xt))) < 1e-12
+        d = np.array([float(sp.diff(ref.expr("rise_right", sp.Symbol("y")), sp.Symbol("y")).subs(sp.Symbol("y"), v))
+                      for v in xt[::100]])
+        assert np.max(np.abs(res.outputs[f"dr_{k}"][::100] - d)) < 1e-9
+    inside = np.abs(xt - pc.breaks("r_right")[0]) < w
+    assert inside.sum() >= 30                                        # samples in the band itself
