@@ -12,6 +12,13 @@ table plus a binary search (~8 comparisons for ~260 pieces) and a cubic in Horne
 statement expression: gcc and clang).  Beyond the table the value is NaN, so a run that leaves
 it fails (the runtime reports the non-finite state) instead of extrapolating.
 
+The jumps of two-point contact are switching relations (``located=True``, the default): the
+segment is chosen by a ``Piecewise`` of numbers over the jumps (:meth:`ProfileContact.selector`),
+which ``freeze_relations`` turns into events the compiled integrators locate; one search per
+evaluation point serves a side's rolling radius, contact angle and rise (:meth:`ProfileContact.index`).
+A ``transfer`` band replaces each jump by a C1 blend over ``+-w`` where an exact jump would drive
+a massless coordinate into a sliding mode (docs/wheel_rail.md, section 6).
+
 Forces on one wheel (side ``s = +1`` right, ``-1`` left; y toward the right rail), with the
 contact angle ``delta(y)`` and the vertical wheel load ``Q`` (N):
 
