@@ -147,3 +147,19 @@ def test_compiled_band_forms_match_their_numpy_form(pc):
         assert np.max(np.abs(res.outputs[f"dr_{k}"][::100] - d)) < 1e-9
     inside = np.abs(xt - pc.breaks("r_right")[0]) < w
     assert inside.sum() >= 30                                        # samples in the band itself
+
+
+def test_rise_is_continuous_at_the_jumps_with_slope_tan(pc):
+    """The wheel's rise over its rail: continuous where the rolling radius jumps; slope ~ tan(delta) near 0."""
+    T = pc.table
+    for side in ("right", "left"):
+        for j in pc.breaks(f"r_{side}"):
+            jump_r = T(f"r_{side}", j + 1e-9) - T(f"r_{side}", j - 1e-9)
+            jump_h = T(f"rise_{side}", j + 1e-9) - T(f"rise_{side}", j - 1e-9)
+            assert abs(jump_r) > 1e-5 and abs(jump_h) < 1e-8
+        for y0 in (-0.001, 0.0, 0.001):           # near the centre its slope is the contact angle's tangent
+            s = 1.0 if side == "right" else -1.0
+            slope = T(f"rise_{side}", y0, derivative=1)
+            assert slope == pytest.approx(s * T(f"tan_{side}", y0), abs=3e-3)
+    y = sp.Symbol("y")
+    assert float(pc.rise("right", y).subs(y, 0.0)) == pytest.approx(0.0, abs=1e-15)

@@ -495,8 +495,9 @@ class ProfileContact:
         The height above the rail of the wheel's axle point at its nominal rolling circle,
         ``r - Z_c -+ w phi`` (rolling radius ``r``, contact point depth ``Z_c`` in track axes,
         wheel position ``w`` of the contact point, the table's roll ``phi``): continuous at the
-        jumps, where the rolling radius is not (two contact points touch at once), with slope
-        ``tan(delta)`` of the side's contact angle between them.  The vertical contact of a wheel
+        jumps, where the rolling radius is not (two contact points touch at once); its slope is
+        the side's ``tan(delta)`` near the centre and departs from it toward the flange (it is
+        the two-wheel contact's, at the table's roll).  The vertical contact of a wheel
         uses this, not the rolling-radius change: a vertical deflection that jumped with
         ``Delta r`` at the jumps would make the vertical force jump.
         """
