@@ -13,7 +13,8 @@ a +-5 um load-transfer band at each contact jump, not located), ``profiles_locat
 band, its ends located as events) and ``profiles_exact`` (exact jumps, located: the run stops with
 an event storm, the rails' sliding mode at two-point contact; its message is recorded).
 
-Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--only NAME ...] [--out FILE]``.
+Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--accuracy] [--only NAME ...]
+[--out FILE]``.
 The ramp-down starts at 130 km/h for the conicity law and at 250 km/h for the tables (above each
 linear critical speed).
 """
@@ -80,6 +81,14 @@ def run10(system, repeat: int = 1) -> tuple[dict, float]:
     return out, best
 
 
+def key_rms(system, rtol: float, atol: float) -> dict:
+    """RMS (after 1 s) of ``freight_run.KEY_OUTPUTS`` on the 10 s run at ``rtol``, ``atol``."""
+    t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
+    inputs = fr.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(100.0, None), rtol=rtol, atol=atol)
+    return {k: float(np.std(res.outputs[k][t >= 1.0])) for k in fr.KEY_OUTPUTS}
+
+
 def one(name: str, linear: bool) -> tuple[dict, object]:
     """Derive and build one variant; its linear critical speed; its 10 s run's counts (or error)."""
     out: dict = {"globals": VARIANTS[name]}
@@ -111,6 +120,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-linear", action="store_true")
     ap.add_argument("--repeat", type=int, default=5, help="alternated timing rounds (best of each)")
     ap.add_argument("--only", nargs="*", choices=list(VARIANTS), default=None)
+    ap.add_argument("--accuracy", action="store_true", help="key outputs' RMS against a run at rtol 1e-8")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     names = args.only or list(VARIANTS)
@@ -131,6 +141,15 @@ def main(argv=None) -> int:
         r["cpu_s"] = round(cpu[k], 4)
         r["cpu_per_rhs_us"] = round(cpu[k] / r["nfev"] * 1e6, 3)
         res[k]["rhs_us"] = round(rhs[k] * 1e6, 3)
+    if args.accuracy:   # key outputs' RMS at the run's rtol against the located band (else each own) at rtol 1e-8
+        ref_name = "profiles_located" if "profiles_located" in timed else None
+        refs = {}
+        for k in timed:
+            refs[k] = key_rms(systems[k], 1e-8, 1e-10)
+        for k in timed:
+            mine, ref = key_rms(systems[k], 1e-5, 1e-7), refs[ref_name if ref_name and k != "conicity" else k]
+            res[k]["key_rms_rel_err"] = float("%.3g" % max(abs(mine[n] - ref[n]) / ref[n] for n in ref))
+            res[k]["key_rms_reference"] = (ref_name if ref_name and k != "conicity" else k) + " at rtol 1e-8"
     if not args.no_ramp:
         for k in timed:
             start = 130.0 if k == "conicity" else 250.0    # above the linear critical speed of each
