@@ -14,7 +14,7 @@ band, its ends located as events) and ``profiles_exact`` (exact jumps, located: 
 an event storm, the rails' sliding mode at two-point contact; its message is recorded).
 
 Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--accuracy] [--only NAME ...]
-[--out FILE]``.
+[--speed KMH] [--out FILE]``.
 The ramp-down starts at 130 km/h for the conicity law and at 250 km/h for the tables (above each
 linear critical speed).
 """
@@ -65,14 +65,17 @@ def c_bytes(system) -> int:
     return body.stat().st_size if body.is_file() else -1
 
 
+SPEED = 100.0   # km/h of the 10 s run (--speed)
+
+
 def run10(system, repeat: int = 1) -> tuple[dict, float]:
-    """The README's 10 s run at 100 km/h over track: best CPU of ``repeat``, counts, largest Y/Q 111."""
+    """The README's 10 s run at ``SPEED`` (100 km/h) over track: best CPU of ``repeat``, counts, largest Y/Q 111."""
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
-    inputs = fr.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
     best, res = np.inf, None
     for _ in range(repeat):
         t0 = time.process_time()
-        res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(100.0, None), rtol=1e-5, atol=1e-7)
+        res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(SPEED, None), rtol=1e-5, atol=1e-7)
         best = min(best, time.process_time() - t0)
     out = {k: int(res.stats.get(k, 0)) for k in ("nsteps", "nrejected", "nfev", "nevents")}
     if "YQ_111" in res.outputs:
@@ -84,8 +87,8 @@ def run10(system, repeat: int = 1) -> tuple[dict, float]:
 def key_rms(system, rtol: float, atol: float) -> dict:
     """RMS (after 1 s) of ``freight_run.KEY_OUTPUTS`` on the 10 s run at ``rtol``, ``atol``."""
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
-    inputs = fr.track_inputs(t, 100.0, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
-    res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(100.0, None), rtol=rtol, atol=atol)
+    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(SPEED, None), rtol=rtol, atol=atol)
     return {k: float(np.std(res.outputs[k][t >= 1.0])) for k in fr.KEY_OUTPUTS}
 
 
@@ -121,12 +124,18 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5, help="alternated timing rounds (best of each)")
     ap.add_argument("--only", nargs="*", choices=list(VARIANTS), default=None)
     ap.add_argument("--accuracy", action="store_true", help="key outputs' RMS against a run at rtol 1e-8")
+    ap.add_argument("--speed", type=float, default=100.0, help="km/h of the 10 s run (default 100)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
+    if not args.speed > 0:
+        ap.error(f"--speed must be > 0 km/h, got {args.speed}")
+    global SPEED
+    SPEED = args.speed
+    res: dict = {"run_speed_kmh": SPEED}
     names = args.only or list(VARIANTS)
     if "conicity" not in names:
         names = ["conicity"] + names
-    res, systems = {}, {}
+    systems = {}
     for k in names:
         res[k], systems[k] = one(k, not args.no_linear)
     timed = [k for k in names if "error" not in res[k]["run10s"]]

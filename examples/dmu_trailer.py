@@ -80,7 +80,12 @@ if PROFILES:
     _geo = track.ContactGeometry(track.WheelProfile.read(data_file("MBench_S1002_v3.prw")),
                                  track.RailProfile.read(data_file("MBench_UIC60_v3.prr")),
                                  gauge=1.435, gauge_height=0.014, flange_back=1.360, wheel_radius=0.43)
-    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5))
+    # TRANSFER (m): half width of the C1 load-transfer band at each contact jump (0: exact jumps);
+    # LOCATED: the jumps (or the band's ends) as switching relations located as events
+    # (docs/wheel_rail.md, section 6)
+    TRANSFER = globals().get("TRANSFER", 0.0)
+    LOCATED = globals().get("LOCATED", True)
+    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5), transfer=TRANSFER, located=LOCATED)
 
 model = Model("dmu_trailer_profiles" if PROFILES else "dmu_trailer")
 t = model.t

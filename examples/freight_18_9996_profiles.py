@@ -5,10 +5,13 @@ contact angle come from the rigid contact tables of the S1002 wheel on the UIC60
 (gauge 1435 mm, flange back 1360 mm, r0 = 475 mm; ``lagrange_gen.track.ContactGeometry``), the
 creep forces from Kalker's linear law with the paper's F_0 (Polach's would make the massless
 rails' equations nonlinear in their rates), the lateral part of the normal force from the contact
-angle: the gravitational stiffness and the flange force (no flange spring); the track's vertical
-deflection under each wheel from the wheel's rise over its rail (continuous at the contact jumps),
-each jump a +-5 um load-transfer band (``TRANSFER``, ``LOCATED`` in freight_18_9996.py).  Outputs ``YQ_111``, ``YQ_112`` (derailment quotients of the leading
-wheelset) and ``Yn_111``, ``Yn_112`` (lateral normal forces).  docs/wheel_rail.md.
+angle: the gravitational stiffness and the flange force (no flange spring), both with the track's
+vertical deflection under each wheel from one potential, the rigid contact's approach
+(``ProfileContact.approach``: the table's axle rise and roll at the wheelset centre's
+displacement, so the contact's stiffness is symmetric); each contact jump a +-5 um load-transfer
+band (``TRANSFER``, ``LOCATED`` in freight_18_9996.py).  Outputs ``YQ_111``, ``YQ_112``
+(derailment quotients of the leading wheelset) and ``Yn_111``, ``Yn_112`` (lateral normal
+forces).  docs/wheel_rail.md.
 """
 import runpy
 from pathlib import Path
