@@ -170,8 +170,12 @@ def main(argv=None) -> int:
 
         res["freight_linear_critical"] = {}
         for name in ("freight_18_9996.py", "freight_18_9996_profiles.py"):
-            vc, fc = fr.critical_speed(lg.derive(lg.load_model(str(examples / name))))
-            res["freight_linear_critical"][name] = {"kmh": round(vc, 2), "hz": round(fc, 3)}
+            feom = lg.derive(lg.load_model(str(examples / name)))
+            vc, fc = fr.critical_speed(feom)
+            _, _, K = linear_matrices(feom, {"V": 100 / 3.6, "F_0": 0.0})     # creep off: conservative
+            res["freight_linear_critical"][name] = {"kmh": round(vc, 2), "hz": round(fc, 3),
+                                                    "K_asymmetry_creep_off": float(np.abs(K - K.T).max()),
+                                                    "K_max": float(np.abs(K).max())}
     text = json.dumps(res, indent=1)
     print(text)
     if args.out:
