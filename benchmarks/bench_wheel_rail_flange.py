@@ -9,7 +9,8 @@ speed of ``--speeds``:
 * S1002/UIC60 tables at gauge 1435 mm and 1439 mm (2 mm more flangeway per side, as 7 -> 9 mm).
 
 Per case: peaks of S_cz11, S_cy11, Delta_theta1, theta_K, Delta_psi1 after 2 s, the largest
-wheel-to-rail excursion of wheel 111 and (tables) the largest |Y/Q| of wheels 111, 112.
+wheel-to-rail excursion of wheel 111 and (tables) the largest |Y/Q| of wheels 111, 112; a run
+that fails records its one-line error.
 
 Run: ``python benchmarks/bench_wheel_rail_flange.py [--speeds 100 120] [--duration 10] [--out FILE]``.
 """
@@ -61,7 +62,12 @@ def main(argv=None) -> int:
             p = {**PAPER, **params}
             inputs = fr.track_inputs(t, v, depth=5e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom, params=p)
             t0 = time.process_time()
-            res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(v, p), rtol=1e-5, atol=1e-7)
+            try:
+                res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(v, p), rtol=1e-5, atol=1e-7)
+            except lg.SimulationError as exc:      # recorded, the other cases still run
+                out["cases"].setdefault(name, {})[f"{v:g}"] = {"cpu_s": round(time.process_time() - t0, 3),
+                                                                "error": str(exc)}
+                continue
             row = {"cpu_s": round(time.process_time() - t0, 3), "nsteps": int(res.stats["nsteps"]),
                    "nevents": int(res.stats.get("nevents", 0))}
             for k in PEAKS:
