@@ -241,7 +241,10 @@ def _constant_add(model, site, tag, ctx):
 
 def _flex_add(model, site, tag, ctx):
     """A mass ``m`` on a spring ``m w^2`` and a damper ``2 zeta m w`` attached at coordinate ``site``."""
-    m, f, zeta = _par(model, tag, "m", 1e-9), _par(model, tag, "f", 1.0), _par(model, tag, "zeta", 0.03)
+    # the default mass is the typical one (a default of 1e-9 kg made the truth model's mass matrix singular
+    # by the derivation's tolerance wherever a record's values are not the defaults: the pair records)
+    m = _par(model, tag, "m", 0.03 * ctx.mass)
+    f, zeta = _par(model, tag, "f", 1.0), _par(model, tag, "zeta", 0.03)
     zf = model.coordinate(f"{tag}_z")
     x = _along(model, site, ctx)
     w = 2 * sp.pi * f
