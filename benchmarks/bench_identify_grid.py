@@ -172,6 +172,14 @@ SLICE = ("issue22_harmonic", "null_00")
 QUICK_EVERY = 17
 
 
+def _round_robin_key(spec: dict) -> tuple:
+    """``kind_07`` -> ``(7, "kind")``: the records taken in turn from every kind, so that a run stopped part
+    way has covered every kind about equally (the grid's own order is kind after kind); the records without a
+    number (the issue's records and the two-effect pairs) come first."""
+    head, _, num = spec["id"].rpartition("_")
+    return (int(num), head) if num.isdigit() else (-1, spec["id"])
+
+
 def select(specs: list[dict], args) -> list[dict]:
     """The records of this run (``--ids``, ``--slice``, ``--quick``, then ``--shard i/n``)."""
     if args.ids:
@@ -184,6 +192,8 @@ def select(specs: list[dict], args) -> list[dict]:
         specs = [s for s in specs if s["id"] in SLICE]
     elif args.quick:
         specs = [s for i, s in enumerate(specs) if s["id"].startswith("issue22") or i % QUICK_EVERY == 0]
+    if getattr(args, "round_robin", False):
+        specs = sorted(specs, key=_round_robin_key)
     if args.shard:
         try:
             i, n = (int(x) for x in args.shard.split("/"))
@@ -283,6 +293,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help=f"the issue's records and every {QUICK_EVERY}th record")
     ap.add_argument("--slice", action="store_true", help="the test suite's slice: " + ", ".join(SLICE))
     ap.add_argument("--ids", default=None, help="comma-separated record ids")
+    ap.add_argument("--round-robin", action="store_true",
+                    help="take the records in turn from every kind (a partial run covers every kind)")
     ap.add_argument("--summary", action="store_true", help="aggregate the results in --out and print the tables")
     ap.add_argument("--json", default=None, help="with --summary: also write the summary as JSON here")
     ap.add_argument("--keep-csv", action="store_true", help="keep each record's CSV beside its result")
