@@ -157,17 +157,26 @@ def test_wheelset_normal_contact_stiffness_is_symmetric_and_the_rigid_gravitatio
 
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:q = q' = 0 is not an equilibrium")
-def test_dmu_on_tables_is_stable_at_36_kmh_and_its_normal_contact_conservative():
+def test_dmu_on_tables_is_stable_at_36_kmh_and_its_normal_contact_conservative(tmp_path):
     """Issue 29: the DMU car on the S1002/UIC60 tables had a +25 1/s lateral divergence at 36 km/h
     (+152 1/s without creep): the rolling-radius change used as the wheel's rise gave each
-    wheelset -3.6e7 N/m of lateral stiffness and a non-symmetric lateral-roll coupling."""
+    wheelset -3.6e7 N/m of lateral stiffness and a non-symmetric lateral-roll coupling.
+
+    The car is taken with its contact jumps chosen inside the expressions (``LOCATED = False``) rather
+    than as switching relations: about q = 0 both are the same central segment (the same eigenvalues to
+    1e-14), and the test takes about 50 s instead of about 240 s."""
     from pathlib import Path
 
     import lagrange_gen as lg
     from lagrange_gen.runtime.evaluators import NumpyEvaluator
     from lagrange_gen.runtime.linear import first_order_matrix, linear_matrices
 
-    eom = lg.derive(lg.load_model(str(Path(__file__).parents[2] / "examples" / "dmu_trailer_profiles.py")))
+    car = Path(__file__).parents[2] / "examples" / "dmu_trailer.py"
+    f = tmp_path / "dmu_trailer_profiles_unlocated.py"
+    f.write_text("import runpy\n"
+                 f"model = runpy.run_path({str(car)!r}, init_globals={{'WHEEL_RAIL': 'profiles', 'LOCATED': False}})"
+                 "['model']\n")
+    eom = lg.derive(lg.load_model(str(f)))
     half = NumpyEvaluator(eom).half_index
     names = [str(q).replace("(t)", "") for q in eom.q]
     M, C, K = linear_matrices(eom, {"V": 10.0})
