@@ -74,7 +74,7 @@ import numpy as np
 
 from lagrange_gen._version import __version__
 from lagrange_gen.common.errors import BuildError
-from lagrange_gen.builder.toolchain import EXTRA_COMPILE_ARGS, HOT_FUNCTIONS, HOT_PARTS, INLINE_RHS_ENV, O0_BODY_LINES, O1_BODY_LINES, O1_FUNCTION_LINES, _atomic_write, _compiler, build_jobs, compile_module, compiler_version, inline_rhs_lines, size_optimise, translation_cache_dir, translation_key, wrapper_object_key
+from lagrange_gen.builder.toolchain import EXTRA_COMPILE_ARGS, HOT_FUNCTIONS, HOT_PARTS, INLINE_RHS_ENV, O0_BODY_LINES, O1_BODY_LINES, O1_FUNCTION_LINES, _atomic_write, _compiler, build_jobs, require_cython, compile_module, compiler_version, inline_rhs_lines, size_optimise, translation_cache_dir, translation_key, wrapper_object_key
 
 if TYPE_CHECKING:  # imported on use: a cache hit of the command line needs neither sympy nor Cython nor Jinja2
     from lagrange_gen.derivation.eom import EOM
@@ -130,7 +130,7 @@ def fingerprint() -> str:
 
 @functools.lru_cache(maxsize=16)
 def _fingerprint(env: tuple, extra: tuple) -> str:
-    import Cython
+    Cython = require_cython()
 
     cc = _compiler()
     parts = [

@@ -339,8 +339,21 @@ class _Jobs:
         self.pending.clear()
 
 
+def require_cython():
+    """The ``Cython`` package, or a :class:`BuildError` naming it and how to install it."""
+    try:
+        import Cython
+        from Cython.Compiler import Main  # noqa: F401 - the compiler itself, not only the package
+    except ImportError as exc:
+        raise BuildError(
+            f"building a compiled module needs Cython, which could not be imported here ({exc}); "
+            "install it with `python -m pip install cython` (it is a dependency of lagrange_gen)") from None
+    return Cython
+
+
 def _cythonize(src: Path, cfile: Path) -> None:
     """Translate the Cython module ``src`` into ``cfile`` (in this process)."""
+    require_cython()
     from Cython.Compiler.Main import CompilationOptions, compile_single, default_options
 
     opts = CompilationOptions(default_options, language_level=3, output_file=str(cfile))
@@ -368,7 +381,7 @@ def translation_key(pyx_text: str, header_lines: int) -> str:
     """The key of Cython's translation of a module text: the text after its ``header_lines`` comment lines
     (the model's name and hash, which the translation does not contain), the Cython and SciPy versions
     (the module cimports SciPy's BLAS declarations) and this lagrange_gen version."""
-    import Cython
+    Cython = require_cython()
 
     try:
         from importlib.metadata import version

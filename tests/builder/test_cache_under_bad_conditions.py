@@ -213,3 +213,23 @@ def test_integrator_docstring_names_rodas4(eoms):
     src = generate(eoms("oscillator")).source
     doc = src.split("def integrate(")[1].split('"""')[1]
     assert "RODAS4" in doc and "2(3)" not in src
+
+
+# Cython that cannot be imported: a clear error naming it and how to install it, not a traceback
+def test_missing_cython_is_a_clear_build_error(tmp_path):
+    shadow = tmp_path / "shadow" / "Cython"
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text("raise ImportError('No module named Cython (shadowed by the test)')\n")
+    model = tmp_path / "nocython.py"
+    model.write_text(
+        "import lagrange_gen as lg\n"
+        "model = m = lg.Model('nocython')\nmass, k = m.parameters(mass=1.0, k=100.0)\nz = m.coordinates('z')\n"
+        "m.kinetic_energy = mass * z.diff(m.t) ** 2 / 2\nm.potential_energy = k * z ** 2 / 2\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path / "shadow"), str(ROOT)]),
+               LAGRANGE_GEN_BUILD_DIR=str(tmp_path / "build"))
+    r = subprocess.run([sys.executable, "-m", "lagrange_gen", str(model)], capture_output=True, text=True,
+                       timeout=300, env=env, cwd=tmp_path)
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    out = r.stdout + r.stderr
+    assert "needs Cython" in out and "pip install cython" in out, out
+    assert "Traceback" not in out, out
