@@ -207,8 +207,9 @@ def _put_in(expr: sp.Expr, mapping: dict) -> sp.Expr:
     sympy's ``Max(delta, 0)`` of a long ``delta`` (a moving contact's penetration, ``N`` modal
     terms) runs ``factor_terms`` and relational assumption queries on it to look for a
     simplification, seconds per contact at ``N = 100``, and finds none for a deflection of unknown
-    sign; unevaluated it is the same object sympy returns when it finds none.  Used for the laws of
-    the elements of :data:`_SHARED_FORCE_ROWS` size only.
+    sign; unevaluated it is the same object sympy returns when it finds none.  Used for every element
+    law (a finite-element rail's moving contacts are one element per rail element, each ``Max``
+    of a deflection over the element's nodes: seconds in all when evaluated).
     """
     memo: dict = {}
 
@@ -289,8 +290,7 @@ def _generalised_forces(model: Model, conv, F: _Fast) -> tuple[dict, dict, list]
         if el.law is not None:
             # the law may use coordinates, rates and inputs besides (d, d'): convert those too
             law = conv(el.law, f"element {name!r} force law")
-            law = (_put_in(law, {el.law_args[0]: d, el.law_args[1]: v}) if big
-                   else law.xreplace({el.law_args[0]: d, el.law_args[1]: v}))
+            law = _put_in(law, {el.law_args[0]: d, el.law_args[1]: v})
             if law.has(StickSlip):
                 if not isinstance(law, StickSlip):
                     raise ModelError(f"element {name!r}: a DryFriction law cannot be combined with other terms in "

@@ -216,6 +216,31 @@ def _check_limits(eom: EOM, name: str, fs: sp.Expr, fk: sp.Expr) -> None:
                          f"one {vals['kinetic']:g} at the default parameters; static >= kinetic")
 
 
+def _identically_zero(g: sp.Expr) -> bool:
+    """Whether the switching function ``g`` is identically zero (it would never switch).
+
+    A value at two sets of irrational-ish sample values that is clearly nonzero settles it at once;
+    only a ``g`` that vanishes there (or cannot be evaluated) is expanded, as before.  Above 200
+    operations ``g`` is taken as nonzero without expanding.
+    """
+    if sp.count_ops(g) >= 200:
+        return False
+    syms = sorted(g.free_symbols, key=lambda x: x.name)
+    terms = sp.Add.make_args(g)
+    for base in (0.6180339887, 1.4142135623):
+        vals = {x: sp.Float(base + 0.0731 * k, 30) for k, x in enumerate(syms)}
+        try:
+            parts = [a.xreplace(vals).evalf(30) for a in terms]
+            total = complex(sp.Add(*parts).evalf(30))
+            size = sum(abs(complex(x)) for x in parts)
+        except (TypeError, ValueError):
+            break
+        # 30 digits: a sum that cancels to zero leaves far less than 1e-20 of its terms' size
+        if abs(total) > 1e-20 * max(1.0, size):
+            return False
+    return sp.expand(g) == 0
+
+
 def freeze_relations(eom: EOM) -> EOM:
     """Give every switching relation of ``eom`` an event function and a mode parameter (module docstring).
 
@@ -248,17 +273,23 @@ def freeze_relations(eom: EOM) -> EOM:
     names: list = []
     closes: dict = {}
     bad: set = set()
+    never: set = set()  # normalised g that never switch (on parameters alone, or identically zero)
     for _, name, e in sources:
         if not e.has(sp.Piecewise):
             continue
         bad |= _unfreezable(e)
         for r in _relationals(e):
+            if r in info:
+                continue
             g, _, _ = _normal(r)
-            if not (g.free_symbols - params):
-                continue  # a condition on parameters alone never switches during a run
-            if sp.count_ops(g) < 200 and sp.expand(g) == 0:
-                continue  # identically zero: never switches (kept as the free condition)
+            if g in never:
+                continue
             if g not in keys:
+                if not (g.free_symbols - params) or _identically_zero(g):
+                    # a condition on parameters alone never switches during a run; an identically
+                    # zero one never switches either (kept as the free condition)
+                    never.add(g)
+                    continue
                 keys[g] = len(gs)
                 gs.append(g)
                 names.append(name)
