@@ -104,6 +104,19 @@ def friction_contacts(eom) -> list[dict]:
                  ks=c.stick_relation, iy=len(eom.outputs) + elements.index(c.name)) for c in contacts]
 
 
+def _c_string(text: str) -> str:
+    """``text`` as a C string literal (ASCII; other characters as octal escapes)."""
+    out = []
+    for ch in text:
+        if ch in '\\"':
+            out.append("\\" + ch)
+        elif 32 <= ord(ch) < 127:
+            out.append(ch)
+        else:
+            out.extend(f"\\{b:03o}" for b in ch.encode("utf-8"))
+    return '"' + "".join(out) + '"'
+
+
 def _package_digest() -> str:
     h = hashlib.sha256()
     here = Path(__file__).resolve().parent
@@ -160,7 +173,7 @@ def _write_archive(eom, dest: Path, key: str) -> None:
         nwa=max(spec.nw, 1), nya=spec.ny1, npa=max(spec.np, 1), nev=spec.nev,
         variables=[dict(kind=v.kind, index=v.index) for v in fi.variables],
         defaults=[repr(float(d)) for d in spec.names.defaults] or ["0.0"], checks=constraint_checks(eom),
-        contacts=friction_contacts(eom),
+        contacts=friction_contacts(eom), event_names=[_c_string(r.name) for r in eom.events],
         mass_singular=("the augmented matrix [M -G^T; G 0] is singular (a singular configuration of the implicit "
                        "constraints, or a singular mass matrix)" if spec.cons else "the mass matrix is singular"),
         **common)

@@ -27,9 +27,33 @@ MEDIAN_REL = 1e-3
 
 @pytest.mark.slow
 def test_freight_fmu_cosimulation_matches_lg_simulate():
-    r = bench_fmu_freight.main(t_end=2.0, dt=1e-3, speed=100.0)
+    r = bench_fmu_freight.main(t_end=2.0, dt=1e-3, speed=100.0, friction="smooth")
     assert r["event_indicators"] == 8  # the flange contacts' switches, located by a model-exchange importer
     assert r["max_rel_error"] < MAX_REL, (r["worst_output"], r["max_rel_error"])
     assert r["median_rel_error"] < MEDIAN_REL, r["median_rel_error"]
     # the difference is the size of lg.simulate's own spread between two joins of the samples, not larger
     assert r["max_rel_error"] < 1.5 * r["spline_vs_foh_spread_max"], r
+
+
+@pytest.mark.slow
+def test_freight_true_friction_model_exchange_and_cosimulation_match_lg_simulate():
+    """The car with true stick (``LAGRANGE_GEN_FREIGHT_FRICTION=true``: 10 DryFriction contacts), 2 s at 100 km/h
+    on 1 ms output intervals / communication steps, in FMPy's model exchange (CVode, rtol 1e-8) and the FMU's
+    co-simulation, against lg.simulate (380 switches).  Model exchange used to chatter after the first wedge
+    slipped from rest (CVode's error of 3e-9 m/s in the rate against a margin of 1e-14) and did not reach 0.3 s
+    in 10 min; now it has lg.simulate's switches and its outputs agree to the smoothed car's tolerances.  In
+    co-simulation a few wedge switches fall a sample from lg.simulate's: at a sample between the two times the
+    difference is the jump of the wedge force, so its largest difference is bounded away from the switches
+    (0.1 ms)."""
+    runs = bench_fmu_freight.main(t_end=2.0, dt=1e-3, speed=100.0, friction="true", interface=("me", "cs"),
+                                  timeout=300.0)
+    me, cs = runs["me"], runs["cs"]
+    assert me["event_indicators"] == 28  # the 8 flange relations and 2 per contact
+    n_lg = me["lg_simulate_switches"]
+    assert abs(me["fmu_me_events"] - n_lg) <= 0.05 * n_lg, (me["fmu_me_events"], n_lg)
+    for r in (me, cs):
+        assert r["median_rel_error"] < MEDIAN_REL, (r["interface"], r["median_rel_error"])
+    assert me["max_rel_error"] < MAX_REL, (me["worst_output"], me["max_rel_error"])
+    assert me["max_rel_error"] < 1.5 * me["spline_vs_foh_spread_max"], me
+    # co-simulation: a few wedge switches a sample (up to 1 ms) from lg.simulate's (measured 2.1 % away from them)
+    assert cs["max_rel_error_off_switches"] < 3e-2, (cs["worst_output_off_switches"], cs["max_rel_error_off_switches"])

@@ -80,3 +80,42 @@ def test_two_contacts_as_lg_simulate(tmp_path):
     assert len(ref.events) == 13 and {e.name for e in ref.events} == {"f1", "f2"}
     assert max(err["ModelExchange"].values()) < 1e-5, err
     assert max(err["CoSimulation"].values()) < 1e-8, err
+
+
+def _chatter_model():
+    """A mass on a spring against a belt at 0.1 m/s under a sign law (4 N sign(v)): it sticks to the belt
+    at about 0.025 s, where the law can only switch back and forth (lg.simulate stops it as an event storm,
+    tests/runtime/test_events.py)."""
+    import sympy as sp
+
+    m = lg.Model("fmu_chatter")
+    mass, k, vb = m.parameters(mass=1.0, k=100.0, vb=0.1)
+    x = m.coordinates("x")
+    m.kinetic_energy = mass * x.diff(m.t) ** 2 / 2
+    m.element("spring", deflection=x, stiffness=k)
+    m.element("belt", deflection=x - vb * m.t, force=lambda d, v: 4.0 * sp.sign(v))
+    return lg.derive(m)
+
+
+def test_model_exchange_event_storm_is_an_error_naming_the_element(tmp_path):
+    """A chattering law in model exchange: the FMU counts each relation's switches (fmi2NewDiscreteStates) and
+    returns fmi2Error after 50 within 1e-6 of the run, the log naming the element and the time; never a hang."""
+    import time
+
+    fmu = lg.export_fmu(_chatter_model(), tmp_path / "chatter.fmu")
+    logs = []
+
+    def logger(env, name, status, category, message):
+        logs.append(message.decode())
+
+    t0 = time.perf_counter()
+    with pytest.raises(Exception):
+        simulate_fmu(str(fmu), fmi_type="ModelExchange", stop_time=1.0, relative_tolerance=1e-8, output_interval=1e-3,
+                     logger=logger, timeout=20.0)
+    assert time.perf_counter() - t0 < 15.0
+    storm = [m for m in logs if "event storm" in m]
+    assert storm, logs[-5:]
+    msg = storm[0]
+    assert "fmi2NewDiscreteStates: event storm in 'fmu_chatter': 'belt'" in msg, msg
+    t_storm = float(msg.split("up to t = ")[1].split()[0])
+    assert 0.02 < t_storm < 0.03, msg  # where the mass catches up with the belt
