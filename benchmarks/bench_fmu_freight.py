@@ -45,22 +45,24 @@ def load_eom(friction="smooth"):
             os.environ["LAGRANGE_GEN_FREIGHT_FRICTION"] = old
 
 
-def run_me(path, t, inputs, params, names, rtol=1e-8, timeout=None, max_steps=20000):
+def run_me(path, t, inputs, params, names, rtol=1e-8, timeout=None, max_steps=20000, refine=1):
     """FMPy's model-exchange run (CVode, ``rtol``) of the FMU ``path`` on the sample times ``t``: the inputs and
-    their companions ``*_dot`` (the rates of a cubic spline of the samples) as a signal FMPy interpolates
-    linearly; the outputs ``names`` at ``t`` (rows x names) and the number of extra rows FMPy recorded at
-    events (two per event)."""
+    their companions ``*_dot`` (a cubic spline of the samples and its rates, sampled ``refine`` times per
+    interval of ``t``) as a signal FMPy interpolates linearly; the outputs ``names`` at ``t`` (rows x names) and
+    the number of extra rows FMPy recorded at events (two per event)."""
     import fmpy.sundials
     from fmpy import read_model_description, simulate_fmu
 
     md = read_model_description(str(path))
     vr = {v.name for v in md.modelVariables}
-    cols = {"time": t}
+    ts = np.linspace(t[0], t[-1], (len(t) - 1) * refine + 1)  # the signal's samples: the spline's, refine per step
+    cols = {"time": ts}
     for k, v in inputs.items():
-        cols[k] = v
+        sp = CubicSpline(t, v)
+        cols[k] = sp(ts)
         if k + "_dot" in vr:
-            cols[k + "_dot"] = CubicSpline(t, v)(t, 1)
-    sig = np.zeros(len(t), dtype=[(k, float) for k in cols])
+            cols[k + "_dot"] = sp(ts, 1)
+    sig = np.zeros(len(ts), dtype=[(k, float) for k in cols])
     for k, v in cols.items():
         sig[k] = v
     # FMPy's CVode takes at most 500 steps per output interval (maxNumSteps, not an option of simulate_fmu); the
@@ -89,11 +91,11 @@ def run_me(path, t, inputs, params, names, rtol=1e-8, timeout=None, max_steps=20
     return np.column_stack([res[n][rows] for n in names]), int(len(tt) - len(t))
 
 
-def run_cs(path, t, inputs, params, names, rtol=1e-8):
+def run_cs(path, t, inputs, params, names, rtol=1e-8, order=3):
     """The FMU's co-simulation (its DOPRI5, tolerance ``rtol``) through FMPy's raw API on the communication points
-    ``t``: the inputs set at each point with their first and second derivatives (``fmi2SetRealInputDerivatives``;
-    the values and rates from a cubic spline of the samples) and the companions ``*_dot``; the outputs ``names``
-    at ``t`` (rows x names)."""
+    ``t``: the inputs set at each point with their derivatives up to ``order`` (``fmi2SetRealInputDerivatives``;
+    the values and derivatives from a cubic spline of the samples: to order 3 the inputs over each step are
+    the spline's own cubic) and the companions ``*_dot``; the outputs ``names`` at ``t`` (rows x names)."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
@@ -122,15 +124,16 @@ def run_cs(path, t, inputs, params, names, rtol=1e-8):
             sl.exitInitializationMode()
         out[i] = sl.getReal([vr[n] for n in names])
         if i + 1 < len(t):
-            sl.setRealInputDerivatives(iv + iv, [1] * len(iv) + [2] * len(iv),
-                                       [float(sp[k](ti, 1)) for k in ins] + [float(sp[k](ti, 2)) for k in ins])
+            sl.setRealInputDerivatives(iv * order, [o for o in range(1, order + 1) for _ in iv],
+                                       [float(sp[k](ti, o)) for o in range(1, order + 1) for k in ins])
             sl.doStep(currentCommunicationPoint=ti, communicationStepSize=dt)
     sl.terminate()
     sl.freeInstance()
     return out
 
 
-def main(t_end=2.0, dt=5e-3, speed=100.0, friction="smooth", interface="cs", rtol_me=1e-8, timeout=None):
+def main(t_end=2.0, dt=5e-3, speed=100.0, friction="smooth", interface="cs", rtol_me=1e-8, timeout=None, cs_order=3,
+         me_refine=1):
     """The FMU of the freight car on its ``friction`` option against lg.simulate (module docstring).
 
     ``interface``: "cs" (:func:`run_cs`), "me" (:func:`run_me`), or a tuple of them (one export and one pair of
@@ -154,9 +157,9 @@ def main(t_end=2.0, dt=5e-3, speed=100.0, friction="smooth", interface="cs", rto
         t0 = time.perf_counter()
         n_rows = None
         if kind == "me":
-            out, n_rows = run_me(path, t, inputs, params, names, rtol=rtol_me, timeout=timeout)
+            out, n_rows = run_me(path, t, inputs, params, names, rtol=rtol_me, timeout=timeout, refine=me_refine)
         elif kind == "cs":
-            out = run_cs(path, t, inputs, params, names)
+            out = run_cs(path, t, inputs, params, names, order=cs_order)
         else:
             raise ValueError(f"interface must be 'cs' or 'me', got {kind!r}")
         t_fmu = time.perf_counter() - t0
@@ -212,6 +215,13 @@ if __name__ == "__main__":
     ap.add_argument("--dt", type=float, default=5e-3)
     ap.add_argument("--friction", choices=("smooth", "true"), default="smooth")
     ap.add_argument("--interface", choices=("cs", "me", "both"), default="cs")
+    ap.add_argument("--cs-order", type=int, choices=(2, 3), default=3,
+                    help="co-simulation: the inputs' derivatives set up to this order (3: the spline's cubic)")
+    ap.add_argument("--me-refine", type=int, default=1,
+                    help="model exchange: the input signal's samples per output interval (from the spline)")
     a = ap.parse_args()
+    if a.me_refine < 1:
+        ap.error(f"--me-refine must be >= 1, got {a.me_refine}")
     kind = ("me", "cs") if a.interface == "both" else a.interface
-    print(json.dumps(main(t_end=a.t_end, dt=a.dt, friction=a.friction, interface=kind), indent=1))
+    print(json.dumps(main(t_end=a.t_end, dt=a.dt, friction=a.friction, interface=kind, cs_order=a.cs_order,
+                          me_refine=a.me_refine), indent=1))

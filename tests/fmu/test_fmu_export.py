@@ -317,3 +317,37 @@ def test_binary_exports_only_the_fmi_functions(quarter_car, half_dof, tmp_path):
         assert hasattr(lib, "fmi2GetDerivatives") and hasattr(lib, "fmi2DoStep")
         for hidden in ("lg_rhs", "lg_setup", "lg_rhs_post", "lg_dopri5"):
             assert not hasattr(lib, hidden), hidden
+
+
+def test_input_derivatives_to_third_order(quarter_car):
+    """fmi2SetRealInputDerivatives takes orders 1 to 3: over the step u(t) = u + u1 s + u2 s^2/2 + u3 s^3/6, so a
+    cubic input (the piece of a cubic spline) is followed exactly: one 50 ms co-simulation step under
+    w = c t^3 (given as its third derivative 6c at t = 0) ends where lg.simulate ends with w = c t^3."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    _, eom, fmu = quarter_car
+    c, h = 2.0, 0.05
+    t = np.linspace(0.0, h, 51)
+    ref = lg.simulate(lg.build(eom), t, inputs={"w": c * t**3}, rtol=1e-11, atol=1e-13)
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    end = {}
+    for order in (2, 3):
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName="lg")
+        slave.instantiate()
+        slave.setupExperiment(tolerance=1e-11, startTime=0.0)
+        slave.enterInitializationMode()
+        slave.setReal([vr["w"]], [0.0])
+        slave.exitInitializationMode()
+        orders = list(range(1, order + 1))
+        slave.setRealInputDerivatives([vr["w"]] * order, orders, [0.0, 0.0, 6.0 * c][:order])
+        slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+        end[order] = slave.getReal([vr["z_u"], vr["z_s"]])
+        slave.terminate()
+        slave.freeInstance()
+    want = [ref["z_u"][-1], ref["z_s"][-1]]
+    scale = max(abs(ref["z_u"]).max(), abs(ref["z_s"]).max())
+    assert np.max(np.abs(np.subtract(end[3], want))) < 1e-8 * scale, (end[3], want)
+    assert np.max(np.abs(np.subtract(end[2], want))) > 1e-2 * scale  # without u3 the input stays at 0
