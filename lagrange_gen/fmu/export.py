@@ -70,7 +70,8 @@ def constraint_checks(eom) -> list[dict]:
     One entry per residual, as :func:`lagrange_gen.runtime.constrained_run.check_initial` takes them:
     ``phi`` and ``phi'`` of a holonomic constraint ``phi(q, t) = 0``, ``psi`` of a velocity constraint
     ``psi(q, q', t) = 0``; each with ``name``, ``level``, ``value`` (the residual as C) and ``scale`` (the
-    size of the constraint expression, the sum of the magnitudes of its terms, as C).
+    size of the constraint expression, the sum of the magnitudes of its terms, as C), its ``index`` and
+    ``along`` (1: also checked along the run, for drift: ``phi`` and ``psi``, as lg.simulate's residuals).
     """
     import sympy as sp
 
@@ -86,7 +87,8 @@ def constraint_checks(eom) -> list[dict]:
         if kind == "holonomic":
             items.append((name, "phi'", rows.rate[k], scale))
     text = plain_c(eom, [e for it in items for e in it[2:]])
-    return [dict(name=n, level=lvl, value=text[2 * i], scale=text[2 * i + 1]) for i, (n, lvl, _, _) in enumerate(items)]
+    return [dict(name=n, level=lvl, value=text[2 * i], scale=text[2 * i + 1], index=i, along=int(lvl != "phi'"))
+            for i, (n, lvl, _, _) in enumerate(items)]
 
 
 def friction_contacts(eom) -> list[dict]:

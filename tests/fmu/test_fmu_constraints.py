@@ -145,3 +145,21 @@ def test_wheelset_contact_example_simulates_as_lg(tmp_path):
                   interval=1e-4)
     for kind in err:
         assert max(err[kind].values()) < 2e-3, err
+
+
+def test_drift_along_the_run_is_a_warning_naming_the_constraint(pend):
+    """Along the run the FMU checks phi (psi) as lg.simulate does, against 100 (atol + rtol s) of the
+    experiment's tolerance: FMPy's CVode at rtol 1e-2 lets the rod drift to 5e-2 (the FMU's tolerance 3.4e-4
+    at its default 1e-6), logged once as a warning naming the constraint; at rtol 1e-10 nothing is logged."""
+    eom, fmu = pend
+    start = {"q1": 0.0, "q2": 1.3, "q1_dot": 0.0, "q2_dot": 0.0}
+    logs = {}
+    for rt in (1e-2, 1e-10):
+        got = logs[rt] = []
+        res = simulate_fmu(str(fmu), fmi_type="ModelExchange", stop_time=3.0, relative_tolerance=rt, output_interval=1e-3,
+                           start_values=start, output=["q1"], logger=lambda e, n, st, cat, m, got=got: got.append((st, m.decode())))
+        assert res["time"][-1] == pytest.approx(3.0)  # a warning, not a stop
+    drift = [m for st, m in logs[1e-2] if "drift" in m]
+    assert len(drift) == 1 and "the residual of constraint 'rod' reached" in drift[0], logs[1e-2]
+    assert [st for st, m in logs[1e-2] if "drift" in m] == [1]  # fmi2Warning
+    assert not [m for _, m in logs[1e-10] if "drift" in m], logs[1e-10]
