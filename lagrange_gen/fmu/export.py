@@ -70,7 +70,8 @@ def constraint_checks(eom) -> list[dict]:
     One entry per residual, as :func:`lagrange_gen.runtime.constrained_run.check_initial` takes them:
     ``phi`` and ``phi'`` of a holonomic constraint ``phi(q, t) = 0``, ``psi`` of a velocity constraint
     ``psi(q, q', t) = 0``; each with ``name``, ``level``, ``value`` (the residual as C) and ``scale`` (the
-    size of the constraint expression, the sum of the magnitudes of its terms, as C).
+    size of the constraint expression, the sum of the magnitudes of its terms, as C), its ``index`` and
+    ``along`` (1: also checked along the run, for drift: ``phi`` and ``psi``, as lg.simulate's residuals).
     """
     import sympy as sp
 
@@ -86,7 +87,8 @@ def constraint_checks(eom) -> list[dict]:
         if kind == "holonomic":
             items.append((name, "phi'", rows.rate[k], scale))
     text = plain_c(eom, [e for it in items for e in it[2:]])
-    return [dict(name=n, level=lvl, value=text[2 * i], scale=text[2 * i + 1]) for i, (n, lvl, _, _) in enumerate(items)]
+    return [dict(name=n, level=lvl, value=text[2 * i], scale=text[2 * i + 1], index=i, along=int(lvl != "phi'"))
+            for i, (n, lvl, _, _) in enumerate(items)]
 
 
 def friction_contacts(eom) -> list[dict]:
@@ -102,6 +104,19 @@ def friction_contacts(eom) -> list[dict]:
     elements = list(eom.elements)
     return [dict(name=c.name, ist=pidx[c.stick], idir=pidx[eom.events[c.rate_relation].mode], kv=c.rate_relation,
                  ks=c.stick_relation, iy=len(eom.outputs) + elements.index(c.name)) for c in contacts]
+
+
+def _c_string(text: str) -> str:
+    """``text`` as a C string literal (ASCII; other characters as octal escapes)."""
+    out = []
+    for ch in text:
+        if ch in '\\"':
+            out.append("\\" + ch)
+        elif 32 <= ord(ch) < 127:
+            out.append(ch)
+        else:
+            out.extend(f"\\{b:03o}" for b in ch.encode("utf-8"))
+    return '"' + "".join(out) + '"'
 
 
 def _package_digest() -> str:
@@ -160,7 +175,7 @@ def _write_archive(eom, dest: Path, key: str) -> None:
         nwa=max(spec.nw, 1), nya=spec.ny1, npa=max(spec.np, 1), nev=spec.nev,
         variables=[dict(kind=v.kind, index=v.index) for v in fi.variables],
         defaults=[repr(float(d)) for d in spec.names.defaults] or ["0.0"], checks=constraint_checks(eom),
-        contacts=friction_contacts(eom),
+        contacts=friction_contacts(eom), event_names=[_c_string(r.name) for r in eom.events],
         mass_singular=("the augmented matrix [M -G^T; G 0] is singular (a singular configuration of the implicit "
                        "constraints, or a singular mass matrix)" if spec.cons else "the mass matrix is singular"),
         **common)
