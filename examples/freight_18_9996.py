@@ -27,12 +27,16 @@ from lagrange_gen import Model
 from lagrange_gen.components import DryFriction, FlangeContact
 from lagrange_gen.definition.bodies import Body
 
-# Dry friction of the wedges and of the centre plate in yaw: "smooth" (default, the earlier model:
-# F tanh(v / v_f)) or "true" (components.DryFriction: stick as a constraint, no smoothing velocity;
-# issue 26). Set LAGRANGE_GEN_FREIGHT_FRICTION=true before loading the file.
-FRICTION = os.environ.get("LAGRANGE_GEN_FREIGHT_FRICTION", "smooth").strip().lower()
+# Dry friction of the wedges and of the centre plate in yaw: "true" (default: components.DryFriction,
+# stick as a constraint, no smoothing velocity; issue 26) or "smooth" (the earlier model,
+# F tanh(v / v_f), kept for comparison). Chosen by the global FRICTION when the file is run with
+# runpy.run_path(..., init_globals={"FRICTION": "smooth"}) (examples/freight_18_9996_smooth.py does
+# that), else by the environment variable LAGRANGE_GEN_FREIGHT_FRICTION, read when the file is loaded.
+# The two variants derive different equations, so their compiled modules hash differently.
+FRICTION = str(globals().get("FRICTION") or os.environ.get("LAGRANGE_GEN_FREIGHT_FRICTION") or "true").strip().lower()
 if FRICTION not in ("smooth", "true"):
-    raise ValueError(f"LAGRANGE_GEN_FREIGHT_FRICTION must be 'smooth' or 'true', got {FRICTION!r}")
+    raise ValueError(f"the freight car's friction (FRICTION or LAGRANGE_GEN_FREIGHT_FRICTION) must be "
+                     f"'true' or 'smooth', got {FRICTION!r}")
 TRUE_FRICTION = FRICTION == "true"
 
 # wheel-rail contact: "conicity" (default: the paper's gamma and a flange spring) or "profiles"

@@ -32,6 +32,12 @@ Commands::
     python examples/freight_run.py all                # both
     python examples/freight_run.py ramp               # nonlinear critical speed (ramp-down) + figure
     python examples/freight_run.py demo               # build, critical speed, 10 s at 100 km/h (README)
+    python examples/freight_run.py demo --friction smooth   # the same on the smoothed friction law
+
+The car runs on true dry friction (``components.DryFriction`` in its wedges and centre plates: stick
+and slip located as events; linearised about the stuck state), the model file's default;
+``--friction smooth`` (or ``LAGRANGE_GEN_FREIGHT_FRICTION=smooth``) takes the earlier smoothed
+law ``F tanh(v / v_f)`` (examples/freight_18_9996_smooth.py).
 
 The speed is the model parameter ``V`` (m/s); every function here takes km/h and passes
 ``V = speed / 3.6`` in ``params``.
@@ -40,6 +46,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from functools import lru_cache
 from pathlib import Path
@@ -54,6 +61,9 @@ from lagrange_gen.analysis import friction_params
 
 HERE = Path(__file__).resolve().parent
 MODEL_FILE = HERE / "freight_18_9996.py"
+SMOOTH_FILE = HERE / "freight_18_9996_smooth.py"   #: the same car on the smoothed friction law
+FRICTIONS = ("true", "smooth")                     #: the car's dry-friction laws (true: the default)
+FRICTION_ENV = "LAGRANGE_GEN_FREIGHT_FRICTION"     #: read by the model file when it is loaded
 FIG_DIR = HERE.parent / "docs" / "figures"
 
 IM = ((1, 1), (1, 2), (2, 1), (2, 2))        #: wheelsets in the model's order (bogie, wheelset)
@@ -79,16 +89,38 @@ ACCELERATIONS = ("acc_z_body", "acc_y_body", "acc_z_body_1", "acc_y_body_1", "ac
 
 
 # ----------------------------------------------------------------------------- model access
-@lru_cache(maxsize=1)
-def load_eom() -> Any:
-    """Load and derive the freight car once per process.
+@lru_cache(maxsize=4)
+def load_eom(friction: str | None = None) -> Any:
+    """Load and derive the freight car once per process (and friction law).
+
+    Parameters
+    ----------
+    friction : {"true", "smooth"} or None
+        The wedges' and centre plates' dry friction: ``"true"`` (``components.DryFriction``, stick
+        and slip as located events), ``"smooth"`` (``F tanh(v / v_f)``, examples/freight_18_9996_smooth.py),
+        or None: the model file's own choice (``LAGRANGE_GEN_FREIGHT_FRICTION``, default true).
 
     Returns
     -------
     lagrange_gen.derivation.eom.EOM
         The reduced equations (22 DOF + 8 half DOF).
     """
-    return lg.derive(lg.load_model(str(MODEL_FILE)))
+    if friction is None:
+        return lg.derive(lg.load_model(str(MODEL_FILE)))
+    if friction not in FRICTIONS:
+        raise ValueError(f"friction must be one of {', '.join(FRICTIONS)} (or None: the model file's default), "
+                         f"got {friction!r}")
+    if friction == "smooth":
+        return lg.derive(lg.load_model(str(SMOOTH_FILE)))
+    old = os.environ.get(FRICTION_ENV)
+    os.environ[FRICTION_ENV] = "true"
+    try:
+        return lg.derive(lg.load_model(str(MODEL_FILE)))
+    finally:
+        if old is None:
+            os.environ.pop(FRICTION_ENV, None)
+        else:
+            os.environ[FRICTION_ENV] = old
 
 
 def get_system(eom: Any | None = None) -> Any:
@@ -219,59 +251,76 @@ LABELS = {"q1": "body bounce", "q2": "body pitch", "q3": "body roll", "q4": "bod
           **{f"q{22 + k}": f"rail {i}{m}{j} lateral" for k, (i, m, j) in
              enumerate((i, m, j) for i, m in IM for j in (1, 2))}}
 
-_POINTS: dict[int, Any] = {}
+_POINTS: dict[tuple[int, str], Any] = {}
 
 
-def linear_point(eom: Any) -> Any:
-    """The library's :class:`lagrange_gen.analysis.LinearPoint` of ``eom`` (M, C, K lambdified once)."""
+def true_friction(eom: Any) -> bool:
+    """Whether ``eom`` is the car on true dry friction (``components.DryFriction`` contacts: the default)."""
+    return bool(getattr(eom, "contacts", ()))
+
+
+def linear_point(eom: Any, friction: str = "stuck") -> Any:
+    """The library's :class:`lagrange_gen.analysis.LinearPoint` of ``eom`` (M, C, K lambdified once).
+
+    ``friction`` (``"stuck"`` or ``"sliding"``) is the state of the true-friction car's DryFriction
+    contacts the linearisation is taken about (:func:`lagrange_gen.linearize`); the smoothed car has
+    none, its friction being the viscous slope ``F / v_f`` of ``F tanh(v / v_f)``.
+    """
     from lagrange_gen.analysis import LinearPoint
 
-    hit = _POINTS.get(id(eom))
+    hit = _POINTS.get((id(eom), friction))
     if hit is None or hit.eom is not eom:
-        hit = _POINTS[id(eom)] = LinearPoint(eom)
+        hit = _POINTS[(id(eom), friction)] = LinearPoint(eom, friction=friction)
     return hit
 
 
-def modes(eom: Any, speed_kmh: float, params: Mapping[str, float] | None = None) -> list[Any]:
+def modes(eom: Any, speed_kmh: float, params: Mapping[str, float] | None = None,
+          friction: str = "stuck") -> list[Any]:
     """``lg.modes`` at ``speed_kmh``: :class:`~lagrange_gen.analysis.Mode` list, by natural frequency."""
-    return linear_point_at(eom, params).modes({"V": speed_kmh / 3.6}, labels=LABELS)
+    return linear_point_at(eom, params, friction).modes({"V": speed_kmh / 3.6}, labels=LABELS)
 
 
-def leading(eom: Any, speed_kmh: float, params: Mapping[str, float] | None = None) -> tuple[float, float]:
+def leading(eom: Any, speed_kmh: float, params: Mapping[str, float] | None = None,
+            friction: str = "stuck") -> tuple[float, float]:
     """Real part (1/s) and frequency (Hz) of the least damped oscillatory mode."""
-    osc = [m for m in modes(eom, speed_kmh, params) if m.kind == "oscillatory"]
+    osc = [m for m in modes(eom, speed_kmh, params, friction) if m.kind == "oscillatory"]
     m = max(osc, key=lambda mm: mm.eigenvalue.real)
     return float(m.eigenvalue.real), float(m.frequency)
 
 
-def linear_point_at(eom: Any, params: Mapping[str, float] | None = None) -> Any:
+def linear_point_at(eom: Any, params: Mapping[str, float] | None = None, friction: str = "stuck") -> Any:
     """:func:`linear_point` with the base parameters ``params`` (validated by name)."""
-    return linear_point(eom).with_params(params)
+    return linear_point(eom, friction).with_params(params)
 
 
 def critical(eom: Any, params: Mapping[str, float] | None = None, lo: float = 20.0,
-             hi: float = 250.0) -> Any:
-    """``lg.critical_speed`` over ``[lo, hi]`` km/h (None if stable throughout)."""
+             hi: float = 250.0, friction: str = "stuck") -> Any:
+    """``lg.critical_speed`` over ``[lo, hi]`` km/h (None if stable throughout).
+
+    The true-friction car is linearised about its stuck state (``friction="stuck"``: every contact
+    that can stick held stuck) or with all contacts sliding (``"sliding"``).
+    """
     from lagrange_gen.analysis import critical_speed as _cs
 
-    return _cs(linear_point_at(eom, params), "V", (lo / 3.6, hi / 3.6), labels=LABELS, n_grid=47)
+    return _cs(linear_point_at(eom, params, friction), "V", (lo / 3.6, hi / 3.6), labels=LABELS, n_grid=47)
 
 
 def critical_speed(eom: Any, params: Mapping[str, float] | None = None, lo: float = 20.0,
-                   hi: float = 250.0) -> tuple[float, float]:
+                   hi: float = 250.0, friction: str = "stuck") -> tuple[float, float]:
     """Lowest speed (km/h) at which a mode becomes unstable, and its frequency (Hz).
 
-    :func:`lagrange_gen.critical_speed` (grid bracket, Brent refinement). Returns
-    ``(inf, nan)`` if the system is stable up to ``hi``.
+    :func:`lagrange_gen.critical_speed` (grid bracket, Brent refinement) about the stuck state of the
+    true-friction car (``friction``, :func:`critical`). Returns ``(inf, nan)`` if the system is stable
+    up to ``hi``.
     """
-    cs = critical(eom, params, lo, hi)
+    cs = critical(eom, params, lo, hi, friction)
     return (float("inf"), float("nan")) if cs is None else (cs.speed * 3.6, cs.frequency)
 
 
 def energy_shares(eom: Any, speed_kmh: float, params: Mapping[str, float] | None = None,
-                  which: int = 0) -> dict[str, float]:
+                  which: int = 0, friction: str = "stuck") -> dict[str, float]:
     """Kinetic-energy shares of the coordinates in the ``which``-th least damped oscillatory mode."""
-    osc = sorted((m for m in modes(eom, speed_kmh, params) if m.kind == "oscillatory"),
+    osc = sorted((m for m in modes(eom, speed_kmh, params, friction) if m.kind == "oscillatory"),
                  key=lambda mm: -mm.eigenvalue.real)
     return dict(osc[which].energy)
 
@@ -291,13 +340,26 @@ def grouped_shares(shares: Mapping[str, float]) -> dict[str, float]:
 
 #: linearisation variants of the smoothed friction laws F tanh(v / v_f) (stuck slope F / v_f): the
 #: describing function of Coulomb friction at velocity amplitude U (v_f -> pi U / 4,
-#: :func:`lagrange_gen.analysis.friction_params`), and sliding
+#: :func:`lagrange_gen.analysis.friction_params`), and sliding (examples/freight_18_9996_smooth.py)
 FRICTION_VARIANTS = {
     "stuck (model default, v_f = 0.01 m/s)": {},
     "equivalent at 0.05 m/s amplitude": friction_params(("v_f", "w_f"), 0.05, "coulomb", {"v_f": 0.01, "w_f": 0.01}),
     "equivalent at 0.2 m/s amplitude": friction_params(("v_f", "w_f"), 0.2, "coulomb", {"v_f": 0.01, "w_f": 0.01}),
     "sliding (no friction damping)": {"v_f": 1e9, "w_f": 1e9},
 }
+#: the same for the true-friction car (the default): (friction state of lg.linearize, parameters)
+TRUE_FRICTION_VARIANTS = {
+    "stuck (model default: contacts held stuck)": ("stuck", {}),
+    "sliding (no friction damping)": ("sliding", {}),
+}
+
+
+def friction_variants(eom: Any) -> dict[str, tuple[str, dict[str, float]]]:
+    """The linearisations of :func:`stability_report` for ``eom``: ``{name: (friction, params)}``, the
+    model's own first (true friction: stuck and sliding; smoothed: :data:`FRICTION_VARIANTS`)."""
+    if true_friction(eom):
+        return dict(TRUE_FRICTION_VARIANTS)
+    return {k: ("stuck", v) for k, v in FRICTION_VARIANTS.items()}
 #: one-at-a-time parameter changes for the sensitivity table
 SENSITIVITY = {
     "gamma": (0.05, 0.2), "F_0": (5e6, 2e7), "K_bpsi": (1e6, 1.6e7), "K_wpsi": (2.5e5, 4e6),
@@ -332,12 +394,12 @@ def stability_report(eom: Any, base: Mapping[str, float] | None = None) -> dict[
     """
     base = dict(base or {})
     out: dict[str, Any] = {"variants": {}, "sensitivity": {}}
-    for name, pv in FRICTION_VARIANTS.items():
-        vc, fc = critical_speed(eom, {**base, **pv})
+    for name, (fric, pv) in friction_variants(eom).items():
+        vc, fc = critical_speed(eom, {**base, **pv}, friction=fric)
         out["variants"][name] = (vc, fc)
     for p, vals in SENSITIVITY.items():
         out["sensitivity"][p] = {v: critical_speed(eom, {**base, p: v}) for v in vals}
-    vc, _ = out["variants"]["stuck (model default, v_f = 0.01 m/s)"]
+    vc, _ = next(iter(out["variants"].values()))
     s_at = min(vc + 1.0, 250.0) if np.isfinite(vc) else 100.0
     out["shares"] = grouped_shares(energy_shares(eom, s_at, base))
     out["shares_speed"] = s_at
@@ -586,22 +648,33 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
          duration: float = 10.0) -> int:
     """The README's main job: build the car, find its linear critical speed, run it over track.
 
-    Prints the build summary, the critical speed and frequency of the linearisation, and the
-    RMS response of a ``duration`` s run at ``speed_kmh`` over the paper's track (eq. 11 joint
-    dips of 10 mm plus random irregularities at sigma = 1 mm), with the real-time factor, and the
-    key outputs' largest relative RMS difference against a run of the same model at rtol 1e-8
+    Prints the build summary, the friction model, the critical speed and frequency of the
+    linearisation (of the true-friction car, the default, about its stuck state: every DryFriction
+    contact that can stick held stuck, :func:`lagrange_gen.linearize`), and the RMS response of a
+    ``duration`` s run at ``speed_kmh`` over the paper's track (eq. 11 joint dips of 10 mm plus
+    random irregularities at sigma = 1 mm; on true friction event-driven: each stick and slip
+    located and restarted), with its steps, events and real-time factor, and the key outputs'
+    largest relative RMS difference against a run of the same model at rtol 1e-8
     (``key-output error against a tight-tolerance run: X``, issue 26 item 5).
     """
     m = eom.model
+    true = true_friction(eom)
     print(f"model {eom.name}: {len(m.q)} declared coordinates, {len(m.constraints)} constraints -> "
           f"{len(eom.full_dof)} DOF + {len(eom.half_dof)} half DOF")
+    if true:
+        print(f"dry friction: true stick and slip ({len(eom.contacts)} DryFriction contacts: wedges and centre "
+              f"plates; examples/freight_18_9996_smooth.py is the smoothed law)")
+    else:
+        print("dry friction: smoothed, F tanh(v / v_f) (examples/freight_18_9996.py is the true law)")
     t0 = time.perf_counter()
     system = get_system(eom)
     print(system.summary())
     print(f"(build {time.perf_counter() - t0:.1f} s)")
     t0 = time.perf_counter()
     vc, fc = critical_speed(eom, over)
-    print(f"linear critical speed: {vc:.1f} km/h at {fc:.2f} Hz ({time.perf_counter() - t0:.1f} s)")
+    about = "about the stuck state (every friction contact held stuck)" if true else \
+        "of the smoothed friction (viscous slope F / v_f)"
+    print(f"linear critical speed {about}: {vc:.1f} km/h at {fc:.2f} Hz ({time.perf_counter() - t0:.1f} s)")
     row = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over)
     print(f"\n{duration:g} s at {speed_kmh:g} km/h over joint dips (10 mm) and random track "
           f"(sigma 1 mm), RMS about the mean after 1 s:")
@@ -609,12 +682,15 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
         print(f"  {name:<14} {row['rms'][name] * fac:10.3f} {unit}")
     for name in ACCELERATIONS:
         print(f"  {name:<14} {row['rms'][name]:10.3f} m/s^2")
+    st = row["stats"]
+    kind = f"event-driven, {len(row['result'].events)} stick/slip and contact events" if true else "no events"
+    print(f"DOPRI5 at rtol 1e-5: {st.get('nsteps')} steps, {st.get('nfev')} right-hand sides, {kind}")
     print(f"simulated {duration:g} s in {row['wall']:.3f} s wall: {duration / row['wall']:.0f}x faster than real time "
           f"({row['cpu']:.3f} s CPU: {duration / row['cpu']:.0f}x; the wall time is the machine's load's too)")
     tight = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over, rtol=1e-8, atol=1e-10)
     err = max(abs(row["rms"][k] - tight["rms"][k]) / abs(tight["rms"][k]) for k in KEY_OUTPUTS)
     print(f"key-output error against a tight-tolerance run: {err:.2g} (largest relative RMS difference of "
-          f"{', '.join(KEY_OUTPUTS)}; rtol 1e-5 against 1e-8)")
+          f"{', '.join(KEY_OUTPUTS)}; rtol 1e-5 against 1e-8, the same {'event-driven ' if true else ''}model)")
     return 0
 
 
@@ -658,11 +734,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                     help="override a model parameter (SI), e.g. --param gamma=0.05; repeatable")
     ap.add_argument("--json", type=Path, default=None, help="write the numbers to this JSON file")
+    ap.add_argument("--friction", choices=FRICTIONS, default=None,
+                    help="the car's dry friction: true stick and slip (the model's default) or the smoothed "
+                         "F tanh(v / v_f) (default: the model file's, LAGRANGE_GEN_FREIGHT_FRICTION or true)")
     a = ap.parse_args(argv)
     a.figures.mkdir(parents=True, exist_ok=True)
     over = {k: float(v) for k, v in (item.split("=", 1) for item in a.param)}
     t0 = time.perf_counter()
-    eom = load_eom()
+    eom = load_eom(a.friction)
     print(f"derived {eom!r} in {time.perf_counter() - t0:.2f} s")
     dump: dict[str, Any] = {}
     if a.what == "demo":
@@ -673,7 +752,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         t1 = time.perf_counter()
         rep = stability_report(eom, over)
         data = stability(eom, params=over)
-        vc = rep["variants"]["stuck (model default, v_f = 0.01 m/s)"][0]
+        vc = next(iter(rep["variants"].values()))[0]
         stag = "".join(f"_{k}{v:g}" for k, v in over.items())
         plot_stability(data, a.figures / f"freight_stability{stag}.png", vc)
         print(stability_tables(rep))

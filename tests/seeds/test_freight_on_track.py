@@ -2,7 +2,9 @@
 
 Uses examples/freight_run.py (track inputs, first-order linear system, reductions) and the
 compiled module of examples/freight_18_9996.py (built once per session by lg.build into the
-session's build directory, see conftest.py).
+session's build directory, see conftest.py). The car's default is true dry friction (its ten
+DryFriction contacts; linearised about the stuck state); the tests about the smoothed law take
+examples/freight_18_9996_smooth.py (``fr.load_eom("smooth")``).
 """
 from __future__ import annotations
 
@@ -17,9 +19,10 @@ import lagrange_gen as lg
 ROOT = Path(__file__).resolve().parents[2]
 RUN_FILE = ROOT / "examples" / "freight_run.py"
 
-#: the documented linear critical speed (docs/studies/freight_results.md): 100.3 km/h at 1.17 Hz
-VCRIT_RANGE = (95.0, 106.0)
-FCRIT_RANGE = (1.0, 1.35)
+#: the documented linear critical speeds (docs/studies/freight_results.md): true friction about the
+#: stuck state (the default) 110.4 km/h at 0.42 Hz; the smoothed law (v_f = 0.01 m/s) 100.3 km/h at 1.17 Hz
+VCRIT_RANGE = {"true": (105.0, 116.0), "smooth": (95.0, 106.0)}
+FCRIT_RANGE = {"true": (0.38, 0.46), "smooth": (1.0, 1.35)}
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +40,24 @@ def eom(fr):
 
 
 @pytest.fixture(scope="module")
+def eom_smooth(fr):
+    return fr.load_eom("smooth")
+
+
+@pytest.fixture(scope="module")
 def system(eom):
     return lg.build(eom)
+
+
+def test_default_is_true_friction_and_smooth_is_the_option(fr, eom, eom_smooth):
+    """The model file's default is the car on DryFriction (wedges wz/wy, centre plates wpsi); the
+    smoothed variant has no contacts, its friction inside the springs' laws."""
+    assert fr.true_friction(eom) and not fr.true_friction(eom_smooth)
+    assert sorted(c.name for c in eom.contacts) == sorted(
+        [f"w{d}_{i}{j}" for d in "zy" for i in (1, 2) for j in (1, 2)] + ["wpsi_1", "wpsi_2"])
+    assert "wz_11" not in eom_smooth.model.elements and "wz_11" in eom.model.elements
+    with pytest.raises(ValueError, match="friction must be one of true, smooth"):
+        fr.load_eom("tanh")
 
 
 @pytest.fixture(scope="module")
@@ -89,13 +108,16 @@ def test_first_order_system_matches_compiled_jacobian(fr, eom, system):
 
 
 @pytest.mark.slow
-def test_linear_critical_speed(fr, eom):
-    """Stable at 80 km/h, unstable at 120 km/h; the crossing lies where the docs say."""
+@pytest.mark.parametrize("friction", ["true", "smooth"])
+def test_linear_critical_speed(fr, eom, eom_smooth, friction):
+    """Stable at 80 km/h, unstable at 120 km/h; the crossing lies where the docs say (true friction:
+    about the stuck state)."""
+    eom = eom if friction == "true" else eom_smooth
     assert fr.leading(eom, 80.0)[0] < 0
     assert fr.leading(eom, 120.0)[0] > 0
     vc, fc = fr.critical_speed(eom, lo=80.0, hi=120.0)
-    assert VCRIT_RANGE[0] <= vc <= VCRIT_RANGE[1]
-    assert FCRIT_RANGE[0] <= fc <= FCRIT_RANGE[1]
+    assert VCRIT_RANGE[friction][0] <= vc <= VCRIT_RANGE[friction][1]
+    assert FCRIT_RANGE[friction][0] <= fc <= FCRIT_RANGE[friction][1]
     # the unstable mode is body sway/yaw on the kinematic motion of the bogies
     shares = fr.grouped_shares(fr.energy_shares(eom, vc + 1.0))
     assert shares["body lateral/roll/yaw (q3-q5)"] > 0.8
@@ -126,12 +148,20 @@ def test_short_run_bounded_and_consistent(fr, eom, system, run100):
     z_b11 = 0.5 * ((q["q14"] - b2 * q["q18"]) + (q["q15"] - b2 * q["q19"]))
     dcz = q["q1"] - l * q["q2"] - b * q["q6"] - z_b11
     np.testing.assert_allclose(o["Delta_cz11"], dcz, atol=1e-12)
-    # S_cz11 = K_cz Delta + F_cz tanh(Delta' / v_f), F_cz = phi_0 m g / 4
+    # S_cz11 = K_cz Delta + the wedges' dry friction, F_cz = phi_0 m g / 4: F_cz sign(Delta') while
+    # slipping, at most F_cz while stuck (Delta' = 0); the wedges do stick and slip (located events)
     zd_b11 = 0.5 * ((qd["q14"] - b2 * qd["q18"]) + (qd["q15"] - b2 * qd["q19"]))
     dczd = qd["q1"] - l * qd["q2"] - b * qd["q6"] - zd_b11
     F = pv["phi_0"] * pv["m"] * pv["g"] / 4
-    S = pv["K_cz"] * dcz + F * np.tanh(dczd / pv["v_f"])
-    np.testing.assert_allclose(o["S_cz11"], S, rtol=1e-9, atol=1e-6 * F)
+    friction = o["S_cz11"] - pv["K_cz"] * dcz
+    assert np.abs(friction).max() <= F * (1 + 1e-9)
+    slip = np.abs(dczd) > 1e-6
+    stuck = np.abs(dczd) < 1e-12
+    assert 0.1 < slip.mean() < 0.9 and stuck.mean() > 0.1     # both states in 1.5 s
+    np.testing.assert_allclose(friction[slip], F * np.sign(dczd[slip]), rtol=1e-9)
+    assert np.abs(friction[stuck]).max() < F                   # a stuck wedge below its limit
+    assert {e.kind for e in res.events if e.name == "wz_11"} == {"stick", "slip"}
+    assert "wpsi_1" in {e.name for e in res.events}
     # accelerations outputs are second derivatives of the coordinates
     np.testing.assert_allclose(o["acc_y_bogie1"], qdd["q12"], rtol=1e-9, atol=1e-9)
     # the massless rails stay small: their deflection is a creep force over D_1y
@@ -150,12 +180,14 @@ def test_library_modes_name_the_hunting_mode(fr, eom):
 
 
 @pytest.mark.slow
-def test_ramp_down_nonlinear_critical_speed(fr, eom, system):
-    """Ramp-down on smooth track: the hunting cycle started at 120 km/h dies below the linear
-    critical speed (the stuck friction breaks loose at large amplitude) but above the speed at
-    which the car is unstable with sliding friction (55.9 km/h, docs/studies/freight_results.md)."""
+def test_ramp_down_nonlinear_critical_speed(fr, eom_smooth):
+    """Ramp-down on smooth track, the smoothed friction law: the hunting cycle started at 120 km/h
+    dies below the linear critical speed (the stuck friction breaks loose at large amplitude) but
+    above the speed at which the car is unstable with sliding friction (55.9 km/h,
+    docs/studies/freight_results.md)."""
+    system = lg.build(eom_smooth)
     ramp = fr.ramp_down(system, start_kmh=120.0, stop_kmh=50.0, step_kmh=4.0, segment=2.0, settle=8.0)
     assert ramp.start_amplitude > 1e-3                    # a cycle of millimetres at the start
     assert ramp.speed is not None
-    assert 56.0 < ramp.speed * 3.6 < VCRIT_RANGE[0]
+    assert 56.0 < ramp.speed * 3.6 < VCRIT_RANGE["smooth"][0]
     assert ramp.amplitudes[-1] < 0.1 * ramp.amplitudes.max()
