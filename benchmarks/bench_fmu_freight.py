@@ -1,7 +1,9 @@
 """The freight car's FMU at 100 km/h over the paper's track against lg.simulate (issue 27).
 
-Exports ``examples/freight_18_9996.py`` (its default smoothed friction; the flange contacts'
-switching relations are event indicators), runs 2 s at 100 km/h over the paper's track (joint dips
+Exports ``examples/freight_18_9996.py`` on the smoothed friction law (``friction="smooth"``, the
+default here, unless ``LAGRANGE_GEN_FREIGHT_FRICTION`` says ``true``: the model's own default, true
+stick, with its ten DryFriction contacts; docs/fmu.md) (the flange contacts' switching relations are
+event indicators), runs 2 s at 100 km/h over the paper's track (joint dips
 10 mm, random irregularities 1 mm, seed 1) with ``lg.simulate`` (DOPRI5, rtol 1e-8) and with the
 FMU's co-simulation (its DOPRI5, tolerance 1e-8) on 5 ms communication steps, the inputs set at
 each point with their first and second derivatives (``fmi2SetRealInputDerivatives``; the values and
@@ -25,11 +27,11 @@ import lagrange_gen as lg  # noqa: E402
 import freight_run as fr  # noqa: E402
 
 
-def main(t_end=2.0, dt=5e-3, speed=100.0):
+def main(t_end=2.0, dt=5e-3, speed=100.0, friction=None):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    eom = fr.load_eom()
+    eom = fr.load_eom(friction or os.environ.get(fr.FRICTION_ENV) or "smooth")
     system = lg.build(eom)
     t0 = time.perf_counter()
     path = lg.export_fmu(eom, os.path.join(tempfile.mkdtemp(prefix="bench_fmu_"), "freight.fmu"))

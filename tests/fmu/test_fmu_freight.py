@@ -1,7 +1,7 @@
 """The freight car's FMU against lg.simulate at 100 km/h over the paper's track (issue 27, check 3).
 
-Drives ``benchmarks/bench_fmu_freight.py`` (one copy of the driver): ``examples/freight_18_9996.py`` on its
-default smoothed friction, exported (its eight flange contacts' switching relations as event indicators),
+Drives ``benchmarks/bench_fmu_freight.py`` (one copy of the driver): ``examples/freight_18_9996.py`` on the
+smoothed friction law (``friction="smooth"``: the model's default is true stick), exported (its eight flange contacts' switching relations as event indicators),
 2 s of co-simulation on 1 ms communication steps through FMPy's raw API (the 16 track inputs with their
 companions ``*_dot`` and their first and second derivatives from a cubic spline of the samples), against
 ``lg.simulate`` (DOPRI5, rtol 1e-8, spline inputs).  Measured on this branch: largest difference of an
@@ -27,7 +27,7 @@ MEDIAN_REL = 1e-3
 
 @pytest.mark.slow
 def test_freight_fmu_cosimulation_matches_lg_simulate():
-    r = bench_fmu_freight.main(t_end=2.0, dt=1e-3, speed=100.0)
+    r = bench_fmu_freight.main(t_end=2.0, dt=1e-3, speed=100.0, friction="smooth")
     assert r["event_indicators"] == 8  # the flange contacts' switches, located by a model-exchange importer
     assert r["max_rel_error"] < MAX_REL, (r["worst_output"], r["max_rel_error"])
     assert r["median_rel_error"] < MEDIAN_REL, r["median_rel_error"]

@@ -4,6 +4,9 @@ The laws are checked against their closed forms on the model's own elements
 (examples/freight_18_9996.py), the flange once more through the compiled module (the session's
 build of the car, shared with tests/seeds/test_freight_on_track.py), and the gamma = 0.05 car at 150 km/h,
 which diverges without flange contact (docs/studies/freight_results.md, section 8.2), is run briefly with it.
+The car's default is true dry friction (the wedges' and centre plates' friction on DryFriction
+elements ``wz``, ``wy``, ``wpsi``); where a check is about the smoothed law it takes
+examples/freight_18_9996_smooth.py (``fr.load_eom("smooth")``).
 """
 from __future__ import annotations
 
@@ -39,6 +42,11 @@ def fr():
 @pytest.fixture(scope="module")
 def model(fr):
     return fr.load_eom().model
+
+
+@pytest.fixture(scope="module")
+def model_smooth(fr):
+    return fr.load_eom("smooth").model
 
 
 @pytest.fixture(scope="module")
@@ -90,9 +98,13 @@ def test_flange_force_in_the_compiled_car(system):
         assert res.outputs["d_fl111"][0] == pytest.approx(-y, rel=1e-12)
 
 
-def test_bevelled_wedge_yaw_characteristic(model):
-    """Moment of cpsi_1: K_cpsi d + K_cpsi1 max(d, 0) + K_cpsi2 min(d, 0) + F_cpsi tanh(d'/w_f),
-    the smoothed corner within K s_psi / 2 of it (s_psi = 0.1 mrad), exact at d = 0, the slopes exact far out."""
+@pytest.mark.parametrize("friction", ["true", "smooth"])
+def test_bevelled_wedge_yaw_characteristic(model, model_smooth, friction):
+    """Moment of cpsi_1: K_cpsi d + K_cpsi1 max(d, 0) + K_cpsi2 min(d, 0), the smoothed corner within
+    K s_psi / 2 of it (s_psi = 0.1 mrad), exact at d = 0, the slopes exact far out; the friction moment
+    F_cpsi + F_sb beside it on DryFriction (``wpsi_1``, the default) or inside it as
+    F_cpsi tanh(d'/w_f) (the smoothed law)."""
+    model = model if friction == "true" else model_smooth
     K1, K2 = 500e3, 200e3
     vals = {"K_cpsi1": K1, "K_cpsi2": K2}
     f = _law(model, "cpsi_1", vals)
@@ -109,23 +121,39 @@ def test_bevelled_wedge_yaw_characteristic(model):
     # the stiffness steps: slope K1 on the positive side, K2 on the negative side
     assert (f(10e-3, 0.0) - f(5e-3, 0.0)) / 5e-3 == pytest.approx(K1, rel=1e-3)
     assert (f(-5e-3, 0.0) - f(-10e-3, 0.0)) / 5e-3 == pytest.approx(K2, rel=1e-3)
-    # the friction moment: F_cpsi tanh(v / w_f), an odd function of the rate
-    assert f(0.0, 5 * w) == pytest.approx(F * np.tanh(5.0), rel=1e-9)
-    assert f(0.0, -w) == pytest.approx(-F * np.tanh(1.0), rel=1e-9)
+    if friction == "true":
+        # no friction in the wedge's law: the moment F_cpsi + F_sb is the DryFriction element beside it
+        assert f(0.0, 5 * w) == 0.0 and "wpsi_1" in model.elements
+        assert model.elements["wpsi_1"].deflection == model.elements["cpsi_1"].deflection
+        law = model.elements["wpsi_1"].law                 # StickSlip(rate, static, kinetic)
+        assert type(law).__name__ == "StickSlip"
+        F_sb = 2 * pv["mu_C"] * pv["K_0"] * pv["dz_0"] * pv["b_s"]
+        for limit in law.args[1:3]:
+            assert float(limit.subs(model.defaults)) == pytest.approx(F + F_sb, rel=1e-12)
+    else:
+        # the friction moment: F_cpsi tanh(v / w_f), an odd function of the rate
+        assert f(0.0, 5 * w) == pytest.approx(F * np.tanh(5.0), rel=1e-9)
+        assert f(0.0, -w) == pytest.approx(-F * np.tanh(1.0), rel=1e-9)
     # defaults K_cpsi1 = K_cpsi2 = 0: only the friction moment, as without the bevelled wedge
     assert _law(model, "cpsi_1", {})(5e-3, 0.0) == pytest.approx(0.0, abs=1e-12)
 
 
 @pytest.mark.slow
 def test_gamma005_at_150_kmh_bounded_with_flange(fr, system):
-    """gamma = 0.05, 150 km/h over 10 mm dips + 1 mm random track, the issue-14 set: the flanges
-    take up the hunting (forces of tens of kN) and the wheel stays within the clearance plus the
-    rail's deflection (K_fl in series with D_1y)."""
+    """gamma = 0.05, 150 km/h over 10 mm dips + 1 mm random track, the issue-14 set, 6 s.  Smoothed
+    friction: the flanges take up the hunting (forces of tens of kN; measured 61 kN) and the wheel
+    stays within the clearance plus the rail's deflection (K_fl in series with D_1y).  True friction
+    (the default): the stuck wedges hold the bogies, the wheel stays inside the 7 mm clearance
+    (measured 4.0 mm) and no flange touches in these 6 s."""
     studies = _load("freight_studies")
     run = studies.TrackRun(duration=6.0, settle=1.0, depth=10e-3, sigma=1e-3,
                            base={**studies.PAPER, "V": 150.0 / 3.6})
-    m = run(system, {}, 1)
+    m = run(lg.build(fr.load_eom("smooth")), {}, 1)
     assert m["diverged"] == 0.0
     assert m["fl_max"] > 1e3                     # the flange is in contact
     assert m["y_max"] < studies.PAPER["delta_fl"] + 0.2e6 / 20e6  # clearance + (200 kN / D_1y)
+    assert m["peak_S_cy11"] < 1e5
+    m = run(system, {}, 1)
+    assert m["diverged"] == 0.0 and m["fl_max"] == 0.0
+    assert 1e-3 < m["y_max"] < studies.PAPER["delta_fl"]
     assert m["peak_S_cy11"] < 1e5

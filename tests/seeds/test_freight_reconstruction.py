@@ -226,20 +226,28 @@ def test_api_track_half_dof_terms(api):
 
 @pytest.mark.slow
 def test_api_linear_critical_speed_near_paper(api):
-    """The linearisation is stable at 80 km/h and has lost stability by 140 km/h (paper: ~100)."""
+    """The smoothed-friction car's linearisation (its M, C, K: the friction as the viscous slope
+    F / v_f) is stable at 80 km/h and has lost stability by 140 km/h (paper: ~100).  The default car
+    on true dry friction has no friction in its M, C, K (a stuck contact is a constraint, held by
+    lg.linearize: tests/seeds/test_freight_stuck_linearization.py): they are the sliding state, which
+    is unstable from 55.9 km/h, so already at 80."""
     np = pytest.importorskip("numpy")
     sl = pytest.importorskip("scipy.linalg")
     lg, model, eom = api
-    d = dict(model.defaults)
-    Vs = next(s for s in d if s.name == "V")
-    n = eom.n
-    osc_max = {}
-    for kmh in (80.0, 140.0):
-        d[Vs] = kmh / 3.6
+    smooth = lg.load_model(str(EXAMPLE.with_name("freight_18_9996_smooth.py")))
+    assert len(eom.contacts) == 10
+
+    def osc_max(model, eom, kmh):
+        d = dict(model.defaults)
+        d[next(s for s in d if s.name == "V")] = kmh / 3.6
+        n = eom.n
         Mn, Cn, Kn = (np.array(X.subs(d), dtype=float) for X in (eom.M, eom.C, eom.K))
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Kn, -Cn]])
         B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), Mn]])
         w = sl.eig(A, B, right=False)
         w = w[np.isfinite(w) & (np.abs(w.imag) > 1.0)]
-        osc_max[kmh] = w.real.max()
-    assert osc_max[80.0] < 0 < osc_max[140.0]
+        return w.real.max()
+
+    eom_s = lg.derive(smooth)
+    assert osc_max(smooth, eom_s, 80.0) < 0 < osc_max(smooth, eom_s, 140.0)
+    assert osc_max(model, eom, 50.0) < 0 < osc_max(model, eom, 80.0)

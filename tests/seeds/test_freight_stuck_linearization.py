@@ -35,6 +35,23 @@ def eoms():
     return {"smooth": _derive("smooth"), "true": _derive("true")}
 
 
+def test_true_friction_is_the_default_and_the_variants_hash_apart(eoms, monkeypatch):
+    """Without the variable the file is the true-friction car; the smoothed one (the variable, or
+    examples/freight_18_9996_smooth.py) has other equations, so the build cache keeps two modules."""
+    from lagrange_gen.codegen.key import content_key
+
+    monkeypatch.delenv("LAGRANGE_GEN_FREIGHT_FRICTION", raising=False)
+    default = lg.derive(lg.load_model(str(MODEL)))
+    smooth_file = lg.derive(lg.load_model(str(MODEL.with_name("freight_18_9996_smooth.py"))))
+    keys = {k: content_key(e) for k, e in (("default", default), ("smooth_file", smooth_file), *eoms.items())}
+    assert len(default.contacts) == 10 and not smooth_file.contacts
+    assert keys["default"] == keys["true"] and keys["smooth_file"] == keys["smooth"]
+    assert keys["true"] != keys["smooth"]
+    monkeypatch.setenv("LAGRANGE_GEN_FREIGHT_FRICTION", "tanh")
+    with pytest.raises(lg.ModelError, match="must be 'true' or 'smooth', got 'tanh'"):
+        lg.load_model(str(MODEL))
+
+
 def test_all_ten_contacts_are_held_stuck_at_rest(eoms):
     lin = lg.linearize(eoms["true"], {"V": V100})
     assert len(lin.stuck) == 10 and set(lin.stuck) == {c.name for c in eoms["true"].contacts}
