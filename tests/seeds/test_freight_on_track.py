@@ -191,3 +191,18 @@ def test_ramp_down_nonlinear_critical_speed(fr, eom_smooth):
     assert ramp.speed is not None
     assert 56.0 < ramp.speed * 3.6 < VCRIT_RANGE["smooth"][0]
     assert ramp.amplitudes[-1] < 0.1 * ramp.amplitudes.max()
+
+
+@pytest.mark.slow
+def test_demo_runs_the_true_friction_car(fr, eom, system, capsys):
+    """README command 1 (``freight_run.py demo``, here 2 s): the critical speed about the stuck state,
+    an event-driven run, and its key outputs within 0.02 of a tight-tolerance run of the same model."""
+    assert fr.demo(eom, duration=2.0) == 0
+    out = capsys.readouterr().out
+    crit = next(line for line in out.splitlines() if line.startswith("linear critical speed"))
+    assert "about the stuck state" in crit
+    assert VCRIT_RANGE["true"][0] <= float(crit.split(": ")[1].split()[0]) <= VCRIT_RANGE["true"][1]
+    run = next(line for line in out.splitlines() if line.startswith("DOPRI5 at rtol 1e-5"))
+    assert "event-driven" in run and int(run.split("event-driven, ")[1].split()[0]) > 10
+    err = next(line for line in out.splitlines() if line.startswith("key-output error against a tight-tolerance run: "))
+    assert 0.0 < float(err.split(": ")[1].split()[0]) <= 0.02
