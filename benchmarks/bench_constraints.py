@@ -115,7 +115,7 @@ def freight_models():
     """The freight car explicit, and with its constraints implicit; consistent initial states."""
     from lagrange_gen.definition.implicit import ImplicitConstraint
 
-    path = root / "examples" / "freight_18_9996.py"
+    path = root / "examples" / "freight_18_9996_smooth.py"  # the smoothed friction law, as measured
     explicit = lg.load_model(path)
     implicit = lg.load_model(path)
     cons = list(implicit._constraints)

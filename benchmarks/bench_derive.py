@@ -71,7 +71,7 @@ def main() -> None:
         out["lagrange_gen"][f"plain_chain{n}"] = time_lg(chain_unconstrained(n))
         if not args.no_sympy:
             out["sympy_LagrangesMethod"][f"plain_chain{n}"] = time_lagranges_method(chain_unconstrained(n))
-    freight = os.path.join(ROOT, "examples", "freight_18_9996.py")
+    freight = os.path.join(ROOT, "examples", "freight_18_9996_smooth.py")  # the smoothed law, as measured
     if os.path.exists(freight):
         t0 = time.perf_counter()
         model = lg.load_model(freight)

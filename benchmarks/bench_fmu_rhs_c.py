@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
 def freight():
     import freight_run as fr
 
-    return fr.load_eom()
+    return fr.load_eom("smooth")  # the smoothed friction law, as measured (the model's default: true friction)
 
 
 def _run(cmd: list[str]) -> None:

@@ -38,7 +38,7 @@ import numpy as np
 import lagrange_gen as lg
 
 ROOT = Path(__file__).resolve().parent.parent
-MODEL = ROOT / "examples" / "freight_18_9996.py"
+MODEL = ROOT / "examples" / "freight_18_9996_smooth.py"  #: the smoothed friction law, as measured (true: bench_freight_friction.py)
 RUN = ROOT / "examples" / "freight_run.py"
 #: default runs: method:rtol (atol = rtol / 100); rk4: method:fixed step (s)
 RUNS = ("dopri5:1e-5", "dopri5:1e-3", "rosenbrock:1e-5", "rosenbrock:1e-3", "rosw:1e-5", "rosw:1e-3", "rosw:1e-3:1",

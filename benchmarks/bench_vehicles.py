@@ -90,7 +90,7 @@ def _dmu_nonlinear(duration: float, dt: float):
 
 def _freight(duration: float, dt: float):
     fr = _module(EX / "freight_run.py")
-    model = lg.load_model(EX / "freight_18_9996.py")
+    model = lg.load_model(EX / "freight_18_9996_smooth.py")  # the smoothed law, as measured (its default: true friction)
     t = np.arange(0.0, duration + 0.5 * dt, dt)
     return model, t, None, fr.speed_params(100.0), fr
 

@@ -96,7 +96,8 @@ def one(name: str, linear: bool) -> tuple[dict, object]:
     """Derive and build one variant; its linear critical speed; its 10 s run's counts (or error)."""
     out: dict = {"globals": VARIANTS[name]}
     t0 = time.perf_counter()
-    model = runpy.run_path(str(MODEL), init_globals=dict(VARIANTS[name]))["model"]
+    # the smoothed friction law, as measured (the model's default is true friction)
+    model = runpy.run_path(str(MODEL), init_globals={"FRICTION": "smooth", **VARIANTS[name]})["model"]
     eom = lg.derive(model)
     out["derive_s"] = round(time.perf_counter() - t0, 2)
     out["relations"] = len(eom.events)

@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     for name, (glob, params) in CASES.items():
         key = tuple(sorted(glob.items()))
         if key not in systems:
-            ns = runpy.run_path(str(MODEL), init_globals=dict(glob))
+            ns = runpy.run_path(str(MODEL), init_globals={"FRICTION": "smooth", **glob})  # as measured
             systems[key] = lg.build(lg.derive(ns["model"]))
             if "CONTACT" in ns:
                 out.setdefault("flange_onset_mm", {})[name] = round(ns["CONTACT"].table.flange_contact_onset() * 1e3, 3)

@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     if not args.speed > 0:
         ap.error(f"--speed must be > 0 km/h, got {args.speed}")
     warnings.filterwarnings("ignore", message="q = q' = 0 is not an equilibrium")
-    ns = runpy.run_path(str(HERE.parent / "examples" / "freight_18_9996.py"), init_globals={"WHEEL_RAIL": "profiles"})
+    ns = runpy.run_path(str(HERE.parent / "examples" / "freight_18_9996.py"), init_globals={"WHEEL_RAIL": "profiles", "FRICTION": "smooth"})
     system = lg.build(lg.derive(ns["model"]))
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
     inputs = fr.track_inputs(t, args.speed, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)

@@ -27,6 +27,7 @@ the tables recorded in docs/studies/freight_results.md (section 9).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -141,6 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--figure", type=Path, default=fs.FIG_DIR / "freight_phi0_qg.png")
     ap.add_argument("--resume", action="store_true", help="run only the cases missing from the saved table")
     a = ap.parse_args(argv)
+    # the study of section 9 was run on the smoothed friction law (the model's default is true friction);
+    # read by the model file in this process and the workers
+    os.environ.setdefault("LAGRANGE_GEN_FREIGHT_FRICTION", "smooth")
     a.out_dir.mkdir(parents=True, exist_ok=True)
     df = study(a.seeds, a.duration, a.workers, a.scheduler, a.out_dir, a.resume)
     surf = report(df)

@@ -55,8 +55,10 @@ def section(name: str, eom, ms, params: dict | None = None, note: str = "") -> l
 
 
 def freight_section(fr) -> list[str]:
-    """Freight car: the three friction linearisations at 100 km/h, and the Table 3 check."""
-    eom = fr.load_eom()
+    """Freight car on its smoothed friction law (examples/freight_18_9996_smooth.py): the three friction
+    linearisations at 100 km/h, and the Table 3 check (the model's default, true friction, is
+    linearised about its stuck state: ``lg.modes(eom)``, docs/studies/freight_results.md section 10.3)."""
+    eom = fr.load_eom("smooth")
     out = []
     body = {}
     for label, pv in FRICTION.items():
