@@ -3,7 +3,8 @@
 For each model: ``lg.modes`` at the default parameters (the linearisation about the static
 equilibrium, half DOF as first-order states, rigid-body modes left out), natural and damped
 frequency, damping ratio and the dominant coordinates by kinetic-energy share. The freight car
-is tabulated at 100 km/h under three linearisations of its smoothed friction (stuck, describing
+is tabulated at 100 km/h on true friction about its stuck state (the default) and under three
+linearisations of its smoothed friction law (stuck, describing
 function at a velocity amplitude, sliding), and its body modes are set against the dominant
 frequencies of the paper's Table 3.
 
@@ -29,9 +30,10 @@ SEEDS = ("freight_18_9996", "dmu_trailer_vertical", "dmu_trailer_vertical_apu", 
 FMAX = 40.0        #: Hz: higher modes (wheel/track) are summarised by their count
 #: the freight friction linearisations: F tanh(v / v_f) -> F / v_f; the describing function of
 #: Coulomb friction at velocity amplitude U is 4 F / (pi U), i.e. v_f = pi U / 4
-FRICTION = {"stuck (v_f = 0.01 m/s, model default)": {},
-            "describing function at U = 0.05 m/s": {"v_f": np.pi * 0.05 / 4, "w_f": np.pi * 0.05 / 4},
-            "sliding (no friction damping)": {"v_f": 1e9, "w_f": 1e9}}
+FRICTION = {"smoothed, stuck (v_f = 0.01 m/s)": {},
+            "smoothed, describing function at U = 0.05 m/s": {"v_f": np.pi * 0.05 / 4, "w_f": np.pi * 0.05 / 4},
+            "smoothed, sliding (no friction damping)": {"v_f": 1e9, "w_f": 1e9}}
+TRUE_LABEL = "true, contacts held stuck (model default)"   #: the true-friction car about its stuck state
 
 
 def _freight_run():
@@ -55,12 +57,17 @@ def section(name: str, eom, ms, params: dict | None = None, note: str = "") -> l
 
 
 def freight_section(fr) -> list[str]:
-    """Freight car on its smoothed friction law (examples/freight_18_9996_smooth.py): the three friction
-    linearisations at 100 km/h, and the Table 3 check (the model's default, true friction, is
-    linearised about its stuck state: ``lg.modes(eom)``, docs/studies/freight_results.md section 10.3)."""
+    """Freight car at 100 km/h: the model's default, true friction linearised about its stuck state
+    (``lg.modes(eom)``), and its smoothed friction law (examples/freight_18_9996_smooth.py) under three
+    linearisations; the Table 3 check of all four."""
+    true = fr.load_eom("true")
+    ms = lg.modes(true, {"V": 100 / 3.6}, labels=fr.LABELS)
+    stuck = lg.linearize(true, {"V": 100 / 3.6}).stuck
+    out = [f"### freight_18_9996, 100 km/h, friction {TRUE_LABEL}", ""]
+    out += section("freight_18_9996", true, ms, {"V": 100 / 3.6},
+                   note=f"DryFriction contacts held stuck ({len(stuck)}): {', '.join(stuck)}.")
+    body = {TRUE_LABEL: ms}
     eom = fr.load_eom("smooth")
-    out = []
-    body = {}
     for label, pv in FRICTION.items():
         ms = lg.modes(eom, {"V": 100 / 3.6, **pv}, labels=fr.LABELS)
         out += [f"### freight_18_9996, 100 km/h, friction {label}", ""]
@@ -88,7 +95,7 @@ def freight_section(fr) -> list[str]:
             m = max(osc, key=lambda mm: mm.energy.get(q, 0.0))
             cells.append(f"{m.frequency:.2f} ({m.damping_ratio:.2f}): {m.name}")
         out.append(f"| {fr.LABELS[q]} | {ref[q]} | " + " | ".join(cells) + " |")
-    out += ["", "With stuck friction (the model's default, small amplitudes) the friction wedges lock the "
+    out += ["", "With the smoothed law stuck (small amplitudes) the friction wedges lock the "
             "spring nests: body bounce and pitch become stiff 12-13 Hz modes, and the lightly damped body modes "
             "are the lateral/yaw ones at 0.97 and 1.17 Hz (the second is the hunting mode that goes unstable "
             "at 100 km/h), within 20 % of Table 3's roll and yaw frequencies (0.87-0.98 Hz). At larger "
@@ -96,12 +103,15 @@ def freight_section(fr) -> list[str]:
             "bounces on the springs at 2.1 Hz, well above Table 3's 1.02 Hz, which docs/studies/freight_results.md "
             "traces to the dip-passing frequency V/L_B = 1.11 Hz at 100 km/h rather than to a body mode.", ""]
     cs = fr.critical(eom)
+    cs_true = fr.critical(true)
     out += ["", "Nonlinear critical speed: `python examples/freight_run.py ramp` runs the ramp-down method "
             "(`lagrange_gen.analysis.nonlinear_critical_speed`: a hunting cycle started at 130 km/h on smooth "
             "track, the speed lowered by 2 km/h every 3 s) and plots the cycle amplitude against speed with "
             "the linear critical speed (figures/freight_ramp.png).", ""]
-    out += ["", f"Linear critical speed (stuck friction, `lg.critical_speed(eom, \"V\", (20/3.6, 250/3.6))`): "
-            f"{cs.speed * 3.6:.1f} km/h at {cs.frequency:.2f} Hz, mode {cs.mode.name}.", ""]
+    out += ["", f"Linear critical speed (`lg.critical_speed(eom, \"V\", (20/3.6, 250/3.6))`): true friction about "
+            f"the stuck state {cs_true.speed * 3.6:.1f} km/h at {cs_true.frequency:.2f} Hz, mode {cs_true.mode.name}; "
+            f"the smoothed law (stuck, v_f = 0.01 m/s) {cs.speed * 3.6:.1f} km/h at {cs.frequency:.2f} Hz, "
+            f"mode {cs.mode.name}.", ""]
     return out
 
 
