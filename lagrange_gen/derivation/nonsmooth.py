@@ -22,6 +22,17 @@ on both sides of it costs no accuracy.  Their ``Piecewise`` conditions and the p
 different sums here; the code generator rewrites the condition over the base
 (:mod:`lagrange_gen.codegen.domains`), so that at a restart on the switch (``|d|`` at round-off)
 the branch is never taken with a negative computed base.
+
+Each ``components.DryFriction`` contact adds two relations: its rate ``v`` (watched while it slips)
+and its stick relation ``g = F_s (1 + STICK_RTOL) + STICK_ATOL - |lam|`` (watched while it is
+stuck).  A stuck contact holds while ``g >= 0``: its force within the static limit up to the band
+``STICK_RTOL F_s + STICK_ATOL`` that the consistency checks at a switch allow (with equal static
+and kinetic limits the force needed at the switch is the limit itself, and a slip there has no
+acceleration of either sign).  The relation's zero is that same bound, so a contact stuck inside the
+band does not see its relation already switched at the restart, and one that slips from the band's
+edge does so with an acceleration ``(|lam| - F_k) / m`` of at least ``STICK_RTOL F_s / m``, not a
+round-off: without the band in the relation, a wedge whose needed force crosses its limit slowly
+sticks and slips every 1e-13 s, an event storm (the freight car's ramp-down, issue 26).
 """
 from __future__ import annotations
 
@@ -34,7 +45,11 @@ from lagrange_gen.derivation.differentiate import smooth_pieces
 from lagrange_gen.derivation.eom import EOM, MODE_PREFIX
 from lagrange_gen.common.errors import ModelError
 
-__all__ = ["Relation", "Contact", "freeze_relations", "friction_symbol", "MODE_PREFIX"]
+__all__ = ["Relation", "Contact", "freeze_relations", "friction_symbol", "MODE_PREFIX", "STICK_RTOL", "STICK_ATOL"]
+
+#: a stuck contact holds while its force is within the static limit times (1 + STICK_RTOL), plus STICK_ATOL N:
+#: the zero of its stick relation (module docstring)
+STICK_RTOL, STICK_ATOL = 1e-9, 1e-12
 
 
 _NONSMOOTH = (sp.Abs, sp.sign, sp.Heaviside, sp.Max, sp.Min)
@@ -97,7 +112,8 @@ class Contact:
         The stick parameter (1 stuck, 0 not) and the multiplier's symbol (the friction force while stuck).
     rate_relation, stick_relation : int
         Indices in ``eom.events`` of ``g = v`` (watched while slipping, its mode the slip direction)
-        and ``g = F_s - |lam|`` (watched while stuck).
+        and ``g = F_s (1 + STICK_RTOL) + STICK_ATOL - |lam|`` (watched while stuck: it holds while
+        ``g >= 0``).
     """
 
     name: str
@@ -277,7 +293,7 @@ def freeze_relations(eom: EOM) -> EOM:
         rate, fs, fk = limits[k]
         lam = sp.Symbol(f"lg_lam_{j}", real=True)
         cinfo.append((k, j, rate, fs, fk, lam, len(gs), len(gs) + 1))
-        gs += [rate, fs - sp.Abs(lam)]
+        gs += [rate, fs * (1 + sp.Float(STICK_RTOL)) + sp.Float(STICK_ATOL) - sp.Abs(lam)]
         names += [k, k]
         observe.add(len(gs) - 1)
     modes = [sp.Symbol(f"{MODE_PREFIX}{k}", real=True) for k in range(len(gs))]

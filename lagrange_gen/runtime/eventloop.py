@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lagrange_gen.common.errors import SimulationError
+from lagrange_gen.derivation.nonsmooth import STICK_ATOL, STICK_RTOL
 from lagrange_gen.builder.system import System
 
 __all__ = ["Event", "EVENT_TOL", "STORM_COUNT", "STORM_WINDOW", "MAX_EVENTS", "run_segments", "initial_modes",
@@ -39,8 +40,8 @@ STORM_COUNT = 50
 STORM_WINDOW = 1e-6
 #: Switches in one run beyond which it stops (whatever their spacing).
 MAX_EVENTS = 1_000_000
-#: a stuck contact holds while its force is within the static limit times (1 + STICK_RTOL), plus STICK_ATOL N
-STICK_RTOL, STICK_ATOL = 1e-9, 1e-12
+# a stuck contact holds while its force is within the static limit times (1 + STICK_RTOL), plus STICK_ATOL N
+# (lagrange_gen.derivation.nonsmooth): while its stick relation g = F_s (1 + STICK_RTOL) + STICK_ATOL - |lam| >= 0
 
 
 @dataclass(frozen=True)
@@ -178,21 +179,24 @@ class _Friction:
         sg[self.kv] = np.where(self.stuck, 0.0, self.dirn)
         sg[self.ks] = np.where(self.stuck, 1.0, 0.0)
 
-    def settle(self, t: float, x: np.ndarray, g: np.ndarray, vtol: float) -> None:
+    def settle(self, t: float, x: np.ndarray, g: np.ndarray, vtol: float, fresh: set | tuple = ()) -> None:
         """Put the rate of each contact that slips from rest with its rate a round-off on the far side of
         zero (``dirn v < 0``, ``|v| <= vtol``: a located stick leaves the rate just past zero, and a stuck
         rate is held there) just on its slip side, in place in ``x``: the rate of the coordinate with the
         largest coefficient in ``v = G q' + b`` is moved by ``(dirn e - v) / G_k``, ``e`` a few hundred
         round-offs of ``v`` (at most ``vtol``).  Otherwise the restart would see the relation already
         switched: with a slip acceleration near zero (equal static and kinetic limits) that repeats at
-        every restart, 1e-12 s apart, an event storm."""
+        every restart, 1e-12 s apart, an event storm.  The contacts ``fresh`` (that slip from stuck at
+        this switch) are settled whatever ``|v|``: a stuck rate is held at zero at the acceleration level
+        only (``G q'' = gamma``), so over a long stuck stretch it drifts by the integrator's error, beyond
+        ``vtol`` (1.6e-8 m/s after 0.22 s at atol 1e-8 in the freight car's wedge ``wz_12``)."""
         n = self.sys.n
         rows = None
         for c in range(len(self.cs)):
             if self.stuck[c]:
                 continue
             v = g[self.kv[c]]
-            if not (self.dirn[c] * v < 0 and abs(v) <= vtol):
+            if not (self.dirn[c] * v < 0 and (abs(v) <= vtol or c in fresh)):
                 continue
             if rows is None:
                 rows = _rate_rows(self.sys.eom, t, x, self.inp(t), self.p)
@@ -206,7 +210,8 @@ class _Friction:
 
     def _trial(self, t: float, x: np.ndarray, p: np.ndarray, Z, modes) -> tuple | None:
         """Per contact of ``Z`` under ``modes`` (0 stuck, +1/-1 slipping that way): (consistent flags,
-        lam, F_s); None if the stuck rows are singular."""
+        lam, the static limit with its band ``F_s (1 + STICK_RTOL) + STICK_ATOL``); None if the stuck rows
+        are singular."""
         mod = self.mod
         q = p.copy()
         for c, m in zip(Z, modes):
@@ -239,9 +244,10 @@ class _Friction:
             if m == 0:
                 lz[a] = lam[c]
                 fz[a] = g[self.ks[c]] + abs(lam[c])
-                # within round-off of the static limit counts as holding: with static = kinetic the force
-                # needed at the switch is the limit itself, and slip there has no acceleration of either sign
-                ok[a] = abs(lam[c]) <= fz[a] * (1.0 + STICK_RTOL) + STICK_ATOL
+                # within the band of the static limit counts as holding (with static = kinetic the force
+                # needed at the switch is the limit itself, and slip there has no acceleration of either
+                # sign): the stick relation g = F_s (1 + STICK_RTOL) + STICK_ATOL - |lam| is not negative
+                ok[a] = g[self.ks[c]] >= 0.0
             else:
                 ok[a] = m * acc[a] > 0
         self._acc = acc
@@ -262,8 +268,9 @@ class _Friction:
         w_, wd_, wdd_ = self.inp(t)
         q = p.copy()
         q[self.ist[Z]] = 1.0
-        # the static limits F_s = g + |lam| with g = F_s - |lam| and lam both taken with every contact of Z
-        # stuck (g taken with the current modes would add the stuck lam to a limit that holds none)
+        # the static limits (with their band) F_s = g + |lam| from the stick relation g and lam both taken
+        # with every contact of Z stuck (g taken with the current modes would add the stuck lam to a limit
+        # that holds none)
         g = np.asarray(self.mod.event_values(t, x, q, w_, wd_, wdd_))
         lam = np.asarray(self.mod.contact_forces(t, x, q, w_, wd_, wdd_))
         fs = np.array([max(0.0, g[self.ks[c]] + abs(lam[c])) for c in Z])
@@ -621,6 +628,7 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
                     start[c] = 1 if lam_now[c] > 0 else -1
                 else:
                     start[c] = 0
+            was_stuck = fr.stuck.copy()
             for c in fr.resolve(float(t_ev), xe, p, Z, f"simulation of {system.name!r}", start):
                 k = int(fr.ks[c] if fr.stuck[c] else fr.kv[c])
                 switched.append((k, "stick" if fr.stuck[c] else "slip"))
@@ -632,7 +640,8 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         t_start, x_start = float(t_ev), xe.copy()
         if fr is not None:
             fr.p = p
-            fr.settle(t_start, x_start, ge, vtol)
+            fresh = {c for c in range(len(fr.cs)) if was_stuck[c] and not fr.stuck[c]}
+            fr.settle(t_start, x_start, ge, vtol, fresh)
         if t_start >= ts[-1]:
             X[row:] = x_start
             if row < nt:

@@ -318,6 +318,31 @@ def test_a_rate_a_roundoff_past_zero_is_put_on_the_slip_side_before_a_restart():
         g = np.asarray(mod.event_values(0.0, x, p, *fr.inp(0.0)))
         fr.settle(0.0, x, g, vtol=1e-9)
         assert x[1] == VB + v0
+    # ... unless the contact slips from stuck at this switch: a stuck rate is held at zero only at the
+    # acceleration level, so it drifts by the integrator's error (beyond vtol; the freight car's ramp-down
+    # stormed on a wedge slipping from stuck with its rate 1.6e-8 on the far side at atol 1e-8)
+    x = np.array([0.03, VB - 5e-9])
+    g = np.asarray(mod.event_values(0.0, x, p, *fr.inp(0.0)))
+    fr.settle(0.0, x, g, vtol=1e-9, fresh={c})
+    assert 0 < x[1] - VB < 1e-12
+
+
+def test_the_stick_relation_is_zero_at_the_edge_of_the_stuck_band():
+    """A stuck contact holds while |lam| <= F_s (1 + STICK_RTOL) + STICK_ATOL (the consistency checks at a
+    switch); its stick relation has its zero there, g = F_s (1 + STICK_RTOL) + STICK_ATOL - |lam|, so a
+    contact stuck inside the band does not see its relation already switched at the restart (with
+    g = F_s - |lam|, a wedge whose needed force crossed its limit slowly stuck and slipped every 1e-13 s:
+    the freight car's ramp-down storms, issue 26)."""
+    from lagrange_gen.derivation.nonsmooth import STICK_ATOL, STICK_RTOL
+
+    eom = lg.derive(belt_model())
+    (c,) = eom.contacts
+    g = eom.events[c.stick_relation].g
+    band = FS * (1 + STICK_RTOL) + STICK_ATOL
+    assert float(g.subs(c.lam, 0.0)) == pytest.approx(band, rel=1e-15, abs=0)
+    inside, outside = FS * (1 + 0.5 * STICK_RTOL), FS * (1 + 2 * STICK_RTOL)
+    assert float(g.subs(c.lam, inside)) > 0 and float(g.subs(c.lam, -inside)) > 0
+    assert float(g.subs(c.lam, outside)) < 0
 
 
 @pytest.mark.slow

@@ -512,7 +512,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
     (void)c; (void)t; (void)x; (void)w; (void)wd; (void)wdd; (void)xd; (void)g;
     v0 = c->k[0] + x[1];
     g[0] = v0;
-    g[1] = 6.0 - fabs(c->lam[0]);
+    g[1] = 6.000000006001001 - fabs(c->lam[0]);
     return 0;
 }
 
@@ -576,7 +576,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_50acac24dde6, which is that of the Cython module. */
+   lg_belt_0f6d04cbb1fb, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -619,14 +619,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"50acac24dde6af783215527f9fcdf3fdc9c2079efeffedd17dd342eaddb06"
-    "38c\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"0f6d04cbb1fbd1d8d232511d88e92f46684bbac9c380c2dc72da9b7836f69"
+    "dc8\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_50acac24dde6(void) {
+PyMODINIT_FUNC PyInit_lg_belt_0f6d04cbb1fb(void) {
     return PyInit_lg_wrapper();
 }

@@ -827,18 +827,21 @@ typedef struct lg_sw {
     double* rec;      /* 4 doubles per switch: t, relation, new side (a law's relation: +1/-1; a contact: 0 stuck,
                          +1/-1 slipping that way), the first output row (of the caller's times) of the new mode */
     double vtol;      /* a contact with |v| <= vtol is at rest */
-    double srtol;     /* a stuck contact holds while |lam| <= F_s (1 + srtol) + satol */
+    double srtol;     /* a stuck contact holds while |lam| <= F_s (1 + srtol) + satol: while its stick relation
+                         g = F_s (1 + srtol) + satol - |lam| >= 0 (the band is in the relation) */
     double satol;
 } lg_sw;
 
 /* The located event (e->t_ev, e->xe, e->ge) resolved here if it is a simple one: exactly one watched
    relation has switched, and the natural new mode (a law's relation on its new side; a slipping contact
    stuck; a stuck one slipping the way its force lam pushes) leaves every contact at rest consistent on one
-   evaluation in that mode (stuck: |lam| <= F_s (1 + srtol) + satol; slipping from rest: its rate's
+   evaluation in that mode (stuck: its stick relation g = F_s (1 + srtol) + satol - |lam| >= 0; slipping from rest: its rate's
    acceleration, a central difference along the flow, of the slip direction's sign) -- the first trial of
    the Python resolution (eventloop._Friction.resolve), which would accept it unchanged.  Then the mode
    parameters in c and the sides sg are updated, a contact slipping from rest with its rate a round-off on
-   the far side of zero has that rate put on its slip side in e->xe (as eventloop._Friction.settle; needs
+   the far side of zero, or the contact that slips from stuck here with its rate on the far side (the drift
+   of a stuck rate, held at zero only at the acceleration level, can exceed vtol), has that rate put on its
+   slip side in e->xe (as eventloop._Friction.settle; needs
    the contacts' constant rate rows, lg_ctx_rows), the switch is recorded (row: its first output row) and
    1 returned (lg_setup has run on the new modes: some hoisted constants are products with them).  Otherwise (several relations, an inconsistent natural mode, no room) nothing is changed
    and 0 returned: the caller returns to Python, which resolves it consistently (and detects storms). */
@@ -854,8 +857,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
     double pv[3];
     int pi[3];
     int np = 0, k, kf = -1, nsw = 0, role, cc = -1, a, ok = 1, slipping = 0, kk, i, km;
-    double t = e->t_ev, v, lamc, fz, h, m, gmax, scale, eps;
-    const double* lam;
+    double t = e->t_ev, v, lamc, h, m, gmax, scale, eps;
     const double* G = NULL;
     double Gl[(LG_NC * LG_NF1)];  /* the constant rate rows as known before the switch (lg_setup forgets them) */
     int known = 0;
@@ -912,11 +914,9 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         ok = lg_f(c, s, t, e->xe, f0) == 0;
         st->nfev += 1;
         if (ok) ok = lg_events(c, t, e->xe, s->w, s->wd, s->wdd, f0, g1) == 0;
-        lam = lg_ctx_lam(c);
         for (a = 0; ok && a < w->nc; ++a) {
             if (p[w->con[4 * a]] > 0.5) {
-                fz = g1[w->con[4 * a + 3]] + fabs(lam[a]);
-                ok = fabs(lam[a]) <= fz * (1.0 + w->srtol) + w->satol;
+                ok = g1[w->con[4 * a + 3]] >= 0.0;
             } else if (a == cc || fabs(e->ge[w->con[4 * a + 2]]) <= w->vtol) {
                 slipping = 1;
             }
@@ -939,7 +939,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         for (a = 0; ok && a < w->nc; ++a) {
             if (p[w->con[4 * a]] > 0.5) continue;
             v = e->ge[w->con[4 * a + 2]];
-            if (p[w->con[4 * a + 1]] * v < 0.0 && fabs(v) <= w->vtol) {
+            if (p[w->con[4 * a + 1]] * v < 0.0 && (fabs(v) <= w->vtol || a == cc)) {
                 G = lg_ctx_rows(c);
                 if (G == NULL && known) G = Gl;
                 ok = G != NULL;
@@ -958,7 +958,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
             if (p[w->con[4 * a]] > 0.5) continue;
             v = e->ge[w->con[4 * a + 2]];
             m = p[w->con[4 * a + 1]];
-            if (!(m * v < 0.0 && fabs(v) <= w->vtol)) continue;
+            if (!(m * v < 0.0 && (fabs(v) <= w->vtol || a == cc))) continue;
             km = 0;
             gmax = -1.0;
             scale = fabs(v);

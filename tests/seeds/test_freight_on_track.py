@@ -206,3 +206,17 @@ def test_demo_runs_the_true_friction_car(fr, eom, system, capsys):
     assert "event-driven" in run and int(run.split("event-driven, ")[1].split()[0]) > 10
     err = next(line for line in out.splitlines() if line.startswith("key-output error against a tight-tolerance run: "))
     assert 0.0 < float(err.split(": ")[1].split()[0]) <= 0.02
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("coordinate, kick, stop_kmh", [("q12", 5e-3, 126.0), ("q4", 20e-3, 118.0)])
+def test_true_friction_ramp_down_runs_without_event_storms(fr, system, coordinate, kick, stop_kmh):
+    """The ramp-down on true friction (130 km/h, 15 s settle, 2 km/h per 3 s; docs/results/
+    freight_ramp_true_friction.json): on the main of 2026-12-24 both runs stopped with an event storm
+    in a vertical wedge (q12 kick: wz_22 in the settling run; q4 kick: wz_12 at 122 km/h), a stuck wedge
+    slipping at its limit and sticking again every 1e-13 s (the stick relation's zero was F_s, not the
+    stuck band's edge) or slipping from stuck with its drifted rate beyond vtol on the far side.  Now
+    the hunting cycle of several millimetres runs on."""
+    ramp = fr.ramp_down(system, coordinate=coordinate, kick=kick, stop_kmh=stop_kmh)
+    assert ramp.speeds[-1] * 3.6 == pytest.approx(stop_kmh)
+    assert ramp.start_amplitude > 5e-3 and ramp.amplitudes.min() > 5e-3
