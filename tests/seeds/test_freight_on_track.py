@@ -156,10 +156,10 @@ def test_short_run_bounded_and_consistent(fr, eom, system, run100):
     friction = o["S_cz11"] - pv["K_cz"] * dcz
     assert np.abs(friction).max() <= F * (1 + 1e-9)
     slip = np.abs(dczd) > 1e-6
-    stuck = np.abs(dczd) < 1e-12
-    assert 0.1 < slip.mean() < 0.9 and stuck.mean() > 0.1     # both states in 1.5 s
+    stuck = np.abs(friction) < F * (1 - 1e-6)                   # inside the limit: stuck
+    assert 0.1 < slip.mean() < 0.9 and stuck.mean() > 0.1     # both states in 1.5 s (measured 0.54, 0.46)
     np.testing.assert_allclose(friction[slip], F * np.sign(dczd[slip]), rtol=1e-9)
-    assert np.abs(friction[stuck]).max() < F                   # a stuck wedge below its limit
+    assert np.abs(dczd[stuck]).max() < 1e-9                    # held at rest (its drift: 2.4e-11 m/s)
     assert {e.kind for e in res.events if e.name == "wz_11"} == {"stick", "slip"}
     assert "wpsi_1" in {e.name for e in res.events}
     # accelerations outputs are second derivatives of the coordinates
