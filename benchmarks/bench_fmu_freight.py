@@ -1,8 +1,8 @@
 """The freight car's FMU at 100 km/h over the paper's track against lg.simulate (issue 27).
 
-Exports ``examples/freight_18_9996.py`` (``--friction smooth``: its default smoothed friction, the flange
-contacts' switching relations the event indicators; ``--friction true``: the wedges, centre plates and side
-bearers on DryFriction with true stick, ``LAGRANGE_GEN_FREIGHT_FRICTION=true``, their stick/slip switches
+Exports ``examples/freight_18_9996.py`` (``--friction smooth``, this benchmark's default: the model's smoothed
+option, the flange contacts' switching relations the event indicators; ``--friction true``: the model's own
+default, the wedges, centre plates and side bearers on DryFriction with true stick, their stick/slip switches
 event indicators too), runs 2 s at 100 km/h over the paper's track (joint dips 10 mm, random
 irregularities 1 mm, seed 1) with ``lg.simulate`` (DOPRI5, rtol 1e-8) and with the FMU: co-simulation
 (``--interface cs``: its DOPRI5, tolerance 1e-8, through FMPy's raw API, the inputs set at each point with

@@ -1,7 +1,7 @@
 """The freight car's FMU against lg.simulate at 100 km/h over the paper's track (issue 27, check 3).
 
-Drives ``benchmarks/bench_fmu_freight.py`` (one copy of the driver): ``examples/freight_18_9996.py`` on its
-default smoothed friction, exported (its eight flange contacts' switching relations as event indicators),
+Drives ``benchmarks/bench_fmu_freight.py`` (one copy of the driver): ``examples/freight_18_9996.py`` on the
+smoothed friction law (``friction="smooth"``: the model's default is true stick), exported (its eight flange contacts' switching relations as event indicators),
 2 s of co-simulation on 1 ms communication steps through FMPy's raw API (the 16 track inputs with their
 companions ``*_dot`` and their first, second and third derivatives from a cubic spline of the samples: over
 a step the inputs are the spline's own cubic), against ``lg.simulate`` (DOPRI5, rtol 1e-8, spline inputs).
