@@ -339,11 +339,13 @@ class _Jobs:
         self.pending.clear()
 
 
-def require_cython():
-    """The ``Cython`` package, or a :class:`BuildError` naming it and how to install it."""
+def require_cython(compiler: bool = False):
+    """The ``Cython`` package (with ``compiler``: its compiler imported too, which a cache hit never
+    needs), or a :class:`BuildError` naming it and how to install it."""
     try:
         import Cython
-        from Cython.Compiler import Main  # noqa: F401 - the compiler itself, not only the package
+        if compiler:
+            from Cython.Compiler import Main  # noqa: F401
     except ImportError as exc:
         raise BuildError(
             f"building a compiled module needs Cython, which could not be imported here ({exc}); "
@@ -353,7 +355,7 @@ def require_cython():
 
 def _cythonize(src: Path, cfile: Path) -> None:
     """Translate the Cython module ``src`` into ``cfile`` (in this process)."""
-    require_cython()
+    require_cython(compiler=True)
     from Cython.Compiler.Main import CompilationOptions, compile_single, default_options
 
     opts = CompilationOptions(default_options, language_level=3, output_file=str(cfile))
