@@ -4,7 +4,9 @@ records simulated with noise and written as the CSV ``fit`` reads (``bench_ident
 The contribution of an effect is the RMS change of the outputs when it is switched off (the
 other effects of the record left on, the same inputs and initial state), over the noise standard
 deviation, in its most affected measured channel.  An effect's size ``s`` is solved (secant on a
-log scale, at most 6 simulations) so that its contribution alone is within 15 % of the target.
+log scale, at most 6 simulations) so that its contribution alone is within 15 % of the target,
+or stops at the largest size that is still the kind's effect (``grid_truth.Builder.max_size``: a
+backlash's dead band at most 1.5 RMS deflections wide), keeping the contribution it reaches.
 """
 from __future__ import annotations
 
@@ -120,12 +122,20 @@ def _site_ctx(fam: Family, kind: str, site: str, ts0: TruthSystem, r0, keep, dt:
     return ctx
 
 
-def _solve_size(target: float, contrib, linear: bool) -> tuple[float, float]:
-    """Size ``s`` whose contribution ``contrib(s)`` is within 15 % of ``target`` (secant on a log scale)."""
-    s, c = 1.0, contrib(1.0)
+def _solve_size(target: float, contrib, linear: bool, s_max: float | None = None) -> tuple[float, float]:
+    """Size ``s`` whose contribution ``contrib(s)`` is within 15 % of ``target`` (secant on a log scale).
+
+    ``s`` never exceeds ``s_max`` (the largest size that is still the kind's effect): when the
+    target needs more, the size stops there with the contribution it reaches.
+    """
+    cap = math.inf if s_max is None else float(s_max)
+    s = min(1.0, cap)
+    c = contrib(s)
     prev = None
     for _ in range(6):
         if c > 0 and abs(math.log(c / target)) < math.log(1.15):
+            break
+        if s >= cap and c < target:
             break
         if c <= 0 or not math.isfinite(c):
             s_new = s * 10.0
@@ -137,7 +147,7 @@ def _solve_size(target: float, contrib, linear: bool) -> tuple[float, float]:
                 slope = 1.0
             s_new = s * (target / c) ** (1.0 / slope)
         prev = (s, c)
-        s = s_new
+        s = min(s_new, cap)
         c = contrib(s)
     return s, c
 
@@ -205,7 +215,8 @@ def make_record(spec: dict, csv_path) -> dict:
             sig = {c: noise * float(np.std(y[c][keep])) for c in chans}
             return _contribution(y, y_off_all, sig, keep)
 
-        s, _ = _solve_size(e["target"], contrib, BUILDERS[e["kind"]].linear)
+        b = BUILDERS[e["kind"]]
+        s, _ = _solve_size(e["target"], contrib, b.linear, b.max_size(ctxs[i]) if b.max_size else None)
         sizes.append(s)
     y_on = outputs(sizes)
     sig = {c: noise * float(np.std(y_on[c][keep])) for c in chans}

@@ -13,8 +13,9 @@ Definitions (per record, from its ``report.json`` content and the truth the benc
   of RMS(noise)/std(measured channel), from the noise actually drawn);
 - **gate accounting**: every refit judged by the gates (``search.evaluate``, recorded by the
   benchmark) that failed one is counted at its first failing gate, *wrongly* when the candidate is a
-  truth effect's kind at its site, *rightly* otherwise; candidates the linearised screen did not
-  refit are counted under ``screen``.
+  truth effect's kind at its site and the record's ``effects`` never get it, *later* when they get it
+  in a later round (a round-1 rejection of the smaller effect of a pair, added once the larger one is
+  in), *rightly* otherwise; candidates the linearised screen did not refit are counted under ``screen``.
 """
 from __future__ import annotations
 
@@ -76,6 +77,7 @@ def classify(r: dict) -> dict:
 
 def _gates(r: dict, acc: dict) -> None:
     truth = {(t["kind"], t["site"]) for t in r["truth"]["effects"]}
+    added = {(f["kind"], f["site"]) for f in r.get("report", {}).get("effects", [])}
     for e in r.get("gate_log", []):
         is_truth = (e["kind"], e["site"]) in truth
         failed = next((g for g in e["gates"] if not g[1]), None)
@@ -83,14 +85,16 @@ def _gates(r: dict, acc: dict) -> None:
             row = acc.setdefault("passed every gate", {"truth": 0, "other": 0})
             row["truth" if is_truth else "other"] += 1
             continue
-        row = acc.setdefault(failed[0], {"right": 0, "wrong": 0, "wrong_cases": []})
-        if is_truth:
+        row = acc.setdefault(failed[0], {"right": 0, "wrong": 0, "later": 0, "wrong_cases": []})
+        if is_truth and (e["kind"], e["site"]) in added:  # rejected in one round, added in a later one
+            row["later"] += 1
+        elif is_truth:
             row["wrong"] += 1
             row["wrong_cases"].append(f"{r['id']}: {e['kind']} at {e['site']}: {failed[2][:160]}")
         else:
             row["right"] += 1
     refitted = {(e["kind"], e["site"]) for e in r.get("gate_log", [])}
-    row = acc.setdefault("screen (not refitted)", {"right": 0, "wrong": 0, "wrong_cases": []})
+    row = acc.setdefault("screen (not refitted)", {"right": 0, "wrong": 0, "later": 0, "wrong_cases": []})
     for c in r.get("ranking", []):
         key = (c["kind"], c["site"])
         if key in refitted:
@@ -228,12 +232,13 @@ def print_summary(s: dict) -> None:
     for n in s["nulls"]:
         if n["additions"]:
             print(f"- {n['id']} ({n['family']}): {n['additions']}")
-    print("\n| gate | rejected rightly (not the truth) | rejected wrongly (the truth kind at its site) |")
-    print("| --- | --- | --- |")
+    print("\n| gate | rejected rightly (not the truth) | rejected wrongly (the truth kind at its site, never added) "
+          "| rejected in a round, the truth added in a later one |")
+    print("| --- | --- | --- | --- |")
     for g, row in s["gates"].items():
         if g == "passed every gate":
             continue
-        print(f"| {g} | {row['right']} | {row['wrong']} |")
+        print(f"| {g} | {row['right']} | {row['wrong']} | {row.get('later', 0)} |")
     if "passed every gate" in s["gates"]:
         row = s["gates"]["passed every gate"]
         print(f"| (passed every gate) | {row.get('other', 0)} others | {row.get('truth', 0)} truth |")

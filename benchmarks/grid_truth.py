@@ -81,6 +81,9 @@ class Builder:
     needs_stiffness: bool = False
     #: monotone in the size but not linear (the size solver then bisects on a log scale)
     linear: bool = True
+    #: the largest size that is still this kind of effect (``max_size(ctx)``; None: no limit): the size
+    #: solver stops there, and the record keeps the contribution it reaches
+    max_size: Callable | None = None
 
 
 def _par(model, tag: str, key: str, value: float = 0.0):
@@ -271,6 +274,10 @@ def _none_add(model, site, tag, ctx):
     """Input kinds act on the signal the model sees (the benchmark delays the input), not in the equations."""
 
 
+#: the widest backlash dead band (half width) of a record, in RMS deflections of its element
+BACKLASH_MAX_GAP = 1.5
+
+
 def _lin(key, unit):
     """values(s) of a kind with one amplitude ``key`` = ``s * unit(ctx)``."""
     return lambda s, ctx: {key: s * unit(ctx)}
@@ -290,7 +297,12 @@ BUILDERS: dict[str, Builder] = {b.kind: b for b in [
     Builder("clearance", "element", _clearance_add, _clearance_values, lambda c: {"kc": 0.0},
             lambda v, c: {"gap": v["g"], "stiffness": v["kc"]}),
     Builder("backlash", "element", _backlash_add, _lin("g", lambda c: 0.2 * c.d_rms), lambda c: {"g": 0.0},
-            lambda v, c: {"gap": v["g"]}, needs_stiffness=True, linear=False),
+            lambda v, c: {"gap": v["g"]}, needs_stiffness=True, linear=False,
+            # a dead band wider than the deflections is no backlash but the spring taken away, which is the
+            # declared model at k = 0 (backlash_04 of the round-robin run: g = 4.6 m, the declared fit took
+            # ks to 0.2 % and sat at the noise floor): the gap stays within 1.5 x the RMS deflection (the
+            # clearance's own gap), where the spring still engages on the larger strokes
+            max_size=lambda c: BACKLASH_MAX_GAP / 0.2),
     Builder("bouc_wen", "element", _bouc_wen_add, _bouc_wen_values, lambda c: {"kh": 0.0},
             # the identifiable combinations at n = 1 (the hysteretic branch's initial stiffness and the two
             # loop-shape coefficients in 1/m): F_h = kh z, z' = v - beta |v| z - gamma v |z|

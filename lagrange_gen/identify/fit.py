@@ -148,6 +148,20 @@ class Setup:
         return Setup(self.model, self.sim, self.records, self.channels, self.free + new, signs, self.trials,
                      self.scales, self.superset, self.effects + [cand], b)
 
+    def without_effect(self, cand: Candidate) -> "Setup":
+        """This setup with effect ``cand`` (one of :attr:`effects`) switched off again and its parameters fixed.
+
+        The inverse of :meth:`with_effect`: its parameters leave :attr:`free`, :attr:`signs` and
+        :attr:`bounds`, so a fit falls back on the superset's defaults for them (the effect off).
+        """
+        if not any(c is cand for c in self.effects):
+            raise ModelError(f"{cand.kind} at {cand.site} is not switched on in this setup")
+        names = set(cand.param_names().values())
+        return Setup(self.model, self.sim, self.records, self.channels, [n for n in self.free if n not in names],
+                     {k: v for k, v in self.signs.items() if k not in names}, self.trials, self.scales,
+                     self.superset, [c for c in self.effects if c is not cand],
+                     {k: v for k, v in self.bounds.items() if k not in names})
+
     def estimated_states(self) -> np.ndarray:
         """Indices of the state vector whose initial value the fit estimates.
 

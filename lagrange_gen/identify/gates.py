@@ -16,14 +16,11 @@ import numpy as np
 
 from lagrange_gen.identify.effects import KINDS, Candidate
 from lagrange_gen.identify.fit import FitResult, Setup
-from lagrange_gen.identify.trace import ALPHA
+from lagrange_gen.identify.trace import ALPHA, MIN_SHARE
 
 __all__ = ["GateResult", "Gate", "RefitContext", "GATES", "ROUND_RULE", "rules_text", "evaluate",
            "MIN_SHARE", "MIN_CONTRIBUTION", "MIN_SIGNAL", "BOUND_TOL", "COLLAPSE", "earlier"]
 
-#: an effect must remove at least this share of the residual sum of squares beyond the noise estimate
-#: (second differences of the residual, :func:`~.trace.noise_variance`)
-MIN_SHARE = 0.2
 #: and change the simulated outputs by at least this many noise standard deviations (RMS, in its most
 #: affected channel): less cannot move any channel's error by more than ~12 % of the noise floor
 MIN_CONTRIBUTION = 0.5

@@ -18,9 +18,10 @@ from lagrange_gen.definition.inputs import INTERSAMPLE
 from lagrange_gen.identify.data import check_against
 from lagrange_gen.identify.effects import KINDS, Candidate, unique_label
 from lagrange_gen.identify.fit import FitResult, Setup, fit
+from lagrange_gen.identify.trace import MIN_SHARE, noise_rss
 from lagrange_gen.identify.sim import TrialInputs
 
-__all__ = ["HOLD_BIC", "intersample_candidate", "validation"]
+__all__ = ["HOLD_BIC", "intersample_candidate", "material_share", "validation"]
 
 #: BIC drop a different input reconstruction needs to be taken (Kass & Raftery: "very strong").
 HOLD_BIC = 10.0
@@ -31,9 +32,28 @@ def _with_modes(setup: Setup, modes: dict) -> Setup:
     return dataclasses.replace(setup, trials=trials)
 
 
+def material_share(rss0: float, rss1: float, rss_noise: float) -> float:
+    """The share ``(rss0 - rss1) / (rss0 - rss_noise)`` of the residual beyond the noise that a change removes.
+
+    The same measure as the ``material`` gate of an effect (:data:`~.trace.MIN_SHARE`); 0 when the
+    residual is at the noise already.
+    """
+    excess = rss0 - rss_noise
+    return float((rss0 - rss1) / excess) if excess > 0 and np.isfinite(rss1) else 0.0
+
+
 def intersample_candidate(st, log) -> dict | None:
     """Refit ``st.current`` with every other reconstruction of the inputs; switch ``st`` to the best
-    one when it explains the records better (BIC lower by more than :data:`HOLD_BIC`, NRMSE lower).
+    one when it explains the records better (BIC lower by more than :data:`HOLD_BIC`, NRMSE lower)
+    and by a material share of the residual beyond the noise (:func:`material_share` at least
+    :data:`~.trace.MIN_SHARE`, the rule every effect meets).
+
+    The switch is judged before any effect, on the declared model's residual: a missing effect
+    (a friction, a hysteresis loop) leaves a large residual that a slightly different input
+    reconstruction lowers by a sliver, and on tens of thousands of correlated samples a sliver is a
+    BIC drop of 10 or more (the grid's ``coulomb_friction_02``, ``jenkins_02``, ``jenkins_04``: foh
+    taken for 0.3-0.9 % of the excess, then the effect found beside it).  A record whose inputs are
+    held otherwise than declared owes most of its excess to that (bench_intersample: all of it).
 
     The alternatives are every mode of :data:`~lagrange_gen.definition.inputs.INTERSAMPLE` (``zoh``, ``foh``,
     ``spline``) for all inputs at once, except the declared reconstruction itself.  Returns the
@@ -45,6 +65,7 @@ def intersample_candidate(st, log) -> dict | None:
     if not cur:
         return None
     base = st.current
+    rss_noise, _ = noise_rss(st.setup, base.residual)
     alts = []
     for other in INTERSAMPLE:
         modes = {n: other for n in cur}
@@ -53,12 +74,15 @@ def intersample_candidate(st, log) -> dict | None:
         setup2 = _with_modes(st.setup, modes)
         res2 = fit(setup2, start=dict(base.values), max_nfev=60)
         dbic = res2.bic() - base.bic()
-        ok = bool(np.isfinite(dbic) and dbic < -HOLD_BIC and res2.nrmse_total < base.nrmse_total)
         share = 1.0 - res2.rss / max(base.rss, 1e-300)
+        excess = material_share(base.rss, res2.rss, rss_noise)
+        ok = bool(np.isfinite(dbic) and dbic < -HOLD_BIC and res2.nrmse_total < base.nrmse_total
+                  and excess >= MIN_SHARE)
         ev = (f"inputs as {other} instead of {'/'.join(sorted(set(cur.values())))}: NRMSE total "
-              f"{base.nrmse_total:.4g} -> {res2.nrmse_total:.4g}, BIC change {dbic:+.1f} "
-              f"({'explains the residual better' if ok else 'not better'}: needs below -{HOLD_BIC:g} and a lower "
-              f"NRMSE)")
+              f"{base.nrmse_total:.4g} -> {res2.nrmse_total:.4g}, BIC change {dbic:+.1f}, "
+              f"{100 * excess:.1f} % of the excess over the noise "
+              f"({'explains the residual better' if ok else 'not better'}: needs below -{HOLD_BIC:g}, a lower "
+              f"NRMSE and at least {100 * MIN_SHARE:.0f} % of the excess)")
         log(f"intersample candidate: {ev}")
         alts.append({"modes": modes, "declared": cur, "accepted": ok, "nrmse_total": res2.nrmse_total,
                      "bic_change": dbic, "evidence": ev, "result": res2, "setup": setup2,

@@ -4,9 +4,12 @@
 :func:`prepare` (the model, the records and one compiled superset model),
 the declared fit (``before``) and its warnings, then rounds (:func:`search_round`): polish the
 current fit if it stopped on its budget, rank the candidate effects on the residual
-(:func:`~.trace.score_candidates`), refit the best few in full (:func:`refit_candidate`), judge
+(:func:`~.trace.score_candidates`), refit the best few in full (:func:`refit_candidate`) and the
+other kinds of the best one's family at its site (:func:`site_alternatives`), judge
 each by the acceptance gates (:mod:`.gates`), keep the one with the lowest BIC if it lowers the
-BIC of the current model (:func:`select`), and repeat while another effect pays for itself.
+BIC of the current model (:func:`select`), and repeat while another effect pays for itself; last,
+an effect chosen over a rival of its family at its site is swapped for it when, with every other
+effect in, the rival passes every gate and lowers the BIC (:func:`~.swap.swap_stand_ins`).
 When the best refits are a close call on the effective samples (:func:`effective_bic_gap`), the
 best two are each followed one round further and the pair with the lower BIC decides
 (:func:`look_ahead`).
@@ -31,11 +34,12 @@ from lagrange_gen.identify.effects import Superset, source_lines
 from lagrange_gen.identify.effects.superset import delayable_inputs
 from lagrange_gen.identify.fit import FitResult, Setup, fit
 from lagrange_gen.identify.sim import TrialInputs
+from lagrange_gen.identify.swap import swap_stand_ins
 from lagrange_gen.identify.gates import RefitContext, contribution, evaluate
 from lagrange_gen.identify.trace import Scored, analyse, family_sizes, noise_rss, refit_test, score_candidates
 
 __all__ = ["identify", "Outcome", "Step", "prepare", "search_round", "round_trials", "refit_candidate", "select",
-           "accept", "look_ahead", "effective_bic_gap"]
+           "accept", "look_ahead", "effective_bic_gap", "site_alternatives"]
 
 
 @dataclass
@@ -48,6 +52,9 @@ class Step:
     bic_before: float
     bic_after: float
     alternatives: list = field(default_factory=list)
+    #: the other kinds of its family at its site that passed every gate in its round, ``[(scored, refit values
+    #: by name)]``: the swap step's candidates (:func:`~.swap.swap_stand_ins`)
+    rivals: list = field(default_factory=list)
 
 
 @dataclass
@@ -349,7 +356,8 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
 
     The refitted ones are the ``refit_top`` best that pass the scoring's test and, when fewer pass,
     the best others whose corrected p is below :data:`SCREEN_ALPHA` (the linearised test is a screen
-    only; the refit in full must pass the same test, and every other gate, to count).  Returns the
+    only; the refit in full must pass the same test, and every other gate, to count); then the other
+    kinds of the best passing refit's family at its site (:func:`site_alternatives`).  Returns the
     round's :class:`RoundData`, or the reason in words when there is nothing to refit.
     """
     polish(st, log)
@@ -372,21 +380,58 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
             s.evidence += "; " + why
     noise = noise_rss(st.setup, st.current.residual)
     family = family_sizes(scored)
-    for s in chosen:
-        got = refit_candidate(st, s, log)
-        if got is None:
-            continue
-        res2, st2 = got
-        n_tests = family.get(s.cand.kind, 1) * s.cand.spec.search_width(peak)
-        ok, vals = judge(st, s, res2, n_tests, noise, log, st2.bounds)
-        if ok:
-            data.trials.append((res2.bic(), s, res2, st2, vals))
+
+    def refit_all(todo: list) -> None:
+        for s in todo:
+            got = refit_candidate(st, s, log)
+            if got is None:
+                continue
+            res2, st2 = got
+            n_tests = family.get(s.cand.kind, 1) * s.cand.spec.search_width(peak)
+            ok, vals = judge(st, s, res2, n_tests, noise, log, st2.bounds)
+            if ok:
+                data.trials.append((res2.bic(), s, res2, st2, vals))
+
+    refit_all(chosen)
+    if data.trials:
+        best = _order(st, data.trials)[0][1]
+        alts = site_alternatives(best, scored, chosen)
+        for s in alts:
+            why = (f"refitted in full as an alternative of {best.cand.kind} at its site ({best.cand.spec.family} "
+                   f"kinds at one site are nearly collinear at first order: their scores do not rank them)")
+            log(f"{s.cand.kind} at {s.cand.site} is {why}")
+            if "as an alternative of" not in s.evidence:
+                s.evidence += "; " + why
+        refit_all(alts)
     if not data.trials:
         data.reason = ("no refit passes every gate (physical, significant, material, determined, plausible): "
                        "nothing more added")
     elif _order(st, data.trials)[0][0] >= st.current.bic():
         data.reason = "the best refit does not lower the BIC: nothing more added"
     return data
+
+
+def site_alternatives(best: Scored, scored: list, refitted: list) -> list:
+    """The other kinds of ``best``'s family at its site(s) not refitted yet, best score first.
+
+    Kinds of one family (:attr:`~.effects.EffectKind.family`: restoring laws of an element's
+    deflection, dissipative laws of its rate) have nearly collinear output sensitivities at one
+    site at the scoring's operating point: a clearance and a cubic spring both stiffen with the
+    deflection, a Bouc-Wen and a Jenkins loop both lag it.  Their first-order scores then rank the
+    law whose linearisation happens to fit best, not the law of the record (the round-robin grid,
+    ``docs/closing_the_loop.md``: a clearance stood in for a cubic spring, a Bouc-Wen loop for a
+    Jenkins element and for a backlash, each at the truth's site, the truth never refitted).  Only
+    the refit in full separates them, so when the round's best refit is of a family every other
+    kind of the family at the same site(s) is refitted too (at most the family's size less one),
+    judged by the same gates and chosen by the same BIC.  Candidates whose screening estimate has
+    an impossible sign (no start for the refit) are left out.
+    """
+    fam = best.cand.spec.family
+    if not fam:
+        return []
+    done = {id(s) for s in refitted}
+    return [s for s in scored if id(s) not in done and s.cand.kind != best.cand.kind
+            and s.cand.sites == best.cand.sites and s.cand.spec.family == fam and s.physical and s.score > 0]
 
 
 def accept(st: SearchState, trial: tuple, log) -> None:
@@ -524,6 +569,9 @@ def search_round(st: SearchState, rnd: int, refit_top: int, log, max_effects: in
         accept(st, trials[0], log)
         step = st.steps[-1]
     step.alternatives = [(x[1].cand.kind, x[1].cand.site, x[0]) for x in trials[1:]]
+    c = step.scored.cand
+    step.rivals = [(x[1], dict(x[2].values)) for x in trials[1:]
+                   if c.spec.family and x[1].cand.spec.family == c.spec.family and x[1].cand.sites == c.sites]
     if ev:
         step.scored.evidence += "; " + ev
     return True
@@ -651,6 +699,10 @@ def identify(model_path: str, data_paths: list[str], free: list[str] | None = No
         timings["rounds_s"].append(time.perf_counter() - t_r)
         if not more:
             break
+    t_sw = time.perf_counter()
+    for ev in swap_stand_ins(st, judge, log):
+        notes.append(f"swap step: {ev}")
+    timings["swap_s"] = time.perf_counter() - t_sw
     if win is not None:  # the answer of the window, refitted on the whole records
         t_w = time.perf_counter()
         _, st.before = _whole(win, setup, st.before, log, "declared model")

@@ -38,6 +38,10 @@ __all__ = ["analyse", "Scored", "score_candidates", "effective_samples", "residu
 
 #: significance level of the F test (after the Bonferroni correction)
 ALPHA = 1e-3
+#: an effect (or another reconstruction of the inputs) must remove at least this share of the residual sum of
+#: squares beyond the noise estimate (second differences of the residual, :func:`noise_variance`): the
+#: ``material`` gate (:mod:`.gates`) and :func:`~.holdout.intersample_candidate`
+MIN_SHARE = 0.2
 
 
 def noise_variance(e: np.ndarray) -> float:

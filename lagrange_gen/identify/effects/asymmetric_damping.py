@@ -38,6 +38,7 @@ class AsymmetricDamping(EffectKind):
     shared = False
     plausibility_rule = "an asymmetric damper keeps both slopes (compression and rebound) positive"
     order = 32
+    family = "dissipative"
 
     def law(self, p: dict, aux: dict, at):
         return p["asym"] * sp.Abs(at.v)

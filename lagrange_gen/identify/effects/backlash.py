@@ -25,6 +25,7 @@ class Backlash(EffectKind):
     needs_stiffness = True
     shared = False
     order = 42
+    family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
         g, d = p["gap"], at.d

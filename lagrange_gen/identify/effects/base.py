@@ -150,6 +150,13 @@ class EffectKind:
     limit_bounds: tuple = ()
     #: position in :data:`KINDS` (superset source order, candidate order at equal scores)
     order: int = 100
+    #: element kinds: the family of laws of one element variable ('' = none): ``"restoring"`` (a force of
+    #: the deflection, with or without memory: cubic, clearance, backlash, Bouc-Wen, Jenkins) or
+    #: ``"dissipative"`` (a force of the rate: frictions and nonlinear dampings).  At one site the output
+    #: sensitivities of a family's kinds are nearly collinear at the scoring's operating point, so their
+    #: first-order scores do not rank them; when a round's best refit is of a family, the search refits
+    #: every other kind of that family at its site too (:func:`~lagrange_gen.identify.search.site_alternatives`)
+    family: str = ""
     #: coordinate kinds: extra coordinates the kind adds at its site (e.g. a flexible mode's mass).
     #: Each extra coordinate ``z[i]`` gets the kinetic energy ``z[i]'**2/2`` (unit mass) and the load
     #: :meth:`state_laws` ``[i]`` along it; :meth:`law` (the load on the site) and the state laws may

@@ -58,6 +58,7 @@ class BoucWen(EffectKind):
     needs_stiffness = True
     shared = False
     order = 44
+    family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
         return p["alpha"] * (at.s[0] - at.d)

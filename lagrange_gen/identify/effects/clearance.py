@@ -20,6 +20,7 @@ class Clearance(EffectKind):
     evidence = "the residual appears only when |deflection| of {site} exceeds a gap"
     needs_stiffness = True
     order = 40
+    family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
         g, d = p["gap"], at.d

@@ -27,6 +27,7 @@ class CoulombFriction(EffectKind):
     #: v0 at its lower bound is practically sign(v): the ideal Coulomb law, not an undetermined value
     limit_bounds = (("v0", "lower"),)
     order = 10
+    family = "dissipative"
 
     def law(self, p: dict, aux: dict, at):
         return p["force"] * sp.tanh(at.v / p["v0"])

@@ -20,6 +20,7 @@ class CubicStiffness(EffectKind):
     plausibility_rule = ("a negative cubic stiffness must keep the element's tangent stiffness k + 3 k3 d^2 "
                          "positive over the measured deflections")
     order = 20
+    family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
         return p["k3"] * at.d ** 3

@@ -54,6 +54,7 @@ class Jenkins(EffectKind):
     needs_stiffness = True
     shared = False
     order = 46
+    family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
         return p["stiffness"] * (at.s[0] - at.d)

@@ -17,6 +17,7 @@ class QuadraticDamping(EffectKind):
     evidence = "the residual follows v|v| of {site}'s deflection rate"
     nonlinear_in_rate = True
     order = 30
+    family = "dissipative"
 
     def law(self, p: dict, aux: dict, at):
         return p["c2"] * at.v * sp.Abs(at.v)

@@ -44,6 +44,7 @@ class StribeckFriction(EffectKind):
     #: at its lower bound the ideal sign(v) (limit laws)
     limit_bounds = (("stribeck_velocity", "lower"), ("v0", "lower"))
     order = 12
+    family = "dissipative"
 
     def law(self, p: dict, aux: dict, at):
         v = at.v
