@@ -242,7 +242,11 @@ ROUND_RULE = ("it lowers the BIC of the current model; the lowest BIC of the rou
               "are named in the evidence as equally consistent with the data), unless the best refits are a close "
               "call (their BIC counted on the effective samples of their residuals within 6): then the best two are "
               "each followed by their best next effect (the next round, with the same gates) and the pair with the "
-              "lowest BIC decides (the greedy choice stays unless another pair is lower by more than 2)")
+              "lowest BIC decides (the greedy choice stays unless another pair is lower by more than 2); the other "
+              "kinds of the best refit's family (restoring or dissipative laws of an element) at its site are "
+              "refitted in the round too, and after the last round an effect is swapped for such a rival that "
+              "passed every gate in its round when, with every other effect in the model, the rival passes every "
+              "gate as the last effect added and lowers the BIC by more than 2")
 
 
 def evaluate(ctx: RefitContext) -> list[GateResult]:
