@@ -24,6 +24,7 @@ It costs one refit without the effect and one per rival, only for effects that h
 from __future__ import annotations
 
 import dataclasses
+from typing import Any, Callable
 
 import numpy as np
 
@@ -40,11 +41,11 @@ SWAP_BIC = 2.0
 SWAP_NFEV = 30
 
 
-def _x0(res) -> list:
+def _x0(res: Any) -> list:
     return [np.asarray(x) for x in res.x0]
 
 
-def swap_stand_ins(st, judge, log) -> list[str]:
+def swap_stand_ins(st: Any, judge: Callable, log: Callable[[str], None]) -> list[str]:
     """Swap each added effect of search state ``st`` for its best rival when that explains the records better.
 
     ``judge(state, scored, refit, n_tests, noise, log, bounds) -> (passed, values)`` is the
