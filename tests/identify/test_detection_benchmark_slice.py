@@ -9,7 +9,10 @@ benchmark's summary judges it:
   3 m behind the body centre (contribution ~3 noise std).  ``fit`` must add ``harmonic_force`` at
   ``z_c`` at 50.0 Hz (within 0.01 Hz), the amplitude and lever arm within 5 %, and reach the noise
   floor.  It failed while the harmonic regression let the refit's frequency end at a bound (the
-  ``determined`` gate then rejected it);
+  ``determined`` gate then rejected it).  Run by the benchmark (``--slice``, or
+  ``--ids issue22_harmonic``), not by the suite: its full search takes about 3 CPU minutes, and the
+  suite holds the same half car and unbalance on a 20 s record
+  (``test_harmonic_load.py::test_half_car_unbalance_is_found_at_its_frequency``);
 - ``null_00``: a quarter-car record (10 s at 2 kHz, 2 % noise) with no undeclared effect: nothing may
   be added (guards the false-alarm side of any change to the statistics of detection).
 """
@@ -35,7 +38,11 @@ def test_slice_is_in_the_grid():
     assert set(SPECS) == set(grid.SLICE)
 
 
-@pytest.mark.parametrize("rid", grid.SLICE)
+#: the slice records the suite runs (``issue22_harmonic`` is the benchmark's: module docstring)
+IN_SUITE = tuple(r for r in grid.SLICE if r != "issue22_harmonic")
+
+
+@pytest.mark.parametrize("rid", IN_SUITE)
 def test_grid_slice_record_meets_the_targets(tmp_path, rid):
     res = grid.run_record(SPECS[rid], tmp_path)
     assert "error" not in res, res.get("error")
