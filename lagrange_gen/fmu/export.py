@@ -107,16 +107,10 @@ def friction_contacts(eom) -> list[dict]:
 
 
 def _c_string(text: str) -> str:
-    """``text`` as a C string literal (ASCII; other characters as octal escapes)."""
-    out = []
-    for ch in text:
-        if ch in '\\"':
-            out.append("\\" + ch)
-        elif 32 <= ord(ch) < 127:
-            out.append(ch)
-        else:
-            out.extend(f"\\{b:03o}" for b in ch.encode("utf-8"))
-    return '"' + "".join(out) + '"'
+    """``text`` as one C string literal (:func:`lagrange_gen.codegen.emit.c_string_lines` on one line)."""
+    from lagrange_gen.codegen.emit import c_string_lines
+
+    return c_string_lines(text, width=len(text.encode("utf-8")) * 4 + 1)[0]
 
 
 def _package_digest() -> str:
