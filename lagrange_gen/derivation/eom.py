@@ -14,6 +14,7 @@ terms of the user's dynamicsymbols.
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,6 +44,45 @@ class ElementTerms:
     stiffness: sp.Expr | None = None
     damping: sp.Expr | None = None
     law: sp.Expr | None = None
+
+
+_MATH = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
+         "atan": math.atan, "atan2": math.atan2, "sinh": math.sinh, "cosh": math.cosh, "tanh": math.tanh,
+         "exp": math.exp, "log": math.log, "Abs": abs, "Max": max, "Min": min,
+         "sign": lambda x: float((x > 0) - (x < 0))}
+
+
+def _float_value(e: sp.Basic, memo: dict) -> float:
+    """The value of a number-only expression ``e`` in floating point, shared subtrees evaluated once.
+
+    Splines of the contact tables (``_imp_``) are called directly; sympy's ``evalf`` would call each
+    through mpmath, term by term (minutes on a car on contact tables). A node of another kind is left to
+    ``float`` (``evalf`` of that node alone).
+    """
+    if not isinstance(e, sp.Basic):
+        return float(e)
+    if e in memo:
+        return memo[e]
+    if e.is_Number or e.is_NumberSymbol:
+        v = float(e)
+    elif e.is_Add:
+        v = math.fsum(_float_value(a, memo) for a in e.args)
+    elif e.is_Mul:
+        v = math.prod(_float_value(a, memo) for a in e.args)
+    elif e.is_Pow:
+        b, x = (_float_value(a, memo) for a in e.args)
+        v = float("nan") if b < 0 and not float(x).is_integer() else b ** x
+    elif hasattr(e, "_imp_"):
+        v = float(e.func._imp_(*[_float_value(a, memo) for a in e.args]))
+    elif isinstance(e, sp.Function) and e.func.__name__ in _MATH:
+        try:
+            v = float(_MATH[e.func.__name__](*[_float_value(a, memo) for a in e.args]))
+        except (ValueError, ZeroDivisionError, OverflowError):
+            v = float("nan")
+    else:
+        v = float(e)
+    memo[e] = v
+    return v
 
 
 @dataclass(frozen=True)
@@ -270,17 +310,23 @@ class EOM:
         (a constant load on a linear model only shifts the rest point, so it is not warned).
         """
         vals = dict(self.defaults)
+        rows = [(i, e) for i, e in enumerate(f0) if not (e == 0 or e.has(T))]
+        if not rows or not self._nonlinear_in_states():
+            return
+        memo: dict = {}
         bad = []
-        for i, e in enumerate(f0):
-            if e == 0 or e.has(T):
-                continue
+        for i, e in rows:
+            at = {s: vals.get(s, 0.0) for s in e.free_symbols}
             try:
-                v = float(e.xreplace({s: vals.get(s, 0.0) for s in e.free_symbols}))
-            except (TypeError, ValueError):
+                v = _float_value(e.xreplace(at), memo)
+                # the sum of the terms' magnitudes: a residual within rounding of them (a preload balancing
+                # the weight, in floating point) is an equilibrium
+                m = math.fsum(abs(_float_value(t.xreplace(at), memo)) for t in sp.Add.make_args(e)) if v else 0.0
+            except (TypeError, ValueError, ZeroDivisionError, OverflowError):
                 continue
-            if v != 0.0 and v == v:
+            if v == v and abs(v) > 1e-12 * m:
                 bad.append((self.q[i].func.__name__, self.table.to_user(e), v))
-        if bad and self._nonlinear_in_states():
+        if bad:
             name, expr, v = bad[0]
             more = f" (and on {', '.join(b[0] for b in bad[1:])})" if len(bad) > 1 else ""
             warnings.warn(

@@ -347,6 +347,41 @@ def test_linear_model_with_constant_load_does_not_warn():
         assert eom.K[0, 0] == sp.Symbol("k")
 
 
+
+def test_preload_balancing_the_weight_to_rounding_does_not_warn():
+    # 0.1 * 3.0 != 0.3 in floating point: the rest point holds to rounding, which is no reason to warn
+    m = lg.Model("lg_preloaded_hardening")
+    t = m.t
+    mass, g, f0, k = m.parameters(mass=0.1, g=3.0, f0=0.3, k=1.0e4)
+    z = m.coordinates("z")
+    m.kinetic_energy = mass * z.diff(t) ** 2 / 2
+    m.potential_energy = mass * g * z
+    m.element("nest", deflection=-z, force=lambda d, v: f0 + k * d ** 3)
+    eom = lg.derive(m)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert eom.K[0, 0] == 0
+
+
+def test_non_equilibrium_of_a_tabled_function_is_evaluated_and_named():
+    # an implemented function (how the contact tables enter a model) in the force at q = 0
+    class h_tab(sp.Function):                                   # a rise table with slope 0.1 at 0
+        _imp_ = staticmethod(lambda x: 0.5 + 0.1 * x)
+
+        def fdiff(self, argindex=1):
+            return sp.Float(0.1)
+
+    m = lg.Model("lg_tabled_pendulum")
+    t = m.t
+    mass, g = m.parameters(mass=2.0, g=9.81)
+    th = m.coordinates("th")
+    h = h_tab
+    m.kinetic_energy = mass * th.diff(t) ** 2 / 2
+    m.potential_energy = mass * g * h(sp.sin(th))
+    eom = lg.derive(m)
+    with pytest.warns(UserWarning, match=r"not an equilibrium .* on th .* = -1\.962 "):
+        eom.K
+
 # ----------------------------------------------------- the public, read-only names of a model
 def test_model_names_is_a_public_read_only_view():
     m = lg.Model("lg_names_view")
