@@ -42,6 +42,31 @@ def material_share(rss0: float, rss1: float, rss_noise: float) -> float:
     return float((rss0 - rss1) / excess) if excess > 0 and np.isfinite(rss1) else 0.0
 
 
+def _linear_share(setup2: Setup, base: FitResult, rss_noise: float) -> float:
+    r"""The share of the excess over the noise that refitting ``setup2`` would remove, to first order.
+
+    The records are simulated once with ``setup2``'s input reconstruction at ``base``'s parameters and
+    initial states (residual :math:`r_2`); the Gauss-Newton step of the refit from there, with the
+    Jacobian :math:`J` of ``base`` (the parameters' and initial states' columns do not depend on how the
+    inputs are held between samples, to first order), leaves
+    :math:`r_{lin} = r_2 - J\,\mathrm{lstsq}(J, r_2)`. Returns
+    :func:`material_share` of ``base.rss`` and :math:`\lVert r_{lin} \rVert^2` (1.0 when the state of
+    ``base`` cannot be simulated, so that the refit decides).
+    """
+    p = setup2.vector(dict(base.params))
+    parts = []
+    for k, trial in enumerate(setup2.trials):
+        o = setup2.sim.simulate_batch(trial, p[:, None], np.asarray(base.x0[k], dtype=float)[:, None])
+        parts.append(setup2.residual(k, o))
+    r2 = np.concatenate(parts)
+    J = np.asarray(base.jac, dtype=float)
+    if r2.shape != base.residual.shape or not (np.all(np.isfinite(r2)) and np.all(np.isfinite(J))):
+        return 1.0
+    delta = np.linalg.lstsq(J, r2, rcond=None)[0]
+    r_lin = r2 - J @ delta
+    return material_share(base.rss, float(r_lin @ r_lin), rss_noise)
+
+
 def intersample_candidate(st, log) -> dict | None:
     """Refit ``st.current`` with every other reconstruction of the inputs; switch ``st`` to the best
     one when it explains the records better (BIC lower by more than :data:`HOLD_BIC`, NRMSE lower)
@@ -72,6 +97,16 @@ def intersample_candidate(st, log) -> dict | None:
         if modes == cur:
             continue
         setup2 = _with_modes(st.setup, modes)
+        lin = _linear_share(setup2, base, rss_noise)
+        if lin < MIN_SHARE / 2:
+            ev = (f"inputs as {other} instead of {'/'.join(sorted(set(cur.values())))}: the refit's first "
+                  f"Gauss-Newton step removes {100 * max(lin, 0.0):.1f} % of the excess over the noise (not "
+                  f"refitted: a switch needs at least {100 * MIN_SHARE:.0f} %)")
+            log(f"intersample candidate: {ev}")
+            alts.append({"modes": modes, "declared": cur, "accepted": False, "nrmse_total": float("nan"),
+                         "bic_change": float("inf"), "evidence": ev, "result": None, "setup": setup2,
+                         "score": 0.0})
+            continue
         res2 = fit(setup2, start=dict(base.values), max_nfev=60)
         dbic = res2.bic() - base.bic()
         share = 1.0 - res2.rss / max(base.rss, 1e-300)

@@ -31,6 +31,7 @@ def _run(monkeypatch, rss_alt: float, bic_alt: float, rss_noise: float = 0.4):
     monkeypatch.setattr(holdout, "noise_rss", lambda setup, r: (rss_noise, {}))
     monkeypatch.setattr(holdout, "fit", lambda setup, start=None, max_nfev=None: alt[setup.mode])
     monkeypatch.setattr(holdout, "_delay_instead", lambda st, best, log: None)
+    monkeypatch.setattr(holdout, "_linear_share", lambda setup, base, rss_noise: 1.0)   # always refitted
     st = SimpleNamespace(setup=SimpleNamespace(trials=[SimpleNamespace(intersample={"u": "spline"})]),
                          current=base)
     return holdout.intersample_candidate(st, lambda m: None), st

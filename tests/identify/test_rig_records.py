@@ -90,3 +90,27 @@ def test_long_record_search_window(msd, tmp_path, monkeypatch):
     w = search.window(o.before_setup, 300)
     assert [r.t.size for r in w.records] == [180, 120] and w.scales == o.before_setup.scales
     assert np.array_equal(w.trials[1].t, o.before_setup.trials[1].t[:120])
+
+
+def test_a_reconstruction_the_first_order_step_rejects_is_not_refitted(msd, tmp_path):
+    """The linearised refit (one simulation and the declared fit's Jacobian) tells the alternatives apart:
+    on a first-order-hold record fitted under ``zoh`` the ``foh`` one removes most of the excess, on a
+    record held as declared neither alternative comes near the material share, and neither is refitted."""
+    from lagrange_gen.identify import holdout, search
+    from lagrange_gen.identify.fit import fit
+    from lagrange_gen.identify.trace import MIN_SHARE, noise_rss
+
+    for mode, want in (("foh", {"foh"}), ("zoh", set())):   # (spline is close to foh on the foh record)
+        rec = record(msd, tmp_path / f"{mode}.csv", 0.01, 3.0, 51, mode=mode)
+        _, _, _, setup = search.prepare(str(model_file(tmp_path, "zoh")), [str(rec)], None, "auto")
+        base = fit(setup)
+        rss_noise, _ = noise_rss(setup, base.residual)
+        share = {m: holdout._linear_share(holdout._with_modes(setup, {"u": m}), base, rss_noise)
+                 for m in ("foh", "spline")}
+        assert want <= {m for m, s in share.items() if s >= MIN_SHARE}, share
+        if not want:
+            assert max(share.values()) < MIN_SHARE / 2, share
+    logs = []
+    o = identify(str(model_file(tmp_path, "zoh")), [str(tmp_path / "zoh.csv")], log=logs.append, max_effects=0)
+    assert not o.hold["accepted"]
+    assert all("not refitted" in a["evidence"] for a in o.hold["alternatives"]), o.hold["alternatives"]
