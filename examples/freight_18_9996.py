@@ -41,7 +41,8 @@ TRUE_FRICTION = FRICTION == "true"
 
 # wheel-rail contact: "conicity" (default: the paper's gamma and a flange spring) or "profiles"
 # (S1002 on UIC60 1:40 contact tables: rolling radii, contact angles, the normal load, the flange
-# force from the contact angle; Kalker's linear creep with F_0 as in the paper; docs/wheel_rail.md). examples/freight_18_9996_profiles.py
+# force from the contact angle; Kalker's linear creep with F_0 as in the paper, saturated at mu N
+# unless CREEP = "kalker"; docs/wheel_rail.md). examples/freight_18_9996_profiles.py
 # runs this file with WHEEL_RAIL = "profiles".
 WHEEL_RAIL = globals().get("WHEEL_RAIL", "conicity")
 if WHEEL_RAIL not in ("conicity", "profiles"):
@@ -253,8 +254,17 @@ if PROFILES:
     # C1 blend to the error control (the same steps, no events: faster)
     TRANSFER = globals().get("TRANSFER", 5e-6)
     LOCATED = globals().get("LOCATED", False)
-    CONTACT = ProfileContact(_geo.table(y_max=0.015, step=5e-5), transfer=TRANSFER, located=LOCATED)
-    mu_wr = 0.3                                                    # (used by Polach's law only)
+    # +-25 mm: a wheel at its flange (+-6.2 mm) spreads the elastic rails (D_1y) by up to ~9 mm, and its
+    # mate then rolls that far out on its field-side tread (a +-15 mm table was left at 80 and 100 km/h)
+    CONTACT = ProfileContact(_geo.table(y_max=0.025, step=5e-5), transfer=TRANSFER, located=LOCATED)
+    # creep: "saturated" (default: Kalker's linear forces times Shen-Hedrick-Elkins' factor, which caps
+    # them at mu N; the factor from the wheel's own creepage and the elastic wheel load, so the
+    # massless rails' equations stay linear in their rates) or "kalker" (linear, unsaturated: the
+    # earlier model; 50 kN per wheel at 5 mrad of yaw against mu Q = 35 kN)
+    CREEP = globals().get("CREEP", "saturated")
+    if CREEP not in ("saturated", "kalker"):
+        raise ValueError(f"the freight car's CREEP must be 'saturated' or 'kalker', got {CREEP!r}")
+    mu_wr = 0.3                                                    # wheel-rail friction coefficient
     Q_0 = (m + 2 * m1 + 4 * m_b + 4 * m_K) * g / 8                 # static wheel load
 for imj in IMJ:
     i, mm, j = imj
@@ -280,12 +290,19 @@ for imj in IMJ:
     eps_x = u_x.diff(t) / V - r_imj / r                    # eq. (10)
     eps_y = lat.diff(t) / V - psi_W[im]
     if PROFILES:
-        # Kalker's linear creep with the paper's F_0 (Polach's law would make the massless rails'
-        # half-DOF equations nonlinear in their rates); the normal force's lateral part
+        # Kalker's linear creep with the paper's F_0, saturated (CREEP; Polach's law at the full creepage
+        # would make the massless rails' half-DOF equations nonlinear in their rates); the normal force's lateral part
         # -(-1)^j Q tan(delta) (the gravitational stiffness and, at 70 degrees, the flange force)
         # comes with the tz element's approach, so only the creep force Fy is loaded here
         Q = Q_0 + D_1z * z_p + chi * D_1z * z_p.diff(t)    # the vertical load: static + the tz force
-        fw = CONTACT.wheel_forces(side, Delta_c, Q, eps_x, eps_y, f11=F_0, f22=F_0, mu=mu_wr, law="kalker")
+        if CREEP == "saturated":
+            # the saturation at the wheel's own creepage (the rail's lateral rate left out of it, not out
+            # of the force) and at the elastic normal load, kept positive (the contact is bilateral)
+            N_s = ramp(Q_0 + D_1z * z_p, Q_0 / 20) * sp.sqrt(1 + CONTACT.tan_angle(side, Delta_c) ** 2)
+            fw = CONTACT.wheel_forces(side, Delta_c, Q, eps_x, eps_y, f11=F_0, f22=F_0, mu=mu_wr, law="saturated",
+                                      saturation_creepage=(eps_x, u_y.diff(t) / V - psi_W[im]), saturation_load=N_s)
+        else:
+            fw = CONTACT.wheel_forces(side, Delta_c, Q, eps_x, eps_y, f11=F_0, f22=F_0, mu=mu_wr, law="kalker")
         model.load(f"X_{n}", along=u_x, force=fw["Fx"])
         model.load(f"Y_{n}", along=lat, force=fw["Fy"])
         if im == (1, 1):

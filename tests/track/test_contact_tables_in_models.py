@@ -81,6 +81,41 @@ def test_wheel_forces(pc):
         pc.wheel_forces("right", y, Q, 0, xi, f11=1, f22=1, law="fastsim")
 
 
+def test_saturated_creep_caps_kalker_and_stays_linear_in_a_rate(pc):
+    """law='saturated': Kalker's forces at small creepage, the magnitude mu N (beta - beta^2/3 +
+    beta^3/27) below beta = 3 and mu N beyond (Shen-Hedrick-Elkins), C2 at beta = 3; with the
+    saturation at a creepage without a rate ``w`` the force is linear in ``w`` (the half-DOF rule)."""
+    from lagrange_gen.codegen.printer import CPrinter
+    from lagrange_gen.track.wheel_rail.model_contact import BETA_0, creep_saturation
+
+    b = sp.Symbol("b")
+    e = creep_saturation(b)
+    f = sp.lambdify(b, e)
+    for bv in (0.0, 0.5, 1.0, 2.9, 3.0, 3.1, 10.0):
+        want = 1 - bv / 3 + bv * bv / 27 if bv < 3 else 1 / bv
+        assert f(bv) == pytest.approx(want, rel=1e-14)
+    for k in (1, 2):                                                     # C2 at beta = 3
+        dk = sp.lambdify(b, sp.diff(e, b, k))
+        assert dk(3 - 1e-9) == pytest.approx(dk(3 + 1e-9), rel=1e-6, abs=1e-9)
+    code = CPrinter({b: "x[0]"}).doprint(sp.diff(e, b))
+    assert "b_ < 3.0" in code and "Piecewise" not in code
+    y, Q, xi, w = sp.symbols("y Q xi w")
+    mu, f22, N = 0.3, 1e7, 1e5
+    fw = pc.wheel_forces("right", y, Q, 0, xi + w, f11=f22, f22=f22, mu=mu, law="saturated",
+                         saturation_creepage=(0, xi), saturation_load=N)
+    assert sp.diff(fw["Fy"], w, 2) == 0                                  # linear in the rate w
+    Fc = sp.lambdify((y, Q, xi, w), fw["Fy"] * sp.sqrt(1 + pc.tan_angle("right", y) ** 2))  # in the contact plane
+    assert Fc(0.001, 1e5, 1e-9, 0) == pytest.approx(-f22 * 1e-9, rel=1e-6)   # Kalker's slope at zero creepage
+    for xv in (1e-3, 5e-3, 0.02, 0.2):
+        b2 = (f22 * xv / (mu * N)) ** 2
+        beta = b2 / math.sqrt(b2 + BETA_0 ** 2)
+        mag = mu * N * (beta - beta ** 2 / 3 + beta ** 3 / 27) if beta < 3 else mu * N
+        assert -Fc(0.001, 1e5, xv, 0) * beta / (f22 * xv / (mu * N)) == pytest.approx(mag, rel=1e-9)
+        assert abs(Fc(0.001, 1e5, xv, 0)) <= mu * N * (1 + 6e-8)
+    with pytest.raises(TrackError, match="law='saturated' only"):
+        pc.wheel_forces("right", y, Q, 0, xi, f11=1, f22=1, law="kalker", saturation_load=N)
+
+
 @pytest.mark.slow
 def test_compiled_model_with_a_table_matches_numpy(pc):
     """A mass on the table's delta_r as a spring law, compiled, against scipy on the same pieces."""

@@ -66,7 +66,7 @@ import sympy as sp
 from lagrange_gen.track._validation import TrackError
 from lagrange_gen.track.wheel_rail.table import ContactTable
 
-__all__ = ["ProfileContact", "nadal_limit"]
+__all__ = ["ProfileContact", "nadal_limit", "creep_saturation", "BETA_0"]
 
 #: ``S^(i)(u)`` of the smoothstep ``S(u) = u^2 (3 - 2u)`` in C (of ``u_``), i = 0..3 (0 beyond)
 S_C = ("u_ * u_ * (3.0 - 2.0 * u_)", "6.0 * u_ * (1.0 - u_)", "(6.0 - 12.0 * u_)", "(-12.0)")
@@ -96,6 +96,57 @@ def nadal_limit(contact_angle: float, mu: float) -> float:
     """Nadal's limit ``Y/Q = (tan d - mu) / (1 + mu tan d)`` for a flange angle ``d`` (rad)."""
     t = math.tan(contact_angle)
     return (t - mu) / (1 + mu * t)
+
+
+#: regularisation of the creep-force ratio at zero creepage (:meth:`ProfileContact.wheel_forces`)
+BETA_0 = 1e-3
+_SAT: dict[int, type] = {}
+
+
+def _saturation_class(order: int) -> type:
+    r"""The sympy function class of the ``order``-th derivative of :func:`creep_saturation`'s factor.
+
+    ``e(b) = 1 - b/3 + b^2/27`` for ``b < 3``, ``1/b`` beyond (C2 at ``b = 3``); derivatives
+    ``-1/3 + 2b/27``, ``2/27``, 0 below and ``(-1)^k k! / b^(k+1)`` above.  Prints as C (a GNU
+    statement expression), evaluates through ``_imp_``; no ``Piecewise``, so no switching relation.
+    """
+    if order in _SAT:
+        return _SAT[order]
+    poly = ("1.0 - b_ / 3.0 + b_ * b_ / 27.0", "-1.0 / 3.0 + 2.0 * b_ / 27.0", repr(2.0 / 27.0))
+    low_c = poly[order] if order < 3 else "0.0"
+    high_c = "%r / pow(b_, %d)" % ((-1.0) ** order * math.factorial(order), order + 1)
+
+    def _imp_(bv):
+        b = np.asarray(bv, dtype=float)
+        low = ((1 - b / 3 + b * b / 27), (-1 / 3 + 2 * b / 27), np.full_like(b, 2 / 27))[order] if order < 3 else 0 * b
+        with np.errstate(divide="ignore", invalid="ignore"):
+            high = (-1.0) ** order * math.factorial(order) / b ** (order + 1)
+        out = np.where(b < 3.0, low, high)
+        return float(out) if out.ndim == 0 else out
+
+    def _ccode(self_, printer):
+        return "({ const double b_ = (%s); b_ < 3.0 ? (%s) : (%s); })" % (printer._print(self_.args[0]), low_c, high_c)
+
+    cls = type(f"creep_saturation_d{order}", (sp.Function,),
+               {"nargs": 1, "fdiff": lambda self_, argindex=1: _saturation_class(order + 1)(*self_.args),
+                "_ccode": _ccode, "is_real": True, "_imp_": staticmethod(_imp_), "__module__": __name__})
+    _SAT[order] = cls
+    return cls
+
+
+def creep_saturation(beta: Any) -> sp.Expr:
+    r"""Shen, Hedrick and Elkins' saturation factor of Kalker's linear creep force, at the ratio ``beta``.
+
+    .. math::
+        \varepsilon(\beta) = \frac{F}{\mu N\,\beta} = \begin{cases} 1 - \beta/3 + \beta^2/27, & \beta < 3 \\
+        1/\beta, & \beta \ge 3 \end{cases}, \qquad \beta = \frac{|F_{lin}|}{\mu N},
+
+    so that the saturated force ``F = varepsilon F_lin`` has the magnitude
+    ``mu N (beta - beta^2/3 + beta^3/27)`` (Kalker's below, ``mu N`` from ``beta = 3`` on: the
+    cubic of Johnson and Vermeulen; Shen, Hedrick and Elkins 1983 scale both components by it).
+    C2 at ``beta = 3``; a sympy function (no switching relation).
+    """
+    return _saturation_class(0)(sp.sympify(beta))
 
 
 class ProfileContact:
@@ -592,8 +643,9 @@ class ProfileContact:
         return -(sp.sympify(rise) - self.centre_rise(y)) - s * self.arm(side, y) * (sp.sympify(roll) - self.expr("roll", y))
 
     def wheel_forces(self, side: str, y: Any, Q: Any, xi_x: Any, xi_y: Any, *, f11: Any, f22: Any,
-                     mu: Any = 0.3, law: str = "polach") -> dict[str, sp.Expr]:
-        """The forces on one wheel (module docstring): ``{"Fx", "Fy", "Yn", "N", "Y", "YQ", "tan"}``.
+                     mu: Any = 0.3, law: str = "polach", saturation_creepage: tuple[Any, Any] | None = None,
+                     saturation_load: Any = None) -> dict[str, sp.Expr]:
+        r"""The forces on one wheel (module docstring): ``{"Fx", "Fy", "Yn", "N", "Y", "YQ", "tan"}``.
 
         ``Fx`` acts along the longitudinal creep direction, ``Fy`` (creep) and ``Yn`` (normal
         force) laterally, toward +y; ``Y = Fy + Yn`` is the lateral force of the rail on the wheel
@@ -601,10 +653,26 @@ class ProfileContact:
         toward the track centre (a flanging wheel).  In a model whose vertical contact is
         :meth:`approach`, ``Yn`` comes with that element: load the wheel with ``Fx`` and ``Fy``
         and keep ``Yn``, ``Y``, ``YQ`` for outputs.
+
+        ``law="saturated"``: Kalker's linear forces ``-f11 xi_x``, ``-f22 xi_y`` times the
+        :func:`creep_saturation` factor ``varepsilon(beta)``,
+
+        .. math::
+            \beta = \frac{b^2}{\sqrt{b^2 + \beta_0^2}}, \qquad b^2 = \frac{(f_{11}\,\zeta_x)^2 + (f_{22}\,\zeta_y)^2}{(\mu N_s)^2},
+
+        ``(zeta_x, zeta_y)`` = ``saturation_creepage`` (default ``(xi_x, xi_y)``), ``N_s`` =
+        ``saturation_load`` (default ``N``), ``beta_0`` = :data:`BETA_0` (smooth at zero creepage,
+        where ``varepsilon = 1`` exactly: the linearisation is Kalker's; ``beta`` departs from
+        ``b`` by ``beta_0^2 / (2 b)``, so the saturated force exceeds ``mu N`` by at most 6e-8 of it).  A model whose creepage
+        holds a massless coordinate's rate gives the saturation a creepage without it (and a load
+        without rates), so that the force stays linear in that rate, with the positive slope
+        ``varepsilon f``: the derivation solves the half-DOF equations as a linear system.
         """
         s = self._side(side)
-        if law not in ("polach", "kalker"):
-            raise TrackError(f"ProfileContact: law must be 'polach' or 'kalker', got {law!r}")
+        if law not in ("polach", "kalker", "saturated"):
+            raise TrackError(f"ProfileContact: law must be 'polach', 'kalker' or 'saturated', got {law!r}")
+        if law != "saturated" and (saturation_creepage is not None or saturation_load is not None):
+            raise TrackError("ProfileContact: saturation_creepage and saturation_load are for law='saturated' only")
         tan = self.tan_angle(side, y)
         cos = 1 / sp.sqrt(1 + tan ** 2)
         N = Q / cos
@@ -615,6 +683,13 @@ class ProfileContact:
             Fc = -polach_force(xi_y, N, mu, f22)
         else:
             Fx, Fc = -f11 * xi_x, -f22 * xi_y
+        if law == "saturated":
+            sx, sy = (xi_x, xi_y) if saturation_creepage is None else saturation_creepage
+            Ns = N if saturation_load is None else saturation_load
+            b2 = ((f11 * sx) ** 2 + (f22 * sy) ** 2) / (mu * Ns) ** 2
+            beta = b2 / sp.sqrt(b2 + BETA_0 ** 2)
+            sat = creep_saturation(beta)
+            Fx, Fc = sat * Fx, sat * Fc
         Fy = Fc * cos
         Yn = -s * Q * tan
         return {"Fx": Fx, "Fy": Fy, "Yn": Yn, "N": N, "Y": Fy + Yn, "YQ": -s * (Fy + Yn) / Q, "tan": tan}
