@@ -374,7 +374,10 @@ def _fail_message(system: System, method: str, status: int, t_fail: float, i_fai
     where = _what(system, i_fail)
     bound = lim[i_fail] if 0 <= i_fail < lim.size else float("nan")
     reason = {
-        3: f"{where} became non-finite (the model blew up)",
+        3: (f"{where} became non-finite (the model blew up)" if i_fail is not None and i_fail >= 0 else
+            "every step from there, however small, gives a non-finite right-hand side: a tabulated "
+            "function evaluated beyond its table (e.g. a wheel-rail contact table's lateral range: "
+            "a wheel beyond it), a function outside its domain, or the model blew up"),
         4: f"the step size underflowed (the solution is blowing up or the model is too stiff for {method!r}); "
            f"the largest error was in {where}",
         5: f"the step limit ({max_steps}) was reached",

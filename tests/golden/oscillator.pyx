@@ -493,7 +493,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     double t = tout[0];
     double tend = tout[nt - 1];
     double err, fac, fac11, facold = 1e-4, hnew, hprop, th, th1, ydiff, bspl;
-    int i, j = 1, r, reject = 0, last = 0;
+    int i, j = 1, r, reject = 0, last = 0, nonfinite = 0;  /* nonfinite: the last rejection was a NaN/inf error estimate */
     const double a21 = 0.2;
     const double a31 = 3.0 / 40.0, a32 = 9.0 / 40.0;
     const double a41 = 44.0 / 45.0, a42 = -56.0 / 15.0, a43 = 32.0 / 9.0;
@@ -529,6 +529,10 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
         }
         if (h < 16.0 * 2.220446049250313e-16 * fmax(fabs(t), 1e-300) || h <= 0.0) {
             st->t_fail = t;
+            if (nonfinite) {  /* every step from t, however small, reaches a NaN/inf right-hand side */
+                st->i_fail = -1;
+                return 3;
+            }
             if (st->i_fail < 0) st->i_fail = lg_fastest(k1, y, rtol, atol);
             return 4;
         }
@@ -569,6 +573,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
             /* a stage failed (singular matrix or overflow): retry with a much smaller step */
             st->nrej += 1;
             st->i_fail = lg_worst(ee, y, y1, rtol, atol);
+            nonfinite = !r;
             h *= 0.1;
             reject = 1;
             continue;
@@ -577,6 +582,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
         fac = fac11 / pow(facold, 0.04);
         fac = fmax(0.1, fmin(5.0, fac / 0.9));
         hnew = h / fac;
+        nonfinite = 0;
         if (err <= 1.0) {
             facold = fmax(err, 1e-4);
             st->nsteps += 1;

@@ -134,6 +134,10 @@ def test_compiled_model_with_a_table_matches_numpy(pc):
     assert np.max(np.abs(res.q[0] - ref.y[0])) < 2e-7
     with pytest.raises(lg.SimulationError):
         lg.simulate(system, t, y0=[0.02, 0.0])                   # beyond the table: NaN, not extrapolated
+    # a run that moves out of the table: a non-finite right-hand side, not a "step size underflow"
+    # naming the first coordinate (the freight car's 80 km/h failure read so)
+    with pytest.raises(lg.SimulationError, match=r"failed at t = 0\.000[0-9]* s: every step from there.*beyond its table"):
+        lg.simulate(system, t, y0=[0.0149, 1.0])
 
 
 def test_approach_is_the_rigid_contact(pc):
