@@ -10,13 +10,14 @@ that alternate the variants in this process, as the machine's load drifts) and t
 
 Table versions (``TRANSFER``, ``LOCATED`` of the example): ``profiles`` (the example's default:
 a +-5 um load-transfer band at each contact jump, not located), ``profiles_located`` (the same
-band, its ends located as events) and ``profiles_exact`` (exact jumps, located: the run stops with
-an event storm, the rails' sliding mode at two-point contact; its message is recorded).
+band, its ends located as events), ``profiles_exact`` (exact jumps, located: the run stops with
+an event storm, the rails' sliding mode at two-point contact; its message is recorded) and
+``profiles_kalker`` (the default band, Kalker's creep unsaturated: the model before the saturation).
 
 Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--accuracy] [--only NAME ...]
-[--speed KMH] [--out FILE]``.
-The ramp-down starts at 130 km/h for the conicity law and at 250 km/h for the tables (above each
-linear critical speed).
+[--speed KMH] [--ramp-start KMH] [--out FILE]``.
+The ramp-down starts at 130 km/h for the conicity law and at ``--ramp-start`` (250) km/h for the
+tables (above each linear critical speed); a ramp that fails records its error.
 """
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ MODEL = HERE.parent / "examples" / "freight_18_9996.py"
 VARIANTS = {"conicity": {},
             "profiles": {"WHEEL_RAIL": "profiles"},
             "profiles_located": {"WHEEL_RAIL": "profiles", "LOCATED": True},
-            "profiles_exact": {"WHEEL_RAIL": "profiles", "LOCATED": True, "TRANSFER": 0.0}}
+            "profiles_exact": {"WHEEL_RAIL": "profiles", "LOCATED": True, "TRANSFER": 0.0},
+            "profiles_kalker": {"WHEEL_RAIL": "profiles", "CREEP": "kalker"}}
 
 
 def rhs_cost(system, n: int = 20000) -> float:
@@ -126,6 +128,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", choices=list(VARIANTS), default=None)
     ap.add_argument("--accuracy", action="store_true", help="key outputs' RMS against a run at rtol 1e-8")
     ap.add_argument("--speed", type=float, default=100.0, help="km/h of the 10 s run (default 100)")
+    ap.add_argument("--ramp-start", type=float, default=250.0, help="km/h where the tables' ramp-down starts (default 250)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if not args.speed > 0:
@@ -161,12 +164,17 @@ def main(argv=None) -> int:
             res[k]["key_rms_rel_err"] = float("%.3g" % max(abs(mine[n] - ref[n]) / ref[n] for n in ref))
             res[k]["key_rms_reference"] = (ref_name if ref_name and k != "conicity" else k) + " at rtol 1e-8"
     if not args.no_ramp:
-        for k in timed:
-            start = 130.0 if k == "conicity" else 250.0    # above the linear critical speed of each
+        for k in names:                                    # also where the 10 s run failed
+            start = 130.0 if k == "conicity" else args.ramp_start   # above the linear critical speed of each
             t0 = time.process_time()
-            r = fr.ramp_down(systems[k], start_kmh=start)
-            res[k]["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
             res[k]["ramp_start_kmh"] = start
+            try:
+                r = fr.ramp_down(systems[k], start_kmh=start)
+            except lg.SimulationError as exc:
+                res[k]["ramp_error"] = str(exc)
+            else:
+                res[k]["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
+                res[k]["ramp_reason"] = getattr(r, "reason", None)
             res[k]["ramp_cpu_s"] = round(time.process_time() - t0, 1)
     c = res["conicity"]
     res["ratios"] = {}
