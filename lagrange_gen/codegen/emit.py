@@ -275,7 +275,7 @@ def render_bodies(spec: ModuleSpec, module_name: str) -> dict:
     """File name -> C text of the expression bodies and the model data (see :attr:`Generated.c_sources`)."""
     out = {BODY_HEADER: render(spec, "body.h.j2"), WRAPPER_HEADER: render_wrapper_header(spec)}
     for part in BODY_PARTS:
-        if (part != "jac" or spec.has_jac) and (part != "data" or spec.blocks):
+        if (part != "jac" or spec.has_jac) and (part != "data" or spec.blocks or spec.tables):
             out[f"lg_{part}.c"] = render(spec, "body.c.j2", part=part, header=BODY_HEADER,
                                          split=split_rhs(spec) if part == "rhs" else None)
     meta = json.dumps(module_meta(spec), sort_keys=True, separators=(",", ":"))

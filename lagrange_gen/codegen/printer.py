@@ -1,16 +1,38 @@
 """The C expression printer of the code generator (Cython-compatible C99)."""
 from __future__ import annotations
 
+from contextlib import contextmanager
+from contextvars import ContextVar
+from typing import Iterator
+
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE, precedence
 
 from lagrange_gen.common.errors import BuildError
 
-__all__ = ["CythonPrinter", "CPrinter", "MAX_PRODUCT_POWER"]
+__all__ = ["CythonPrinter", "CPrinter", "MAX_PRODUCT_POWER", "collect_c_arrays"]
 
 #: Integer powers up to this magnitude are written as products.
 MAX_PRODUCT_POWER = 32
+
+_C_ARRAYS: ContextVar[dict | None] = ContextVar("lagrange_gen_c_arrays", default=None)
+"""While :func:`collect_c_arrays` runs: ``{(ctype, values): name}`` of the constant arrays printed."""
+
+
+@contextmanager
+def collect_c_arrays() -> Iterator[dict]:
+    """Collect the constant arrays that functions print through :meth:`CPrinter.c_array`.
+
+    Yields ``{(ctype, values): name}`` (insertion order = first use): the code generator defines
+    each once at module level (``lg_data.c``), and every call site reads it by ``name``.
+    """
+    arrays: dict = {}
+    token = _C_ARRAYS.set(arrays)
+    try:
+        yield arrays
+    finally:
+        _C_ARRAYS.reset(token)
 
 
 class CythonPrinter(C99CodePrinter):
@@ -143,6 +165,23 @@ class CPrinter(CythonPrinter):
     def ternary(cond: str, a: str, b: str) -> str:
         """The conditional expression ``cond ? a : b``."""
         return f"(({cond}) ? ({a}) : ({b}))"
+
+    @staticmethod
+    def c_array(ctype: str, values: tuple[str, ...]) -> str | None:
+        """The module-level name of the constant array ``values`` (C literals of ``ctype``), or None.
+
+        Inside :func:`collect_c_arrays` (the code generator), one name per distinct array, which
+        a function's ``_ccode`` reads instead of printing a ``static const`` copy at every call
+        site (a contact table's pieces: 10.8 MB of C for the freight car, one copy per call);
+        elsewhere None: the function prints its array inline.
+        """
+        arrays = _C_ARRAYS.get()
+        if arrays is None:
+            return None
+        key = (ctype, tuple(values))
+        if key not in arrays:
+            arrays[key] = f"lg_tab{len(arrays)}"
+        return arrays[key]
 
 
 #: functions printed as ``name(args)`` by :class:`FastCPrinter` (symengine class name -> C99 name)

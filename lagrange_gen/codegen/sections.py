@@ -9,6 +9,7 @@ it are :func:`_matrix`'s ``setup`` and ``fill``; the templates do the rest per k
 from __future__ import annotations
 
 import re
+import dataclasses
 from dataclasses import dataclass
 
 import sympy as sp
@@ -22,7 +23,7 @@ from lagrange_gen.codegen.blocks import LinearBlock, find_blocks
 from lagrange_gen.codegen.cse import Reduced, reduce_groups
 from lagrange_gen.codegen.layout import StateLayout
 from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE
-from lagrange_gen.codegen.printer import CPrinter, FastCPrinter
+from lagrange_gen.codegen.printer import CPrinter, FastCPrinter, collect_c_arrays
 from lagrange_gen.codegen.spec import ArraySpec, BlockSpec, ConstraintSpec, ContactSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
 
 __all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
@@ -329,7 +330,24 @@ def _jac_section(cp: _Printer, red: dict, lay: StateLayout, mass: MatrixSpec, ha
 
 
 def module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[ModuleSpec, Reduced]:
-    """The :class:`ModuleSpec` of ``eom`` (content hash ``key``), and the reduction it was printed from."""
+    """The :class:`ModuleSpec` of ``eom`` (content hash ``key``), and the reduction it was printed from.
+
+    The constant arrays that functions print by name while it is printed
+    (:func:`~.printer.collect_c_arrays`) become ``spec.tables`` (one copy each, in ``lg_data.c``).
+    """
+    with collect_c_arrays() as arrays:
+        spec, rd = _module_spec(eom, cse=cse, jacobian=jacobian, key=key)
+    if not arrays:
+        return spec, rd
+    tables = []
+    for (ctype, values), name in arrays.items():
+        lines = tuple(", ".join(values[i:i + 8]) + "," for i in range(0, len(values), 8))
+        tables.append(ArraySpec(ctype, name, len(values), lines))
+    return dataclasses.replace(spec, tables=tuple(tables)), rd
+
+
+def _module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[ModuleSpec, Reduced]:
+    """:func:`module_spec` without the collection of its constant arrays."""
     lay = StateLayout.from_eom(eom)
     eq = _equations(eom, lay)
     fidx = list(lay.full_index)

@@ -295,6 +295,10 @@ class ModuleSpec:
         The linear coupling blocks of the forcing (:mod:`.blocks`); their data is ``lg_data.c``.
     cons : ConstraintSpec or None
         The implicit constraints (None: ``mass`` is ``M`` alone).
+    tables : tuple of ArraySpec
+        Constant arrays that functions of the expressions print by name
+        (:meth:`~.printer.CPrinter.c_array`: a contact table's pieces), one copy each in
+        ``lg_data.c``, declared ``extern`` by the other translation units.
     """
 
     name: str
@@ -320,6 +324,7 @@ class ModuleSpec:
     cons: ConstraintSpec | None = None
     events: EventSpec = EventSpec()
     contacts: ContactSpec = ContactSpec()
+    tables: tuple = ()
 
     # sizes read by the templates (arrays of C need at least one entry)
     @property

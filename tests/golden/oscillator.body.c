@@ -375,7 +375,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_oscillator: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_oscillator_33e2b4493bd8, which is that of the Cython module. */
+   lg_oscillator_2b91fb6bc731, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -417,14 +417,14 @@ const char lg_meta[] =
     "rtia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: diag_const; half-DOF m"
     "atrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 2.0\\n    1: k = 8"
     "00.0\\n    2: c = 3.0\\n\",\"elements\":[\"spring\"],\"full_index\":[0],\"half\":\"none\",\"half"
-    "_dof\":[],\"half_index\":[],\"hash\":\"33e2b4493bd80a10983f7c46f7114dcdf3b678a0fe02f051f9122c898"
-    "f7f53be\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
+    "_dof\":[],\"half_index\":[],\"hash\":\"2b91fb6bc731981a8422260de78fda07dde14b3eb085ddfd8b449a193"
+    "71f0f90\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
     "\":\"lg_oscillator\",\"outputs\":[\"acc\"],\"params\":[\"mass\",\"k\",\"c\"],\"state_names\":[\""
     "z\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_oscillator_33e2b4493bd8(void) {
+PyMODINIT_FUNC PyInit_lg_oscillator_2b91fb6bc731(void) {
     return PyInit_lg_wrapper();
 }

@@ -92,6 +92,17 @@ def _c_derivatives(order: int) -> str:
     return " ".join(f"d_[b_][{k}] = {forms[k] if k < 4 else '0.0'};" for k in range(order + 1))
 
 
+def _c_table(printer: Any, ctype: str, name: str, values: list[str]) -> str:
+    """A C declaration of the constant array ``name`` (pointer ``name`` to it): the module-level
+    copy the code generator collects (``printer.c_array``, one per distinct array) where the
+    printer offers one, else a ``static const`` array at this call site."""
+    glob = getattr(printer, "c_array", None)
+    ref = glob(ctype, tuple(values)) if glob is not None else None
+    if ref is not None:
+        return "const %s *%s = %s;" % (ctype, name, ref)
+    return "static const %s %s[%d] = {%s};" % (ctype, name, len(values), ", ".join(values))
+
+
 def nadal_limit(contact_angle: float, mu: float) -> float:
     """Nadal's limit ``Y/Q = (tan d - mu) / (1 + mu tan d)`` for a flange angle ``d`` (rad)."""
     t = math.tan(contact_angle)
@@ -384,17 +395,17 @@ class ProfileContact:
                     out[sel] = offs[gg] + np.clip(i, 0, offs[gg + 1] - offs[gg] - 1)
                 return float(out) if out.ndim == 0 else out
 
-            xs = ", ".join(repr(float(v)) for v in x)
-            os_ = ", ".join(str(int(v)) for v in offs)
+            xs = [repr(float(v)) for v in x]
+            os_ = [str(int(v)) for v in offs]
 
             def _ccode(self_, printer):
-                return ("({ static const double X_[%d] = {%s}; static const int O_[%d] = {%s}; "
+                return ("({ %s %s "
                         "const double y_ = (%s); int g_ = (int)(%s); int lo_, hi_; "
                         "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; lo_ = O_[g_]; hi_ = O_[g_ + 1]; "
                         "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
                         "(double)lo_; })"
-                        % (len(x), xs, ng + 1, os_, printer._print(self_.args[0]), printer._print(self_.args[1]),
-                           ng - 1, ng - 1))
+                        % (_c_table(printer, "double", "X_", xs), _c_table(printer, "int", "O_", os_),
+                           printer._print(self_.args[0]), printer._print(self_.args[1]), ng - 1, ng - 1))
 
             cache[key] = type(f"wr_index_{fam[0]}_{tag}", (sp.Function,),
                               {"nargs": 2, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
@@ -518,20 +529,20 @@ class ProfileContact:
                 return sp.S.Zero
             return owner.function(quantity, order + 1, segments)(*self_.args)
 
-        xs = ", ".join(repr(float(v)) for v in x)
-        cs = ", ".join(repr(float(v)) for v in c.ravel())
-        os_ = ", ".join(str(int(v)) for v in offs)
-        blend_c = ""
+        xs = [repr(float(v)) for v in x]
+        cs = [repr(float(v)) for v in c.ravel()]
+        os_ = [str(int(v)) for v in offs]
+        js = [repr(float(v - w)) for v in cuts] or ["0.0"]
+        blend_fmt = ""
         if w > 0:
             terms = " + ".join(f"{math.comb(order, k)}.0 * (d_[1][{order - k}] - d_[0][{order - k}]) * ({S_C[k]})"
                                f" * {1.0 / (2 * w) ** k!r}" for k in range(min(order, 3) + 1))
-            blend_c = ("if (s_ > g_ && g_ + 1 < %d) { static const double J_[%d] = {%s}; static const int O_[%d] = {%s}; "
-                       "int lo_ = O_[g_ + 1], hi_ = O_[g_ + 2], b_ = 1; "
-                       "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
-                       "{ const double t_ = y_ - X_[lo_]; const double *c_ = C_ + 4 * lo_; %s } "
-                       "{ const double u_ = (y_ - J_[g_]) * %r; r_ = d_[0][%d] + %s; } } else "
-                       % (ng, max(1, len(cuts)), ", ".join(repr(float(v - w)) for v in cuts) or "0.0", ng + 1, os_,
-                          _c_derivatives(order).replace("d_[b_]", "d_[1]"), 1.0 / (2 * w), order, terms))
+            blend_fmt = ("if (s_ > g_ && g_ + 1 < %d) { %%s %%s "
+                         "int lo_ = O_[g_ + 1], hi_ = O_[g_ + 2], b_ = 1; "
+                         "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
+                         "{ const double t_ = y_ - X_[lo_]; const double *c_ = C_ + 4 * lo_; %s } "
+                         "{ const double u_ = (y_ - J_[g_]) * %r; r_ = d_[0][%d] + %s; } } else "
+                         % (ng, _c_derivatives(order).replace("d_[b_]", "d_[1]"), 1.0 / (2 * w), order, terms))
 
         def _ccode(self_, printer):
             arg = printer._print(self_.args[0])
@@ -542,12 +553,15 @@ class ProfileContact:
                 sel = "0"
                 find = ("int i_; { int lo_ = 0, hi_ = %d; while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; "
                         "if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } i_ = lo_; } " % len(c))
-            return ("({ static const double X_[%d] = {%s}; static const double C_[%d] = {%s}; "
+            blend_c = blend_fmt % (_c_table(printer, "double", "J_", js), _c_table(printer, "int", "O_", os_)) \
+                if blend_fmt else ""
+            return ("({ %s %s "
                     "const double y_ = (%s); const double s_ = (%s); double r_ = NAN; (void)s_; "
                     "if (y_ >= %r && y_ <= %r) { double d_[2][%d]; %s"
                     "{ const double t_ = y_ - X_[i_]; const double *c_ = C_ + 4 * i_; %s } "
                     "%sr_ = d_[0][%d]; } r_; })"
-                    % (len(x), xs, c.size, cs, arg, sel, lo_y, hi_y, order + 1, find,
+                    % (_c_table(printer, "double", "X_", xs), _c_table(printer, "double", "C_", cs),
+                       arg, sel, lo_y, hi_y, order + 1, find,
                        _c_derivatives(order).replace("d_[b_]", "d_[0]"), blend_c, order))
 
         name = f"wr_{quantity}_{'g' if segments else 't'}{order}_{tag}"
