@@ -15,7 +15,7 @@ an event storm, the rails' sliding mode at two-point contact; its message is rec
 ``profiles_kalker`` (the default band, Kalker's creep unsaturated: the model before the saturation).
 
 Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--accuracy] [--only NAME ...]
-[--speed KMH] [--ramp-start KMH] [--out FILE]``.
+[--speed KMH] [--ramp-start KMH] [--seed N] [--out FILE]``.
 The ramp-down starts at 130 km/h for the conicity law and at ``--ramp-start`` (250) km/h for the
 tables (above each linear critical speed); a ramp that fails records its error.
 """
@@ -68,12 +68,13 @@ def c_bytes(system) -> int:
 
 
 SPEED = 100.0   # km/h of the 10 s run (--speed)
+SEED = 1        # the track's random seed (--seed)
 
 
 def run10(system, repeat: int = 1) -> tuple[dict, float]:
     """The README's 10 s run at ``SPEED`` (100 km/h) over track: best CPU of ``repeat``, counts, largest Y/Q 111."""
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
-    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=SEED, eom=system.eom)
     best, res = np.inf, None
     for _ in range(repeat):
         t0 = time.process_time()
@@ -89,7 +90,7 @@ def run10(system, repeat: int = 1) -> tuple[dict, float]:
 def key_rms(system, rtol: float, atol: float) -> dict:
     """RMS (after 1 s) of ``freight_run.KEY_OUTPUTS`` on the 10 s run at ``rtol``, ``atol``."""
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
-    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=SEED, eom=system.eom)
     res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(SPEED, None), rtol=rtol, atol=atol)
     return {k: float(np.std(res.outputs[k][t >= 1.0])) for k in fr.KEY_OUTPUTS}
 
@@ -129,13 +130,14 @@ def main(argv=None) -> int:
     ap.add_argument("--accuracy", action="store_true", help="key outputs' RMS against a run at rtol 1e-8")
     ap.add_argument("--speed", type=float, default=100.0, help="km/h of the 10 s run (default 100)")
     ap.add_argument("--ramp-start", type=float, default=250.0, help="km/h where the tables' ramp-down starts (default 250)")
+    ap.add_argument("--seed", type=int, default=1, help="random seed of the track (default 1)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if not args.speed > 0:
         ap.error(f"--speed must be > 0 km/h, got {args.speed}")
-    global SPEED
-    SPEED = args.speed
-    res: dict = {"run_speed_kmh": SPEED}
+    global SPEED, SEED
+    SPEED, SEED = args.speed, args.seed
+    res: dict = {"run_speed_kmh": SPEED, "seed": SEED}
     names = args.only or list(VARIANTS)
     if "conicity" not in names:
         names = ["conicity"] + names

@@ -116,6 +116,28 @@ def test_saturated_creep_caps_kalker_and_stays_linear_in_a_rate(pc):
         pc.wheel_forces("right", y, Q, 0, xi, f11=1, f22=1, law="kalker", saturation_load=N)
 
 
+def test_tables_are_emitted_once_as_module_data(pc):
+    """The generated C defines each table's arrays once (lg_data.c) and every call site reads them
+    by name: no ``static const`` copy per call (the freight car's C was 10.8 MB of such copies)."""
+    import lagrange_gen as lg
+    from lagrange_gen.codegen.emit import generate
+
+    model = lg.Model("wr_table_data")
+    x = model.coordinate("x")
+    model.kinetic_energy = 10.0 * x.diff(model.t) ** 2 / 2
+    model.load("spring", along=x, force=-2.0e4 * pc.expr("delta_r", x) - 1e3 * pc.expr("tan_right", x) * pc.expr("r_right", x))
+    gen = generate(lg.derive(model))
+    tables = gen.spec.tables
+    assert tables and len({a.name for a in tables}) == len(tables)
+    text = "\n".join(v for k, v in gen.c_sources.items() if k != "lg_data.c")
+    assert "static const double X_[" not in text and "static const double C_[" not in text
+    data = gen.c_sources["lg_data.c"]
+    for a in tables:
+        assert data.count(f"LG_HIDDEN const {a.ctype} {a.name}[{a.size}] = {{") == 1
+        assert f"LG_HIDDEN extern const {a.ctype} {a.name}[{a.size}];" in gen.c_sources["lg_rhs.c"]
+    assert sum(a.size for a in tables if a.ctype == "double") >= 4 * len(pc.pieces("r_right"))
+
+
 @pytest.mark.slow
 def test_compiled_model_with_a_table_matches_numpy(pc):
     """A mass on the table's delta_r as a spring law, compiled, against scipy on the same pieces."""
