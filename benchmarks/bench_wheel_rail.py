@@ -10,13 +10,14 @@ that alternate the variants in this process, as the machine's load drifts) and t
 
 Table versions (``TRANSFER``, ``LOCATED`` of the example): ``profiles`` (the example's default:
 a +-5 um load-transfer band at each contact jump, not located), ``profiles_located`` (the same
-band, its ends located as events) and ``profiles_exact`` (exact jumps, located: the run stops with
-an event storm, the rails' sliding mode at two-point contact; its message is recorded).
+band, its ends located as events), ``profiles_exact`` (exact jumps, located: the run stops with
+an event storm, the rails' sliding mode at two-point contact; its message is recorded) and
+``profiles_kalker`` (the default band, Kalker's creep unsaturated: the model before the saturation).
 
 Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--accuracy] [--only NAME ...]
-[--speed KMH] [--out FILE]``.
-The ramp-down starts at 130 km/h for the conicity law and at 250 km/h for the tables (above each
-linear critical speed).
+[--speed KMH] [--ramp-start KMH] [--seed N] [--out FILE]``.
+The ramp-down starts at 130 km/h for the conicity law and at ``--ramp-start`` (250) km/h for the
+tables (above each linear critical speed); a ramp that fails records its error.
 """
 from __future__ import annotations
 
@@ -39,7 +40,8 @@ MODEL = HERE.parent / "examples" / "freight_18_9996.py"
 VARIANTS = {"conicity": {},
             "profiles": {"WHEEL_RAIL": "profiles"},
             "profiles_located": {"WHEEL_RAIL": "profiles", "LOCATED": True},
-            "profiles_exact": {"WHEEL_RAIL": "profiles", "LOCATED": True, "TRANSFER": 0.0}}
+            "profiles_exact": {"WHEEL_RAIL": "profiles", "LOCATED": True, "TRANSFER": 0.0},
+            "profiles_kalker": {"WHEEL_RAIL": "profiles", "CREEP": "kalker"}}
 
 
 def rhs_cost(system, n: int = 20000) -> float:
@@ -66,12 +68,13 @@ def c_bytes(system) -> int:
 
 
 SPEED = 100.0   # km/h of the 10 s run (--speed)
+SEED = 1        # the track's random seed (--seed)
 
 
 def run10(system, repeat: int = 1) -> tuple[dict, float]:
     """The README's 10 s run at ``SPEED`` (100 km/h) over track: best CPU of ``repeat``, counts, largest Y/Q 111."""
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
-    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=SEED, eom=system.eom)
     best, res = np.inf, None
     for _ in range(repeat):
         t0 = time.process_time()
@@ -87,7 +90,7 @@ def run10(system, repeat: int = 1) -> tuple[dict, float]:
 def key_rms(system, rtol: float, atol: float) -> dict:
     """RMS (after 1 s) of ``freight_run.KEY_OUTPUTS`` on the 10 s run at ``rtol``, ``atol``."""
     t = np.arange(0.0, 10.0 + 0.5 * 5e-3, 5e-3)
-    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom)
+    inputs = fr.track_inputs(t, SPEED, depth=10e-3, sigma=1e-3, spectrum="paper", seed=SEED, eom=system.eom)
     res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(SPEED, None), rtol=rtol, atol=atol)
     return {k: float(np.std(res.outputs[k][t >= 1.0])) for k in fr.KEY_OUTPUTS}
 
@@ -126,13 +129,15 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", choices=list(VARIANTS), default=None)
     ap.add_argument("--accuracy", action="store_true", help="key outputs' RMS against a run at rtol 1e-8")
     ap.add_argument("--speed", type=float, default=100.0, help="km/h of the 10 s run (default 100)")
+    ap.add_argument("--ramp-start", type=float, default=250.0, help="km/h where the tables' ramp-down starts (default 250)")
+    ap.add_argument("--seed", type=int, default=1, help="random seed of the track (default 1)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if not args.speed > 0:
         ap.error(f"--speed must be > 0 km/h, got {args.speed}")
-    global SPEED
-    SPEED = args.speed
-    res: dict = {"run_speed_kmh": SPEED}
+    global SPEED, SEED
+    SPEED, SEED = args.speed, args.seed
+    res: dict = {"run_speed_kmh": SPEED, "seed": SEED}
     names = args.only or list(VARIANTS)
     if "conicity" not in names:
         names = ["conicity"] + names
@@ -161,12 +166,17 @@ def main(argv=None) -> int:
             res[k]["key_rms_rel_err"] = float("%.3g" % max(abs(mine[n] - ref[n]) / ref[n] for n in ref))
             res[k]["key_rms_reference"] = (ref_name if ref_name and k != "conicity" else k) + " at rtol 1e-8"
     if not args.no_ramp:
-        for k in timed:
-            start = 130.0 if k == "conicity" else 250.0    # above the linear critical speed of each
+        for k in names:                                    # also where the 10 s run failed
+            start = 130.0 if k == "conicity" else args.ramp_start   # above the linear critical speed of each
             t0 = time.process_time()
-            r = fr.ramp_down(systems[k], start_kmh=start)
-            res[k]["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
             res[k]["ramp_start_kmh"] = start
+            try:
+                r = fr.ramp_down(systems[k], start_kmh=start)
+            except lg.SimulationError as exc:
+                res[k]["ramp_error"] = str(exc)
+            else:
+                res[k]["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
+                res[k]["ramp_reason"] = getattr(r, "reason", None)
             res[k]["ramp_cpu_s"] = round(time.process_time() - t0, 1)
     c = res["conicity"]
     res["ratios"] = {}
