@@ -34,6 +34,9 @@ __all__ = ["Setup", "FitResult", "fit"]
 #: declared value
 DECADES = 3.0
 _FAIL = 10.0  # residual value (in measured-std units) standing in for a run that blew up
+#: an effect's internal state starts within this fraction of its kind's start bound
+#: (:meth:`~lagrange_gen.identify.effects.EffectKind.state_bound`)
+STATE_MARGIN = 0.99
 
 
 @dataclass
@@ -202,6 +205,31 @@ class Setup:
                 out.append((j, sim.element_names.index(el)))
         return out
 
+    def state_limits(self, vals: dict) -> list[tuple[int, float]]:
+        """``(state index, bound)`` of the switched-on effects' internal states with a finite start bound.
+
+        The bound is the kind's :meth:`~.effects.EffectKind.state_bound` at the effect's values in
+        ``vals`` (by model parameter name; the candidate's start values otherwise).
+        """
+        sup, sim = self.superset, self.sim
+        if sup is None:
+            return []
+        out = []
+        for c in self.effects:
+            if not c.spec.states or c.spec.acts != "element":
+                continue
+            names = c.param_names()
+            kv = {**c.init, **{k: vals[n] for k, n in names.items() if n in vals}}
+            b = float(c.spec.state_bound(c, kv))
+            if not np.isfinite(b):
+                continue
+            for site in c.sites:
+                for i in range(c.spec.states):
+                    n = f"{sup.prefix}_{c.spec.short}_{site}_s{i}"
+                    if n in sim.coord_names:
+                        out.append((sim.coord_names.index(n), b))
+        return out
+
     def param_values(self, vals: dict) -> dict:
         """All model parameter values: defaults, then ``vals`` (free names), then the active effects."""
         d = dict(zip(self.sim.param_names, self.sim.eom.parameter_vector()))
@@ -301,6 +329,11 @@ class FitResult:
         return self.status != 0
 
     @property
+    def diverged(self) -> bool:
+        """Whether a simulation of the fit blew up: some residual is the stand-in of a diverged run."""
+        return bool(np.any(self.residual == _FAIL))
+
+    @property
     def rss(self) -> float:
         """Sum of squared weighted residuals."""
         return float(self.residual @ self.residual)
@@ -361,6 +394,10 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
     est = setup.estimated_states() if estimate_x0 else np.zeros(0, dtype=int)
     nx = int(est.size)  # initial states estimated per record
     x0_start = [np.array(x, dtype=float) for x in x0_start]
+    for j, b in setup.state_limits(start):  # an internal state started where its law runs away: at its bound
+        for x in x0_start:
+            if abs(x[j]) > STATE_MARGIN * b:
+                x[j] = np.sign(x[j]) * STATE_MARGIN * b
     neutral = setup.neutral_states(est)
     if estimate_x0:
         for k, trial in enumerate(setup.trials):

@@ -111,6 +111,13 @@ def _collapsed(ctx: RefitContext) -> str:
     return ""
 
 
+def _fitted(ctx: RefitContext) -> GateResult:
+    ok = not getattr(ctx.refit, "diverged", False)
+    return GateResult(ok, "fitted", "" if ok else
+                      "could not be fitted: its simulation diverged from every start of its refit (the estimate's, "
+                      "and the backtracked ones), so its gain is unknown, not shown to be nothing")
+
+
 def _physical(ctx: RefitContext) -> GateResult:
     c = ctx.cand
     for s in c.spec.params:
@@ -213,6 +220,8 @@ def _plausible_rule() -> str:
 
 
 GATES: tuple[Gate, ...] = (
+    Gate("fitted", "fitted: the refit's simulation stays finite over every record (a refit that diverged from "
+         "every start, the backtracked ones included, is reported as not fitted, not judged)", _fitted),
     Gate("physical", f"physical: no impossible sign (negative friction, damping, clearance stiffness), no positive "
          f"parameter collapsed to 1e-4 of its start, and no positive amplitude of an effect already in the model "
          f"collapsed to {COLLAPSE:g} of its current value (the new effect would re-describe it)", _physical),

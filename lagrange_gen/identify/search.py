@@ -34,6 +34,7 @@ from lagrange_gen.identify.effects import Superset, source_lines
 from lagrange_gen.identify.effects.superset import delayable_inputs
 from lagrange_gen.identify.fit import FitResult, Setup, fit
 from lagrange_gen.identify.sim import TrialInputs
+from lagrange_gen.identify.restart import better, needs_restart, restart
 from lagrange_gen.identify.swap import swap_stand_ins
 from lagrange_gen.identify.gates import RefitContext, contribution, evaluate
 from lagrange_gen.identify.trace import Scored, analyse, family_sizes, noise_rss, refit_test, score_candidates
@@ -234,7 +235,9 @@ def refit_candidate(st: SearchState, s: Scored, log) -> tuple[FitResult, Setup] 
     Starts from the current fit and the scoring's estimates; when the missing effect has driven a
     declared parameter more than a decade from its declared value, also from the declared values;
     and from the kind's own extra starts (:meth:`~.effects.EffectKind.refit_starts`).  The refit
-    with the lowest residual is kept.
+    with the lowest residual is kept; when it diverged or gained nothing it is restarted from
+    backtracked starts (:func:`~.restart.restart`: the effect's amplitudes a fraction of the
+    estimate, towards the current fit, where the linearisation holds).
     """
     c = s.cand
     cur = st.current
@@ -255,12 +258,16 @@ def refit_candidate(st: SearchState, s: Scored, log) -> tuple[FitResult, Setup] 
         for start in starts:
             start.update({names[k]: v for k, v in c.init.items()})
             r_ = fit(st2, start, max_nfev=REFIT_NFEV, x0_start=[np.asarray(x) for x in cur.x0])
-            if res2 is None or r_.rss < res2.rss:
+            if res2 is None or better(r_, res2):
                 res2 = r_
+        if needs_restart(res2, cur.rss):
+            res2 = restart(st2, c, starts[0], res2, cur, st.declared, REFIT_NFEV, log,
+                            f"refit of {c.kind} at {c.site}")
     except LagrangeGenError as exc:
         log(f"refit with {c.kind} at {c.site} failed: {exc}")
         return None
     return res2, st2
+
 
 
 def judge(st: SearchState, s: Scored, res2: FitResult, n_tests: int, noise: tuple, log,
@@ -404,7 +411,7 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
                 s.evidence += "; " + why
         refit_all(alts)
     if not data.trials:
-        data.reason = ("no refit passes every gate (physical, significant, material, determined, plausible): "
+        data.reason = ("no refit passes every gate (fitted, physical, significant, material, determined, plausible): "
                        "nothing more added")
     elif _order(st, data.trials)[0][0] >= st.current.bic():
         data.reason = "the best refit does not lower the BIC: nothing more added"

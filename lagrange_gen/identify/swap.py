@@ -19,7 +19,9 @@ refitted without it and then with each rival instead; the best rival replaces it
   (the same judge as a round's refit), and
 - it lowers the final model's BIC by more than :data:`SWAP_BIC`.
 
-It costs one refit without the effect and one per rival, only for effects that had rivals.
+It costs one refit without the effect and one per rival, only for effects that had rivals; a rival's
+refit whose start diverges or gains nothing is restarted from backtracked starts (:mod:`.restart`),
+and one that diverges from every start is not a rival (it could not be fitted).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ import numpy as np
 
 from lagrange_gen.common.errors import LagrangeGenError
 from lagrange_gen.identify.fit import fit
+from lagrange_gen.identify.restart import needs_restart, restart
 from lagrange_gen.identify.trace import noise_rss
 
 __all__ = ["SWAP_BIC", "SWAP_NFEV", "swap_stand_ins"]
@@ -80,12 +83,17 @@ def swap_stand_ins(st: Any, judge: Callable, log: Callable[[str], None]) -> list
                 st2 = base_setup.with_effect(a, bounds)
                 start = {**res0.values, **{n: v for n, v in vals.items() if n in an.values()}}
                 r2 = fit(st2, start, max_nfev=SWAP_NFEV, x0_start=_x0(res0))
+                if needs_restart(r2, res0.rss):
+                    r2 = restart(st2, a, start, r2, res0, dict(getattr(st, "declared", {}) or {}), SWAP_NFEV, log,
+                                 f"swap step: refit with {a.kind} at {a.site} instead of {c.kind}")
             except LagrangeGenError as exc:
                 log(f"swap step: refit with {a.kind} at {a.site} instead of {c.kind} failed: {exc}")
                 continue
             log(f"swap step: {a.kind} at {a.site} instead of {c.kind} at {c.site}, every other effect in: "
                 f"NRMSE {r2.nrmse_total:.4f}, BIC {r2.bic():.1f} (with {c.kind}: NRMSE {cur.nrmse_total:.4f}, "
                 f"BIC {cur.bic():.1f})")
+            if r2.diverged:
+                continue
             if best is None or r2.bic() < best[2].bic():
                 best = (s_alt, st2, r2)
         if best is None or not best[2].bic() < cur.bic() - SWAP_BIC:

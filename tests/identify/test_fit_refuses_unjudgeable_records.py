@@ -90,12 +90,12 @@ def test_gates_return_their_reasons():
     ctx = RefitContext(None, None, cand, None, {"force": 5.0, "v0": 0.01}, 10.0)
     ctx.stats = {"p": 1e-9, "F": 50.0, "share": 0.9, "contribution": 40.0, "signal": 1e-6}
     got = evaluate(ctx)
-    assert [(g.gate, g.passed) for g in got] == [("physical", True), ("significant", True), ("material", True),
-                                                 ("material against the signal", False)]
-    assert "negligible against the signal" in got[-1].reason and got[-1].gate == GATES[3].name
+    assert [(g.gate, g.passed) for g in got] == [("fitted", True), ("physical", True), ("significant", True),
+                                                 ("material", True), ("material against the signal", False)]
+    assert "negligible against the signal" in got[-1].reason and got[-1].gate == GATES[4].name
     ctx.values = {"force": -5.0, "v0": 0.01}
     got = evaluate(ctx)
-    assert len(got) == 1 and not got[0].passed and "force = -5" in got[0].reason
+    assert len(got) == 2 and not got[-1].passed and "force = -5" in got[-1].reason
 
 
 @pytest.mark.slow

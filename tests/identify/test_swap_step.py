@@ -33,7 +33,7 @@ class _Setup:
 class _Res:
     def __init__(self, kinds, rss, k):
         self.kinds, self.rss, self.n_params, self.nrmse_total = kinds, rss, k, rss ** 0.5
-        self.values, self.x0, self.residual = {}, [], None
+        self.values, self.x0, self.residual, self.diverged = {}, [], None, False
 
     def bic(self):
         return 1000.0 * self.rss + 10.0 * self.n_params

@@ -236,6 +236,15 @@ class EffectKind:
         list of ``{name: value}`` overrides, each refitted in full (the lowest residual is kept); none by default."""
         return []
 
+    def state_bound(self, cand: "Candidate", values: dict) -> float:
+        """Element kinds with internal states: the largest ``|s|`` a record may start from at parameter
+        ``values`` (by key), ``inf`` when any start is safe (the default).
+
+        A state started beyond it runs away (a law whose solution is unbounded from there) or relaxes
+        at a rate no fixed-step integrator follows; :func:`~lagrange_gen.identify.fit.fit` starts
+        such a state at the bound instead (``sign(s_0) * bound``)."""
+        return float("inf")
+
     def implausible(self, ctx: Any) -> str:
         """Why the fitted effect is not physically plausible ('' when it is); see ``search.RefitContext``."""
         return ""

@@ -67,6 +67,19 @@ class BoucWen(EffectKind):
         s, v = at.s[0], at.v
         return [v - p["beta_gamma"] * sp.Abs(v) * s - p["beta_delta"] * v * sp.Abs(s)]
 
+    def state_bound(self, cand: Candidate, values: dict) -> float:
+        r"""The start ``|s_0|`` beyond which the state runs away: ``1 / (beta_delta - beta_gamma)`` when
+        ``beta_delta > beta_gamma``, else ``inf``.
+
+        On unloading (``v s < 0``) ``ds/dd = 1 - (beta_delta - beta_gamma) |s|``: with ``beta_delta >
+        beta_gamma`` that slope turns negative beyond ``1 / (beta_delta - beta_gamma)`` and ``|s|`` then
+        grows as ``exp((beta_delta - beta_gamma) |Delta d|)`` (Ikhouane and Rodellar's class of
+        Bouc-Wen laws bounded only from such starts).  A start at the element's deflection (the
+        neutral start of a switched-off state) can lie beyond it when the deflection holds a static part."""
+        bg = float(values.get("beta_gamma", cand.aux.get("beta_gamma", 0.0)))
+        bd = float(values.get("beta_delta", cand.aux.get("beta_delta", 0.0)))
+        return 1.0 / (bd - bg) if bd > bg else float("inf")
+
     # ----------------------------------------------------------------- scoring
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         d = stats.d_rms

@@ -63,6 +63,14 @@ class Jenkins(EffectKind):
         s, v, dl = at.s[0], at.v, p["slip_deflection"]
         return [v - (sp.Abs(v) * s + v * sp.Abs(s)) * s ** (N - 1) / (2 * dl ** N)]
 
+    def state_bound(self, cand: Candidate, values: dict) -> float:
+        r"""The slip deflection ``delta``: a stretch started beyond it relaxes to ``delta`` on the first
+        loading at the rate ``N |v| |s/delta|^(N-1) / delta``, which at a start of a few ``delta``
+        (the element's deflection with its static part, the neutral start of a switched-off state)
+        exceeds any fixed RK4 step; from ``delta`` the loop is the same without that transient."""
+        dl = float(values.get("slip_deflection", cand.aux.get("slip_deflection", 0.0)))
+        return dl if dl > 0 else float("inf")
+
     # ----------------------------------------------------------------- scoring
     def variants(self, stats: SiteStats) -> list[tuple[dict, float]]:
         d = stats.d_rms
