@@ -16,8 +16,12 @@ gains nothing (:func:`needs_restart`):
    :attr:`~.effects.ParamSpec.amplitude`) at :data:`BACKTRACK` ``[0]`` of the start, its shape
    settings at the scoring's (the variant the screen simulated, ``cand.aux``): near zero the
    effect is a small change of the current fit, where the scoring's linearisation holds;
-2. the same at :data:`BACKTRACK` ``[1]``, with the declared model's free parameters at their
-   declared values (the values the model file states as its working point).
+2. only when every start so far diverged: the same at :data:`BACKTRACK` ``[1]``, with the
+   declared model's free parameters at their declared values too (the working point the model
+   file states, where its simulation is known to run).  A refit that only gained nothing gets the
+   first restart alone and keeps the declared parameters where they are: from the declared values
+   a sensor gain trading against a mass and a damping (unidentifiable together) stood in for a
+   better optimum on the EMPS-like record of ``tests/identify/test_search_lookahead.py``.
 
 When every start diverges the refit is reported as not fitted (the ``fitted`` gate,
 :mod:`.gates`), not as not significant.
@@ -92,8 +96,11 @@ def restart(setup: Any, c: Any, start: dict, res: Any, base: Any, declared: dict
     """
     best = res
     for i, s in enumerate(backtracked_starts(c, start, declared), start=1):
+        if i > 1 and not best.diverged:  # a refit that only gained nothing gets one restart
+            break
+        safe = i == len(BACKTRACK)
         log(f"{what}: {start_note(best, base.rss)}; restarted from a backtracked start ({i}: its amplitudes at "
-            f"{BACKTRACK[i - 1]:g} of the start{', the declared values' if i == len(BACKTRACK) else ''})")
+            f"{BACKTRACK[i - 1]:g} of the start{', the declared values' if safe else ''})")
         r = fit(setup, s, max_nfev=nfev, x0_start=[np.asarray(x) for x in base.x0])
         if better(r, best):
             best = r

@@ -5,7 +5,8 @@
 the declared fit (``before``) and its warnings, then rounds (:func:`search_round`): polish the
 current fit if it stopped on its budget, rank the candidate effects on the residual
 (:func:`~.trace.score_candidates`), refit the best few in full (:func:`refit_candidate`) and the
-other kinds of the best one's family at its site (:func:`site_alternatives`), judge
+other kinds of the best one's family at its site (:func:`~.sites.site_alternatives`) and the best
+one's kind at the sites whose screen scores come close (:func:`~.sites.other_sites`), judge
 each by the acceptance gates (:mod:`.gates`), keep the one with the lowest BIC if it lowers the
 BIC of the current model (:func:`select`), and repeat while another effect pays for itself; last,
 an effect chosen over a rival of its family at its site is swapped for it when, with every other
@@ -35,12 +36,13 @@ from lagrange_gen.identify.effects.superset import delayable_inputs
 from lagrange_gen.identify.fit import FitResult, Setup, fit
 from lagrange_gen.identify.sim import TrialInputs
 from lagrange_gen.identify.restart import better, needs_restart, restart
+from lagrange_gen.identify.sites import SITE_FACTOR, other_sites, site_alternatives
 from lagrange_gen.identify.swap import swap_stand_ins
 from lagrange_gen.identify.gates import RefitContext, contribution, evaluate
 from lagrange_gen.identify.trace import Scored, analyse, family_sizes, noise_rss, refit_test, score_candidates
 
 __all__ = ["identify", "Outcome", "Step", "prepare", "search_round", "round_trials", "refit_candidate", "select",
-           "accept", "look_ahead", "effective_bic_gap", "site_alternatives"]
+           "accept", "look_ahead", "effective_bic_gap", "site_alternatives", "other_sites"]
 
 
 @dataclass
@@ -364,7 +366,9 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
     The refitted ones are the ``refit_top`` best that pass the scoring's test and, when fewer pass,
     the best others whose corrected p is below :data:`SCREEN_ALPHA` (the linearised test is a screen
     only; the refit in full must pass the same test, and every other gate, to count); then the other
-    kinds of the best passing refit's family at its site (:func:`site_alternatives`).  Returns the
+    kinds of the best passing refit's family at its site (:func:`site_alternatives`), after refits at
+    the rival sites whose screen scores come within :data:`SITE_FACTOR` of its own
+    (:func:`other_sites`).  Returns the
     round's :class:`RoundData`, or the reason in words when there is nothing to refit.
     """
     polish(st, log)
@@ -402,6 +406,16 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
     refit_all(chosen)
     if data.trials:
         best = _order(st, data.trials)[0][1]
+        extra = other_sites(best, scored, chosen)
+        for s in extra:
+            why = (f"refitted in full at another site than {best.cand.kind} at {best.cand.site} (a candidate there "
+                   f"scores within {SITE_FACTOR:g} of it: the screen's scores do not rank the sites)")
+            log(f"{s.cand.kind} at {s.cand.site} is {why}")
+            if "at another site than" not in s.evidence:
+                s.evidence += "; " + why
+        refit_all(extra)
+        chosen = chosen + extra
+        best = _order(st, data.trials)[0][1]
         alts = site_alternatives(best, scored, chosen)
         for s in alts:
             why = (f"refitted in full as an alternative of {best.cand.kind} at its site ({best.cand.spec.family} "
@@ -416,29 +430,6 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
     elif _order(st, data.trials)[0][0] >= st.current.bic():
         data.reason = "the best refit does not lower the BIC: nothing more added"
     return data
-
-
-def site_alternatives(best: Scored, scored: list, refitted: list) -> list:
-    """The other kinds of ``best``'s family at its site(s) not refitted yet, best score first.
-
-    Kinds of one family (:attr:`~.effects.EffectKind.family`: restoring laws of an element's
-    deflection, dissipative laws of its rate) have nearly collinear output sensitivities at one
-    site at the scoring's operating point: a clearance and a cubic spring both stiffen with the
-    deflection, a Bouc-Wen and a Jenkins loop both lag it.  Their first-order scores then rank the
-    law whose linearisation happens to fit best, not the law of the record (the round-robin grid,
-    ``docs/closing_the_loop.md``: a clearance stood in for a cubic spring, a Bouc-Wen loop for a
-    Jenkins element and for a backlash, each at the truth's site, the truth never refitted).  Only
-    the refit in full separates them, so when the round's best refit is of a family every other
-    kind of the family at the same site(s) is refitted too (at most the family's size less one),
-    judged by the same gates and chosen by the same BIC.  Candidates whose screening estimate has
-    an impossible sign (no start for the refit) are left out.
-    """
-    fam = best.cand.spec.family
-    if not fam:
-        return []
-    done = {id(s) for s in refitted}
-    return [s for s in scored if id(s) not in done and s.cand.kind != best.cand.kind
-            and s.cand.sites == best.cand.sites and s.cand.spec.family == fam and s.physical and s.score > 0]
 
 
 def accept(st: SearchState, trial: tuple, log) -> None:

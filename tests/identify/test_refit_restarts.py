@@ -125,3 +125,13 @@ def test_a_diverged_refit_fails_the_fitted_gate_not_the_significant_one():
     assert GATES[0].name == "fitted"
     assert [(g.gate, g.passed) for g in got] == [("fitted", False)]
     assert "could not be fitted" in got[0].reason
+
+
+def test_a_refit_that_only_gained_nothing_keeps_the_declared_parameters(monkeypatch):
+    """A refit that gained nothing gets one restart, the declared parameters where they are; only where every
+    start diverged does the last restart take the declared values."""
+    c = Candidate("sensor_gain", ("qm",), {}, label="g", init={"dgain": 1e-3})
+    seen = []
+    monkeypatch.setattr(rs, "fit", lambda setup, s, max_nfev=None, x0_start=None: seen.append(dict(s)) or _R(1.0))
+    rs.restart(None, c, {"M": 90.0, "g_dgain": 1e-3}, _R(1.0), _R(1.0), {"M": 95.0}, 30, lambda m: None, "refit")
+    assert len(seen) == 1 and seen[0]["M"] == 90.0 and seen[0]["g_dgain"] == pytest.approx(rs.BACKTRACK[0] * 1e-3)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
-from lagrange_gen.identify import search
+from lagrange_gen.identify import search, sites
 from lagrange_gen.identify.effects import KINDS, Candidate
 from lagrange_gen.identify.trace import Scored
 
@@ -55,7 +55,8 @@ def test_round_refits_the_family_at_the_best_site(monkeypatch):
     scored = [_scored("clearance", "prim1", 0.26), _scored("bouc_wen", "prim3", 0.25),
               _scored("cubic_stiffness", "prim3", 0.11), _scored("cubic_stiffness", "prim1", 0.09),
               _scored("coulomb_friction", "prim1", 0.2), _scored("jenkins", "prim1", 0.05)]
-    rss = {("clearance", "prim1"): 0.5, ("cubic_stiffness", "prim1"): 0.2, ("jenkins", "prim1"): 0.6}
+    rss = {("clearance", "prim1"): 0.5, ("cubic_stiffness", "prim1"): 0.2, ("jenkins", "prim1"): 0.6,
+           ("bouc_wen", "prim3"): 0.7}
     refits = []
 
     class Res:
@@ -77,7 +78,63 @@ def test_round_refits_the_family_at_the_best_site(monkeypatch):
     st = SimpleNamespace(setup=SimpleNamespace(model=SimpleNamespace(elements={}, q=[], outputs={})),
                          current=Res(1.0, 4), taken=set())
     data = search.round_trials(st, 1, _quiet)
-    assert refits == [("clearance", "prim1"), ("cubic_stiffness", "prim1"), ("jenkins", "prim1")]
+    # the Bouc-Wen at prim3 scores within SITE_FACTOR of the clearance: its site is refitted too (the site rule)
+    assert refits == [("clearance", "prim1"), ("bouc_wen", "prim3"), ("cubic_stiffness", "prim1"), ("jenkins", "prim1")]
     best = search._order(st, data.trials)[0]
     assert (best[1].cand.kind, best[1].cand.site) == ("cubic_stiffness", "prim1")
     assert "as an alternative of clearance at its site" in best[1].evidence
+
+
+def test_other_sites_when_the_scores_do_not_rank_the_sites():
+    """``pair_bouc_wen_jenkins`` (session 5): the Bouc-Wen at prim3 (0.361) won round 1 with no rival at the
+    truth's prim1, where a Stribeck friction scored 0.358.  The rival sites within SITE_FACTOR (not yet
+    refitted, at most MAX_OTHER_SITES, best first) get the winner's kind refitted, else its family's best."""
+    best = _scored("bouc_wen", "prim3", 0.361)
+    prim4 = _scored("bouc_wen", "prim4", 0.355)  # refitted in the round already: its site is covered
+    st1, bw1 = _scored("stribeck_friction", "prim1", 0.358), _scored("bouc_wen", "prim1", 0.05)
+    st2, cl2 = _scored("stribeck_friction", "prim2", 0.348), _scored("clearance", "prim2", 0.19)
+    far = _scored("coulomb_friction", "sec1", 0.2)  # below the factor
+    sec2 = _scored("stribeck_friction", "sec2", 0.34)  # a third rival site: beyond the bound
+    shared = Scored(Candidate("stribeck_friction", ("prim1", "prim2"), {}), 0.36, 1e-20, True, "")
+    load = _scored("constant_force", "z_c", 0.5)
+    scored = [best, load, shared, st1, prim4, st2, sec2, far, cl2, bw1]
+    got = search.other_sites(best, scored, [best, prim4, load])
+    assert [(s.cand.kind, s.cand.site) for s in got] == [("bouc_wen", "prim1"), ("clearance", "prim2")]
+    assert sites.SITE_FACTOR * 0.361 <= 0.348 and sites.MAX_OTHER_SITES == 2
+    # the scores are far apart: no other site
+    assert search.other_sites(_scored("bouc_wen", "prim3", 0.9), scored, [best]) == []
+    # a load has no site rule; a physically impossible candidate marks no site
+    assert search.other_sites(load, scored, [load]) == []
+    assert search.other_sites(best, [best, _scored("bouc_wen", "prim1", 0.36, physical=False)], [best]) == []
+
+
+def test_a_rival_site_can_win_the_round_and_its_family_is_refitted_there(monkeypatch):
+    """The refit at the rival site wins by BIC; the family rule then acts at that site, not the screen's."""
+    scored = [_scored("bouc_wen", "prim3", 0.36), _scored("stribeck_friction", "prim1", 0.358),
+              _scored("bouc_wen", "prim1", 0.1), _scored("jenkins", "prim1", 0.05), _scored("jenkins", "prim3", 0.04)]
+    rss = {("bouc_wen", "prim3"): 0.5, ("bouc_wen", "prim1"): 0.4, ("jenkins", "prim1"): 0.2}
+    refits = []
+
+    class Res:
+        def __init__(self, r, k):
+            self.rss, self.n_params, self.residual = r, k, None
+
+        def bic(self):
+            return 1000.0 * self.rss + self.n_params
+
+    def refit(st, s, log):
+        refits.append((s.cand.kind, s.cand.site))
+        return Res(rss[refits[-1]], 5), SimpleNamespace(bounds={})
+
+    monkeypatch.setattr(search, "polish", lambda st, log: None)
+    monkeypatch.setattr(search, "score_candidates", lambda setup, cur, taken, log=None: (list(scored), None))
+    monkeypatch.setattr(search, "noise_rss", lambda setup, r: (0.0, {}))
+    monkeypatch.setattr(search, "refit_candidate", refit)
+    monkeypatch.setattr(search, "judge", lambda st, s, res2, n, noise, log, b=None: (True, {}))
+    st = SimpleNamespace(setup=SimpleNamespace(model=SimpleNamespace(elements={}, q=[], outputs={})),
+                         current=Res(1.0, 4), taken=set())
+    data = search.round_trials(st, 1, _quiet)
+    assert refits == [("bouc_wen", "prim3"), ("bouc_wen", "prim1"), ("jenkins", "prim1")]
+    best = search._order(st, data.trials)[0][1]
+    assert (best.cand.kind, best.cand.site) == ("jenkins", "prim1")
+    assert "at another site than bouc_wen at prim3" in scored[2].evidence
