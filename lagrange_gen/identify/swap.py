@@ -19,7 +19,8 @@ refitted without it and then with each rival instead; the best rival replaces it
   (the same judge as a round's refit), and
 - it lowers the final model's BIC by more than :data:`SWAP_BIC`.
 
-It costs one refit without the effect and one per rival, only for effects that had rivals; a rival's
+It costs one refit without the effect and one per rival, only for effects that had rivals (none when
+the model without the effect diverges: the other effects were fitted with it); a rival's
 refit whose start diverges or gains nothing is restarted from backtracked starts (:mod:`.restart`),
 and one that diverges from every start is not a rival (it could not be fitted).
 """
@@ -73,6 +74,10 @@ def swap_stand_ins(st: Any, judge: Callable, log: Callable[[str], None]) -> list
                        x0_start=_x0(cur))
         except LagrangeGenError as exc:
             log(f"swap step: refit without {c.kind} at {c.site} failed: {exc}")
+            continue
+        if res0.diverged:  # the other effects were fitted together with it: no rival can start from that model
+            log(f"swap step: the model without {c.kind} at {c.site} diverges (NRMSE {res0.nrmse_total:.4f}): its "
+                f"rivals are not refitted (they would start from a model that does not simulate); it stays")
             continue
         best = None
         for s_alt, vals in rivals:

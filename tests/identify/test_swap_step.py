@@ -103,3 +103,23 @@ def test_round_records_the_rivals_of_the_chosen_effect(monkeypatch):
     monkeypatch.setattr(search, "LOOKAHEAD_WIDTH", 1)
     assert search.search_round(st, 1, 3, lambda m: None)
     assert [(r[0].cand.kind, r[0].cand.site) for r in st.steps[0].rivals] == [("backlash", "sec_lat")]
+
+
+def test_no_rival_refitted_when_the_model_without_the_effect_diverges(monkeypatch):
+    """``pair_asymmetric_damping_jenkins`` (session 6): the model without the clearance at sec1 diverged
+    (NRMSE 10) and its rival, a cubic spring, diverged from every start after it: three wasted refits."""
+    st, bw, bl = _state(monkeypatch, rss_backlash=0.2)
+    calls = []
+    orig = swap.fit
+
+    def fit(setup, start=None, max_nfev=None, x0_start=None):
+        calls.append(tuple(c.kind for c in setup.effects))
+        r = orig(setup, start, max_nfev, x0_start)
+        r.diverged = r.kinds == ("stribeck_friction",)
+        return r
+
+    monkeypatch.setattr(swap, "fit", fit)
+    logs = []
+    assert swap.swap_stand_ins(st, lambda *a, **k: (True, {}), logs.append) == []
+    assert calls == [("stribeck_friction",)] and st.steps[0].scored is bw
+    assert any("diverges" in m and "not refitted" in m for m in logs)
