@@ -360,6 +360,15 @@ def _remember(st: SearchState, scored: list, rnd: int) -> None:
             st.rounds_of[key] = rnd
 
 
+def _marked(cands: list, log, marker: str, why: str) -> list:
+    """``cands`` with ``why`` logged and added to each one's evidence (once: ``marker`` finds it there)."""
+    for s in cands:
+        log(f"{s.cand.kind} at {s.cand.site} is {why}")
+        if marker not in s.evidence:
+            s.evidence += "; " + why
+    return cands
+
+
 def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
     """Score the candidates on the current residual, refit the best few in full and judge them.
 
@@ -407,23 +416,15 @@ def round_trials(st: SearchState, refit_top: int, log) -> RoundData | str:
     if data.trials:
         best = _order(st, data.trials)[0][1]
         extra = other_sites(best, scored, chosen)
-        for s in extra:
-            why = (f"refitted in full at another site than {best.cand.kind} at {best.cand.site} (a candidate there "
-                   f"scores within {SITE_FACTOR:g} of it: the screen's scores do not rank the sites)")
-            log(f"{s.cand.kind} at {s.cand.site} is {why}")
-            if "at another site than" not in s.evidence:
-                s.evidence += "; " + why
-        refit_all(extra)
+        refit_all(_marked(extra, log, "at another site than",
+                          f"refitted in full at another site than {best.cand.kind} at {best.cand.site} (a candidate "
+                          f"there scores within {SITE_FACTOR:g} of it: the screen's scores do not rank the sites)"))
         chosen = chosen + extra
         best = _order(st, data.trials)[0][1]
-        alts = site_alternatives(best, scored, chosen)
-        for s in alts:
-            why = (f"refitted in full as an alternative of {best.cand.kind} at its site ({best.cand.spec.family} "
-                   f"kinds at one site are nearly collinear at first order: their scores do not rank them)")
-            log(f"{s.cand.kind} at {s.cand.site} is {why}")
-            if "as an alternative of" not in s.evidence:
-                s.evidence += "; " + why
-        refit_all(alts)
+        refit_all(_marked(site_alternatives(best, scored, chosen), log, "as an alternative of",
+                          f"refitted in full as an alternative of {best.cand.kind} at its site "
+                          f"({best.cand.spec.family} kinds at one site are nearly collinear at first order: their "
+                          f"scores do not rank them)"))
     if not data.trials:
         data.reason = ("no refit passes every gate (fitted, physical, significant, material, determined, plausible): "
                        "nothing more added")

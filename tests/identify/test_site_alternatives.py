@@ -24,6 +24,35 @@ def _quiet(_m: str) -> None:
     pass
 
 
+class _Res:
+    """A refit's outcome as ``round_trials`` reads it: the BIC from the RSS and the parameter count."""
+
+    def __init__(self, r: float, k: int):
+        self.rss, self.n_params, self.residual = r, k, None
+
+    def bic(self) -> float:
+        return 1000.0 * self.rss + self.n_params
+
+
+def _one_round(monkeypatch, scored: list, rss: dict):
+    """``search.round_trials`` with refit_top = 1 on the screen's ``scored``, each refit ending at ``rss``
+    of its (kind, site); every gate passed. Returns the state, the round's data and the refits in order."""
+    refits = []
+
+    def refit(st, s, log):
+        refits.append((s.cand.kind, s.cand.site))
+        return _Res(rss[refits[-1]], 5), SimpleNamespace(bounds={})
+
+    monkeypatch.setattr(search, "polish", lambda st, log: None)
+    monkeypatch.setattr(search, "score_candidates", lambda setup, cur, taken, log=None: (list(scored), None))
+    monkeypatch.setattr(search, "noise_rss", lambda setup, r: (0.0, {}))
+    monkeypatch.setattr(search, "refit_candidate", refit)
+    monkeypatch.setattr(search, "judge", lambda st, s, res2, n, noise, log, b=None: (True, {}))
+    st = SimpleNamespace(setup=SimpleNamespace(model=SimpleNamespace(elements={}, q=[], outputs={})),
+                         current=_Res(1.0, 4), taken=set())
+    return st, search.round_trials(st, 1, _quiet), refits
+
+
 def test_families_of_the_element_kinds():
     """Restoring laws of the deflection and dissipative laws of the rate; loads and sensors have none."""
     fam = {n: k.family for n, k in KINDS.items()}
@@ -57,27 +86,7 @@ def test_round_refits_the_family_at_the_best_site(monkeypatch):
               _scored("coulomb_friction", "prim1", 0.2), _scored("jenkins", "prim1", 0.05)]
     rss = {("clearance", "prim1"): 0.5, ("cubic_stiffness", "prim1"): 0.2, ("jenkins", "prim1"): 0.6,
            ("bouc_wen", "prim3"): 0.7}
-    refits = []
-
-    class Res:
-        def __init__(self, r, k):
-            self.rss, self.n_params, self.residual = r, k, None
-
-        def bic(self):
-            return 1000.0 * self.rss + self.n_params
-
-    def refit(st, s, log):
-        refits.append((s.cand.kind, s.cand.site))
-        return Res(rss[refits[-1]], 5), SimpleNamespace(bounds={})
-
-    monkeypatch.setattr(search, "polish", lambda st, log: None)
-    monkeypatch.setattr(search, "score_candidates", lambda setup, cur, taken, log=None: (list(scored), None))
-    monkeypatch.setattr(search, "noise_rss", lambda setup, r: (0.0, {}))
-    monkeypatch.setattr(search, "refit_candidate", refit)
-    monkeypatch.setattr(search, "judge", lambda st, s, res2, n, noise, log, b=None: (True, {}))
-    st = SimpleNamespace(setup=SimpleNamespace(model=SimpleNamespace(elements={}, q=[], outputs={})),
-                         current=Res(1.0, 4), taken=set())
-    data = search.round_trials(st, 1, _quiet)
+    st, data, refits = _one_round(monkeypatch, scored, rss)
     # the Bouc-Wen at prim3 scores within SITE_FACTOR of the clearance: its site is refitted too (the site rule)
     assert refits == [("clearance", "prim1"), ("bouc_wen", "prim3"), ("cubic_stiffness", "prim1"), ("jenkins", "prim1")]
     best = search._order(st, data.trials)[0]
@@ -113,27 +122,7 @@ def test_a_rival_site_can_win_the_round_and_its_family_is_refitted_there(monkeyp
     scored = [_scored("bouc_wen", "prim3", 0.36), _scored("stribeck_friction", "prim1", 0.358),
               _scored("bouc_wen", "prim1", 0.1), _scored("jenkins", "prim1", 0.05), _scored("jenkins", "prim3", 0.04)]
     rss = {("bouc_wen", "prim3"): 0.5, ("bouc_wen", "prim1"): 0.4, ("jenkins", "prim1"): 0.2}
-    refits = []
-
-    class Res:
-        def __init__(self, r, k):
-            self.rss, self.n_params, self.residual = r, k, None
-
-        def bic(self):
-            return 1000.0 * self.rss + self.n_params
-
-    def refit(st, s, log):
-        refits.append((s.cand.kind, s.cand.site))
-        return Res(rss[refits[-1]], 5), SimpleNamespace(bounds={})
-
-    monkeypatch.setattr(search, "polish", lambda st, log: None)
-    monkeypatch.setattr(search, "score_candidates", lambda setup, cur, taken, log=None: (list(scored), None))
-    monkeypatch.setattr(search, "noise_rss", lambda setup, r: (0.0, {}))
-    monkeypatch.setattr(search, "refit_candidate", refit)
-    monkeypatch.setattr(search, "judge", lambda st, s, res2, n, noise, log, b=None: (True, {}))
-    st = SimpleNamespace(setup=SimpleNamespace(model=SimpleNamespace(elements={}, q=[], outputs={})),
-                         current=Res(1.0, 4), taken=set())
-    data = search.round_trials(st, 1, _quiet)
+    st, data, refits = _one_round(monkeypatch, scored, rss)
     assert refits == [("bouc_wen", "prim3"), ("bouc_wen", "prim1"), ("jenkins", "prim1")]
     best = search._order(st, data.trials)[0][1]
     assert (best.cand.kind, best.cand.site) == ("jenkins", "prim1")
