@@ -58,6 +58,7 @@ import lagrange_gen as lg
 from lagrange_gen import track
 from lagrange_gen.common.choices import INTEGRATORS, cli_choices, cli_help
 from lagrange_gen.analysis import friction_params
+from lagrange_gen.runtime.simulate import prepare
 
 HERE = Path(__file__).resolve().parent
 MODEL_FILE = HERE / "freight_18_9996.py"
@@ -669,7 +670,10 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
     t0 = time.perf_counter()
     system = get_system(eom)
     print(system.summary())
-    print(f"(build {time.perf_counter() - t0:.1f} s)")
+    # the per-model setup a first run would otherwise do inside its timed call (sympy: parameter
+    # rules, constraint domains, the friction contacts' rate rows), done here once
+    warm = prepare(system)
+    print(f"(build {time.perf_counter() - t0:.1f} s, of which the run setup {warm:.2f} s)")
     t0 = time.perf_counter()
     vc, fc = critical_speed(eom, over)
     about = "about the stuck state (every friction contact held stuck)" if true else \
