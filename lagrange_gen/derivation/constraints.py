@@ -240,9 +240,9 @@ def check_constraint_domains(eom, t, Q, p, W, model: str | None = None, tol: flo
     from lagrange_gen.common.errors import SimulationError
 
     w = _watch(eom)
-    if not w.conditions:
-        return
     t = np.asarray(t, dtype=float)
+    if not w.conditions or t.size == 0:  # (no samples: the watch is only built, as runtime.simulate.prepare does)
+        return
     Q = np.asarray(Q, dtype=float)
     W = np.asarray(W, dtype=float).reshape(t.size, -1)
     if upto is not None:

@@ -63,3 +63,26 @@ def test_prepare_keeps_the_first_run_setup(belt, monkeypatch):
 def test_prepare_takes_a_system():
     with pytest.raises(SimulationError, match="prepare\\(\\) takes the System"):
         prepare("freight")
+
+
+def test_prepare_builds_the_constraint_domain_watch():
+    """A model with an explicit constraint (sqrt): its domain conditions are lambdified by prepare, not by
+    the run; the run still stops at the singular configuration."""
+    from lagrange_gen.derivation import constraints
+
+    m = lg.Model("prep_sqrt_pendulum")
+    mass, L, g = m.parameters(mass=1.0, L=1.0, g=9.81)
+    q1, q2 = m.coordinates("q1 q2")
+    m.constrain(q1, sp.sqrt(L ** 2 - q2 ** 2))
+    m.kinetic_energy = mass * (q1.diff(m.t) ** 2 + q2.diff(m.t) ** 2) / 2
+    m.potential_energy = -mass * g * q1
+    eom = lg.derive(m)
+    system = lg.build(eom)
+    assert id(eom) not in constraints._WATCHES
+    prepare(system)
+    assert id(eom) in constraints._WATCHES and constraints._WATCHES[id(eom)][1].conditions
+    t = np.linspace(0.0, 3.0, 3001)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sp, "lambdify", lambda *a, **k: (_ for _ in ()).throw(AssertionError("lambdify in the run")))
+        with pytest.raises(SimulationError, match=r"constraint on 'q1' at t = "):
+            lg.simulate(system, t, y0=[0.0, 6.0])
