@@ -719,7 +719,15 @@ def _result(system: System, tt: np.ndarray, ts: np.ndarray, buf: np.ndarray, p: 
     xT = buf[:nx]
 
     def post(XDT: np.ndarray, YT: np.ndarray) -> None:
-        if segments:  # an event-driven run: each stretch of output times with the modes that produced it
+        spans = [(a, b, pp) for a, b, pp in segments or () if b > a]
+        if spans and spans[0][0] == 0 and spans[-1][1] == nt and all(
+                spans[i][1] == spans[i + 1][0] for i in range(len(spans) - 1)):
+            # an event-driven run whose stretches of constant mode tile the output times: one call, each
+            # stretch with the modes that produced it (the parameter set changed at its first time)
+            P = np.array([pp for _, _, pp in spans], dtype=float)
+            starts = np.array([a for a, _, _ in spans], dtype=float)
+            st, jf = mod.post_t(ts, xT, p, tb, cf, XDT, YT, P, starts)
+        elif segments:  # each stretch of output times with the modes that produced it
             for a, b, pp in segments:
                 xd = np.empty((XDT.shape[0], b - a))
                 yy = np.empty((YT.shape[0], b - a))

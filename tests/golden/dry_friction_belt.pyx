@@ -2048,7 +2048,7 @@ def spline_fit(t, Y, cf):
     return 0
 
 
-def post_t(tout, XT, p, tb, cf, XDT, YT):
+def post_t(tout, XT, p, tb, cf, XDT, YT, P=None, starts=None):
     """Post-processing at the output times, column-major: given the states XT (NX x nt, XT[:, j] = x(t_j)),
     XDT[:, j] = x' (NX x nt, or only its last NX - N rows, the accelerations q''_f, if XDT has that
     many rows) and YT[:, j] = outputs and element forces ((NOUT + NE) x nt).
@@ -2056,9 +2056,16 @@ def post_t(tout, XT, p, tb, cf, XDT, YT):
 
     Times are taken in blocks of 64: the block's states are gathered row-major, evaluated into a
     local buffer and written out row by row (contiguous runs of 64 values, not strided ones).
+
+    Several parameter sets in one call (an event-driven run's stretches of constant mode): P (nsets x NP,
+    float64) and starts (nsets float64 of integers: the first time index of each set, starts[0] = 0, increasing,
+    below nt); the times from starts[k] up to starts[k + 1] are evaluated with P[k] (p is then not read).
     """
-    cdef Py_buffer b[7]
+    cdef Py_buffer b[9]
     cdef int k = 0, r = 0, i, j = 0, jj, j0, nb, nt = len(tout), nseg = len(tb) - 1
+    cdef int nset = 0, kset = 0, jend
+    cdef int* pst = NULL
+    cdef const double* pP = NULL
     cdef int r0 = 0 if len(XDT) == LG_NX else LG_N
     cdef Ctx* c = NULL
     cdef double* blk = NULL
@@ -2087,12 +2094,29 @@ def post_t(tout, XT, p, tb, cf, XDT, YT):
         k = 6
         _get(YT, &b[6], nt * (LG_NOUT + LG_NE), _RW, "YT")
         k = 7
+        if P is not None:
+            nset = len(starts)
+            if nset < 1:
+                raise ValueError("starts needs at least one time index")
+            _get(P, &b[7], nset * LG_NP, _RO, "P")
+            k = 8
+            _get(starts, &b[8], nset, _RO, "starts")
+            k = 9
+            pP = <const double*>b[7].buf
+            pst = <int*>malloc(sizeof(int) * nset)
+            if pst == NULL:
+                raise MemoryError()
+            for kset in range(nset):
+                pst[kset] = <int>(<const double*>b[8].buf)[kset]
+                if (pst[kset] != 0 if kset == 0 else pst[kset] <= pst[kset - 1]) or pst[kset] >= nt:
+                    raise ValueError(f"starts must begin at 0 and increase below {nt} (the times), got {list(starts)!r}")
+            kset = 0
         c = <Ctx*>malloc(lg_ctx_size)
         blk = <double*>malloc(sizeof(double) * 64 * ((LG_NX + LG_NOUT) + LG_NE))
         xb = <double*>malloc(sizeof(double) * 64 * LG_NX)
         if c == NULL or blk == NULL or xb == NULL:
             raise MemoryError()
-        memcpy(_ctx_p(c), b[2].buf, sizeof(double) * LG_NP)
+        memcpy(_ctx_p(c), pP if pP != NULL else <const double*>b[2].buf, sizeof(double) * LG_NP)
         s.tb = <const double*>b[3].buf
         s.cf = <const double*>b[4].buf
         s.nseg = nseg
@@ -2107,8 +2131,18 @@ def post_t(tout, XT, p, tb, cf, XDT, YT):
         r = _setup(c)
         with nogil:
             j0 = 0
+            jend = nt
             while j0 < nt and r == 0:
-                nb = nt - j0 if nt - j0 < 64 else 64
+                if pP != NULL:  # the parameter set of the times from j0: its constants on a change
+                    if kset + 1 < nset and j0 == pst[kset + 1]:
+                        kset += 1
+                        memcpy(_ctx_p(c), pP + kset * LG_NP, sizeof(double) * LG_NP)
+                        r = _setup(c)
+                        if r:
+                            j = j0
+                            break
+                    jend = pst[kset + 1] if kset + 1 < nset else nt
+                nb = jend - j0 if jend - j0 < 64 else 64
                 for i in range(LG_NX):
                     for jj in range(nb):
                         xb[jj * LG_NX + i] = pXT[i * nt + j0 + jj]
@@ -2129,6 +2163,7 @@ def post_t(tout, XT, p, tb, cf, XDT, YT):
                         pYT[i * nt + j0 + jj] = blk[jj * ((LG_NX + LG_NOUT) + LG_NE) + LG_NX + i]
                 j0 += nb
     finally:
+        free(pst)
         free(xb)
         free(blk)
         free(c)

@@ -442,7 +442,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_half_dof: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_half_dof_e3335ad1a2e7, which is that of the Cython module. */
+   lg_half_dof_e0935f04b758, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -485,14 +485,14 @@ const char lg_meta[] =
     "g_const; half-DOF matrix: diag_state.\\n\\nParameter vector p (index: name = default):\\n    0: "
     "mass = 5.0\\n    1: k = 2000.0\\n    2: kr = 1500.0\\n    3: cr = 60.0\\n    4: c0 = 2.0\\n\",\""
     "elements\":[\"main\",\"relax\",\"orifice\"],\"full_index\":[0],\"half\":\"diag_state\",\"half_do"
-    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"e3335ad1a2e7c13137acd6596272eb75877526f484d2d511af86"
-    "b37700cdafc6\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
+    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"e0935f04b75839e51bcace523212598aeb371b527ba884f7463d"
+    "e485cd218191\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
     "name\":\"lg_half_dof\",\"outputs\":[\"acc\",\"f_orifice\"],\"params\":[\"mass\",\"k\",\"kr\",\"c"
     "r\",\"c0\"],\"state_names\":[\"z\",\"z_h\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_half_dof_e3335ad1a2e7(void) {
+PyMODINIT_FUNC PyInit_lg_half_dof_e0935f04b758(void) {
     return PyInit_lg_wrapper();
 }

@@ -375,7 +375,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_oscillator: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_oscillator_c5d2cb73d3ed, which is that of the Cython module. */
+   lg_oscillator_7cb628bd4b97, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -417,14 +417,14 @@ const char lg_meta[] =
     "rtia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: diag_const; half-DOF m"
     "atrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 2.0\\n    1: k = 8"
     "00.0\\n    2: c = 3.0\\n\",\"elements\":[\"spring\"],\"full_index\":[0],\"half\":\"none\",\"half"
-    "_dof\":[],\"half_index\":[],\"hash\":\"c5d2cb73d3ed5f7c885c183a14cc7ca111dc99f2fbdf9ca56e5d8cd64"
-    "6353deb\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
+    "_dof\":[],\"half_index\":[],\"hash\":\"7cb628bd4b97c651efe471b62df4cb9dea9a91d0fe5a072e544e47b93"
+    "897fbba\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
     "\":\"lg_oscillator\",\"outputs\":[\"acc\"],\"params\":[\"mass\",\"k\",\"c\"],\"state_names\":[\""
     "z\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_oscillator_c5d2cb73d3ed(void) {
+PyMODINIT_FUNC PyInit_lg_oscillator_7cb628bd4b97(void) {
     return PyInit_lg_wrapper();
 }

@@ -381,7 +381,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model nonminimal_pendulum: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   nonminimal_pendulum_71eff900c20d, which is that of the Cython module. */
+   nonminimal_pendulum_71848b10c921, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -423,7 +423,7 @@ const char lg_meta[] =
     "th\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: general; half-"
     "DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: L = 1.3\\n    1: m ="
     " 2.0\\n\",\"elements\":[],\"full_index\":[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":"
-    "[],\"hash\":\"71eff900c20db45cbc0d4554ca5be8dcf3c7b3f92c91e5e61dbeef430623da13\",\"inertia\":[[\""
+    "[],\"hash\":\"71848b10c921300d9eb057087ce52319701cdc87d1ebd8d29e1df92126e78465\",\"inertia\":[[\""
     "q1\",\"q1\",\"m\"],[\"q2\",\"q2\",\"m\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"nonminim"
     "al_pendulum\",\"outputs\":[\"lam\"],\"params\":[\"L\",\"m\"],\"state_names\":[\"q1\",\"q2\",\"q1"
     "_dot\",\"q2_dot\"],\"version\":\"0.1.0\"}"
@@ -431,6 +431,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_nonminimal_pendulum_71eff900c20d(void) {
+PyMODINIT_FUNC PyInit_nonminimal_pendulum_71848b10c921(void) {
     return PyInit_lg_wrapper();
 }

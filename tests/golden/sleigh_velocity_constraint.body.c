@@ -415,7 +415,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model chaplygin_sleigh: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   chaplygin_sleigh_bc08411fc94f, which is that of the Cython module. */
+   chaplygin_sleigh_608b66f693ce, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -457,8 +457,8 @@ const char lg_meta[] =
     "inates with\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: gener"
     "al; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: m = 1.5\\n "
     "   1: I = 0.2\\n    2: a = 0.3\\n\",\"elements\":[],\"full_index\":[0,1,2],\"half\":\"none\",\"h"
-    "alf_dof\":[],\"half_index\":[],\"hash\":\"bc08411fc94fa8d7e77716962c2e16780524a1dad6230739752a94"
-    "bff3669f4a\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
+    "alf_dof\":[],\"half_index\":[],\"hash\":\"608b66f693cef2e31b08661149d4fad359039773cfc7f8595aa3cb"
+    "d1b4fa1287\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
     ",\"m\"],[\"y\",\"theta\",\"a*m*cos(theta)\"],[\"theta\",\"theta\",\"I + m*(2*a**2*cos(theta)**2 "
     "+ 2*a**2*sin(theta)**2)/2\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"chaplygin_sleigh\",\""
     "outputs\":[\"lam\"],\"params\":[\"m\",\"I\",\"a\"],\"state_names\":[\"x\",\"y\",\"theta\",\"x_do"
@@ -467,6 +467,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_chaplygin_sleigh_bc08411fc94f(void) {
+PyMODINIT_FUNC PyInit_chaplygin_sleigh_608b66f693ce(void) {
     return PyInit_lg_wrapper();
 }

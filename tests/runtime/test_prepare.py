@@ -1,4 +1,5 @@
-"""``runtime.simulate.prepare``: the per-model setup of a first run (sympy) done before it, once.
+"""``runtime.simulate.prepare``: the per-model setup of a first run (sympy) done before it, once; and
+``post_t`` with the parameter sets of a run's stretches in one call (the outputs of an event-driven run).
 
 After ``prepare(system)`` a run does no sympy work of its own (the parameter rules, the constraint
 domain watch, the explicit-time flag and the friction contacts' lambdified rate rows are kept per
@@ -86,3 +87,35 @@ def test_prepare_builds_the_constraint_domain_watch():
         mp.setattr(sp, "lambdify", lambda *a, **k: (_ for _ in ()).throw(AssertionError("lambdify in the run")))
         with pytest.raises(SimulationError, match=r"constraint on 'q1' at t = "):
             lg.simulate(system, t, y0=[0.0, 6.0])
+
+
+def test_post_t_takes_the_stretches_of_a_run_in_one_call(belt):
+    """``post_t(..., P, starts)``: the times from starts[k] evaluated with P[k], as separate calls per stretch
+    would (what an event-driven run's outputs use); bad starts are refused."""
+    from lagrange_gen.runtime.simulate import _splines, _input_samples, run_modes
+
+    mod = belt.module
+    t = np.linspace(0.0, 2.0, 201)
+    res = lg.simulate(belt, t, rtol=1e-8, atol=1e-10)
+    tb, cf = _splines(belt, t, None, _input_samples(belt, t, None), 0.0, run_modes(belt, None))
+    p0 = belt.param_vector()
+    P = np.array([p0, p0, p0])
+    P[1, mod.PARAM_INDEX["k"]] = 150.0
+    P[2, mod.PARAM_INDEX["vb"]] = 0.3
+    starts = [0, 70, 71]
+    xT = np.ascontiguousarray(res.x)
+    nxd, ny = belt.nx, len(belt.outputs) + len(belt.elements)
+    XD, Y = np.empty((nxd, t.size)), np.empty((ny, t.size))
+    assert mod.post_t(t, xT, p0, tb, cf, XD, Y, P, np.array(starts, dtype=float)) == (0, -1)
+    for k, (a, b) in enumerate(zip(starts, starts[1:] + [t.size])):
+        xd, yy = np.empty((nxd, b - a)), np.empty((ny, b - a))
+        assert mod.post_t(np.ascontiguousarray(t[a:b]), np.ascontiguousarray(xT[:, a:b]), P[k], tb, cf, xd, yy)[0] == 0
+        np.testing.assert_array_equal(XD[:, a:b], xd)
+        np.testing.assert_array_equal(Y[:, a:b], yy)
+    XD0, Y0 = np.empty((nxd, t.size)), np.empty((ny, t.size))
+    assert mod.post_t(t, xT, p0, tb, cf, XD0, Y0) == (0, -1)   # one set: p
+    np.testing.assert_array_equal(Y0[:, :70], Y[:, :70])
+    assert not np.array_equal(Y0[:, 70:], Y[:, 70:])   # the spring force with k = 150, the belt's slip with vb = 0.3
+    for bad in ([1, 70], [0, 70, 70], [0, t.size]):
+        with pytest.raises(ValueError, match="starts must begin at 0"):
+            mod.post_t(t, xT, p0, tb, cf, XD, Y, P[:len(bad)], np.array(bad, dtype=float))
