@@ -179,9 +179,9 @@ def _matrix(label: str, kind: str, size: int, exprs: list, cp: _Printer, ncol: i
         fill = tuple(f"{label}{'m' if label == 'M' else 'h'}[{i}] = {cp(e)}" for i, e in enumerate(diag))
     if label == "M":
         return MatrixSpec("M", kind, size, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", vec or f"xd + {n}",
-                          f"{vec}[i]" if vec else f"xd[{n} + i]", "R", ncol, setup, fill)
+                          f"{vec}[i]" if vec else f"xd[{n} + i]", "R", ncol, setup, fill, "c->minvt")
     return MatrixSpec("A", kind, size, 2, "c->alu", "c->apiv", "c->ainv", "Ah", "pa", "bh", "bh[i]", "Ph",
-                      ncol, setup, fill)
+                      ncol, setup, fill, "c->ainvt")
 
 
 def _uses(exprs: list, syms: set) -> bool:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from lagrange_gen.codegen.layout import StateLayout
 
-__all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
+__all__ = ["MATRIX_KINDS", "EXPLICIT_INVERSE_MAX", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
            "BlockSpec", "ConstraintSpec", "EventSpec", "ContactSpec", "ModuleSpec"]
 
 #: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
@@ -20,6 +20,10 @@ __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "P
 #: (inverted once per parameter set), ``diag_state`` (divided through at each call), ``general``
 #: (LU-factored at each call).
 MATRIX_KINDS = ("none", "const", "diag_const", "diag_state", "general")
+#: Largest constant matrix whose explicit inverse replaces the LU solve in ``_rhs`` (:attr:`MatrixSpec.explicit`);
+#: beyond it the inverse costs ``n**3`` per parameter set (and per switch of an event-driven run) for an
+#: ``n**2`` product that no longer gains over the solve.
+EXPLICIT_INVERSE_MAX = 64
 
 
 @dataclass(frozen=True)
@@ -67,6 +71,7 @@ class MatrixSpec:
     ncol: int
     setup: tuple = ()
     fill: tuple = ()
+    invt: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in MATRIX_KINDS:
@@ -76,6 +81,21 @@ class MatrixSpec:
     def nn(self) -> int:
         """Entries of the full matrix."""
         return self.size * self.size
+
+    @property
+    def explicit(self) -> bool:
+        """Whether ``_rhs`` applies the explicit inverse (``invt``, transposed: ``invt[j * size + i]``
+        is ``(M^-1)_ij``) instead of the LU solve: a constant matrix of at most
+        :data:`EXPLICIT_INVERSE_MAX` rows.  The inverse is formed once per parameter set from the LU
+        factors (all columns at once, row operations); applied as ``y = sum_j invt[j] x_j`` its
+        products are independent, where the two triangular solves are a chain of dependent sums
+        (~0.6 us of the freight car's ~1 us right-hand side, 22 rows)."""
+        return self.kind == "const" and self.size <= EXPLICIT_INVERSE_MAX and bool(self.invt)
+
+    @property
+    def ninvt(self) -> int:
+        """Entries of the context's ``invt`` array (1 when :attr:`explicit` is off)."""
+        return self.nn if self.explicit else 1
 
     @property
     def constant(self) -> bool:

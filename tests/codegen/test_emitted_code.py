@@ -449,3 +449,46 @@ def test_nested_max_min_force_law_builds_and_matches_the_closed_form():
     for xv in (-0.05, -0.004, 0.0, 0.007, 0.05):
         xd = system.module.rhs(0.0, np.array([xv, 0.0]), p, z, z, z)
         assert xd[1] == pytest.approx(-(100.0 * xv + max(-1.0, min(1.0, 100.0 * xv))), rel=1e-12, abs=1e-12)
+
+
+def coupled_masses_model() -> lg.Model:
+    """Three masses with constant inertia coupling (x1'x2', x2'x3'): a constant, full mass matrix."""
+    m = lg.Model("lg_coupled_masses")
+    t = m.t
+    m1, m2, m3, c12, c23, k1, k2, k3 = m.parameters(m1=2.0, m2=1.5, m3=1.0, c12=0.4, c23=-0.3, k1=100.0, k2=50.0,
+                                                    k3=80.0)
+    x1, x2, x3 = m.coordinates("x1 x2 x3")
+    w = m.inputs("w")
+    v1, v2, v3 = (x.diff(t) for x in (x1, x2, x3))
+    m.kinetic_energy = (m1 * v1 ** 2 + m2 * v2 ** 2 + m3 * v3 ** 2) / 2 + c12 * v1 * v2 + c23 * v2 * v3
+    m.element("s1", deflection=x1 - w, stiffness=k1)
+    m.element("s2", deflection=x2 - x1, stiffness=k2)
+    m.element("s3", deflection=x3 - x2, stiffness=k3, damping=0.5)
+    return m
+
+
+def test_small_constant_mass_matrix_is_applied_as_its_inverse():
+    """A constant mass matrix of at most EXPLICIT_INVERSE_MAX rows: inverted once per parameter set
+    (lg_lu_inverse_t in lg_setup), applied in lg_rhs as a product (lg_inv_apply), no LU solve there;
+    the right-hand side is the reference's (and with other parameters: the inverse follows them)."""
+    from lagrange_gen.codegen.spec import EXPLICIT_INVERSE_MAX, MatrixSpec
+
+    eom = lg.derive(coupled_masses_model())
+    s = lg.build(eom)
+    assert s.info["mass_kind"] == "const"
+    body = s.source_path.with_name(f"{s.module_name}_body.c").read_text()
+    rhs_src = body.split("\nint lg_rhs(Ctx* c")[1].split("\nint lg_rhs_post(Ctx* c")[0]
+    setup_src = body.split("\nint lg_setup(Ctx* c")[1].split("\n}\n")[0]
+    assert "lg_inv_apply(c->minvt, 3," in rhs_src and "lg_lu_solve(" not in rhs_src
+    assert "lg_lu_inverse_t(c->mlu, c->mpiv, 3, c->minvt)" in setup_src
+    ref = ReferenceSystem(eom)
+    rng = np.random.default_rng(3)
+    for p in (s.defaults, s.defaults * (1.0 + 0.3 * rng.random(s.defaults.size))):
+        for t, x, w, wd, wdd in _points(s, rng):
+            _close(s.module.rhs(t, x, p, w, wd, wdd), ref.rhs(t, x, p, w, wd, wdd))
+    # beyond the size limit the LU solve stays (its n**3 inverse per parameter set would not pay)
+    big = MatrixSpec("M", "const", EXPLICIT_INVERSE_MAX + 1, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", "xd",
+                     "xd[i]", "R", 1, invt="c->minvt")
+    small = MatrixSpec("M", "const", EXPLICIT_INVERSE_MAX, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", "xd",
+                       "xd[i]", "R", 1, invt="c->minvt")
+    assert not big.explicit and big.ninvt == 1 and small.explicit and small.ninvt == EXPLICIT_INVERSE_MAX ** 2

@@ -42,9 +42,11 @@ typedef struct lg_ctx {
     double mlu[16];
     int mpiv[4];
     double minv[4];
+    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
     double alu[1];
     int apiv[1];
     double ainv[1];
+    double ainvt[1];
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
@@ -106,6 +108,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -245,6 +304,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -542,7 +658,7 @@ LG_HIDDEN const int lg_blk1_row[4] = {
 /* settings: cse=True;jacobian=True */
 /* Model lg_coupled_ring: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_coupled_ring_8b698ac41b7d, which is that of the Cython module. */
+   lg_coupled_ring_ae22a9013394, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -585,8 +701,8 @@ const char lg_meta[] =
     "trix: diag_const; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    "
     "0: mass = 1.0\\n    1: k = 50.0\\n    2: c = 0.4\\n    3: k0 = 10.0\\n\",\"elements\":[\"ground0"
     "\",\"ground1\",\"ground2\",\"ground3\",\"e01\",\"e02\",\"e03\",\"e12\",\"e13\",\"e23\"],\"full_i"
-    "ndex\":[0,1,2,3],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"8b698ac41b7d4148"
-    "2b269c63a451aadd584736c5d23347f7e93433851e3c57c1\",\"inertia\":[[\"z1\",\"z1\",\"mass\"],[\"z2\""
+    "ndex\":[0,1,2,3],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"ae22a9013394958f"
+    "353c657b5e64e336735f7b279d7a09c2193bcbbbde945d37\",\"inertia\":[[\"z1\",\"z1\",\"mass\"],[\"z2\""
     ",\"z2\",\"mass\"],[\"z3\",\"z3\",\"mass\"],[\"z4\",\"z4\",\"mass\"]],\"inputs\":[],\"mass\":\"di"
     "ag_const\",\"name\":\"lg_coupled_ring\",\"outputs\":[],\"params\":[\"mass\",\"k\",\"c\",\"k0\"],"
     "\"state_names\":[\"z1\",\"z2\",\"z3\",\"z4\",\"z1_dot\",\"z2_dot\",\"z3_dot\",\"z4_dot\"],\"vers"
@@ -595,6 +711,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_coupled_ring_8b698ac41b7d(void) {
+PyMODINIT_FUNC PyInit_lg_coupled_ring_ae22a9013394(void) {
     return PyInit_lg_wrapper();
 }

@@ -42,9 +42,11 @@ typedef struct lg_ctx {
     double mlu[9];
     int mpiv[3];
     double minv[3];
+    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
     double alu[1];
     int apiv[1];
     double ainv[1];
+    double ainvt[1];
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
@@ -106,6 +108,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -247,6 +306,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
     }
 }
 
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
+}
+
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
 static inline void lg_lu_solve_mat(const double* a, const int* piv, int n, double* B, int ncol, double* col) {
     int i, j;
@@ -381,7 +497,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model nonminimal_pendulum: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   nonminimal_pendulum_71848b10c921, which is that of the Cython module. */
+   nonminimal_pendulum_43539e904451, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -423,7 +539,7 @@ const char lg_meta[] =
     "th\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: general; half-"
     "DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: L = 1.3\\n    1: m ="
     " 2.0\\n\",\"elements\":[],\"full_index\":[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":"
-    "[],\"hash\":\"71848b10c921300d9eb057087ce52319701cdc87d1ebd8d29e1df92126e78465\",\"inertia\":[[\""
+    "[],\"hash\":\"43539e904451ed90a93a5a4d42157eb755bfa0b9860d667ae32e38479d4a131b\",\"inertia\":[[\""
     "q1\",\"q1\",\"m\"],[\"q2\",\"q2\",\"m\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"nonminim"
     "al_pendulum\",\"outputs\":[\"lam\"],\"params\":[\"L\",\"m\"],\"state_names\":[\"q1\",\"q2\",\"q1"
     "_dot\",\"q2_dot\"],\"version\":\"0.1.0\"}"
@@ -431,6 +547,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_nonminimal_pendulum_71848b10c921(void) {
+PyMODINIT_FUNC PyInit_nonminimal_pendulum_43539e904451(void) {
     return PyInit_lg_wrapper();
 }

@@ -42,9 +42,11 @@ typedef struct lg_ctx {
     double mlu[16];
     int mpiv[4];
     double minv[4];
+    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
     double alu[1];
     int apiv[1];
     double ainv[1];
+    double ainvt[1];
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
@@ -106,6 +108,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -245,6 +304,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -415,7 +531,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model chaplygin_sleigh: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   chaplygin_sleigh_608b66f693ce, which is that of the Cython module. */
+   chaplygin_sleigh_cdaa2f58d993, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -457,8 +573,8 @@ const char lg_meta[] =
     "inates with\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: gener"
     "al; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: m = 1.5\\n "
     "   1: I = 0.2\\n    2: a = 0.3\\n\",\"elements\":[],\"full_index\":[0,1,2],\"half\":\"none\",\"h"
-    "alf_dof\":[],\"half_index\":[],\"hash\":\"608b66f693cef2e31b08661149d4fad359039773cfc7f8595aa3cb"
-    "d1b4fa1287\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
+    "alf_dof\":[],\"half_index\":[],\"hash\":\"cdaa2f58d99376df7898e23f4a96d0562abba7aab4d71b238811a3"
+    "8279a17a48\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
     ",\"m\"],[\"y\",\"theta\",\"a*m*cos(theta)\"],[\"theta\",\"theta\",\"I + m*(2*a**2*cos(theta)**2 "
     "+ 2*a**2*sin(theta)**2)/2\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"chaplygin_sleigh\",\""
     "outputs\":[\"lam\"],\"params\":[\"m\",\"I\",\"a\"],\"state_names\":[\"x\",\"y\",\"theta\",\"x_do"
@@ -467,6 +583,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_chaplygin_sleigh_608b66f693ce(void) {
+PyMODINIT_FUNC PyInit_chaplygin_sleigh_cdaa2f58d993(void) {
     return PyInit_lg_wrapper();
 }

@@ -42,9 +42,11 @@ typedef struct lg_ctx {
     double mlu[4];
     int mpiv[2];
     double minv[2];
+    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
     double alu[1];
     int apiv[1];
     double ainv[1];
+    double ainvt[1];
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
@@ -106,6 +108,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -245,6 +304,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -441,7 +557,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_quarter_car: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_quarter_car_470458cf029a, which is that of the Cython module. */
+   lg_quarter_car_a2cef906e7d2, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -484,8 +600,8 @@ const char lg_meta[] =
     "'_f].\\nMass matrix: diag_const; half-DOF matrix: none.\\n\\nParameter vector p (index: name = d"
     "efault):\\n    0: mb = 300.0\\n    1: mw = 40.0\\n    2: ks = 20000.0\\n    3: cs = 1500.0\\n   "
     " 4: kt = 200000.0\\n    5: k3 = 10000000.0\\n\",\"elements\":[\"susp\",\"tyre\"],\"full_index\":"
-    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"470458cf029a936069aa2544c65"
-    "d8b3b2353f79e0bed8bf3c1094668353d8aab\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
+    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"a2cef906e7d2085204fdf3adcc1"
+    "eae4b13741813f5b016e91df3f73a188533e9\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
     "mw\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name\":\"lg_quarter_car\",\"outputs\":[\"acc"
     "_body\",\"f_susp\"],\"params\":[\"mb\",\"mw\",\"ks\",\"cs\",\"kt\",\"k3\"],\"state_names\":[\"z_"
     "b\",\"z_w\",\"z_b_dot\",\"z_w_dot\"],\"version\":\"0.1.0\"}"
@@ -493,6 +609,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_quarter_car_470458cf029a(void) {
+PyMODINIT_FUNC PyInit_lg_quarter_car_a2cef906e7d2(void) {
     return PyInit_lg_wrapper();
 }
