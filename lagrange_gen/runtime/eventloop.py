@@ -537,6 +537,12 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
             raise SimulationError(f"simulation of {system.name!r} stopped at t = {t_e + t0:.9g} s: more than "
                                   f"{MAX_EVENTS} events")
 
+    # the replay's lookups as plain lists: per relation its contact (-1: a law's relation), per contact the
+    # positions of its stick flag and direction parameters, its rate and stick relations
+    contact_of = [int(r.contact) if r.role else -1 for r in rels]
+    ist, idir, kv, ks = ((fr.ist.tolist(), fr.idir.tolist(), fr.kv.tolist(), fr.ks.tolist()) if fr is not None
+                         else ([], [], [], []))
+
     while True:
         first = row == 0
         jn = 0 if first else int(np.searchsorted(ts, t_start, side="right"))
@@ -560,28 +566,26 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         # replayed here (sg is already at the last one's), each one's output rows a segment
         for t_r, k_r, v_r, row_r in swd[8:8 + 4 * int(swd[4])].reshape(-1, 4).tolist():
             k = int(k_r)
-            rel = rels[k]
             last = jn - off + int(row_r)
             if last > row:
                 segments.append((row, last, p.copy()))
                 row = last
-            if rel.role:  # as _Friction.apply, for the one contact that switched
-                c = rel.contact
+            c = contact_of[k]
+            if c >= 0:  # as _Friction.apply, for the one contact that switched (plain-int indices: 2 000 a run)
                 now = v_r == 0
                 fr.stuck[c] = now
-                if not now:
-                    fr.dirn[c] = v_r
-                p[fr.ist[c]] = 1.0 if now else 0.0
-                p[fr.idir[c]] = fr.dirn[c]
-                sg[fr.kv[c]] = 0.0 if now else fr.dirn[c]
-                sg[fr.ks[c]] = 1.0 if now else 0.0
+                d = fr.dirn[c] = fr.dirn[c] if now else v_r
+                p[ist[c]] = 1.0 if now else 0.0
+                p[idir[c]] = d
+                sg[kv[c]] = 0.0 if now else d
+                sg[ks[c]] = 1.0 if now else 0.0
                 kind = "stick" if now else "slip"
             else:
                 sg[k] = v_r
                 if frozen[k]:
                     p[mi[k]] = v_r
-                kind = rel.kind(v_r)
-            record(k, kind, float(t_r))
+                kind = rels[k].kind(v_r)
+            record(k, kind, t_r)
         if status not in (0, 9):
             done = max(0, row)
             return (status, t_fail, i_fail, v_fail, *tot, events, segments + [(0, 0, p.copy())], done)
