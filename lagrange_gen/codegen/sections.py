@@ -23,7 +23,8 @@ from lagrange_gen.codegen.cse import Reduced, reduce_groups
 from lagrange_gen.codegen.layout import StateLayout
 from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE
 from lagrange_gen.codegen.printer import CPrinter, FastCPrinter
-from lagrange_gen.codegen.spec import ArraySpec, BlockSpec, ConstraintSpec, ContactSpec, EventSpec, JacSpec, MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec
+from lagrange_gen.codegen.spec import (EXPLICIT_INVERSE_MAX, ArraySpec, BlockSpec, ConstraintSpec, ContactSpec, EventSpec, JacSpec,
+                                       MatrixSpec, ModuleSpec, NamesSpec, PostSpec, RhsSpec, SetupSpec)
 
 __all__ = ["module_spec", "matrix_kind", "lti_block", "split_rhs", "RhsSplit", "RhsPiece", "SPLIT_RHS_LINES",
            "RHS_PIECE_LINES", "plain_c"]
@@ -170,7 +171,9 @@ def _matrix(label: str, kind: str, size: int, exprs: list, cp: _Printer, ncol: i
     fill: tuple = ()
     diag = [exprs[i * size + i] for i in range(size)]
     if kind == "const":
-        setup = cp.sparse(f"c->{lo}lu", exprs)
+        # a small one (MatrixSpec.explicit) is filled into a local array first: factored and inverted only
+        # when it differs from the one of the last setup (a switch of an event-driven run changes modes only)
+        setup = cp.sparse(f"lg_{lo}r" if size <= EXPLICIT_INVERSE_MAX else f"c->{lo}lu", exprs)
     elif kind == "diag_const":
         setup = tuple(f"c->{lo}inv[{i}] = 1.0/({cp(e)})" for i, e in enumerate(diag))
     elif kind == "general":
@@ -179,9 +182,10 @@ def _matrix(label: str, kind: str, size: int, exprs: list, cp: _Printer, ncol: i
         fill = tuple(f"{label}{'m' if label == 'M' else 'h'}[{i}] = {cp(e)}" for i, e in enumerate(diag))
     if label == "M":
         return MatrixSpec("M", kind, size, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", vec or f"xd + {n}",
-                          f"{vec}[i]" if vec else f"xd[{n} + i]", "R", ncol, setup, fill, "c->minvt")
+                          f"{vec}[i]" if vec else f"xd[{n} + i]", "R", ncol, setup, fill, "c->minvt", "lg_mr",
+                          "c->mraw", "c->mok")
     return MatrixSpec("A", kind, size, 2, "c->alu", "c->apiv", "c->ainv", "Ah", "pa", "bh", "bh[i]", "Ph",
-                      ncol, setup, fill, "c->ainvt")
+                      ncol, setup, fill, "c->ainvt", "lg_ar", "c->araw", "c->aok")
 
 
 def _uses(exprs: list, syms: set) -> bool:

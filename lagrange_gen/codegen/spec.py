@@ -51,9 +51,17 @@ class MatrixSpec:
     ncol : int
         Columns of ``mat`` (the state size).
     setup : tuple of str
-        Lines of ``_setup`` filling ``lu`` (``const``) or ``inv`` (``diag_const``).
+        Lines of ``_setup`` filling ``lu`` (``const``; ``raw_local`` when :attr:`explicit`) or ``inv``
+        (``diag_const``).
     fill : tuple of str
         Lines filling ``local`` (``general``: row-major, ``diag_state``: the diagonal).
+    invt : str
+        The context's member holding the transposed inverse (:attr:`explicit`).
+    raw_local, raw, ok : str
+        (:attr:`explicit`) The local array ``_setup`` fills, the context's copy of the matrix last
+        factored, and its flag (0 in a zeroed context): the factors and the inverse are kept when the
+        matrix is the same to the bit (a switch of an event-driven run sets up the constants of its new
+        modes, the matrix unchanged).
     """
 
     label: str
@@ -72,6 +80,9 @@ class MatrixSpec:
     setup: tuple = ()
     fill: tuple = ()
     invt: str = ""
+    raw_local: str = ""
+    raw: str = ""
+    ok: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in MATRIX_KINDS:
@@ -90,7 +101,7 @@ class MatrixSpec:
         factors (all columns at once, row operations); applied as ``y = sum_j invt[j] x_j`` its
         products are independent, where the two triangular solves are a chain of dependent sums
         (~0.6 us of the freight car's ~1 us right-hand side, 22 rows)."""
-        return self.kind == "const" and self.size <= EXPLICIT_INVERSE_MAX and bool(self.invt)
+        return self.kind == "const" and self.size <= EXPLICIT_INVERSE_MAX and bool(self.invt and self.raw_local)
 
     @property
     def ninvt(self) -> int:

@@ -481,14 +481,20 @@ def test_small_constant_mass_matrix_is_applied_as_its_inverse():
     setup_src = body.split("\nint lg_setup(Ctx* c")[1].split("\n}\n")[0]
     assert "lg_inv_apply(c->minvt, 3," in rhs_src and "lg_lu_solve(" not in rhs_src
     assert "lg_lu_inverse_t(c->mlu, c->mpiv, 3, c->minvt)" in setup_src
+    # refactored only when the matrix differs from the last setup's (kept over a switch of modes)
+    assert "memcmp(lg_mr, c->mraw, sizeof(lg_mr)) != 0" in setup_src
     ref = ReferenceSystem(eom)
     rng = np.random.default_rng(3)
-    for p in (s.defaults, s.defaults * (1.0 + 0.3 * rng.random(s.defaults.size))):
-        for t, x, w, wd, wdd in _points(s, rng):
+    p1 = s.defaults * (1.0 + 0.3 * rng.random(s.defaults.size))
+    p2 = s.defaults * (1.0 + 0.3 * rng.random(s.defaults.size))
+    k_only = s.defaults.copy()
+    k_only[list(s.module.PARAM_INDEX).index("k2")] *= 1.7   # the matrix of the defaults, other constants
+    for p in (s.defaults, p1, p2, p1, k_only, s.defaults):   # each a setup of the one context of module.rhs
+        for t, x, w, wd, wdd in _points(s, rng, k=3):
             _close(s.module.rhs(t, x, p, w, wd, wdd), ref.rhs(t, x, p, w, wd, wdd))
     # beyond the size limit the LU solve stays (its n**3 inverse per parameter set would not pay)
     big = MatrixSpec("M", "const", EXPLICIT_INVERSE_MAX + 1, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", "xd",
-                     "xd[i]", "R", 1, invt="c->minvt")
+                     "xd[i]", "R", 1, invt="c->minvt", raw_local="lg_mr", raw="c->mraw", ok="c->mok")
     small = MatrixSpec("M", "const", EXPLICIT_INVERSE_MAX, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", "xd",
-                       "xd[i]", "R", 1, invt="c->minvt")
+                       "xd[i]", "R", 1, invt="c->minvt", raw_local="lg_mr", raw="c->mraw", ok="c->mok")
     assert not big.explicit and big.ninvt == 1 and small.explicit and small.ninvt == EXPLICIT_INVERSE_MAX ** 2

@@ -1729,7 +1729,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
         k = 6
         _get(X, &b[6], nt * LG_NX, _RW, "X")
         k = 7
-        c = <Ctx*>malloc(lg_ctx_size)
+        c = <Ctx*>calloc(1, lg_ctx_size)  # zeroed: no matrix factored yet (mok)
         wbuf = <double*>malloc(sizeof(double) * 3 * LG_NW1)
         if c == NULL or wbuf == NULL:
             raise MemoryError()
@@ -2111,7 +2111,7 @@ def post_t(tout, XT, p, tb, cf, XDT, YT, P=None, starts=None):
                 if (pst[kset] != 0 if kset == 0 else pst[kset] <= pst[kset - 1]) or pst[kset] >= nt:
                     raise ValueError(f"starts must begin at 0 and increase below {nt} (the times), got {list(starts)!r}")
             kset = 0
-        c = <Ctx*>malloc(lg_ctx_size)
+        c = <Ctx*>calloc(1, lg_ctx_size)  # zeroed: no matrix factored yet (mok)
         blk = <double*>malloc(sizeof(double) * 64 * ((LG_NX + LG_NOUT) + LG_NE))
         xb = <double*>malloc(sizeof(double) * 64 * LG_NX)
         if c == NULL or blk == NULL or xb == NULL:

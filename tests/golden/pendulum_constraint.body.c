@@ -43,10 +43,14 @@ typedef struct lg_ctx {
     int mpiv[3];
     double minv[3];
     double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
+    double mraw[1];   /* ... the matrix it was formed of, valid when mok (a zeroed context: 0) */
+    int mok;
     double alu[1];
     int apiv[1];
     double ainv[1];
     double ainvt[1];
+    double araw[1];
+    int aok;
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
@@ -497,7 +501,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model nonminimal_pendulum: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   nonminimal_pendulum_43539e904451, which is that of the Cython module. */
+   nonminimal_pendulum_f8ae3bf0cf0e, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -539,7 +543,7 @@ const char lg_meta[] =
     "th\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: general; half-"
     "DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: L = 1.3\\n    1: m ="
     " 2.0\\n\",\"elements\":[],\"full_index\":[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":"
-    "[],\"hash\":\"43539e904451ed90a93a5a4d42157eb755bfa0b9860d667ae32e38479d4a131b\",\"inertia\":[[\""
+    "[],\"hash\":\"f8ae3bf0cf0ebf3e861ac4e7c395d3f97cabd7459d978825c0b15afb13cf7c8c\",\"inertia\":[[\""
     "q1\",\"q1\",\"m\"],[\"q2\",\"q2\",\"m\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"nonminim"
     "al_pendulum\",\"outputs\":[\"lam\"],\"params\":[\"L\",\"m\"],\"state_names\":[\"q1\",\"q2\",\"q1"
     "_dot\",\"q2_dot\"],\"version\":\"0.1.0\"}"
@@ -547,6 +551,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_nonminimal_pendulum_43539e904451(void) {
+PyMODINIT_FUNC PyInit_nonminimal_pendulum_f8ae3bf0cf0e(void) {
     return PyInit_lg_wrapper();
 }
