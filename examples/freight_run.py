@@ -670,15 +670,17 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
     t0 = time.perf_counter()
     system = get_system(eom)
     print(system.summary())
-    # the per-model setup a first run would otherwise do inside its timed call (sympy: parameter
-    # rules, constraint domains, the friction contacts' rate rows), done here once
-    warm = prepare(system)
-    print(f"(build {time.perf_counter() - t0:.1f} s, of which the run setup {warm:.2f} s)")
+    print(f"(build {time.perf_counter() - t0:.1f} s)")
     t0 = time.perf_counter()
     vc, fc = critical_speed(eom, over)
     about = "about the stuck state (every friction contact held stuck)" if true else \
         "of the smoothed friction (viscous slope F / v_f)"
     print(f"linear critical speed {about}: {vc:.1f} km/h at {fc:.2f} Hz ({time.perf_counter() - t0:.1f} s)")
+    # the per-model setup a first run would otherwise do inside its timed call (sympy: parameter rules,
+    # constraint domains, the friction contacts' rate rows), done once here; and the symbolic heap loaded
+    # so far frozen out of the cycle collector (a full collection through it costs more than the run)
+    warm = prepare(system, freeze_heap=True)
+    print(f"(run setup, once per model: {warm:.2f} s)")
     row = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over)
     print(f"\n{duration:g} s at {speed_kmh:g} km/h over joint dips (10 mm) and random track "
           f"(sigma 1 mm), RMS about the mean after 1 s:")

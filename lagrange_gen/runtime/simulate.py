@@ -206,7 +206,7 @@ class Result:
         raise KeyError(name)
 
 
-def prepare(system: System) -> float:
+def prepare(system: System, freeze_heap: bool = False) -> float:
     """Do once the per-model work :func:`simulate` otherwise does inside its first run.
 
     On the first run of a system, :func:`simulate` builds and keeps (per EOM) what every later run
@@ -224,12 +224,22 @@ def prepare(system: System) -> float:
     ----------
     system : System
         From :func:`lagrange_gen.builder.build`.
+    freeze_heap : bool
+        Also collect, then freeze the objects alive now (:func:`gc.freeze`: the model's symbolic
+        equations, ~10^5 sympy objects for the freight car) out of the cycle collector's
+        generations, so that the allocations of a later run (an event-driven run makes a few
+        thousand :class:`~lagrange_gen.runtime.eventloop.Event` objects) never trigger a full
+        collection through them: measured 0.15 s inside a 0.09 s run of the freight car, at random
+        runs.  Process-wide (for a script that times runs after loading its models); the frozen
+        objects are still freed by reference counting, only cycles among them are no longer
+        collected.
 
     Returns
     -------
     float
         The seconds (wall clock) it took; about 0 once done for ``system``'s EOM.
     """
+    import gc
     import time
 
     if not isinstance(system, System):
@@ -248,6 +258,9 @@ def prepare(system: System) -> float:
         if getattr(eom, "contacts", ()):
             z = np.zeros(system.module.NW)
             eventloop._rate_rows(eom, 0.0, np.zeros(system.nx), (z, z, z), p)
+    if freeze_heap:
+        gc.collect()
+        gc.freeze()
     return time.perf_counter() - t0
 
 

@@ -119,3 +119,21 @@ def test_post_t_takes_the_stretches_of_a_run_in_one_call(belt):
     for bad in ([1, 70], [0, 70, 70], [0, t.size]):
         with pytest.raises(ValueError, match="starts must begin at 0"):
             mod.post_t(t, xT, p0, tb, cf, XD, Y, P[:len(bad)], np.array(bad, dtype=float))
+
+
+def test_prepare_can_freeze_the_loaded_heap(belt):
+    """``freeze_heap=True``: the objects alive (the model's sympy heap) moved out of the collector's
+    generations (gc.freeze), so that a run's allocations cannot trigger a full collection through them."""
+    import gc
+
+    gc.unfreeze()
+    assert gc.get_freeze_count() == 0
+    try:
+        prepare(belt)
+        assert gc.get_freeze_count() == 0   # not by default: process-wide
+        prepare(belt, freeze_heap=True)
+        assert gc.get_freeze_count() > 1000
+        res = lg.simulate(belt, np.linspace(0.0, 2.0, 201), rtol=1e-8, atol=1e-10)
+        assert len(res.events) > 4
+    finally:
+        gc.unfreeze()
