@@ -45,6 +45,7 @@ The speed is the model parameter ``V`` (m/s); every function here takes km/h and
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import time
@@ -681,7 +682,10 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
     # so far frozen out of the cycle collector (a full collection through it costs more than the run)
     warm = prepare(system, freeze_heap=True)
     print(f"(run setup, once per model: {warm:.2f} s)")
-    row = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over)
+    try:
+        row = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over)
+    finally:
+        gc.unfreeze()  # the heap back to the collector (demo() is also called from other code)
     print(f"\n{duration:g} s at {speed_kmh:g} km/h over joint dips (10 mm) and random track "
           f"(sigma 1 mm), RMS about the mean after 1 s:")
     for name, fac, unit in REPORTED:
