@@ -258,7 +258,9 @@ class _Friction:
         ``a = b - W F`` (the contacts' accelerations, affine in their forces; ``W = G M^-1 G^T`` probed by
         flipping each contact's kinetic force), ``F`` = argmin 1/2 F W F - b F over ``|F| <= F_s`` (a box QP,
         strictly convex: one solution, whatever the order of the contacts; projected Gauss-Seidel).
-        Stuck where ``|F| < F_s``, else slipping the way ``F`` points.  None if it cannot be probed."""
+        Stuck where ``|F| < F_s``, else slipping the way ``F`` points.  A contact whose limits are zero
+        (``F_cpsi = 0`` of the freight car's centre plates) carries no force: ``F = 0``, not probed, it slips the
+        way its acceleration under the others' forces points.  None if it cannot be probed."""
         n = len(Z)
         base = [1] * n
         r = self._trial(t, x, p, Z, base)
@@ -275,31 +277,37 @@ class _Friction:
         lam = np.asarray(self.mod.contact_forces(t, x, q, w_, wd_, wdd_))
         fs = np.array([max(0.0, g[self.ks[c]] + abs(lam[c])) for c in Z])
         fk = np.array([self._kinetic(t, x, p, c) for c in Z])
-        if np.any(fk <= 0):
+        # no friction at all (kinetic force zero, static limit zero up to the band's STICK_ATOL): F = 0
+        free = (fk <= 0) & (fs <= 2 * STICK_ATOL)
+        if np.any((fk <= 0) & ~free):
             return None
-        W = np.empty((n, n))
-        for j in range(n):
+        act = np.flatnonzero(~free)
+        W = np.zeros((n, n))
+        for j in act:
             m = list(base)
             m[j] = -1
             if self._trial(t, x, p, Z, m) is None:
                 return None
             W[:, j] = (self._acc - a0) / (2 * fk[j])
-        W = (W + W.T) / 2
+        Wa = W[np.ix_(act, act)]
+        W[np.ix_(act, act)] = (Wa + Wa.T) / 2   # the free contacts' rows: their accelerations under the others' forces
         b = a0 + W @ fk
         F = np.zeros(n)
         d = np.diag(W).copy()
-        if np.any(d <= 0):
+        if np.any(d[act] <= 0):
             return None
         for _ in range(2000):
             old = F.copy()
-            for j in range(n):  # np.clip's minimum(maximum(.)), on scalars
+            for j in act:  # np.clip's minimum(maximum(.)), on scalars
                 F[j] = min(max(F[j] + (b[j] - W[j] @ F) / d[j], -fs[j]), fs[j])
             if np.max(np.abs(F - old)) <= 1e-13 * max(1.0, np.max(np.abs(F))):
                 break
         acc = b - W @ F
         modes = []
         for j in range(n):
-            if abs(F[j]) < fs[j] * (1 - 1e-9) or (fs[j] == 0 and acc[j] == 0):
+            if free[j]:
+                modes.append(0 if acc[j] == 0 else (1 if acc[j] > 0 else -1))
+            elif abs(F[j]) < fs[j] * (1 - 1e-9) or (fs[j] == 0 and acc[j] == 0):
                 modes.append(0)
             else:
                 modes.append(1 if (F[j] > 0 or (F[j] == 0 and acc[j] > 0)) else -1)

@@ -220,3 +220,14 @@ def test_true_friction_ramp_down_runs_without_event_storms(fr, system, coordinat
     ramp = fr.ramp_down(system, coordinate=coordinate, kick=kick, stop_kmh=stop_kmh)
     assert ramp.speeds[-1] * 3.6 == pytest.approx(stop_kmh)
     assert ramp.start_amplitude > 5e-3 and ramp.amplitudes.min() > 5e-3
+
+
+def test_zero_centre_plate_friction_runs(fr, system):
+    """``F_cpsi = 0`` (with the bearers' F_sb = 0 the centre plates' DryFriction has zero limits): on main of
+    2026-12-24 the initial resolution of the 10 contacts at rest failed (the box QP could not probe a contact
+    with zero kinetic force: 'did not settle on a consistent state').  A contact without friction carries no
+    force and slips the way it accelerates; the run is the limit of a vanishing friction moment."""
+    rows = {v: fr.run_speed(system, 100.0, duration=1.5, settle=0.5, params={"F_cpsi": v}) for v in (0.0, 1.0)}
+    assert len(rows[0.0]["result"].events) > 10
+    for k in ("S_cz11", "S_cy11", "Delta_psi1", "psi_K"):
+        assert rows[0.0]["rms"][k] == pytest.approx(rows[1.0]["rms"][k], rel=2e-3), k
