@@ -33,10 +33,10 @@ KEY = ("S_cz11", "S_cy11", "Delta_cz11", "Delta_psi1", "acc_z_body", "acc_y_body
 
 
 def build(friction: str):
-    """The car on ``friction``, built, its run setup done (``runtime.simulate.prepare``) and the heap loaded so
+    """The car on ``friction``, built, its run setup done (``runtime.prepare.prepare``) and the heap loaded so
     far frozen out of the cycle collector, as the demo does: a full collection through the ~10^5 sympy
     objects of the two models (0.15 s) would otherwise land in a random run (the ``breakdown``'s single run)."""
-    from lagrange_gen.runtime.simulate import prepare
+    from lagrange_gen.runtime.prepare import prepare
 
     os.environ["LAGRANGE_GEN_FREIGHT_FRICTION"] = friction
     model = lg.load_model(str(ROOT / "examples" / "freight_18_9996.py"))

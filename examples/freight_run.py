@@ -59,7 +59,7 @@ import lagrange_gen as lg
 from lagrange_gen import track
 from lagrange_gen.common.choices import INTEGRATORS, cli_choices, cli_help
 from lagrange_gen.analysis import friction_params
-from lagrange_gen.runtime.simulate import prepare
+from lagrange_gen.runtime.prepare import prepare
 
 HERE = Path(__file__).resolve().parent
 MODEL_FILE = HERE / "freight_18_9996.py"

@@ -241,7 +241,7 @@ def check_constraint_domains(eom, t, Q, p, W, model: str | None = None, tol: flo
 
     w = _watch(eom)
     t = np.asarray(t, dtype=float)
-    if not w.conditions or t.size == 0:  # (no samples: the watch is only built, as runtime.simulate.prepare does)
+    if not w.conditions or t.size == 0:  # (no samples: the watch is only built, as runtime.prepare.prepare does)
         return
     Q = np.asarray(Q, dtype=float)
     W = np.asarray(W, dtype=float).reshape(t.size, -1)

@@ -1,4 +1,4 @@
-"""``runtime.simulate.prepare``: the per-model setup of a first run (sympy) done before it, once; and
+"""``runtime.prepare.prepare``: the per-model setup of a first run (sympy) done before it, once; and
 ``post_t`` with the parameter sets of a run's stretches in one call (the outputs of an event-driven run).
 
 After ``prepare(system)`` a run does no sympy work of its own (the parameter rules, the constraint
@@ -16,7 +16,8 @@ from lagrange_gen import components
 from lagrange_gen.common.errors import SimulationError
 from lagrange_gen.definition.params import rules_of
 from lagrange_gen.runtime import eventloop
-from lagrange_gen.runtime.simulate import prepare, run_cache
+from lagrange_gen.runtime.prepare import prepare
+from lagrange_gen.runtime.simulate import run_cache
 
 
 def belt_model() -> lg.Model:
