@@ -42,15 +42,9 @@ typedef struct lg_ctx {
     double mlu[1];
     int mpiv[1];
     double minv[1];
-    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
-    double mraw[1];   /* ... the matrix it was formed of, valid when mok (a zeroed context: 0) */
-    int mok;
     double alu[1];
     int apiv[1];
     double ainv[1];
-    double ainvt[1];
-    double araw[1];
-    int aok;
     double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
     /* the stuck set last met by lg_rhs (lg_cm contacts lg_ck; -1: none, reset by lg_setup) and its constant
        factors: Y = K^-1 [G_S^T; 0] (row-major by contact) and the LU factors of G_S Y_q */
@@ -60,6 +54,14 @@ typedef struct lg_ctx {
     double lg_cY[1];
     double lg_cA[1];
     double lg_cG[1];  /* the contacts' rate rows G (row-major, LG_NF1 columns) */
+    /* a small constant M's (A's) inverse, transposed (MatrixSpec.explicit), and the matrix it was formed of,
+       valid when mok (aok); last, so that the members above keep their places (a zeroed context: 0) */
+    double minvt[1];
+    double mraw[1];
+    double ainvt[1];
+    double araw[1];
+    int mok;
+    int aok;
 } Ctx;
 
 #ifndef LG_LU_H
@@ -696,7 +698,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_ab5249e65cd5, which is that of the Cython module. */
+   lg_belt_314781890d7a, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -739,14 +741,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"ab5249e65cd5f46d5a885f343e93668457ff0d398d4c91f2cae0ad091e426"
-    "879\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"314781890d7affcc73b84493b529bd5272a9b85f3cc28a0414d69155e9bdd"
+    "288\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_ab5249e65cd5(void) {
+PyMODINIT_FUNC PyInit_lg_belt_314781890d7a(void) {
     return PyInit_lg_wrapper();
 }

@@ -42,16 +42,18 @@ typedef struct lg_ctx {
     double mlu[1];
     int mpiv[1];
     double minv[1];
-    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
-    double mraw[1];   /* ... the matrix it was formed of, valid when mok (a zeroed context: 0) */
-    int mok;
     double alu[1];
     int apiv[1];
     double ainv[1];
+    double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
+    /* a small constant M's (A's) inverse, transposed (MatrixSpec.explicit), and the matrix it was formed of,
+       valid when mok (aok); last, so that the members above keep their places (a zeroed context: 0) */
+    double minvt[1];
+    double mraw[1];
     double ainvt[1];
     double araw[1];
+    int mok;
     int aok;
-    double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
 #ifndef LG_LU_H
@@ -495,7 +497,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_oscillator: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_oscillator_70e256679ffe, which is that of the Cython module. */
+   lg_oscillator_07e7b38b5ac7, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -537,14 +539,14 @@ const char lg_meta[] =
     "rtia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: diag_const; half-DOF m"
     "atrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 2.0\\n    1: k = 8"
     "00.0\\n    2: c = 3.0\\n\",\"elements\":[\"spring\"],\"full_index\":[0],\"half\":\"none\",\"half"
-    "_dof\":[],\"half_index\":[],\"hash\":\"70e256679ffea42187b236321d2ec5899c5fdccd69225291692cec680"
-    "f6799b9\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
+    "_dof\":[],\"half_index\":[],\"hash\":\"07e7b38b5ac7c046a2c8909ddf1bf0410dc562fce593fc2043147a254"
+    "f040ce5\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name"
     "\":\"lg_oscillator\",\"outputs\":[\"acc\"],\"params\":[\"mass\",\"k\",\"c\"],\"state_names\":[\""
     "z\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_oscillator_70e256679ffe(void) {
+PyMODINIT_FUNC PyInit_lg_oscillator_07e7b38b5ac7(void) {
     return PyInit_lg_wrapper();
 }

@@ -42,16 +42,18 @@ typedef struct lg_ctx {
     double mlu[9];
     int mpiv[3];
     double minv[3];
-    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
-    double mraw[1];   /* ... the matrix it was formed of, valid when mok (a zeroed context: 0) */
-    int mok;
     double alu[1];
     int apiv[1];
     double ainv[1];
+    double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
+    /* a small constant M's (A's) inverse, transposed (MatrixSpec.explicit), and the matrix it was formed of,
+       valid when mok (aok); last, so that the members above keep their places (a zeroed context: 0) */
+    double minvt[1];
+    double mraw[1];
     double ainvt[1];
     double araw[1];
+    int mok;
     int aok;
-    double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
 #ifndef LG_LU_H
@@ -501,7 +503,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model nonminimal_pendulum: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   nonminimal_pendulum_f8ae3bf0cf0e, which is that of the Cython module. */
+   nonminimal_pendulum_fe83503fa13e, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -543,7 +545,7 @@ const char lg_meta[] =
     "th\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: general; half-"
     "DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: L = 1.3\\n    1: m ="
     " 2.0\\n\",\"elements\":[],\"full_index\":[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":"
-    "[],\"hash\":\"f8ae3bf0cf0ebf3e861ac4e7c395d3f97cabd7459d978825c0b15afb13cf7c8c\",\"inertia\":[[\""
+    "[],\"hash\":\"fe83503fa13e9a3055385c71591745d699cf715bdeb5947ab5d7652d97d5f746\",\"inertia\":[[\""
     "q1\",\"q1\",\"m\"],[\"q2\",\"q2\",\"m\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"nonminim"
     "al_pendulum\",\"outputs\":[\"lam\"],\"params\":[\"L\",\"m\"],\"state_names\":[\"q1\",\"q2\",\"q1"
     "_dot\",\"q2_dot\"],\"version\":\"0.1.0\"}"
@@ -551,6 +553,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_nonminimal_pendulum_f8ae3bf0cf0e(void) {
+PyMODINIT_FUNC PyInit_nonminimal_pendulum_fe83503fa13e(void) {
     return PyInit_lg_wrapper();
 }

@@ -42,16 +42,18 @@ typedef struct lg_ctx {
     double mlu[16];
     int mpiv[4];
     double minv[4];
-    double minvt[1];  /* a small constant M's inverse, transposed (MatrixSpec.explicit) */
-    double mraw[1];   /* ... the matrix it was formed of, valid when mok (a zeroed context: 0) */
-    int mok;
     double alu[1];
     int apiv[1];
     double ainv[1];
+    double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
+    /* a small constant M's (A's) inverse, transposed (MatrixSpec.explicit), and the matrix it was formed of,
+       valid when mok (aok); last, so that the members above keep their places (a zeroed context: 0) */
+    double minvt[1];
+    double mraw[1];
     double ainvt[1];
     double araw[1];
+    int mok;
     int aok;
-    double lam[1];  /* the stuck contacts' multipliers (friction forces), set by lg_rhs */
 } Ctx;
 
 #ifndef LG_LU_H
@@ -535,7 +537,7 @@ int lg_events(Ctx* c, double t, const double* x, const double* w, const double* 
 /* settings: cse=True;jacobian=False */
 /* Model chaplygin_sleigh: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   chaplygin_sleigh_fe49db496d89, which is that of the Cython module. */
+   chaplygin_sleigh_a6846bdd1c5c, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -577,8 +579,8 @@ const char lg_meta[] =
     "inates with\\ninertia)]; rhs(t, x, p, w, wd, wdd) returns x' = [q', q''_f].\\nMass matrix: gener"
     "al; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: m = 1.5\\n "
     "   1: I = 0.2\\n    2: a = 0.3\\n\",\"elements\":[],\"full_index\":[0,1,2],\"half\":\"none\",\"h"
-    "alf_dof\":[],\"half_index\":[],\"hash\":\"fe49db496d89bfa4b694a77f697f20c367bef708f263a035d140fe"
-    "924210aa07\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
+    "alf_dof\":[],\"half_index\":[],\"hash\":\"a6846bdd1c5c6d3cdfbac1ba8bfcb572b0216210fd05f3fb168d91"
+    "7ad2896033\",\"inertia\":[[\"x\",\"x\",\"m\"],[\"x\",\"theta\",\"-a*m*sin(theta)\"],[\"y\",\"y\""
     ",\"m\"],[\"y\",\"theta\",\"a*m*cos(theta)\"],[\"theta\",\"theta\",\"I + m*(2*a**2*cos(theta)**2 "
     "+ 2*a**2*sin(theta)**2)/2\"]],\"inputs\":[],\"mass\":\"general\",\"name\":\"chaplygin_sleigh\",\""
     "outputs\":[\"lam\"],\"params\":[\"m\",\"I\",\"a\"],\"state_names\":[\"x\",\"y\",\"theta\",\"x_do"
@@ -587,6 +589,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_chaplygin_sleigh_fe49db496d89(void) {
+PyMODINIT_FUNC PyInit_chaplygin_sleigh_a6846bdd1c5c(void) {
     return PyInit_lg_wrapper();
 }
