@@ -45,6 +45,7 @@ The speed is the model parameter ``V`` (m/s); every function here takes km/h and
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import time
@@ -58,6 +59,7 @@ import lagrange_gen as lg
 from lagrange_gen import track
 from lagrange_gen.common.choices import INTEGRATORS, cli_choices, cli_help
 from lagrange_gen.analysis import friction_params
+from lagrange_gen.runtime.prepare import prepare
 
 HERE = Path(__file__).resolve().parent
 MODEL_FILE = HERE / "freight_18_9996.py"
@@ -675,7 +677,15 @@ def demo(eom: Any, over: Mapping[str, float] | None = None, speed_kmh: float = 1
     about = "about the stuck state (every friction contact held stuck)" if true else \
         "of the smoothed friction (viscous slope F / v_f)"
     print(f"linear critical speed {about}: {vc:.1f} km/h at {fc:.2f} Hz ({time.perf_counter() - t0:.1f} s)")
-    row = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over)
+    # the per-model setup a first run would otherwise do inside its timed call (sympy: parameter rules,
+    # constraint domains, the friction contacts' rate rows), done once here; and the symbolic heap loaded
+    # so far frozen out of the cycle collector (a full collection through it costs more than the run)
+    warm = prepare(system, freeze_heap=True)
+    print(f"(run setup, once per model: {warm:.2f} s)")
+    try:
+        row = run_speed(system, speed_kmh, duration=duration, settle=1.0, params=over)
+    finally:
+        gc.unfreeze()  # the heap back to the collector (demo() is also called from other code)
     print(f"\n{duration:g} s at {speed_kmh:g} km/h over joint dips (10 mm) and random track "
           f"(sigma 1 mm), RMS about the mean after 1 s:")
     for name, fac, unit in REPORTED:

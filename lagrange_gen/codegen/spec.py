@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from lagrange_gen.codegen.layout import StateLayout
 
-__all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
+__all__ = ["MATRIX_KINDS", "EXPLICIT_INVERSE_MAX", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "PostSpec", "JacSpec", "ArraySpec",
            "BlockSpec", "ConstraintSpec", "EventSpec", "ContactSpec", "ModuleSpec"]
 
 #: The structures of a matrix solved at run time (``templates/matrix.c.j2`` has one macro per kind):
@@ -20,6 +20,10 @@ __all__ = ["MATRIX_KINDS", "MatrixSpec", "NamesSpec", "SetupSpec", "RhsSpec", "P
 #: (inverted once per parameter set), ``diag_state`` (divided through at each call), ``general``
 #: (LU-factored at each call).
 MATRIX_KINDS = ("none", "const", "diag_const", "diag_state", "general")
+#: Largest constant matrix whose explicit inverse replaces the LU solve in ``_rhs`` (:attr:`MatrixSpec.explicit`);
+#: beyond it the inverse costs ``n**3`` per parameter set (and per switch of an event-driven run) for an
+#: ``n**2`` product that no longer gains over the solve.
+EXPLICIT_INVERSE_MAX = 64
 
 
 @dataclass(frozen=True)
@@ -47,9 +51,17 @@ class MatrixSpec:
     ncol : int
         Columns of ``mat`` (the state size).
     setup : tuple of str
-        Lines of ``_setup`` filling ``lu`` (``const``) or ``inv`` (``diag_const``).
+        Lines of ``_setup`` filling ``lu`` (``const``; ``raw_local`` when :attr:`explicit`) or ``inv``
+        (``diag_const``).
     fill : tuple of str
         Lines filling ``local`` (``general``: row-major, ``diag_state``: the diagonal).
+    invt : str
+        The context's member holding the transposed inverse (:attr:`explicit`).
+    raw_local, raw, ok : str
+        (:attr:`explicit`) The local array ``_setup`` fills, the context's copy of the matrix last
+        factored, and its flag (0 in a zeroed context): the factors and the inverse are kept when the
+        matrix is the same to the bit (a switch of an event-driven run sets up the constants of its new
+        modes, the matrix unchanged).
     """
 
     label: str
@@ -67,6 +79,10 @@ class MatrixSpec:
     ncol: int
     setup: tuple = ()
     fill: tuple = ()
+    invt: str = ""
+    raw_local: str = ""
+    raw: str = ""
+    ok: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in MATRIX_KINDS:
@@ -76,6 +92,21 @@ class MatrixSpec:
     def nn(self) -> int:
         """Entries of the full matrix."""
         return self.size * self.size
+
+    @property
+    def explicit(self) -> bool:
+        """Whether ``_rhs`` applies the explicit inverse (``invt``, transposed: ``invt[j * size + i]``
+        is ``(M^-1)_ij``) instead of the LU solve: a constant matrix of at most
+        :data:`EXPLICIT_INVERSE_MAX` rows.  The inverse is formed once per parameter set from the LU
+        factors (all columns at once, row operations); applied as ``y = sum_j invt[j] x_j`` its
+        products are independent, where the two triangular solves are a chain of dependent sums
+        (~0.6 us of the freight car's ~1 us right-hand side, 22 rows)."""
+        return self.kind == "const" and self.size <= EXPLICIT_INVERSE_MAX and bool(self.invt and self.raw_local)
+
+    @property
+    def ninvt(self) -> int:
+        """Entries of the context's ``invt`` array (1 when :attr:`explicit` is off)."""
+        return self.nn if self.explicit else 1
 
     @property
     def constant(self) -> bool:

@@ -54,6 +54,14 @@ typedef struct lg_ctx {
     double lg_cY[1];
     double lg_cA[1];
     double lg_cG[1];  /* the contacts' rate rows G (row-major, LG_NF1 columns) */
+    /* a small constant M's (A's) inverse, transposed (MatrixSpec.explicit), and the matrix it was formed of,
+       valid when mok (aok); last, so that the members above keep their places (a zeroed context: 0) */
+    double minvt[1];
+    double mraw[1];
+    double ainvt[1];
+    double araw[1];
+    int mok;
+    int aok;
 } Ctx;
 
 #ifndef LG_LU_H
@@ -114,6 +122,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -253,6 +318,63 @@ static inline void lg_lu_solve(const double* a, const int* piv, int n, double* b
         for (j = i + 1; j < n; ++j) s -= a[i * n + j] * b[j];
         b[i] = s / a[i * n + i];
     }
+}
+
+/* The inverse of the matrix factored by lg_lu (a, piv), transposed: inv[j * n + i] = (A^-1)_ij.  All
+   columns at once: the rows of the permuted identity eliminated as lg_lu_solve treats one vector, by row
+   operations (independent products, no chain of dependent sums), then transposed in place. */
+static inline void lg_lu_inverse_t(const double* a, const int* piv, int n, double* inv) {
+    int i, j, k;
+    double s;
+    memset(inv, 0, sizeof(double) * n * n);
+    for (i = 0; i < n; ++i) inv[i * n + i] = 1.0;
+    for (i = 0; i < n; ++i) {
+        k = piv[i];
+        if (k != i) {
+            for (j = 0; j < n; ++j) {
+                s = inv[i * n + j];
+                inv[i * n + j] = inv[k * n + j];
+                inv[k * n + j] = s;
+            }
+        }
+    }
+    for (i = 1; i < n; ++i) {
+        for (k = 0; k < i; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+    }
+    for (i = n - 1; i >= 0; --i) {
+        for (k = i + 1; k < n; ++k) {
+            s = a[i * n + k];
+            if (s != 0.0) {
+                for (j = 0; j < n; ++j) inv[i * n + j] -= s * inv[k * n + j];
+            }
+        }
+        for (j = 0; j < n; ++j) inv[i * n + j] /= a[i * n + i];
+    }
+    for (i = 0; i < n; ++i) {
+        for (j = i + 1; j < n; ++j) {
+            s = inv[i * n + j];
+            inv[i * n + j] = inv[j * n + i];
+            inv[j * n + i] = s;
+        }
+    }
+}
+
+/* b = A^-1 b in place from the transposed inverse of lg_lu_inverse_t: b_i = sum_j inv[j * n + i] b_j, the
+   columns added in turn (each product independent of the others); y: scratch of length n. */
+static inline void lg_inv_apply(const double* inv, int n, double* b, double* y) {
+    int i, j;
+    double s;
+    for (i = 0; i < n; ++i) y[i] = 0.0;
+    for (j = 0; j < n; ++j) {
+        s = b[j];
+        for (i = 0; i < n; ++i) y[i] += inv[j * n + i] * s;
+    }
+    for (i = 0; i < n; ++i) b[i] = y[i];
 }
 
 /* Solve (LU) Y = B for the n x ncol row-major B in place; col: scratch of length n. */
@@ -576,7 +698,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_314f2fe49d36, which is that of the Cython module. */
+   lg_belt_314781890d7a, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -619,14 +741,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"314f2fe49d36dd69c5a120c2f1af24cbe060337b3c795782b8a02bd5ac54c"
-    "e69\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"314781890d7affcc73b84493b529bd5272a9b85f3cc28a0414d69155e9bdd"
+    "288\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_314f2fe49d36(void) {
+PyMODINIT_FUNC PyInit_lg_belt_314781890d7a(void) {
     return PyInit_lg_wrapper();
 }
