@@ -9,10 +9,16 @@ from __future__ import annotations
 
 import os
 
-import pytest
-import sympy as sp
+# one BLAS thread per test process, unless the caller chose: the suite runs one xdist worker per core, and
+# OpenBLAS's own threads then compete with the other worker (a quarter-car fit: 38.8 s with 2 threads,
+# 30.5 s with 1, alone on 2 cores). Set before numpy loads here, and inherited by the workers.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import lagrange_gen as lg
+import pytest  # noqa: E402
+import sympy as sp  # noqa: E402
+
+import lagrange_gen as lg  # noqa: E402
 
 
 def pytest_addoption(parser):
