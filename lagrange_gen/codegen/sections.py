@@ -405,7 +405,9 @@ def _module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modu
     ev_need = cp.needed(red["ev"])
     ev_tmp = cp.assigns(ev_need)
     ev_g = tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"]))
-    events = EventSpec(decl=cp.decl(ev_need), tmp=ev_tmp, g=ev_g, rhs=_reads_rhs(ev_tmp + ev_g))
+    ev_each = tuple(int(_reads_rhs(cp.assigns(cp.needed([e])) + (line,))) for e, line in zip(red["ev"], ev_g))
+    events = EventSpec(decl=cp.decl(ev_need), tmp=ev_tmp, g=ev_g, rhs=_reads_rhs(ev_tmp + ev_g),
+                       rhs_each=", ".join(map(str, ev_each)) or "0")
     params = list(eom.params)
     spec = ModuleSpec(
         name=eom.name, version=__version__, hash=key,

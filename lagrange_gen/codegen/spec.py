@@ -167,12 +167,15 @@ class EventSpec:
     evaluated after ``lg_rhs`` at the same point: declarations, the temporaries they need, ``g[k] = ...``;
     ``rhs``: whether any of them reads what only ``lg_rhs`` gives (the rates ``xd``: accelerations and
     half-DOF rates, or the stuck contacts' forces ``c->lam``).  Without, the event location evaluates
-    ``lg_events`` alone at the interpolated states."""
+    ``lg_events`` alone at the interpolated states.  ``rhs_each``: the same per relation, as the C
+    initialiser of ``lg_ev_rhs`` (``"0, 1, ..."``, 1 where ``g[k]`` reads a result of ``lg_rhs``): a step
+    whose switched relations read none is located on ``lg_events`` alone."""
 
     decl: tuple = ()
     tmp: tuple = ()
     g: tuple = ()
     rhs: bool = True
+    rhs_each: str = "0"
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,8 @@
 A model with switching relations (:mod:`lagrange_gen.derivation.nonsmooth`) is integrated in segments of
 constant mode.  The compiled integrator (any of ``rk4``, ``dopri5``, ``rosenbrock``, ``rosw``)
 checks the event functions ``g_k(t, x)`` after every accepted step; the first step on which one
-leaves its side is cut at the sign change, located by an Illinois iteration on the step's
-interpolant (Dormand-Prince's dense output, or the cubic Hermite interpolant of the step's ends) to
+leaves its side is cut at the sign change, located by an Anderson-Bjorck (regula falsi) iteration on
+the step's interpolant (Dormand-Prince's dense output, or the cubic Hermite interpolant of the step's ends) to
 :data:`EVENT_TOL` of the run's length.  A simple switch (one relation, its natural new mode
 consistent) is resolved there, in compiled code, and the integrator restarts itself; its record
 (time, relation, new side, output row) is replayed here after the call (:func:`_switch_tables`,

@@ -182,6 +182,9 @@ typedef struct lg_stats {
     int i_fail;
     lg_ev* ev;         /* NULL: no event functions watched */
     double h_next;     /* lg_dopri5: the next step it would take (a caller continuing the run reuses it) */
+    const double* f_start;  /* lg_dopri5: the rates at its start if known (the last lg_rhs was there, with its
+                               forces in the context: first same as last across a restart), else NULL; read
+                               once and reset to NULL */
 } lg_stats;
 
 /* The divergence bound of accepted states (lim NULL: only non-finite states stop the run). */
@@ -477,6 +480,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     double tend = tout[nt - 1];
     double err, fac, fac11, facold = 1e-4, hnew, hprop, th, th1, ydiff, bspl;
     int i, j = 1, r, reject = 0, last = 0, nonfinite = 0;  /* nonfinite: the last rejection was a NaN/inf error estimate */
+    int capfirst = 0;  /* > 0: the first step is capped at the watched event functions' reach from its second stage */
     const double a21 = 0.2;
     const double a31 = 3.0 / 40.0, a32 = 9.0 / 40.0;
     const double a41 = 44.0 / 45.0, a42 = -56.0 / 15.0, a43 = 32.0 / 9.0;
@@ -491,19 +495,21 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     const double d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0;
     const double d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
     memcpy(y, X, sizeof(double) * LG_NX);
-    r = lg_f(c, s, t, y, k1);
-    st->nfev += 1;
+    if (st->f_start != NULL) {
+        memcpy(k1, st->f_start, sizeof(double) * LG_NX);
+        st->f_start = NULL;
+        r = 0;
+    } else {
+        r = lg_f(c, s, t, y, k1);
+        st->nfev += 1;
+    }
     if (r) {
         st->t_fail = t;
         return r;
     }
     if (!lg_finite(k1, st, t)) return 3;
     if (hmax <= 0.0) hmax = tend - t;
-    if (h <= 0.0) {
-        h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
-        reject = -1;  /* the last right-hand side is not k1's (reset below) */
-    }
-    reject = 0;
+    if (h <= 0.0) h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
     while (j < nt) {
         if (st->nsteps >= max_steps) {
             st->t_fail = t;
@@ -641,6 +647,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
         int i_fail
         Ev* ev            # NULL: no event functions watched
         double h_next
+        const double* f_start  # lg_dopri5: the rates at its start if known, else NULL (read once)
     ctypedef struct Guard "lg_guard":
         const double* lim
         double v_fail

@@ -182,6 +182,9 @@ typedef struct lg_stats {
     int i_fail;
     lg_ev* ev;         /* NULL: no event functions watched */
     double h_next;     /* lg_dopri5: the next step it would take (a caller continuing the run reuses it) */
+    const double* f_start;  /* lg_dopri5: the rates at its start if known (the last lg_rhs was there, with its
+                               forces in the context: first same as last across a restart), else NULL; read
+                               once and reset to NULL */
 } lg_stats;
 
 /* The divergence bound of accepted states (lim NULL: only non-finite states stop the run). */
@@ -305,6 +308,10 @@ static inline int lg_fastest(const double* f, const double* y, double rtol, doub
 }
 
 /* ------------------------------------------------------------------ events (switching relations) */
+/* Per relation: 1 if its event function reads a result of lg_rhs (the rates, the stuck contacts' forces),
+   0 if it is a function of (t, x, inputs) alone (codegen: EventSpec.rhs_each). */
+static const int lg_ev_rhs[LG_NEV] = { 0, 1 };
+
 /* 1 if a watched event function at (t, y) is on the other side of its relation (s->w, s->wd,
    s->wdd: the inputs at t; xd: the rates there, from the last lg_f). */
 static inline int lg_ev_bad(Ctx* c, lg_spl* s, double t, const double* y, const double* xd, lg_ev* e) {
@@ -362,6 +369,22 @@ LG_CORE_FN double lg_ev_first(Ctx* c, lg_spl* s, double t, const double* y, cons
     return cap;
 }
 
+/* The first step's cap of lg_dopri5 from its second stage (theta = 0.2, the state y + 0.2 h k1: along the
+   flow): twice the time a watched event function, at its rate between the start (e->gp) and that stage
+   (e->g), takes to reach zero from the start (the cap of lg_ev_first without its extra right-hand side);
+   e->gp is kept. */
+static inline double lg_ev_cap2(lg_ev* e, double dt) {
+    int k;
+    double cap = INFINITY, slope;
+    for (k = 0; k < LG_NEV; ++k) {
+        if (e->sg[k] != 0.0) {
+            slope = (e->g[k] - e->gp[k]) / dt;
+            if (e->sg[k] * slope < 0.0) cap = fmin(cap, 2.0 * fabs(e->gp[k] / slope));
+        }
+    }
+    return cap;
+}
+
 /* The state at theta of a step: Dormand-Prince's dense output (dense: a0..a4 = r1..r5), else the
    cubic Hermite interpolant of the step's ends (a0 = y0, a1 = f0, a2 = y1, a3 = f1). */
 static inline void lg_ev_y(int dense, double th, double h, const double* a0, const double* a1, const double* a2,
@@ -381,28 +404,44 @@ static inline void lg_ev_y(int dense, double th, double h, const double* a0, con
 
 /* The watched event functions at theta of the step, signed so that the allowed side is >= 0
    (f[k] = sg[k] g[k]; 0 for an unwatched one), from the interpolated state yy: the inputs at the
-   time, then lg_events alone, or (some event function uses the rates or the stuck contacts'
-   forces: spec.events.rhs) lg_rhs first.  1 (f all NaN) if the right-hand side failed there. */
+   time, then lg_events alone, or (full: some event function that matters uses the rates or the stuck
+   contacts' forces, lg_ev_rhs) lg_rhs first.  Without full, the relations that read lg_rhs get
+   f[k] = 1 (not followed: their g would be of the last right-hand side's point; fx holds zeros).
+   1 (f all NaN) if the right-hand side failed there. */
 static inline int lg_ev_at(Ctx* c, lg_spl* s, double t, const double* yy, double* fx, lg_ev* e, lg_stats* st,
-                           double* f) {
+                           double* f, int full) {
     int k, bad = 0;
-    bad = lg_f(c, s, t, yy, fx);
-    st->nfev += 1;
+    if (full) {
+        bad = lg_f(c, s, t, yy, fx);
+        st->nfev += 1;
+    } else {
+        lg_spl_eval(s, t, s->w, s->wd, s->wdd);
+    }
     if (!bad) bad = lg_events(c, t, yy, s->w, s->wd, s->wdd, fx, e->g);
-    for (k = 0; k < LG_NEV; ++k) f[k] = bad ? NAN : e->sg[k] * e->g[k];
+    for (k = 0; k < LG_NEV; ++k) f[k] = bad ? NAN : ((full || !lg_ev_rhs[k]) ? e->sg[k] * e->g[k] : 1.0);
     return bad;
 }
 
+/* The Anderson-Bjorck factor of the end kept twice in a row: 1 - f_new / f_old of the end that moved
+   (f_new, f_old on the same side of zero), 0.5 (Illinois) when that is not in (0, 1). */
+static inline double lg_ev_ab(double fnew, double fold) {
+    double m = 1.0 - fnew / fold;
+    return (m > 0.0 && m < 1.0) ? m : 0.5;
+}
+
 /* The first time of the step (t, t + h] where a watched relation has switched, to e->tol, on the
-   step's interpolant: an Illinois (modified regula falsi) iteration on the bracket [lo, hi] of
-   theta (lo on the allowed side of every relation, hi past one of them).  The trial point is the
+   step's interpolant: an Anderson-Bjorck (modified regula falsi) iteration on the bracket [lo, hi]
+   of theta (lo on the allowed side of every relation, hi past one of them).  The trial point is the
    earliest secant root f_k(lo) + (theta - lo) (f_k(hi) - f_k(lo)) / (hi - lo) = 0 over the
-   relations switched at hi; an end kept twice in a row has its values halved (Illinois); a trial
+   relations switched at hi; an end kept twice in a row has its values scaled by lg_ev_ab; a trial
    point stays 0.4 tol / h inside the bracket, so that the iteration ends with hi - lo <= tol / h;
-   a bisection is taken when the values are unusable or the bracket shrinks slowly.  g0: the event
-   functions at the step's start (NULL: evaluated here); e->g holds them at its end on entry.  The
-   time, state and event functions of the first point found past the switch go into e->t_ev, e->xe
-   and e->ge (the right-hand side evaluated there: the stuck contacts' forces of that state). */
+   a bisection is taken when the values are unusable or the bracket shrinks slowly.  When none of
+   the relations switched at the step's end reads lg_rhs (lg_ev_rhs: a slipping contact's rate, a
+   gap), only those are followed and each trial point costs lg_events alone; else every trial point
+   costs a right-hand side.  g0: the event functions at the step's start (NULL: evaluated here);
+   e->g holds them at its end on entry.  The time, state and event functions of the first point
+   found past the switch go into e->t_ev, e->xe and e->ge (the right-hand side evaluated there: the
+   stuck contacts' forces of that state). */
 LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, const double* a0, const double* a1,
                          const double* a2, const double* a3, const double* a4, const double* g0, lg_ev* e,
                          lg_stats* st) {
@@ -412,13 +451,23 @@ LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, c
     double fhi[LG_NEV];
     double fm[LG_NEV];
     double lo = 0.0, hi = 1.0, th, thk, d, w, wold;
-    int k, bad, side = 0, known = 1, slow = 0;
-    for (k = 0; k < LG_NEV; ++k) fhi[k] = e->sg[k] * e->g[k];
+    int k, bad, side = 0, known = 1, slow = 0, full = 0;
+    for (k = 0; k < LG_NEV; ++k) {
+        fhi[k] = e->sg[k] * e->g[k];
+        if (fhi[k] < 0.0 && lg_ev_rhs[k]) full = 1;  /* a switched relation that needs the right-hand side */
+    }
+    /* only the relations switched at the step's end are followed when none of them reads lg_rhs (a
+       slipping contact's rate reaching zero, a gap): the location needs no right-hand side then */
+    if (!full) {
+        memset(fx, 0, sizeof(fx));
+        for (k = 0; k < LG_NEV; ++k)
+            if (lg_ev_rhs[k]) fhi[k] = 1.0;
+    }
     if (g0 != NULL) {
-        for (k = 0; k < LG_NEV; ++k) flo[k] = e->sg[k] * g0[k];
+        for (k = 0; k < LG_NEV; ++k) flo[k] = (full || !lg_ev_rhs[k]) ? e->sg[k] * g0[k] : 1.0;
     } else {
         lg_ev_y(dense, 0.0, h, a0, a1, a2, a3, a4, yy);
-        if (lg_ev_at(c, s, t, yy, fx, e, st, flo)) known = 0;
+        if (lg_ev_at(c, s, t, yy, fx, e, st, flo, full)) known = 0;
     }
     d = 0.4 * e->tol / fabs(h);
     while ((hi - lo) * fabs(h) > e->tol) {
@@ -437,20 +486,20 @@ LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, c
         }
         th = fmin(fmax(th, lo + d), hi - d);
         lg_ev_y(dense, th, h, a0, a1, a2, a3, a4, yy);
-        bad = lg_ev_at(c, s, t + th * h, yy, fx, e, st, fm);
+        bad = lg_ev_at(c, s, t + th * h, yy, fx, e, st, fm, full);
         for (k = 0; !bad && k < LG_NEV; ++k) bad = fm[k] < 0.0;
         wold = hi - lo;
         if (bad) {
+            if (side == 1)
+                for (k = 0; k < LG_NEV; ++k) flo[k] *= lg_ev_ab(fm[k], fhi[k]);
             hi = th;
             memcpy(fhi, fm, sizeof(fhi));
-            if (side == 1)
-                for (k = 0; k < LG_NEV; ++k) flo[k] *= 0.5;
             side = 1;
         } else {
+            if (side == -1)
+                for (k = 0; k < LG_NEV; ++k) fhi[k] *= lg_ev_ab(fm[k], flo[k]);
             lo = th;
             memcpy(flo, fm, sizeof(flo));
-            if (side == -1)
-                for (k = 0; k < LG_NEV; ++k) fhi[k] *= 0.5;
             side = -1;
         }
         known = 1;
@@ -667,6 +716,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     double tend = tout[nt - 1];
     double err, fac, fac11, facold = 1e-4, hnew, hprop, th, th1, ydiff, bspl;
     int i, j = 1, r, reject = 0, last = 0, nonfinite = 0;  /* nonfinite: the last rejection was a NaN/inf error estimate */
+    int capfirst = 0;  /* > 0: the first step is capped at the watched event functions' reach from its second stage */
     const double a21 = 0.2;
     const double a31 = 3.0 / 40.0, a32 = 9.0 / 40.0;
     const double a41 = 44.0 / 45.0, a42 = -56.0 / 15.0, a43 = 32.0 / 9.0;
@@ -681,20 +731,27 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     const double d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0;
     const double d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
     memcpy(y, X, sizeof(double) * LG_NX);
-    r = lg_f(c, s, t, y, k1);
-    st->nfev += 1;
+    if (st->f_start != NULL) {
+        memcpy(k1, st->f_start, sizeof(double) * LG_NX);
+        st->f_start = NULL;
+        r = 0;
+    } else {
+        r = lg_f(c, s, t, y, k1);
+        st->nfev += 1;
+    }
     if (r) {
         st->t_fail = t;
         return r;
     }
     if (!lg_finite(k1, st, t)) return 3;
     if (hmax <= 0.0) hmax = tend - t;
-    if (h <= 0.0) {
-        h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
-        reject = -1;  /* the last right-hand side is not k1's (reset below) */
+    if (st->ev != NULL) {
+        /* the event functions at the start (after k1's right-hand side: its forces are in c) */
+        lg_spl_eval(s, t, s->w, s->wd, s->wdd);
+        lg_events(c, t, y, s->w, s->wd, s->wdd, k1, st->ev->gp);
+        capfirst = 1;
     }
-    if (st->ev != NULL) h = fmin(h, lg_ev_first(c, s, t, y, reject == -1 ? NULL : k1, st->ev, st));
-    reject = 0;
+    if (h <= 0.0) h = lg_initial_step(c, s, t, y, k1, rtol, atol, hmax, 5.0, st);
     while (j < nt) {
         if (st->nsteps >= max_steps) {
             st->t_fail = t;
@@ -727,6 +784,19 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
         }
         for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * a21 * k1[i];
         r = lg_f(c, s, t + 0.2 * h, yt, k2);
+        if (capfirst > 0) {
+            /* the first step: no farther than twice a watched relation's reach at its rate to the second stage
+               (a stuck contact whose force grows is not stepped across its limit and back) */
+            capfirst = 0;
+            if (r == 0 && lg_events(c, t + 0.2 * h, yt, s->w, s->wd, s->wdd, k2, st->ev->g) == 0) {
+                hnew = lg_ev_cap2(st->ev, 0.2 * h);
+                if (hnew < h) {  /* once: the step again from its second stage */
+                    st->nfev += 1;
+                    h = hnew;
+                    continue;
+                }
+            }
+        }
         for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * (a31 * k1[i] + a32 * k2[i]);
         r |= lg_f(c, s, t + 0.3 * h, yt, k3);
         for (i = 0; i < LG_NX; ++i) yt[i] = y[i] + h * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i]);
@@ -836,20 +906,25 @@ typedef struct lg_sw {
     double srtol;     /* a stuck contact holds while |lam| <= F_s (1 + srtol) + satol: while its stick relation
                          g = F_s (1 + srtol) + satol - |lam| >= 0 (the band is in the relation) */
     double satol;
+    double* f0;       /* NX doubles: out, the rates at e->xe in the new mode (when fsal) */
+    int fsal;         /* out: 1 if the last lg_rhs of lg_sw_try was f0's, at the restart's state (its forces in
+                         the context): the restart's first stage (lg_stats.f_start) */
 } lg_sw;
 
 /* The located event (e->t_ev, e->xe, e->ge) resolved here if it is a simple one: exactly one watched
    relation has switched, and the natural new mode (a law's relation on its new side; a slipping contact
    stuck; a stuck one slipping the way its force lam pushes) leaves every contact at rest consistent on one
    evaluation in that mode (stuck: its stick relation g = F_s (1 + srtol) + satol - |lam| >= 0; slipping from rest: its rate's
-   acceleration, a central difference along the flow, of the slip direction's sign) -- the first trial of
+   acceleration, a central difference along the flow -- on lg_events alone where the rate is a function of
+   the state, lg_ev_rhs -- of the slip direction's sign) -- the first trial of
    the Python resolution (eventloop._Friction.resolve), which would accept it unchanged.  Then the mode
    parameters in c and the sides sg are updated, a contact slipping from rest with its rate a round-off on
    the far side of zero, or the contact that slips from stuck here with its rate on the far side (the drift
    of a stuck rate, held at zero only at the acceleration level, can exceed vtol), has that rate put on its
    slip side in e->xe (as eventloop._Friction.settle; needs
    the contacts' constant rate rows, lg_ctx_rows), the switch is recorded (row: its first output row) and
-   1 returned (lg_setup has run on the new modes: some hoisted constants are products with them).  Otherwise (several relations, an inconsistent natural mode, no room) nothing is changed
+   1 returned (lg_setup has run on the new modes: some hoisted constants are products with them; w->fsal
+   says whether w->f0, the new mode's rates at e->xe, can be the restart's first stage).  Otherwise (several relations, an inconsistent natural mode, no room) nothing is changed
    and 0 returned: the caller returns to Python, which resolves it consistently (and detects storms). */
 LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, double* sg, int row) {
     double* p = LG_CTX_P(c);
@@ -857,16 +932,17 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
     double g1[LG_NEV];
     double g2[LG_NEV];
     double g3[LG_NEV];
-    double f0[LG_NX];
+    double* f0 = w->f0;
     double fx[LG_NX];
     double yy[LG_NX];
     double pv[3];
     int pi[3];
-    int np = 0, k, kf = -1, nsw = 0, role, cc = -1, a, ok = 1, slipping = 0, kk, i, km;
+    int np = 0, k, kf = -1, nsw = 0, role, cc = -1, a, ok = 1, slipping = 0, kk, i, km, nofx = 1;
     double t = e->t_ev, v, lamc, h, m, gmax, scale, eps;
     const double* G = NULL;
     double Gl[(LG_NC * LG_NF1)];  /* the constant rate rows as known before the switch (lg_setup forgets them) */
     int known = 0;
+    w->fsal = 0;
     if (w->n >= w->cap) return 0;
     for (k = 0; k < LG_NEV; ++k) {
         if (sg[k] * e->ge[k] < 0.0) {
@@ -928,12 +1004,29 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
             }
         }
         if (ok && slipping) {
+            /* the rates of the contacts slipping from rest, at t -+ h along the flow: on lg_events alone
+               when they are functions of the state (lg_ev_rhs), else after lg_rhs at each point */
             h = 1e-7 * fmax(1.0, fabs(t));
+            for (a = 0; a < w->nc; ++a) {
+                if (p[w->con[4 * a]] > 0.5) continue;
+                kk = w->con[4 * a + 2];
+                if (a != cc && fabs(e->ge[kk]) > w->vtol) continue;
+                if (lg_ev_rhs[kk]) nofx = 0;
+            }
             for (i = 0; i < LG_NX; ++i) yy[i] = e->xe[i] + h * f0[i];
-            ok = lg_f(c, s, t + h, yy, fx) == 0 && lg_events(c, t + h, yy, s->w, s->wd, s->wdd, fx, g2) == 0;
-            for (i = 0; ok && i < LG_NX; ++i) yy[i] = e->xe[i] - h * f0[i];
-            ok = ok && lg_f(c, s, t - h, yy, fx) == 0 && lg_events(c, t - h, yy, s->w, s->wd, s->wdd, fx, g3) == 0;
-            st->nfev += 2;
+            if (nofx) {
+                memset(fx, 0, sizeof(fx));
+                lg_spl_eval(s, t + h, s->w, s->wd, s->wdd);
+                ok = lg_events(c, t + h, yy, s->w, s->wd, s->wdd, fx, g2) == 0;
+                for (i = 0; ok && i < LG_NX; ++i) yy[i] = e->xe[i] - h * f0[i];
+                lg_spl_eval(s, t - h, s->w, s->wd, s->wdd);
+                ok = ok && lg_events(c, t - h, yy, s->w, s->wd, s->wdd, fx, g3) == 0;
+            } else {
+                ok = lg_f(c, s, t + h, yy, fx) == 0 && lg_events(c, t + h, yy, s->w, s->wd, s->wdd, fx, g2) == 0;
+                for (i = 0; ok && i < LG_NX; ++i) yy[i] = e->xe[i] - h * f0[i];
+                ok = ok && lg_f(c, s, t - h, yy, fx) == 0 && lg_events(c, t - h, yy, s->w, s->wd, s->wdd, fx, g3) == 0;
+                st->nfev += 2;
+            }
             for (a = 0; ok && a < w->nc; ++a) {
                 if (p[w->con[4 * a]] > 0.5) continue;
                 kk = w->con[4 * a + 2];
@@ -958,6 +1051,8 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         lg_setup(c);
         return 0;
     }
+    /* the new mode's rates at the restart's state are f0 unless a rate is settled below (it moves e->xe) */
+    w->fsal = w->nc && nofx && G == NULL;
     if (G != NULL) {
         eps = 2.220446049250313e-16;
         for (a = 0; a < w->nc; ++a) {
@@ -1019,6 +1114,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         int i_fail
         Ev* ev            # NULL: no event functions watched
         double h_next
+        const double* f_start  # lg_dopri5: the rates at its start if known, else NULL (read once)
     ctypedef struct Guard "lg_guard":
         const double* lim
         double v_fail
@@ -1053,6 +1149,8 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         double vtol
         double srtol
         double satol
+        double* f0
+        int fsal
     int _sw_try "lg_sw_try"(Ctx* c, Spl* s, Ev* e, Sw* w, Stats* st, double* sg, int row) noexcept nogil
 
 
@@ -1667,6 +1765,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     cdef double gscr[LG_NEV1]
     cdef double gprev[LG_NEV1]
     cdef double keep[LG_NX]
+    cdef double fsw[LG_NX]
     cdef double* tw = NULL
     cdef double* sgw = NULL
     cdef double* swo = NULL
@@ -1683,6 +1782,8 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     ev.g = gscr
     w.n = 0
     w.cap = 0
+    w.f0 = fsw
+    w.fsal = 0
     if sg is not None:
         try:
             _get(sg, &eb[0], LG_NEV, _RW if sw is not None else _RO, "sg")
@@ -1775,6 +1876,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
                         r = _rodas4g(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, pX, &st, &g)
                     elif method == 4:  # rosw
                         r = _roswg(c, &s, pt, nt, rtol, atol, h0, hmax, max_steps, jac_every, jac_tol, pX, &st, &g)
+                    st.f_start = NULL
                     if kept:
                         memcpy(X0 + nb * LG_NX, keep, sizeof(double) * LG_NX)
                         kept = 0
@@ -1802,6 +1904,8 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
                     nt = nt0 - nb
                     pX = X0 + nb * LG_NX
                     memcpy(pX, ev.xe, sizeof(double) * LG_NX)
+                    if w.fsal:
+                        st.f_start = fsw  # the new mode's rates there (lg_dopri5's first stage)
     finally:
         free(c)
         free(wbuf)

@@ -75,6 +75,20 @@ def test_event_functions_of_the_state_alone_need_no_right_hand_side():
     assert any("c->lam[" in line for line in belt.events.tmp + belt.events.g)
 
 
+def test_each_relation_says_whether_it_needs_the_right_hand_side():
+    """A friction contact's rate relation is a function of the state (its slip -> stick switch is located
+    on ``lg_events`` alone); its stick relation reads the contact's force (``c->lam``)."""
+    eom = lg.derive(belt_model())
+    belt = module_spec(eom, cse=True, jacobian=False, key="k")[0]
+    each = [int(v) for v in belt.events.rhs_each.split(",")]
+    assert len(each) == belt.nev == len(eom.events)
+    roles = [r.role for r in eom.events]
+    assert {each[k] for k, role in enumerate(roles) if role == "rate"} == {0}
+    assert {each[k] for k, role in enumerate(roles) if role == "stick"} == {1}
+    stop = module_spec(lg.derive(stop_model()), cse=True, jacobian=False, key="k")[0]
+    assert stop.events.rhs_each == "0, 0"
+
+
 def _location_rhs_per_event(r) -> float:
     return (r.stats["nfev"] - 5 * r.stats["nsteps"]) / r.stats["nevents"]
 
@@ -100,3 +114,19 @@ def test_stuck_contact_events_are_located_in_few_right_hand_sides():
     assert np.diff(st)[1:] == pytest.approx(stick_slip_period(), rel=1e-6)
     assert _location_rhs_per_event(r) <= 10.0
     assert math.isfinite(r.q[0][-1])
+
+
+@pytest.mark.slow
+def test_dopri5_switches_cost_few_right_hand_sides_beyond_the_steps():
+    """DOPRI5 on the belt, every switch resolved in compiled code: beyond the steps' own 6 stages, each
+    event costs its location (none for a stick: the rate is a function of the state), the located point,
+    the new mode's first evaluation (then the restart's first stage: first same as last) and nothing for
+    the first step's cap (from its second stage).  Before: about 9.5 per event."""
+    s = lg.build(lg.derive(belt_model()))
+    t = np.linspace(0.0, 3.0, 301)
+    r = lg.simulate(s, t, y0=[0.0, 0.0], method="dopri5", rtol=1e-8, atol=1e-10)
+    st = np.array([e.t for e in r.events if e.kind == "stick"])
+    assert len(st) >= 3
+    assert np.diff(st)[1:] == pytest.approx(stick_slip_period(), rel=1e-8)
+    extra = (r.stats["nfev"] - 6 * (r.stats["nsteps"] + r.stats["nrejected"])) / r.stats["nevents"]
+    assert extra <= 5.0
