@@ -185,6 +185,9 @@ typedef struct lg_stats {
     const double* f_start;  /* lg_dopri5: the rates at its start if known (the last lg_rhs was there, with its
                                forces in the context: first same as last across a restart), else NULL; read
                                once and reset to NULL */
+    int ev_lazy;       /* 1: a location that needed no right-hand side may leave the relations that read lg_rhs
+                          out of e->ge (the caller completes them with lg_ev_complete when it needs them) */
+    int ev_partial;    /* out: 1 if e->ge is so (those relations hold sg: on their side) */
 } lg_stats;
 
 /* The divergence bound of accepted states (lim NULL: only non-finite states stop the run). */
@@ -508,10 +511,32 @@ LG_CORE_FN void lg_ev_locate(Ctx* c, lg_spl* s, double t, double h, int dense, c
         slow = (w > 0.5 * wold) ? slow + 1 : 0;
     }
     lg_ev_y(dense, hi, h, a0, a1, a2, a3, a4, e->xe);
-    lg_f(c, s, t + hi * h, e->xe, fx);
-    st->nfev += 1;
-    lg_events(c, t + hi * h, e->xe, s->w, s->wd, s->wdd, fx, e->ge);
     e->t_ev = t + hi * h;
+    st->ev_partial = 0;
+    if (!full && st->ev_lazy) {
+        /* the relations followed, at the located point, on lg_events alone */
+        lg_spl_eval(s, e->t_ev, s->w, s->wd, s->wdd);
+        lg_events(c, e->t_ev, e->xe, s->w, s->wd, s->wdd, fx, e->ge);
+        for (k = 0; k < LG_NEV; ++k)
+            if (lg_ev_rhs[k]) e->ge[k] = e->sg[k];
+        st->ev_partial = 1;
+        return;
+    }
+    lg_f(c, s, e->t_ev, e->xe, fx);
+    st->nfev += 1;
+    lg_events(c, e->t_ev, e->xe, s->w, s->wd, s->wdd, fx, e->ge);
+}
+
+/* e->ge complete at the located point (after lg_ev_locate left it partial, st->ev_partial): the
+   right-hand side there in the current modes, then every event function. */
+LG_CORE_FN void lg_ev_complete(Ctx* c, lg_spl* s, lg_ev* e, lg_stats* st) {
+    double fx[LG_NX];
+    if (!st->ev_partial) return;
+    s->lock = -1;
+    lg_f(c, s, e->t_ev, e->xe, fx);
+    st->nfev += 1;
+    lg_events(c, e->t_ev, e->xe, s->w, s->wd, s->wdd, fx, e->ge);
+    st->ev_partial = 0;
 }
 
 /* ------------------------------------------------------------------ RK4 */
@@ -944,6 +969,10 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
     int known = 0;
     w->fsal = 0;
     if (w->n >= w->cap) return 0;
+    /* a location on lg_events alone left out the relations that read lg_rhs (st->ev_partial): the contacts'
+       rates are read below, so they are completed first where one of them is such a relation */
+    for (a = 0; st->ev_partial && a < w->nc; ++a)
+        if (lg_ev_rhs[w->con[4 * a + 2]]) lg_ev_complete(c, s, e, st);
     for (k = 0; k < LG_NEV; ++k) {
         if (sg[k] * e->ge[k] < 0.0) {
             kf = k;
@@ -1115,6 +1144,8 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         Ev* ev            # NULL: no event functions watched
         double h_next
         const double* f_start  # lg_dopri5: the rates at its start if known, else NULL (read once)
+        int ev_lazy       # 1: the location may leave e->ge partial (completed by lg_ev_complete)
+        int ev_partial
     ctypedef struct Guard "lg_guard":
         const double* lim
         double v_fail
@@ -1151,6 +1182,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         double satol
         double* f0
         int fsal
+    void _ev_complete "lg_ev_complete"(Ctx* c, Spl* s, Ev* e, Stats* st) noexcept nogil
     int _sw_try "lg_sw_try"(Ctx* c, Spl* s, Ev* e, Sw* w, Stats* st, double* sg, int row) noexcept nogil
 
 
@@ -1821,6 +1853,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
             w.vtol, w.srtol, w.satol, hfloor = swo[0], swo[1], swo[2], swo[3]
             w.cap = (len(swd) - 8) // 4
             w.rec = swo + 8
+            st.ev_lazy = 1  # a location without right-hand sides may leave ge partial: completed below
     try:
         _get(tout, &b[0], nt, _RO, "tout")
         k = 1
@@ -1886,6 +1919,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
                     # integrates over [t_ev, the later output times] into the rows from nb (row nb kept aside)
                     jg = base + ev.j_ev
                     if jg >= nt0 or ev.t_ev >= tw[nt0 - 1] or not _sw_try(c, &s, &ev, &w, &st, sgw, jg):
+                        _ev_complete(c, &s, &ev, &st)  # the caller resolves it from every event function
                         break
                     if fixed == 0:
                         h0 = (ev.t_ev - t_str) / (st.nsteps - ns0) if st.nsteps > ns0 else 0.0

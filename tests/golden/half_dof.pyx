@@ -185,6 +185,9 @@ typedef struct lg_stats {
     const double* f_start;  /* lg_dopri5: the rates at its start if known (the last lg_rhs was there, with its
                                forces in the context: first same as last across a restart), else NULL; read
                                once and reset to NULL */
+    int ev_lazy;       /* 1: a location that needed no right-hand side may leave the relations that read lg_rhs
+                          out of e->ge (the caller completes them with lg_ev_complete when it needs them) */
+    int ev_partial;    /* out: 1 if e->ge is so (those relations hold sg: on their side) */
 } lg_stats;
 
 /* The divergence bound of accepted states (lim NULL: only non-finite states stop the run). */
@@ -665,6 +668,8 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
         Ev* ev            # NULL: no event functions watched
         double h_next
         const double* f_start  # lg_dopri5: the rates at its start if known, else NULL (read once)
+        int ev_lazy       # 1: the location may leave e->ge partial (completed by lg_ev_complete)
+        int ev_partial
     ctypedef struct Guard "lg_guard":
         const double* lim
         double v_fail
