@@ -281,10 +281,15 @@ def _setup_section(names: dict, rd: Reduced) -> SetupSpec:
     return SetupSpec(decl=_decl([names_setup[s] for s, _ in rd.srep]), lines=tuple(lines))
 
 
+def _moving(eom) -> set:
+    """The parameters a switch changes: the relations' mode parameters and the contacts' stick flags."""
+    return {r.mode for r in getattr(eom, "events", ())} | {c.stick for c in getattr(eom, "contacts", ())}
+
+
 def _rows_constant(eom) -> bool:
     """True if every DryFriction contact's rate row ``G`` depends on parameters alone, none of them a mode
     parameter or stick flag (then ``G`` is a constant of the parameter set and of the modes)."""
-    moving = {r.mode for r in getattr(eom, "events", ())} | {c.stick for c in eom.contacts}
+    moving = _moving(eom)
     fixed = set(eom.params) - moving
     return all(sp.sympify(g).free_symbols <= fixed for c in eom.contacts for g in c.G)
 
@@ -366,6 +371,8 @@ def _module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modu
     eq["groups"]["f"], lblocks = find_blocks(eq["groups"]["f"], _state_positions(eom, lay), eom.params)
     eq["groups"]["blk"] = [b.factor for b in lblocks]
     bsyms = [s for b in lblocks for s in b.symbols]
+    moving = _moving(eom)
+    k_syms = set().union(*(sp.sympify(e).free_symbols for e in eq["groups"]["M"]))
     rd, _ = reduce_groups(eq["groups"], jac, list(eom.params), lay.nf, cse, syms + bsyms)
     names = _symbol_names(eom, lay)
     cons = None
@@ -401,7 +408,9 @@ def _module_spec(eom: EOM, *, cse: bool, jacobian: bool, key: str) -> tuple[Modu
     contacts = ContactSpec(n=nc, stick=tuple(pidx[c.stick] for c in getattr(eom, "contacts", ())), lines=clines,
                            gam=cgam,
                            vec=mass.vec, size=cons.size if cons else max(1, lay.nf),
-                           cache=bool(nc) and mass.constant and _rows_constant(eom))
+                           cache=bool(nc) and mass.constant and _rows_constant(eom),
+                           keep=bool(nc) and mass.constant and _rows_constant(eom) and not (k_syms & moving),
+                           pmove=", ".join("1" if p in moving else "0" for p in eom.params) or "0")
     ev_need = cp.needed(red["ev"])
     ev_tmp = cp.assigns(ev_need)
     ev_g = tuple(f"g[{k}] = {cp(e)}" for k, e in enumerate(red["ev"]))

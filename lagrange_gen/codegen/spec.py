@@ -197,7 +197,10 @@ class ContactSpec:
     its length (``nf``, or ``nf + m``).  ``cache``: ``K`` and ``G`` are constants of the parameter set
     (a constant or constant-diagonal mass matrix, rows of parameters other than the modes), so ``Y`` and
     the factored ``G_S Y_q`` are constants of the stuck set ``S``: ``lg_rhs`` keeps those of the last set
-    in the context and refactors only when the set changes."""
+    in the context and refactors only when the set changes.  ``keep``: besides, ``K`` depends on no mode
+    parameter or stick flag, so every contact's column ``K^-1 [G_a^T; 0]`` and the products ``G_a Y_b`` are
+    formed once for the other parameters (``pmove``: the C initialiser of one flag per parameter, 1 for a
+    mode parameter or stick flag) and a new stuck set only gathers them and factors ``G_S Y_q``."""
 
     n: int = 0
     stick: tuple = ()
@@ -206,6 +209,8 @@ class ContactSpec:
     size: int = 1
     cache: bool = False
     gam: tuple = ()
+    keep: bool = False
+    pmove: str = "0"
 
 
 @dataclass(frozen=True)

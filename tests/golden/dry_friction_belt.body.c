@@ -62,6 +62,14 @@ typedef struct lg_ctx {
     double araw[1];
     int mok;
     int aok;
+    /* every contact's column K^-1 [G_a^T; 0] (row-major by contact) and the products G_a Y_b (ContactSpec.keep):
+       constants of the parameters other than the modes and stick flags, valid while lg_call (reset by lg_setup
+       when one of those parameters differs from lg_pall, the set they were formed for); a stuck set's factors
+       gather from them */
+    int lg_call;
+    double lg_cYall[1];
+    double lg_cAall[1];
+    double lg_pall[6];
 } Ctx;
 
 #ifndef LG_LU_H
@@ -415,6 +423,11 @@ LG_HIDDEN int lg_jac(Ctx* c, double t, const double* x, const double* w, const d
 /* Constants of the parameter set c->p: hoisted subexpressions, factored constant matrices. */
 int lg_setup(Ctx* c) {
     int i;
+    {   /* the contacts' columns stay valid across a switch (new modes and stick flags, the other parameters the same) */
+        static const unsigned char lg_pmove[6] = { 0, 0, 0, 1, 1, 1 };
+        for (i = 0; i < 6 && c->lg_call; ++i)
+            if (!lg_pmove[i] && memcmp(c->p + i, c->lg_pall + i, sizeof(double)) != 0) c->lg_call = 0;
+    }
     double s0;
     s0 = 4.0 - 4.0*c->p[5];
     c->k[0] = -c->p[2];
@@ -471,18 +484,29 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
             b2 = lg_m == c->lg_cm;
             for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
             if (!b2) {
-            memset(lg_G, 0, sizeof(lg_G));
-            lg_G[0] = 1.0;
-            for (a = 0; a < lg_m; ++a) {
-                memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
-    for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
+            /* every contact's column and their products, once for the parameters (not per stuck set) */
+            if (!c->lg_call) {
+                memset(lg_G, 0, sizeof(lg_G));
+                lg_G[0] = 1.0;
+                for (a = 0; a < 1; ++a) {
+                    memcpy(c->lg_cYall + a * 1, lg_G + a * 1, sizeof(double) * 1);
+    for (i = 0; i < 1; ++i) (c->lg_cYall + a * 1)[i] *= c->minv[i];
+                }
+                for (a = 0; a < 1; ++a) {
+                    for (b2 = 0; b2 < 1; ++b2) {
+                        lg_s = 0.0;
+                        for (i = 0; i < 1; ++i) lg_s += lg_G[a * 1 + i] * c->lg_cYall[b2 * 1 + i];
+                        c->lg_cAall[a * 1 + b2] = lg_s;
+                    }
+                }
+                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
+                memcpy(c->lg_pall, c->p, sizeof(double) * 6);
+                c->lg_call = 1;
             }
             for (a = 0; a < lg_m; ++a) {
-                for (b2 = 0; b2 < lg_m; ++b2) {
-                    lg_s = 0.0;
-                    for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_Y[b2 * 1 + i];
-                    lg_A[a * lg_m + b2] = lg_s;
-                }
+                memcpy(lg_Y + a * 1, c->lg_cYall + lg_k[a] * 1,
+                       sizeof(double) * 1);
+                for (b2 = 0; b2 < lg_m; ++b2) lg_A[a * lg_m + b2] = c->lg_cAall[lg_k[a] * 1 + lg_k[b2]];
             }
             /* redundant stuck rows (a statically indeterminate stuck set, or a stuck row that repeats the
                implicit constraints: Gc_S Y_q singular, a pivot below 1e-9 of the largest diagonal): the
@@ -503,7 +527,6 @@ int lg_rhs(Ctx* c, double t, const double* x, const double* w, const double* wd,
                 memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
                 memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
                 memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
-                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
             }
             lg_Gp = c->lg_cG;
             lg_Yp = c->lg_cY;
@@ -568,18 +591,29 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
             b2 = lg_m == c->lg_cm;
             for (a = 0; a < lg_m && b2; ++a) b2 = lg_k[a] == c->lg_ck[a];
             if (!b2) {
-            memset(lg_G, 0, sizeof(lg_G));
-            lg_G[0] = 1.0;
-            for (a = 0; a < lg_m; ++a) {
-                memcpy(lg_Y + a * 1, lg_G + lg_k[a] * 1, sizeof(double) * 1);
-    for (i = 0; i < 1; ++i) (lg_Y + a * 1)[i] *= c->minv[i];
+            /* every contact's column and their products, once for the parameters (not per stuck set) */
+            if (!c->lg_call) {
+                memset(lg_G, 0, sizeof(lg_G));
+                lg_G[0] = 1.0;
+                for (a = 0; a < 1; ++a) {
+                    memcpy(c->lg_cYall + a * 1, lg_G + a * 1, sizeof(double) * 1);
+    for (i = 0; i < 1; ++i) (c->lg_cYall + a * 1)[i] *= c->minv[i];
+                }
+                for (a = 0; a < 1; ++a) {
+                    for (b2 = 0; b2 < 1; ++b2) {
+                        lg_s = 0.0;
+                        for (i = 0; i < 1; ++i) lg_s += lg_G[a * 1 + i] * c->lg_cYall[b2 * 1 + i];
+                        c->lg_cAall[a * 1 + b2] = lg_s;
+                    }
+                }
+                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
+                memcpy(c->lg_pall, c->p, sizeof(double) * 6);
+                c->lg_call = 1;
             }
             for (a = 0; a < lg_m; ++a) {
-                for (b2 = 0; b2 < lg_m; ++b2) {
-                    lg_s = 0.0;
-                    for (i = 0; i < 1; ++i) lg_s += lg_G[lg_k[a] * 1 + i] * lg_Y[b2 * 1 + i];
-                    lg_A[a * lg_m + b2] = lg_s;
-                }
+                memcpy(lg_Y + a * 1, c->lg_cYall + lg_k[a] * 1,
+                       sizeof(double) * 1);
+                for (b2 = 0; b2 < lg_m; ++b2) lg_A[a * lg_m + b2] = c->lg_cAall[lg_k[a] * 1 + lg_k[b2]];
             }
             /* redundant stuck rows (a statically indeterminate stuck set, or a stuck row that repeats the
                implicit constraints: Gc_S Y_q singular, a pivot below 1e-9 of the largest diagonal): the
@@ -600,7 +634,6 @@ int lg_rhs_post(Ctx* c, double t, const double* x, const double* w, const double
                 memcpy(c->lg_cY, lg_Y, sizeof(double) * lg_m * 1);
                 memcpy(c->lg_cA, lg_A, sizeof(double) * lg_m * lg_m);
                 memcpy(c->lg_cpiv, lg_piv, sizeof(int) * lg_m);
-                memcpy(c->lg_cG, lg_G, sizeof(lg_G));
             }
             lg_Gp = c->lg_cG;
             lg_Yp = c->lg_cY;
@@ -698,7 +731,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_783b95f8281d, which is that of the Cython module. */
+   lg_belt_3d8dbb34d5da, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -741,14 +774,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"783b95f8281d27148bcdd20073fc7cc193fa1e83acefc82b3b009dd13fedd"
-    "5e9\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"3d8dbb34d5dacd1ec0e5b475b65349184264bb215ea8477ac559ec8bbd51b"
+    "19e\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_783b95f8281d(void) {
+PyMODINIT_FUNC PyInit_lg_belt_3d8dbb34d5da(void) {
     return PyInit_lg_wrapper();
 }

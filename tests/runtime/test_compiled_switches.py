@@ -157,3 +157,27 @@ def test_a_storm_of_compiled_switches_is_reported_as_from_python(monkeypatch):
             lg.simulate(s, np.linspace(0.0, 1.0, 11), y0=[0.0, 0.0])
         msgs.append(str(err.value))
     assert msgs[0] == msgs[1]
+
+
+@pytest.mark.slow
+def test_contact_columns_are_formed_once_and_follow_the_other_parameters():
+    """``ContactSpec.keep``: every contact's column ``M^-1 G^T`` is formed once for the parameters other than
+    the modes and stick flags (a switch only gathers and factors); a new mass re-forms them.  Stuck on the
+    belt at x, the force is the spring's, k x, whatever the mass; columns of the old mass would scale it."""
+    eom = lg.derive(belt_model())
+    belt = module_spec(eom, cse=True, jacobian=False, key="k")[0]
+    assert belt.contacts.keep
+    flags = [int(f) for f in belt.contacts.pmove.split(",")]
+    moving = {p for p, f in zip(eom.params, flags) if f}
+    assert {c.stick for c in eom.contacts} <= moving and {r.mode for r in eom.events} <= moving
+    assert not moving & set(eom.params[:3])  # mass, k, vb
+    s = lg.build(eom)
+    ist = list(eom.params).index(eom.contacts[0].stick)
+    x = np.array([0.03, VB])  # at rest on the belt
+    none = np.zeros(0)
+    forces = []
+    for mass in (M, 3.0 * M, M, 0.5 * M):
+        p = s.param_vector({"mass": mass})
+        p[ist] = 1.0
+        forces.append(float(np.asarray(s.module.contact_forces(0.0, x, p, none, none, none))[0]))
+    assert np.abs(np.abs(forces) - K * 0.03) == pytest.approx(0.0, abs=1e-12)
