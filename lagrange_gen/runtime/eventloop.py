@@ -527,15 +527,20 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
     h_hint = steps["first_step"]
     sw, swd = _switch_tables(system, rels, mi, frozen, fr, vtol, tol, bool(steps["first_step"]))
 
+    names = [r.name for r in rels]
+
     def record(k: int, kind: str, t_e: float) -> None:
         """Append the switch of relation ``k`` at ``t_e`` to ``events``; an event storm or too many events stop."""
-        rel = rels[k]
-        events.append(Event(t_e + t0, rel.name, kind, int(k)))
-        q = recent.setdefault(rel.name, deque())
+        name = names[k]
+        events.append(Event(t_e + t0, name, kind, int(k)))
+        q = recent.get(name)
+        if q is None:
+            q = recent[name] = deque()
         q.append(t_e)
         while q and q[0] < t_e - window:
             q.popleft()
         if len(q) >= STORM_COUNT:
+            rel = rels[k]
             raise SimulationError(
                 f"event storm in {system.name!r}: {rel.name!r} (relation {k}: g = {rel.g}) switched {len(q)} times "
                 f"within {t_e - q[0]:.3g} s up to t = {t_e + t0:.9g} s (chattering or Zeno "
