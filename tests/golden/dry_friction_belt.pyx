@@ -310,6 +310,10 @@ static inline int lg_fastest(const double* f, const double* y, double rtol, doub
     return m;
 }
 
+/* The event functions of the compiled integrators (lagrange_gen; issue 26): the watched switching relations
+   (checks, the first step's cap and the location of a switch on a step's interpolant).  Included by
+   templates/integrator_core.c.j2 (for models with switching relations), after its inputs and norms; it uses
+   their lg_spl, lg_ev and lg_stats and the including unit's lg_rhs and lg_events. */
 /* ------------------------------------------------------------------ events (switching relations) */
 /* Per relation: 1 if its event function reads a result of lg_rhs (the rates, the stuck contacts' forces),
    0 if it is a function of (t, x, inputs) alone (codegen: EventSpec.rhs_each). */
