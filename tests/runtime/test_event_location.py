@@ -1,12 +1,14 @@
-"""The event location of the compiled integrators: an Illinois iteration on the step's interpolant.
+"""The event location of the compiled integrators: an Anderson-Bjorck iteration on the step's interpolant.
 
 - which models need the right-hand side to evaluate their event functions: a one-sided stop's gap
   is a function of the state alone (``EventSpec.rhs`` false: the location evaluates ``lg_events``
   at interpolated states, no right-hand side but the one at the located point); a stuck friction
   contact's event reads its force, a multiplier of ``lg_rhs`` (``rhs`` true);
 - with fixed-step RK4 every step costs 4 stages and 1 event check, so the right-hand sides beyond
-  ``5 nsteps`` are the location's: 1 per event for the stop, a few Illinois iterations per event
-  for the belt (the bisection took about 25 for dt = 2e-5 down to the 1e-12 s resolution), and the
+  ``5 nsteps`` are the location's: 1 per event for the stop, a few iterations per event
+  for the belt (the bisection took about 25 for dt = 2e-5 down to the 1e-12 s resolution); with DOPRI5
+  a stick (the rate reaching zero) costs no location right-hand side (per relation:
+  ``EventSpec.rhs_each``), and the
   located times still agree with the closed forms (tests/runtime/test_events.py,
   tests/components/test_dry_friction.py check them to 1e-9 s).
 """
