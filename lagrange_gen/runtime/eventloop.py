@@ -3,8 +3,8 @@
 A model with switching relations (:mod:`lagrange_gen.derivation.nonsmooth`) is integrated in segments of
 constant mode.  The compiled integrator (any of ``rk4``, ``dopri5``, ``rosenbrock``, ``rosw``)
 checks the event functions ``g_k(t, x)`` after every accepted step; the first step on which one
-leaves its side is cut at the sign change, located by an Illinois iteration on the step's
-interpolant (Dormand-Prince's dense output, or the cubic Hermite interpolant of the step's ends) to
+leaves its side is cut at the sign change, located by an Anderson-Bjorck (regula falsi) iteration on
+the step's interpolant (Dormand-Prince's dense output, or the cubic Hermite interpolant of the step's ends) to
 :data:`EVENT_TOL` of the run's length.  A simple switch (one relation, its natural new mode
 consistent) is resolved there, in compiled code, and the integrator restarts itself; its record
 (time, relation, new side, output row) is replayed here after the call (:func:`_switch_tables`,
@@ -527,15 +527,20 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
     h_hint = steps["first_step"]
     sw, swd = _switch_tables(system, rels, mi, frozen, fr, vtol, tol, bool(steps["first_step"]))
 
+    names = [r.name for r in rels]
+
     def record(k: int, kind: str, t_e: float) -> None:
         """Append the switch of relation ``k`` at ``t_e`` to ``events``; an event storm or too many events stop."""
-        rel = rels[k]
-        events.append(Event(t_e + t0, rel.name, kind, int(k)))
-        q = recent.setdefault(rel.name, deque())
+        name = names[k]
+        events.append(Event(t_e + t0, name, kind, int(k)))
+        q = recent.get(name)
+        if q is None:
+            q = recent[name] = deque()
         q.append(t_e)
         while q and q[0] < t_e - window:
             q.popleft()
         if len(q) >= STORM_COUNT:
+            rel = rels[k]
             raise SimulationError(
                 f"event storm in {system.name!r}: {rel.name!r} (relation {k}: g = {rel.g}) switched {len(q)} times "
                 f"within {t_e - q[0]:.3g} s up to t = {t_e + t0:.9g} s (chattering or Zeno "
