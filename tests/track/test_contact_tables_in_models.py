@@ -162,6 +162,45 @@ def test_compiled_model_with_a_table_matches_numpy(pc):
         lg.simulate(system, t, y0=[0.0149, 1.0])
 
 
+@pytest.mark.slow
+def test_compiled_index_on_its_grid_is_the_binary_search(pc):
+    """The C form of the piece index (one floor on a uniform grid of cells, then a bisection of the
+    cell's few pieces) gives the same piece as the binary search over the whole group (``_imp_``):
+    at every knot, one ulp either side of it and at random points, in every group (the freight
+    car's form: a 5 um band, not located), and the values of a family read at that piece."""
+    import lagrange_gen as lg
+
+    pcb = ProfileContact(pc.table, transfer=5e-6, located=False)
+    model = lg.Model("wr_index_grid")
+    x = model.coordinate("x")
+    model.kinetic_energy = x.diff(model.t) ** 2 / 2
+    quantities = ("r_right", "tan_left", "z", "roll")
+    names = []
+    for q in quantities:
+        model.output(f"i_{q}", pcb.index(q, x))
+        model.output(f"v_{q}", pcb.expr(q, x))
+        names += [f"i_{q}", f"v_{q}"]
+    mod = lg.build(lg.derive(model)).module
+    p = np.array(mod.DEFAULTS)
+    w = np.zeros(mod.NW)
+    xs = np.concatenate([pcb._groups(q)[0] for q in quantities])
+    ys = np.concatenate([xs, np.nextafter(xs, -1.0), np.nextafter(xs, 1.0), pcb.table.jumps,
+                         np.random.default_rng(2).uniform(-0.0149, 0.0149, 4000)])
+    ys = ys[np.abs(ys) <= 0.015]
+    out = np.array([mod.outputs(0.0, np.array([y, 0.0]), p, w, w, w) for y in ys])
+    col = {n: k for k, n in enumerate(mod.OUTPUTS)}
+    yy = sp.Symbol("y")
+    for q in quantities:
+        ref_i = sp.lambdify(yy, pcb.index(q, yy))(ys)
+        assert np.array_equal(out[:, col[f"i_{q}"]], ref_i), q
+        ref_v = pcb.evaluate(q, ys)
+        assert np.max(np.abs(out[:, col[f"v_{q}"]] - ref_v)) <= 1e-14 * max(1.0, np.max(np.abs(ref_v))), q
+    # some cells hold many pieces (halved toward a flange): the bisection inside a cell is exercised
+    x, _, offs = pcb._groups("r_right")
+    cells = pcb._buckets(x, offs)["cell"]
+    assert np.max(np.diff(cells)) > 8
+
+
 def test_approach_is_the_rigid_contact(pc):
     """The normal contact's approach vanishes on the rigid contact and its gradient is the normal
     force: lateral ``-s tan(delta)`` (the table's own identity ``tan d_s = s h_c' + A_s phi_c'``),

@@ -16,7 +16,8 @@ The jumps of two-point contact are switching relations (``located=True``, the de
 segment is chosen by a ``Piecewise`` of numbers over the jumps (:meth:`ProfileContact.selector`),
 which ``freeze_relations`` turns into events the compiled integrators locate; one search per
 evaluation point serves a side's rolling radius, contact angle, rise and lever arm, one more the
-axle's rise and roll (:meth:`ProfileContact.index`).
+axle's rise and roll (:meth:`ProfileContact.index`: in C one floor on a uniform grid of cells and
+a bisection of the cell's few pieces, the same piece as a binary search of the whole group).
 A ``transfer`` band replaces each jump by a C1 blend over ``+-w`` where an exact jump would drive
 a massless coordinate into a sliding mode (docs/wheel_rail.md, section 6).
 
@@ -373,9 +374,42 @@ class ProfileContact:
         xs_all.append(y1)
         return np.array(xs_all), np.array(cs, dtype=float), np.array(offs, dtype=int)
 
+    def _buckets(self, x: np.ndarray, offs: np.ndarray) -> dict[str, Any]:
+        """The uniform-grid index of the pieces of :meth:`_groups` (``x``, ``offs``) for :meth:`index`'s C form.
+
+        Group ``g``'s own pieces (without its linear continuations before and after, which only
+        ``y`` beyond its own range ``[a_g, b_g)`` reaches) are ``f_g .. l_g``; the own pieces of all
+        groups, in order, have increasing starts over the whole table.  Cells of width ``h``
+        (``knot / 8``, at most 4096 cells) from the table's start ``y0``: ``B[k]`` is the last own
+        piece that starts at or before cell ``k``'s left edge (less ``1e-9 h``, so that the C
+        floor never lands past it; ``ncell + 1`` entries).  The piece of ``y`` in group ``g`` is
+        then: the first piece below ``a_g``, the last from ``b_g`` on, else the last own piece
+        that starts at or before ``y``, searched in ``max(B[k], f_g) .. min(B[k+1] + 1, l_g)``
+        (bisection of those few: a cell holds one or two knots, up to ~30 where the pieces were
+        halved toward a flange): the same piece as a binary search over the whole group.
+        """
+        ng = len(offs) - 1
+        first = np.array([offs[g] + (1 if g > 0 else 0) for g in range(ng)], dtype=int)
+        last = np.array([offs[g + 1] - 1 - (1 if g < ng - 1 else 0) for g in range(ng)], dtype=int)
+        lo_own = x[first]
+        hi_own = x[last + 1]
+        y0, y1 = float(x[0]), float(x[-1])
+        ncell = int(min(4096, max(1, math.ceil((y1 - y0) / (self.knot / 8.0)))))
+        h = (y1 - y0) / ncell
+        own = np.concatenate([np.arange(first[g], last[g] + 1) for g in range(ng)])
+        edges = y0 + np.arange(ncell + 1) * h - 1e-9 * h
+        pos = np.searchsorted(x[own], edges, side="right") - 1
+        cell = own[np.clip(pos, 0, own.size - 1)]
+        return {"first": first, "last": last, "lo": lo_own, "hi": hi_own, "y0": y0, "inv_h": 1.0 / h,
+                "ncell": ncell, "cell": cell}
+
     def index(self, quantity: str, y: Any) -> sp.Expr:
         """The piece of :meth:`_groups` that ``y`` falls in, in the group the :meth:`selector` picks
-        (a number; the same expression for the quantities of one :meth:`family`: one search)."""
+        (a number; the same expression for the quantities of one :meth:`family`: one search).
+
+        In C the piece is found on a uniform grid of cells (:meth:`_buckets`: one floor, one load
+        and a bisection of the cell's one or few pieces) instead of a binary search of the group's ~350 pieces; the
+        same piece (tested against the binary search of ``_imp_`` at every knot)."""
         y = sp.sympify(y)
         fam = self.family(quantity)
         key = ("index", fam)
@@ -383,7 +417,8 @@ class ProfileContact:
         if key not in cache:
             x, _, offs = self._groups(fam[0])
             ng = len(offs) - 1
-            tag = hashlib.sha1(x.tobytes() + offs.tobytes()).hexdigest()[:10]
+            bk = self._buckets(x, offs)
+            tag = hashlib.sha1(x.tobytes() + offs.tobytes() + b"cells").hexdigest()[:10]
 
             def _imp_(yv, sv):
                 ya, sa = np.broadcast_arrays(np.asarray(yv, dtype=float), np.asarray(sv, dtype=float))
@@ -397,15 +432,23 @@ class ProfileContact:
 
             xs = [repr(float(v)) for v in x]
             os_ = [str(int(v)) for v in offs]
+            ints = {n: [str(int(v)) for v in bk[k]] for n, k in (("F_", "first"), ("L_", "last"), ("B_", "cell"))}
+            dbls = {n: [repr(float(v)) for v in bk[k]] for n, k in (("A_", "lo"), ("E_", "hi"))}
 
             def _ccode(self_, printer):
-                return ("({ %s %s "
-                        "const double y_ = (%s); int g_ = (int)(%s); int lo_, hi_; "
-                        "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; lo_ = O_[g_]; hi_ = O_[g_ + 1]; "
-                        "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
+                decl = " ".join([_c_table(printer, "double", "X_", xs), _c_table(printer, "int", "O_", os_)]
+                                + [_c_table(printer, "int", n, v) for n, v in ints.items()]
+                                + [_c_table(printer, "double", n, v) for n, v in dbls.items()])
+                return ("({ %s "
+                        "const double y_ = (%s); int g_ = (int)(%s); int lo_; "
+                        "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; "
+                        "if (!(y_ >= A_[g_])) lo_ = O_[g_]; else if (y_ >= E_[g_]) lo_ = O_[g_ + 1] - 1; "
+                        "else { int k_ = (int)((y_ - %r) * %r); if (k_ > %d) k_ = %d; lo_ = B_[k_]; { "
+                        "int hi_ = B_[k_ + 1] + 2; if (lo_ < F_[g_]) lo_ = F_[g_]; if (hi_ > L_[g_] + 1) hi_ = L_[g_] + 1; "
+                        "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } } } "
                         "(double)lo_; })"
-                        % (_c_table(printer, "double", "X_", xs), _c_table(printer, "int", "O_", os_),
-                           printer._print(self_.args[0]), printer._print(self_.args[1]), ng - 1, ng - 1))
+                        % (decl, printer._print(self_.args[0]), printer._print(self_.args[1]), ng - 1, ng - 1,
+                           bk["y0"], bk["inv_h"], bk["ncell"] - 1, bk["ncell"] - 1))
 
             cache[key] = type(f"wr_index_{fam[0]}_{tag}", (sp.Function,),
                               {"nargs": 2, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
