@@ -15,9 +15,11 @@ an event storm, the rails' sliding mode at two-point contact; its message is rec
 ``profiles_kalker`` (the default band, Kalker's creep unsaturated: the model before the saturation).
 
 Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--accuracy] [--only NAME ...]
-[--speed KMH] [--ramp-start KMH] [--seed N] [--out FILE]``.
+[--speed KMH] [--ramp-start KMH] [--ramp-coordinate Q] [--ramp-kick M] [--ramp-step KMH] [--ramp-segment S]
+[--seed N] [--out FILE]``.
 The ramp-down starts at 130 km/h for the conicity law and at ``--ramp-start`` (250) km/h for the
-tables (above each linear critical speed); a ramp that fails records its error.
+tables (above each linear critical speed), from ``--ramp-coordinate`` (q4, the body's lateral)
+displaced by ``--ramp-kick`` (5 mm), which it watches; a ramp that fails records its error.
 """
 from __future__ import annotations
 
@@ -131,6 +133,11 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, default=100.0, help="km/h of the 10 s run (default 100)")
     ap.add_argument("--ramp-start", type=float, default=250.0, help="km/h where the tables' ramp-down starts (default 250)")
     ap.add_argument("--seed", type=int, default=1, help="random seed of the track (default 1)")
+    ap.add_argument("--ramp-coordinate", default="q4",
+                    help="the ramp's kicked and watched coordinate (default q4, the body's lateral; q12: the leading bogie's)")
+    ap.add_argument("--ramp-kick", type=float, default=5e-3, help="the ramp's start displacement (m, default 5e-3)")
+    ap.add_argument("--ramp-step", type=float, default=2.0, help="the ramp's speed step (km/h, default 2)")
+    ap.add_argument("--ramp-segment", type=float, default=3.0, help="seconds per ramp step (default 3)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if not args.speed > 0:
@@ -171,12 +178,17 @@ def main(argv=None) -> int:
             t0 = time.process_time()
             res[k]["ramp_start_kmh"] = start
             try:
-                r = fr.ramp_down(systems[k], start_kmh=start)
+                r = fr.ramp_down(systems[k], start_kmh=start, coordinate=args.ramp_coordinate, kick=args.ramp_kick,
+                                 step_kmh=args.ramp_step, segment=args.ramp_segment)
             except lg.SimulationError as exc:
                 res[k]["ramp_error"] = str(exc)
             else:
                 res[k]["nonlinear_critical_kmh"] = None if r.speed is None else round(r.speed * 3.6, 2)
                 res[k]["ramp_reason"] = getattr(r, "reason", None)
+                res[k]["ramp"] = {"coordinate": args.ramp_coordinate, "kick_m": args.ramp_kick, "step_kmh": args.ramp_step,
+                                  "segment_s": args.ramp_segment,
+                                  "speeds_kmh": [round(float(v) * 3.6, 2) for v in r.speeds],
+                                  "amplitudes_mm": [round(float(a) * 1e3, 4) for a in r.amplitudes]}
             res[k]["ramp_cpu_s"] = round(time.process_time() - t0, 1)
     c = res["conicity"]
     res["ratios"] = {}

@@ -167,7 +167,8 @@ def test_compiled_index_on_its_grid_is_the_binary_search(pc):
     """The C form of the piece index (one floor on a uniform grid of cells, then a bisection of the
     cell's few pieces) gives the same piece as the binary search over the whole group (``_imp_``):
     at every knot, one ulp either side of it and at random points, in every group (the freight
-    car's form: a 5 um band, not located), and the values of a family read at that piece."""
+    car's form: a 5 um band, not located), and the values of a family read at that piece and, in
+    the bands, at the next group's piece (found on the same grid)."""
     import lagrange_gen as lg
 
     pcb = ProfileContact(pc.table, transfer=5e-6, located=False)
@@ -184,8 +185,10 @@ def test_compiled_index_on_its_grid_is_the_binary_search(pc):
     p = np.array(mod.DEFAULTS)
     w = np.zeros(mod.NW)
     xs = np.concatenate([pcb._groups(q)[0] for q in quantities])
-    ys = np.concatenate([xs, np.nextafter(xs, -1.0), np.nextafter(xs, 1.0), pcb.table.jumps,
-                         np.random.default_rng(2).uniform(-0.0149, 0.0149, 4000)])
+    rng = np.random.default_rng(2)
+    band = np.concatenate([j + rng.uniform(-6e-6, 6e-6, 60) for j in pcb.table.jumps])   # the blends
+    ys = np.concatenate([xs, np.nextafter(xs, -1.0), np.nextafter(xs, 1.0), pcb.table.jumps, band,
+                         rng.uniform(-0.0149, 0.0149, 4000)])
     ys = ys[np.abs(ys) <= 0.015]
     out = np.array([mod.outputs(0.0, np.array([y, 0.0]), p, w, w, w) for y in ys])
     col = {n: k for k, n in enumerate(mod.OUTPUTS)}

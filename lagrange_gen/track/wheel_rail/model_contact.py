@@ -69,6 +69,10 @@ from lagrange_gen.track.wheel_rail.table import ContactTable
 
 __all__ = ["ProfileContact", "nadal_limit", "creep_saturation", "BETA_0"]
 
+#: the version of the table functions' C forms, part of their names: the build cache is keyed on the
+#: equations (their function names), not on a function's ``_ccode``, so a changed C form needs a new name
+C_FORM = b"cell-grid-1"
+
 #: ``S^(i)(u)`` of the smoothstep ``S(u) = u^2 (3 - 2u)`` in C (of ``u_``), i = 0..3 (0 beyond)
 S_C = ("u_ * u_ * (3.0 - 2.0 * u_)", "6.0 * u_ * (1.0 - u_)", "(6.0 - 12.0 * u_)", "(-12.0)")
 
@@ -102,6 +106,25 @@ def _c_table(printer: Any, ctype: str, name: str, values: list[str]) -> str:
     if ref is not None:
         return "const %s *%s = %s;" % (ctype, name, ref)
     return "static const %s %s[%d] = {%s};" % (ctype, name, len(values), ", ".join(values))
+
+
+def _c_grid_decls(printer: Any, bk: dict[str, Any]) -> str:
+    """C declarations of the cell grid of :meth:`ProfileContact._buckets` (``A_``, ``E_``, ``B_``, ``F_``, ``L_``)."""
+    return " ".join([_c_table(printer, "int", n, [str(int(v)) for v in bk[k]])
+                     for n, k in (("F_", "first"), ("L_", "last"), ("B_", "cell"))]
+                    + [_c_table(printer, "double", n, [repr(float(v)) for v in bk[k]]) for n, k in (("A_", "lo"), ("E_", "hi"))])
+
+
+def _c_grid_find(bk: dict[str, Any], group: str, out: str) -> str:
+    """C statements setting the int ``out`` to the piece of group ``group`` (a C int) that ``y_`` falls
+    in, on the cell grid ``bk`` (:meth:`ProfileContact._buckets`; arrays ``X_``, ``O_`` and
+    :func:`_c_grid_decls`'): the same piece as a binary search of the group's pieces."""
+    last = bk["ncell"] - 1
+    return ("if (!(y_ >= A_[%(g)s])) %(o)s = O_[%(g)s]; else if (y_ >= E_[%(g)s]) %(o)s = O_[%(g)s + 1] - 1; "
+            "else { int k_ = (int)((y_ - %(y0)r) * %(ih)r); int hi_; if (k_ > %(n)d) k_ = %(n)d; %(o)s = B_[k_]; "
+            "hi_ = B_[k_ + 1] + 2; if (%(o)s < F_[%(g)s]) %(o)s = F_[%(g)s]; if (hi_ > L_[%(g)s] + 1) hi_ = L_[%(g)s] + 1; "
+            "while (hi_ - %(o)s > 1) { const int m_ = (%(o)s + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else %(o)s = m_; } } "
+            % {"g": group, "o": out, "y0": bk["y0"], "ih": bk["inv_h"], "n": last})
 
 
 def nadal_limit(contact_angle: float, mu: float) -> float:
@@ -418,7 +441,7 @@ class ProfileContact:
             x, _, offs = self._groups(fam[0])
             ng = len(offs) - 1
             bk = self._buckets(x, offs)
-            tag = hashlib.sha1(x.tobytes() + offs.tobytes() + b"cells").hexdigest()[:10]
+            tag = hashlib.sha1(x.tobytes() + offs.tobytes() + C_FORM).hexdigest()[:10]
 
             def _imp_(yv, sv):
                 ya, sa = np.broadcast_arrays(np.asarray(yv, dtype=float), np.asarray(sv, dtype=float))
@@ -432,23 +455,13 @@ class ProfileContact:
 
             xs = [repr(float(v)) for v in x]
             os_ = [str(int(v)) for v in offs]
-            ints = {n: [str(int(v)) for v in bk[k]] for n, k in (("F_", "first"), ("L_", "last"), ("B_", "cell"))}
-            dbls = {n: [repr(float(v)) for v in bk[k]] for n, k in (("A_", "lo"), ("E_", "hi"))}
-
             def _ccode(self_, printer):
-                decl = " ".join([_c_table(printer, "double", "X_", xs), _c_table(printer, "int", "O_", os_)]
-                                + [_c_table(printer, "int", n, v) for n, v in ints.items()]
-                                + [_c_table(printer, "double", n, v) for n, v in dbls.items()])
-                return ("({ %s "
+                return ("({ %s %s %s "
                         "const double y_ = (%s); int g_ = (int)(%s); int lo_; "
-                        "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; "
-                        "if (!(y_ >= A_[g_])) lo_ = O_[g_]; else if (y_ >= E_[g_]) lo_ = O_[g_ + 1] - 1; "
-                        "else { int k_ = (int)((y_ - %r) * %r); if (k_ > %d) k_ = %d; lo_ = B_[k_]; { "
-                        "int hi_ = B_[k_ + 1] + 2; if (lo_ < F_[g_]) lo_ = F_[g_]; if (hi_ > L_[g_] + 1) hi_ = L_[g_] + 1; "
-                        "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } } } "
-                        "(double)lo_; })"
-                        % (decl, printer._print(self_.args[0]), printer._print(self_.args[1]), ng - 1, ng - 1,
-                           bk["y0"], bk["inv_h"], bk["ncell"] - 1, bk["ncell"] - 1))
+                        "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; %s(double)lo_; })"
+                        % (_c_table(printer, "double", "X_", xs), _c_table(printer, "int", "O_", os_),
+                           _c_grid_decls(printer, bk), printer._print(self_.args[0]), printer._print(self_.args[1]),
+                           ng - 1, ng - 1, _c_grid_find(bk, "g_", "lo_")))
 
             cache[key] = type(f"wr_index_{fam[0]}_{tag}", (sp.Function,),
                               {"nargs": 2, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
@@ -536,10 +549,12 @@ class ProfileContact:
             offs, cuts = np.array([0, len(ps)]), np.zeros(0)
         w = self.transfer if segments else 0.0
         ng = len(offs) - 1
+        bk = self._buckets(x, offs) if segments and w > 0 else None     # the blend's search in the next group
         lo_y, hi_y = float(x[0]), float(x[-1])
         owner = self
         # a name fixed by the data (not Python's per-process hash): the build cache key stays stable
-        tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes() + repr((order, w)).encode()).hexdigest()[:10]
+        tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes() + repr((order, w)).encode()
+                           + C_FORM).hexdigest()[:10]
 
         def piece(ya: np.ndarray, g: int) -> np.ndarray:
             """The piece of group ``g`` at ``ya`` (global index)."""
@@ -580,9 +595,8 @@ class ProfileContact:
         if w > 0:
             terms = " + ".join(f"{math.comb(order, k)}.0 * (d_[1][{order - k}] - d_[0][{order - k}]) * ({S_C[k]})"
                                f" * {1.0 / (2 * w) ** k!r}" for k in range(min(order, 3) + 1))
-            blend_fmt = ("if (s_ > g_ && g_ + 1 < %d) { %%s %%s "
-                         "int lo_ = O_[g_ + 1], hi_ = O_[g_ + 2], b_ = 1; "
-                         "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
+            blend_fmt = ("if (s_ > g_ && g_ + 1 < %d) { %%s %%s %%s "
+                         "int lo_; { const int G_ = g_ + 1; %%s} "
                          "{ const double t_ = y_ - X_[lo_]; const double *c_ = C_ + 4 * lo_; %s } "
                          "{ const double u_ = (y_ - J_[g_]) * %r; r_ = d_[0][%d] + %s; } } else "
                          % (ng, _c_derivatives(order).replace("d_[b_]", "d_[1]"), 1.0 / (2 * w), order, terms))
@@ -596,8 +610,8 @@ class ProfileContact:
                 sel = "0"
                 find = ("int i_; { int lo_ = 0, hi_ = %d; while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; "
                         "if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } i_ = lo_; } " % len(c))
-            blend_c = blend_fmt % (_c_table(printer, "double", "J_", js), _c_table(printer, "int", "O_", os_)) \
-                if blend_fmt else ""
+            blend_c = blend_fmt % (_c_table(printer, "double", "J_", js), _c_table(printer, "int", "O_", os_),
+                                   _c_grid_decls(printer, bk), _c_grid_find(bk, "G_", "lo_")) if blend_fmt else ""
             return ("({ %s %s "
                     "const double y_ = (%s); const double s_ = (%s); double r_ = NAN; (void)s_; "
                     "if (y_ >= %r && y_ <= %r) { double d_[2][%d]; %s"
