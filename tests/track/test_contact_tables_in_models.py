@@ -165,10 +165,11 @@ def test_compiled_model_with_a_table_matches_numpy(pc):
 @pytest.mark.slow
 def test_compiled_index_on_its_grid_is_the_binary_search(pc):
     """The C form of the piece index (one floor on a uniform grid of cells, then a bisection of the
-    cell's few pieces) gives the same piece as the binary search over the whole group (``_imp_``):
-    at every knot, one ulp either side of it and at random points, in every group (the freight
-    car's form: a 5 um band, not located), and the values of a family read at that piece and, in
-    the bands, at the next group's piece (found on the same grid)."""
+    cell's few pieces) gives the same piece as the binary search over the whole group (``_imp_``),
+    and the band selector's (read from a grid where no band end is near) the same value as the
+    count over the band ends: at every knot, at the band ends, one ulp either side of each and at
+    random points (the freight car's form: a 5 um band, not located); the values of a family read
+    at that piece and, in the bands, at the next group's piece (found on the same grid)."""
     import lagrange_gen as lg
 
     pcb = ProfileContact(pc.table, transfer=5e-6, located=False)
@@ -176,18 +177,19 @@ def test_compiled_index_on_its_grid_is_the_binary_search(pc):
     x = model.coordinate("x")
     model.kinetic_energy = x.diff(model.t) ** 2 / 2
     quantities = ("r_right", "tan_left", "z", "roll")
-    names = []
     for q in quantities:
         model.output(f"i_{q}", pcb.index(q, x))
         model.output(f"v_{q}", pcb.expr(q, x))
-        names += [f"i_{q}", f"v_{q}"]
+        model.output(f"s_{q}", pcb.selector(q, x))
     mod = lg.build(lg.derive(model)).module
     p = np.array(mod.DEFAULTS)
     w = np.zeros(mod.NW)
     xs = np.concatenate([pcb._groups(q)[0] for q in quantities])
     rng = np.random.default_rng(2)
     band = np.concatenate([j + rng.uniform(-6e-6, 6e-6, 60) for j in pcb.table.jumps])   # the blends
-    ys = np.concatenate([xs, np.nextafter(xs, -1.0), np.nextafter(xs, 1.0), pcb.table.jumps, band,
+    ends = np.concatenate([pcb.table.jumps - 5e-6, pcb.table.jumps + 5e-6])
+    ends = np.concatenate([ends, np.nextafter(ends, -1.0), np.nextafter(ends, 1.0)])
+    ys = np.concatenate([xs, np.nextafter(xs, -1.0), np.nextafter(xs, 1.0), pcb.table.jumps, band, ends,
                          rng.uniform(-0.0149, 0.0149, 4000)])
     ys = ys[np.abs(ys) <= 0.015]
     out = np.array([mod.outputs(0.0, np.array([y, 0.0]), p, w, w, w) for y in ys])
@@ -196,6 +198,7 @@ def test_compiled_index_on_its_grid_is_the_binary_search(pc):
     for q in quantities:
         ref_i = sp.lambdify(yy, pcb.index(q, yy))(ys)
         assert np.array_equal(out[:, col[f"i_{q}"]], ref_i), q
+        assert np.array_equal(out[:, col[f"s_{q}"]], sp.lambdify(yy, pcb.selector(q, yy))(ys)), q
         ref_v = pcb.evaluate(q, ys)
         assert np.max(np.abs(out[:, col[f"v_{q}"]] - ref_v)) <= 1e-14 * max(1.0, np.max(np.abs(ref_v))), q
     # some cells hold many pieces (halved toward a flange): the bisection inside a cell is exercised

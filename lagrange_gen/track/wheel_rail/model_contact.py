@@ -494,7 +494,10 @@ class ProfileContact:
 
     def _free_selector(self, quantity: str) -> type:
         """The :meth:`selector`'s value as a function of ``y`` computed in C (``located=False`` with a
-        ``transfer`` band): no ``Piecewise``, so no switching relation; the band's blend is C1."""
+        ``transfer`` band): no ``Piecewise``, so no switching relation; the band's blend is C1.
+
+        In C, read from a grid of cells over the table where no band end falls in the cell, else
+        counted over the band ends (the same value: tested at the ends and either side of them)."""
         cuts = tuple(self.breaks(quantity))
         key = ("select", cuts)
         cache = self.__dict__.setdefault("_functions", {})
@@ -508,14 +511,31 @@ class ProfileContact:
                 out = np.where(lo > hi, hi + 0.5, lo).astype(float)
                 return float(out) if out.ndim == 0 else out
 
-            def _ccode(self_, printer):
-                return ("({ static const double L_[%d] = {%s}; static const double H_[%d] = {%s}; "
-                        "const double y_ = (%s); double s_ = 0.0; int k_; "
-                        "for (k_ = 0; k_ < %d; ++k_) { if (y_ >= H_[k_]) s_ += 1.0; else { if (y_ >= L_[k_]) s_ += 0.5; break; } } "
-                        "s_; })" % (len(cuts), ", ".join(map(repr, map(float, lo_c))), len(cuts),
-                                    ", ".join(map(repr, map(float, hi_c))), printer._print(self_.args[0]), len(cuts)))
+            # a grid of cells over the table (as :meth:`_buckets`'): twice the selector's value in each
+            # cell that no band end reaches (within 1e-9 of a cell), -1 in the others (the loop decides)
+            segs = self.table.segments()
+            y0, y1 = float(segs[0][0]), float(segs[-1][1])
+            ncell = int(min(4096, max(1, math.ceil((y1 - y0) / (self.knot / 8.0)))))
+            h = (y1 - y0) / ncell
+            edges = y0 + np.arange(ncell + 1) * h
+            ends = np.sort(np.concatenate([lo_c, hi_c]))
+            first = np.searchsorted(ends, edges[:-1] - 1e-9 * h, side="left")
+            past = np.searchsorted(ends, edges[1:] + 1e-9 * h, side="right")
+            code = np.where(past > first, -1, np.round(2.0 * _imp_(0.5 * (edges[:-1] + edges[1:]))).astype(int))
+            cells = [str(int(v)) for v in code]
 
-            tag = hashlib.sha1(repr((cuts, w)).encode()).hexdigest()[:10]
+            def _ccode(self_, printer):
+                return ("({ %s %s %s "
+                        "const double y_ = (%s); double s_ = -1.0; int k_; "
+                        "if (y_ >= %r && y_ < %r) { k_ = (int)((y_ - %r) * %r); if (k_ > %d) k_ = %d; s_ = 0.5 * S_[k_]; } "
+                        "if (!(s_ >= 0.0)) { s_ = 0.0; "
+                        "for (k_ = 0; k_ < %d; ++k_) { if (y_ >= H_[k_]) s_ += 1.0; else { if (y_ >= L_[k_]) s_ += 0.5; break; } } } "
+                        "s_; })" % (_c_table(printer, "double", "L_", list(map(repr, map(float, lo_c)))),
+                                    _c_table(printer, "double", "H_", list(map(repr, map(float, hi_c)))),
+                                    _c_table(printer, "int", "S_", cells), printer._print(self_.args[0]),
+                                    y0, y1, y0, 1.0 / h, ncell - 1, ncell - 1, len(cuts)))
+
+            tag = hashlib.sha1(repr((cuts, w, y0, y1, ncell)).encode() + C_FORM).hexdigest()[:10]
             cache[key] = type(f"wr_select_{tag}", (sp.Function,),
                               {"nargs": 1, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
                                "is_real": True, "_imp_": staticmethod(_imp_), "__module__": __name__})
