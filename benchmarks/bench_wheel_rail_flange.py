@@ -1,6 +1,6 @@
 """The freight flange-contact study (docs/studies/freight_results.md 8.1) re-run on the contact tables; JSON out.
 
-Short runs (``--duration`` s, default 10, the first 2 s dropped; seed 1): 5 mm joint dips plus
+Short runs (``--duration`` s, default 10, the first 2 s dropped; track seed 1, or each of ``--seeds``): 5 mm joint dips plus
 the paper's 1 mm random irregularities (as section 8.1), the PAPER parameter set of
 ``examples/freight_studies.py`` (K_cpsi1 = 500 kN m/rad, K_cpsi2 = 0, F_cpsi = 20 kN m), at each
 speed of ``--speeds``:
@@ -12,7 +12,7 @@ Per case: peaks of S_cz11, S_cy11, Delta_theta1, theta_K, Delta_psi1 after 2 s, 
 wheel-to-rail excursion of wheel 111 and (tables) the largest |Y/Q| of wheels 111, 112; a run
 that fails records its one-line error.
 
-Run: ``python benchmarks/bench_wheel_rail_flange.py [--speeds 100 120] [--duration 10] [--out FILE]``.
+Run: ``python benchmarks/bench_wheel_rail_flange.py [--speeds 100 120] [--duration 10] [--seeds 1 ...] [--out FILE]``.
 """
 from __future__ import annotations
 
@@ -44,10 +44,15 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", nargs="*", type=float, default=[100.0, 120.0])
     ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--seeds", nargs="*", type=int, default=[1],
+                    help="track seeds (default 1); with several, each run is keyed '<speed>/seed<n>'")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     systems: dict = {}
-    out: dict = {"duration_s": args.duration, "settle_s": 2.0, "seed": 1, "depth_m": 5e-3, "sigma_m": 1e-3, "cases": {}}
+    if not args.seeds:
+        ap.error("--seeds: give at least one seed")
+    out: dict = {"duration_s": args.duration, "settle_s": 2.0, "seed": args.seeds[0] if len(args.seeds) == 1 else args.seeds,
+                 "depth_m": 5e-3, "sigma_m": 1e-3, "cases": {}}
     t = np.arange(0.0, args.duration + 0.5 * 5e-3, 5e-3)
     keep = t >= 2.0
     for name, (glob, params) in CASES.items():
@@ -58,15 +63,16 @@ def main(argv=None) -> int:
             if "CONTACT" in ns:
                 out.setdefault("flange_onset_mm", {})[name] = round(ns["CONTACT"].table.flange_contact_onset() * 1e3, 3)
         system = systems[key]
-        for v in args.speeds:
+        for v, seed in ((v, sd) for v in args.speeds for sd in args.seeds):
+            run = f"{v:g}" if len(args.seeds) == 1 else f"{v:g}/seed{seed}"
             p = {**PAPER, **params}
-            inputs = fr.track_inputs(t, v, depth=5e-3, sigma=1e-3, spectrum="paper", seed=1, eom=system.eom, params=p)
+            inputs = fr.track_inputs(t, v, depth=5e-3, sigma=1e-3, spectrum="paper", seed=seed, eom=system.eom, params=p)
             t0 = time.process_time()
             try:
                 res = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(v, p), rtol=1e-5, atol=1e-7)
             except lg.SimulationError as exc:      # recorded, the other cases still run
-                out["cases"].setdefault(name, {})[f"{v:g}"] = {"cpu_s": round(time.process_time() - t0, 3),
-                                                                "error": str(exc)}
+                out["cases"].setdefault(name, {})[run] = {"cpu_s": round(time.process_time() - t0, 3),
+                                                          "error": str(exc)}
                 continue
             row = {"cpu_s": round(time.process_time() - t0, 3), "nsteps": int(res.stats["nsteps"]),
                    "nevents": int(res.stats.get("nevents", 0))}
@@ -77,7 +83,7 @@ def main(argv=None) -> int:
             for k in ("YQ_111", "YQ_112", "S_fl111", "S_fl112"):
                 if k in res.outputs:
                     row[f"max_{k}"] = round(float(np.abs(np.asarray(res.outputs[k])[keep]).max()), 4)
-            out["cases"].setdefault(name, {})[f"{v:g}"] = row
+            out["cases"].setdefault(name, {})[run] = row
     text = json.dumps(out, indent=2)
     print(text)
     if args.out:
