@@ -16,7 +16,8 @@ The jumps of two-point contact are switching relations (``located=True``, the de
 segment is chosen by a ``Piecewise`` of numbers over the jumps (:meth:`ProfileContact.selector`),
 which ``freeze_relations`` turns into events the compiled integrators locate; one search per
 evaluation point serves a side's rolling radius, contact angle, rise and lever arm, one more the
-axle's rise and roll (:meth:`ProfileContact.index`).
+axle's rise and roll (:meth:`ProfileContact.index`: in C one floor on a uniform grid of cells and
+a bisection of the cell's few pieces, the same piece as a binary search of the whole group).
 A ``transfer`` band replaces each jump by a C1 blend over ``+-w`` where an exact jump would drive
 a massless coordinate into a sliding mode (docs/wheel_rail.md, section 6).
 
@@ -68,6 +69,10 @@ from lagrange_gen.track.wheel_rail.table import ContactTable
 
 __all__ = ["ProfileContact", "nadal_limit", "creep_saturation", "BETA_0"]
 
+#: the version of the table functions' C forms, part of their names: the build cache is keyed on the
+#: equations (their function names), not on a function's ``_ccode``, so a changed C form needs a new name
+C_FORM = b"cell-grid-1"
+
 #: ``S^(i)(u)`` of the smoothstep ``S(u) = u^2 (3 - 2u)`` in C (of ``u_``), i = 0..3 (0 beyond)
 S_C = ("u_ * u_ * (3.0 - 2.0 * u_)", "6.0 * u_ * (1.0 - u_)", "(6.0 - 12.0 * u_)", "(-12.0)")
 
@@ -101,6 +106,25 @@ def _c_table(printer: Any, ctype: str, name: str, values: list[str]) -> str:
     if ref is not None:
         return "const %s *%s = %s;" % (ctype, name, ref)
     return "static const %s %s[%d] = {%s};" % (ctype, name, len(values), ", ".join(values))
+
+
+def _c_grid_decls(printer: Any, bk: dict[str, Any]) -> str:
+    """C declarations of the cell grid of :meth:`ProfileContact._buckets` (``A_``, ``E_``, ``B_``, ``F_``, ``L_``)."""
+    return " ".join([_c_table(printer, "int", n, [str(int(v)) for v in bk[k]])
+                     for n, k in (("F_", "first"), ("L_", "last"), ("B_", "cell"))]
+                    + [_c_table(printer, "double", n, [repr(float(v)) for v in bk[k]]) for n, k in (("A_", "lo"), ("E_", "hi"))])
+
+
+def _c_grid_find(bk: dict[str, Any], group: str, out: str) -> str:
+    """C statements setting the int ``out`` to the piece of group ``group`` (a C int) that ``y_`` falls
+    in, on the cell grid ``bk`` (:meth:`ProfileContact._buckets`; arrays ``X_``, ``O_`` and
+    :func:`_c_grid_decls`'): the same piece as a binary search of the group's pieces."""
+    last = bk["ncell"] - 1
+    return ("if (!(y_ >= A_[%(g)s])) %(o)s = O_[%(g)s]; else if (y_ >= E_[%(g)s]) %(o)s = O_[%(g)s + 1] - 1; "
+            "else { int k_ = (int)((y_ - %(y0)r) * %(ih)r); int hi_; if (k_ > %(n)d) k_ = %(n)d; %(o)s = B_[k_]; "
+            "hi_ = B_[k_ + 1] + 2; if (%(o)s < F_[%(g)s]) %(o)s = F_[%(g)s]; if (hi_ > L_[%(g)s] + 1) hi_ = L_[%(g)s] + 1; "
+            "while (hi_ - %(o)s > 1) { const int m_ = (%(o)s + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else %(o)s = m_; } } "
+            % {"g": group, "o": out, "y0": bk["y0"], "ih": bk["inv_h"], "n": last})
 
 
 def nadal_limit(contact_angle: float, mu: float) -> float:
@@ -373,9 +397,42 @@ class ProfileContact:
         xs_all.append(y1)
         return np.array(xs_all), np.array(cs, dtype=float), np.array(offs, dtype=int)
 
+    def _buckets(self, x: np.ndarray, offs: np.ndarray) -> dict[str, Any]:
+        """The uniform-grid index of the pieces of :meth:`_groups` (``x``, ``offs``) for :meth:`index`'s C form.
+
+        Group ``g``'s own pieces (without its linear continuations before and after, which only
+        ``y`` beyond its own range ``[a_g, b_g)`` reaches) are ``f_g .. l_g``; the own pieces of all
+        groups, in order, have increasing starts over the whole table.  Cells of width ``h``
+        (``knot / 8``, at most 4096 cells) from the table's start ``y0``: ``B[k]`` is the last own
+        piece that starts at or before cell ``k``'s left edge (less ``1e-9 h``, so that the C
+        floor never lands past it; ``ncell + 1`` entries).  The piece of ``y`` in group ``g`` is
+        then: the first piece below ``a_g``, the last from ``b_g`` on, else the last own piece
+        that starts at or before ``y``, searched in ``max(B[k], f_g) .. min(B[k+1] + 1, l_g)``
+        (bisection of those few: a cell holds one or two knots, up to ~30 where the pieces were
+        halved toward a flange): the same piece as a binary search over the whole group.
+        """
+        ng = len(offs) - 1
+        first = np.array([offs[g] + (1 if g > 0 else 0) for g in range(ng)], dtype=int)
+        last = np.array([offs[g + 1] - 1 - (1 if g < ng - 1 else 0) for g in range(ng)], dtype=int)
+        lo_own = x[first]
+        hi_own = x[last + 1]
+        y0, y1 = float(x[0]), float(x[-1])
+        ncell = int(min(4096, max(1, math.ceil((y1 - y0) / (self.knot / 8.0)))))
+        h = (y1 - y0) / ncell
+        own = np.concatenate([np.arange(first[g], last[g] + 1) for g in range(ng)])
+        edges = y0 + np.arange(ncell + 1) * h - 1e-9 * h
+        pos = np.searchsorted(x[own], edges, side="right") - 1
+        cell = own[np.clip(pos, 0, own.size - 1)]
+        return {"first": first, "last": last, "lo": lo_own, "hi": hi_own, "y0": y0, "inv_h": 1.0 / h,
+                "ncell": ncell, "cell": cell}
+
     def index(self, quantity: str, y: Any) -> sp.Expr:
         """The piece of :meth:`_groups` that ``y`` falls in, in the group the :meth:`selector` picks
-        (a number; the same expression for the quantities of one :meth:`family`: one search)."""
+        (a number; the same expression for the quantities of one :meth:`family`: one search).
+
+        In C the piece is found on a uniform grid of cells (:meth:`_buckets`: one floor, one load
+        and a bisection of the cell's one or few pieces) instead of a binary search of the group's ~350 pieces; the
+        same piece (tested against the binary search of ``_imp_`` at every knot)."""
         y = sp.sympify(y)
         fam = self.family(quantity)
         key = ("index", fam)
@@ -383,7 +440,8 @@ class ProfileContact:
         if key not in cache:
             x, _, offs = self._groups(fam[0])
             ng = len(offs) - 1
-            tag = hashlib.sha1(x.tobytes() + offs.tobytes()).hexdigest()[:10]
+            bk = self._buckets(x, offs)
+            tag = hashlib.sha1(x.tobytes() + offs.tobytes() + C_FORM).hexdigest()[:10]
 
             def _imp_(yv, sv):
                 ya, sa = np.broadcast_arrays(np.asarray(yv, dtype=float), np.asarray(sv, dtype=float))
@@ -397,15 +455,13 @@ class ProfileContact:
 
             xs = [repr(float(v)) for v in x]
             os_ = [str(int(v)) for v in offs]
-
             def _ccode(self_, printer):
-                return ("({ %s %s "
-                        "const double y_ = (%s); int g_ = (int)(%s); int lo_, hi_; "
-                        "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; lo_ = O_[g_]; hi_ = O_[g_ + 1]; "
-                        "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
-                        "(double)lo_; })"
+                return ("({ %s %s %s "
+                        "const double y_ = (%s); int g_ = (int)(%s); int lo_; "
+                        "if (g_ < 0) g_ = 0; if (g_ > %d) g_ = %d; %s(double)lo_; })"
                         % (_c_table(printer, "double", "X_", xs), _c_table(printer, "int", "O_", os_),
-                           printer._print(self_.args[0]), printer._print(self_.args[1]), ng - 1, ng - 1))
+                           _c_grid_decls(printer, bk), printer._print(self_.args[0]), printer._print(self_.args[1]),
+                           ng - 1, ng - 1, _c_grid_find(bk, "g_", "lo_")))
 
             cache[key] = type(f"wr_index_{fam[0]}_{tag}", (sp.Function,),
                               {"nargs": 2, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
@@ -438,7 +494,10 @@ class ProfileContact:
 
     def _free_selector(self, quantity: str) -> type:
         """The :meth:`selector`'s value as a function of ``y`` computed in C (``located=False`` with a
-        ``transfer`` band): no ``Piecewise``, so no switching relation; the band's blend is C1."""
+        ``transfer`` band): no ``Piecewise``, so no switching relation; the band's blend is C1.
+
+        In C, read from a grid of cells over the table where no band end falls in the cell, else
+        counted over the band ends (the same value: tested at the ends and either side of them)."""
         cuts = tuple(self.breaks(quantity))
         key = ("select", cuts)
         cache = self.__dict__.setdefault("_functions", {})
@@ -452,14 +511,31 @@ class ProfileContact:
                 out = np.where(lo > hi, hi + 0.5, lo).astype(float)
                 return float(out) if out.ndim == 0 else out
 
-            def _ccode(self_, printer):
-                return ("({ static const double L_[%d] = {%s}; static const double H_[%d] = {%s}; "
-                        "const double y_ = (%s); double s_ = 0.0; int k_; "
-                        "for (k_ = 0; k_ < %d; ++k_) { if (y_ >= H_[k_]) s_ += 1.0; else { if (y_ >= L_[k_]) s_ += 0.5; break; } } "
-                        "s_; })" % (len(cuts), ", ".join(map(repr, map(float, lo_c))), len(cuts),
-                                    ", ".join(map(repr, map(float, hi_c))), printer._print(self_.args[0]), len(cuts)))
+            # a grid of cells over the table (as :meth:`_buckets`'): twice the selector's value in each
+            # cell that no band end reaches (within 1e-9 of a cell), -1 in the others (the loop decides)
+            segs = self.table.segments()
+            y0, y1 = float(segs[0][0]), float(segs[-1][1])
+            ncell = int(min(4096, max(1, math.ceil((y1 - y0) / (self.knot / 8.0)))))
+            h = (y1 - y0) / ncell
+            edges = y0 + np.arange(ncell + 1) * h
+            ends = np.sort(np.concatenate([lo_c, hi_c]))
+            first = np.searchsorted(ends, edges[:-1] - 1e-9 * h, side="left")
+            past = np.searchsorted(ends, edges[1:] + 1e-9 * h, side="right")
+            code = np.where(past > first, -1, np.round(2.0 * _imp_(0.5 * (edges[:-1] + edges[1:]))).astype(int))
+            cells = [str(int(v)) for v in code]
 
-            tag = hashlib.sha1(repr((cuts, w)).encode()).hexdigest()[:10]
+            def _ccode(self_, printer):
+                return ("({ %s %s %s "
+                        "const double y_ = (%s); double s_ = -1.0; int k_; "
+                        "if (y_ >= %r && y_ < %r) { k_ = (int)((y_ - %r) * %r); if (k_ > %d) k_ = %d; s_ = 0.5 * S_[k_]; } "
+                        "if (!(s_ >= 0.0)) { s_ = 0.0; "
+                        "for (k_ = 0; k_ < %d; ++k_) { if (y_ >= H_[k_]) s_ += 1.0; else { if (y_ >= L_[k_]) s_ += 0.5; break; } } } "
+                        "s_; })" % (_c_table(printer, "double", "L_", list(map(repr, map(float, lo_c)))),
+                                    _c_table(printer, "double", "H_", list(map(repr, map(float, hi_c)))),
+                                    _c_table(printer, "int", "S_", cells), printer._print(self_.args[0]),
+                                    y0, y1, y0, 1.0 / h, ncell - 1, ncell - 1, len(cuts)))
+
+            tag = hashlib.sha1(repr((cuts, w, y0, y1, ncell)).encode() + C_FORM).hexdigest()[:10]
             cache[key] = type(f"wr_select_{tag}", (sp.Function,),
                               {"nargs": 1, "fdiff": lambda self_, argindex=1: sp.S.Zero, "_ccode": _ccode,
                                "is_real": True, "_imp_": staticmethod(_imp_), "__module__": __name__})
@@ -493,10 +569,12 @@ class ProfileContact:
             offs, cuts = np.array([0, len(ps)]), np.zeros(0)
         w = self.transfer if segments else 0.0
         ng = len(offs) - 1
+        bk = self._buckets(x, offs) if segments and w > 0 else None     # the blend's search in the next group
         lo_y, hi_y = float(x[0]), float(x[-1])
         owner = self
         # a name fixed by the data (not Python's per-process hash): the build cache key stays stable
-        tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes() + repr((order, w)).encode()).hexdigest()[:10]
+        tag = hashlib.sha1(quantity.encode() + x.tobytes() + c.tobytes() + repr((order, w)).encode()
+                           + C_FORM).hexdigest()[:10]
 
         def piece(ya: np.ndarray, g: int) -> np.ndarray:
             """The piece of group ``g`` at ``ya`` (global index)."""
@@ -537,9 +615,8 @@ class ProfileContact:
         if w > 0:
             terms = " + ".join(f"{math.comb(order, k)}.0 * (d_[1][{order - k}] - d_[0][{order - k}]) * ({S_C[k]})"
                                f" * {1.0 / (2 * w) ** k!r}" for k in range(min(order, 3) + 1))
-            blend_fmt = ("if (s_ > g_ && g_ + 1 < %d) { %%s %%s "
-                         "int lo_ = O_[g_ + 1], hi_ = O_[g_ + 2], b_ = 1; "
-                         "while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } "
+            blend_fmt = ("if (s_ > g_ && g_ + 1 < %d) { %%s %%s %%s "
+                         "int lo_; { const int G_ = g_ + 1; %%s} "
                          "{ const double t_ = y_ - X_[lo_]; const double *c_ = C_ + 4 * lo_; %s } "
                          "{ const double u_ = (y_ - J_[g_]) * %r; r_ = d_[0][%d] + %s; } } else "
                          % (ng, _c_derivatives(order).replace("d_[b_]", "d_[1]"), 1.0 / (2 * w), order, terms))
@@ -553,8 +630,8 @@ class ProfileContact:
                 sel = "0"
                 find = ("int i_; { int lo_ = 0, hi_ = %d; while (hi_ - lo_ > 1) { const int m_ = (lo_ + hi_) >> 1; "
                         "if (y_ < X_[m_]) hi_ = m_; else lo_ = m_; } i_ = lo_; } " % len(c))
-            blend_c = blend_fmt % (_c_table(printer, "double", "J_", js), _c_table(printer, "int", "O_", os_)) \
-                if blend_fmt else ""
+            blend_c = blend_fmt % (_c_table(printer, "double", "J_", js), _c_table(printer, "int", "O_", os_),
+                                   _c_grid_decls(printer, bk), _c_grid_find(bk, "G_", "lo_")) if blend_fmt else ""
             return ("({ %s %s "
                     "const double y_ = (%s); const double s_ = (%s); double r_ = NAN; (void)s_; "
                     "if (y_ >= %r && y_ <= %r) { double d_[2][%d]; %s"
