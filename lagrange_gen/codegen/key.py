@@ -9,6 +9,7 @@ that print and eliminate.
 from __future__ import annotations
 
 import hashlib
+import inspect
 from pathlib import Path
 
 import sympy as sp
@@ -18,7 +19,7 @@ from lagrange_gen.derivation.differentiate import HAVE_SYMENGINE
 from lagrange_gen.derivation.eom import EOM
 from lagrange_gen.codegen import blocks as _blocks
 
-__all__ = ["content_key", "generator_fingerprint", "generator_files", "TEMPLATE_DIR"]
+__all__ = ["ccode_sources", "content_key", "generator_fingerprint", "generator_files", "TEMPLATE_DIR"]
 
 _PACKAGE = Path(__file__).resolve().parent
 TEMPLATE_DIR = _PACKAGE.parent.parent / "templates"
@@ -61,6 +62,33 @@ def _names(items) -> str:
     return ",".join(getattr(getattr(c, "func", None), "__name__", None) or str(c) for c in items)
 
 
+def ccode_sources(methods: dict) -> str:
+    """What the C forms of functions printed by their own ``_ccode`` method depend on.
+
+    The equations name such a function (a contact table's lookup, a user's C function) but not the
+    C text it prints, and that text is written by the function's own code, outside the code
+    generator that :func:`generator_fingerprint` covers: an edited C form would otherwise reuse a
+    module built from the old one.  Per function (sorted by name): the SHA-256 of the source file
+    that defines its ``_ccode`` (so an edit anywhere in that file, helpers included, counts), and of
+    the method's byte code and constants (for a method without a file, e.g. defined interactively).
+    """
+    parts = []
+    for name in sorted(methods):
+        fn = getattr(methods[name], "__func__", methods[name])
+        h = hashlib.sha256()
+        try:
+            src = inspect.getsourcefile(fn)
+        except TypeError:
+            src = None
+        if src and Path(src).is_file():
+            h.update(Path(src).read_bytes())
+        code = getattr(fn, "__code__", None)
+        if code is not None:
+            h.update(code.co_code + repr(code.co_consts).encode())
+        parts.append(f"{name}={h.hexdigest()}")
+    return ";".join(parts)
+
+
 class _Serializer:
     """Canonical text of sympy expressions as a DAG: one line per distinct subexpression.
 
@@ -73,11 +101,17 @@ class _Serializer:
     def __init__(self) -> None:
         self.ids: dict = {}
         self.nodes: list[str] = []
+        #: functions with a C form of their own (a ``_ccode`` method, e.g. the contact tables' lookups):
+        #: name -> the method; their C text is not in the equations, so :func:`ccode_sources` hashes it
+        self.ccode: dict = {}
 
     def node(self, e) -> int:
         """Number of the node ``e`` (written on first sight)."""
         i = self.ids.get(e)
         if i is None:
+            cc = getattr(type(e), "_ccode", None)
+            if cc is not None:
+                self.ccode.setdefault(type(e).__name__, cc)
             if e.args:
                 text = f"{type(e).__name__}({','.join(str(self.node(a)) for a in e.args)})"
             else:
@@ -146,6 +180,8 @@ def content_key(eom: EOM, *, cse: bool = True, jacobian: bool = True, fingerprin
     put("ev", ser.many([r.g for r in getattr(eom, "events", ())]))
     put("contacts", ser.many([e for c in getattr(eom, "contacts", ()) for e in (*c.G, c.gamma, c.stick)]))
     put("nodes", "\n".join(ser.nodes))
+    if ser.ccode:  # only then: the keys of models without such functions do not move
+        put("ccode", ccode_sources(ser.ccode))
     put("settings", f"cse={bool(cse)};jacobian={bool(jacobian)}")
     put("blocks", f"{_blocks.BLOCK_MIN_NNZ};{_blocks.BLOCK_MIN_ROW_NNZ};{_blocks.BLOCK_DENSE_FILL}")
     put("generator", generator_fingerprint())

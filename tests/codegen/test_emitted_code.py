@@ -498,3 +498,33 @@ def test_small_constant_mass_matrix_is_applied_as_its_inverse():
     small = MatrixSpec("M", "const", EXPLICIT_INVERSE_MAX, 1, "c->mlu", "c->mpiv", "c->minv", "Mm", "pm", "xd",
                        "xd[i]", "R", 1, invt="c->minvt", raw_local="lg_mr", raw="c->mraw", ok="c->mok")
     assert not big.explicit and big.ninvt == 1 and small.explicit and small.ninvt == EXPLICIT_INVERSE_MAX ** 2
+
+
+def test_cache_key_follows_a_functions_own_c_form(tmp_path, eoms):
+    """A function printed by its own ``_ccode`` (a contact table's lookup) is named in the equations but
+    its C text is not: the key hashes the file that defines the C form, so an edited C form under the
+    same function name gives another module (it reused the stale one: the tables' cell-grid index)."""
+    import dataclasses
+    import importlib.util
+
+    def load(text: str, tag: str):
+        path = tmp_path / f"cform_{tag}.py"
+        path.write_text(text)
+        spec = importlib.util.spec_from_file_location(f"cform_{tag}", path)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod.tab
+
+    src = ("import sympy as sp\n"
+           "def _c(self, printer):\n    return '(2.0 * (%s))' % printer._print(self.args[0])\n"
+           "tab = type('lg_tab_cform', (sp.Function,), {'nargs': 1, '_ccode': _c})\n")
+    eom = eoms("oscillator")
+    q = eom.qs[0]
+
+    def key(fn):
+        return codegen_key.content_key(dataclasses.replace(eom, outputs={**eom.outputs, "tab": fn(q)}))
+
+    k1 = key(load(src, "a"))
+    assert key(load(src, "b")) == k1  # the same C form in another file: the same module
+    assert key(load(src.replace("2.0 *", "3.0 *"), "c")) != k1
+    assert codegen_key.content_key(eom) != k1
