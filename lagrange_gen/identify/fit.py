@@ -9,8 +9,10 @@ i.e. the total NRMSE squared.  Physically positive parameters are fitted as
 ``theta = theta0 * exp(z)`` (they cannot change sign); others linearly with a
 scale.  :func:`scipy.optimize.least_squares` (trust region reflective) runs on
 ``z`` with a finite-difference Jacobian computed as one batched simulation per
-record.  Standard errors come from the Jacobian at the optimum,
-``cov = s^2 (J^T J)^-1`` with ``s^2 = RSS / (N - p)``.
+record; it stops once neither the last step nor the Gauss-Newton step from the
+current point changes the BIC by ``STOP_BIC`` (:func:`gain_below_noise`), not at
+the rounding level its own tolerances wait for.  Standard errors come from the
+Jacobian at the optimum, ``cov = s^2 (J^T J)^-1`` with ``s^2 = RSS / (N - p)``.
 """
 from __future__ import annotations
 
@@ -37,6 +39,17 @@ _FAIL = 10.0  # residual value (in measured-std units) standing in for a run tha
 #: an effect's internal state starts within this fraction of its kind's start bound
 #: (:meth:`~lagrange_gen.identify.effects.EffectKind.state_bound`)
 STATE_MARGIN = 0.99
+#: the optimiser stops once the Gauss-Newton step from the current point would lower the BIC
+#: (``N ln(RSS/N)``, i.e. ``N dRSS/RSS``) by less than this: the remaining distance to the optimum
+#: is then below ``sqrt(STOP_BIC)`` = 0.03 standard errors in every direction
+STOP_BIC = 1e-3
+#: ... unless a variable (or its Gauss-Newton step) is within this fraction (of ``max(1, |bound|)``)
+#: of a bound: its approach to the bound (the ``at_bound`` flag) is left to the optimiser's own tolerances
+BOUND_ZONE = 1e-2
+#: a Jacobian column below this fraction of the largest is left out of that test: a quantity the outputs
+#: do not see (an initial state of an unobserved coordinate) has a column of finite-difference rounding
+#: noise (~1e-10 of the others), which "explains" a chi-square share of the noise by chance
+FLOOR_COL = 1e-6
 
 
 @dataclass
@@ -345,6 +358,62 @@ class FitResult:
 
 
 
+class _Converged(Exception):
+    """Raised by the Jacobian callback of :func:`fit` to stop the optimiser at ``z`` (see :func:`gain_below_noise`)."""
+
+    def __init__(self, z: np.ndarray):
+        super().__init__("converged")
+        self.z = np.array(z, dtype=float)
+
+
+def gain_below_noise(r: np.ndarray, J: np.ndarray, z: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                     prev_cost: float | None, stop_bic: float = STOP_BIC, zone: float = BOUND_ZONE) -> bool:
+    """Whether a fit at ``z`` (residual ``r``, Jacobian ``J``) is converged to within the noise.
+
+    In BIC units (``N ln(RSS/N)`` changes by ``N dC / C`` when the cost ``C = r^T r / 2`` changes by
+    ``dC``; ``N = r.size``) both must hold:
+
+    - the step that led here (from the accepted point of cost ``prev_cost``) lowered it by less
+      than ``stop_bic``;
+    - the Gauss-Newton step ``p = -(J^T J)^+ J^T r`` from here would lower it by less than
+      ``stop_bic``: ``dC = (J^T r)^T (J^T J)^+ (J^T r) / 2`` on the column-scaled Jacobian, its
+      columns below ``FLOOR_COL`` of the largest and its directions below ``1e-12`` of the largest
+      eigenvalue left out;
+
+    and neither ``z`` nor ``z + p`` is within ``zone * max(1, |bound|)`` of a finite bound (there the
+    optimiser's own tolerances decide how close the bound is approached).  scipy's trust-region
+    ``ftol`` test also needs the step's actual/predicted ratio above 0.25, which the
+    finite-difference Jacobian's errors deny near the optimum: measured on a half car, its fits
+    went on for 10-20 evaluations at cost changes of ``1e-13``.
+    """
+    cost = 0.5 * float(r @ r)
+    n = r.size
+    if prev_cost is None or not (np.isfinite(cost) and cost > 0 and n and np.all(np.isfinite(J))):
+        return False
+    if not (n * (prev_cost - cost) / cost < stop_bic):
+        return False
+    d = np.linalg.norm(J, axis=0)
+    live = d > FLOOR_COL * max(float(d.max()), 1e-300)  # a column at the differences' rounding level is no direction
+    if not np.any(live):
+        return False
+    Jl = J[:, live] / d[live]
+    g = Jl.T @ r
+    w, V = np.linalg.eigh(Jl.T @ Jl)
+    keep = w > 1e-12 * max(float(w[-1]), 1e-300)
+    c = V[:, keep].T @ g
+    dec = 0.5 * float(np.sum(c * c / w[keep]))
+    if not (n * dec / cost < stop_bic):
+        return False
+    p = np.zeros(z.size)
+    p[live] = -(V[:, keep] @ (c / w[keep])) / d[live]
+    for x in (z, z + p):
+        for edge, dist in ((lo, x - lo), (hi, hi - x)):
+            fin = np.isfinite(edge)
+            if np.any(dist[fin] < zone * np.maximum(1.0, np.abs(edge[fin]))):
+                return False
+    return True
+
+
 def _transforms(setup: Setup, start: dict) -> list[Transform]:
     info = setup.model.parameter_info
     out = []
@@ -431,6 +500,12 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
             if key in cache:
                 return cache[key]
         key = (zb, with_jac, full)
+        if with_jac and full and (zb, True, False) in cache:
+            # the optimiser's last Jacobian is at this point: only the base runs' signals are missing
+            res0, jac0, _ = cache[(zb, True, False)]
+            out = (res0, jac0, run(z, False, True)[2])
+            cache[key] = out
+            return out
         _, p, x0s = unpack(z)
         res, jac, sims = [], [], []
         for k, trial in enumerate(setup.trials):
@@ -466,16 +541,31 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
 
     batch_cheap = sim.backend == "numpy"
 
+    nfev = [0]
+
     def fun(z):
+        nfev[0] += 1
         return run(z, batch_cheap)[0]
 
+    accepted: list = []  # cost at each point the optimiser accepted (it asks for the Jacobian there)
+
     def jac(z):
-        return run(z, True)[1]
+        r_, J_, _ = run(z, True)
+        prev = accepted[-1] if accepted else None
+        accepted.append(0.5 * float(r_ @ r_))
+        if gain_below_noise(r_, J_, z, lo, hi, prev):
+            raise _Converged(z)  # the optimiser's own tolerances would go on to the rounding level
+        return J_
 
     with np.errstate(all="ignore"):
-        sol = least_squares(fun, z0, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
-                            max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10)
-    z = sol.x
+        try:
+            sol = least_squares(fun, z0, jac=jac, bounds=(lo, hi), method="trf", x_scale=1.0,
+                                max_nfev=max_nfev, ftol=1e-10, xtol=1e-10, gtol=1e-10)
+            z, n_ev, message, status = sol.x, int(sol.nfev), str(sol.message), int(sol.status)
+        except _Converged as stop:
+            z, n_ev, status = stop.z, nfev[0], 2
+            message = (f"the Gauss-Newton step would lower the cost by less than {STOP_BIC:g} BIC unit "
+                       f"({STOP_BIC:g} x cost / N), no variable near a bound")
     r, J, sims = run(z, True, True)
     vals, p, x0s = unpack(z)
     dead = np.flatnonzero(np.linalg.norm(J, axis=0) == 0)
@@ -499,8 +589,8 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
         for side, edge in (("lower", lo[i]), ("upper", hi[i])):
             if np.isfinite(edge) and abs(edge) > 1e-9 and abs(z[i] - edge) <= 1e-6 * max(1.0, abs(edge)):
                 at_bound[n] = (side, tr[i].value(edge))
-    return FitResult(vals, se, allp, nr, tot, r, J, sims, x0s, z.size, nth, int(sol.nfev), str(sol.message),
-                     int(sol.status), unident, at_bound)
+    return FitResult(vals, se, allp, nr, tot, r, J, sims, x0s, z.size, nth, n_ev, message, status, unident,
+                     at_bound)
 
 
 def _z_bounds(setup: Setup, tr: list[Transform], size: int) -> tuple[np.ndarray, np.ndarray]:
