@@ -28,7 +28,7 @@ from lagrange_gen.common.errors import DataError, LagrangeGenError, ModelError
 from lagrange_gen.definition.model import Model
 from lagrange_gen.identify.data import Record
 from lagrange_gen.identify.effects import KINDS, Candidate, Superset
-from lagrange_gen.identify.sim import Simulator, TrialInputs
+from lagrange_gen.identify.sim import MAX_SUBSTEPS, Simulator, TrialInputs
 
 __all__ = ["Setup", "FitResult", "fit"]
 
@@ -492,6 +492,7 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
 
     cache: dict = {}
     h = 1e-6
+    offsets = np.cumsum([0] + [len(setup.channels) * rec.t.size for rec in setup.records])  # records in r
 
     def run(z, with_jac, full=False):
         # full: the runs' states and signals too (the optimiser's calls need the residual only)
@@ -507,23 +508,34 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
             cache[key] = out
             return out
         _, p, x0s = unpack(z)
+        # the optimiser asks for the Jacobian where it has just evaluated the residual: that run is
+        # the base of the differences (the compiled back end runs each column on its own, so the
+        # base is the same run; the sub-steps are those of the base parameters either way)
+        known = cache.get((zb, False, False)) if with_jac and not full else None
         res, jac, sims = [], [], []
         for k, trial in enumerate(setup.trials):
             cols = list(range(nth)) + ([nth + k * nx + j for j in range(nx)] if with_jac else [])
             if not with_jac:
                 cols = []
-            P = np.repeat(p[:, None], 1 + len(cols), axis=1)
-            X = np.repeat(x0s[k][:, None], 1 + len(cols), axis=1)
-            for b, c in enumerate(cols, start=1):
+            first = 0 if known is None else 1
+            P = np.repeat(p[:, None], 1 + len(cols) - first, axis=1)
+            X = np.repeat(x0s[k][:, None], 1 + len(cols) - first, axis=1)
+            for b, c in enumerate(cols, start=1 - first):
                 zz = z.copy()
                 zz[c] += h
                 _, pp, xx = unpack(zz)
                 P[:, b] = pp
                 X[:, b] = xx[k]
-            o = sim.simulate_batch(trial, P, X, signals=full)
-            R = setup.residual(k, o, slice(None))
+            if known is None:
+                o = sim.simulate_batch(trial, P, X, signals=full)
+                R = setup.residual(k, o, slice(None))
+                sims.append({key2: val[:, 0] for key2, val in o.items()})
+            else:
+                sub = min(sim.substeps(trial, p), MAX_SUBSTEPS)
+                o = sim.simulate_batch(trial, P, X, sub=sub, signals=False)
+                R = np.vstack([known[0][offsets[k]:offsets[k + 1]][None, :], setup.residual(k, o, slice(None))])
+                sims.append(known[2][k])
             res.append(R[0])
-            sims.append({key2: val[:, 0] for key2, val in o.items()})
             if with_jac:
                 Jk = np.zeros((R.shape[1], z.size))
                 D = (R[1:] - R[0][None, :]) / h
