@@ -565,7 +565,7 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
         r_, J_, _ = run(z, True)
         prev = accepted[-1] if accepted else None
         accepted.append(0.5 * float(r_ @ r_))
-        if gain_below_noise(r_, J_, z, lo, hi, prev):
+        if gain_below_noise(r_, J_, z, lo, hi, prev, STOP_BIC):
             raise _Converged(z)  # the optimiser's own tolerances would go on to the rounding level
         return J_
 
