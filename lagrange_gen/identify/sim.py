@@ -266,7 +266,21 @@ class Simulator:
         return linear_matrices(self.eom, np.asarray(p, dtype=float))
 
     def max_rate(self, p: np.ndarray) -> float:
-        """Largest eigenvalue magnitude of the linearisation (1/s), for the step size."""
+        """Largest eigenvalue magnitude of the linearisation (1/s), for the step size.
+
+        The last parameter vector's value is kept: a fit asks for it at the same point for the
+        residual and again for the Jacobian's batch.
+        """
+        p = np.asarray(p, dtype=float)
+        key = p.tobytes()
+        last = getattr(self, "_last_rate", None)
+        if last is not None and last[0] == key:
+            return last[1]
+        lam = self._max_rate(p)
+        self._last_rate = (key, lam)
+        return lam
+
+    def _max_rate(self, p: np.ndarray) -> float:
         M, C, K = self.linear_matrices(p)
         fi, hi = self.f_idx, self.h_idx
         # crude bound for half DOF: damping-to-stiffness ratios
@@ -444,8 +458,11 @@ class Simulator:
         B, N, n = P.shape[1], trial.t.size, self.n
         X = np.full((self.nx, 1, N), np.nan)
         Y = np.full((len(self.output_names), B, N), np.nan)
+        # the full vector when the compiled module orders its parameters as the evaluator does (the
+        # same values and checks as by name, without a dict per run)
+        by_vector = tuple(self.param_names) == tuple(self.system.params)
         for b in range(B):
-            params = dict(zip(self.param_names, P[:, b]))
+            params = np.array(P[:, b]) if by_vector else dict(zip(self.param_names, P[:, b]))
             try:
                 r = simulate(self.system, trial.t, inputs=trial.inputs, params=params, y0=X0[:, b], method="rk4", dt=dt,
                              intersample={n: trial.mode(n) for n in self.input_names}, events=False, **self._project)
