@@ -39,9 +39,9 @@ _FAIL = 10.0  # residual value (in measured-std units) standing in for a run tha
 #: an effect's internal state starts within this fraction of its kind's start bound
 #: (:meth:`~lagrange_gen.identify.effects.EffectKind.state_bound`)
 STATE_MARGIN = 0.99
-#: the optimiser stops once the Gauss-Newton step from the current point would lower the BIC
-#: (``N ln(RSS/N)``, i.e. ``N dRSS/RSS``) by less than this: the remaining distance to the optimum
-#: is then below ``sqrt(STOP_BIC)`` = 0.03 standard errors in every direction
+#: the optimiser stops once the last step lowered the BIC (``N ln(RSS/N)``, i.e. ``N dRSS/RSS``) by
+#: less than this and the Gauss-Newton step from the current point would too: the remaining distance
+#: to the optimum is then below ``sqrt(STOP_BIC)`` = 0.03 standard errors in every direction
 STOP_BIC = 1e-3
 #: ... unless a variable (or its Gauss-Newton step) is within this fraction (of ``max(1, |bound|)``)
 #: of a bound: its approach to the bound (the ``at_bound`` flag) is left to the optimiser's own tolerances
@@ -576,8 +576,8 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
             z, n_ev, message, status = sol.x, int(sol.nfev), str(sol.message), int(sol.status)
         except _Converged as stop:
             z, n_ev, status = stop.z, nfev[0], 2
-            message = (f"the Gauss-Newton step would lower the cost by less than {STOP_BIC:g} BIC unit "
-                       f"({STOP_BIC:g} x cost / N), no variable near a bound")
+            message = (f"the last step and the Gauss-Newton step change the BIC by less than {STOP_BIC:g} "
+                       f"(cost changes below {STOP_BIC:g} x cost / N), no variable near a bound")
     r, J, sims = run(z, True, True)
     vals, p, x0s = unpack(z)
     dead = np.flatnonzero(np.linalg.norm(J, axis=0) == 0)
