@@ -109,6 +109,7 @@ def osc2(tmp_path_factory):
     return Setup.create(model, [rec], ["k1", "c1", "k2", "c2"], backend="numpy")
 
 
+@pytest.mark.slow  # two fits
 def test_fit_stops_at_the_noise_with_the_optimum_of_the_full_run(osc2, monkeypatch):
     quick = fit(osc2, max_nfev=60)
     monkeypatch.setattr(fit_mod, "STOP_BIC", 0.0)  # the optimiser's own tolerances (the former stop)
