@@ -580,14 +580,23 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
                        f"(cost changes below {STOP_BIC:g} x cost / N), no variable near a bound")
     r, J, sims = run(z, True, True)
     vals, p, x0s = unpack(z)
-    dead = np.flatnonzero(np.linalg.norm(J, axis=0) == 0)
+    norms = np.linalg.norm(J, axis=0)
+    unseen = (norms == 0) | ((np.arange(z.size) >= nth) & (norms <= FLOOR_COL * max(float(norms.max(initial=0.0)), 1e-300)))
+    dead = np.flatnonzero(unseen)
     if dead.size:
         # a parameter (or initial state, e.g. of an effect's coordinate switched off) that does not
         # change the outputs at all keeps its start (the optimiser's scaling may have moved it where
-        # nothing pulls): its value is no estimate
+        # nothing pulls): its value is no estimate.  So does an initial state whose column is at the
+        # differences' rounding level (a bogie's pitch under accelerometers at the bogie centres):
+        # the optimiser moved it chasing rounding noise, and the screen would score the candidates
+        # that couple it to the outputs from wherever it drifted (issue 22, session 7: the truth at
+        # `prim1` of `clearance_05` scored 0.05-0.07 from the drifted pitch, 0.41-0.45 from its start)
+        moved = np.flatnonzero(z[dead] != 0.0)
         z = z.copy()
         z[dead] = 0.0
         vals, p, x0s = unpack(z)
+        if moved.size and np.any(np.arange(z.size)[dead][moved] >= nth):
+            r, _, sims = run(z, False, True)  # the states and signals from the start the states keep
     for k in range(nt):  # a switched-off hysteresis state starts at its element's deflection (no output change)
         for j, el in neutral:
             d0 = float(sims[k]["d"][el][0]) if "d" in sims[k] else float("nan")
