@@ -120,3 +120,21 @@ def test_fit_stops_at_the_noise_with_the_optimum_of_the_full_run(osc2, monkeypat
     assert abs(n * (quick.rss - full.rss) / full.rss) < 1e-2  # the same BIC to 0.01
     for k in ("k1", "c1", "k2", "c2"):
         assert abs(quick.values[k] - full.values[k]) < 0.05 * full.se[k], k
+
+
+@pytest.mark.slow  # one fit
+def test_initial_states_the_outputs_do_not_see_keep_their_start(osc2):
+    """The pitch's initial angle and rate have Jacobian columns at the differences' rounding level
+    (1e-8 against 3-190 for the others): the optimiser moves them chasing that noise, and a drifted
+    start would be the one the screen scores candidates from. They keep their start (0)."""
+    res = fit(osc2, max_nfev=60)
+    coords = list(osc2.sim.coord_names)
+    assert osc2.sim.nx == 2 * len(coords)  # no half DOF: the states are the coordinates, then their rates
+    names = coords + [f"{c}_dot" for c in coords]
+    norms = np.linalg.norm(res.jac, axis=0)
+    nth = len(osc2.free)
+    for s in ("th", "th_dot"):
+        j = names.index(s)
+        assert norms[nth + j] < 1e-6 * norms.max(), s
+        assert res.x0[0][j] == 0.0, (s, res.x0[0][j])
+    assert res.x0[0][names.index("x2_dot")] != 0.0  # an observed state is estimated
