@@ -457,6 +457,8 @@ class _Friction:
 #: Room for the switches one call of the compiled integrator resolves itself before it returns here
 #: (where the storm and event-count checks run on them).
 SWITCH_ROOM = 256
+#: The entries of ``swd`` before its records (``_switch_tables``; ``templates/integrators.pyx.j2``).
+SWD_HEAD = 10
 
 
 def _switch_tables(system: System, rels, mi: np.ndarray, frozen: np.ndarray, fr, vtol: float, tol: float,
@@ -465,8 +467,9 @@ def _switch_tables(system: System, rels, mi: np.ndarray, frozen: np.ndarray, fr,
     ``sw`` (float64 of integers: the contacts, the first-step-fixed flag, 0; per relation its mode parameter,
     frozen, role (0 a law's, 1 a contact's rate, 2 its stick limit), contact; per contact its stick flag and
     direction parameters, its rate and stick relations) and ``swd`` (vtol, the stuck-force tolerances, the
-    smallest restart step; then out: the switches recorded, the start and the steps of the last stretch;
-    then room for :data:`SWITCH_ROOM` records of 4)."""
+    smallest restart step; then out: the switches recorded, the start and the steps of the last stretch,
+    DOPRI5's proposed step and its step-size controller's memory at the returned event; then in: the
+    controller's memory to start from; then room for :data:`SWITCH_ROOM` records of 4 from ``SWD_HEAD``)."""
     roles = {"": 0, "rate": 1, "stick": 2}
     nc = len(fr.cs) if fr is not None else 0
     rows = [float(nc), float(fixed), 0.0]
@@ -474,7 +477,7 @@ def _switch_tables(system: System, rels, mi: np.ndarray, frozen: np.ndarray, fr,
         rows += [float(mi[k]), float(frozen[k]), float(roles.get(r.role, 0)), float(r.contact)]
     for c in range(nc):
         rows += [float(fr.ist[c]), float(fr.idir[c]), float(fr.kv[c]), float(fr.ks[c])]
-    swd = np.zeros(8 + 4 * SWITCH_ROOM)
+    swd = np.zeros(SWD_HEAD + 4 * SWITCH_ROOM)
     swd[:4] = (vtol, STICK_RTOL, STICK_ATOL, 1e3 * tol)
     return np.array(rows), swd
 
@@ -577,7 +580,7 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         off = 0 if first else 1   # segment row k (k >= off) is global row jn + k - off
         # the simple switches the compiled integrator resolved and restarted from (in order): their modes
         # replayed here (sg is already at the last one's), each one's output rows a segment
-        for t_r, k_r, v_r, row_r in swd[8:8 + 4 * int(swd[4])].reshape(-1, 4).tolist():
+        for t_r, k_r, v_r, row_r in swd[SWD_HEAD:SWD_HEAD + 4 * int(swd[4])].reshape(-1, 4).tolist():
             k = int(k_r)
             last = jn - off + int(row_r)
             if last > row:
@@ -609,13 +612,17 @@ def run_segments(system: System, method: int, ts: np.ndarray, x0: np.ndarray, p:
         if status == 0:
             break
         if not steps["first_step"]:
-            # the next stretch starts with the mean step of this one (the integrator still caps it at the
-            # watched event functions' reach): no starting-step search and ramp-up after every switch;
-            # after a stretch of a few location tolerances (switches in a row), the integrator's own choice
-            # (the last stretch: from the last switch resolved in compiled code, if any)
-            ns_last = int(swd[6])
-            hm = (float(t_ev) - float(swd[5])) / ns_last if ns_last else 0.0
-            h_hint = hm if hm > 1e3 * tol else 0.0
+            # DOPRI5 continues its step-size control across the switch (as after one resolved in compiled code):
+            # the step it proposed after the step that crossed the event, and its controller's memory.  The
+            # other methods: the mean step of this stretch (the integrator still caps it at the watched event
+            # functions' reach); after a stretch of a few location tolerances (switches in a row), the
+            # integrator's own choice (the last stretch: from the last switch resolved in compiled code, if any)
+            if swd[7] > 1e3 * tol:
+                h_hint, swd[9] = float(swd[7]), swd[8]
+            else:
+                ns_last = int(swd[6])
+                hm = (float(t_ev) - float(swd[5])) / ns_last if ns_last else 0.0
+                h_hint, swd[9] = (hm if hm > 1e3 * tol else 0.0), 0.0
         flipped = np.flatnonzero(sg * ge < 0)
         if flipped.size == 0:  # located on a relation that is back on its side: treat as a switch of the nearest
             watched = np.flatnonzero(sg != 0)

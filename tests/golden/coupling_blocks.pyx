@@ -181,7 +181,11 @@ typedef struct lg_stats {
     double t_fail;
     int i_fail;
     lg_ev* ev;         /* NULL: no event functions watched */
-    double h_next;     /* lg_dopri5: the next step it would take (a caller continuing the run reuses it) */
+    double h_next;     /* lg_dopri5: the next step it would take (a caller continuing the run reuses it); also at a
+                          located event (status 9): the control's proposal from the step that crossed it */
+    double err_prev;   /* lg_dopri5: in, the step-size controller's memory (the last accepted error norm) to start
+                          from, 0: none (1e-4, Hairer's start); read once and reset to 0; out at status 9: its
+                          value after the step that crossed the event (a restart there continues the control) */
     const double* f_start;  /* lg_dopri5: the rates at its start if known (the last lg_rhs was there, with its
                                forces in the context: first same as last across a restart), else NULL; read
                                once and reset to NULL */
@@ -481,7 +485,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     double r5[LG_NX];
     double t = tout[0];
     double tend = tout[nt - 1];
-    double err, fac, fac11, facold = 1e-4, hnew, hprop, th, th1, ydiff, bspl;
+    double err, fac, fac11, facold = st->err_prev > 0.0 ? st->err_prev : 1e-4, hnew, hprop, th, th1, ydiff, bspl;
     int i, j = 1, r, reject = 0, last = 0, nonfinite = 0;  /* nonfinite: the last rejection was a NaN/inf error estimate */
     int capfirst = 0;  /* > 0: the first step is capped at the watched event functions' reach from its second stage */
     const double a21 = 0.2;
@@ -497,6 +501,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     const double d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0;
     const double d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0;
     const double d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
+    st->err_prev = 0.0;
     memcpy(y, X, sizeof(double) * LG_NX);
     if (st->f_start != NULL) {
         memcpy(k1, st->f_start, sizeof(double) * LG_NX);
@@ -650,6 +655,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
         int i_fail
         Ev* ev            # NULL: no event functions watched
         double h_next
+        double err_prev   # lg_dopri5: the step-size controller's memory to start from (0: none; read once)
         const double* f_start  # lg_dopri5: the rates at its start if known, else NULL (read once)
         int ev_lazy       # 1: the location may leave e->ge partial (completed by lg_ev_complete)
         int ev_partial
@@ -1219,8 +1225,9 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     Simple switches resolved in compiled code (runtime/eventloop.py; lg_sw_try in
     templates/integrator_switches.c.j2): with sg writable, sw (float64 of integers: nc, first-step-fixed flag, 0, then 4 per
     relation and 4 per contact) and swd (float64: vtol, stick rtol, stick atol, the smallest restart
-    step, then out: the switches recorded, the start and the steps of the last stretch, then 4 per
-    record), a located event that is a simple switch updates the modes (in the compiled context and
+    step, then out: the switches recorded, the start and the steps of the last stretch, DOPRI5's proposed
+    step and its controller's memory at the returned event (0: none), then in: the controller's memory
+    to start from (0: none), then 4 per record), a located event that is a simple switch updates the modes (in the compiled context and
     sg), is recorded in swd and the integration restarts from it; the run returns (status 9) only at
     an event that needs the consistent resolution, or when swd is full.  t_ev, j_ev: of that event
     (j_ev counts rows of tout).

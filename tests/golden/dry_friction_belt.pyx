@@ -181,7 +181,11 @@ typedef struct lg_stats {
     double t_fail;
     int i_fail;
     lg_ev* ev;         /* NULL: no event functions watched */
-    double h_next;     /* lg_dopri5: the next step it would take (a caller continuing the run reuses it) */
+    double h_next;     /* lg_dopri5: the next step it would take (a caller continuing the run reuses it); also at a
+                          located event (status 9): the control's proposal from the step that crossed it */
+    double err_prev;   /* lg_dopri5: in, the step-size controller's memory (the last accepted error norm) to start
+                          from, 0: none (1e-4, Hairer's start); read once and reset to 0; out at status 9: its
+                          value after the step that crossed the event (a restart there continues the control) */
     const double* f_start;  /* lg_dopri5: the rates at its start if known (the last lg_rhs was there, with its
                                forces in the context: first same as last across a restart), else NULL; read
                                once and reset to NULL */
@@ -743,7 +747,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     double r5[LG_NX];
     double t = tout[0];
     double tend = tout[nt - 1];
-    double err, fac, fac11, facold = 1e-4, hnew, hprop, th, th1, ydiff, bspl;
+    double err, fac, fac11, facold = st->err_prev > 0.0 ? st->err_prev : 1e-4, hnew, hprop, th, th1, ydiff, bspl;
     int i, j = 1, r, reject = 0, last = 0, nonfinite = 0;  /* nonfinite: the last rejection was a NaN/inf error estimate */
     int capfirst = 0;  /* > 0: the first step is capped at the watched event functions' reach from its second stage */
     const double a21 = 0.2;
@@ -759,6 +763,7 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
     const double d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0;
     const double d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0;
     const double d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
+    st->err_prev = 0.0;
     memcpy(y, X, sizeof(double) * LG_NX);
     if (st->f_start != NULL) {
         memcpy(k1, st->f_start, sizeof(double) * LG_NX);
@@ -880,6 +885,10 @@ LG_CORE_FN int lg_dopri5(Ctx* c, lg_spl* s, const double* tout, int nt, double r
                     j += 1;
                 }
                 st->ev->j_ev = j;
+                /* a restart at the event may continue the step-size control (the step crossing it was of one
+                   frozen mode: its error estimate holds up to the event) */
+                st->h_next = fabs(hnew) > hmax ? hmax : hnew;
+                st->err_prev = facold;
                 return 9;
             }
             while (j < nt && (tout[j] <= t + h || last)) {
@@ -1147,6 +1156,7 @@ LG_CORE_FN int lg_sw_try(Ctx* c, lg_spl* s, lg_ev* e, lg_sw* w, lg_stats* st, do
         int i_fail
         Ev* ev            # NULL: no event functions watched
         double h_next
+        double err_prev   # lg_dopri5: the step-size controller's memory to start from (0: none; read once)
         const double* f_start  # lg_dopri5: the rates at its start if known, else NULL (read once)
         int ev_lazy       # 1: the location may leave e->ge partial (completed by lg_ev_complete)
         int ev_partial
@@ -1773,8 +1783,9 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
     Simple switches resolved in compiled code (runtime/eventloop.py; lg_sw_try in
     templates/integrator_switches.c.j2): with sg writable, sw (float64 of integers: nc, first-step-fixed flag, 0, then 4 per
     relation and 4 per contact) and swd (float64: vtol, stick rtol, stick atol, the smallest restart
-    step, then out: the switches recorded, the start and the steps of the last stretch, then 4 per
-    record), a located event that is a simple switch updates the modes (in the compiled context and
+    step, then out: the switches recorded, the start and the steps of the last stretch, DOPRI5's proposed
+    step and its controller's memory at the returned event (0: none), then in: the controller's memory
+    to start from (0: none), then 4 per record), a located event that is a simple switch updates the modes (in the compiled context and
     sg), is recorded in swd and the integration restarts from it; the run returns (status 9) only at
     an event that needs the consistent resolution, or when swd is full.  t_ev, j_ev: of that event
     (j_ev counts rows of tout).
@@ -1831,7 +1842,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
             if sw is not None:
                 _get(sw, &eb[3], 3 + 4 * LG_NEV + 4 * int(sw[0]), _RO, "sw")
                 ek = 4
-                _get(swd, &eb[4], max(8, len(swd)), _RW, "swd")
+                _get(swd, &eb[4], max(10, len(swd)), _RW, "swd")
                 ek = 5
                 nsw = len(sw)
         except BaseException:
@@ -1855,8 +1866,9 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
             w.rel = swi + 3
             w.con = swi + 3 + 4 * LG_NEV
             w.vtol, w.srtol, w.satol, hfloor = swo[0], swo[1], swo[2], swo[3]
-            w.cap = (len(swd) - 8) // 4
-            w.rec = swo + 8
+            w.cap = (len(swd) - 10) // 4
+            w.rec = swo + 10
+            st.err_prev = swo[9]  # a restart after a switch resolved in Python continues DOPRI5's control
             st.ev_lazy = 1  # a location without right-hand sides may leave ge partial: completed below
     try:
         _get(tout, &b[0], nt, _RO, "tout")
@@ -1905,6 +1917,7 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
         if r == 0:
             with nogil:
                 while True:
+                    st.h_next = 0.0  # set by lg_dopri5 (also at a located event); the other methods leave it
                     if method == 0:  # rk4
                         r = _rk4(c, &s, pt, nt, dt, max_steps, pX, &st, &g)
                     elif method == 1:  # dopri5
@@ -1925,11 +1938,17 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
                     if jg >= nt0 or ev.t_ev >= tw[nt0 - 1] or not _sw_try(c, &s, &ev, &w, &st, sgw, jg):
                         _ev_complete(c, &s, &ev, &st)  # the caller resolves it from every event function
                         break
-                    if fixed == 0:
+                    if fixed == 0 and st.h_next > hfloor:
+                        # DOPRI5 continues its step-size control across the switch: the step its control
+                        # proposed after the step that crossed the event, from its memory (st.err_prev)
+                        h0 = st.h_next
+                    elif fixed == 0:
+                        st.err_prev = 0.0
                         h0 = (ev.t_ev - t_str) / (st.nsteps - ns0) if st.nsteps > ns0 else 0.0
                         if h0 <= hfloor:
                             h0 = 0.0
                     else:
+                        st.err_prev = 0.0
                         h0 = h00
                     t_str = ev.t_ev
                     ns0 = st.nsteps
@@ -1954,6 +1973,8 @@ def integrate(int method, tout, x0, p, tb, cf, double rtol, double atol, double 
             swo[4] = w.n
             swo[5] = t_str
             swo[6] = st.nsteps - ns0
+            swo[7] = st.h_next if r == 9 else 0.0
+            swo[8] = st.err_prev if r == 9 else 0.0
         _release(eb, ek)
     return r, st.t_fail, st.i_fail, g.v_fail, st.nsteps, st.nfev, st.njev, st.nrej, ev.t_ev, base + ev.j_ev
 

@@ -97,6 +97,22 @@ def test_events_do_not_change_the_result_beyond_tolerance(stop):
     np.testing.assert_allclose(a.q, b.q, atol=1e-6)
 
 
+def test_dopri5_continues_its_step_control_across_switches(stop):
+    """200 switches of a relation that changes nothing (the gap's spring has ``kz = 0``; its relation is the
+    input ``w = sin(20 pi t + 0.3)``): each restart continues the step-size control (the step DOPRI5 proposed
+    after the step that crossed the switch, its controller's memory), so the run costs the free run's steps
+    plus about half a step per switch (the step cut at the switch), not a new ramp of its step after each one
+    (before: the stretch's mean step and a fresh controller, 802 steps against 512 + 200)."""
+    t = np.linspace(0.0, 10.0, 10001)
+    kw = dict(inputs={"w": np.sin(20.0 * np.pi * t + 0.3)}, params={"kz": 0.0, "g0": 1.0}, y0=[0.0, V0],
+              rtol=1e-6, atol=1e-9)
+    a = lg.simulate(stop, t, **kw)
+    b = lg.simulate(stop, t, events=False, **kw)
+    assert len(a.events) == 200 and {e.name for e in a.events} == {"gap"}
+    assert a.stats["nsteps"] <= b.stats["nsteps"] + 0.75 * len(a.events)
+    np.testing.assert_allclose(a.q, b.q, atol=2e-6)
+
+
 @pytest.mark.slow
 def test_exact_refuses_a_model_with_relations(stop):
     t = np.linspace(0.0, 0.1, 11)
