@@ -266,6 +266,17 @@ if PROFILES:
         raise ValueError(f"the freight car's CREEP must be 'saturated' or 'kalker', got {CREEP!r}")
     mu_wr = 0.3                                                    # wheel-rail friction coefficient
     Q_0 = (m + 2 * m1 + 4 * m_b + 4 * m_K) * g / 8                 # static wheel load
+    # normal load (track.wheel_rail.wheel_load): "static" (default: the static wheel load Q_0 in the
+    # track-bed element's potential Q_0 d, with the weight Q_0 carried on the wheelset, so that the lateral
+    # normal force is -(-1)^j Q tan(delta) with the whole load: the gravitational stiffness and the flange
+    # force), "unilateral" (the same, the load kept >= 0: lift-off, smoothed over LIFT_WIDTH) or
+    # "incremental" (the model before session 8: the element's force k d + c d' only, so that only the
+    # load's change pushed a wheel off its flange)
+    from lagrange_gen.track.wheel_rail.wheel_load import NORMAL_MODES, elastic_load, wheel_load
+    NORMAL = globals().get("NORMAL", "static")
+    if NORMAL not in NORMAL_MODES:
+        raise ValueError(f"the freight car's NORMAL must be one of {NORMAL_MODES}, got {NORMAL!r}")
+    LIFT_WIDTH = globals().get("LIFT_WIDTH", 1.0e3)                 # N, the lift-off's smoothing
 for imj in IMJ:
     i, mm, j = imj
     n = "%d%d%d" % imj
@@ -285,7 +296,13 @@ for imj in IMJ:
     else:
         r_imj = sgn(j) * gamma * Delta_p                   # rolling-radius change f(Delta_p)
         z_p = u_z + r_imj - eta_z[imj]                     # rail deflection under the wheel
-    model.element(f"tz_{n}", z_p, stiffness=D_1z, damping=chi * D_1z)     # eqs. (5), (9)
+    if PROFILES:
+        F_tz, Q = wheel_load(z_p, z_p.diff(t), Q0=Q_0, k=D_1z, c=chi * D_1z, mode=NORMAL, width=LIFT_WIDTH)
+        model.element(f"tz_{n}", z_p, force=lambda dd, v, F_tz=F_tz: F_tz)  # eqs. (5), (9) (+ Q_0)
+        if NORMAL != "incremental" and j == 1:
+            model.potential_energy += -2 * Q_0 * z_W[im]  # the weight on the wheelset's two wheels (z down)
+    else:
+        model.element(f"tz_{n}", z_p, stiffness=D_1z, damping=chi * D_1z)     # eqs. (5), (9)
     model.element(f"ty_{n}", y_p[imj], stiffness=D_1y, damping=chi * D_1y)
     eps_x = u_x.diff(t) / V - r_imj / r                    # eq. (10)
     eps_y = lat.diff(t) / V - psi_W[im]
@@ -294,11 +311,14 @@ for imj in IMJ:
         # would make the massless rails' half-DOF equations nonlinear in their rates); the normal force's lateral part
         # -(-1)^j Q tan(delta) (the gravitational stiffness and, at 70 degrees, the flange force)
         # comes with the tz element's approach, so only the creep force Fy is loaded here
-        Q = Q_0 + D_1z * z_p + chi * D_1z * z_p.diff(t)    # the vertical load: static + the tz force
+        # Q (above): the vertical load, static + the track bed's change (NORMAL)
         if CREEP == "saturated":
             # the saturation at the wheel's own creepage (the rail's lateral rate left out of it, not out
-            # of the force) and at the elastic normal load, kept positive (the contact is bilateral)
-            N_s = ramp(Q_0 + D_1z * z_p, Q_0 / 20) * sp.sqrt(1 + CONTACT.tan_angle(side, Delta_c) ** 2)
+            # of the force) and at the elastic normal load, kept positive (bilateral: Q_0/20; unilateral:
+            # the lift-off's smoothing, so that the creep force vanishes with the load)
+            Q_el = (elastic_load(z_p, Q0=Q_0, k=D_1z, mode=NORMAL, width=LIFT_WIDTH) if NORMAL == "unilateral"
+                    else ramp(Q_0 + D_1z * z_p, Q_0 / 20))
+            N_s = Q_el * sp.sqrt(1 + CONTACT.tan_angle(side, Delta_c) ** 2)
             fw = CONTACT.wheel_forces(side, Delta_c, Q, eps_x, eps_y, f11=F_0, f22=F_0, mu=mu_wr, law="saturated",
                                       saturation_creepage=(eps_x, u_y.diff(t) / V - psi_W[im]), saturation_load=N_s)
         else:
@@ -308,6 +328,16 @@ for imj in IMJ:
         if im == (1, 1):
             model.output(f"YQ_{n}", fw["YQ"])               # derailment quotient of the leading wheels
             model.output(f"Yn_{n}", fw["Yn"])
+            # diagnosis (docs/wheel_rail.md, section 6): the load, the contact angle, the creep, and the
+            # lateral force of the rail on the wheel as loaded (the element's -F dz_p/dy plus Fy)
+            Y_app = fw["Fy"] - F_tz * z_p.diff(y_W[im])
+            model.output(f"Q_{n}", Q)
+            model.output(f"tan_{n}", fw["tan"])
+            model.output(f"Fy_{n}", fw["Fy"])
+            model.output(f"Fx_{n}", fw["Fx"])
+            model.output(f"xiy_{n}", eps_y)
+            model.output(f"Ya_{n}", Y_app)
+            model.output(f"YQa_{n}", -sgn(j) * Y_app / Q)     # s = sgn(j): +1 right
         continue
     model.load(f"X_{n}", along=u_x, force=-F_0 * eps_x)   # u_x = -(-1)^j b_0 psi_K: spin cancels x
     model.load(f"Y_{n}", along=lat, force=-F_0 * eps_y)

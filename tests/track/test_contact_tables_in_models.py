@@ -293,3 +293,66 @@ def test_dmu_on_tables_is_stable_at_36_kmh_and_its_normal_contact_conservative(t
     for j in range(1, 5):
         i = names.index(f"y_w{j}")
         assert K0[i, i] > 0                                    # each wheelset laterally restored
+
+
+def _wheelset_on_wheel_load(pc, Q0: float, k: float, mode: str):
+    """The wheelset of :func:`_wheelset_on_tables` with its track-bed elements from
+    ``wheel_load(mode)``, as the freight car has them: the weight ``2 Q0`` where the load has ``Q0``."""
+    import lagrange_gen as lg
+    from lagrange_gen.track.wheel_rail.wheel_load import wheel_load
+
+    model = lg.Model(f"wr_wheelset_wheel_load_{mode}")
+    t = model.t
+    y, z, phi = model.coordinates("y z phi")                   # table axes: y right, z up, roll right up
+    model.kinetic_energy = (1500.0 * (y.diff(t) ** 2 + z.diff(t) ** 2) + 700.0 * phi.diff(t) ** 2) / 2
+    model.potential_energy = 2 * Q0 * z if mode != "incremental" else 0
+    for side in ("right", "left"):
+        a = pc.approach(side, y, z, phi)
+        F, _ = wheel_load(a, a.diff(t), Q0=Q0, k=k, c=0.0, mode=mode, width=Q0 / 100)
+        model.element(f"tz_{side}", deflection=a, force=lambda dd, v, F=F: F)
+    return lg.derive(model)
+
+
+@pytest.mark.filterwarnings("ignore:q = q' = 0 is not an equilibrium")
+def test_wheel_load_with_the_static_load_gives_the_gravitational_stiffness(pc):
+    """Issue 29 (session 8): the freight car's track-bed elements carried only the load's change
+    ``k d + c d'``, not the static wheel load, so the lateral normal force lacked ``-s Q0 tan(delta)``:
+    no gravitational stiffness at the centre, and at the flange (70 degrees) only the load's change
+    pushed the wheel back.  With ``wheel_load`` ("static", "unilateral") the condensed lateral
+    stiffness is the rigid contact's ``2 Q0 h_c''``; "incremental" (the old element) has none."""
+    from lagrange_gen.runtime.linear import linear_matrices
+
+    Q0, k = 5.0e4, 1.0e9
+    h2 = -float(pc.function("z", 2)._imp_(0.0))
+    for mode in ("static", "unilateral", "incremental"):
+        _, _, K = linear_matrices(_wheelset_on_wheel_load(pc, Q0, k, mode))
+        assert np.allclose(K, K.T, rtol=0, atol=1e-9 * np.abs(K).max())
+        Kc = K[0, 0] - K[0, 1:] @ np.linalg.solve(K[1:, 1:], K[1:, 0])
+        if mode == "incremental":
+            assert abs(Kc) < 1e-3 * 2 * Q0 * h2
+        else:
+            assert Kc == pytest.approx(2 * Q0 * h2, rel=0.02)
+
+
+def test_wheel_load_unilateral_lifts_off_and_stays_linear_in_the_rate():
+    """The unilateral load: ``Q0 + k d + c d'`` in contact, zero (with its damping) once the wheel
+    has lifted (``Q0 + k d < 0``), smooth over the width, linear in the rate; bad modes refused."""
+    from lagrange_gen.track.wheel_rail.wheel_load import elastic_load, wheel_load
+
+    d, v = sp.symbols("d v")
+    Q0, k, c, w = 1.0e5, 8.0e7, 8.0e4, 1.0e3
+    F, Q = wheel_load(d, v, Q0=Q0, k=k, c=c, mode="unilateral", width=w)
+    assert F == Q and sp.diff(Q, v, 2) == 0
+    f = sp.lambdify((d, v), Q)
+    assert f(0.0, 0.0) == pytest.approx(Q0 + w ** 2 / (4 * Q0), rel=1e-9)
+    assert f(1e-3, 0.01) == pytest.approx(Q0 + k * 1e-3 + c * 0.01, rel=1e-4)  # bias w^2 / (4 Q)
+    assert 0 < f(-3e-3, -0.1) < 1e-3 * Q0 and 0 < f(-3e-3, 0.1) < 1e-3 * Q0   # lifted: no load, no damping
+    assert float(elastic_load(-3e-3, Q0=Q0, k=k, mode="unilateral", width=w)) >= 0
+    Fs, Qs = wheel_load(d, v, Q0=Q0, k=k, c=c, mode="static")
+    assert sp.lambdify((d, v), Qs)(-3e-3, 0.0) == pytest.approx(Q0 - 3e-3 * k)       # bilateral: negative
+    Fi, Qi = wheel_load(d, v, Q0=Q0, k=k, c=c, mode="incremental")
+    assert sp.simplify(Qi - Fi - Q0) == 0
+    with pytest.raises(TrackError, match="width"):
+        wheel_load(d, v, Q0=Q0, k=k, c=c, mode="unilateral")
+    with pytest.raises(TrackError, match="mode must be one of"):
+        wheel_load(d, v, Q0=Q0, k=k, c=c, mode="lifted")
