@@ -12,7 +12,9 @@ Table versions (``TRANSFER``, ``LOCATED`` of the example): ``profiles`` (the exa
 a +-5 um load-transfer band at each contact jump, not located), ``profiles_located`` (the same
 band, its ends located as events), ``profiles_exact`` (exact jumps, located: the run stops with
 an event storm, the rails' sliding mode at two-point contact; its message is recorded) and
-``profiles_kalker`` (the default band, Kalker's creep unsaturated: the model before the saturation).
+``profiles_kalker`` (the default band, Kalker's creep unsaturated: the model before the saturation),
+``profiles_unilateral`` (the normal load kept >= 0: lift-off) and ``profiles_incremental`` (the
+track-bed element without the static wheel load: the model before session 8).
 
 Run: ``python benchmarks/bench_wheel_rail.py [--no-ramp] [--no-linear] [--repeat N] [--accuracy] [--only NAME ...]
 [--speed KMH] [--ramp-start KMH] [--ramp-coordinate Q] [--ramp-kick M] [--ramp-step KMH] [--ramp-segment S]
@@ -43,7 +45,9 @@ VARIANTS = {"conicity": {},
             "profiles": {"WHEEL_RAIL": "profiles"},
             "profiles_located": {"WHEEL_RAIL": "profiles", "LOCATED": True},
             "profiles_exact": {"WHEEL_RAIL": "profiles", "LOCATED": True, "TRANSFER": 0.0},
-            "profiles_kalker": {"WHEEL_RAIL": "profiles", "CREEP": "kalker"}}
+            "profiles_kalker": {"WHEEL_RAIL": "profiles", "CREEP": "kalker"},
+            "profiles_unilateral": {"WHEEL_RAIL": "profiles", "NORMAL": "unilateral"},
+            "profiles_incremental": {"WHEEL_RAIL": "profiles", "NORMAL": "incremental"}}
 
 
 def rhs_cost(system, n: int = 20000) -> float:

@@ -12,7 +12,12 @@ Per case: peaks of S_cz11, S_cy11, Delta_theta1, theta_K, Delta_psi1 after 2 s, 
 wheel-to-rail excursion of wheel 111 and (tables) the largest |Y/Q| of wheels 111, 112; a run
 that fails records its one-line error.
 
-Run: ``python benchmarks/bench_wheel_rail_flange.py [--speeds 100 120] [--duration 10] [--seeds 1 ...] [--out FILE]``.
+The tables' normal load is ``--normal`` (the model's ``NORMAL``: ``static``, the default since
+session 8; ``incremental``, the model before); ``YQa`` is the derailment quotient of the lateral
+force as loaded, ``min_Q`` the smallest wheel load.  ``--cases`` picks some of the four cases.
+
+Run: ``python benchmarks/bench_wheel_rail_flange.py [--speeds 100 120] [--duration 10] [--seeds 1 ...]
+[--normal static] [--cases NAME ...] [--out FILE]``.
 """
 from __future__ import annotations
 
@@ -46,16 +51,24 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--seeds", nargs="*", type=int, default=[1],
                     help="track seeds (default 1); with several, each run is keyed '<speed>/seed<n>'")
+    ap.add_argument("--normal", default="static", help="the tables' NORMAL (static, unilateral, incremental)")
+    ap.add_argument("--cases", nargs="*", default=list(CASES), help=f"of {list(CASES)}")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
+    if set(args.cases) - set(CASES):
+        ap.error(f"--cases: unknown {sorted(set(args.cases) - set(CASES))}")
     systems: dict = {}
     if not args.seeds:
         ap.error("--seeds: give at least one seed")
     out: dict = {"duration_s": args.duration, "settle_s": 2.0, "seed": args.seeds[0] if len(args.seeds) == 1 else args.seeds,
-                 "depth_m": 5e-3, "sigma_m": 1e-3, "cases": {}}
+                 "depth_m": 5e-3, "sigma_m": 1e-3, "normal": args.normal, "cases": {}}
     t = np.arange(0.0, args.duration + 0.5 * 5e-3, 5e-3)
     keep = t >= 2.0
     for name, (glob, params) in CASES.items():
+        if name not in args.cases:
+            continue
+        if glob.get("WHEEL_RAIL") == "profiles":
+            glob = {**glob, "NORMAL": args.normal}
         key = tuple(sorted(glob.items()))
         if key not in systems:
             ns = runpy.run_path(str(MODEL), init_globals={"FRICTION": "smooth", **glob})  # as measured
@@ -80,9 +93,12 @@ def main(argv=None) -> int:
                 y = np.asarray(res.outputs[k])[keep]
                 row[f"peak_{k}"] = float(np.abs(y).max())
             row["y_max_111_mm"] = round(float(np.abs(np.asarray(res.outputs["d_fl111"])[keep]).max()) * 1e3, 3)
-            for k in ("YQ_111", "YQ_112", "S_fl111", "S_fl112"):
+            for k in ("YQ_111", "YQ_112", "YQa_111", "YQa_112", "S_fl111", "S_fl112"):
                 if k in res.outputs:
                     row[f"max_{k}"] = round(float(np.abs(np.asarray(res.outputs[k])[keep]).max()), 4)
+            for k in ("Q_111", "Q_112"):
+                if k in res.outputs:
+                    row[f"min_{k}_kN"] = round(float(np.asarray(res.outputs[k])[keep].min()) / 1e3, 2)
             out["cases"].setdefault(name, {})[run] = row
     text = json.dumps(out, indent=2)
     print(text)
