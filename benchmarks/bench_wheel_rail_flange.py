@@ -86,6 +86,8 @@ def main(argv=None) -> int:
             except lg.SimulationError as exc:      # recorded, the other cases still run
                 out["cases"].setdefault(name, {})[run] = {"cpu_s": round(time.process_time() - t0, 3),
                                                           "error": str(exc)}
+                if args.out:
+                    args.out.write_text(json.dumps(out, indent=2) + "\n")
                 continue
             row = {"cpu_s": round(time.process_time() - t0, 3), "nsteps": int(res.stats["nsteps"]),
                    "nevents": int(res.stats.get("nevents", 0))}
@@ -100,6 +102,8 @@ def main(argv=None) -> int:
                 if k in res.outputs:
                     row[f"min_{k}_kN"] = round(float(np.asarray(res.outputs[k])[keep].min()) / 1e3, 2)
             out["cases"].setdefault(name, {})[run] = row
+            if args.out:                           # written after each run: a long study keeps what it has
+                args.out.write_text(json.dumps(out, indent=2) + "\n")
     text = json.dumps(out, indent=2)
     print(text)
     if args.out:

@@ -8,7 +8,9 @@ Shen-Hedrick-Elkins' factor (``CREEP = "saturated"``, the default; the factor ta
 own creepage and elastic load, so the massless rails' equations stay linear in their rates;
 ``CREEP = "kalker"``: unsaturated), the lateral part of the normal force from the contact
 angle: the gravitational stiffness and the flange force (no flange spring), both with the track's
-vertical deflection under each wheel from one potential, the rigid contact's approach
+vertical deflection under each wheel from one potential that holds the static wheel load
+(``NORMAL = "static"``, the default; ``"unilateral"``: lift-off; ``"incremental"``: the model
+before session 8, without it), the rigid contact's approach
 (``ProfileContact.approach``: the table's axle rise and roll at the wheelset centre's
 displacement, so the contact's stiffness is symmetric); each contact jump a +-5 um load-transfer
 band (``TRANSFER``, ``LOCATED`` in freight_18_9996.py).  Outputs ``YQ_111``, ``YQ_112``
