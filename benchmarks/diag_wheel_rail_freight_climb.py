@@ -9,7 +9,8 @@ the contact angle, the lateral creepage and creep force, the lateral force of th
 wheel as loaded (``Ya``: the element's ``-F dz_p/dy`` plus ``Fy``) and the table's ``Yn``, and
 ``Y/Q`` both ways; at the largest ``|Y/Q|`` of either wheel and at a few instants before it; the
 smallest load of each wheel.  Run: ``python benchmarks/diag_wheel_rail_freight_climb.py
-[--normal incremental|static|unilateral] [--speed KMH] [--seed N] [--duration S] [--out FILE]``.
+[--normal incremental|static|unilateral] [--speed KMH] [--seed N] [--duration S] [--depth M] [--gauge M]
+[--paper] [--out FILE]``.
 """
 from __future__ import annotations
 
@@ -40,22 +41,28 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--depth", type=float, default=10e-3, help="joint dip depth (m)")
+    ap.add_argument("--gauge", type=float, default=1.435, help="track gauge (m), the model's GAUGE")
+    ap.add_argument("--paper", action="store_true",
+                    help="the PAPER parameter set of the flange study (bench_wheel_rail_flange.py)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore", message="q = q' = 0 is not an equilibrium")
     ns = runpy.run_path(str(HERE.parent / "examples" / "freight_18_9996.py"),
-                        init_globals={"WHEEL_RAIL": "profiles", "FRICTION": "smooth", "NORMAL": args.normal})
+                        init_globals={"WHEEL_RAIL": "profiles", "FRICTION": "smooth", "NORMAL": args.normal,
+                                      "GAUGE": args.gauge})
+    params = {"K_cpsi1": 500e3, "K_cpsi2": 0.0, "F_cpsi": 20e3} if args.paper else None
     system = lg.build(lg.derive(ns["model"]))
     dt = 1e-3
-    res: dict = {"normal": args.normal, "speed_kmh": args.speed, "seed": args.seed, "depth_m": args.depth}
+    res: dict = {"normal": args.normal, "speed_kmh": args.speed, "seed": args.seed, "depth_m": args.depth,
+                 "gauge_m": args.gauge, "paper": args.paper}
     end = args.duration
     for attempt in range(2):
         t = np.arange(0.0, end + 0.5 * dt, dt)
         inputs = fr.track_inputs(t, args.speed, depth=args.depth, sigma=1e-3, spectrum="paper", seed=args.seed,
-                                 eom=system.eom)
+                                 eom=system.eom, params=params)
         t0 = time.process_time()
         try:
-            r = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(args.speed, None), rtol=1e-5, atol=1e-7)
+            r = lg.simulate(system, t, inputs=inputs, params=fr.speed_params(args.speed, params), rtol=1e-5, atol=1e-7)
         except lg.SimulationError as exc:
             res["error"] = str(exc)[:400]
             m = re.search(r"t = ([0-9.]+)", str(exc))
