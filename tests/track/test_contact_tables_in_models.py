@@ -356,3 +356,5 @@ def test_wheel_load_unilateral_lifts_off_and_stays_linear_in_the_rate():
         wheel_load(d, v, Q0=Q0, k=k, c=c, mode="unilateral")
     with pytest.raises(TrackError, match="mode must be one of"):
         wheel_load(d, v, Q0=Q0, k=k, c=c, mode="lifted")
+    with pytest.raises(TrackError, match="must be > 0"):
+        wheel_load(d, v, Q0=Q0, k=k, c=c, mode="unilateral", width=0.0)
