@@ -1,7 +1,8 @@
 """Two-mass drive (benchmark family of bench_identify_grid): motor and load inertias on an elastic shaft, motor torque input.
 
 ``J_m theta_m'' = u - T_shaft - b_m theta_m'`` and ``J_l theta_l'' = T_shaft - b_l theta_l'`` with
-``T_shaft = k (theta_m - theta_l) + c (theta_m' - theta_l')``; ``u`` is the motor torque [N m].
+``T_shaft = k (theta_m - theta_l) + c (theta_m' - theta_l')``; ``u`` is the commanded motor torque [N m]: the
+drive's current loop applies it, so it may act late (``model.input_delays``: an ``input_delay`` candidate).
 Measured: both speeds (encoders) and the shaft torque (a torque sensor). Free: k, c, b_l.
 """
 from lagrange_gen import Model
@@ -15,6 +16,7 @@ bl = model.parameter("bl", 0.5, free=True)                   # load bearing visc
 bm = model.parameter("bm", 0.1)                              # motor bearing viscous friction [N m s/rad]
 th_m, th_l = model.coordinates("theta_m theta_l")
 u = model.input("u")
+model.input_delays = {"u": 0.0}                              # a commanded torque: the drive's current loop may apply it late
 model.kinetic_energy = (Jm * th_m.diff(t)**2 + Jl * th_l.diff(t)**2) / 2
 model.element("shaft", deflection=th_m - th_l, stiffness=k, damping=c)
 model.element("bearing_l", deflection=th_l, damping=bl)
