@@ -32,7 +32,7 @@ from lagrange_gen.definition.model import Model
 from lagrange_gen.identify.data import Record, check_against
 from lagrange_gen.identify.diagnostics import fit_warnings, record_warnings
 from lagrange_gen.identify.effects import Superset, source_lines
-from lagrange_gen.identify.effects.superset import delayable_inputs
+from lagrange_gen.identify.effects.superset import delayable_inputs, own_stiffness
 from lagrange_gen.identify.fit import FitResult, Setup, fit
 from lagrange_gen.identify.sim import TrialInputs
 from lagrange_gen.identify.restart import better, needs_restart, restart
@@ -202,7 +202,8 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
     # loads act on the independent coordinates
     sup = Superset({n: e.stiffness is not None for n, e in model.elements.items()},
                    [c.func.__name__ for c in eom.q], names, rate_linear, list(model.outputs),
-                   [f.func.__name__ for f in model.u], delayable_inputs(model))
+                   [f.func.__name__ for f in model.u], delayable_inputs(model),
+                   parallel={n for n, e in model.elements.items() if e.stiffness is not None} - own_stiffness(model, free))
     try:
         sup.attach(model)
     except LagrangeGenError as exc:

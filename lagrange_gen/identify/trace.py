@@ -462,7 +462,8 @@ def _site_candidates(setup: Setup, stats: dict) -> list[tuple[Candidate, float]]
             if st is None or (k.slots == 1 and (name, site) in used):
                 continue
             st.slot = slot
-            out += [(Candidate(name, (site,), dict(aux), slot=slot), eps) for aux, eps in k.variants(st)]
+            here = setup.superset.site_aux(site) if k.acts == "element" else {}
+            out += [(Candidate(name, (site,), {**aux, **here}, slot=slot), eps) for aux, eps in k.variants(st)]
     return out
 
 

@@ -24,7 +24,7 @@ from lagrange_gen.identify.effects._place import PREAMBLE, At, ObjectBuilder, So
 
 __all__ = ["ParamSpec", "EffectKind", "Candidate", "SiteStats", "KINDS", "register", "source_lines",
            "unique_label", "PREAMBLE", "ACTS", "fmt", "attach", "place", "At", "coordinate_law",
-           "loop_within_friction"]
+           "loop_within_friction", "loop_law", "parallel_start"]
 
 #: where a kind can act: an element's deflection, a load on a coordinate, an output channel, an input
 #: channel (its timing: the simulator reads the kind's parameter, see :attr:`EffectKind.acts`)
@@ -426,6 +426,21 @@ def unique_label(stem: str, taken: set) -> str:
     return lab
 
 
+def loop_law(a, s, d, aux: dict):
+    r"""The force of a hysteretic element kind of amplitude ``a`` and internal state ``s`` on deflection ``d``.
+
+    ``a (s - d)`` (the loop carved out of the element's stiffness ``k``: the element carries
+    ``(k - a) d + a s``, stuck stiffness ``k``, slipping ``k - a``) at an element whose stiffness is
+    its own free parameter, where the refit starts with ``k + a`` (:func:`parallel_start`); ``a s``
+    (the loop in parallel with the declared spring: stuck ``k + a``, slipping ``k``) where
+    ``aux["parallel"]`` is set: at an element whose stiffness the fit cannot raise for it alone (a
+    parameter shared with other elements, as the two secondary suspensions of a half car share
+    ``ks``, or a fixed one), where the carved-out form could only soften the element
+    (:attr:`Superset.parallel <lagrange_gen.identify.effects.superset.Superset.parallel>`).
+    """
+    return a * s if aux.get("parallel") else a * (s - d)
+
+
 def parallel_start(cand: Candidate, setup: Any, values: dict, amplitude: str) -> list[dict]:
     """The start of a hysteretic element kind whose force ``a (s - d)`` keeps the element's stiffness ``k``
     as the initial one: ``k + a`` for the element's stiffness (a single free parameter), i.e. the loop
@@ -433,8 +448,12 @@ def parallel_start(cand: Candidate, setup: Any, values: dict, amplitude: str) ->
 
     The current fit's ``k`` is the best linear stiffness: a softening or slipping loop left it near
     the post-yield (secant) stiffness, a stiffening one above the initial stiffness; the refit is
-    started from both (``values``: the current fit's, by model parameter name).
+    started from both (``values``: the current fit's, by model parameter name).  None at an element
+    whose loop acts in parallel already (``cand.aux["parallel"]``, :func:`loop_law`): its stiffness
+    is shared or fixed, and raising a shared one would stiffen the other elements too.
     """
+    if cand.aux.get("parallel"):
+        return []
     a = float(cand.init.get(amplitude, 0.0))
     out = []
     for el in cand.sites:

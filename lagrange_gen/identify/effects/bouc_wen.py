@@ -4,7 +4,7 @@ from __future__ import annotations
 import sympy as sp
 
 from lagrange_gen.identify.effects.base import (Candidate, EffectKind, ParamSpec, SiteStats, loop_within_friction,
-                                                 parallel_start, register)
+                                                 loop_law, parallel_start, register)
 
 #: the scored settings ``(beta_gamma, beta_delta)`` in units of 1 / the RMS deflection of the current fit:
 #: softening loops (``beta_gamma + beta_delta > 0``) and stiffening ones (``beta_gamma + beta_delta < 0``)
@@ -61,7 +61,7 @@ class BoucWen(EffectKind):
     family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
-        return p["alpha"] * (at.s[0] - at.d)
+        return loop_law(p["alpha"], at.s[0], at.d, aux)
 
     def state_laws(self, p: dict, aux: dict, at) -> list:
         s, v = at.s[0], at.v

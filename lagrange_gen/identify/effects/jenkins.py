@@ -4,7 +4,7 @@ from __future__ import annotations
 import sympy as sp
 
 from lagrange_gen.identify.effects.base import (Candidate, EffectKind, ParamSpec, SiteStats, loop_within_friction,
-                                                 parallel_start, register)
+                                                 loop_law, parallel_start, register)
 
 #: the sharpness of the slider's transition from stick to slip (an odd exponent: ``|s|^(N-1) = s^(N-1)``)
 N = 5
@@ -57,7 +57,7 @@ class Jenkins(EffectKind):
     family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
-        return p["stiffness"] * (at.s[0] - at.d)
+        return loop_law(p["stiffness"], at.s[0], at.d, aux)
 
     def state_laws(self, p: dict, aux: dict, at) -> list:
         s, v, dl = at.s[0], at.v, p["slip_deflection"]

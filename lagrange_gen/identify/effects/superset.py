@@ -8,7 +8,7 @@ import sympy as sp
 from lagrange_gen.identify.effects._place import ObjectBuilder, SourceBuilder
 from lagrange_gen.identify.effects.base import KINDS, Candidate, coordinate_law, unique_label
 
-__all__ = ["Superset", "delayable_inputs"]
+__all__ = ["Superset", "delayable_inputs", "own_stiffness"]
 
 
 def delayable_inputs(model) -> list[str]:
@@ -31,6 +31,25 @@ def delayable_inputs(model) -> list[str]:
         name = f.func.__name__
         if name in declared or any(sp.sympify(ex).has(f) for ex in exprs):
             out.append(name)
+    return out
+
+
+def own_stiffness(model, free) -> set[str]:
+    """The elements of ``model`` whose stiffness is a free parameter of their own.
+
+    The stiffness is exactly one parameter in ``free`` that no other element's stiffness uses.
+    There a hysteretic kind may carve its loop out of the element's stiffness (the refit raises
+    that parameter by the loop's amplitude); elsewhere (a parameter shared by several elements, an
+    expression, a fixed value) the loop acts in parallel with the declared spring
+    (:func:`~lagrange_gen.identify.effects.base.loop_law`).
+    """
+    free = set(free)
+    syms = {n: sp.sympify(e.stiffness).free_symbols for n, e in model.elements.items() if e.stiffness is not None}
+    out = set()
+    for n, e in model.elements.items():
+        k = e.stiffness
+        if isinstance(k, sp.Symbol) and k.name in free and not any(k in s for m, s in syms.items() if m != n):
+            out.add(n)
     return out
 
 
@@ -67,16 +86,22 @@ class Superset:
         The declared inputs (each gets a delay parameter, read by the simulator).
     delayable : list of str, optional
         The inputs where an input kind is a candidate (default: all; see :func:`delayable_inputs`).
+    parallel : set of str, optional
+        Elements whose hysteretic kinds act in parallel with the declared spring (their stiffness is
+        not a free parameter of their own: see :func:`own_stiffness` and
+        :func:`~lagrange_gen.identify.effects.base.loop_law`); default none.
     """
 
     def __init__(self, elements: dict, coords: list[str], taken: set, rate_linear: set | None = None,
                  outputs: list[str] | None = None, inputs: list[str] | None = None,
-                 delayable: list[str] | None = None) -> None:
+                 delayable: list[str] | None = None, parallel: set | None = None) -> None:
         self.inputs = list(inputs or ())
         #: the inputs where an input kind is a candidate (:func:`delayable_inputs`); every input keeps its
         #: delay parameter for the simulator (the comparison of a hold with a delay uses it)
         self.delayable = list(self.inputs if delayable is None else [i for i in self.inputs if i in delayable])
         self.elements = dict(elements)
+        #: elements where the hysteretic kinds act in parallel with the declared spring (``aux["parallel"]``)
+        self.parallel = set(parallel or ()) & set(self.elements)
         self.rate_linear = set(rate_linear or ())
         self.coords = list(coords)
         self.outputs = list(outputs or ())
@@ -95,6 +120,10 @@ class Superset:
             return list(self.delayable)
         return [e for e, stiff in self.elements.items() if (stiff or not k.needs_stiffness)
                 and not (k.nonlinear_in_rate and e in self.rate_linear)]
+
+    def site_aux(self, element: str) -> dict:
+        """The settings every element kind at ``element`` is placed with: ``{"parallel": True}`` there (else none)."""
+        return {"parallel": True} if element in self.parallel else {}
 
     def pname(self, kind: str, key: str, site: str | None = None, slot: int = 0) -> str:
         """Superset parameter of ``kind``'s ``key`` at ``site`` (element, channel, or coordinate of a slot amplitude)."""
@@ -126,16 +155,17 @@ class Superset:
             laws, states = [], []
             for kind, k in kinds("element", el):
                 var = {s.key: par(self.pname(kind, s.key, el), s.amplitude) for s in k.params}
+                aux = self.site_aux(el)
                 st = ()
                 if k.states:
                     st = b.element_states([f"{self.prefix}_{k.short}_{el}_s{i}" for i in range(k.states)], el,
-                                          lambda at, k=k, var=var: k.state_laws(var, {}, at))
-                laws.append((k, var, len(states), len(st)))
+                                          lambda at, k=k, var=var, aux=aux: k.state_laws(var, aux, at))
+                laws.append((k, var, len(states), len(st), aux))
                 states.extend(st)
             if laws:
                 def force(at, laws=laws):
-                    return sum((k.law(var, {}, dataclasses.replace(at, s=at.s[i0:i0 + n]))
-                                for k, var, i0, n in laws), sp.S.Zero)
+                    return sum((k.law(var, aux, dataclasses.replace(at, s=at.s[i0:i0 + n]))
+                                for k, var, i0, n, aux in laws), sp.S.Zero)
                 b.element(f"{self.prefix}_{el}", el, force, tuple(states))
         for c in self.coords:
             ts = []
