@@ -5,7 +5,8 @@ the car body is fixed (the secondary lateral suspension acts to ground). Linear 
 the constant speed ``V``: lateral creep force ``-2 f22 (y_w'/V - psi_w)`` along ``y_w``, longitudinal
 creep moment ``-2 f11 b0 (b0 psi_w'/V + lam (y_w - y_a)/r0)`` along ``psi_w`` (``y_a`` the track's
 lateral alignment, the input; conicity ``lam``, rolling radius ``r0``, half gauge ``b0``).
-Free: the primary lateral and yaw stiffnesses and the secondary lateral damping.
+Free: the primary lateral and yaw stiffnesses and the secondary lateral damping.  ``y_a`` enters only
+inside a load's force, so the model declares it delayable (``model.input_delays``: an ``input_delay`` candidate).
 """
 from lagrange_gen import Model
 
@@ -21,6 +22,7 @@ ksy = model.parameter("ksy", 4.0e5)                                # secondary l
 csy = model.parameter("csy", 3.0e4, free=True)                     # secondary lateral damper [N s/m]
 y_w, psi_w, y_b = model.coordinates("y_w psi_w y_b")
 y_a = model.input("y_a")                                           # track lateral alignment [m]
+model.input_delays = {"y_a": 0.0}                                  # a displacement in the creep law: measured apart from the wheel's passage, it may act late
 d = lambda q: q.diff(t)
 model.kinetic_energy = (mw * d(y_w)**2 + Iw * d(psi_w)**2 + mb * d(y_b)**2) / 2
 model.element("prim_lat", deflection=y_w - y_b, stiffness=kpy, damping=cpy)

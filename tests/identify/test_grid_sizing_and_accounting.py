@@ -63,3 +63,29 @@ def test_a_round_rejection_of_an_effect_added_later_is_not_wrong():
     acc = {}
     grid_summary._gates(_record([{"kind": "harmonic_force", "site": "theta_l"}]), acc)  # never added
     assert acc["material"]["wrong"] == 1 and acc["material"]["later"] == 0
+
+
+def test_every_grid_truth_is_at_a_site_the_fit_searches():
+    """The grid's ``input_delay`` truths act on inputs ``fit`` may delay (:func:`delayable_inputs`).
+
+    The drive family's motor torque entered only as a load's force, so the fit had no delay candidate
+    at ``u`` while the grid delayed it: ``pair_constant_force_input_delay`` got a Bouc-Wen stand-in
+    at ``shaft`` (NRMSE 4.9 x the floor) and the constant force was lost beside it.  A commanded
+    torque is what a drive's current loop applies late: the family's model declares it delayable.
+    The wheelset's track alignment ``y_a`` enters only inside the creep force (no deflection or
+    ``along`` holds it), so it was no candidate either (``input_delay_02``, ``input_delay_06``); a
+    displacement measured apart from the wheel's passage, it is declared delayable too.
+    """
+    import lagrange_gen as lg
+    from bench_identify_grid import grid
+    from grid_families import FAMILIES
+    from lagrange_gen.identify.effects.superset import delayable_inputs
+
+    sites = {}
+    for spec in grid():
+        for e in spec["effects"]:
+            if e["kind"] == "input_delay":
+                sites.setdefault(spec["family"], set()).add(e["site"])
+    assert set(sites) == set(FAMILIES)
+    for fam, want in sites.items():
+        assert want <= set(delayable_inputs(lg.load_model(FAMILIES[fam].model_path))), fam
