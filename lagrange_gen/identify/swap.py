@@ -19,6 +19,14 @@ refitted without it and then with each rival instead; the best rival replaces it
   (the same judge as a round's refit), and
 - it lowers the final model's BIC by more than :data:`SWAP_BIC`.
 
+The refit without the effect is also the elimination step of stepwise regression: when the final
+model *without* it already has a BIC lower by more than :data:`SWAP_BIC` than with it, the effects
+added after it explain what it stood in for, and it is removed (no rival is tried).  On the grid's
+``pair_input_delay_cubic_stiffness`` (a drive) a Bouc-Wen loop at ``shaft`` won round 1 on a residual
+holding a cubic spring and an input delay (NRMSE 0.0106 against the cubic spring's 0.0107); once the
+delay and the cubic spring were in, the model without the loop had a BIC 36 units lower, but only
+exchanges were tried, so the stand-in stayed.
+
 It costs one refit without the effect and one per rival, only for effects that had rivals (none when
 the model without the effect diverges: the other effects were fitted with it); a rival's
 refit whose start diverges or gains nothing is restarted from backtracked starts (:mod:`.restart`),
@@ -50,13 +58,15 @@ def _x0(res: Any) -> list:
 
 
 def swap_stand_ins(st: Any, judge: Callable, log: Callable[[str], None]) -> list[str]:
-    """Swap each added effect of search state ``st`` for its best rival when that explains the records better.
+    """Swap each added effect of search state ``st`` for its best rival when that explains the records better,
+    or remove it when the model without it does (BIC lower by more than :data:`SWAP_BIC`).
 
     ``judge(state, scored, refit, n_tests, noise, log, bounds) -> (passed, values)`` is the
     round's gate judge (:func:`~.search.judge`).  ``st`` (a :class:`~.search.SearchState`) is
     updated in place: its ``setup``, ``current`` and the swapped :class:`~.search.Step` (its
     ``scored``, ``result``, ``values`` and ``bic_after``; ``result`` is then the final model's fit).
-    Returns the evidence sentences of the swaps made (also added to the steps' evidence).
+    Returns the evidence sentences of the swaps and removals made (the swaps' also added to the steps'
+    evidence; a removed effect's step leaves ``st.steps``).
     """
     done = []
     for step in list(st.steps):
@@ -78,6 +88,15 @@ def swap_stand_ins(st: Any, judge: Callable, log: Callable[[str], None]) -> list
         if res0.diverged:  # the other effects were fitted together with it: no rival can start from that model
             log(f"swap step: the model without {c.kind} at {c.site} diverges (NRMSE {res0.nrmse_total:.4f}): its "
                 f"rivals are not refitted (they would start from a model that does not simulate); it stays")
+            continue
+        if res0.bic() < cur.bic() - SWAP_BIC:
+            ev = (f"removed: with every effect added after it in the model, the model without {c.kind} at {c.site} "
+                  f"explains the records as well (NRMSE {cur.nrmse_total:.4f} -> {res0.nrmse_total:.4f}, BIC "
+                  f"{res0.bic() - cur.bic():+.1f}): the later effects explain what it stood in for")
+            log(f"swap step: {c.kind} at {c.site} {ev}")
+            st.steps.remove(step)
+            st.setup, st.current = base_setup, res0
+            done.append(f"{c.kind} at {c.site} {ev}")
             continue
         best = None
         for s_alt, vals in rivals:

@@ -39,10 +39,10 @@ class _Res:
         return 1000.0 * self.rss + 10.0 * self.n_params
 
 
-def _state(monkeypatch, rss_backlash: float):
+def _state(monkeypatch, rss_backlash: float, rss_without: float = 2.0):
     bw, fr, bl = (_scored("bouc_wen", "sec_lat", "sec_lat_bw"), _scored("stribeck_friction", "prim_lat", "p_st"),
                   _scored("backlash", "sec_lat", "sec_lat_bl"))
-    table = {("stribeck_friction",): (2.0, 6), ("stribeck_friction", "backlash"): (rss_backlash, 7)}
+    table = {("stribeck_friction",): (rss_without, 6), ("stribeck_friction", "backlash"): (rss_backlash, 7)}
 
     def fake_fit(setup, start=None, max_nfev=None, x0_start=None):
         kinds = tuple(c.kind for c in setup.effects)
@@ -123,3 +123,19 @@ def test_no_rival_refitted_when_the_model_without_the_effect_diverges(monkeypatc
     assert swap.swap_stand_ins(st, lambda *a, **k: (True, {}), logs.append) == []
     assert calls == [("stribeck_friction",)] and st.steps[0].scored is bw
     assert any("diverges" in m and "not refitted" in m for m in logs)
+
+
+def test_stand_in_removed_when_the_model_without_it_explains_the_records_better(monkeypatch):
+    """``pair_input_delay_cubic_stiffness`` of the grid (a drive): a Bouc-Wen loop at ``shaft`` won round 1
+    on a residual holding a cubic spring and an input delay; with both in, the model without the loop had
+    a BIC 36 units lower, but the swap step only tried its rivals (both worse), so it stayed."""
+    st, bw, bl = _state(monkeypatch, rss_backlash=0.5, rss_without=0.25)  # without: 250 + 60 = 310 < 354 - 2
+    judged, logs = [], []
+    ev = swap.swap_stand_ins(st, lambda *a, **k: judged.append(a) or (True, {}), logs.append)
+    assert judged == []  # no rival refitted or judged
+    assert [s.scored.cand.kind for s in st.steps] == ["stribeck_friction"]
+    assert [c.kind for c in st.setup.effects] == ["stribeck_friction"] and st.current.kinds == ("stribeck_friction",)
+    assert len(ev) == 1 and "bouc_wen at sec_lat removed" in ev[0]
+    st, bw, bl = _state(monkeypatch, rss_backlash=0.283, rss_without=0.295)  # 295 + 60 = 355: not lower, it stays
+    assert swap.swap_stand_ins(st, lambda *a, **k: (True, {}), lambda m: None) == []
+    assert [s.scored.cand.kind for s in st.steps] == ["bouc_wen", "stribeck_friction"]
