@@ -26,7 +26,9 @@ class BoucWen(EffectKind):
     the Bouc-Wen restoring force ``a k_0 d + (1 - a) k_0 z`` with ``k_0 = k`` the initial (small
     amplitude) stiffness, which stays the element's declared stiffness (``s`` follows ``d`` at small
     amplitude, so the added force starts at zero and only the loop's nonlinearity is added: the
-    refit starts where the current fit stands).  The hysteretic part is the Bouc-Wen law
+    refit starts where the current fit stands).  At an element whose stiffness is not a free parameter
+    of its own (shared, or fixed) the force is ``alpha s``, in parallel with the declared spring
+    (:func:`~lagrange_gen.identify.effects.base.loop_law`).  The hysteretic part is the Bouc-Wen law
     ``alpha z``, ``z' = d' - beta (gamma |d'| |z|^(nu-1) z + delta d' |z|^nu)`` at the exponent
     ``nu = 1``.  There only three combinations are determined
     by the force: the scale of ``z`` trades against ``alpha`` for ``nu != 1``, and at ``nu = 1``

@@ -32,7 +32,9 @@ class Jenkins(EffectKind):
     the first reversal: the elastoplastic (Masing) loop.  The element then carries
     ``(k - k_J) d + k_J s`` with its own stiffness ``k``: ``k`` stays the stuck (small amplitude)
     stiffness and ``k - k_J`` is the stiffness once the slider slips, so the added force starts at
-    zero and the refit starts where the current fit stands.  The exponent :data:`N` = 5 rounds the
+    zero and the refit starts where the current fit stands (at an element whose stiffness is not a
+    free parameter of its own, shared or fixed, the force is ``k_J s``: the element in parallel with
+    the declared spring, :func:`~lagrange_gen.identify.effects.base.loop_law`).  The exponent :data:`N` = 5 rounds the
     corner (a Bouc-Wen law of exponent 5 with equal loading terms; at 9 the fixed-step RK4
     error of a record at 200 Hz reached the 1 % noise), so the equations stay smooth
     enough for fixed-step RK4.  At fixed ``delta`` the force is linear in ``k_J`` (``s`` does not
