@@ -4,7 +4,7 @@ from __future__ import annotations
 import sympy as sp
 
 from lagrange_gen.identify.effects.base import (Candidate, EffectKind, ParamSpec, SiteStats, loop_within_friction,
-                                                 parallel_start, register)
+                                                 loop_law, parallel_start, register)
 
 #: the scored settings ``(beta_gamma, beta_delta)`` in units of 1 / the RMS deflection of the current fit:
 #: softening loops (``beta_gamma + beta_delta > 0``) and stiffening ones (``beta_gamma + beta_delta < 0``)
@@ -26,7 +26,9 @@ class BoucWen(EffectKind):
     the Bouc-Wen restoring force ``a k_0 d + (1 - a) k_0 z`` with ``k_0 = k`` the initial (small
     amplitude) stiffness, which stays the element's declared stiffness (``s`` follows ``d`` at small
     amplitude, so the added force starts at zero and only the loop's nonlinearity is added: the
-    refit starts where the current fit stands).  The hysteretic part is the Bouc-Wen law
+    refit starts where the current fit stands).  At an element whose stiffness is not a free parameter
+    of its own (shared, or fixed) the force is ``alpha s``, in parallel with the declared spring
+    (:func:`~lagrange_gen.identify.effects.base.loop_law`).  The hysteretic part is the Bouc-Wen law
     ``alpha z``, ``z' = d' - beta (gamma |d'| |z|^(nu-1) z + delta d' |z|^nu)`` at the exponent
     ``nu = 1``.  There only three combinations are determined
     by the force: the scale of ``z`` trades against ``alpha`` for ``nu != 1``, and at ``nu = 1``
@@ -61,7 +63,7 @@ class BoucWen(EffectKind):
     family = "restoring"
 
     def law(self, p: dict, aux: dict, at):
-        return p["alpha"] * (at.s[0] - at.d)
+        return loop_law(p["alpha"], at.s[0], at.d, aux)
 
     def state_laws(self, p: dict, aux: dict, at) -> list:
         s, v = at.s[0], at.v
