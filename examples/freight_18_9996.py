@@ -269,7 +269,8 @@ if PROFILES:
     # normal load (track.wheel_rail.wheel_load): "static" (default: the static wheel load Q_0 in the
     # track-bed element's potential Q_0 d, with the weight Q_0 carried on the wheelset, so that the lateral
     # normal force is -(-1)^j Q tan(delta) with the whole load: the gravitational stiffness and the flange
-    # force), "unilateral" (the same, the load kept >= 0: lift-off, smoothed over LIFT_WIDTH) or
+    # force), "unilateral" (the same, the elastic load kept >= 0: lift-off, smoothed over LIFT_WIDTH; the
+    # damping part can still make the load negative in a fast unloading: wheel_load's docstring) or
     # "incremental" (the model before session 8: the element's force k d + c d' only, so that only the
     # load's change pushed a wheel off its flange)
     from lagrange_gen.track.wheel_rail.wheel_load import NORMAL_MODES, elastic_load, wheel_load

@@ -197,12 +197,14 @@ class Setup:
         keep += [sim.n + i for i, j in enumerate(sim.f_idx) if sim.coord_names[j] not in off]
         return np.array(keep, dtype=int)
 
-    def neutral_states(self, est: np.ndarray) -> list[tuple[int, int]]:
-        """``(state index, element signal index)`` of the element kinds' internal states not in ``est``.
+    def neutral_states(self, est: np.ndarray) -> list[tuple[int, int, bool]]:
+        """``(state index, element signal index, parallel)`` of the element kinds' internal states not in ``est``.
 
-        Such a state (of an effect switched off) is given its element's deflection at the start of
-        each record: the kinds' force ``a (s - d)`` then starts at zero when the effect is switched on
-        in a refit that starts from this fit (an arbitrary start would be a spurious initial force).
+        Such a state (of an effect switched off) is given the start at which its force is zero in each
+        record, so that a refit switching the effect on from this fit starts without a spurious initial
+        force: its element's deflection at the record's start where the loop is carved out of the
+        element's stiffness (``a (s - d)``), zero where it acts in parallel with the spring (``a s``,
+        ``parallel`` true: :func:`~lagrange_gen.identify.effects.base.loop_law`).
         """
         sup = self.superset
         if sup is None:
@@ -215,7 +217,7 @@ class Setup:
             j = sim.coord_names.index(n)
             el = f"{sup.prefix}_{site}"
             if j not in live and el in sim.element_names:
-                out.append((j, sim.element_names.index(el)))
+                out.append((j, sim.element_names.index(el), site in sup.parallel))
         return out
 
     def state_limits(self, vals: dict) -> list[tuple[int, float]]:
@@ -597,9 +599,9 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
         vals, p, x0s = unpack(z)
         if moved.size and np.any(np.arange(z.size)[dead][moved] >= nth):
             r, _, sims = run(z, False, True)  # the states and signals from the start the states keep
-    for k in range(nt):  # a switched-off hysteresis state starts at its element's deflection (no output change)
-        for j, el in neutral:
-            d0 = float(sims[k]["d"][el][0]) if "d" in sims[k] else float("nan")
+    for k in range(nt):  # a switched-off hysteresis state starts where its force is zero (no output change)
+        for j, el, parallel in neutral:
+            d0 = 0.0 if parallel else float(sims[k]["d"][el][0]) if "d" in sims[k] else float("nan")
             if np.isfinite(d0):
                 x0s[k][j] = d0
     se, unident = _standard_errors(setup.free, tr, z, r, J)

@@ -61,6 +61,9 @@ def swap_stand_ins(st: Any, judge: Callable, log: Callable[[str], None]) -> list
     """Swap each added effect of search state ``st`` for its best rival when that explains the records better,
     or remove it when the model without it does (BIC lower by more than :data:`SWAP_BIC`).
 
+    Only effects that had rivals are refitted without them, so the elimination reaches a stand-in
+    only (an effect added with no rival at its site is never removed here).
+
     ``judge(state, scored, refit, n_tests, noise, log, bounds) -> (passed, values)`` is the
     round's gate judge (:func:`~.search.judge`).  ``st`` (a :class:`~.search.SearchState`) is
     updated in place: its ``setup``, ``current`` and the swapped :class:`~.search.Step` (its

@@ -71,6 +71,14 @@ def test_own_stiffness_and_the_parallel_law(tmp_path):
     p.write_text(single)
     assert own_stiffness(lg.load_model(p), ["k", "c"]) == {"lower"}
     assert own_stiffness(lg.load_model(p), ["c"]) == set()  # a fixed stiffness: not the fit's to raise
+    # a stiffness that also enters a damping (stiffness-proportional, as the grid wheelset's prim_yaw),
+    # an output or a load is no element's own either: raising it for the loop would change those too
+    for used in ('damping=c + 1e-3*k)', ):
+        p.write_text(single.replace('model.element("lower", deflection=x1, stiffness=k, damping=c)',
+                                    f'model.element("lower", deflection=x1, stiffness=k, {used}'))
+        assert own_stiffness(lg.load_model(p), ["k", "c"]) == set()
+    p.write_text(single + 'model.output("spring_force", k*x1)\n')
+    assert own_stiffness(lg.load_model(p), ["k", "c"]) == set()
     a, s_, d_, v_ = sp.symbols("a s d v")
     at = At(d=d_, v=v_, s=(s_,))
     for kind, key in (("jenkins", "stiffness"), ("bouc_wen", "alpha")):

@@ -358,3 +358,17 @@ def test_wheel_load_unilateral_lifts_off_and_stays_linear_in_the_rate():
         wheel_load(d, v, Q0=Q0, k=k, c=c, mode="lifted")
     with pytest.raises(TrackError, match="must be > 0"):
         wheel_load(d, v, Q0=Q0, k=k, c=c, mode="unilateral", width=0.0)
+    assert f(0.0, -1.5) < 0        # documented: only the elastic part is kept >= 0 (fast unloading in contact)
+
+
+@pytest.mark.parametrize("bad, match", [({"Q0": 0.0}, "Q0 = 0.0 must be > 0"), ({"Q0": -1e5}, "Q0 = -100000.0 must be > 0"),
+                                        ({"k": -8e7}, "k = -80000000.0 must be >= 0"), ({"c": -1.0}, "c = -1.0 must be >= 0")])
+def test_wheel_load_refuses_a_bad_load_stiffness_or_damping(bad, match):
+    """A static wheel load that is not positive, a negative track-bed stiffness or damping: named."""
+    from lagrange_gen.track.wheel_rail.wheel_load import wheel_load
+
+    d, v = sp.symbols("d v")
+    args = {"Q0": 1.0e5, "k": 8.0e7, "c": 8.0e4, **bad}
+    for mode in ("static", "incremental"):
+        with pytest.raises(TrackError, match=match):
+            wheel_load(d, v, mode=mode, **args)

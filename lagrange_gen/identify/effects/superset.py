@@ -37,18 +37,35 @@ def delayable_inputs(model) -> list[str]:
 def own_stiffness(model, free) -> set[str]:
     """The elements of ``model`` whose stiffness is a free parameter of their own.
 
-    The stiffness is exactly one parameter in ``free`` that no other element's stiffness uses.
-    There a hysteretic kind may carve its loop out of the element's stiffness (the refit raises
-    that parameter by the loop's amplitude); elsewhere (a parameter shared by several elements, an
-    expression, a fixed value) the loop acts in parallel with the declared spring
-    (:func:`~lagrange_gen.identify.effects.base.loop_law`).
+    The stiffness is exactly one parameter in ``free`` that nothing else of the model uses: no other
+    element's stiffness, no damping (the element's own included: a stiffness-proportional damping
+    ``chi k``), no element law, load, energy, dissipation function, constraint or output. There a
+    hysteretic kind may carve its loop out of the element's stiffness (the refit raises that
+    parameter by the loop's amplitude, which must change nothing else); elsewhere (a parameter
+    shared or used elsewhere, an expression, a fixed value) the loop acts in parallel with the
+    declared spring (:func:`~lagrange_gen.identify.effects.base.loop_law`).
     """
     free = set(free)
-    syms = {n: sp.sympify(e.stiffness).free_symbols for n, e in model.elements.items() if e.stiffness is not None}
+
+    def syms(*exprs) -> set:
+        out: set = set()
+        for ex in exprs:
+            if ex is not None:
+                out |= sp.sympify(ex).free_symbols
+        return out
+
+    # every use of a symbol but the elements' stiffnesses, then each element's stiffness apart
+    shared = syms(model.kinetic_energy, model.potential_energy, model.dissipation,
+                  *(e.damping for e in model.elements.values()), *(e.law for e in model.elements.values()),
+                  *(e.deflection for e in model.elements.values()),
+                  *(ld.force for ld in model.loads.values()), *(ld.along for ld in model.loads.values()),
+                  *model.outputs.values(), *(ex for _, ex in getattr(model, "_constraints", ())))
+    stiff = {n: syms(e.stiffness) for n, e in model.elements.items() if e.stiffness is not None}
     out = set()
     for n, e in model.elements.items():
         k = e.stiffness
-        if isinstance(k, sp.Symbol) and k.name in free and not any(k in s for m, s in syms.items() if m != n):
+        if (isinstance(k, sp.Symbol) and k.name in free and k not in shared
+                and not any(k in s for m, s in stiff.items() if m != n)):
             out.add(n)
     return out
 

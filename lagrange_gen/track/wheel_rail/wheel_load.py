@@ -16,8 +16,8 @@ at ``d = 0``.  Without ``Q_0`` (``Q = k d + c d'``, the element's force alone: "
 only the load's change pushes the wheel back from its flange, and a flange climb is resisted by
 the suspension's stiffness, not by the weight.
 
-``lift_off=True`` (unilateral) keeps the elastic load non-negative and lets the damping vanish
-with it, smoothly over ``width`` (N):
+``mode="unilateral"`` keeps the elastic load non-negative and lets the damping vanish with it,
+smoothly over ``width`` (N):
 
 .. math::
     Q = \rho(Q_0 + k d) + c\,\dot d\,\sigma(Q_0 + k d), \qquad
@@ -25,6 +25,11 @@ with it, smoothly over ``width`` (N):
 
 linear in the rate (a massless coordinate's rate may enter ``d'``: the half-DOF equations stay
 linear in their rates); ``rho(Q_0) - Q_0 ~ w^2 / (4 Q_0)`` is the smoothing's bias at rest.
+Only the elastic part is kept non-negative: while the wheel is in contact (``sigma ~ 1``) a fast
+unloading, ``c d' < -rho(Q_0 + k d)``, still gives a negative ``Q`` (with ``Q_0`` = 100 kN,
+``k`` = 80 MN/m, ``c`` = 80 kN s/m: ``Q = -20`` kN at ``d = 0``, ``d' = -1.5`` m/s). Keeping the
+whole load non-negative would make it nonlinear in the rate, which the half-DOF equations of a
+massless track bed cannot carry; a model that needs it must give the track bed a mass.
 """
 from __future__ import annotations
 
@@ -70,7 +75,8 @@ def wheel_load(deflection: Any, rate: Any, *, Q0: Any, k: Any, c: Any, mode: str
         ``"incremental"``: force ``k d + c d'`` (the static load left out of the potential: the
         freight car before session 8), load ``Q_0 + k d + c d'``; ``"static"``: force = load =
         ``Q_0 + k d + c d'`` (bilateral: may go negative); ``"unilateral"``: force = load =
-        ``rho(Q_0 + k d) + c d' sigma(Q_0 + k d)`` (module docstring), lift-off at ``Q = 0``.
+        ``rho(Q_0 + k d) + c d' sigma(Q_0 + k d)`` (module docstring), lift-off where the elastic
+        load reaches 0 (its damping part may still make ``Q`` negative in a fast unloading).
     width : float or sympy expression
         Smoothing width ``w`` (N) of the unilateral load; required for ``"unilateral"`` only.
 
@@ -79,6 +85,11 @@ def wheel_load(deflection: Any, rate: Any, *, Q0: Any, k: Any, c: Any, mode: str
     (F, Q) : the element's force (its potential and damping act on ``d``) and the wheel's load.
     """
     _check(mode, width)
+    for name, val, strict in (("Q0", Q0, True), ("k", k, False), ("c", c, False)):
+        x = sp.sympify(val)
+        if x.is_number and not (float(x) > 0 if strict else float(x) >= 0):
+            raise TrackError(f"wheel_load: {name} = {val!r} must be {'> 0' if strict else '>= 0'} "
+                             f"(the static wheel load in N, the track bed's stiffness in N/m and damping in N s/m)")
     d, v = sp.sympify(deflection), sp.sympify(rate)
     if mode == "incremental":
         return k * d + c * v, Q0 + k * d + c * v
