@@ -26,7 +26,6 @@ displaced by ``--ramp-kick`` (5 mm), which it watches; a ramp that fails records
 from __future__ import annotations
 
 import argparse
-import json
 import runpy
 import sys
 import time
@@ -39,6 +38,7 @@ sys.path.insert(0, str(HERE.parent / "examples"))
 
 import lagrange_gen as lg  # noqa: E402
 import freight_run as fr  # noqa: E402
+from _report import emit  # noqa: E402
 
 MODEL = HERE.parent / "examples" / "freight_18_9996.py"
 VARIANTS = {"conicity": {},
@@ -201,10 +201,7 @@ def main(argv=None) -> int:
         res["ratios"][k] = {"rhs_call": round(p["rhs_us"] / c["rhs_us"], 3),
                             "run10s_cpu": round(p["run10s"]["cpu_s"] / c["run10s"]["cpu_s"], 3),
                             "cpu_per_rhs_in_run": round(p["run10s"]["cpu_per_rhs_us"] / c["run10s"]["cpu_per_rhs_us"], 3)}
-    text = json.dumps(res, indent=2)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(res, args.out, indent=2)
     return 0
 
 

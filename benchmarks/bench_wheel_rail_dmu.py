@@ -14,7 +14,6 @@ Run: ``python benchmarks/bench_wheel_rail_dmu.py [--no-linear] [--run T] [--spee
 from __future__ import annotations
 
 import argparse
-import json
 import runpy
 import sys
 import time
@@ -25,6 +24,7 @@ import numpy as np
 import lagrange_gen as lg
 from lagrange_gen.runtime.evaluators.compiled import CompiledEvaluator
 from lagrange_gen.runtime.linear import static_equilibrium
+from _report import emit  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "examples"))
@@ -102,10 +102,7 @@ def main(argv=None) -> int:
         init["LOCATED"] = False
     res = {k: one({**g, **(init if k == "profiles" else {})}, not args.no_linear, args.run, args.speed)
            for k, g in MODELS.items() if args.only is None or k in args.only}
-    text = json.dumps(res, indent=2)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(res, args.out, indent=2)
     return 0
 
 if __name__ == "__main__":

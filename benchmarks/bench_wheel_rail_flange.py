@@ -22,7 +22,6 @@ Run: ``python benchmarks/bench_wheel_rail_flange.py [--speeds 100 120] [--durati
 from __future__ import annotations
 
 import argparse
-import json
 import runpy
 import sys
 import time
@@ -35,6 +34,7 @@ sys.path.insert(0, str(HERE.parent / "examples"))
 
 import lagrange_gen as lg  # noqa: E402
 import freight_run as fr  # noqa: E402
+from _report import emit, write  # noqa: E402
 
 MODEL = HERE.parent / "examples" / "freight_18_9996.py"
 PAPER = {"K_cpsi1": 500e3, "K_cpsi2": 0.0, "F_cpsi": 20e3}
@@ -86,8 +86,7 @@ def main(argv=None) -> int:
             except lg.SimulationError as exc:      # recorded, the other cases still run
                 out["cases"].setdefault(name, {})[run] = {"cpu_s": round(time.process_time() - t0, 3),
                                                           "error": str(exc)}
-                if args.out:
-                    args.out.write_text(json.dumps(out, indent=2) + "\n")
+                write(out, args.out)
                 continue
             row = {"cpu_s": round(time.process_time() - t0, 3), "nsteps": int(res.stats["nsteps"]),
                    "nevents": int(res.stats.get("nevents", 0))}
@@ -102,12 +101,8 @@ def main(argv=None) -> int:
                 if k in res.outputs:
                     row[f"min_{k}_kN"] = round(float(np.asarray(res.outputs[k])[keep].min()) / 1e3, 2)
             out["cases"].setdefault(name, {})[run] = row
-            if args.out:                           # written after each run: a long study keeps what it has
-                args.out.write_text(json.dumps(out, indent=2) + "\n")
-    text = json.dumps(out, indent=2)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+            write(out, args.out)                   # written after each run: a long study keeps what it has
+    emit(out, args.out, indent=2)
     return 0
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import importlib.machinery
 import importlib.util
-import json
 import runpy
 import time
 from pathlib import Path
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import lagrange_gen as lg
+from _report import emit  # noqa: E402
 
 MODEL = Path(__file__).resolve().parent.parent / "examples" / "freight_18_9996.py"
 
@@ -98,10 +98,7 @@ def main(argv=None) -> int:
                 worst = max(worst, float(np.max(np.abs(a[ok] - b[ok])) / np.max(np.abs(b[ok]))))
         out["before_module"] = str(args.before)
         out["max_rel_difference_to_before"] = float("%.3g" % worst)
-    text = json.dumps(out, indent=2)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(out, args.out, indent=2)
     return 0
 
 

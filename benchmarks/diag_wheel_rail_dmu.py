@@ -25,7 +25,6 @@ Run: ``python benchmarks/diag_wheel_rail_dmu.py [--speed KMH] [--model FILE] [--
 from __future__ import annotations
 
 import argparse
-import json
 import time
 import warnings
 from pathlib import Path
@@ -39,6 +38,7 @@ from lagrange_gen.runtime.evaluators import NumpyEvaluator
 from lagrange_gen.runtime.linear import first_order_matrix, linear_matrices
 from lagrange_gen.track.wheel_rail import data_file
 from lagrange_gen.track.wheel_rail.model_contact import ProfileContact
+from _report import emit  # noqa: E402
 
 G = 9.81
 Q0 = (33142.0 + 2 * 2841.3 + 4 * 1747.0) * G / 8      # the DMU's static wheel load (N)
@@ -176,10 +176,7 @@ def main(argv=None) -> int:
             res["freight_linear_critical"][name] = {"kmh": round(vc, 2), "hz": round(fc, 3),
                                                     "K_asymmetry_creep_off": float(np.abs(K - K.T).max()),
                                                     "K_max": float(np.abs(K).max())}
-    text = json.dumps(res, indent=1)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(res, args.out, indent=1)
     return 0
 
 

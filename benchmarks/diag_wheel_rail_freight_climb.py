@@ -15,7 +15,6 @@ smallest load of each wheel.  Run: ``python benchmarks/diag_wheel_rail_freight_c
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import runpy
 import sys
@@ -30,6 +29,7 @@ sys.path.insert(0, str(HERE.parent / "examples"))
 
 import lagrange_gen as lg  # noqa: E402
 import freight_run as fr  # noqa: E402
+from _report import emit  # noqa: E402
 
 KEYS = ("Q", "tan", "xiy", "Fy", "Fx", "Ya", "Yn", "YQ", "YQa")
 
@@ -93,10 +93,7 @@ def main(argv=None) -> int:
         res["max_abs_YQa"] = {n: round(float(np.abs(o[f"YQa_{n}"]).max()), 3) for n in ("111", "112")}
         res["max_abs_d_fl111_mm"] = round(float(np.abs(o["d_fl111"]).max()) * 1e3, 3)
         break
-    text = json.dumps(res, indent=1)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(res, args.out, indent=1)
     return 0
 
 

@@ -10,7 +10,6 @@ Run: ``python benchmarks/diag_wheel_rail_freight_run.py [--speed KMH] [--out FIL
 from __future__ import annotations
 
 import argparse
-import json
 import runpy
 import sys
 import warnings
@@ -23,6 +22,7 @@ sys.path.insert(0, str(HERE.parent / "examples"))
 
 import lagrange_gen as lg  # noqa: E402
 import freight_run as fr  # noqa: E402
+from _report import emit  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -51,10 +51,7 @@ def main(argv=None) -> int:
                    max_YQ_111={"t": float(t[k]), "YQ": round(float(o["YQ_111"][k]), 3),
                                "Yn_N": round(float(o["Yn_111"][k]), 1), "S_Bz111_kN": round(float(o["S_Bz111"][k]) / 1e3, 2),
                                "d_fl111_mm": round(float(o["d_fl111"][k]) * 1e3, 3)})
-    text = json.dumps(res, indent=2)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(res, args.out, indent=2)
     return 0
 
 

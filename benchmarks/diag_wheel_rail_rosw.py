@@ -11,7 +11,6 @@ rtol 1e-5, atol 1e-7, and the largest relative difference of the key outputs' RM
 from __future__ import annotations
 
 import argparse
-import json
 import runpy
 import sys
 import time
@@ -23,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_wheel_rail as b  # noqa: E402
 import lagrange_gen as lg  # noqa: E402
+from _report import emit  # noqa: E402
 
 RUNS = (("rosw", 1e-5, 1e-7), ("dopri5", 1e-5, 1e-7), ("rosw", 1e-7, 1e-9))   # the last is the reference
 
@@ -56,10 +56,7 @@ def main(argv=None) -> int:
         for v in out.values():
             if isinstance(v, dict) and "key_rms" in v:
                 v["key_err_vs_reference"] = max(abs(v["key_rms"][q] - ref[q]) / abs(ref[q]) for q in ref)
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.out:
-        args.out.write_text(text + "\n")
+    emit(out, args.out, indent=1)
     return 0
 
 
