@@ -91,13 +91,20 @@ def run_me(path, t, inputs, params, names, rtol=1e-8, timeout=None, max_steps=20
     return np.column_stack([res[n][rows] for n in names]), int(len(tt) - len(t))
 
 
-def run_cs(path, t, inputs, params, names, rtol=1e-8, order=3):
+def run_cs(path, t, inputs, params, names, rtol=1e-8, order=3, stats=None):
     """The FMU's co-simulation (its DOPRI5, tolerance ``rtol``) through FMPy's raw API on the communication points
     ``t``: the inputs set at each point with their derivatives up to ``order`` (``fmi2SetRealInputDerivatives``;
     the values and derivatives from a cubic spline of the samples: to order 3 the inputs over each step are
-    the spline's own cubic) and the companions ``*_dot``; the outputs ``names`` at ``t`` (rows x names)."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    the spline's own cubic) and the companions ``*_dot``; the outputs ``names`` at ``t`` (rows x names).
+    ``stats``: a dict to fill with the integration statistics the FMU logs at ``fmi2Terminate`` (steps,
+    right-hand sides, rejected steps, switches; the instance runs with logging on)."""
+    import re
+    from ctypes import byref
+
+    from fmpy import calloc, extract, free, read_model_description
+    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
 
     dt = float(t[1] - t[0])
     md = read_model_description(str(path))
@@ -106,7 +113,13 @@ def run_cs(path, t, inputs, params, names, rtol=1e-8, order=3):
                    instanceName="freight")
     sp = {k: CubicSpline(t, v) for k, v in inputs.items()}
     out = np.zeros((len(t), len(names)))
-    sl.instantiate()
+    logs = []
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: logs.append(message.decode()))
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))  # the FMU's printf-style messages formatted
+    sl.instantiate(callbacks=cb, loggingOn=stats is not None)
     sl.setupExperiment(tolerance=rtol, startTime=0.0)
     sl.enterInitializationMode()
     for k, v in params.items():
@@ -129,11 +142,14 @@ def run_cs(path, t, inputs, params, names, rtol=1e-8, order=3):
             sl.doStep(currentCommunicationPoint=ti, communicationStepSize=dt)
     sl.terminate()
     sl.freeInstance()
+    if stats is not None:
+        line = [m for m in logs if m.startswith("co-simulation statistics: ")][-1]
+        stats.update(zip(("steps", "rhs", "rejected", "switches"), (int(w) for w in re.findall(r"(\d+) [a-z]", line))))
     return out
 
 
 def main(t_end=2.0, dt=5e-3, speed=100.0, friction="smooth", interface="cs", rtol_me=1e-8, timeout=None, cs_order=3,
-         me_refine=1):
+         me_refine=1, rtol_cs=1e-8):
     """The FMU of the freight car on its ``friction`` option against lg.simulate (module docstring).
 
     ``interface``: "cs" (:func:`run_cs`), "me" (:func:`run_me`), or a tuple of them (one export and one pair of
@@ -155,16 +171,18 @@ def main(t_end=2.0, dt=5e-3, speed=100.0, friction="smooth", interface="cs", rto
     runs = {}
     for kind in ((interface,) if isinstance(interface, str) else tuple(interface)):
         t0 = time.perf_counter()
-        n_rows = None
+        n_rows, stats = None, {}
         if kind == "me":
             out, n_rows = run_me(path, t, inputs, params, names, rtol=rtol_me, timeout=timeout, refine=me_refine)
         elif kind == "cs":
-            out = run_cs(path, t, inputs, params, names, order=cs_order)
+            out = run_cs(path, t, inputs, params, names, rtol=rtol_cs, order=cs_order, stats=stats)
         else:
             raise ValueError(f"interface must be 'cs' or 'me', got {kind!r}")
         t_fmu = time.perf_counter() - t0
         runs[kind] = _figures(out, ref, ref_foh, t, names, speed, t_end, dt, t_export, t_lg, t_fmu, path, friction,
                               kind, n_rows)
+        if stats:
+            runs[kind].update(cs_rtol=rtol_cs, cs_stats=stats)
     return runs[interface] if isinstance(interface, str) else runs
 
 
@@ -217,6 +235,7 @@ if __name__ == "__main__":
     ap.add_argument("--interface", choices=("cs", "me", "both"), default="cs")
     ap.add_argument("--cs-order", type=int, choices=(2, 3), default=3,
                     help="co-simulation: the inputs' derivatives set up to this order (3: the spline's cubic)")
+    ap.add_argument("--cs-rtol", type=float, default=1e-8, help="co-simulation: the FMU's tolerance")
     ap.add_argument("--me-refine", type=int, default=1,
                     help="model exchange: the input signal's samples per output interval (from the spline)")
     a = ap.parse_args()
@@ -224,4 +243,4 @@ if __name__ == "__main__":
         ap.error(f"--me-refine must be >= 1, got {a.me_refine}")
     kind = ("me", "cs") if a.interface == "both" else a.interface
     print(json.dumps(main(t_end=a.t_end, dt=a.dt, friction=a.friction, interface=kind, cs_order=a.cs_order,
-                          me_refine=a.me_refine), indent=1))
+                          me_refine=a.me_refine, rtol_cs=a.cs_rtol), indent=1))

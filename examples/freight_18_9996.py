@@ -338,7 +338,10 @@ for imj in IMJ:
             model.output(f"Fx_{n}", fw["Fx"])
             model.output(f"xiy_{n}", eps_y)
             model.output(f"Ya_{n}", Y_app)
-            model.output(f"YQa_{n}", -sgn(j) * Y_app / Q)     # s = sgn(j): +1 right
+            # s = sgn(j): +1 right; the bilateral load Q can cross zero, so the quotient is taken of a load kept
+            # above Q_0/2000 (58 N), smoothly: ramp(Q, Q_0/1000) + Q_0/2000 = Q + 58 N for Q >> 115 N (0.05 % at
+            # Q_0, 1 % at 5.8 kN); a wheel off its rail reads a large finite quotient, not a division by zero
+            model.output(f"YQa_{n}", -sgn(j) * Y_app / (ramp(Q, Q_0 / 1000) + Q_0 / 2000))
         continue
     model.load(f"X_{n}", along=u_x, force=-F_0 * eps_x)   # u_x = -(-1)^j b_0 psi_K: spin cancels x
     model.load(f"Y_{n}", along=lat, force=-F_0 * eps_y)

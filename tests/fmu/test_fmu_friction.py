@@ -6,6 +6,8 @@ DOPRI5 locates them inside fmi2DoStep.  Both against lg.simulate and the closed-
 stick-slip oscillator."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -119,3 +121,26 @@ def test_model_exchange_event_storm_is_an_error_naming_the_element(tmp_path):
     assert "fmi2NewDiscreteStates: event storm in 'fmu_chatter': 'belt'" in msg, msg
     t_storm = float(msg.split("up to t = ")[1].split()[0])
     assert 0.02 < t_storm < 0.03, msg  # where the mass catches up with the belt
+
+
+def test_co_simulation_continues_its_step_control_across_switches(belt):
+    """The stick-slip oscillator for 60 s (149 switches) in co-simulation on 1 s communication steps, rtol 1e-6:
+    at each switch the FMU's DOPRI5 continues its step-size control (the step its control proposed after the
+    step that crossed the switch, and the controller's memory), as lg.simulate does, so it costs lg.simulate's
+    steps plus one shortened step per communication point and at most a quarter of a step per switch.  Before
+    (a fresh first-step search after each switch): 1 769 steps against lg.simulate's 1 635 + 60 + 37.  (On this
+    one-contact model the carried step is often too long for the new mode: 266 rejected steps against 67, so 5 %
+    more right-hand sides, as in lg.simulate; on the freight car's 378 switches in 2 s, 9-10 % fewer; see
+    docs/fmu.md.)  The counts come from the statistics the FMU logs when it is terminated with logging on."""
+    eom, fmu = belt
+    ref = lg.simulate(lg.build(eom), np.linspace(0.0, 60.0, 61), rtol=1e-6, atol=1e-8)
+    logs = []
+    simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=60.0, relative_tolerance=1e-6, output_interval=1.0,
+                 debug_logging=True, logger=lambda env, name, status, category, message: logs.append(message.decode()),
+                 output=["x"])
+    stats = [m for m in logs if m.startswith("co-simulation statistics: ")]
+    assert len(stats) == 1, logs[-3:]
+    steps, rhs, rejected, switches = (int(w) for w in re.findall(r"(\d+) [a-z]", stats[0]))
+    assert switches == len(ref.events) == ref.stats["nevents"] == 149
+    assert rhs >= 6 * steps
+    assert steps <= ref.stats["nsteps"] + 60 + 0.25 * switches, (stats[0], ref.stats)
