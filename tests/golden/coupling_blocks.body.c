@@ -664,7 +664,7 @@ LG_HIDDEN const int lg_blk1_row[4] = {
 /* settings: cse=True;jacobian=True */
 /* Model lg_coupled_ring: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_coupled_ring_56b99395fac2, which is that of the Cython module. */
+   lg_coupled_ring_11a914f136dc, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -707,8 +707,8 @@ const char lg_meta[] =
     "trix: diag_const; half-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    "
     "0: mass = 1.0\\n    1: k = 50.0\\n    2: c = 0.4\\n    3: k0 = 10.0\\n\",\"elements\":[\"ground0"
     "\",\"ground1\",\"ground2\",\"ground3\",\"e01\",\"e02\",\"e03\",\"e12\",\"e13\",\"e23\"],\"full_i"
-    "ndex\":[0,1,2,3],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"56b99395fac28192"
-    "03db927335b81ba661342a1252c33e0533bb8215b8a58205\",\"inertia\":[[\"z1\",\"z1\",\"mass\"],[\"z2\""
+    "ndex\":[0,1,2,3],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"11a914f136dc1fa6"
+    "24af8776b49e8c4717d1e1a7d0f107ee4c426ece08ad433e\",\"inertia\":[[\"z1\",\"z1\",\"mass\"],[\"z2\""
     ",\"z2\",\"mass\"],[\"z3\",\"z3\",\"mass\"],[\"z4\",\"z4\",\"mass\"]],\"inputs\":[],\"mass\":\"di"
     "ag_const\",\"name\":\"lg_coupled_ring\",\"outputs\":[],\"params\":[\"mass\",\"k\",\"c\",\"k0\"],"
     "\"state_names\":[\"z1\",\"z2\",\"z3\",\"z4\",\"z1_dot\",\"z2_dot\",\"z3_dot\",\"z4_dot\"],\"vers"
@@ -717,6 +717,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_coupled_ring_56b99395fac2(void) {
+PyMODINIT_FUNC PyInit_lg_coupled_ring_11a914f136dc(void) {
     return PyInit_lg_wrapper();
 }

@@ -731,7 +731,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_belt: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_belt_02fc36bbb4cc, which is that of the Cython module. */
+   lg_belt_402f929e8ff8, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -774,14 +774,14 @@ const char lg_meta[] =
     "-DOF matrix: none.\\n\\nParameter vector p (index: name = default):\\n    0: mass = 1.0\\n    1:"
     " k = 100.0\\n    2: vb = 0.1\\n    3: lg_mode_0 = 0.0\\n    4: lg_mode_1 = 0.0\\n    5: lg_stick"
     "_0 = 0.0\\n\",\"elements\":[\"spring\",\"belt\"],\"full_index\":[0],\"half\":\"none\",\"half_dof"
-    "\":[],\"half_index\":[],\"hash\":\"02fc36bbb4ccc6cfb522660d4d1c47bb560afcdbcad1a19e2af01d2a62bbc"
-    "0cf\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
+    "\":[],\"half_index\":[],\"hash\":\"402f929e8ff80da2aa1fe3b07108b465a516e07c60522011ab099c7ee5828"
+    "0b7\",\"inertia\":[[\"x\",\"x\",\"mass\"]],\"inputs\":[],\"mass\":\"diag_const\",\"name\":\"lg_b"
     "elt\",\"outputs\":[\"f_belt\"],\"params\":[\"mass\",\"k\",\"vb\",\"lg_mode_0\",\"lg_mode_1\",\"l"
     "g_stick_0\"],\"state_names\":[\"x\",\"x_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_belt_02fc36bbb4cc(void) {
+PyMODINIT_FUNC PyInit_lg_belt_402f929e8ff8(void) {
     return PyInit_lg_wrapper();
 }

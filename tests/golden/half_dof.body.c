@@ -564,7 +564,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_half_dof: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_half_dof_801294403aa6, which is that of the Cython module. */
+   lg_half_dof_20652080410d, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -607,14 +607,14 @@ const char lg_meta[] =
     "g_const; half-DOF matrix: diag_state.\\n\\nParameter vector p (index: name = default):\\n    0: "
     "mass = 5.0\\n    1: k = 2000.0\\n    2: kr = 1500.0\\n    3: cr = 60.0\\n    4: c0 = 2.0\\n\",\""
     "elements\":[\"main\",\"relax\",\"orifice\"],\"full_index\":[0],\"half\":\"diag_state\",\"half_do"
-    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"801294403aa67315fb8a2a643f66d8fdc07014394cf064ccf3a4"
-    "36208cf7b8d2\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
+    "f\":[\"z_h\"],\"half_index\":[1],\"hash\":\"20652080410dd520197f3f2a980ebeff76adf08f36beeb49f199"
+    "6e5947fc248f\",\"inertia\":[[\"z\",\"z\",\"mass\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\""
     "name\":\"lg_half_dof\",\"outputs\":[\"acc\",\"f_orifice\"],\"params\":[\"mass\",\"k\",\"kr\",\"c"
     "r\",\"c0\"],\"state_names\":[\"z\",\"z_h\",\"z_dot\"],\"version\":\"0.1.0\"}"
     ;
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_half_dof_801294403aa6(void) {
+PyMODINIT_FUNC PyInit_lg_half_dof_20652080410d(void) {
     return PyInit_lg_wrapper();
 }

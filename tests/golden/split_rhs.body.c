@@ -563,7 +563,7 @@ int lg_jac(Ctx* c, double t, const double* x, const double* w, const double* wd,
 /* settings: cse=True;jacobian=True */
 /* Model lg_quarter_car: the data the Cython module reads (its sizes and the size of its parameter
    context; JSON: names, defaults, docstring), and the init function of the extension module
-   lg_quarter_car_c091965758a2, which is that of the Cython module. */
+   lg_quarter_car_4377130129a8, which is that of the Cython module. */
 #include <Python.h>
 #include <stddef.h>
 #include "lg_body.h"
@@ -606,8 +606,8 @@ const char lg_meta[] =
     "'_f].\\nMass matrix: diag_const; half-DOF matrix: none.\\n\\nParameter vector p (index: name = d"
     "efault):\\n    0: mb = 300.0\\n    1: mw = 40.0\\n    2: ks = 20000.0\\n    3: cs = 1500.0\\n   "
     " 4: kt = 200000.0\\n    5: k3 = 10000000.0\\n\",\"elements\":[\"susp\",\"tyre\"],\"full_index\":"
-    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"c091965758a25ffbb084a51317f"
-    "fab38d5933af71981f61bea32c61aad52ddc3\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
+    "[0,1],\"half\":\"none\",\"half_dof\":[],\"half_index\":[],\"hash\":\"4377130129a8c37ea668984f3b7"
+    "3dd670ee5511ac92d95b43ec50bb4a33f59bd\",\"inertia\":[[\"z_b\",\"z_b\",\"mb\"],[\"z_w\",\"z_w\",\""
     "mw\"]],\"inputs\":[\"w\"],\"mass\":\"diag_const\",\"name\":\"lg_quarter_car\",\"outputs\":[\"acc"
     "_body\",\"f_susp\"],\"params\":[\"mb\",\"mw\",\"ks\",\"cs\",\"kt\",\"k3\"],\"state_names\":[\"z_"
     "b\",\"z_w\",\"z_b_dot\",\"z_w_dot\"],\"version\":\"0.1.0\"}"
@@ -615,6 +615,6 @@ const char lg_meta[] =
 
 PyMODINIT_FUNC PyInit_lg_wrapper(void);
 
-PyMODINIT_FUNC PyInit_lg_quarter_car_c091965758a2(void) {
+PyMODINIT_FUNC PyInit_lg_quarter_car_4377130129a8(void) {
     return PyInit_lg_wrapper();
 }
