@@ -98,4 +98,7 @@ def fit_warnings(res: FitResult, what: str) -> list[str]:
     for n, (side, b) in res.at_bound.items():
         out.append(f"{what}: parameter {n!r} ended at its {side} bound ({b:.6g}): the data pull it beyond the "
                    f"range allowed; the value is not an estimate")
+    if "simulation budget" in res.message:
+        out.append(f"{what}: stopped before convergence: {res.message}; the equations turned stiff at these "
+                   f"values (the estimates are the last accepted point)")
     return out

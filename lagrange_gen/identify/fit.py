@@ -46,6 +46,15 @@ STOP_BIC = 1e-3
 #: ... unless a variable (or its Gauss-Newton step) is within this fraction (of ``max(1, |bound|)``)
 #: of a bound: its approach to the bound (the ``at_bound`` flag) is left to the optimiser's own tolerances
 BOUND_ZONE = 1e-2
+#: the simulation work of one fit (RK4 sub-steps times samples times runs) is bounded by what its
+#: evaluation budget costs at ``max(WORK_FACTOR * s_ref, WORK_MIN_SUBSTEPS)`` sub-steps per sample, with
+#: ``s_ref`` the sub-steps of the declared model.  A trial that stiffens the equations beyond that (a
+#: smoothed friction whose ``v0`` the optimiser drives towards zero at a site where nothing sticks asked
+#: for 192 sub-steps on a half car at 200 Hz, and one polish of it ran for over an hour: issue 22, session
+#: 9) stops on the budget, at its last accepted point, like a fit that used up its evaluations.  A fit
+#: that stays within that many sub-steps is never stopped by it.
+WORK_FACTOR = 4
+WORK_MIN_SUBSTEPS = 16
 #: a Jacobian column below this fraction of the largest is left out of that test: a quantity the outputs
 #: do not see (an initial state of an unobserved coordinate) has a column of finite-difference rounding
 #: noise (~1e-10 of the others), which "explains" a chi-square share of the noise by chance
@@ -360,6 +369,29 @@ class FitResult:
 
 
 
+class _OverBudget(Exception):
+    """Raised by the Jacobian callback of :func:`fit` when the simulation work is spent (stop at ``z``)."""
+
+    def __init__(self, z: np.ndarray):
+        super().__init__("over budget")
+        self.z = np.array(z, dtype=float)
+
+
+def reference_substeps(setup: Setup) -> int:
+    """RK4 sub-steps per sample interval of the declared model (the defaults), the most over the trials.
+
+    The declared model is ``setup``'s simulator at its default parameters: for a superset, every
+    candidate effect switched off.
+    """
+    sim = setup.sim
+    key = tuple(float(np.max(np.diff(trial.t))) if trial.t.size > 1 else 0.0 for trial in setup.trials)
+    memo = sim.__dict__.setdefault("_reference_substeps", {})  # one simulator serves every fit of a search
+    if key not in memo:
+        p = np.asarray(sim.eom.parameter_vector(), dtype=float)
+        memo[key] = max([min(sim.substeps(trial, p), MAX_SUBSTEPS) for trial in setup.trials] + [1])
+    return memo[key]
+
+
 class _Converged(Exception):
     """Raised by the Jacobian callback of :func:`fit` to stop the optimiser at ``z`` (see :func:`gain_below_noise`)."""
 
@@ -493,6 +525,7 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
         return vals, p, x0s
 
     cache: dict = {}
+    work = [0.0]  # RK4 sub-steps x samples x runs simulated so far
     h = 1e-6
     offsets = np.cumsum([0] + [len(setup.channels) * rec.t.size for rec in setup.records])  # records in r
 
@@ -528,12 +561,13 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
                 _, pp, xx = unpack(zz)
                 P[:, b] = pp
                 X[:, b] = xx[k]
+            sub = min(sim.substeps(trial, p), MAX_SUBSTEPS)  # of the base parameters (column 0 when it is run)
+            work[0] += float(trial.t.size) * sub * P.shape[1]
             if known is None:
-                o = sim.simulate_batch(trial, P, X, signals=full)
+                o = sim.simulate_batch(trial, P, X, sub=sub, signals=full)
                 R = setup.residual(k, o, slice(None))
                 sims.append({key2: val[:, 0] for key2, val in o.items()})
             else:
-                sub = min(sim.substeps(trial, p), MAX_SUBSTEPS)
                 o = sim.simulate_batch(trial, P, X, sub=sub, signals=False)
                 R = np.vstack([known[0][offsets[k]:offsets[k + 1]][None, :], setup.residual(k, o, slice(None))])
                 sims.append(known[2][k])
@@ -554,6 +588,8 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
     lo, hi = _z_bounds(setup, tr, z0.size)
 
     batch_cheap = sim.backend == "numpy"
+    budget_sub = max(WORK_FACTOR * reference_substeps(setup), WORK_MIN_SUBSTEPS)
+    budget = float(max_nfev) * (1 + z0.size) * setup.n_samples * budget_sub
 
     nfev = [0]
 
@@ -569,6 +605,8 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
         accepted.append(0.5 * float(r_ @ r_))
         if gain_below_noise(r_, J_, z, lo, hi, prev, STOP_BIC):
             raise _Converged(z)  # the optimiser's own tolerances would go on to the rounding level
+        if work[0] > budget:
+            raise _OverBudget(z)  # an accepted point: the lowest cost so far
         return J_
 
     with np.errstate(all="ignore"):
@@ -580,6 +618,10 @@ def fit(setup: Setup, start: dict | None = None, estimate_x0: bool = True, max_n
             z, n_ev, status = stop.z, nfev[0], 2
             message = (f"the last step and the Gauss-Newton step change the BIC by less than {STOP_BIC:g} "
                        f"(cost changes below {STOP_BIC:g} x cost / N), no variable near a bound")
+        except _OverBudget as stop:
+            z, n_ev, status = stop.z, nfev[0], 0
+            message = (f"the simulation budget is spent ({max_nfev} evaluations at {budget_sub} RK4 sub-steps per "
+                       f"sample; the last ones needed {min(sim.substeps(setup.trials[0], unpack(stop.z)[1]), MAX_SUBSTEPS)})")
     r, J, sims = run(z, True, True)
     vals, p, x0s = unpack(z)
     norms = np.linalg.norm(J, axis=0)

@@ -213,6 +213,11 @@ def prepare(model_path: str, data_paths: list[str], free: list[str] | None, back
     return model, free, records, setup
 
 
+def _over_budget(res: FitResult, what: str, log) -> None:
+    if "simulation budget" in res.message:
+        log(f"{what}: stopped: {res.message}")
+
+
 def polish(st: SearchState, log) -> None:
     """Continue the current fit to convergence if it stopped on its budget.
 
@@ -222,6 +227,7 @@ def polish(st: SearchState, log) -> None:
         return
     cur = st.current
     pol = fit(st.setup, dict(cur.values), max_nfev=POLISH_NFEV, x0_start=[np.asarray(x) for x in cur.x0])
+    _over_budget(pol, "the current model's refit to convergence", log)
     if pol.rss < cur.rss:
         log(f"current model refitted to convergence: NRMSE total {cur.nrmse_total:.4f} -> {pol.nrmse_total:.4f}")
         st.current = pol
@@ -266,6 +272,7 @@ def refit_candidate(st: SearchState, s: Scored, log) -> tuple[FitResult, Setup] 
         if needs_restart(res2, cur.rss):
             res2 = restart(st2, c, starts[0], res2, cur, st.declared, REFIT_NFEV, log,
                             f"refit of {c.kind} at {c.site}")
+        _over_budget(res2, f"refit of {c.kind} at {c.site}", log)
     except LagrangeGenError as exc:
         log(f"refit with {c.kind} at {c.site} failed: {exc}")
         return None
@@ -442,6 +449,7 @@ def accept(st: SearchState, trial: tuple, log) -> None:
     bic, s, res2, st2, vals = trial
     if not res2.converged:
         pol = fit(st2, dict(res2.values), max_nfev=POLISH_NFEV, x0_start=[np.asarray(x) for x in res2.x0])
+        _over_budget(pol, f"the refit with {s.cand.kind} at {s.cand.site} continued", log)
         if pol.rss < res2.rss:
             log(f"refit with {s.cand.kind} at {s.cand.site} continued to convergence: NRMSE total "
                 f"{res2.nrmse_total:.4f} -> {pol.nrmse_total:.4f}")

@@ -138,3 +138,43 @@ def test_initial_states_the_outputs_do_not_see_keep_their_start(osc2):
         assert norms[nth + j] < 1e-6 * norms.max(), s
         assert res.x0[0][j] == 0.0, (s, res.x0[0][j])
     assert res.x0[0][names.index("x2_dot")] != 0.0  # an observed state is estimated
+
+
+def _counting(setup, monkeypatch):
+    """Count the RK4 sub-step samples ``fit`` simulates on ``setup`` (sub-steps x samples x runs)."""
+    work = [0.0]
+    real = setup.sim.simulate_batch
+
+    def counted(trial, P, X0, sub=None, signals=True):
+        s = sub if sub is not None else min(setup.sim.substeps(trial, np.asarray(P)[:, 0]), fit_mod.MAX_SUBSTEPS)
+        work[0] += trial.t.size * s * np.asarray(P).shape[1]
+        return real(trial, P, X0, sub=sub, signals=signals)
+
+    monkeypatch.setattr(setup.sim, "simulate_batch", counted)
+    return work
+
+
+@pytest.mark.slow  # three fits
+def test_a_fit_whose_equations_stiffen_stops_on_its_simulation_budget(osc2, monkeypatch):
+    """A trial that drives the equations stiff (a smoothed friction's ``v0`` towards zero) costs its
+    evaluations times the sub-steps it asks for: 192 per sample ran one polish for over an hour
+    (issue 22, session 9).  The work is bounded by the evaluation budget at
+    ``max(WORK_FACTOR * s_ref, WORK_MIN_SUBSTEPS)`` sub-steps; a fit within that is never stopped."""
+    start = {"k2": 1.5e7}  # a tyre 750 times too stiff: 3 sub-steps per sample at the start, 1 declared
+    assert fit_mod.reference_substeps(osc2) == 1
+    p = osc2.vector(start)
+    assert osc2.sim.substeps(osc2.trials[0], p) >= 3
+    work = _counting(osc2, monkeypatch)
+    free = fit(osc2, dict(start), max_nfev=12)  # default budget: 16 sub-steps, never reached here
+    assert "simulation budget" not in free.message
+    monkeypatch.setattr(fit_mod, "WORK_MIN_SUBSTEPS", 0)
+    monkeypatch.setattr(fit_mod, "WORK_FACTOR", 1)  # budget at the declared model's single sub-step
+    work[0] = 0.0
+    capped = fit(osc2, dict(start), max_nfev=12)
+    assert not capped.converged and "simulation budget" in capped.message, capped.message
+    ncol = 1 + len(osc2.free) + osc2.estimated_states().size
+    budget = 12 * ncol * osc2.n_samples * 1
+    # the budget is checked where the optimiser asks for a Jacobian: at most one evaluation and one
+    # Jacobian at the stiffest sub-steps past it, and the result's own final run
+    assert work[0] <= budget + 3 * ncol * osc2.n_samples * 3, (work[0], budget)
+    assert capped.rss <= fit(osc2, dict(start), max_nfev=1).rss  # its last accepted point, not a trial step
