@@ -208,13 +208,15 @@ def print_summary(s: dict) -> None:
     """The summary as markdown tables."""
     print(f"{s['ok']} of {s['records']} records fitted ({len(s['errors'])} failed); fit wall time: median "
           f"{_f(s['fit_s_median'], nd=1)} s per record, {s['fit_s_total']:.0f} s in all; CPU {s['fit_cpu_s_total']:.0f} s "
-          f"fitting + {s['generate_cpu_s_total']:.0f} s generating\n")
+          f"fitting + {s['generate_cpu_s_total']:.0f} s generating = "
+          f"{(s['fit_cpu_s_total'] + s['generate_cpu_s_total']) / 7200:.2f} h on 2 cores, measured\n")
     pj = s.get("projection", {})
     if pj.get("per_family_cpu_s_median"):
         per = ", ".join(f"{f} {v:.0f} s ({pj['per_family_cpu_ms_per_sample'][f]:.1f} ms per sample)"
                         for f, v in pj["per_family_cpu_s_median"].items())
         print(f"CPU time per record (median, generation + fit): {per}; the whole grid ({pj['grid_records']} records) "
-              f"projected at {pj['grid_cpu_s']:.0f} CPU s = {pj['grid_hours_on_2_cores']:.2f} h on 2 cores"
+              f"projected at {pj['grid_cpu_s']:.0f} CPU s = {pj['grid_hours_on_2_cores']:.2f} h on 2 cores at the "
+              f"medians (the measured sum above counts the slow tail)"
               + (f" (families not measured yet: {', '.join(pj['families_unmeasured'])})"
                  if pj["families_unmeasured"] else "") + "\n")
     print("| kind | status | records | contribution > 2 | found at site | found (any site) | right site of found | "
